@@ -1,0 +1,92 @@
+"""Atomic writes: a reader sees a whole file or the old one, never half of one.
+
+Every output of the harness (references, scores, reports, run records) goes
+through these helpers, so that an interrupted command leaves nothing
+half-written behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination; its parent folder is created if needed.
+    data : bytes
+        Content.
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically. See :func:`write_bytes`."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """Write ``obj`` as indented JSON (NaN is refused: it is not JSON) to ``path`` atomically."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n")
+
+
+@contextlib.contextmanager
+def staged_dir(final_dir: str | os.PathLike) -> Iterator[Path]:
+    """Stage a set of output files, then move them into ``final_dir`` only if the block succeeds.
+
+    Files written into the yielded staging folder (a hidden sibling of the
+    outputs, on the same file system) are renamed into ``final_dir`` one by one
+    when the ``with`` block ends without an exception. On an exception, or an
+    interruption, the staging folder is removed and ``final_dir`` is left as it
+    was. Each file is replaced atomically; files of ``final_dir`` not written
+    in the block are kept.
+
+    Parameters
+    ----------
+    final_dir : path-like
+        The folder that receives the outputs; created if needed.
+
+    Yields
+    ------
+    Path
+        The staging folder.
+    """
+    final_dir = Path(final_dir)
+    final_dir.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".staging-", dir=final_dir))
+    try:
+        yield stage
+        for src in sorted(stage.rglob("*")):
+            if src.is_file():
+                dst = final_dir / src.relative_to(stage)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(src, dst)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

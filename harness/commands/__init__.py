@@ -1,0 +1,1 @@
+"""One module per command-line verb; see :mod:`harness.cli` for the interface each one meets."""

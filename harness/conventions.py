@@ -1,0 +1,114 @@
+"""The physical conventions of the harness, named once (prose in ``docs/conventions.md``).
+
+Time
+    All times are in seconds on the **video clock**. Frame ``j`` (0-based) of a
+    video at ``f_fr_hz`` frames per second has the frame time
+    ``t_j = j / f_fr_hz``: the exposure time of the *first scanned column* of
+    that frame (for a real video, ``t_j`` is the frame's presentation time
+    minus the first frame's).
+
+Rolling shutter
+    Columns are exposed one after the other. Column index ``i`` counts columns
+    *in the scan direction* (0 = first exposed) and is exposed at
+    ``t_ij = j / f_fr_hz + i / f_sh_hz`` (paper, Sec. 4.2). The scan direction
+    is ``"rtl"`` (right to left in the image, the SURVISHNO phone: image column
+    ``x = N_C - 1 - i``) or ``"ltr"`` (``x = i``).
+
+Rotation
+    Angles ``theta_rev`` are in revolutions, positive **counter-clockwise as
+    seen in the image** (the trigonometric direction with the image's y axis
+    pointing up). A speed ``omega_hz`` (rev/s) is signed with that convention;
+    the SURVISHNO fan turns at negative speed. Reference and scored IAS
+    (``ias_hz``) are unsigned: the zebra tape has no sign.
+
+Audio lag
+    ``audio_lag_s > 0`` means the soundtrack lags the video: what happens at
+    video time ``t`` is heard at audio time ``t + audio_lag_s``. The reference
+    at video time ``t`` is therefore read from audio time ``t + audio_lag_s``
+    (SURVISHNO 2019: +0.127 s).
+
+Reference IAS
+    The IAS of frame ``j`` is the mean speed over the frame period centred on
+    ``t_j``: ``(theta(t_j + T/2) - theta(t_j - T/2)) / T`` with ``T = 1/f_fr_hz``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SCAN_DIRECTIONS = ("rtl", "ltr")
+
+#: The SURVISHNO 2019 audio lag (paper, Sec. 3.5).
+SURVISHNO_AUDIO_LAG_S = 0.127
+
+
+def frame_times_s(n_frames: int, f_fr_hz: float) -> np.ndarray:
+    """Frame times ``t_j = j / f_fr_hz`` for ``j = 0 .. n_frames - 1``, in s."""
+    return np.arange(n_frames, dtype=float) / float(f_fr_hz)
+
+
+def scan_index(n_columns: int, direction: str) -> np.ndarray:
+    """Scan index ``i`` of each image column ``x = 0 .. n_columns - 1``.
+
+    Parameters
+    ----------
+    n_columns : int
+        Number of image columns ``N_C``.
+    direction : {"rtl", "ltr"}
+        Scan direction in the image.
+
+    Returns
+    -------
+    ndarray of int, shape (n_columns,)
+        ``i[x]``: 0 for the first exposed column.
+    """
+    if direction not in SCAN_DIRECTIONS:
+        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
+    x = np.arange(n_columns)
+    return x if direction == "ltr" else n_columns - 1 - x
+
+
+def column_times_s(frame_index: int | np.ndarray, n_columns: int, f_fr_hz: float, f_sh_hz: float,
+                   direction: str) -> np.ndarray:
+    """Exposure time of each image column of frame(s) ``j``: ``t_ij = j/f_fr + i/f_sh``.
+
+    Parameters
+    ----------
+    frame_index : int or array of int
+        Frame index ``j`` (0-based); an array gives one row per frame.
+    n_columns : int
+        Number of image columns.
+    f_fr_hz, f_sh_hz : float
+        Frame rate and rolling-shutter column rate, in Hz.
+    direction : {"rtl", "ltr"}
+        Scan direction.
+
+    Returns
+    -------
+    ndarray, shape (n_columns,) or (len(frame_index), n_columns)
+        Times in s, indexed by image column ``x``.
+    """
+    i = scan_index(n_columns, direction)
+    j = np.asarray(frame_index, dtype=float)
+    return j[..., None] / f_fr_hz + i / f_sh_hz if j.ndim else j / f_fr_hz + i / f_sh_hz
+
+
+def mean_speed_over_frames_hz(theta_rev, t_s: np.ndarray, f_fr_hz: float) -> np.ndarray:
+    """Mean speed over the frame period centred on each ``t_s``: ``(theta(t+T/2) - theta(t-T/2)) / T``.
+
+    Parameters
+    ----------
+    theta_rev : callable
+        Angle law ``theta_rev(t_s) -> rev``, vectorised.
+    t_s : ndarray
+        Frame times in s.
+    f_fr_hz : float
+        Frame rate; ``T = 1 / f_fr_hz``.
+
+    Returns
+    -------
+    ndarray
+        Signed mean speed in rev/s.
+    """
+    half = 0.5 / f_fr_hz
+    return (theta_rev(t_s + half) - theta_rev(t_s - half)) * f_fr_hz

@@ -1,0 +1,40 @@
+"""The one exception type for user errors, caught once at the command-line boundary."""
+
+from __future__ import annotations
+
+import os
+
+#: Exit code of a command that stopped on a user error (bad input, missing file...).
+EXIT_USER_ERROR = 2
+
+
+class HarnessError(Exception):
+    """An error the user can act on: what is wrong, in which file, and what to do.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, in words a user understands.
+    path : str or os.PathLike, optional
+        The file or folder concerned.
+    hint : str, optional
+        What to try.
+
+    Examples
+    --------
+    >>> str(HarnessError("no audio stream", path="C1_mute.mp4", hint="use the video with its soundtrack"))
+    'C1_mute.mp4: no audio stream; use the video with its soundtrack'
+    """
+
+    def __init__(self, message: str, path: str | os.PathLike | None = None, hint: str | None = None):
+        self.message = message
+        self.path = None if path is None else os.fspath(path)
+        self.hint = hint
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        """The error as one line, without a newline: ``path: message; hint``."""
+        text = self.message if self.path is None else f"{self.path}: {self.message}"
+        if self.hint:
+            text = f"{text}; {self.hint}"
+        return " ".join(text.split())

@@ -1,0 +1,26 @@
+"""The command-line boundary: user errors become one line and exit code 2."""
+
+import subprocess
+import sys
+
+import pytest
+
+from harness.cli import main
+from harness.errors import HarnessError
+
+
+def test_version_runs_as_a_real_subprocess():
+    out = subprocess.run([sys.executable, "-m", "harness", "--version"], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("harness ")
+
+
+def test_unknown_command_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["no-such-command"])
+    assert exc.value.code == 2
+
+
+def test_harness_error_is_one_line():
+    err = HarnessError("no audio\nstream", path="a.mp4", hint="use the original video")
+    assert err.one_line() == "a.mp4: no audio stream; use the original video"
+    assert "\n" not in str(err)
