@@ -1,0 +1,46 @@
+"""``harness synth OUT_DIR``: write a synthetic contest with exact ground truth."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from harness import progress
+from harness.contest import load_contest
+from harness.synth.contest import PRESETS, synthesize
+
+HELP = "write a synthetic SURVISHNO-like contest (videos with soundtracks, mute copies, exact truth)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("out_dir", metavar="OUT_DIR", help="contest folder to write")
+    parser.add_argument("--preset", choices=PRESETS, default="survishno2019")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--scale", type=float, default=None,
+                        help="image scale relative to 1080x1920 (default: the preset's; survishno2019 uses 1)")
+    parser.add_argument("--duration-s", type=float, default=None, help="override each video's duration")
+    parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
+                        help="make only this challenge's video (repeatable; default both)")
+
+
+def run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    out = synthesize(args.out_dir, args.preset, seed=args.seed, scale=args.scale, duration_s=args.duration_s,
+                     challenges=tuple(args.challenge or ("c1", "c2")), progress=progress.bar)
+    print_summary(out, time.perf_counter() - start)
+    return 0
+
+
+def print_summary(out_dir, elapsed_s: float | None = None) -> None:
+    """Print what a contest folder holds: one line per video (frames, fps, size, duration, audio)."""
+    from harness import io
+
+    contest = load_contest(out_dir)
+    took = f" in {elapsed_s:.1f} s" if elapsed_s is not None else ""
+    print(f"contest {contest.name} at {contest.root}{took}")
+    for name, spec in contest.challenges.items():
+        info = io.probe(spec.video)
+        audio = ", ".join(f"{a.codec} {a.rate_hz} Hz x{a.channels}" for a in info.audio) or "no audio"
+        known = f"zebra marks {spec.zebra_marks}" if spec.zebra_marks else f"modes {spec.modes_hz}"
+        print(f"  {name}: {spec.video.relative_to(contest.root)}  {info.n_frames} frames  {info.fps_hz:g} fps  "
+              f"{info.width}x{info.height}  {info.duration_s:.1f} s  {audio}  lag {spec.audio_lag_s * 1e3:g} ms  {known}")

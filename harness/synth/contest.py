@@ -1,0 +1,86 @@
+"""Writing a whole synthetic contest folder (``harness synth``); format in ``docs/contest-format.md``.
+
+Each challenge is one module of :mod:`harness.synth` (``c1``, ``c2``) that provides
+
+- ``params_for(preset, *, scale=None, duration_s=None) -> Params``: the preset's
+  parameters (a frozen dataclass, every physical knob named with its unit);
+- ``generate(params, *, seed, video_path, truth_dir, progress=None) -> dict``:
+  renders the video with its soundtrack to ``video_path``, writes the truth
+  files into ``truth_dir``, and returns the challenge's ``contest.toml`` table
+  (what the organisers know: ``f_fr_hz``, ``audio_lag_s``, ``zebra_marks`` or
+  ``modes_hz``), without the video paths.
+
+This module stages everything in a hidden folder, writes the mute copies and
+``contest.toml``, and moves the result into place only when all is written.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from harness import __version__, atomic
+from harness.contest import toml_dumps
+
+PRESETS = ("survishno2019", "tiny")
+CHALLENGE_MODULES = {"c1": "harness.synth.c1", "c2": "harness.synth.c2"}
+VIDEO_NAMES = {"c1": "C1", "c2": "C2"}
+
+
+def challenge_module(name: str):
+    """The synthesis module of challenge ``name`` (``"c1"`` or ``"c2"``)."""
+    return importlib.import_module(CHALLENGE_MODULES[name])
+
+
+def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, seed: int = 0,
+               scale: float | None = None, duration_s: float | None = None,
+               challenges: Sequence[str] = ("c1", "c2"), progress: Callable | None = None) -> Path:
+    """Write a synthetic contest folder.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Destination folder (created; existing files of the same names are replaced).
+    preset : {"survishno2019", "tiny"}
+        Parameter set.
+    seed : int
+        Seed of every random draw (noise, tape errors, centre orbit...): the same seed gives the
+        same decoded frames and samples.
+    scale : float, optional
+        Image scale relative to the paper's 1080x1920 (preset default if None).
+    duration_s : float, optional
+        Override the preset's duration of each video.
+    challenges : sequence of {"c1", "c2"}
+        Which videos to make.
+    progress : callable, optional
+        ``progress(iterable, total=..., desc=...)`` wrapper, e.g. :func:`harness.progress.bar`.
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+    """
+    from harness import io  # imported here: synthesis of parameters alone needs no codec
+
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
+    out_dir = Path(out_dir)
+    toml: dict[str, Any] = {"contest": {"name": f"{preset}-synthetic", "synthetic": True, "preset": preset,
+                                        "seed": int(seed), "harness_version": __version__}}
+    with atomic.staged_dir(out_dir) as stage:
+        (stage / "videos").mkdir()
+        (stage / "truth").mkdir()
+        for name in challenges:
+            module = challenge_module(name)
+            params = module.params_for(preset, scale=scale, duration_s=duration_s)
+            video = stage / "videos" / f"{VIDEO_NAMES[name]}.mp4"
+            mute = stage / "videos" / f"{VIDEO_NAMES[name]}_mute.mp4"
+            table = module.generate(params, seed=seed, video_path=video, truth_dir=stage / "truth", progress=progress)
+            io.write_mute_copy(video, mute)
+            toml[name] = {"video": f"videos/{video.name}", "mute_video": f"videos/{mute.name}", **table}
+        toml["truth"] = {"dir": "truth"}
+        atomic.write_text(stage / "contest.toml", toml_dumps(toml))
+    return out_dir
