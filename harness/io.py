@@ -747,7 +747,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     Frames are consumed one at a time (a generator never has to hold the
     video). The video is libx264, yuv420p (BT.601 conversion by swscale),
     at the exact frame rate ``fps`` (30 -> 30/1, 29.97 -> 30000/1001):
-    frame ``j`` has the time ``j / fps``. The optional audio is AAC at
+    frame ``j`` has the time ``j / fps``; a keyframe every second (closed
+    groups of pictures, so :func:`iter_frames` can seek). The optional audio is AAC at
     ``audio_rate_hz``, muxed interleaved with the video; its sample ``k`` is
     at ``k / audio_rate_hz`` on the video clock: the encoder's priming
     samples are signalled in the mp4 edit list, and :func:`read_audio` gives
@@ -810,6 +811,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.width, video.height = size[1], size[0]
                 video.pix_fmt = "yuv420p"
                 video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
+                video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 video.options = {"crf": str(crf), "preset": preset}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)

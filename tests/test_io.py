@@ -1,0 +1,321 @@
+"""harness.io and ``harness probe`` on small real videos written by write_video (no mocks)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from fractions import Fraction
+
+import av
+import numpy as np
+import pytest
+import soundfile
+
+from harness import io
+from harness.errors import HarnessError
+
+H, W = 48, 64
+N_FRAMES = 45
+
+
+def scene(n_frames: int = N_FRAMES, height: int = H, width: int = W):
+    """Smooth moving colour pattern (compresses well, so decoding is close to what was written)."""
+    y, x = np.mgrid[0:height, 0:width].astype(float)
+    for j in range(n_frames):
+        r = 128 + 90 * np.sin(2 * np.pi * (x / width + j / 30))
+        g = 128 + 90 * np.cos(2 * np.pi * (y / height - j / 45))
+        b = 128 + 60 * np.sin(2 * np.pi * (x + y) / (width + height))
+        yield np.clip(np.stack([r, g, b], axis=-1), 0, 255).astype(np.uint8)
+
+
+def clicks(n: int, channels: int, at: list[tuple[int, int]]) -> np.ndarray:
+    """Silence with a short click (one sample of 0.8) at each (sample, channel)."""
+    a = np.zeros((n, channels), np.float32)
+    for k, c in at:
+        a[k, c] = 0.8
+    return a[:, 0] if channels == 1 else a
+
+
+MONO_CLICKS = [(4321, 0), (20000, 0), (51234, 0)]
+STEREO_CLICKS = [(3000, 0), (25000, 1), (50001, 0)]
+
+
+def shifted_copy(src, dst, shift_s: float, which: str):
+    """Copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
+    with av.open(str(src)) as inp, av.open(str(dst), "w", options={"movie_timescale": "48000"}) as out:
+        streams = {s.index: out.add_stream_from_template(s) for s in inp.streams}
+        for p in inp.demux():
+            if p.size == 0 and p.dts is None:
+                continue
+            if p.stream.type == which:
+                d = round(shift_s / p.time_base)
+                p.pts += d
+                p.dts += d
+            p.stream = streams[p.stream.index]
+            out.mux(p)
+    return dst
+
+
+@pytest.fixture(scope="module")
+def media(tmp_path_factory):
+    d = tmp_path_factory.mktemp("io")
+    m = {"dir": d, "frames": list(scene())}
+    m["mono"] = io.write_video(d / "mono48k.mp4", m["frames"], 30, audio=clicks(64000, 1, MONO_CLICKS))
+    m["again"] = io.write_video(d / "again.mp4", iter(m["frames"]), 30, audio=clicks(64000, 1, MONO_CLICKS))
+    m["stereo"] = io.write_video(d / "stereo44k.mp4", scene(), 29.97, audio=clicks(66150, 2, STEREO_CLICKS),
+                                 audio_rate_hz=44100)
+    m["long"] = io.write_video(d / "long.mp4", scene(75), 30)  # keyframes at 0, ~1 s, ~2 s: seeks
+    m["mute"] = io.write_mute_copy(m["mono"], d / "mute.mp4")
+    m["late_video"] = shifted_copy(m["mono"], d / "late_video.mp4", 0.1, "video")
+    m["late_audio"] = shifted_copy(m["mono"], d / "late_audio.mp4", 0.1, "audio")
+    data = m["mono"].read_bytes()
+    (d / "truncated.mp4").write_bytes(data[: len(data) // 2])
+    (d / "text.mp4").write_text("this is not a video\n")
+    return m
+
+
+def decode_all(path, **kw):
+    return list(io.iter_frames(path, **kw))
+
+
+def packets(path, kind="video"):
+    with av.open(str(path)) as c:
+        return [(p.pts, p.dts, bytes(p)) for p in c.demux(getattr(c.streams, kind)[0]) if p.size]
+
+
+# --- probe, frame times ---------------------------------------------------------------------------
+
+def test_probe_fields(media):
+    info = io.probe(media["mono"])
+    assert (info.n_frames, info.width, info.height, info.codec) == (N_FRAMES, W, H, "h264")
+    assert info.fps == Fraction(30) and info.fps_hz == 30.0
+    assert info.duration_s == pytest.approx(N_FRAMES / 30)
+    assert info.path == str(media["mono"])
+    assert info.audio == (io.AudioInfo(index=0, codec="aac", rate_hz=48000, channels=1,
+                                       duration_s=pytest.approx(64000 / 48000)),)
+
+
+def test_probe_ntsc_rate_is_an_exact_fraction(media):
+    info = io.probe(media["stereo"])
+    assert info.fps == Fraction(30000, 1001)
+    assert info.audio[0].rate_hz == 44100 and info.audio[0].channels == 2
+    assert io.probe(media["mute"]).audio == ()
+
+
+@pytest.mark.parametrize("name", ["mono", "stereo", "long"])
+def test_frame_times_are_j_over_fps(media, name):
+    info = io.probe(media[name])
+    t = io.frame_times_s(media[name])
+    assert len(t) == info.n_frames
+    np.testing.assert_allclose(t, np.arange(info.n_frames) / float(info.fps), rtol=0, atol=1e-9)
+    assert [ts for _, ts, _ in decode_all(media[name], gray=True)] == pytest.approx(t, abs=1e-12)
+
+
+# --- frames ---------------------------------------------------------------------------------------
+
+def test_rgb_round_trip_is_close_to_what_was_written(media):
+    decoded = decode_all(media["mono"])
+    assert [j for j, _, _ in decoded] == list(range(N_FRAMES))
+    for (_, _, image), written in zip(decoded, media["frames"]):
+        assert image.dtype == np.uint8 and image.shape == (H, W, 3)
+        error = image.astype(int) - written  # mostly RGB -> yuv420p -> RGB: crf=0 gives 2.5 on average already
+        assert np.abs(error).mean() < 4 and abs(error.mean()) < 2
+
+
+def test_gray_is_the_bt601_luma_of_the_rgb_decode(media):
+    for (_, _, gray), (_, _, rgb) in zip(decode_all(media["mono"], gray=True), decode_all(media["mono"])):
+        assert gray.dtype == np.uint8 and gray.shape == (H, W)
+        luma = 16 + rgb.astype(float) @ [65.481, 128.553, 24.966] / 255
+        assert np.abs(gray - luma).mean() < 1.5
+
+
+@pytest.mark.parametrize("gray", [True, False])
+@pytest.mark.parametrize("crop, start, stop", [((0, 0, W, H), 0, None), ((3, 5, 17, 11), 0, 9),
+                                               ((1, 2, 40, 30), 7, 20), ((10, 0, 5, H), 40, None),
+                                               (None, 44, 60), (None, 50, None), (None, 5, 5)])
+def test_crop_and_range_equal_slicing_the_full_decode(media, gray, crop, start, stop):
+    full = decode_all(media["mono"], gray=gray)
+    x, y, w, h = crop or (0, 0, W, H)
+    expected = [(j, t, im[y:y + h, x:x + w]) for j, t, im in full[start:stop]]
+    got = decode_all(media["mono"], gray=gray, crop=crop, start=start, stop=stop)
+    assert [(j, t) for j, t, _ in got] == [(j, t) for j, t, _ in expected]
+    for (_, _, a), (_, _, b) in zip(got, expected):
+        assert a.flags.c_contiguous
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("start", [1, 29, 30, 31, 60, 74])
+def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
+    full = decode_all(media["long"], gray=True)
+    got = decode_all(media["long"], gray=True, start=start, stop=start + 4)
+    assert [j for j, _, _ in got] == list(range(start, min(start + 4, 75)))
+    for (j, t, a) in got:
+        assert t == full[j][1]
+        np.testing.assert_array_equal(a, full[j][2])
+
+
+def test_bad_crop_and_range(media):
+    with pytest.raises(HarnessError, match="64x48"):
+        next(io.iter_frames(media["mono"], crop=(60, 0, 10, 10)))
+    with pytest.raises(ValueError):
+        io.iter_frames(media["mono"], start=-1)
+
+
+# --- audio ----------------------------------------------------------------------------------------
+
+def click_times_s(track: io.AudioTrack, at: list[tuple[int, int]], shift_s: float = 0.0) -> list[float]:
+    """Time on the video clock of the loudest sample within 10 ms of each click's expected time."""
+    out = []
+    for k, c in at:
+        expected = round((k / track.rate_hz + shift_s - track.t0_s) * track.rate_hz)
+        lo = max(0, expected - 500)
+        m = lo + int(np.argmax(np.abs(track.samples[lo:expected + 500, c])))
+        out.append(track.t0_s + m / track.rate_hz)
+    return out
+
+
+@pytest.mark.parametrize("name, rate, at", [("mono", 48000, MONO_CLICKS), ("stereo", 44100, STEREO_CLICKS)])
+def test_aac_click_is_read_back_at_its_time(media, name, rate, at):
+    track = io.read_audio(media[name])
+    assert track.rate_hz == rate and track.samples.dtype == np.float32
+    assert track.samples.shape[1] == (1 if name == "mono" else 2)
+    assert track.t0_s == pytest.approx(0, abs=1e-9)
+    for t, (k, _) in zip(click_times_s(track, at), at):
+        assert abs(t - k / rate) * rate <= 2
+
+
+def test_audio_round_trip_keeps_length_and_level(media):
+    track = io.read_audio(media["stereo"])
+    assert track.samples.shape == (66150, 2)
+    peak = track.samples[2900:3100, 0]
+    assert 0.5 < np.abs(peak).max() < 1.0
+    assert np.abs(track.samples[10000:20000]).max() < 0.01  # silence stays silent, no channel cross-talk
+
+
+# A late video: the audio starts 0.1 s before the first frame. Late audio: the remux (packet copy,
+# timestamps + 0.1 s) keeps the AAC priming packet as ordinary audio, 1024 samples before 0.1 s.
+@pytest.mark.parametrize("which, t0_s", [("video", -0.1), ("audio", (4800 - 1024) / 48000)])
+def test_stream_start_times_move_the_audio_on_the_video_clock(media, which, t0_s):
+    track = io.read_audio(media[f"late_{which}"])
+    assert track.t0_s == pytest.approx(t0_s, abs=1e-6)
+    shift_s = -0.1 if which == "video" else 0.1
+    for t, (k, _) in zip(click_times_s(track, MONO_CLICKS, shift_s), MONO_CLICKS):
+        assert abs(t - (k / 48000 + shift_s)) * 48000 <= 2
+
+
+def test_wav_file_is_read_with_soundfile(tmp_path):
+    a = clicks(4800, 2, [(100, 1)])
+    soundfile.write(tmp_path / "ref.wav", a, 48000, subtype="FLOAT")
+    track = io.read_audio(tmp_path / "ref.wav")
+    assert track.t0_s == 0 and track.rate_hz == 48000
+    np.testing.assert_array_equal(track.samples, a)
+
+
+# --- mute copy, determinism -----------------------------------------------------------------------
+
+def test_mute_copy_has_the_same_video_packets_and_no_audio(media):
+    with av.open(str(media["mute"])) as c:
+        assert len(c.streams.audio) == 0 and len(c.streams.video) == 1
+    src, dst = packets(media["mono"]), packets(media["mute"])
+    assert len(src) == len(dst) == N_FRAMES
+    for a, b in zip(src, dst):
+        assert a[2] == b[2]
+    np.testing.assert_array_equal(io.frame_times_s(media["mute"]), io.frame_times_s(media["mono"]))
+    for (_, _, a), (_, _, b) in zip(decode_all(media["mono"]), decode_all(media["mute"])):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_two_encodes_of_the_same_input_are_identical(media):
+    assert packets(media["mono"]) == packets(media["again"])
+    assert packets(media["mono"], "audio") == packets(media["again"], "audio")
+    for (_, _, a), (_, _, b) in zip(decode_all(media["mono"]), decode_all(media["again"])):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(io.read_audio(media["mono"]).samples, io.read_audio(media["again"]).samples)
+
+
+# --- write_video arguments ------------------------------------------------------------------------
+
+def test_write_video_streams_and_reports_progress(tmp_path):
+    seen = []
+
+    def progress(items):
+        for item in items:
+            seen.append(1)
+            yield item
+
+    out = io.write_video(tmp_path / "p.mp4", scene(6), Fraction(25), progress=progress, threads=1)
+    assert len(seen) == 6 and io.probe(out).n_frames == 6 and io.probe(out).fps == 25
+
+
+@pytest.mark.parametrize("frames, match", [([np.zeros((47, 64, 3), np.uint8)], "even"),
+                                           ([np.zeros((48, 64), np.uint8)], "RGB"),
+                                           ([np.zeros((48, 64, 3), np.float32)], "uint8"),
+                                           ([], "no frames")])
+def test_write_video_rejects_bad_frames_and_leaves_nothing(tmp_path, frames, match):
+    with pytest.raises(ValueError, match=match):
+        io.write_video(tmp_path / "bad.mp4", frames, 30)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_interrupted_write_leaves_the_old_file(tmp_path):
+    dst = tmp_path / "v.mp4"
+    dst.write_bytes(b"old")
+
+    def failing():
+        yield from scene(3)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        io.write_video(dst, failing(), 30)
+    assert dst.read_bytes() == b"old" and list(tmp_path.iterdir()) == [dst]
+
+
+# --- user errors ----------------------------------------------------------------------------------
+
+READERS = {"probe": io.probe, "frame_times_s": io.frame_times_s, "read_audio": io.read_audio,
+           "iter_frames": lambda p: next(io.iter_frames(p)), "write_mute_copy": lambda p: io.write_mute_copy(
+               p, p.parent / "never.mp4")}
+
+
+@pytest.mark.parametrize("reader", READERS)
+@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4"])
+def test_unreadable_files_are_harness_errors_naming_the_file(media, reader, name):
+    path = media["dir"] / name
+    with pytest.raises(HarnessError) as exc:
+        READERS[reader](path)
+    assert str(path) in str(exc.value) and exc.value.hint
+    assert not (media["dir"] / "never.mp4").exists()
+
+
+def test_read_audio_on_a_mute_copy_says_what_to_do(media):
+    with pytest.raises(HarnessError, match="no soundtrack") as exc:
+        io.read_audio(media["mute"])
+    assert str(media["mute"]) in str(exc.value) and "original video" in exc.value.hint
+
+
+def test_audio_file_is_not_a_video(tmp_path):
+    soundfile.write(tmp_path / "a.wav", np.zeros(480, np.float32), 48000)
+    with pytest.raises(HarnessError, match="no video stream"):
+        io.probe(tmp_path / "a.wav")
+
+
+# --- harness probe ----------------------------------------------------------------------------------
+
+def harness(*args):
+    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], capture_output=True, text=True)
+
+
+def test_cli_probe_table_and_json(media):
+    out = harness("probe", media["stereo"])
+    assert out.returncode == 0, out.stderr
+    assert "30000/1001" in out.stdout and "64x48" in out.stdout and "44100 Hz, 2 ch" in out.stdout
+    data = json.loads(harness("probe", media["mono"], "--json").stdout)
+    assert data["n_frames"] == N_FRAMES and data["fps"] == "30/1" and data["audio"][0]["codec"] == "aac"
+
+
+@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4"])
+def test_cli_probe_bad_file_is_one_line_and_exit_2(media, name):
+    out = harness("probe", media["dir"] / name)
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.count("\n") == 1 and name in out.stderr and "Traceback" not in out.stderr
