@@ -24,17 +24,29 @@ naming the file; PyAV's own exceptions never leave this module.
 Reproducibility
 ---------------
 H.264 and AAC *decoding* is bit exact: the same file always decodes to the
-same frames and samples. libx264 *encoding* is byte-reproducible run to run
-for a given thread count (x264 is deterministic unless told otherwise), but
-the bitstream depends on the number of encoder threads; :func:`write_video`
-therefore pins it (:data:`DEFAULT_X264_THREADS`) instead of letting x264
-pick one from the machine's core count. The native FFmpeg AAC encoder is
-deterministic run to run on one machine.
+same frames and samples. For *encoding*, measured with x264 core 165 and
+FFmpeg 8 (PyAV 18):
+
+- x264's frame threads are deterministic, but the bitstream depends on the
+  number of threads; :func:`write_video` pins it
+  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
+  machine's core count;
+- x264's AVX-512 code is *not* reproducible run to run (even with one
+  thread); :func:`write_video` caps x264 at AVX2 on such CPUs;
+- x264's SIMD levels do not all give the same bitstream (AVX2 differs from
+  SSE2 and C, through floating-point rounding in the lookahead), so a
+  video is byte-identical across machines only on the same instruction set
+  level and x264 build;
+- the native FFmpeg AAC encoder is reproducible run to run.
+
+So with the same frames, audio and arguments, :func:`write_video` writes the
+same packets, hence decodes to the same frames and samples, run after run.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import os
 import tempfile
@@ -758,9 +770,10 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     end): an interrupted call leaves no partial video.
 
     Determinism: with the same frames, audio and arguments, two calls write
-    the same video and audio packets (byte-identical bitstreams on one
-    machine; with the default ``threads`` also on another machine with the
-    same x264), hence identical decoded frames and samples.
+    the same video and audio packets on one machine, hence identical decoded
+    frames and samples (thread count pinned, x264's non-reproducible AVX-512
+    code avoided); across machines only with the same x264 build and SIMD
+    level (see the module's notes).
 
     Parameters
     ----------
@@ -812,7 +825,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.pix_fmt = "yuv420p"
                 video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
-                video.options = {"crf": str(crf), "preset": preset}
+                video.options = {"crf": str(crf), "preset": preset, **_x264_determinism_options()}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:
@@ -828,6 +841,26 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         if feed is not None:
             feed.close()
     return path
+
+
+@functools.lru_cache(maxsize=1)
+def _x264_determinism_options() -> dict[str, str]:
+    """x264 options that make its output reproducible run to run on this machine.
+
+    Measured (x264 core 165, FFmpeg 8, Xeon with AVX-512): with its AVX-512
+    code x264 writes a different bitstream from one run to the next with the
+    same input and one thread (small frames mostly, e.g. 7 different
+    bitstreams in 8 runs at 64x48); capped at AVX2 it is reproducible. So on
+    a CPU with AVX-512 the instruction set is capped at AVX2 (which such a
+    CPU also has); elsewhere x264 picks as usual.
+    """
+    try:
+        flags = set(Path("/proc/cpuinfo").read_text().split())
+    except OSError:
+        return {}
+    if "avx2" in flags and any(f.startswith("avx512") for f in flags):
+        return {"x264-params": "asm=avx2"}
+    return {}
 
 
 def _check_first_frame(image: np.ndarray) -> tuple[int, int]:

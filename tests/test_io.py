@@ -234,6 +234,13 @@ def test_two_encodes_of_the_same_input_are_identical(media):
     np.testing.assert_array_equal(io.read_audio(media["mono"]).samples, io.read_audio(media["again"]).samples)
 
 
+def test_repeated_small_encodes_are_byte_identical(tmp_path):
+    # Small frames are where x264's AVX-512 code was seen to differ from run to run (7 bitstreams in 8 runs).
+    frames = list(scene(12))
+    runs = {tuple(packets(io.write_video(tmp_path / f"r{k}.mp4", frames, 30, threads=1))) for k in range(4)}
+    assert len(runs) == 1
+
+
 # --- write_video arguments ------------------------------------------------------------------------
 
 def test_write_video_streams_and_reports_progress(tmp_path):
