@@ -75,6 +75,13 @@ _LUMA_PLANE_FORMATS = frozenset({
     "yuv411p", "yuv410p", "yuva420p", "nv12", "nv21", "nv16", "gray",
 })
 
+#: Sample rates of AAC (ISO/IEC 14496-3 sampling frequency index).
+AAC_RATES_HZ = frozenset({96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000, 7350})
+
+#: The x264 presets, fastest first.
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
+                "placebo")
+
 _NO_SOUNDTRACK_HINT = ("use the original video with its soundtrack (a mute copy has none), "
                        "or the audio file recorded with it")
 
@@ -232,24 +239,34 @@ class _Scan:
         return np.sort(self.pts)
 
 
+def _check_complete(stream, n_packets: int, path) -> None:
+    """HarnessError if fewer packets were read than the container's index lists (a truncated file)."""
+    stated = stream.frames
+    if stated and n_packets < stated:
+        kind = "video frames" if stream.type == "video" else f"{stream.type} packets"
+        raise HarnessError(f"is truncated: only {n_packets} of its {stated} {kind} are present", path=path,
+                           hint="copy or download the file again")
+
+
 def _scan(container, stream, path) -> _Scan:
     """Demux every packet of ``stream`` (cheap: no decoding) and check the count against the container's."""
     pts, key, durations = [], [], {}
+    n_packets = 0
     for packet in container.demux(stream):
-        if packet.size == 0 or packet.is_discard:
-            continue  # flush packet at the end, or dropped by an edit list
+        if packet.size == 0:
+            continue  # the demuxer's end-of-stream marker
+        n_packets += 1
+        if packet.is_discard:
+            continue  # decoded as a reference but never presented (edit list)
         if packet.pts is None:
             raise HarnessError("has video packets without timestamps", path=path,
                                hint="remux it into an mp4 or mov container (e.g. ffmpeg -i IN -c copy OUT.mp4)")
         pts.append(packet.pts)
         key.append(packet.is_keyframe)
         durations[packet.pts] = packet.duration or 0
+    _check_complete(stream, n_packets, path)
     if not pts:
         raise HarnessError("has no video frames", path=path)
-    stated = stream.frames
-    if stated and len(pts) < stated:
-        raise HarnessError(f"is truncated: {len(pts)} of its {stated} video frames are present", path=path,
-                           hint="copy or download the file again")
     pts_arr = np.asarray(pts, dtype=np.int64)
     return _Scan(pts=pts_arr, keyframe=np.asarray(key, dtype=bool), last_duration=durations[int(pts_arr.max())],
                  time_base=Fraction(stream.time_base))
@@ -473,6 +490,12 @@ def _frames_from(path, crop, seek_pts: int | None) -> Iterator[tuple[object, tup
             yield frame, box
 
 
+def _stated_frames(path) -> int:
+    """The container's frame count (0 if it states none)."""
+    with _open_video(path) as (_, vs):
+        return int(vs.frames or 0)
+
+
 def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np.ndarray]]:
     if stop is not None and stop <= start:
         return
@@ -497,8 +520,9 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
         else:
             source = itertools.chain([first], decoder)
     with contextlib.closing(decoder):
-        j = -1
+        j, n_decoded = -1, 0
         for frame, box in source:
+            n_decoded += 1
             if index_of is None:
                 j += 1
                 if pts0 is None:
@@ -510,6 +534,9 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
             if stop is not None and j >= stop:
                 break
             yield j, float((frame.pts - pts0) * frame.time_base), convert(frame, box)
+        else:
+            if index_of is None and n_decoded < _stated_frames(path):
+                frame_times_s(path)  # fewer frames than the index says: raises if the file is truncated
 
 
 # ---------------------------------------------------------------------------
@@ -545,11 +572,22 @@ def _first_video_time_s(path) -> float | None:
         return float(min(first) * vs.time_base)
 
 
+def _decoded_audio(container, stream) -> Iterator:
+    """The decoded frames of ``stream``, with a None before each packet's (to count the packets)."""
+    for packet in container.demux(stream):
+        if packet.size:
+            yield None
+        yield from packet.decode()
+
+
 def _decode_audio(container, stream, path) -> tuple[np.ndarray, float | None]:
     """Decode a whole audio stream: samples (n, ch) placed by their timestamps, and the first one's time."""
     rate = stream.codec_context.sample_rate
-    chunks, t_first, next_k = [], None, 0
-    for frame in container.decode(stream):
+    chunks, t_first, next_k, n_packets = [], None, 0, 0
+    for frame in _decoded_audio(container, stream):
+        if frame is None:
+            n_packets += 1
+            continue
         samples = _frame_samples(frame)
         if frame.pts is not None and frame.time_base:
             t = float(frame.pts * frame.time_base)
@@ -563,6 +601,7 @@ def _decode_audio(container, stream, path) -> tuple[np.ndarray, float | None]:
                 samples = samples[next_k - k:]
         chunks.append(samples)
         next_k += len(samples)
+    _check_complete(stream, n_packets, path)
     if not chunks:
         raise HarnessError("has an empty audio stream", path=path, hint=_NO_SOUNDTRACK_HINT)
     samples = np.concatenate(chunks)
@@ -640,21 +679,41 @@ def _read_audio_file(path) -> AudioTrack:
 # ---------------------------------------------------------------------------
 
 @contextlib.contextmanager
+def _write_errors(path: str | os.PathLike, kinds: tuple[type[BaseException], ...] = (av.error.FFmpegError,)
+                  ) -> Iterator[None]:
+    """Turn a failure to write ``path`` (FFmpeg's, or the OS's for ``kinds=(OSError,)``) into a HarnessError."""
+    try:
+        yield
+    except kinds as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise HarnessError(f"cannot be written ({reason})", path=path,
+                           hint="check that its folder is writable and the disk is not full") from exc
+
+
+@contextlib.contextmanager
 def _replacing(dst: str | os.PathLike) -> Iterator[str]:
     """A temporary path next to ``dst`` (same suffix, so the muxer is guessed alike), renamed onto it on success."""
     dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=dst.suffix or ".mp4", dir=dst.parent)
-    os.close(fd)
+    with _write_errors(dst, (OSError,)):
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=dst.suffix or ".mp4", dir=dst.parent)
+        os.close(fd)
     try:
         yield tmp
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, dst)
+        with _write_errors(dst, (OSError,)):
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, dst)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _read_packets(container, stream, path) -> Iterator:
+    """The packets of ``stream``, read errors raised as HarnessError about ``path`` (the source, not the output)."""
+    with _user_errors(path):
+        yield from container.demux(stream)
 
 
 def write_mute_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
@@ -680,19 +739,22 @@ def write_mute_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
     Raises
     ------
     HarnessError
-        ``src`` missing, unreadable or without a video stream.
+        ``src`` missing, unreadable or without a video stream; ``dst`` cannot be written.
     """
     dst = Path(dst)
     with _open_video(src) as (container, vs), _replacing(dst) as tmp:
-        with av.open(tmp, "w") as out:
+        with _write_errors(dst), av.open(tmp, "w") as out:
             ovs = out.add_stream_from_template(vs)
             for key, value in vs.metadata.items():
                 ovs.metadata[key] = value
-            for packet in container.demux(vs):
+            n_packets = 0
+            for packet in _read_packets(container, vs, src):
                 if packet.size == 0 and packet.dts is None:
                     continue  # the demuxer's end-of-stream marker
                 packet.stream = ovs
                 out.mux(packet)
+                n_packets += 1
+            _check_complete(vs, n_packets, src)
     return dst
 
 
@@ -806,14 +868,24 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     Raises
     ------
     ValueError
-        No frames; a frame not uint8 (H, W, 3), of odd size, or of another size than the first; bad audio.
+        No frames; a frame not uint8 (H, W, 3), of odd size, or of another size than the first; bad audio,
+        audio rate, ``crf`` or ``preset``.
+    HarnessError
+        ``path`` cannot be written (folder not writable, disk full).
     """
     rate = _exact_fps(fps_hz)
+    if int(audio_rate_hz) not in AAC_RATES_HZ:
+        raise ValueError(f"audio_rate_hz must be an AAC rate {sorted(AAC_RATES_HZ)}, not {audio_rate_hz}")
+    if preset not in X264_PRESETS:
+        raise ValueError(f"preset must be one of {X264_PRESETS}, not {preset!r}")
+    if not 0 <= crf <= 51:
+        raise ValueError(f"crf must be within 0..51, not {crf}")
     planes = None if audio is None else _audio_planes(audio)
     items = progress(frames) if progress is not None else frames
     path = Path(path)
     # movie_timescale: the mp4 edit lists (audio priming, durations) in audio samples, not in ms.
-    with _replacing(path) as tmp, av.open(tmp, "w", options={"movie_timescale": str(int(audio_rate_hz))}) as container:
+    with _replacing(path) as tmp, _write_errors(path), av.open(
+            tmp, "w", options={"movie_timescale": str(int(audio_rate_hz))}) as container:
         video = feed = None
         size = None
         for j, image in enumerate(items):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -41,9 +42,10 @@ MONO_CLICKS = [(4321, 0), (20000, 0), (51234, 0)]
 STEREO_CLICKS = [(3000, 0), (25000, 1), (50001, 0)]
 
 
-def shifted_copy(src, dst, shift_s: float, which: str):
-    """Copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
-    with av.open(str(src)) as inp, av.open(str(dst), "w", options={"movie_timescale": "48000"}) as out:
+def remux(src, dst, shift_s: float = 0.0, which: str | None = None, **options: str):
+    """Packet copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
+    options.setdefault("movie_timescale", "48000")
+    with av.open(str(src)) as inp, av.open(str(dst), "w", options=options) as out:
         streams = {s.index: out.add_stream_from_template(s) for s in inp.streams}
         for p in inp.demux():
             if p.size == 0 and p.dts is None:
@@ -67,10 +69,12 @@ def media(tmp_path_factory):
                                  audio_rate_hz=44100)
     m["long"] = io.write_video(d / "long.mp4", scene(75), 30)  # keyframes at 0, ~1 s, ~2 s: seeks
     m["mute"] = io.write_mute_copy(m["mono"], d / "mute.mp4")
-    m["late_video"] = shifted_copy(m["mono"], d / "late_video.mp4", 0.1, "video")
-    m["late_audio"] = shifted_copy(m["mono"], d / "late_audio.mp4", 0.1, "audio")
+    m["late_video"] = remux(m["mono"], d / "late_video.mp4", 0.1, "video")
+    m["late_audio"] = remux(m["mono"], d / "late_audio.mp4", 0.1, "audio")
     data = m["mono"].read_bytes()
-    (d / "truncated.mp4").write_bytes(data[: len(data) // 2])
+    (d / "truncated.mp4").write_bytes(data[: len(data) // 2])  # index (moov) at the end: lost
+    data = remux(m["mono"], d / "faststart.mp4", movflags="faststart").read_bytes()
+    (d / "truncated_faststart.mp4").write_bytes(data[: len(data) * 6 // 10])  # index first: frames lost
     (d / "text.mp4").write_text("this is not a video\n")
     return m
 
@@ -281,18 +285,41 @@ def test_interrupted_write_leaves_the_old_file(tmp_path):
 # --- user errors ----------------------------------------------------------------------------------
 
 READERS = {"probe": io.probe, "frame_times_s": io.frame_times_s, "read_audio": io.read_audio,
-           "iter_frames": lambda p: next(io.iter_frames(p)), "write_mute_copy": lambda p: io.write_mute_copy(
-               p, p.parent / "never.mp4")}
+           "iter_frames": lambda p: list(io.iter_frames(p)), "iter_frames_gray": lambda p: list(io.iter_frames(
+               p, gray=True)), "write_mute_copy": lambda p: io.write_mute_copy(p, p.parent / "never.mp4")}
 
 
 @pytest.mark.parametrize("reader", READERS)
-@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4"])
+@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4", "truncated_faststart.mp4"])
 def test_unreadable_files_are_harness_errors_naming_the_file(media, reader, name):
     path = media["dir"] / name
     with pytest.raises(HarnessError) as exc:
         READERS[reader](path)
     assert str(path) in str(exc.value) and exc.value.hint
     assert not (media["dir"] / "never.mp4").exists()
+
+
+def test_a_truncated_file_is_not_silently_short(media):
+    path = media["dir"] / "truncated_faststart.mp4"
+    assert len(list(itertools.islice(io.iter_frames(path), 3))) == 3  # what is there can be read...
+    for reader in READERS.values():
+        with pytest.raises(HarnessError, match="truncated"):  # ...but reading it all says it is truncated
+            reader(path)
+
+
+def test_unwritable_output_is_a_harness_error(media, tmp_path):
+    (tmp_path / "file").write_text("")
+    for write in (lambda p: io.write_video(p, scene(2), 30), lambda p: io.write_mute_copy(media["mono"], p)):
+        with pytest.raises(HarnessError, match="cannot be written") as exc:
+            write(tmp_path / "file" / "out.mp4")  # its folder is a file
+        assert "out.mp4" in str(exc.value)
+
+
+@pytest.mark.parametrize("kw, match", [({"audio_rate_hz": 12345}, "AAC rate"), ({"preset": "quick"}, "preset"),
+                                       ({"crf": 60}, "crf"), ({"audio": np.zeros((10, 3))}, "channels")])
+def test_write_video_rejects_bad_arguments(tmp_path, kw, match):
+    with pytest.raises(ValueError, match=match):
+        io.write_video(tmp_path / "v.mp4", scene(2), 30, **kw)
 
 
 def test_read_audio_on_a_mute_copy_says_what_to_do(media):
