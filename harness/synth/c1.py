@@ -1,0 +1,329 @@
+"""C1, the hypnotic fan: a synthetic rolling-shutter video of a drill-driven fan, its zebra-tape soundtrack, exact truth.
+
+Paper (SURVISHNO 2019 contest), Sec. 3: a white fan rotor with 10 blades and an
+inner disc with 6 holes, a hexagonal screw with a hardness index (M1) and a
+stain (M2), filmed at 30 fps by a phone whose rolling shutter scans the 1080
+columns right to left in 0.923 of a frame period (``f_sh = f_fr N_C / 0.923``,
+Sec. 3.4); the fan is still for about a second, then turns at negative speed
+through hand-held drill set points up to about 14 rev/s (Fig. 1); the rotation
+centre orbits once per revolution and drifts slowly (Fig. 3); the fan is seen
+slightly elliptic (Sec. 3.2.2); the autofocus blurs the video for a moment
+(Sec. 3.1). The soundtrack is the optical probe's TTL on a 36-mark zebra tape
+with one odd mark at the splice (Sec. 3.5), through the phone's audio input,
+lagging the video by 127 ms.
+
+Every knob is a field of :class:`C1Params` (described with its paper source in
+``docs/synthetic-c1.md``); :func:`generate` writes the video and the truth files
+(``docs/contest-format.md``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness import atomic
+from harness.conventions import SURVISHNO_AUDIO_LAG_S, frame_times_s, mean_speed_over_frames_hz
+from harness.synth import phone, zebra
+from harness.synth.c1_render import FanRenderer, blade_edges_rev
+from harness.synth.speed_profile import AngleLaw, drill_knots
+
+#: The paper's frame: 1080 columns (scanned) by 1920 rows, portrait.
+FULL_WIDTH_PX, FULL_HEIGHT_PX = 1080, 1920
+#: Scan duration as a fraction of the frame period (paper Sec. 3.4: f_sh = f_fr N_C / 0.923).
+SURVISHNO_SHUTTER_RATIO = 0.923
+
+
+@dataclass(frozen=True)
+class C1Params:
+    """Every knob of the synthetic C1 video (units in the names; pixel sizes at the output scale).
+
+    See ``docs/synthetic-c1.md`` for each knob's default and paper source.
+    """
+
+    preset: str = "survishno2019"
+    scale: float = 1.0
+    # camera
+    f_fr_hz: float = 30.0
+    width_px: int = FULL_WIDTH_PX
+    height_px: int = FULL_HEIGHT_PX
+    shutter_ratio: float = SURVISHNO_SHUTTER_RATIO
+    f_sh_hz: float = 30.0 * FULL_WIDTH_PX / SURVISHNO_SHUTTER_RATIO
+    scan_direction: str = "rtl"
+    duration_s: float = 40.5
+    exposure_s: float = 0.00025
+    # rotor geometry (radii relative to the rotor radius)
+    n_blades: int = 10
+    n_holes: int = 6
+    rotor_radius_px: float = 0.42 * FULL_WIDTH_PX
+    centre_x_px: float = 0.5 * FULL_WIDTH_PX
+    centre_y_px: float = 0.47 * FULL_HEIGHT_PX
+    hub_radius_rel: float = 0.45
+    blade_duty: float = 0.5
+    blade_sweep_rev: float = 0.03
+    blade_phase_rev: float = 0.02
+    holes_radius_rel: float = 0.28
+    hole_radius_rel: float = 0.065
+    hole_phase_rev: float = 0.04
+    screw_radius_rel: float = 0.09
+    screw_phase_rev: float = 0.01
+    mark_radius_rel: float = 0.045
+    mark_size_rel: float = 0.018
+    mark_angle_rev: float = 0.3
+    stain_radius_rel: float = 0.37
+    stain_angle_rev: float = 0.62
+    stain_size_rel: tuple[float, float] = (0.05, 0.032)
+    stain_alpha: float = 0.85
+    # colours (8-bit DN, RGB)
+    black_rgb: tuple[float, float, float] = (19.0, 20.0, 23.0)
+    blade_rgb: tuple[float, float, float] = (222.0, 224.0, 220.0)
+    hub_rgb: tuple[float, float, float] = (228.0, 228.0, 224.0)
+    screw_rgb: tuple[float, float, float] = (150.0, 152.0, 158.0)
+    mark_rgb: tuple[float, float, float] = (45.0, 42.0, 40.0)
+    stain_rgb: tuple[float, float, float] = (196.0, 164.0, 120.0)
+    light_gradient_rel: tuple[float, float] = (0.04, -0.03)
+    noise_std_dn: float = 2.0
+    # perspective: image = R(tilt) diag(1, 1 + ellipse_rel) R(-tilt) rotor plane
+    ellipse_rel: float = 0.02
+    ellipse_tilt_deg: float = 8.0
+    # speed profile: knots (t_s, omega_hz) of a piecewise-linear speed, and the once-per-revolution ripple
+    speed_knots: tuple[tuple[float, float], ...] = ()
+    theta0_rev: float = 0.0
+    ripple_rel: float = 0.007
+    ripple_phase_rev: float = 0.15
+    # rotation centre: orbit phase-locked to theta, amplitude orbit_px (omega / orbit_ref_hz)^2, capped;
+    # an x shift with the speed (torque reaction: steps at regime changes); a slow y drift (support sagging)
+    orbit_px: float = 2.0
+    orbit_ref_hz: float = 14.0
+    orbit_phase_rev: float = 0.2
+    orbit_aspect: float = 0.8
+    shift_x_px_per_hz: float = -0.1
+    drift_y_px_per_s: float = 0.08
+    # autofocus episode: Gaussian blur ramping in and out
+    autofocus_start_s: float = 21.3
+    autofocus_duration_s: float = 1.1
+    autofocus_ramp_s: float = 0.35
+    autofocus_sigma_px: float = 4.0
+    # zebra tape and probe
+    zebra_marks: int = 36
+    odd_mark: int = 17
+    odd_ratio: float = 0.7
+    mark_jitter_std: float = 0.003
+    tape_duty: float = 0.5
+    tape_phase_rev: float = 0.013
+    # soundtrack
+    audio_rate_hz: int = 48000
+    audio_lag_s: float = SURVISHNO_AUDIO_LAG_S
+    audio_highpass_hz: float = 20.0
+    audio_gain: float = 0.6
+    audio_clip: float = 0.9
+    audio_snr_db: float = 40.0
+    audio_polarity: int = 1
+
+    @property
+    def n_frames(self) -> int:
+        """Frames in the video."""
+        return int(round(self.duration_s * self.f_fr_hz))
+
+    @property
+    def n_audio_samples(self) -> int:
+        """Audio samples: as long as the video."""
+        return int(round(self.n_frames / self.f_fr_hz * self.audio_rate_hz))
+
+
+def _even(x: float) -> int:
+    return max(2, 2 * int(round(x / 2.0)))
+
+
+def _survishno_knots() -> tuple[tuple[float, float], ...]:
+    # Fig. 1: still ~1 s, then hand-held drill set points (a bit uneven), up to ~14 rev/s, negative
+    return drill_knots(1.0, set_points_hz=(-2.7, -5.3, -7.6, -10.1, -12.4, -13.9, -9.2),
+                       hold_s=(3.6, 4.2, 4.5, 4.3, 4.7, 5.4, 3.2), ramp_s=(0.9, 1.1, 0.8, 1.2, 1.0, 1.3, 1.5),
+                       sag_rel=(0.02, -0.015, 0.01, 0.02, -0.01, 0.012, -0.02))
+
+
+def _tiny_knots() -> tuple[tuple[float, float], ...]:
+    return drill_knots(1.0, set_points_hz=(-3.1, -9.2), hold_s=(1.2, 1.1), ramp_s=(0.7, 1.0), sag_rel=(0.02, -0.01))
+
+
+def params_for(preset: str = "survishno2019", *, scale: float | None = None,
+               duration_s: float | None = None) -> C1Params:
+    """The parameters of a preset.
+
+    Parameters
+    ----------
+    preset : {"survishno2019", "tiny"}
+        ``survishno2019``: the paper's 1080x1920 portrait video at scale 1, 40.5 s;
+        ``tiny``: 128x224, 5 s (still start, a ramp, speeds that alias the blades), for quick tests.
+    scale : float, optional
+        Image scale relative to 1080x1920 (survishno2019 default 1; tiny default 128/1080).
+        Pixel sizes (orbit, drift, blur) scale with it; ``f_sh`` keeps the scan at 0.923 of a frame.
+    duration_s : float, optional
+        Override the duration; the speed profile is kept (its last speed is held beyond its knots).
+
+    Returns
+    -------
+    C1Params
+    """
+    if preset == "survishno2019":
+        scale = 1.0 if scale is None else float(scale)
+        knots, dur = _survishno_knots(), 40.5
+        extra: dict[str, Any] = {}
+    elif preset == "tiny":
+        scale = 128.0 / FULL_WIDTH_PX if scale is None else float(scale)
+        knots, dur = _tiny_knots(), 5.0
+        extra = {"autofocus_start_s": 2.4, "autofocus_duration_s": 0.5, "autofocus_ramp_s": 0.15,
+                 "orbit_ref_hz": 9.0}
+    else:
+        raise ValueError(f"unknown C1 preset {preset!r}; choose 'survishno2019' or 'tiny'")
+    if not scale > 0:
+        raise ValueError("scale must be positive")
+    base = C1Params()
+    width, height = _even(FULL_WIDTH_PX * scale), _even(FULL_HEIGHT_PX * scale)
+    s = width / FULL_WIDTH_PX
+    params = dataclasses.replace(
+        base, preset=preset, scale=scale, width_px=width, height_px=height,
+        f_sh_hz=base.f_fr_hz * width / base.shutter_ratio,
+        duration_s=float(dur if duration_s is None else duration_s),
+        rotor_radius_px=0.42 * width, centre_x_px=0.5 * width + 0.3, centre_y_px=0.47 * height + 0.2,
+        speed_knots=knots, orbit_px=base.orbit_px * s, shift_x_px_per_hz=base.shift_x_px_per_hz * s,
+        drift_y_px_per_s=base.drift_y_px_per_s * s, autofocus_sigma_px=base.autofocus_sigma_px * s, **extra)
+    return params
+
+
+def angle_law(params: C1Params) -> AngleLaw:
+    """The exact angle law ``theta_rev(t_s)`` (vectorised, signed; ``.speed_hz(t)`` is its derivative)."""
+    return AngleLaw(knots=tuple(tuple(k) for k in params.speed_knots), theta0_rev=params.theta0_rev,
+                    ripple_rel=params.ripple_rel, ripple_phase_rev=params.ripple_phase_rev)
+
+
+def centre_law(params: C1Params) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The rotation centre in image pixels (x right, y down) as a function of time: ``(x_px, y_px)``."""
+    law = angle_law(params)
+    p = params
+
+    def centre_px(t_s):
+        t = np.asarray(t_s, dtype=float)
+        w0 = law.base_speed_hz(t)
+        amp = p.orbit_px * np.minimum(1.0, (w0 / p.orbit_ref_hz) ** 2)
+        phase = 2 * np.pi * (law(t) + p.orbit_phase_rev)
+        x = p.centre_x_px + p.shift_x_px_per_hz * w0 + amp * np.cos(phase)
+        y = p.centre_y_px + p.drift_y_px_per_s * t - p.orbit_aspect * amp * np.sin(phase)
+        return x, y
+
+    return centre_px
+
+
+def renderer(params: C1Params, seed: int) -> FanRenderer:
+    """The frame renderer of ``params`` (``.frame(j)`` gives frame ``j`` as uint8 RGB)."""
+    law = angle_law(params)
+    return FanRenderer(params, law, law.speed_hz, centre_law(params), seed)
+
+
+def tape_widths_rev(params: C1Params, seed: int) -> np.ndarray:
+    """The zebra tape's mark widths (rev), with its odd mark and random errors drawn from ``seed``."""
+    rng = np.random.default_rng([int(seed), 0xC1, 0x7A9E])
+    return zebra.mark_widths_rev(params.zebra_marks, odd_mark=params.odd_mark, odd_ratio=params.odd_ratio,
+                                 jitter_std=params.mark_jitter_std, rng=rng)
+
+
+def soundtrack(params: C1Params, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The C1 soundtrack: the probe's TTL through the phone input, lagging the video.
+
+    Returns
+    -------
+    audio : ndarray of float32, shape (n_audio_samples,)
+        Sample ``k`` at audio time ``k / audio_rate_hz``; it carries the probe at video time
+        ``k / rate - audio_lag_s``.
+    edge_times_s : ndarray
+        Exact stripe-edge times on the **video** clock.
+    widths_rev : ndarray
+        The tape's mark widths.
+    """
+    law = angle_law(params)
+    widths = tape_widths_rev(params, seed)
+    lag = params.audio_lag_s
+    ttl, edges_audio = zebra.probe_ttl(lambda t: law(np.asarray(t) - lag), widths, params.n_audio_samples,
+                                       params.audio_rate_hz, duty=params.tape_duty, phase_rev=params.tape_phase_rev)
+    rng = np.random.default_rng([int(seed), 0xC1, 0xA0D1])
+    audio = phone.phone_input(ttl, params.audio_rate_hz, rng=rng, highpass_hz=params.audio_highpass_hz,
+                              gain=params.audio_gain, clip=params.audio_clip, snr_db=params.audio_snr_db,
+                              polarity=params.audio_polarity)
+    return audio, edges_audio - lag, widths
+
+
+def _csv(path: Path, header: str, columns: list[np.ndarray], fmts: list[str]) -> None:
+    rows = "\n".join(",".join(f % v for f, v in zip(fmts, row)) for row in zip(*columns))
+    atomic.write_text(path, header + "\n" + rows + ("\n" if rows else ""))
+
+
+def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: np.ndarray,
+                widths_rev: np.ndarray) -> None:
+    """Write ``C1_frames.csv``, ``C1_angle.csv``, ``C1_centre.csv``, ``C1_edges.csv`` and ``C1_params.json``."""
+    truth_dir = Path(truth_dir)
+    law = angle_law(params)
+    j = np.arange(params.n_frames)
+    t = frame_times_s(params.n_frames, params.f_fr_hz)
+    omega = mean_speed_over_frames_hz(law, t, params.f_fr_hz)
+    _csv(truth_dir / "C1_frames.csv", "j,t,theta_rev,omega_hz,ias_hz", [j, t, law(t), omega, np.abs(omega)],
+         ["%d", "%.9f", "%.12f", "%.9f", "%.9f"])
+    t_ms = np.arange(int(np.floor(params.n_frames / params.f_fr_hz * 1000.0)) + 1) / 1000.0
+    _csv(truth_dir / "C1_angle.csv", "t,theta_rev", [t_ms, law(t_ms)], ["%.3f", "%.12f"])
+    cx, cy = centre_law(params)(t)
+    _csv(truth_dir / "C1_centre.csv", "j,t,x_px,y_px", [j, t, cx, cy], ["%d", "%.9f", "%.6f", "%.6f"])
+    edges, white = zebra.edge_angles_rev(widths_rev, duty=params.tape_duty, phase_rev=params.tape_phase_rev)
+    level = zebra.ttl_level_at(law(edge_times_s + 1e-9), edges, white)
+    _csv(truth_dir / "C1_edges.csv", "t,level_after", [edge_times_s, level], ["%.12f", "%d"])
+    ccw, cw = blade_edges_rev(params, 0.8 * params.rotor_radius_px)
+    info = dataclasses.asdict(params)
+    info.update({
+        "seed": int(seed), "n_frames": params.n_frames, "n_audio_samples": params.n_audio_samples,
+        "zebra_mark_widths_rev": [float(w) for w in widths_rev],
+        "zebra_edge_count": int(edge_times_s.size),
+        "zebra_rising_edge_count": int(np.count_nonzero(level == 1)),
+        "blade_edges_rev_at_0.8R": {"ccw": [float(a) for a in ccw], "cw": [float(a) for a in cw]},
+        "angle_law": "theta = theta0 + ripple_rel/(2 pi) sin(2 pi (theta0 + ripple_phase_rev)), "
+                     "theta0 = integral of the piecewise-linear speed_knots",
+        "centre_track": "truth/C1_centre.csv (centre at the frame time t_j, image px, y down)",
+        "column_time": "t_ij = j / f_fr_hz + i / f_sh_hz, i counted in scan_direction; t_ij is the middle "
+                       "of the column's exposure",
+    })
+    atomic.write_json(truth_dir / "C1_params.json", info)
+
+
+def frames(params: C1Params, seed: int, progress: Callable | None = None):
+    """Iterate over the video's frames (uint8 RGB), rendered one at a time."""
+    render = renderer(params, seed)
+    indices = range(params.n_frames)
+    if progress is not None:
+        indices = progress(indices, total=params.n_frames, desc="C1 frames")
+    for j in indices:
+        yield render.frame(j)
+
+
+def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
+             progress: Callable | None = None) -> dict:
+    """Render the C1 video with its soundtrack to ``video_path`` and write the truth files into ``truth_dir``.
+
+    Frames are rendered and encoded one at a time (memory stays low at scale 1); frame ``j``'s noise
+    is drawn from ``(seed, j)`` and the soundtrack's from ``seed``, so the same seed gives the same
+    video.
+
+    Returns
+    -------
+    dict
+        The ``[c1]`` table of ``contest.toml``: ``f_fr_hz``, ``audio_lag_s``, ``zebra_marks``.
+    """
+    from harness import io
+
+    audio, edge_times, widths = soundtrack(params, seed)
+    io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
+                   audio_rate_hz=params.audio_rate_hz, threads=1)
+    write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
+    return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
+            "zebra_marks": int(params.zebra_marks)}

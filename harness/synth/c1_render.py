@@ -1,0 +1,246 @@
+"""Rendering the hypnotic fan: an anti-aliased polar texture of the rotor, sampled column by column.
+
+The rotor (blades, inner disc with holes, hexagonal screw with its hardness
+index M1, a stain M2; paper Sec. 3.3.1 and Fig. 4) is drawn once as a colour
+texture over ``(r, alpha)``: radius in pixels of the rotor plane (rows, 0.5 px
+apart) by angle in the rotor frame (columns, one revolution, with column 0
+repeated at the end so that bilinear sampling wraps). Every shape edge is drawn
+with a 1-px linear ramp computed from its signed distance in pixels, so the
+texture is already anti-aliased at the pixel scale everywhere, at the rim as
+near the screw.
+
+A frame is then rendered pixel by pixel inverse-mapped: each pixel of the
+rotor's bounding box, at its column's exposure time ``t_ij`` (rolling shutter,
+``docs/conventions.md``), is taken to the rotor plane about the rotation
+centre at that time (undoing the perspective ellipse), its angle is reduced by
+``theta(t_ij)`` and the texture is sampled there with :func:`cv2.remap`.
+An exposure time smears the texture along the angle (a box of
+``|omega| * exposure_s`` rev). Lighting, autofocus blur, sensor noise and 8-bit
+quantisation are applied last.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+from scipy.stats import norm
+
+from harness.conventions import scan_index
+
+#: Texture radial step, px of the rotor plane.
+TEXTURE_DR_PX = 0.5
+#: Width of the anti-aliasing ramp of every edge, px.
+AA_PX = 1.0
+
+
+def _coverage(sd_px: np.ndarray) -> np.ndarray:
+    """Fraction of a pixel inside a shape whose signed distance (negative inside) is ``sd_px``."""
+    return np.clip(0.5 - sd_px / AA_PX, 0.0, 1.0, dtype=np.float32)
+
+
+def _blend(img: np.ndarray, cover: np.ndarray, rgb) -> None:
+    """Paint colour ``rgb`` over ``img`` (n, m, 3) with the coverage ``cover`` (n, m), in place."""
+    rgb = np.asarray(rgb, dtype=np.float32)
+    img += cover[..., None] * (rgb - img)
+
+
+def blade_centre_rev(p, r_px: np.ndarray) -> np.ndarray:
+    """Rotor-frame angle of blade 0's centre line at radius ``r_px`` (a swept blade curves with radius)."""
+    radius = p.rotor_radius_px
+    u = np.clip((np.asarray(r_px) / radius - p.hub_radius_rel) / (1.0 - p.hub_radius_rel), 0.0, 1.0)
+    return p.blade_phase_rev + p.blade_sweep_rev * u * u
+
+
+def blade_edges_rev(p, r_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor-frame angles of the blades' two edges at radius ``r_px``.
+
+    Returns
+    -------
+    ccw_edge, cw_edge : ndarray, shape (n_blades,)
+        Angles (rev, in [0, 1)) of each blade's counter-clockwise and clockwise edge.
+    """
+    c = blade_centre_rev(p, r_px) + np.arange(p.n_blades) / p.n_blades
+    half = 0.5 * p.blade_duty / p.n_blades
+    return np.mod(c + half, 1.0), np.mod(c - half, 1.0)
+
+
+def rotor_texture(p) -> np.ndarray:
+    """The rotor's colour texture, float32 (n_rad, n_ang + 1, 3), rows ``r = k * 0.5`` px, columns ``alpha = m / n_ang``."""
+    radius = p.rotor_radius_px
+    n_rad = int(np.ceil((radius + 4.0) / TEXTURE_DR_PX)) + 2
+    n_ang = texture_columns(p)
+    r = (np.arange(n_rad, dtype=np.float32) * TEXTURE_DR_PX)[:, None]
+    a = (np.arange(n_ang, dtype=np.float32) / n_ang)[None, :]
+    x = r * np.cos(2 * np.pi * a)
+    y = r * np.sin(2 * np.pi * a)
+    img = np.empty((n_rad, n_ang, 3), dtype=np.float32)
+    img[...] = np.asarray(p.black_rgb, dtype=np.float32)
+
+    # blades: angular distance to the nearest blade centre line, as an arc length
+    period = 1.0 / p.n_blades
+    d = np.mod(a - blade_centre_rev(p, r) + 0.5 * period, period) - 0.5 * period
+    sd_ang = (np.abs(d) - 0.5 * p.blade_duty * period) * 2 * np.pi * np.maximum(r, 1.0)
+    _blend(img, _coverage(np.maximum(sd_ang, r - radius)), p.blade_rgb)
+    # inner disc
+    _blend(img, _coverage(np.broadcast_to(r - p.hub_radius_rel * radius, img.shape[:2])), p.hub_rgb)
+    # holes (the black background shows through)
+    for h in range(p.n_holes):
+        ang = 2 * np.pi * (p.hole_phase_rev + h / p.n_holes)
+        hc = p.holes_radius_rel * radius
+        dist = np.hypot(x - hc * np.cos(ang), y - hc * np.sin(ang))
+        _blend(img, _coverage(dist - p.hole_radius_rel * radius), p.black_rgb)
+    # stain M2: a soft elliptic blot
+    ang = 2 * np.pi * p.stain_angle_rev
+    sc = p.stain_radius_rel * radius
+    ex, ey = x - sc * np.cos(ang), y - sc * np.sin(ang)
+    along = (ex * np.cos(ang) + ey * np.sin(ang)) / (p.stain_size_rel[0] * radius)
+    across = (-ex * np.sin(ang) + ey * np.cos(ang)) / (p.stain_size_rel[1] * radius)
+    soft = np.sqrt(np.clip(1.0 - (along * along + across * across), 0.0, 1.0)).astype(np.float32)
+    _blend(img, soft * p.stain_alpha, p.stain_rgb)
+    # hexagonal screw head (apothem = circumradius cos 30 deg)
+    screw = p.screw_radius_rel * radius
+    sd_hex = np.full(img.shape[:2], -np.inf, dtype=np.float32)
+    for k in range(6):
+        nrm = 2 * np.pi * (p.screw_phase_rev + (k + 0.5) / 6)
+        sd_hex = np.maximum(sd_hex, x * np.cos(nrm) + y * np.sin(nrm))
+    _blend(img, _coverage(sd_hex - screw * np.cos(np.pi / 6)), p.screw_rgb)
+    # hardness index M1: a small dark dot on the screw head
+    ang = 2 * np.pi * p.mark_angle_rev
+    mc = p.mark_radius_rel * radius
+    dist = np.hypot(x - mc * np.cos(ang), y - mc * np.sin(ang))
+    _blend(img, _coverage(dist - max(p.mark_size_rel * radius, 0.75)), p.mark_rgb)
+    return np.concatenate([img, img[:, :1]], axis=1)
+
+
+def texture_columns(p) -> int:
+    """Angular samples of the texture: 0.5 px apart at the rotor's rim."""
+    return int(8 * np.ceil(2 * np.pi * p.rotor_radius_px / TEXTURE_DR_PX / 8))
+
+
+class FanRenderer:
+    """Renders frame ``j`` of the C1 video for parameters ``p`` (a :class:`harness.synth.c1.C1Params`).
+
+    Parameters
+    ----------
+    p : C1Params
+        Parameters.
+    theta_rev : callable
+        The angle law.
+    speed_hz : callable
+        The exact instantaneous speed (for the motion blur).
+    centre_px : callable
+        ``centre_px(t_s) -> (x, y)``: the rotation centre in image pixels (y down) at times ``t_s``.
+    seed : int
+        Noise seed; frame ``j`` draws from ``default_rng([seed, 0xC1, j])``.
+    """
+
+    def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int):
+        self.p = p
+        self.theta_rev = theta_rev
+        self.speed_hz = speed_hz
+        self.centre_px = centre_px
+        self.seed = int(seed)
+        self.texture = rotor_texture(p)
+        self.n_ang = self.texture.shape[1] - 1
+        self._texture_u8 = np.clip(np.rint(self.texture[:, :-1]), 0, 255).astype(np.uint8)
+        self._blurred: OrderedDict[int, np.ndarray] = OrderedDict()
+        # bounding box of the rotor over the whole video (centre excursion + ellipse + margin)
+        reach = p.rotor_radius_px * (1.0 + abs(p.ellipse_rel)) + p.orbit_px + abs(p.shift_x_px_per_hz) * 20 + 4
+        cx0, cy0 = p.centre_x_px, p.centre_y_px
+        y_lo = cy0 - reach - max(0.0, -p.drift_y_px_per_s * p.duration_s)
+        y_hi = cy0 + reach + max(0.0, p.drift_y_px_per_s * p.duration_s)
+        self.x0, self.x1 = max(0, int(np.floor(cx0 - reach))), min(p.width_px, int(np.ceil(cx0 + reach)) + 1)
+        self.y0, self.y1 = max(0, int(np.floor(y_lo))), min(p.height_px, int(np.ceil(y_hi)) + 1)
+        self.xs = np.arange(self.x0, self.x1, dtype=np.float64)
+        self.ys = np.arange(self.y0, self.y1, dtype=np.float32)[:, None]
+        self.scan = scan_index(p.width_px, p.scan_direction)[self.x0:self.x1]
+        # image offset (y up) = M @ rotor plane; M = R(tilt) diag(1, 1 + e) R(-tilt)
+        c, s = np.cos(np.radians(p.ellipse_tilt_deg)), np.sin(np.radians(p.ellipse_tilt_deg))
+        rot = np.array([[c, -s], [s, c]])
+        m = rot @ np.diag([1.0, 1.0 + p.ellipse_rel]) @ rot.T
+        self.m_inv = np.linalg.inv(m).astype(np.float32)
+        # fixed lighting over the box: a gentle gradient
+        gx = (self.xs - cx0)[None, :] / p.rotor_radius_px
+        gy = (self.ys - cy0) / p.rotor_radius_px
+        # sensor noise: Gaussian quantiles of 256 equiprobable levels, indexed by random bytes
+        self._noise_lut = (p.noise_std_dn * norm.ppf((np.arange(256) + 0.5) / 256)).astype(np.float32)
+        bg = np.asarray(p.black_rgb, dtype=np.float32)[None, :] + self._noise_lut[:, None]
+        self._background_lut = np.clip(np.rint(bg), 0, 255).astype(np.uint8).reshape(256, 1, 3)
+        self.light = (1.0 + p.light_gradient_rel[0] * gx + p.light_gradient_rel[1] * gy).astype(np.float32)
+
+    def column_times_s(self, j: int) -> np.ndarray:
+        """Exposure times of the box's columns in frame ``j``."""
+        return j / self.p.f_fr_hz + self.scan / self.p.f_sh_hz
+
+    def _texture_for(self, speed_hz: float) -> np.ndarray:
+        """The 8-bit texture over two turns, smeared along the angle by the exposure (odd box, cached)."""
+        k = int(round(abs(speed_hz) * self.p.exposure_s * self.n_ang))
+        k = k + 1 - k % 2
+        if k not in self._blurred:
+            body = self._texture_u8
+            if k > 1:
+                pad = k // 2 + 1
+                wrapped = np.concatenate([body[:, -pad:], body, body[:, :pad]], axis=1)
+                body = cv2.blur(wrapped, (k, 1))[:, pad:-pad]
+            self._blurred[k] = np.ascontiguousarray(np.concatenate([body, body, body[:, :1]], axis=1))
+            while len(self._blurred) > 4:
+                self._blurred.popitem(last=False)
+        return self._blurred[k]
+
+    def autofocus_sigma_px(self, t_s: float) -> float:
+        """Blur of the autofocus episode at ``t_s``: a trapezoid (ramps of ``autofocus_ramp_s``)."""
+        p = self.p
+        if p.autofocus_duration_s <= 0 or p.autofocus_sigma_px <= 0:
+            return 0.0
+        u = t_s - p.autofocus_start_s
+        ramp = max(p.autofocus_ramp_s, 1e-9)
+        level = np.clip(min(u, p.autofocus_duration_s - u) / ramp, 0.0, 1.0)
+        return float(level * p.autofocus_sigma_px)
+
+    def rotor_box(self, j: int) -> np.ndarray:
+        """The rotor's bounding box in frame ``j`` before lighting, blur and noise: uint8 (h, w, 3).
+
+        The pixel angle comes from :func:`cv2.cartToPolar` (error below 1e-2 degree, i.e. below
+        0.08 px at the rim of the full-scale rotor).
+        """
+        t = self.column_times_s(j)
+        theta = self.theta_rev(t)
+        cx, cy = self.centre_px(t)
+        dx = (self.xs - cx).astype(np.float32)[None, :]
+        dy = (cy.astype(np.float32)[None, :] - self.ys)  # y up
+        mi = self.m_inv
+        vx = mi[0, 0] * dx + mi[0, 1] * dy
+        vy = mi[1, 0] * dx + mi[1, 1] * dy
+        r, phi = cv2.cartToPolar(vx, vy)
+        n = self.n_ang
+        # texture column of alpha = phi / 2 pi - theta, kept in [0, 2 n] by the two-turn texture
+        map_x = phi * np.float32(n / (2 * np.pi))
+        map_x += (n * (1.0 - np.mod(theta, 1.0))).astype(np.float32)[None, :]
+        map_y = r * np.float32(1.0 / TEXTURE_DR_PX)
+        tex = self._texture_for(float(self.speed_hz(t[len(t) // 2])))
+        black = tuple(float(c) for c in self.p.black_rgb)
+        return cv2.remap(tex, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=black)
+
+    def frame(self, j: int) -> np.ndarray:
+        """Frame ``j``: uint8 RGB (height_px, width_px, 3)."""
+        p = self.p
+        black = np.asarray(p.black_rgb, dtype=np.float32)
+        box = self.rotor_box(j).astype(np.float32)
+        box -= black
+        box *= self.light[..., None]
+        box += black
+        sigma = self.autofocus_sigma_px(j / p.f_fr_hz)
+        if sigma > 0.05:
+            box = cv2.GaussianBlur(box, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+        box_slice = (slice(self.y0, self.y1), slice(self.x0, self.x1))
+        rng = np.random.default_rng([self.seed, 0xC1, int(j)])
+        shape = (p.height_px, p.width_px, 3)
+        u = np.frombuffer(rng.bytes(int(np.prod(shape))), dtype=np.uint8).reshape(shape)
+        # the background is black + noise: one look-up per pixel, straight to 8 bits
+        img = cv2.LUT(u, self._background_lut)
+        box += cv2.LUT(np.ascontiguousarray(u[box_slice]), self._noise_lut)
+        np.maximum(box, 0.0, out=box)
+        img[box_slice] = cv2.convertScaleAbs(box)  # rounds and saturates to 0..255 (box >= 0 here)
+        return img

@@ -1,0 +1,126 @@
+"""Exact angle laws for synthetic rotors: a piecewise-linear speed profile plus a once-per-revolution ripple.
+
+The base angle ``theta0(t)`` is the exact integral of a speed that is linear
+between knots ``(t_k, omega_k)`` and constant outside them (the first knot's
+speed before, the last one's after): a piecewise quadratic, evaluated in
+closed form. A once-per-revolution fluctuation (an unbalance, a bent shaft)
+is added as
+
+    theta(t) = theta0(t) + A sin(2 pi theta0(t) + phi),    A = ripple_rel / (2 pi)
+
+so that the instantaneous speed is ``omega0 (1 + ripple_rel cos(2 pi theta0 + phi))``:
+the relative ripple is ``ripple_rel`` at every speed, and vanishes when the rotor
+is still. Angles in revolutions, speeds in rev/s (signed, ``docs/conventions.md``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class AngleLaw:
+    """A vectorised, exact angle law ``theta_rev(t_s)`` (call the object).
+
+    Parameters
+    ----------
+    knots : sequence of (t_s, omega_hz)
+        Speed knots, ``t_s`` strictly increasing.
+    theta0_rev : float
+        Angle at ``t = knots[0][0]``.
+    ripple_rel : float
+        Relative once-per-revolution speed fluctuation.
+    ripple_phase_rev : float
+        Its phase ``phi / (2 pi)``.
+    """
+
+    knots: tuple[tuple[float, float], ...]
+    theta0_rev: float = 0.0
+    ripple_rel: float = 0.0
+    ripple_phase_rev: float = 0.0
+
+    def __post_init__(self):
+        t = np.array([k[0] for k in self.knots], dtype=float)
+        if t.size < 1 or np.any(np.diff(t) <= 0):
+            raise ValueError("speed knots need strictly increasing times")
+
+    @property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.array([k[0] for k in self.knots], dtype=float)
+        w = np.array([k[1] for k in self.knots], dtype=float)
+        cum = np.concatenate(([0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))))
+        return t, w, cum
+
+    def base_rev(self, t_s) -> np.ndarray:
+        """The angle without ripple, ``theta0(t)``: exact integral of the piecewise-linear speed."""
+        tk, wk, cum = self._arrays
+        t = np.asarray(t_s, dtype=float)
+        k = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, max(tk.size - 2, 0))
+        if tk.size == 1:
+            return self.theta0_rev + wk[0] * (t - tk[0])
+        t0, w0 = tk[k], wk[k]
+        slope = (wk[k + 1] - w0) / (tk[k + 1] - t0)
+        dt = t - t0
+        inside = self.theta0_rev + cum[k] + w0 * dt + 0.5 * slope * dt * dt
+        before = self.theta0_rev + wk[0] * (t - tk[0])
+        after = self.theta0_rev + cum[-1] + wk[-1] * (t - tk[-1])
+        return np.where(t < tk[0], before, np.where(t > tk[-1], after, inside))
+
+    def base_speed_hz(self, t_s) -> np.ndarray:
+        """The speed without ripple, ``omega0(t)`` (piecewise linear, constant outside the knots)."""
+        tk, wk, _ = self._arrays
+        return np.interp(np.asarray(t_s, dtype=float), tk, wk)
+
+    def _amplitude_rev(self) -> float:
+        return self.ripple_rel / (2.0 * np.pi)
+
+    def __call__(self, t_s) -> np.ndarray:
+        base = self.base_rev(t_s)
+        if self.ripple_rel == 0:
+            return base
+        return base + self._amplitude_rev() * np.sin(2.0 * np.pi * (base + self.ripple_phase_rev))
+
+    def speed_hz(self, t_s) -> np.ndarray:
+        """The exact instantaneous speed ``d theta / dt`` in rev/s."""
+        base = self.base_rev(t_s)
+        w0 = self.base_speed_hz(t_s)
+        return w0 * (1.0 + self.ripple_rel * np.cos(2.0 * np.pi * (base + self.ripple_phase_rev)))
+
+
+def drill_knots(still_s: float, set_points_hz: Sequence[float], hold_s: Sequence[float],
+                ramp_s: Sequence[float], sag_rel: Sequence[float] | None = None) -> tuple[tuple[float, float], ...]:
+    """Speed knots of a drill driven by hand: still, then ramps between held set points.
+
+    Parameters
+    ----------
+    still_s : float
+        Duration of the still start.
+    set_points_hz : sequence of float
+        Speeds held one after the other (signed).
+    hold_s : sequence of float
+        How long each set point is held (same length).
+    ramp_s : sequence of float
+        Duration of the ramp into each set point (same length).
+    sag_rel : sequence of float, optional
+        Relative drift of each set point while it is held (a hand on a trigger is not steady):
+        the speed goes linearly from ``w`` to ``w * (1 + sag)`` over the hold.
+
+    Returns
+    -------
+    tuple of (t_s, omega_hz)
+        Knots starting at ``(0, 0)``.
+    """
+    sag_rel = [0.0] * len(set_points_hz) if sag_rel is None else sag_rel
+    if not len(set_points_hz) == len(hold_s) == len(ramp_s) == len(sag_rel):
+        raise ValueError("set_points_hz, hold_s and ramp_s need the same length")
+    knots = [(0.0, 0.0), (float(still_s), 0.0)]
+    t = float(still_s)
+    for w, hold, ramp, sag in zip(set_points_hz, hold_s, ramp_s, sag_rel):
+        t += float(ramp)
+        knots.append((t, float(w)))
+        t += float(hold)
+        knots.append((t, float(w) * (1.0 + float(sag))))
+    return tuple(knots)
