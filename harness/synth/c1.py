@@ -323,7 +323,7 @@ def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
 
     audio, edge_times, widths = soundtrack(params, seed)
     io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
-                   audio_rate_hz=params.audio_rate_hz, threads=1)
+                   audio_rate_hz=params.audio_rate_hz)
     write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
     return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
             "zebra_marks": int(params.zebra_marks)}

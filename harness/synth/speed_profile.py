@@ -6,11 +6,13 @@ speed before, the last one's after): a piecewise quadratic, evaluated in
 closed form. A once-per-revolution fluctuation (an unbalance, a bent shaft)
 is added as
 
-    theta(t) = theta0(t) + A sin(2 pi theta0(t) + phi),    A = ripple_rel / (2 pi)
+    theta(t) = theta0(t) + A [sin(2 pi theta0(t) + phi) - sin(2 pi theta0(t_first) + phi)]
+    A = ripple_rel / (2 pi)
 
 so that the instantaneous speed is ``omega0 (1 + ripple_rel cos(2 pi theta0 + phi))``:
 the relative ripple is ``ripple_rel`` at every speed, and vanishes when the rotor
-is still. Angles in revolutions, speeds in rev/s (signed, ``docs/conventions.md``).
+is still; the constant keeps ``theta(t_first) = theta0_rev`` (``t_first`` the first knot's time).
+Angles in revolutions, speeds in rev/s (signed, ``docs/conventions.md``).
 """
 
 from __future__ import annotations
@@ -81,7 +83,9 @@ class AngleLaw:
         base = self.base_rev(t_s)
         if self.ripple_rel == 0:
             return base
-        return base + self._amplitude_rev() * np.sin(2.0 * np.pi * (base + self.ripple_phase_rev))
+        phase = 2.0 * np.pi * self.ripple_phase_rev
+        ripple = np.sin(2.0 * np.pi * base + phase) - np.sin(2.0 * np.pi * self.theta0_rev + phase)
+        return base + self._amplitude_rev() * ripple
 
     def speed_hz(self, t_s) -> np.ndarray:
         """The exact instantaneous speed ``d theta / dt`` in rev/s."""
