@@ -57,6 +57,8 @@ class C1Params:
     scan_direction: str = "rtl"
     duration_s: float = 40.5
     exposure_s: float = 0.00025
+    video_crf: int = 18
+    video_preset: str = "faster"
     # rotor geometry (radii relative to the rotor radius)
     n_blades: int = 10
     n_holes: int = 6
@@ -323,7 +325,7 @@ def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
 
     audio, edge_times, widths = soundtrack(params, seed)
     io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
-                   audio_rate_hz=params.audio_rate_hz)
+                   audio_rate_hz=params.audio_rate_hz, crf=params.video_crf, preset=params.video_preset)
     write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
     return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
             "zebra_marks": int(params.zebra_marks)}

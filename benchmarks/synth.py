@@ -1,0 +1,68 @@
+"""Time and peak memory of generating the synthetic C1 video (``harness.synth.c1.generate``).
+
+Usage::
+
+    python benchmarks/synth.py                  # scales 0.5 and 1, survishno2019 preset (~40 s of video)
+    python benchmarks/synth.py --scale 0.5 --duration-s 10
+
+Each generation runs in its own process, which reports its wall time and its
+peak resident memory (``ru_maxrss``), so one measurement does not inherit
+another's memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def measure(preset: str, scale: float, duration_s: float | None, seed: int) -> dict:
+    """Generate C1 once into a temporary folder; wall time, peak RSS and output size."""
+    from harness.synth import c1
+
+    params = c1.params_for(preset, scale=scale, duration_s=duration_s)
+    with tempfile.TemporaryDirectory(prefix="c1bench-") as tmp:
+        tmp = Path(tmp)
+        start = time.perf_counter()
+        c1.generate(params, seed=seed, video_path=tmp / "C1.mp4", truth_dir=tmp / "truth")
+        elapsed = time.perf_counter() - start
+        size = (tmp / "C1.mp4").stat().st_size
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return {"preset": preset, "scale": scale, "size": f"{params.width_px}x{params.height_px}",
+            "frames": params.n_frames, "duration_s": params.n_frames / params.f_fr_hz, "time_s": elapsed,
+            "peak_rss_mb": peak_kib / 1024, "video_mb": size / 1e6}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", default="survishno2019")
+    parser.add_argument("--scale", type=float, action="append", help="repeatable (default 0.5 and 1)")
+    parser.add_argument("--duration-s", type=float, default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    scales = args.scale or [0.5, 1.0]
+    if args.child:
+        print(json.dumps(measure(args.preset, scales[0], args.duration_s, args.seed)))
+        return 0
+    print(f"{'preset':14s} {'scale':>5s} {'size':>10s} {'frames':>6s} {'video s':>7s} {'time s':>7s} "
+          f"{'fps':>6s} {'peak MB':>8s} {'mp4 MB':>7s}")
+    for scale in scales:
+        cmd = [sys.executable, __file__, "--child", "--preset", args.preset, "--scale", str(scale),
+               "--seed", str(args.seed)] + ([] if args.duration_s is None else ["--duration-s", str(args.duration_s)])
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        r = json.loads(out.strip().splitlines()[-1])
+        print(f"{r['preset']:14s} {r['scale']:5.2f} {r['size']:>10s} {r['frames']:6d} {r['duration_s']:7.1f} "
+              f"{r['time_s']:7.1f} {r['frames'] / r['time_s']:6.1f} {r['peak_rss_mb']:8.0f} {r['video_mb']:7.1f}",
+              flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
