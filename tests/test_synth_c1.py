@@ -53,8 +53,12 @@ def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, dir
     phi = np.arange(n) / n
     offs = ellipse_matrix(p) @ np.vstack([radius * np.cos(2 * np.pi * phi), radius * np.sin(2 * np.pi * phi)])
     t_j = j / p.f_fr_hz
-    cx, cy = centre(np.array(t_j))
-    xs, ys = cx + offs[0], cy - offs[1]  # image y is down
+    scan = scan_index(p.width_px, direction)
+    t_col = np.full(n, t_j)
+    for _ in range(3):  # the centre moves during the scan: take it at each point's column time
+        cx, cy = centre(t_col)
+        xs, ys = cx + offs[0], cy - offs[1]  # image y is down
+        t_col = t_j + scan[np.clip(np.rint(xs).astype(int), 0, p.width_px - 1)] / f_sh_hz
     values = cv2.remap(gray.astype(np.float32), xs.astype(np.float32)[None, :], ys.astype(np.float32)[None, :],
                        cv2.INTER_LINEAR)[0]
     level = 0.5 * (np.percentile(values, 5) + np.percentile(values, 95))
@@ -64,9 +68,7 @@ def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, dir
     frac = (level - values[k]) / (values[nxt] - values[k])
     phi_edge = (k + frac) / n
     rising = ~above[k]  # dark -> white with increasing angle: the blade's clockwise edge
-    x_edge = cx + np.interp(phi_edge, phi, offs[0], period=1.0)
-    i = scan_index(p.width_px, direction)[np.clip(np.rint(x_edge).astype(int), 0, p.width_px - 1)]
-    t_edge = t_j + i / f_sh_hz
+    t_edge = np.interp(phi_edge, phi, t_col, period=1.0)
     alpha = phi_edge - law(t_edge)
     ccw, cw = blade_edges_rev(p, radius)
     period = 1.0 / p.n_blades

@@ -179,8 +179,9 @@ def params_for(preset: str = "survishno2019", *, scale: float | None = None,
     elif preset == "tiny":
         scale = 128.0 / FULL_WIDTH_PX if scale is None else float(scale)
         knots, dur = _tiny_knots(), 5.0
+        # small frames: floors keep the centre motion and the autofocus visible (above coding noise)
         extra = {"autofocus_start_s": 2.4, "autofocus_duration_s": 0.5, "autofocus_ramp_s": 0.15,
-                 "orbit_ref_hz": 9.0}
+                 "orbit_ref_hz": 9.0, "orbit_px": 0.5, "drift_y_px_per_s": 0.1, "autofocus_sigma_px": 1.5}
     else:
         raise ValueError(f"unknown C1 preset {preset!r}; choose 'survishno2019' or 'tiny'")
     if not scale > 0:
@@ -188,13 +189,16 @@ def params_for(preset: str = "survishno2019", *, scale: float | None = None,
     base = C1Params()
     width, height = _even(FULL_WIDTH_PX * scale), _even(FULL_HEIGHT_PX * scale)
     s = width / FULL_WIDTH_PX
+    scaled = {"orbit_px": base.orbit_px * s, "shift_x_px_per_hz": base.shift_x_px_per_hz * s,
+              "drift_y_px_per_s": base.drift_y_px_per_s * s, "autofocus_sigma_px": base.autofocus_sigma_px * s}
+    for name, floor in extra.items():
+        scaled[name] = max(scaled[name], floor) if name in scaled else floor
     params = dataclasses.replace(
         base, preset=preset, scale=scale, width_px=width, height_px=height,
         f_sh_hz=base.f_fr_hz * width / base.shutter_ratio,
         duration_s=float(dur if duration_s is None else duration_s),
         rotor_radius_px=0.42 * width, centre_x_px=0.5 * width + 0.3, centre_y_px=0.47 * height + 0.2,
-        speed_knots=knots, orbit_px=base.orbit_px * s, shift_x_px_per_hz=base.shift_x_px_per_hz * s,
-        drift_y_px_per_s=base.drift_y_px_per_s * s, autofocus_sigma_px=base.autofocus_sigma_px * s, **extra)
+        speed_knots=knots, **scaled)
     return params
 
 
