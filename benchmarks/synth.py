@@ -5,15 +5,17 @@ Usage::
     python benchmarks/synth.py                  # scales 0.5 and 1, survishno2019 preset (~40 s of video)
     python benchmarks/synth.py --scale 0.5 --duration-s 10
 
-Each generation runs in its own process, which reports its wall time and its
-peak resident memory (``ru_maxrss``), so one measurement does not inherit
-another's memory.
+Each generation runs in its own process, which reports its wall time, its CPU
+time (all threads: rendering and x264), its peak resident memory
+(``ru_maxrss``) and the 1-minute load average at its end (the machine may be
+shared: wall time then overstates the cost, CPU time does not).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -33,9 +35,11 @@ def measure(preset: str, scale: float, duration_s: float | None, seed: int) -> d
         c1.generate(params, seed=seed, video_path=tmp / "C1.mp4", truth_dir=tmp / "truth")
         elapsed = time.perf_counter() - start
         size = (tmp / "C1.mp4").stat().st_size
-    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    peak_kib = usage.ru_maxrss  # KiB on Linux
     return {"preset": preset, "scale": scale, "size": f"{params.width_px}x{params.height_px}",
             "frames": params.n_frames, "duration_s": params.n_frames / params.f_fr_hz, "time_s": elapsed,
+            "cpu_s": usage.ru_utime + usage.ru_stime, "load_1min": os.getloadavg()[0],
             "peak_rss_mb": peak_kib / 1024, "video_mb": size / 1e6}
 
 
@@ -52,14 +56,15 @@ def main(argv=None) -> int:
         print(json.dumps(measure(args.preset, scales[0], args.duration_s, args.seed)))
         return 0
     print(f"{'preset':14s} {'scale':>5s} {'size':>10s} {'frames':>6s} {'video s':>7s} {'time s':>7s} "
-          f"{'fps':>6s} {'peak MB':>8s} {'mp4 MB':>7s}")
+          f"{'fps':>6s} {'cpu s':>6s} {'peak MB':>8s} {'mp4 MB':>7s} {'load':>5s}")
     for scale in scales:
         cmd = [sys.executable, __file__, "--child", "--preset", args.preset, "--scale", str(scale),
                "--seed", str(args.seed)] + ([] if args.duration_s is None else ["--duration-s", str(args.duration_s)])
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
         print(f"{r['preset']:14s} {r['scale']:5.2f} {r['size']:>10s} {r['frames']:6d} {r['duration_s']:7.1f} "
-              f"{r['time_s']:7.1f} {r['frames'] / r['time_s']:6.1f} {r['peak_rss_mb']:8.0f} {r['video_mb']:7.1f}",
+              f"{r['time_s']:7.1f} {r['frames'] / r['time_s']:6.1f} {r['cpu_s']:6.1f} {r['peak_rss_mb']:8.0f} "
+              f"{r['video_mb']:7.1f} {r['load_1min']:5.1f}",
               flush=True)
     return 0
 
