@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 from harness import io
-from harness.conventions import frame_times_s, mean_speed_over_frames_hz, scan_index
+from harness.conventions import frame_times_s, scan_index
 from harness.synth import c1
-from harness.synth.c1_render import blade_edges_rev
+from harness.synth.c1_render import blade_edges_rev, ellipse_matrix
 
 
 @pytest.fixture(scope="module")
@@ -29,12 +29,6 @@ def decoded_frame(path, j: int) -> np.ndarray:
     for _, _, image in io.iter_frames(path, start=j, stop=j + 1):
         return image
     raise AssertionError(f"no frame {j}")
-
-
-def ellipse_matrix(p) -> np.ndarray:
-    c, s = np.cos(np.radians(p.ellipse_tilt_deg)), np.sin(np.radians(p.ellipse_tilt_deg))
-    rot = np.array([[c, -s], [s, c]])
-    return rot @ np.diag([1.0, 1.0 + p.ellipse_rel]) @ rot.T
 
 
 def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, direction: str,

@@ -1,4 +1,4 @@
-"""C1, the hypnotic fan: a synthetic rolling-shutter video of a drill-driven fan, its zebra-tape soundtrack, exact truth.
+"""C1, the hypnotic fan: a rolling-shutter video of a drill-driven fan, its zebra-tape soundtrack, exact truth.
 
 Paper (SURVISHNO 2019 contest), Sec. 3: a white fan rotor with 10 blades and an
 inner disc with 6 holes, a hexagonal screw with a hardness index (M1) and a

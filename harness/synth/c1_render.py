@@ -67,7 +67,11 @@ def blade_edges_rev(p, r_px: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rotor_texture(p) -> np.ndarray:
-    """The rotor's colour texture, float32 (n_rad, n_ang + 1, 3), rows ``r = k * 0.5`` px, columns ``alpha = m / n_ang``."""
+    """The rotor's colour texture, float32 (n_rad, n_ang + 1, 3).
+
+    Row ``k`` is the radius ``k * 0.5`` px, column ``m`` the rotor-frame angle ``m / n_ang`` rev
+    (the last column repeats the first).
+    """
     radius = p.rotor_radius_px
     n_rad = int(np.ceil((radius + 4.0) / TEXTURE_DR_PX)) + 2
     n_ang = texture_columns(p)
@@ -114,6 +118,16 @@ def rotor_texture(p) -> np.ndarray:
     return np.concatenate([img, img[:, :1]], axis=1)
 
 
+def ellipse_matrix(p) -> np.ndarray:
+    """The perspective ellipse: image offset (px, y up) = ``M @`` rotor-plane offset (px).
+
+    ``M = R(tilt) diag(1, 1 + ellipse_rel) R(-tilt)``: the span along the tilted axis is longer by ``ellipse_rel``.
+    """
+    c, s = np.cos(np.radians(p.ellipse_tilt_deg)), np.sin(np.radians(p.ellipse_tilt_deg))
+    rot = np.array([[c, -s], [s, c]])
+    return rot @ np.diag([1.0, 1.0 + p.ellipse_rel]) @ rot.T
+
+
 def texture_columns(p) -> int:
     """Angular samples of the texture: 0.5 px apart at the rotor's rim."""
     return int(8 * np.ceil(2 * np.pi * p.rotor_radius_px / TEXTURE_DR_PX / 8))
@@ -142,9 +156,10 @@ class FanRenderer:
         self.speed_hz = speed_hz
         self.centre_px = centre_px
         self.seed = int(seed)
-        self.texture = rotor_texture(p)
-        self.n_ang = self.texture.shape[1] - 1
-        self._texture_u8 = np.clip(np.rint(self.texture[:, :-1]), 0, 255).astype(np.uint8)
+        texture = rotor_texture(p)
+        self.n_ang = texture.shape[1] - 1
+        #: the rotor texture over one turn, 8-bit (a 1-px edge ramp keeps ~1/200 px of position)
+        self.texture_u8 = np.clip(np.rint(texture[:, :-1]), 0, 255).astype(np.uint8)
         self._blurred: OrderedDict[int, np.ndarray] = OrderedDict()
         # bounding box of the rotor over the whole video (centre excursion + ellipse + margin)
         reach = p.rotor_radius_px * (1.0 + abs(p.ellipse_rel)) + p.orbit_px + abs(p.shift_x_px_per_hz) * 20 + 4
@@ -156,19 +171,15 @@ class FanRenderer:
         self.xs = np.arange(self.x0, self.x1, dtype=np.float64)
         self.ys = np.arange(self.y0, self.y1, dtype=np.float32)[:, None]
         self.scan = scan_index(p.width_px, p.scan_direction)[self.x0:self.x1]
-        # image offset (y up) = M @ rotor plane; M = R(tilt) diag(1, 1 + e) R(-tilt)
-        c, s = np.cos(np.radians(p.ellipse_tilt_deg)), np.sin(np.radians(p.ellipse_tilt_deg))
-        rot = np.array([[c, -s], [s, c]])
-        m = rot @ np.diag([1.0, 1.0 + p.ellipse_rel]) @ rot.T
-        self.m_inv = np.linalg.inv(m).astype(np.float32)
+        self.m_inv = np.linalg.inv(ellipse_matrix(p)).astype(np.float32)
         # fixed lighting over the box: a gentle gradient
         gx = (self.xs - cx0)[None, :] / p.rotor_radius_px
         gy = (self.ys - cy0) / p.rotor_radius_px
+        self.light = (1.0 + p.light_gradient_rel[0] * gx + p.light_gradient_rel[1] * gy).astype(np.float32)
         # sensor noise: Gaussian quantiles of 256 equiprobable levels, indexed by random bytes
         self._noise_lut = (p.noise_std_dn * norm.ppf((np.arange(256) + 0.5) / 256)).astype(np.float32)
         bg = np.asarray(p.black_rgb, dtype=np.float32)[None, :] + self._noise_lut[:, None]
         self._background_lut = np.clip(np.rint(bg), 0, 255).astype(np.uint8).reshape(256, 1, 3)
-        self.light = (1.0 + p.light_gradient_rel[0] * gx + p.light_gradient_rel[1] * gy).astype(np.float32)
 
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure times of the box's columns in frame ``j``."""
@@ -179,7 +190,7 @@ class FanRenderer:
         k = int(round(abs(speed_hz) * self.p.exposure_s * self.n_ang))
         k = k + 1 - k % 2
         if k not in self._blurred:
-            body = self._texture_u8
+            body = self.texture_u8
             if k > 1:
                 pad = k // 2 + 1
                 wrapped = np.concatenate([body[:, -pad:], body, body[:, :pad]], axis=1)
