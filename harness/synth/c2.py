@@ -227,13 +227,18 @@ def shaker_frequency_hz(params: C2Params, t_s) -> np.ndarray:
     Knots with equal times make a jump; at the jump the value after it is returned.
     """
     t, f, _ = _knot_arrays(params)
+    ts, k, slope, inside = _segments(t, f, t_s)
+    return np.where(inside, f[k] + slope * (ts - t[k]), np.where(ts < t[0], f[0], f[-1]))
+
+
+def _segments(t: np.ndarray, f: np.ndarray, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For each time: the time array, the index of its knot segment, the segment's slope (Hz/s), inside the knots."""
     ts = np.asarray(t_s, dtype=float)
     k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 1)
     k1 = np.minimum(k + 1, len(t) - 1)
     dt = t[k1] - t[k]
     slope = np.divide(f[k1] - f[k], dt, out=np.zeros_like(dt), where=dt > 0)
-    inside = (ts >= t[0]) & (ts < t[-1])
-    return np.where(inside, f[k] + slope * (ts - t[k]), np.where(ts < t[0], f[0], f[-1]))
+    return ts, k, slope, (ts >= t[0]) & (ts < t[-1])
 
 
 def shaker_phase(params: C2Params) -> Callable[[np.ndarray], np.ndarray]:
@@ -244,14 +249,8 @@ def shaker_phase(params: C2Params) -> Callable[[np.ndarray], np.ndarray]:
     c0 = cycles - cycles[0] - f[0] * t[0]  # phase at knot k, with phase(0) = 0 when t[0] = 0
 
     def phase_cycles(t_s):
-        ts = np.asarray(t_s, dtype=float)
-        k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 1)
-        k1 = np.minimum(k + 1, len(t) - 1)
-        dt = t[k1] - t[k]
-        slope = np.divide(f[k1] - f[k], dt, out=np.zeros_like(dt), where=dt > 0)
-        tau = ts - t[k]
-        inside = (ts >= t[0]) & (ts < t[-1])
-        tau_in = np.where(inside, tau, 0.0)
+        ts, k, slope, inside = _segments(t, f, t_s)
+        tau_in = np.where(inside, ts - t[k], 0.0)
         ph = c0[k] + f[k] * tau_in + 0.5 * slope * tau_in * tau_in
         before = c0[0] + f[0] * (ts - t[0])
         after = c0[-1] + f[-1] * (ts - t[-1])
