@@ -191,7 +191,7 @@ def params_for(preset: str, *, scale: float | None = None, duration_s: float | N
         preset=preset, scale=s, f_fr_hz=f_fr, width_px=w, height_px=h,
         f_sh_hz=f_fr * w / SURVISHNO_SHUTTER_RATIO, scan_direction="rtl", duration_s=dur,
         exposure_s=1.0 / 2000.0, exposure_subsamples=4, gamma=2.2, noise_std_dn=1.2, video_crf=18,
-        video_preset="medium",
+        video_preset="faster",
         shaker_knots=profile_knots(dur, still), base_amp_px=0.3 * s,
         mode_direct_hz=58.6, zeta_direct=0.005, mode_shadow_hz=55.0, zeta_shadow=0.006,
         amp_direct_px=amp_d, amp_shadow_px=amp_s, coupling_direct=0.08, coupling_shadow=0.10,
