@@ -167,3 +167,29 @@ def test_the_orchestrator_writes_a_c2_contest(tmp_path):
     assert spec.audio_lag_s == 0.127 and spec.modes_hz == {"direct": 58.6, "shadow": 55.0}
     assert (tmp_path / "contest" / "truth" / "C2_frames.csv").exists()
     assert io.probe(spec.video).n_frames == 30
+
+
+def test_the_papers_unfolding_finds_s_minus_1_n_2_on_both_views(tiny):
+    """Sec. 4.2 steps (a)-(d) on the measured columns: only f = -f_alias + 2 f_fr recombines an in-phase ODS."""
+    from scipy.signal import hilbert
+
+    p, m, frames = tiny["params"], tiny["model"], tiny["frames"]
+    j = np.arange(p.n_frames)
+    t_1j = j / p.f_fr_hz
+    alpha = np.linspace(0.0, np.pi, 60)
+    for view in c2.VIEWS:
+        cols, c = _centroids(frames, m, view, p.gamma)
+        z = hilbert(c - c.mean(axis=0), axis=0)
+        amp, phi = np.abs(z), np.unwrap(np.angle(z), axis=0)
+        t_ij = t_1j[:, None] + (p.width_px - 1 - cols)[None, :] / p.f_sh_hz
+        rho = {}
+        for s in (-1, 1):
+            for n in range(4):
+                ph = s * phi + 2 * np.pi * n * j[:, None]
+                pt = np.stack([np.interp(t_1j, t_ij[:, k], ph[:, k]) for k in range(len(cols))], axis=1)
+                at = np.stack([np.interp(t_1j, t_ij[:, k], amp[:, k]) for k in range(len(cols))], axis=1)
+                num = ((at[:, :, None] * np.cos(pt[:, :, None] + alpha)) ** 2).sum(axis=1).max(axis=1)
+                rho[s, n] = float(np.mean((num / (at ** 2).sum(axis=1))[20:-20]))
+        best = max(rho, key=rho.get)
+        assert best == (-1, 2), (view, rho)
+        assert rho[best] > 0.9 and all(v < rho[best] - 0.2 for k, v in rho.items() if k != best), (view, rho)
