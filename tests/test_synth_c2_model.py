@@ -138,7 +138,7 @@ def test_rendered_frame_shows_the_beam_where_the_model_puts_it():
                             exposure_subsamples=1, vignetting=0.0, light_gradient=0.0)
     m = c2.C2Model(p)
     j = int(np.argmax(c2.truth_table(p, m)["amp_direct_px"]))
-    img = next(c2.iter_frames(p, seed=0, model=m, start=j, stop=j + 1)).astype(float)[..., 1]
+    img = next(c2.render_frames(p, seed=0, model=m, start=j, stop=j + 1)).astype(float)[..., 1]
     g = m.geometry["direct"]
     cols = np.arange(int(g["tip_x_px"]) + 2, int(g["clamp_x_px"]) - 1)
     r0, r1 = int(g["row_px"] - 14), int(g["row_px"] + 15)

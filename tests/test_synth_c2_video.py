@@ -152,8 +152,8 @@ def test_same_seed_same_frames_and_samples(tmp_path):
     assert not np.array_equal(fa, fc) and not np.array_equal(sa, sc)
     # rendering alone is seeded per frame: frame j does not depend on the frames before it
     m = c2.C2Model(p)
-    f_late = next(c2.iter_frames(p, seed=1, model=m, start=30, stop=31))
-    f_all = list(c2.iter_frames(p, seed=1, model=m))[30]
+    f_late = next(c2.render_frames(p, seed=1, model=m, start=30, stop=31))
+    f_all = list(c2.render_frames(p, seed=1, model=m))[30]
     assert np.array_equal(f_late, f_all)
 
 

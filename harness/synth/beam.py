@@ -128,6 +128,10 @@ class ModalResponse:
         self._q = z.imag * (norm / omega_d)
         self._dq = (lam * z).imag * (norm / omega_d)
 
+    def max_abs(self) -> tuple[float, float]:
+        """Largest ``|q_hat|`` and ``|q_hat'|`` (1/s) on the grid (the Hermite interpolant overshoots by < 1e-7)."""
+        return float(np.abs(self._q).max()), float(np.abs(self._dq).max())
+
     def __call__(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(q_hat(t), q_hat'(t))`` at times ``t_s`` (any shape), ``q_hat'`` in 1/s."""
         t_s = np.asarray(t_s, dtype=float)

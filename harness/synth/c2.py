@@ -345,8 +345,8 @@ class C2Model:
     def max_abs_px(self, view: str) -> tuple[float, float]:
         """Upper bounds of ``|d|`` (px) and ``|d'|`` (px/s) of a view over the integrated span."""
         gain, shares = self._mix[view]
-        amp = sum(gain * abs(s) * np.abs(self.modes[m]._q).max() for m, s in shares.items())
-        vel = sum(gain * abs(s) * np.abs(self.modes[m]._dq).max() for m, s in shares.items())
+        amp = sum(gain * abs(s) * self.modes[m].max_abs()[0] for m, s in shares.items())
+        vel = sum(gain * abs(s) * self.modes[m].max_abs()[1] for m, s in shares.items())
         return float(amp), float(vel)
 
 
@@ -540,7 +540,7 @@ def frame_rng(seed: int, j: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2, int(j))))
 
 
-def iter_frames(params: C2Params, *, seed: int, model: C2Model | None = None, start: int = 0,
+def render_frames(params: C2Params, *, seed: int, model: C2Model | None = None, start: int = 0,
                 stop: int | None = None) -> Iterator[np.ndarray]:
     """Render frames ``start <= j < stop`` one at a time (uint8 RGB), as :func:`generate` encodes them."""
     renderer = _Renderer(model or C2Model(params))
@@ -611,7 +611,7 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
     from harness import io
 
     model = C2Model(params)
-    frames = iter_frames(params, seed=seed, model=model)
+    frames = render_frames(params, seed=seed, model=model)
     if progress is not None:
         frames = progress(frames, total=params.n_frames, desc="C2")
     io.write_video(video_path, frames, params.f_fr_hz, audio=soundtrack(params, seed=seed),
