@@ -1,0 +1,685 @@
+"""Running one untrusted command: bubblewrap isolation, cgroup limits, killing the tree, measuring.
+
+Nothing here knows about contests or solvers: :func:`execute` runs an argv
+inside a :class:`View` (what the command may see) under :class:`Limits`, and
+returns an :class:`Outcome`. ``docs/sandbox.md`` explains the design; in short:
+
+- **isolation**: ``bwrap`` with new user (uid 65534, no capabilities, no
+  nested user namespaces), PID, IPC, UTS, cgroup and network namespaces (only
+  the sandbox's own loopback), a read-only ``/usr`` and Python installation, a
+  synthetic ``/etc`` of four files, a private size-capped ``/tmp`` and
+  ``/dev/shm``, the bound read-only inputs and one writable output folder;
+- **limits for the whole tree**: a cgroup per run (v2 when its memory and pids
+  controllers are available, else v1's memory, pids, cpuacct and freezer
+  controllers, created under the harness' own cgroup), polled by the parent
+  for CPU time, OOM kills and fork refusals; rlimits (file size, per-process
+  CPU) as a backstop; wall time, log size and output size checked by the
+  parent. At any limit every process of the run is killed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+MB = 1 << 20
+
+#: How to get bubblewrap, said wherever it is missing.
+INSTALL_HINT = ("install bubblewrap (Debian/Ubuntu: `apt-get install bubblewrap`; Fedora: `dnf install bubblewrap`) "
+                "and make sure user namespaces are enabled (`sysctl user.max_user_namespaces` > 0), "
+                "or pass --no-sandbox to run the code unconfined (unsafe: only for code you trust)")
+
+#: The sandbox's user: ``nobody``, mapped to the harness' own uid outside.
+SANDBOX_UID = 65534
+
+_POLL_S = 0.02
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits of one run; the ``[limits]`` table of ``contest.toml`` overrides the defaults.
+
+    Sizes are bytes here and MB (``2**20`` bytes, fractions allowed) in ``contest.toml``:
+    ``wall_s``, ``cpu_s``, ``memory_mb``, ``processes``, ``output_mb``, ``log_mb``, ``tmp_mb``, ``threads``.
+    """
+
+    wall_s: float = 900.0
+    cpu_s: float = 1800.0
+    memory_bytes: int = 4096 * MB
+    processes: int = 256
+    output_bytes: int = 64 * MB
+    log_bytes: int = 4 * MB
+    tmp_bytes: int = 1024 * MB
+    threads: int = 2
+
+    _TOML = {"wall_s": ("wall_s", 1), "cpu_s": ("cpu_s", 1), "memory_mb": ("memory_bytes", MB),
+             "processes": ("processes", 1), "output_mb": ("output_bytes", MB), "log_mb": ("log_bytes", MB),
+             "tmp_mb": ("tmp_bytes", MB), "threads": ("threads", 1)}
+
+    @classmethod
+    def from_table(cls, table: dict | None, path: str | os.PathLike | None = None) -> "Limits":
+        """Limits from a ``[limits]`` table (keys above); missing keys keep their default."""
+        values = {}
+        for key, raw in (table or {}).items():
+            if key not in cls._TOML:
+                raise HarnessError(f"unknown key {key!r} in [limits]", path=path,
+                                   hint=f"known keys: {', '.join(cls._TOML)} (docs/sandbox.md)")
+            name, scale = cls._TOML[key]
+            if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not raw > 0:
+                raise HarnessError(f"[limits] {key} must be a positive number, not {raw!r}", path=path)
+            kind = type(getattr(cls, name))
+            values[name] = kind(raw * scale) if kind is float else max(1, int(raw * scale))
+        return cls(**values)
+
+    def as_dict(self) -> dict:
+        """The limits as a JSON-ready dict (bytes, seconds, counts)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class View:
+    """What a sandboxed command sees of the host.
+
+    Attributes
+    ----------
+    ro : tuple of (host path, sandbox path)
+        Read-only binds (files or folders), besides the system ones of :func:`system_binds`.
+    rw : tuple of (host path, sandbox path)
+        Writable binds: the output folder.
+    cwd : str
+        Working directory inside.
+    env : dict
+        The whole environment inside (the host's is not passed).
+    """
+
+    ro: tuple[tuple[str, str], ...] = ()
+    rw: tuple[tuple[str, str], ...] = ()
+    cwd: str = "/"
+    env: dict = field(default_factory=dict)
+
+
+@dataclass
+class Outcome:
+    """What :func:`execute` observed.
+
+    ``verdict`` is ``exited`` (the command ended by itself; see ``exit_code``),
+    ``timeout``, ``out_of_memory``, ``process_limit``, ``output_limit`` or
+    ``sandbox_error`` (the sandbox could not start the command).
+    ``exit_code`` is the exit status, ``128 + N`` for a death by signal N, None if unknown.
+    """
+
+    verdict: str
+    exit_code: int | None
+    reason: str
+    wall_s: float
+    cpu_s: float | None
+    peak_mem_bytes: int | None
+    enforcement: str
+    isolation: str
+    stdout_bytes: int = 0
+    stderr_bytes: int = 0
+    leftover_processes: int = 0
+
+
+# --------------------------------------------------------------------------------------------- bubblewrap
+
+
+def bwrap_path() -> str | None:
+    """The ``bwrap`` executable, or None."""
+    return shutil.which("bwrap")
+
+
+_probe_lock = threading.Lock()
+_probe: tuple[bool, str] | None = None
+
+
+def bwrap_status() -> tuple[bool, str]:
+    """Whether bubblewrap can run here, and why not (probed once per process)."""
+    global _probe
+    with _probe_lock:
+        if _probe is None:
+            exe = bwrap_path()
+            if exe is None:
+                _probe = (False, "bubblewrap (bwrap) is not installed")
+            else:
+                argv = [exe, *_bwrap_namespace_args(), "--ro-bind", "/usr", "/usr", *_merged_usr_links(),
+                        "--proc", "/proc", "--dev", "/dev", "--", "/usr/bin/true"]
+                try:
+                    p = subprocess.run(argv, stdin=subprocess.DEVNULL, capture_output=True, timeout=20)
+                    ok, err = p.returncode == 0, p.stderr.decode(errors="replace").strip()
+                except (OSError, subprocess.TimeoutExpired) as exc:
+                    ok, err = False, str(exc)
+                _probe = (True, "") if ok else (False, f"bubblewrap cannot create its sandbox here ({err})")
+        return _probe
+
+
+def require_bwrap() -> None:
+    """Raise a :class:`HarnessError` saying how to install bubblewrap if it cannot run."""
+    ok, why = bwrap_status()
+    if not ok:
+        raise HarnessError(f"code submissions must run sandboxed and {why}", hint=INSTALL_HINT)
+
+
+def _bwrap_namespace_args() -> list[str]:
+    return ["--unshare-all", "--unshare-user", "--disable-userns", "--uid", str(SANDBOX_UID),
+            "--gid", str(SANDBOX_UID), "--hostname", "sandbox", "--cap-drop", "ALL",
+            "--die-with-parent", "--new-session", "--clearenv"]
+
+
+def _merged_usr_links() -> list[str]:
+    """``/bin``, ``/lib``... as on the host: symlinks into ``/usr`` (merged /usr) or read-only binds."""
+    args = []
+    for name in ("bin", "sbin", "lib", "lib32", "lib64", "libx32"):
+        host = Path("/") / name
+        if host.is_symlink():
+            args += ["--symlink", os.readlink(host), f"/{name}"]
+        elif host.is_dir():
+            args += ["--ro-bind", str(host), f"/{name}"]
+    return args
+
+
+def python_dirs() -> list[str]:
+    """The host folders of the running Python (venv and base installation), outside ``/usr``.
+
+    Bound read-only at the same path, so the interpreter, the standard library
+    and the installed packages work inside. Nothing else of their parents is seen.
+    """
+    found: list[str] = []
+    for p in (sys.prefix, sys.base_prefix, sys.exec_prefix, sys.base_exec_prefix,
+              os.path.dirname(os.path.dirname(os.path.realpath(sys.executable)))):
+        p = os.path.realpath(p)
+        if p == "/usr" or p.startswith("/usr/") or p == "/":
+            continue
+        if not any(p == q or p.startswith(q + "/") for q in found):
+            found = [q for q in found if not q.startswith(p + "/")] + [p]
+    for p in (sys.prefix, sys.base_prefix):  # a venv reached through a symlink keeps its own path too
+        if p != os.path.realpath(p) and p not in found:
+            found.append(p)
+    return found
+
+
+_ETC_FILES = {
+    "passwd": f"nobody:x:{SANDBOX_UID}:{SANDBOX_UID}:nobody:/tmp:/usr/sbin/nologin\n",
+    "group": f"nogroup:x:{SANDBOX_UID}:\n",
+    "hosts": "127.0.0.1 localhost sandbox\n::1 localhost\n",
+    "nsswitch.conf": "passwd: files\ngroup: files\nhosts: files\n",
+}
+
+
+def system_binds(private_dir: Path) -> list[str]:
+    """bwrap arguments for the system part of the view (``/usr``, Python, ``/etc``, ``/proc``, ``/dev``).
+
+    The synthetic ``/etc`` files are written into ``private_dir`` (a host folder
+    the sandbox does not otherwise see). ``/etc/ld.so.cache`` and
+    ``/etc/localtime`` are the only host files of ``/etc`` shown.
+    """
+    args = ["--ro-bind", "/usr", "/usr", *_merged_usr_links()]
+    for d in python_dirs():
+        args += ["--ro-bind", d, d]
+    etc = private_dir / "etc"
+    etc.mkdir(parents=True, exist_ok=True)
+    for name, text in _ETC_FILES.items():
+        (etc / name).write_text(text)
+        args += ["--ro-bind", str(etc / name), f"/etc/{name}"]
+    for name in ("ld.so.cache", "localtime"):
+        args += ["--ro-bind-try", f"/etc/{name}", f"/etc/{name}"]
+    return args + ["--proc", "/proc", "--dev", "/dev"]
+
+
+def bwrap_argv(argv: list[str], view: View, limits: Limits, private_dir: Path) -> list[str]:
+    """The full bwrap command line running ``argv`` inside ``view``."""
+    exe = bwrap_path()
+    if exe is None:
+        raise HarnessError("bubblewrap (bwrap) is not installed", hint=INSTALL_HINT)
+    args = [exe, *_bwrap_namespace_args(), *system_binds(private_dir)]
+    args += ["--size", str(limits.tmp_bytes), "--tmpfs", "/tmp", "--size", str(limits.tmp_bytes), "--tmpfs", "/dev/shm"]
+    for src, dst in view.ro:
+        args += ["--ro-bind", src, dst]
+    for src, dst in view.rw:
+        args += ["--bind", src, dst]
+    for k, v in view.env.items():
+        args += ["--setenv", k, v]
+    return args + ["--chdir", view.cwd, "--", *argv]
+
+
+# -------------------------------------------------------------------------------------------------- cgroups
+
+
+def _read(path: Path) -> str:
+    return path.read_text()
+
+
+def _write(path: Path, text: str) -> None:
+    with open(path, "w") as f:
+        f.write(text)
+
+
+def _kv(path: Path) -> dict[str, int]:
+    """A cgroup ``key value`` file as a dict."""
+    out = {}
+    with contextlib.suppress(OSError):
+        for line in _read(path).splitlines():
+            parts = line.split()
+            if len(parts) == 2 and parts[1].lstrip("-").isdigit():
+                out[parts[0]] = int(parts[1])
+    return out
+
+
+def _mounts() -> dict[str, str]:
+    """cgroup mount points: ``{"v2": path}`` and, for v1, ``{controller: path}``."""
+    found = {}
+    with contextlib.suppress(OSError):
+        for line in _read(Path("/proc/self/mounts")).splitlines():
+            dev, mnt, fstype, opts = line.split()[:4]
+            if fstype == "cgroup2":
+                found.setdefault("v2", mnt)
+            elif fstype == "cgroup":
+                for opt in opts.split(","):
+                    if opt in ("memory", "pids", "cpuacct", "freezer"):
+                        found.setdefault(opt, mnt)
+    return found
+
+
+def _own_cgroup(controller: str) -> str:
+    """This process' cgroup path for a v1 controller, or for v2 (``controller=""``)."""
+    with contextlib.suppress(OSError):
+        for line in _read(Path("/proc/self/cgroup")).splitlines():
+            _, ctrls, path = line.split(":", 2)
+            if (controller == "" and ctrls == "") or controller in ctrls.split(","):
+                return path
+    return "/"
+
+
+_counter = itertools.count()
+
+
+def _sweep_stale(parent: Path) -> None:
+    """Remove empty run cgroups left by a harness process that died (named ``harness-<pid>-<n>``)."""
+    with contextlib.suppress(OSError):
+        for d in parent.glob("harness-*-*"):
+            pid = d.name.split("-")[1]
+            if pid.isdigit() and not Path(f"/proc/{pid}").exists():
+                with contextlib.suppress(OSError):
+                    d.rmdir()
+
+
+class Cgroup:
+    """The cgroup(s) of one run: limits, accounting, killing, removal.
+
+    Use :meth:`create`; ``enforcement`` is ``cgroup-v2``, ``cgroup-v1`` or, when
+    neither can be made, ``rlimit`` (and the object does nothing).
+    """
+
+    def __init__(self):
+        self.dirs: dict[str, Path] = {}
+        self.enforcement = "rlimit"
+        self.why = ""
+
+    @classmethod
+    def create(cls, limits: Limits) -> "Cgroup":
+        cg = cls()
+        name = f"harness-{os.getpid()}-{next(_counter)}"
+        mounts = _mounts()
+        try:
+            if "v2" in mounts and cg._create_v2(Path(mounts["v2"]), name, limits):
+                return cg
+        except OSError as exc:
+            cg.why = f"cgroup v2: {exc}"
+        cg.destroy()
+        try:
+            if "memory" in mounts and "pids" in mounts:
+                cg._create_v1(mounts, name, limits)
+                return cg
+            cg.why = cg.why or "no cgroup v1 memory and pids controllers"
+        except OSError as exc:
+            cg.why = f"cgroup v1: {exc}"
+        cg.destroy()
+        cg.dirs, cg.enforcement = {}, "rlimit"
+        return cg
+
+    def _create_v2(self, root: Path, name: str, limits: Limits) -> bool:
+        if not {"memory", "pids"} <= set(_read(root / "cgroup.controllers").split()):
+            self.why = "cgroup v2 has no memory and pids controllers here"
+            return False
+        base = root / "harness"  # a child of the root: the root is exempt from the no-internal-process rule
+        base.mkdir(exist_ok=True)
+        _sweep_stale(base)
+        _write(root / "cgroup.subtree_control", "+memory +pids +cpu")
+        _write(base / "cgroup.subtree_control", "+memory +pids +cpu")
+        d = base / name
+        d.mkdir()
+        self.dirs["v2"] = d
+        _write(d / "memory.max", str(limits.memory_bytes))
+        with contextlib.suppress(OSError):
+            _write(d / "memory.swap.max", "0")
+        _write(d / "pids.max", str(limits.processes))
+        self.enforcement = "cgroup-v2"
+        return True
+
+    def _create_v1(self, mounts: dict[str, str], name: str, limits: Limits) -> None:
+        for ctrl in ("memory", "pids", "cpuacct", "freezer"):
+            if ctrl not in mounts:
+                continue
+            parent = Path(mounts[ctrl]) / _own_cgroup(ctrl).lstrip("/")  # nested: the harness' own limits still hold
+            _sweep_stale(parent)
+            d = parent / name
+            d.mkdir()
+            self.dirs[ctrl] = d
+        _write(self.dirs["memory"] / "memory.limit_in_bytes", str(limits.memory_bytes))
+        with contextlib.suppress(OSError):  # no swap accounting: nothing to cap
+            _write(self.dirs["memory"] / "memory.memsw.limit_in_bytes", str(limits.memory_bytes))
+        _write(self.dirs["pids"] / "pids.max", str(limits.processes))
+        self.enforcement = "cgroup-v1"
+
+    def procs_files(self) -> list[str]:
+        """The ``cgroup.procs`` files the first process of the run writes its pid into."""
+        return [str(d / "cgroup.procs") for d in self.dirs.values()]
+
+    def pids(self) -> set[int]:
+        """The processes now in the run's cgroup."""
+        found: set[int] = set()
+        for d in self.dirs.values():
+            with contextlib.suppress(OSError):
+                found |= {int(x) for x in _read(d / "cgroup.procs").split()}
+        return found
+
+    def cpu_s(self) -> float | None:
+        """CPU seconds used by every process of the run so far."""
+        if "v2" in self.dirs:
+            usec = _kv(self.dirs["v2"] / "cpu.stat").get("usage_usec")
+            return None if usec is None else usec / 1e6
+        if "cpuacct" in self.dirs:
+            with contextlib.suppress(OSError, ValueError):
+                return int(_read(self.dirs["cpuacct"] / "cpuacct.usage")) / 1e9
+        return None
+
+    def peak_mem_bytes(self) -> int | None:
+        """Peak memory of the run as a whole (resident memory, page cache and tmpfs)."""
+        name = {"v2": "memory.peak", "memory": "memory.max_usage_in_bytes"}
+        for ctrl, fname in name.items():
+            if ctrl in self.dirs:
+                with contextlib.suppress(OSError, ValueError):
+                    return int(_read(self.dirs[ctrl] / fname))
+        return None
+
+    def oom_kills(self) -> int:
+        """How many processes the kernel killed for exceeding the memory limit."""
+        if "v2" in self.dirs:
+            return _kv(self.dirs["v2"] / "memory.events").get("oom_kill", 0)
+        if "memory" in self.dirs:
+            return _kv(self.dirs["memory"] / "memory.oom_control").get("oom_kill", 0)
+        return 0
+
+    def fork_refusals(self) -> int:
+        """How many forks the process limit refused."""
+        d = self.dirs.get("v2") or self.dirs.get("pids")
+        return 0 if d is None else _kv(d / "pids.events").get("max", 0)
+
+    def kill_all(self, timeout_s: float = 5.0) -> int:
+        """SIGKILL every process of the run, frozen first so none forks meanwhile; the number left."""
+        if not self.dirs:
+            return 0
+        deadline = time.monotonic() + timeout_s
+        v2 = self.dirs.get("v2")
+        if v2 is not None and (v2 / "cgroup.kill").exists():
+            with contextlib.suppress(OSError):
+                _write(v2 / "cgroup.kill", "1")
+        freezer = self.dirs.get("freezer")
+        while True:
+            pids = self.pids()
+            if not pids or time.monotonic() > deadline:
+                return len(pids)
+            if freezer is not None:
+                with contextlib.suppress(OSError):
+                    _write(freezer / "freezer.state", "FROZEN")
+            for pid in pids:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+            if freezer is not None:
+                with contextlib.suppress(OSError):
+                    _write(freezer / "freezer.state", "THAWED")
+            time.sleep(0.005)
+
+    def destroy(self) -> None:
+        """Remove the run's cgroups (they must be empty)."""
+        for d in self.dirs.values():
+            for _ in range(50):
+                try:
+                    d.rmdir()
+                    break
+                except FileNotFoundError:
+                    break
+                except OSError:
+                    time.sleep(0.01)
+
+
+# ------------------------------------------------------------------------------------------------ execution
+
+
+class _Drain(threading.Thread):
+    """Copies a pipe into a log file up to ``cap`` bytes; past it, sets ``over`` and discards."""
+
+    def __init__(self, fd: int, path: Path, cap: int):
+        super().__init__(daemon=True)
+        self.fd, self.path, self.cap = fd, path, cap
+        self.total = 0
+        self.over = threading.Event()
+
+    def run(self) -> None:
+        with open(self.path, "wb") as log:
+            while True:
+                try:
+                    chunk = os.read(self.fd, 1 << 16)
+                except OSError:
+                    break
+                if not chunk:
+                    break
+                room = self.cap - self.total
+                if room > 0:
+                    log.write(chunk[:room])
+                self.total += len(chunk)
+                if self.total > self.cap:
+                    self.over.set()
+        os.close(self.fd)
+
+
+def tree_size(root: Path, max_entries: int = 10000) -> tuple[int, int]:
+    """(apparent bytes, entries) of a folder tree, symlinks not followed; stops counting past ``max_entries``."""
+    total, count, stack = 0, 0, [root]
+    while stack and count <= max_entries:
+        with contextlib.suppress(OSError), os.scandir(stack.pop()) as it:
+            for e in it:
+                count += 1
+                with contextlib.suppress(OSError):
+                    st = e.stat(follow_symlinks=False)
+                    total += max(st.st_size, st.st_blocks * 512)
+                    if e.is_dir(follow_symlinks=False):
+                        stack.append(Path(e.path))
+    return total, count
+
+
+def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
+    """``prlimit`` options: per-file size and per-process CPU always, memory and processes without cgroups."""
+    args = [f"--fsize={limits.output_bytes}", f"--cpu={int(limits.cpu_s) + 1}", "--core=0"]
+    if enforcement == "rlimit":
+        args.append(f"--as={limits.memory_bytes}")
+        if os.geteuid() != 0:
+            args.append(f"--nproc={limits.processes}")
+    return args
+
+
+def _death_verdict(code: int | None, limits: Limits, cpu_s: float | None) -> tuple[str, str] | None:
+    """A verdict from how the command died by itself (SIGXCPU, SIGXFSZ), or None."""
+    if code == 128 + signal.SIGXCPU or (cpu_s is not None and cpu_s > limits.cpu_s):
+        return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
+    if code == 128 + signal.SIGXFSZ:
+        return "output_limit", f"a file exceeded the output limit of {limits.output_bytes} bytes"
+    return None
+
+
+def execute(argv: list[str], view: View, limits: Limits, *, private_dir: Path, stdout_path: Path,
+            stderr_path: Path, watch_dir: Path | None = None, sandbox: bool = True,
+            cancel: threading.Event | None = None) -> Outcome:
+    """Run ``argv`` under ``limits``, sandboxed in ``view`` unless ``sandbox`` is False.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command, with paths as seen inside (host paths when ``sandbox`` is False).
+    view : View
+        Binds, working directory and environment.
+    limits : Limits
+    private_dir : Path
+        A host folder for the sandbox's own files (never bound writable); created.
+    stdout_path, stderr_path : Path
+        Log files, capped at ``limits.log_bytes`` each.
+    watch_dir : Path, optional
+        The host folder whose total size is held to ``limits.output_bytes``.
+    sandbox : bool
+        False runs the command directly on the host (still with cgroup limits): unsafe.
+    cancel : threading.Event, optional
+        When set, the run is killed and :class:`KeyboardInterrupt` raised.
+
+    Returns
+    -------
+    Outcome
+        Every process of the run has ended when this returns (``leftover_processes`` says otherwise).
+    """
+    private_dir.mkdir(parents=True, exist_ok=True)
+    cg = Cgroup.create(limits)
+    try:
+        return _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watch_dir, sandbox, cancel)
+    finally:
+        cg.kill_all()
+        cg.destroy()
+
+
+def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watch_dir, sandbox, cancel):
+    isolation = "bwrap" if sandbox else "none"
+    status_r = status_w = None
+    if sandbox:
+        status_r, status_w = os.pipe()
+        inner = bwrap_argv(argv, view, limits, private_dir)
+        inner[1:1] = ["--json-status-fd", str(status_w)]
+        cwd, env = "/", {"PATH": "/usr/bin:/bin"}
+    else:
+        inner, cwd, env = list(argv), view.cwd, dict(view.env)
+    # A tiny trusted shell joins the cgroups, then becomes prlimit, then bwrap: no preexec_fn in threads.
+    join = 'while [ "$1" != -- ]; do echo $$ > "$1" || exit 125; shift; done; shift; exec "$@"'
+    cmd = ["/bin/sh", "-c", join, "harness-join", *cg.procs_files(), "--",
+           shutil.which("prlimit") or "/usr/bin/prlimit", *_rlimit_args(limits, cg.enforcement), "--", *inner]
+    out_r, out_w = os.pipe()
+    err_r, err_w = os.pipe()
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out_w, stderr=err_w, cwd=cwd, env=env,
+                                start_new_session=True, pass_fds=() if status_w is None else (status_w,))
+    except OSError as exc:
+        for fd in (out_r, out_w, err_r, err_w, status_r, status_w):
+            if fd is not None:
+                os.close(fd)
+        return Outcome("sandbox_error", None, f"cannot start the command: {exc}", 0.0, None, None,
+                       cg.enforcement, isolation)
+    for fd in (out_w, err_w, status_w):
+        if fd is not None:
+            os.close(fd)
+    drains = [_Drain(out_r, stdout_path, limits.log_bytes), _Drain(err_r, stderr_path, limits.log_bytes)]
+    for d in drains:
+        d.start()
+    verdict, reason = None, ""
+    rusage = None
+    code = None
+    next_size_check = 0.0
+    try:
+        while True:
+            pid, wstatus, rusage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                code = os.waitstatus_to_exitcode(wstatus)
+                code = 128 - code if code < 0 else code
+                proc.returncode = code
+                break
+            now = time.monotonic()
+            cpu = cg.cpu_s()
+            if cancel is not None and cancel.is_set():
+                verdict, reason = "cancelled", "interrupted"
+            elif now - t0 > limits.wall_s:
+                verdict, reason = "timeout", f"wall time limit of {limits.wall_s:g} s reached"
+            elif cpu is not None and cpu > limits.cpu_s:
+                verdict, reason = "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
+            elif cg.oom_kills():
+                verdict, reason = "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
+            elif cg.fork_refusals():
+                verdict, reason = "process_limit", f"process limit of {limits.processes} reached"
+            elif any(d.over.is_set() for d in drains):
+                verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
+            elif watch_dir is not None and now >= next_size_check:
+                size, entries = tree_size(watch_dir)
+                if size > limits.output_bytes or entries > 10000:
+                    verdict, reason = "output_limit", (f"the output folder exceeded {limits.output_bytes} bytes "
+                                                       "or 10000 entries")
+                next_size_check = now + 0.1
+            if verdict:
+                break
+            time.sleep(_POLL_S)
+    finally:
+        # The whole tree dies: the cgroup, the session, and bwrap's PID namespace with its pid 1.
+        leftover = cg.kill_all()
+        with contextlib.suppress(OSError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        if code is None:
+            _, wstatus, rusage = os.wait4(proc.pid, 0)
+            code = os.waitstatus_to_exitcode(wstatus)
+            code = 128 - code if code < 0 else code
+            proc.returncode = code
+        wall = time.monotonic() - t0
+        leftover = cg.kill_all()
+        for d in drains:
+            d.join(timeout=5)
+    if verdict == "cancelled":
+        if status_r is not None:
+            os.close(status_r)
+        raise KeyboardInterrupt
+    started = True
+    if status_r is not None:
+        with os.fdopen(status_r, "rb") as f:
+            status_text = f.read().decode(errors="replace")
+        started = '"child-pid"' in status_text
+        for line in status_text.splitlines():
+            with contextlib.suppress(ValueError):
+                msg = json.loads(line)
+                if "exit-code" in msg and code is not None:
+                    code = int(msg["exit-code"])
+    cpu = cg.cpu_s()
+    if cpu is None and rusage is not None:
+        cpu = rusage.ru_utime + rusage.ru_stime
+    peak = cg.peak_mem_bytes()
+    if peak is None and rusage is not None:
+        peak = rusage.ru_maxrss * 1024
+    if verdict is None:
+        if code == 125 or not started:
+            tail = stderr_path.read_text(errors="replace")[-500:].strip() if stderr_path.exists() else ""
+            verdict, reason = "sandbox_error", f"the sandbox could not start the command: {tail or f'exit {code}'}"
+        elif cg.oom_kills():
+            verdict, reason = "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
+        elif (death := _death_verdict(code, limits, cpu)) is not None:
+            verdict, reason = death
+        elif cg.fork_refusals():
+            verdict, reason = "process_limit", f"process limit of {limits.processes} reached"
+        elif any(d.over.is_set() for d in drains):
+            verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
+        else:
+            verdict = "exited"
+    return Outcome(verdict, code, reason, round(wall, 4), None if cpu is None else round(cpu, 4), peak,
+                   cg.enforcement, isolation, drains[0].total, drains[1].total, leftover)
