@@ -651,11 +651,11 @@ def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watc
         if status_r is not None:
             os.close(status_r)
         raise KeyboardInterrupt
-    started = True
+    started = True  # bwrap reports the command's exit code only if it could start it
     if status_r is not None:
         with os.fdopen(status_r, "rb") as f:
             status_text = f.read().decode(errors="replace")
-        started = '"child-pid"' in status_text
+        started = '"exit-code"' in status_text
         for line in status_text.splitlines():
             with contextlib.suppress(ValueError):
                 msg = json.loads(line)

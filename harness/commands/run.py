@@ -1,0 +1,54 @@
+"""``harness run``: run code submissions and baseline solvers on a contest, sandboxed."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from harness import progress, runner, sandbox
+from harness.contest import load_contest
+
+HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("targets", nargs="+", metavar="SUBMISSION_OR_SOLVER",
+                        help="a team folder, a folder of team folders (e.g. submissions/), solvers/, "
+                             "or a baseline's name")
+    parser.add_argument("--contest", required=True, type=Path, help="the contest folder")
+    parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
+                        help="only this challenge (repeatable; default: every challenge of the contest)")
+    parser.add_argument("-j", "--jobs", type=int, default=1, help="runs in parallel (default 1)")
+    parser.add_argument("--out", type=Path, help="runs folder (default: runs/<contest name>)")
+    parser.add_argument("--rerun", action="store_true", help="run again even when a cached run matches")
+    add_sandbox_arguments(parser)
+
+
+def add_sandbox_arguments(parser) -> None:
+    """``--no-sandbox``, shared with ``harness solve``."""
+    parser.add_argument("--no-sandbox", action="store_true",
+                        help="UNSAFE: run the code unconfined by bubblewrap (it can read and write what you can); "
+                             "cgroup limits still apply. Only for code you trust")
+
+
+def check_sandbox(args) -> None:
+    """Refuse to run code when bubblewrap cannot run, unless --no-sandbox; warn when it is given."""
+    if args.no_sandbox:
+        print("warning: --no-sandbox: running untrusted code without isolation", file=sys.stderr)
+    else:
+        sandbox.require_bwrap()
+
+
+def run(args) -> int:
+    contest = load_contest(args.contest)
+    entries, results_only = runner.resolve_entries(args.targets)
+    for folder in results_only:
+        print(f"{folder}: results only, nothing to run (scored as it is)", file=sys.stderr)
+    if entries:
+        check_sandbox(args)
+    out = args.out or Path("runs") / contest.name
+    with runner.sigterm_as_interrupt():
+        records = runner.run_all(entries, contest, out, challenges=args.challenge, jobs=args.jobs, rerun=args.rerun,
+                                 no_sandbox=args.no_sandbox, progress=progress.bar)
+    print(runner.format_records(records))
+    return 0

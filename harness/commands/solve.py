@@ -1,0 +1,34 @@
+"""``harness solve``: run one baseline solver of ``solvers/`` on one video, through the sandbox."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness import runner
+from harness.commands.run import add_sandbox_arguments, check_sandbox
+from harness.contest import load_contest
+from harness.sandbox import Limits
+
+HELP = "run one baseline solver of solvers/ on one video, sandboxed; writes its results and run.json into --out"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("name", help="the baseline's module name in solvers/")
+    parser.add_argument("--challenge", required=True, choices=("c1", "c2"))
+    parser.add_argument("--video", required=True, type=Path, help="the (mute) video")
+    parser.add_argument("--out", required=True, type=Path, help="folder receiving the results")
+    parser.add_argument("--contest", type=Path, help="take the limits from this contest's [limits] table")
+    add_sandbox_arguments(parser)
+
+
+def run(args) -> int:
+    entry = runner.baseline_entry(args.name)
+    limits = Limits()
+    if args.contest is not None:
+        contest = load_contest(args.contest)
+        limits = Limits.from_table(contest.limits, contest.root / "contest.toml")
+    check_sandbox(args)
+    with runner.sigterm_as_interrupt():
+        record = runner.solve_to(entry, args.challenge, args.video, args.out, limits, no_sandbox=args.no_sandbox)
+    print(runner.format_records([record]))
+    return 0 if record.status == "ok" else 1

@@ -1,0 +1,529 @@
+"""Running submissions and baseline solvers on a contest: entries, caching, run records, parallel runs.
+
+Every code entry (a team folder with ``solver.py`` or ``solver.toml``, or a
+module of ``solvers/``) is run per challenge through :func:`harness.sandbox.execute`.
+Per run, ``RUNS_DIR/<kind>s/<name>/<challenge>/`` receives the result files,
+``stdout.log``, ``stderr.log`` and ``run.json`` (a :class:`RunRecord`). The
+folder appears whole or not at all: the run happens in a hidden staging
+sibling that is renamed into place at the end. A run is skipped when the
+folder's ``run.json`` carries the same cache key (solver files, video, harness
+version, wrapper, limits, isolation). ``docs/sandbox.md`` documents the record.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.util
+import json
+import os
+import shlex
+import shutil
+import signal
+import stat
+import sys
+import tempfile
+import threading
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, fields
+from datetime import datetime, timezone
+from pathlib import Path
+
+import harness
+from harness import atomic, sandbox, solver_api
+from harness.contest import Contest, load_contest
+from harness.errors import HarnessError
+from harness.sandbox import Limits, View
+from tabulate import tabulate
+
+#: Every status a run can end with.
+STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",
+            "sandbox_unavailable")
+
+#: Statuses that are not cached: they say something about the machine, not about the solver.
+_NOT_CACHED = ("sandbox_unavailable",)
+
+_SKIP = {"__pycache__", ".git"}
+
+
+@dataclass(frozen=True)
+class Entry:
+    """Something to run: a team's code submission or a baseline module of ``solvers/``.
+
+    Attributes
+    ----------
+    name : str
+        The team folder's name, or the baseline module's name.
+    kind : {"submission", "baseline"}
+    root : Path
+        The team folder, or the ``solvers`` package folder.
+    module : str or None
+        Module form: ``solver.py`` (submission) or ``solvers.<name>`` (baseline).
+    command : tuple of str or None
+        Command form (``solver.toml``), run from the team folder.
+    challenges : tuple of str
+        The challenges it solves.
+    title, method, paper_section : str
+        Metadata (``NAME``, ``METHOD``, ``PAPER_SECTION`` of a module; ``name``, ``method`` of ``solver.toml``).
+    """
+
+    name: str
+    kind: str
+    root: Path
+    module: str | None
+    command: tuple[str, ...] | None
+    challenges: tuple[str, ...]
+    title: str = ""
+    method: str = ""
+    paper_section: str = ""
+
+    @property
+    def files(self) -> list[Path]:
+        """The files whose content the cache key covers."""
+        if self.kind == "submission":
+            return sorted(p for p in self.root.rglob("*") if p.is_file() and not _SKIP & set(p.parts)
+                          and not any(part.startswith(".") for part in p.relative_to(self.root).parts))
+        own = self.root / (self.module.split(".", 1)[1] + ".py")
+        shared = [p for p in self.root.rglob("*.py") if not _SKIP & set(p.parts)
+                  and (p.name.startswith("_") or p.parent != self.root)]
+        return sorted({own, *shared})
+
+
+@dataclass
+class RunRecord:
+    """One run of one entry on one challenge; written as ``run.json`` (fields in ``docs/sandbox.md``)."""
+
+    team: str
+    kind: str
+    challenge: str
+    status: str
+    reason: str
+    exit_code: int | None
+    wall_s: float | None
+    cpu_s: float | None
+    peak_mem_bytes: int | None
+    enforcement: str
+    isolation: str
+    out_dir: str
+    cached: bool = False
+    results: list[str] = field(default_factory=list)
+    solver: str = ""
+    method: str = ""
+    paper_section: str = ""
+    stdout_bytes: int = 0
+    stderr_bytes: int = 0
+    leftover_processes: int = 0
+    limits: dict = field(default_factory=dict)
+    cache_key: str = ""
+    harness_version: str = harness.__version__
+    started_utc: str = ""
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RunRecord":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ------------------------------------------------------------------------------------------------- entries
+
+
+def solvers_dir() -> Path:
+    """The folder of the ``solvers`` package (the baselines)."""
+    spec = importlib.util.find_spec("solvers")
+    if spec is None or not spec.submodule_search_locations:
+        raise HarnessError("the solvers package is not importable", hint="run from the repository or install it")
+    return Path(list(spec.submodule_search_locations)[0]).resolve()
+
+
+def baseline_names() -> list[str]:
+    """The baseline modules of ``solvers/`` (files not starting with ``_``)."""
+    return sorted(p.stem for p in solvers_dir().glob("*.py") if not p.name.startswith("_"))
+
+
+def baseline_entry(name: str) -> Entry:
+    """The entry of baseline ``name`` (a module of ``solvers/``)."""
+    path = solvers_dir() / f"{name}.py"
+    if name.startswith("_") or not path.is_file():
+        raise HarnessError(f"no baseline solver {name!r}", path=solvers_dir(),
+                           hint=f"known: {', '.join(baseline_names()) or 'none'}")
+    info = solver_api.inspect_module(path)
+    return Entry(name, "baseline", solvers_dir(), f"solvers.{name}", None, info.challenges, info.name, info.method,
+                 info.paper_section)
+
+
+def is_code(folder: Path) -> bool:
+    """Whether a team folder holds code to run (``solver.py`` or ``solver.toml``)."""
+    return (folder / "solver.py").is_file() or (folder / "solver.toml").is_file()
+
+
+def submission_entry(folder: str | os.PathLike) -> Entry | None:
+    """The entry of a team folder, or None if it holds no code (results only: scored as they are)."""
+    folder = Path(folder).resolve()
+    toml_path = folder / "solver.toml"
+    if toml_path.is_file():
+        try:
+            meta = tomllib.loads(toml_path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise HarnessError(f"not valid TOML ({exc})", path=toml_path) from None
+        command = meta.get("command")
+        if isinstance(command, str):
+            command = shlex.split(command)
+        if not (isinstance(command, list) and command and all(isinstance(c, str) for c in command)):
+            raise HarnessError("solver.toml needs `command`: a list of strings (or one string)", path=toml_path,
+                               hint='e.g. command = ["./solve", "--fast"]; see docs/adding-a-solver.md')
+        challenges = tuple(meta.get("challenges", solver_api.RESULT_FILES))
+        if not set(challenges) <= set(solver_api.RESULT_FILES):
+            raise HarnessError(f"solver.toml: challenges must be among c1, c2, not {challenges}", path=toml_path)
+        return Entry(folder.name, "submission", folder, None, tuple(command), challenges,
+                     str(meta.get("name", folder.name)), str(meta.get("method", "")), "")
+    if (folder / "solver.py").is_file():
+        info = solver_api.inspect_module(folder / "solver.py")
+        return Entry(folder.name, "submission", folder, "solver.py", None, info.challenges, info.name, info.method,
+                     info.paper_section)
+    return None
+
+
+def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
+    """Entries named on a command line, and the result-only folders among them (nothing to run).
+
+    A target is a team folder; a folder of team folders (e.g. ``submissions/``;
+    names starting with ``_`` or ``.`` are skipped); the ``solvers/`` folder (every
+    baseline); a module file of it; or a baseline's name.
+    """
+    entries: list[Entry] = []
+    results_only: list[Path] = []
+    for target in targets:
+        path = Path(target)
+        if path.is_dir() and path.resolve() == solvers_dir():
+            entries += [baseline_entry(n) for n in baseline_names()]
+        elif path.is_file() and path.suffix == ".py" and path.resolve().parent == solvers_dir():
+            entries.append(baseline_entry(path.stem))
+        elif path.is_dir():
+            teams = [path] if is_code(path) or any(path.glob("C[12].*")) else sorted(
+                p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+            for team in teams:
+                entry = submission_entry(team)
+                (entries.append(entry) if entry else results_only.append(team))
+        elif "/" not in target and not target.endswith(".py"):
+            entries.append(baseline_entry(target))
+        else:
+            raise HarnessError("no such submission folder or baseline solver", path=target)
+    return entries, results_only
+
+
+# ------------------------------------------------------------------------------------------------- hashing
+
+
+_hash_cache: dict[tuple, str] = {}
+_hash_lock = threading.Lock()
+
+
+def file_hash(path: Path) -> str:
+    """SHA-256 of a file, memoised on (path, size, mtime)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    with _hash_lock:
+        if key in _hash_cache:
+            return _hash_cache[key]
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    with _hash_lock:
+        _hash_cache[key] = h.hexdigest()
+    return h.hexdigest()
+
+
+def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolated: bool) -> str:
+    """The content hash a run is cached under."""
+    parts = {
+        "harness": harness.__version__,
+        "wrapper": file_hash(Path(solver_api.__file__)),
+        "entry": [entry.kind, entry.module, entry.command],
+        "files": [(str(p.relative_to(entry.root)), file_hash(p)) for p in entry.files],
+        "challenge": challenge,
+        "video": file_hash(video),
+        "limits": limits.as_dict(),
+        "isolated": isolated,
+    }
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------- one run
+
+
+def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, isolated: bool
+          ) -> tuple[list[str], View]:
+    """The command and the view of one run; paths inside the sandbox, or host paths when not isolated."""
+    pkg = Path(harness.__file__).resolve().parent
+    if isolated:
+        video_in, out_in, code_in = f"/input/{video.name}", "/out", "/solver"
+        ro = [(str(video.resolve()), video_in), (str(pkg), "/opt/harness/harness")]
+        if entry.kind == "baseline":
+            ro.append((str(entry.root), "/opt/harness/solvers"))
+            code_in = "/opt/harness/solvers"
+        else:
+            ro.append((str(entry.root), code_in))
+        pythonpath = "/opt/harness"
+    else:
+        video_in, out_in, code_in, ro = str(video.resolve()), str(out), str(entry.root), []
+        pythonpath = os.pathsep.join(dict.fromkeys([str(pkg.parent), str(entry.root.parent)]))
+    exe = sys.executable
+    env = {"PATH": f"{os.path.dirname(exe)}:/usr/local/bin:/usr/bin:/bin", "HOME": "/tmp", "TMPDIR": "/tmp",
+           "LANG": "C.UTF-8", "PYTHONPATH": pythonpath, "PYTHONDONTWRITEBYTECODE": "1", "MPLBACKEND": "Agg",
+           "MPLCONFIGDIR": "/tmp/matplotlib"}
+    env.update({k: str(limits.threads) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
+    if entry.command is not None:
+        head = list(entry.command)
+    else:
+        module = f"{code_in}/solver.py" if entry.kind == "submission" else entry.module
+        head = [exe, "-m", "harness.solver_api", module]
+    argv = head + ["--challenge", challenge, "--video", video_in, "--out", out_in]
+    view = View(ro=tuple(ro), rw=((str(out), out_in),) if isolated else (), cwd=code_in, env=env)
+    return argv, view
+
+
+def _copy_results(src: Path, dst: Path, challenge: str, cap: int) -> tuple[list[str], str | None]:
+    """Copy the result files from the solver's folder; only regular files, never followed links."""
+    required, optional = solver_api.RESULT_FILES[challenge]
+    copied = []
+    for name in (required, *optional):
+        p = src / name
+        try:
+            st = os.lstat(p)
+        except FileNotFoundError:
+            continue
+        if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
+            kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
+            return copied, f"{name} is {kind}"
+        try:
+            fd = os.open(p, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+            with os.fdopen(fd, "rb") as f:
+                data = f.read(cap + 1)
+        except OSError as exc:
+            return copied, f"{name} cannot be read ({exc.strerror})"
+        if len(data) > cap:
+            return copied, f"{name} exceeds the output limit"
+        (dst / name).write_bytes(data)
+        copied.append(name)
+    return copied, None
+
+
+def _stderr_tail(path: Path) -> str:
+    with contextlib.suppress(OSError):
+        lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
+        if lines:
+            return " ".join(lines[-1].split())[:200]
+    return ""
+
+
+def _status(outcome: sandbox.Outcome, stage: Path, challenge: str, cap: int) -> tuple[str, str, list[str]]:
+    """Status, reason and kept result files of a finished run."""
+    if outcome.verdict == "sandbox_error":
+        return "sandbox_unavailable", outcome.reason, []
+    if outcome.verdict != "exited":
+        return outcome.verdict, outcome.reason, []
+    if outcome.exit_code != 0:
+        tail = _stderr_tail(stage / "stderr.log")
+        return "crashed", f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else ""), []
+    copied, why = _copy_results(stage / "out", stage, challenge, cap)
+    why = why or solver_api.check_results(stage, challenge)
+    if why:
+        for name in copied:
+            (stage / name).unlink()
+        return "invalid_output", why, []
+    return "ok", "", copied
+
+
+def _install(stage: Path, final: Path) -> None:
+    """Put the complete staging folder in place of ``final`` (two renames; never a half folder)."""
+    old = None
+    if final.exists():
+        old = final.with_name(f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}")
+        os.rename(final, old)
+    os.rename(stage, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: Limits, *, rerun: bool = False,
+            no_sandbox: bool = False, cancel: threading.Event | None = None) -> RunRecord:
+    """Run ``entry`` on ``challenge`` with ``video``; results, logs and ``run.json`` end in ``final_dir``.
+
+    Returns the cached record instead when ``final_dir/run.json`` has the same
+    cache key (unless ``rerun``). Raises KeyboardInterrupt if ``cancel`` is set
+    meanwhile, leaving ``final_dir`` as it was.
+    """
+    isolated = not no_sandbox
+    video, final_dir = Path(video).resolve(), Path(final_dir).resolve()
+    key = cache_key(entry, challenge, video, limits, isolated)
+    base = dict(team=entry.name, kind=entry.kind, challenge=challenge, out_dir=str(final_dir), solver=entry.title,
+                method=entry.method, paper_section=entry.paper_section, limits=limits.as_dict(), cache_key=key,
+                started_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))
+    if not rerun:
+        with contextlib.suppress(OSError, ValueError, TypeError):
+            old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
+            if old.cache_key == key and old.status not in _NOT_CACHED:
+                old.cached, old.out_dir = True, str(final_dir)
+                return old
+    if isolated:
+        ok, why = sandbox.bwrap_status()
+        if not ok:
+            return RunRecord(**base, status="sandbox_unavailable", reason=f"{why}; {sandbox.INSTALL_HINT}",
+                             exit_code=None, wall_s=None, cpu_s=None, peak_mem_bytes=None, enforcement="none",
+                             isolation="bwrap")
+    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    for stale in final_dir.parent.glob(f".{final_dir.name}.partial-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
+    try:
+        (stage / "out").mkdir()
+        argv, view = _plan(entry, challenge, video, stage / "out", limits, isolated)
+        outcome = sandbox.execute(argv, view, limits, private_dir=stage / ".private", stdout_path=stage / "stdout.log",
+                                  stderr_path=stage / "stderr.log", watch_dir=stage / "out", sandbox=isolated,
+                                  cancel=cancel)
+        status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
+        if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == "crashed" and entry.module:
+            reason = f"the module has no solve_{challenge}: {reason}"
+        record = RunRecord(**base, status=status, reason=reason, exit_code=outcome.exit_code, wall_s=outcome.wall_s,
+                           cpu_s=outcome.cpu_s, peak_mem_bytes=outcome.peak_mem_bytes,
+                           enforcement=outcome.enforcement, isolation=outcome.isolation, results=results,
+                           stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
+                           leftover_processes=outcome.leftover_processes)
+        shutil.rmtree(stage / "out", ignore_errors=True)
+        shutil.rmtree(stage / ".private", ignore_errors=True)
+        if status in _NOT_CACHED:  # the machine failed, not the solver: keep any previous result
+            return record
+        atomic.write_json(stage / "run.json", record.to_dict())
+        _install(stage, final_dir)
+        return record
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------------- many runs
+
+
+def run_dir(runs_dir: Path, entry: Entry, challenge: str) -> Path:
+    """Where the run of ``entry`` on ``challenge`` is kept: ``RUNS_DIR/<kind>s/<name>/<challenge>``."""
+    return Path(runs_dir) / f"{entry.kind}s" / entry.name / challenge
+
+
+def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir: str | os.PathLike, *,
+            challenges: tuple[str, ...] | list[str] | None = None, jobs: int = 1, rerun: bool = False,
+            no_sandbox: bool = False, progress=None, limits: Limits | None = None) -> list[RunRecord]:
+    """Run every entry on every challenge it solves (among ``challenges``) of ``contest``.
+
+    Parameters
+    ----------
+    entries : list of Entry
+        From :func:`resolve_entries`, :func:`submission_entry` or :func:`baseline_entry`.
+    contest : Contest or path
+        The contest: its mute videos are the solvers' only input; its ``[limits]`` apply.
+    runs_dir : path
+        Where run folders go (see :func:`run_dir`).
+    challenges : sequence of str, optional
+        Restrict to these challenges (default: all of the contest).
+    jobs : int
+        Runs in parallel.
+    rerun : bool
+        Ignore the cache.
+    no_sandbox : bool
+        Run without bubblewrap (cgroup limits still apply): unsafe, for trusted code only.
+    progress : callable, optional
+        :func:`harness.progress.bar`-like wrapper of an iterable.
+    limits : Limits, optional
+        Overrides the contest's limits.
+
+    Returns
+    -------
+    list of RunRecord
+        In the order of (entry, challenge). A ``sandbox_unavailable`` record is
+        returned but not written (a previous result in its folder is kept).
+    """
+    if not isinstance(contest, Contest):
+        contest = load_contest(contest)
+    limits = limits or Limits.from_table(contest.limits, contest.root / "contest.toml")
+    wanted = tuple(challenges or contest.challenges)
+    tasks = [(e, c) for e in entries for c in e.challenges if c in wanted and c in contest.challenges]
+    cancel = threading.Event()
+    records: list[RunRecord | None] = [None] * len(tasks)
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = {pool.submit(run_one, e, c, contest.challenge(c).mute_video, run_dir(runs_dir, e, c), limits,
+                               rerun=rerun, no_sandbox=no_sandbox, cancel=cancel): i
+                   for i, (e, c) in enumerate(tasks)}
+        done = as_completed(futures)
+        if progress is not None:
+            done = progress(done, total=len(futures), desc="runs", unit="run")
+        try:
+            for fut in done:
+                records[futures[fut]] = fut.result()
+        except BaseException:
+            cancel.set()
+            for fut in futures:
+                fut.cancel()
+            raise
+    return records  # type: ignore[return-value]
+
+
+def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: Limits, *,
+             no_sandbox: bool = False) -> RunRecord:
+    """Run one entry on one video and put its results, logs and ``run.json`` into ``out_dir``.
+
+    Files are moved in one by one, ``run.json`` last (removed first), so a
+    reader that requires ``run.json`` never sees a half result.
+    """
+    video, out_dir = Path(video).resolve(), Path(out_dir).resolve()
+    if not video.is_file():
+        raise HarnessError("no such video", path=video)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".solve-", dir=out_dir) as tmp:
+        record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox)
+        if record.status in _NOT_CACHED:
+            return record
+        with contextlib.suppress(FileNotFoundError):
+            (out_dir / "run.json").unlink()
+        required, optional = solver_api.RESULT_FILES[challenge]
+        for name in (required, *optional, "stdout.log", "stderr.log"):
+            src = Path(tmp) / "run" / name
+            if src.exists():
+                os.replace(src, out_dir / name)
+            elif name in (required, *optional):
+                with contextlib.suppress(FileNotFoundError):
+                    (out_dir / name).unlink()
+        record.out_dir = str(out_dir)
+        atomic.write_json(out_dir / "run.json", record.to_dict())
+    return record
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """Within the block, SIGTERM (``kill``) interrupts like Ctrl-C, so runs are killed and staging removed."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _size(n: int | None) -> str:
+    return "" if n is None else f"{n / 2**20:.0f} MB"
+
+
+def format_records(records: list[RunRecord]) -> str:
+    """A table of run records for the terminal."""
+    rows = [[r.team + (" (baseline)" if r.kind == "baseline" else ""), r.challenge, r.status,
+             "" if r.wall_s is None else f"{r.wall_s:.2f}", "" if r.cpu_s is None else f"{r.cpu_s:.2f}",
+             _size(r.peak_mem_bytes), "yes" if r.cached else "", r.reason[:80]] for r in records]
+    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "cached", "reason"])

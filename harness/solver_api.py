@@ -1,0 +1,190 @@
+"""The solver interface: the command contract, the Python-module form, and checking what a solver wrote.
+
+The **command contract**, for any language (``docs/adding-a-solver.md``)::
+
+    <solver> --challenge c1|c2 --video PATH --out DIR
+
+writes ``DIR/C1.csv`` (``t,ias_hz``; optionally ``DIR/C1.json``) for C1, or
+``DIR/C2.json`` (``{"modes_hz": {"direct": f, "shadow": f}, "shutter_hz": f}``;
+optionally ``DIR/C2.csv``) for C2, and exits 0.
+
+The **module form** (baselines in ``solvers/``, and a submission's ``solver.py``)
+is a Python module with ``NAME``, ``METHOD``, ``PAPER_SECTION`` (strings) and
+``solve_c1(video, out_dir)`` and/or ``solve_c2(video, out_dir)``. This module,
+run as ``python -m harness.solver_api MODULE --challenge c1 --video PATH --out DIR``
+(MODULE a dotted name or a ``.py`` file), wraps it into the command contract;
+the runner does that inside the sandbox.
+
+The host never imports a solver: :func:`inspect_module` reads its metadata and
+which challenges it solves from its syntax tree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import importlib
+import importlib.util
+import json
+import math
+import sys
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+#: Per challenge: the result file a solver must write, and the optional ones.
+RESULT_FILES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "c1": ("C1.csv", ("C1.json",)),
+    "c2": ("C2.json", ("C2.csv",)),
+}
+
+#: Exit code of the wrapper when the module does not solve the challenge asked.
+EXIT_NOT_SOLVED = 3
+
+_META = ("NAME", "METHOD", "PAPER_SECTION")
+
+
+@dataclass(frozen=True)
+class ModuleInfo:
+    """What a solver module declares, read from its source without running it."""
+
+    name: str
+    method: str
+    paper_section: str
+    challenges: tuple[str, ...]
+
+
+def inspect_module(path: Path) -> ModuleInfo:
+    """Metadata and solved challenges of the solver module at ``path``, from its syntax tree.
+
+    ``NAME`` defaults to the file's stem; a module with neither ``solve_c1``
+    nor ``solve_c2`` solves nothing (``challenges == ()``). Nothing is executed.
+    """
+    try:
+        tree = ast.parse(path.read_bytes(), filename=str(path))
+    except (SyntaxError, ValueError, RecursionError, MemoryError, UnicodeDecodeError):
+        return ModuleInfo(path.stem, "", "", ("c1", "c2"))  # let it run and fail visibly
+    meta: dict[str, str] = {}
+    funcs: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            funcs.add(node.name)
+        elif isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+            for target in node.targets:
+                if isinstance(target, ast.Name) and target.id in _META:
+                    meta[target.id] = " ".join(node.value.value.split())[:200]
+        elif isinstance(node, ast.ImportFrom):  # `from x import solve_c1` counts too
+            funcs |= {a.asname or a.name for a in node.names}
+    return ModuleInfo(meta.get("NAME", path.stem), meta.get("METHOD", ""), meta.get("PAPER_SECTION", ""),
+                      tuple(c for c in RESULT_FILES if f"solve_{c}" in funcs))
+
+
+# ------------------------------------------------------------------------------------------- output checks
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _load_json(path: Path):
+    def refuse(name):
+        raise ValueError(f"{name} is not a number")
+    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+def check_c1_csv(path: Path) -> str | None:
+    """Why ``C1.csv`` is invalid, or None: header ``t,ias_hz``, rows of two finite numbers, t increasing."""
+    lines = [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    if not lines or [h.strip() for h in lines[0].split(",")] != ["t", "ias_hz"]:
+        return "C1.csv must start with the header line `t,ias_hz`"
+    if len(lines) < 2:
+        return "C1.csv has no data row"
+    last_t = -math.inf
+    for n, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        try:
+            t, ias = (float(c) for c in cells) if len(cells) == 2 else (None, None)
+        except ValueError:
+            t = ias = None
+        if t is None or not (math.isfinite(t) and math.isfinite(ias)):
+            return f"C1.csv line {n}: expected two finite numbers `t,ias_hz`, got {line[:60]!r}"
+        if t <= last_t:
+            return f"C1.csv line {n}: times must increase"
+        last_t = t
+    return None
+
+
+def check_c2_json(path: Path) -> str | None:
+    """Why ``C2.json`` is invalid, or None: ``modes_hz.direct``, ``modes_hz.shadow``, ``shutter_hz`` finite and > 0."""
+    data = _load_json(path)
+    modes = data.get("modes_hz") if isinstance(data, dict) else None
+    if not isinstance(modes, dict):
+        return 'C2.json must be an object with "modes_hz": {"direct": f, "shadow": f} and "shutter_hz": f'
+    for where, value in (("modes_hz.direct", modes.get("direct")), ("modes_hz.shadow", modes.get("shadow")),
+                         ("shutter_hz", data.get("shutter_hz"))):
+        if not (_finite(value) and value > 0):
+            return f"C2.json: {where} must be a finite positive number, not {value!r}"
+    return None
+
+
+def check_results(folder: Path, challenge: str) -> str | None:
+    """Why the results of ``challenge`` in ``folder`` are invalid, or None (regular files only)."""
+    required, optional = RESULT_FILES[challenge]
+    if not (folder / required).is_file():
+        return f"no {required} written"
+    try:
+        for name in (required, *optional):
+            p = folder / name
+            if name.endswith(".json") and p.is_file():
+                _load_json(p)
+        return check_c1_csv(folder / required) if challenge == "c1" else check_c2_json(folder / required)
+    except UnicodeDecodeError:
+        return "a result file is not UTF-8 text"
+    except ValueError as exc:
+        return f"a JSON result file is not valid JSON ({' '.join(str(exc).split())[:120]})"
+
+
+# ------------------------------------------------------------------------------------------------- wrapper
+
+
+def load_module(spec: str):
+    """Import a solver module from a dotted name or a ``.py`` file path."""
+    if spec.endswith(".py"):
+        path = Path(spec)
+        sys.path.insert(0, str(path.parent))  # its sibling files import as in a script
+        module_spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[path.stem] = module
+        module_spec.loader.exec_module(module)
+        return module
+    return importlib.import_module(spec)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m harness.solver_api MODULE --challenge c1|c2 --video PATH --out DIR``."""
+    p = argparse.ArgumentParser(prog="python -m harness.solver_api",
+                                description="Run a solver module under the command contract.")
+    p.add_argument("module", help="dotted module name or path of a .py file")
+    p.add_argument("--challenge", required=True, choices=sorted(RESULT_FILES))
+    p.add_argument("--video", required=True, type=Path)
+    p.add_argument("--out", required=True, type=Path)
+    args = p.parse_args(argv)
+    module = load_module(args.module)
+    solve = getattr(module, f"solve_{args.challenge}", None)
+    if not callable(solve):
+        print(f"solver {args.module}: no solve_{args.challenge}(video, out_dir): it does not solve "
+              f"{args.challenge}", file=sys.stderr)
+        return EXIT_NOT_SOLVED
+    args.out.mkdir(parents=True, exist_ok=True)
+    solve(args.video, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except SystemExit:
+        raise
+    except BaseException:
+        traceback.print_exc()
+        sys.exit(1)
