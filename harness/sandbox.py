@@ -249,6 +249,7 @@ def bwrap_argv(argv: list[str], view: View, limits: Limits, private_dir: Path) -
         args += ["--ro-bind", src, dst]
     for src, dst in view.rw:
         args += ["--bind", src, dst]
+    args += ["--remount-ro", "/", "--remount-ro", "/dev"]  # the mount-point skeleton itself is not writable
     for k, v in view.env.items():
         args += ["--setenv", k, v]
     return args + ["--chdir", view.cwd, "--", *argv]
@@ -469,7 +470,7 @@ class Cgroup:
 
 
 class _Drain(threading.Thread):
-    """Copies a pipe into a log file up to ``cap`` bytes; past it, sets ``over`` and discards."""
+    """Copies a pipe into a log file up to ``cap`` bytes; past it, sets ``over`` and closes the pipe."""
 
     def __init__(self, fd: int, path: Path, cap: int):
         super().__init__(daemon=True)
@@ -486,12 +487,11 @@ class _Drain(threading.Thread):
                     break
                 if not chunk:
                     break
-                room = self.cap - self.total
-                if room > 0:
-                    log.write(chunk[:room])
+                log.write(chunk[:max(0, self.cap - self.total)])
                 self.total += len(chunk)
                 if self.total > self.cap:
-                    self.over.set()
+                    self.over.set()  # stop reading: the writer blocks, then gets EPIPE, and the run is killed
+                    break
         os.close(self.fd)
 
 
@@ -508,6 +508,21 @@ def tree_size(root: Path, max_entries: int = 10000) -> tuple[int, int]:
                     if e.is_dir(follow_symlinks=False):
                         stack.append(Path(e.path))
     return total, count
+
+
+#: Most entries (files and folders) an output folder may hold.
+MAX_OUTPUT_ENTRIES = 10000
+
+
+def _output_verdict(watch_dir: Path, limits: Limits) -> tuple[str | None, str]:
+    """``("output_limit", reason)`` if the output folder reached its size or entry limit, else ``(None, "")``.
+
+    Reaching the limit counts: the file-size rlimit stops a file exactly there.
+    """
+    size, entries = tree_size(watch_dir, MAX_OUTPUT_ENTRIES)
+    if size >= limits.output_bytes or entries > MAX_OUTPUT_ENTRIES:
+        return "output_limit", f"the output folder reached {limits.output_bytes} bytes or {MAX_OUTPUT_ENTRIES} entries"
+    return None, ""
 
 
 def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
@@ -625,10 +640,7 @@ def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watc
             elif any(d.over.is_set() for d in drains):
                 verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
             elif watch_dir is not None and now >= next_size_check:
-                size, entries = tree_size(watch_dir)
-                if size > limits.output_bytes or entries > 10000:
-                    verdict, reason = "output_limit", (f"the output folder exceeded {limits.output_bytes} bytes "
-                                                       "or 10000 entries")
+                verdict, reason = _output_verdict(watch_dir, limits)
                 next_size_check = now + 0.1
             if verdict:
                 break
@@ -679,6 +691,8 @@ def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watc
             verdict, reason = "process_limit", f"process limit of {limits.processes} reached"
         elif any(d.over.is_set() for d in drains):
             verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
+        elif watch_dir is not None and _output_verdict(watch_dir, limits)[0]:
+            verdict, reason = _output_verdict(watch_dir, limits)
         else:
             verdict = "exited"
     return Outcome(verdict, code, reason, round(wall, 4), None if cpu is None else round(cpu, 4), peak,
