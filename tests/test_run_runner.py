@@ -1,0 +1,232 @@
+"""The runner: caching, interruption, command-form and module-form solvers, --no-sandbox, the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from harness import runner, sandbox
+from harness.sandbox import Limits
+from test_sandbox_kit import GOOD_C1, GOOD_C2, host_processes_with, leftover_cgroups, make_contest, make_team
+
+needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0], reason="bubblewrap cannot run here")
+REPO = Path(__file__).resolve().parents[1]
+
+
+def harness_cli(*args, env=None, **kw):
+    base = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    kw.setdefault("cwd", "/")  # `python -m` puts the working directory first on sys.path
+    return subprocess.run([sys.executable, "-m", "harness", *args], capture_output=True, text=True,
+                          env={**base, **(env or {})}, timeout=120, **kw)
+
+
+@needs_bwrap
+def test_cache_hit_rerun_and_invalidation(tmp_path):
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "good", GOOD_C1 + GOOD_C2)
+    entries, _ = runner.resolve_entries([str(team)])
+    first = runner.run_all(entries, contest, tmp_path / "runs")
+    assert [(r.challenge, r.status, r.cached) for r in first] == [("c1", "ok", False), ("c2", "ok", False)]
+    again = runner.run_all(entries, contest, tmp_path / "runs")
+    assert [r.cached for r in again] == [True, True]
+    assert [r.cache_key for r in again] == [r.cache_key for r in first]
+    forced = runner.run_all(entries, contest, tmp_path / "runs", rerun=True, challenges=["c1"])
+    assert [(r.challenge, r.cached) for r in forced] == [("c1", False)]
+    (team / "helper.txt").write_text("a new file of the submission")
+    assert [r.cached for r in runner.run_all(entries, contest, tmp_path / "runs")] == [False, False]
+    other = runner.run_all(entries, contest, tmp_path / "runs", limits=Limits(wall_s=5))
+    assert [r.cached for r in other] == [False, False]
+
+
+@needs_bwrap
+def test_template_submission_runs_on_a_real_video(tmp_path):
+    av = pytest.importorskip("av")
+    np = pytest.importorskip("numpy")
+    contest = make_contest(tmp_path, limits={"wall_s": 60, "memory_mb": 1024})
+    for c in ("C1", "C2"):
+        with av.open(str(contest / f"videos/{c}_mute.mp4"), "w") as out:
+            s = out.add_stream("mpeg4", rate=30)
+            s.width = s.height = 32
+            s.pix_fmt = "yuv420p"
+            for i in range(6):
+                for p in s.encode(av.VideoFrame.from_ndarray(np.full((32, 32, 3), 40 * i, np.uint8), "rgb24")):
+                    out.mux(p)
+            for p in s.encode():
+                out.mux(p)
+    entries, _ = runner.resolve_entries([str(REPO / "submissions/_template")])
+    records = runner.run_all(entries, contest, tmp_path / "runs", jobs=2)
+    assert [(r.challenge, r.status) for r in records] == [("c1", "ok"), ("c2", "ok")], records
+    rows = (Path(records[0].out_dir) / "C1.csv").read_text().splitlines()
+    assert rows[0] == "t,ias_hz" and len(rows) == 7
+    assert records[0].solver == "template" and records[0].method
+
+
+@needs_bwrap
+def test_command_form_submission(tmp_path):
+    contest = make_contest(tmp_path)
+    team = tmp_path / "subs" / "shell"
+    team.mkdir(parents=True)
+    (team / "solver.toml").write_text('command = ["./solve.sh"]\nchallenges = ["c1"]\nname = "Shell team"\n')
+    (team / "solve.sh").write_text(textwrap.dedent("""\
+        #!/bin/sh
+        # --challenge c1 --video PATH --out DIR
+        [ "$1" = --challenge ] && [ "$2" = c1 ] && [ -r "$4" ] || exit 9
+        printf 't,ias_hz\\n0,12\\n1,13\\n' > "$6/C1.csv"
+        """))
+    (team / "solve.sh").chmod(0o755)
+    entries, _ = runner.resolve_entries([str(team)])
+    assert entries[0].command == ("./solve.sh",) and entries[0].challenges == ("c1",)
+    (record,) = runner.run_all(entries, contest, tmp_path / "runs")
+    assert (record.status, record.solver) == ("ok", "Shell team"), record
+
+
+@needs_bwrap
+def test_parallel_solver_with_multiprocessing_works(tmp_path):
+    contest = make_contest(tmp_path, limits={"wall_s": 20, "memory_mb": 512, "processes": 64})
+    team = make_team(tmp_path, "pool", """
+        import multiprocessing as mp
+        def square(x):
+            return x * x
+        def solve_c1(video, out_dir):
+            with mp.Pool(2) as pool:
+                values = pool.map(square, range(4))
+            (out_dir / "C1.csv").write_text("t,ias_hz\\n" + "".join(f"{i},{v}\\n" for i, v in enumerate(values)))
+        """)
+    (record,) = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs")
+    assert record.status == "ok", (record, (Path(record.out_dir) / "stderr.log").read_text())
+
+
+@needs_bwrap
+def test_cancelled_run_leaves_nothing(tmp_path):
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "slow", "import time\ndef solve_c1(video, out_dir):\n    time.sleep(30)\n")
+    (entry,), _ = runner.resolve_entries([str(team)])
+    final = tmp_path / "runs" / "c1"
+    cancel = threading.Event()
+    threading.Timer(0.5, cancel.set).start()
+    with pytest.raises(KeyboardInterrupt):
+        runner.run_one(entry, "c1", contest / "videos/C1_mute.mp4", final, Limits(wall_s=10), cancel=cancel)
+    assert not (tmp_path / "runs").exists() or list((tmp_path / "runs").iterdir()) == []
+    assert leftover_cgroups(os.getpid()) == []
+
+
+@needs_bwrap
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
+    contest = make_contest(tmp_path, limits={"wall_s": 20})
+    token = f"harness-test-interrupt-{sig}"
+    make_team(tmp_path, "slow", f"""
+        import subprocess, sys, time
+        def solve_c1(video, out_dir):
+            (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")     # a result that must not be kept
+            subprocess.Popen([sys.executable, "-c", "import time; time.sleep(20)", {token!r}])
+            time.sleep(20)
+        """)
+    base = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", str(tmp_path / "subs/slow"), "--contest",
+                             str(contest), "--out", str(tmp_path / "runs"), "--challenge", "c1"], env=base,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 20
+    while not host_processes_with(token) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert host_processes_with(token), "the solver did not start"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    assert host_processes_with(token) == []
+    assert leftover_cgroups(proc.pid) == []
+    team_dir = tmp_path / "runs/submissions/slow"
+    assert not team_dir.exists() or list(team_dir.iterdir()) == []
+
+
+def test_no_sandbox_runs_unconfined_but_limited(tmp_path):
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "good", GOOD_C1 + "import time\ndef solve_c2(video, out_dir):\n    time.sleep(30)\n")
+    records = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs", no_sandbox=True)
+    assert [(r.challenge, r.status, r.isolation) for r in records] == [("c1", "ok", "none"), ("c2", "timeout", "none")]
+    assert leftover_cgroups(os.getpid()) == []
+
+
+def test_sandbox_unavailable_is_refused_with_install_hint(tmp_path, monkeypatch):
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "good", GOOD_C1)
+    monkeypatch.setattr(sandbox, "_probe", (False, "bubblewrap (bwrap) is not installed"))
+    (record,) = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs")
+    assert record.status == "sandbox_unavailable" and "apt-get install bubblewrap" in record.reason
+    assert not (tmp_path / "runs").exists()       # nothing written, nothing cached
+    fake_path = tmp_path / "bin"
+    fake_path.mkdir()
+    (fake_path / "prlimit").symlink_to("/usr/bin/prlimit")
+    p = harness_cli("run", str(team), "--contest", str(contest), "--out", str(tmp_path / "runs"),
+                    env={"PATH": str(fake_path)})
+    assert p.returncode == 2 and "apt-get install bubblewrap" in p.stderr and "--no-sandbox" in p.stderr
+    assert not (tmp_path / "runs").exists()
+    p = harness_cli("run", str(tmp_path / "subs/other"), "--contest", str(contest), env={"PATH": str(fake_path)})
+    assert p.returncode == 0 and "results only" in p.stderr     # result-only folders do not need the sandbox
+    p = harness_cli("run", str(team), "--contest", str(contest), "--out", str(tmp_path / "runs"), "--no-sandbox",
+                    env={"PATH": str(fake_path)})
+    assert p.returncode == 0 and "without isolation" in p.stderr and " ok " in p.stdout, p.stderr
+
+
+@needs_bwrap
+def test_run_cli_table_and_run_json(tmp_path):
+    contest = make_contest(tmp_path)
+    make_team(tmp_path, "good", GOOD_C1 + GOOD_C2)
+    make_team(tmp_path, "crash", "def solve_c2(video, out_dir):\n    raise SystemExit(4)\n")
+    p = harness_cli("run", str(tmp_path / "subs"), "--contest", str(contest), "--out", str(tmp_path / "runs"),
+                    "-j", "2")
+    assert p.returncode == 0, p.stderr
+    assert "results only" in p.stderr                        # subs/other holds results only
+    lines = p.stdout.splitlines()
+    assert any(line.split()[:3] == ["crash", "c2", "crashed"] for line in lines), p.stdout
+    assert sum(line.split()[2:3] == ["ok"] for line in lines[2:]) == 2
+    record = json.loads((tmp_path / "runs/submissions/good/c1/run.json").read_text())
+    for key in ("team", "kind", "challenge", "status", "reason", "exit_code", "wall_s", "cpu_s", "peak_mem_bytes",
+                "enforcement", "isolation", "out_dir", "cached", "limits", "cache_key", "harness_version"):
+        assert key in record
+    assert record["status"] == "ok" and record["cpu_s"] > 0 and record["peak_mem_bytes"] > 0
+
+
+@needs_bwrap
+def test_solve_command_runs_a_baseline(tmp_path):
+    pkg = tmp_path / "lib" / "solvers"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "_shared.py").write_text("VALUE = 10.5\n")
+    (pkg / "constant.py").write_text(textwrap.dedent('''\
+        """A fake baseline."""
+        NAME = "Constant"
+        METHOD = "a constant"
+        PAPER_SECTION = "none"
+        from solvers._shared import VALUE
+        def solve_c1(video, out_dir):
+            (out_dir / "C1.csv").write_text(f"t,ias_hz\\n0,{VALUE}\\n")
+        '''))
+    make_contest(tmp_path)
+    env = {"PYTHONPATH": os.pathsep.join([str(tmp_path / "lib"), str(REPO)])}
+    out = tmp_path / "result"
+    p = harness_cli("solve", "constant", "--challenge", "c1", "--video", str(tmp_path / "contest/videos/C1_mute.mp4"),
+                    "--out", str(out), env=env)
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert (out / "C1.csv").read_text() == "t,ias_hz\n0,10.5\n"
+    record = json.loads((out / "run.json").read_text())
+    assert (record["kind"], record["solver"], record["status"], record["isolation"]) == \
+           ("baseline", "Constant", "ok", "bwrap")
+    p = harness_cli("solve", "constant", "--challenge", "c2", "--video", str(tmp_path / "contest/videos/C2_mute.mp4"),
+                    "--out", str(out), env=env)
+    assert p.returncode == 1 and "no solve_c2" in p.stdout
+    p = harness_cli("solve", "nope", "--challenge", "c1", "--video", "x", "--out", str(out), env=env)
+    assert p.returncode == 2 and "no baseline solver 'nope'" in p.stderr
+    p = harness_cli("run", str(tmp_path / "lib/solvers"), "--contest", str(tmp_path / "contest"),
+                    "--out", str(tmp_path / "runs"), env=env)
+    assert p.returncode == 0 and "constant (baseline)" in p.stdout, p.stdout + p.stderr
+    assert (tmp_path / "runs/baselines/constant/c1/C1.csv").is_file()
