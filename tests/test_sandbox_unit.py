@@ -1,0 +1,160 @@
+"""Limits, the bwrap command line, cgroup enforcement and the rlimit fallback, output checks."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from harness import sandbox, solver_api
+from harness.errors import HarnessError
+from harness.sandbox import MB, Limits, View
+
+needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0], reason="bubblewrap cannot run here")
+
+
+def test_limits_from_contest_table():
+    lim = Limits.from_table({"wall_s": 3, "memory_mb": 0.5, "processes": 10, "log_mb": 1})
+    assert (lim.wall_s, lim.memory_bytes, lim.processes, lim.log_bytes) == (3.0, MB // 2, 10, MB)
+    assert lim.cpu_s == Limits().cpu_s
+    assert Limits.from_table(None) == Limits()
+    with pytest.raises(HarnessError, match="unknown key 'memory'"):
+        Limits.from_table({"memory": 3})
+    for bad in (0, -1, "3", True):
+        with pytest.raises(HarnessError, match="positive number"):
+            Limits.from_table({"wall_s": bad})
+
+
+def test_bwrap_command_hides_the_host(tmp_path):
+    if sandbox.bwrap_path() is None:
+        pytest.skip("no bwrap")
+    view = View(ro=(("/some/video.mp4", "/input/video.mp4"),), rw=((str(tmp_path), "/out"),), cwd="/solver",
+                env={"A": "1"})
+    argv = sandbox.bwrap_argv(["prog"], view, Limits(), tmp_path / "priv")
+    for flag in ("--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--clearenv",
+                 "--new-session"):
+        assert flag in argv
+    assert "--share-net" not in argv
+    binds = [(argv[i], argv[i + 1], argv[i + 2]) for i, a in enumerate(argv) if a in ("--bind", "--ro-bind")]
+    writable = [(s, d) for kind, s, d in binds if kind == "--bind"]
+    assert writable == [(str(tmp_path), "/out")]
+    sources = {s for _, s, _ in binds}
+    assert "/" not in sources and "/etc" not in sources and "/root" not in sources and "/work" not in sources
+    assert str(Path.home()) not in sources
+    assert argv[-1] == "prog" and argv[argv.index("--chdir") + 1] == "/solver"
+
+
+def test_python_dirs_are_the_interpreter_only():
+    dirs = sandbox.python_dirs()
+    assert all(not d.startswith("/usr") for d in dirs)
+    assert any(Path(sys.executable).resolve().is_relative_to(Path(d).resolve()) for d in dirs) or \
+        Path(sys.executable).resolve().is_relative_to("/usr")
+    assert "/" not in dirs and str(Path.home()) not in dirs
+
+
+def _run(tmp_path, code, limits, **kw):
+    out = tmp_path / "out"
+    out.mkdir(exist_ok=True)
+    view = View(rw=((str(out), "/out"),), cwd="/tmp", env={"PATH": "/usr/bin:/bin"})
+    return sandbox.execute([sys.executable, "-c", code], view, limits, private_dir=tmp_path / "priv",
+                           stdout_path=tmp_path / "o.log", stderr_path=tmp_path / "e.log", watch_dir=out, **kw)
+
+
+@needs_bwrap
+def test_enforcement_on_this_machine_is_a_cgroup(tmp_path):
+    outcome = _run(tmp_path, "print('hi')", Limits(wall_s=10))
+    assert outcome.verdict == "exited" and outcome.exit_code == 0
+    mounts = sandbox._mounts()
+    if "memory" in mounts and "pids" in mounts:
+        assert outcome.enforcement in ("cgroup-v1", "cgroup-v2")
+    assert outcome.peak_mem_bytes > 0 and outcome.cpu_s > 0 and outcome.leftover_processes == 0
+    assert (tmp_path / "o.log").read_text() == "hi\n"
+
+
+@needs_bwrap
+def test_exit_code_and_signal_death(tmp_path):
+    assert _run(tmp_path, "raise SystemExit(7)", Limits(wall_s=10)).exit_code == 7
+    outcome = _run(tmp_path, "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)", Limits(wall_s=10))
+    assert (outcome.verdict, outcome.exit_code) == ("exited", 128 + 11)
+
+
+@needs_bwrap
+def test_rlimit_fallback_when_no_cgroup(tmp_path, monkeypatch):
+    def no_cgroup(limits):
+        cg = sandbox.Cgroup()
+        cg.why = "test"
+        return cg
+    monkeypatch.setattr(sandbox.Cgroup, "create", staticmethod(no_cgroup))
+    outcome = _run(tmp_path, "x = bytearray(400 << 20)", Limits(wall_s=10, memory_bytes=200 * MB))
+    assert outcome.enforcement == "rlimit" and outcome.verdict == "exited" and outcome.exit_code == 1
+    assert "MemoryError" in (tmp_path / "e.log").read_text()
+    outcome = _run(tmp_path, "import time; time.sleep(20)", Limits(wall_s=1))
+    assert outcome.verdict == "timeout" and outcome.cpu_s is not None
+
+
+@needs_bwrap
+def test_sandbox_setup_failure_is_not_a_crash(tmp_path):
+    view = View(ro=(("/nonexistent-harness-path", "/x"),), cwd="/", env={})
+    outcome = sandbox.execute(["/usr/bin/true"], view, Limits(wall_s=5), private_dir=tmp_path / "p",
+                              stdout_path=tmp_path / "o", stderr_path=tmp_path / "e")
+    assert outcome.verdict == "sandbox_error" and "nonexistent-harness-path" in outcome.reason
+
+
+def test_check_c1_csv(tmp_path):
+    p = tmp_path / "C1.csv"
+    cases = {
+        "t,ias_hz\n0,1\n0.5,2\n": None,
+        " t , ias_hz \n0,-1\n": None,
+        "time,ias\n0,1\n": "header",
+        "t,ias_hz\n": "no data row",
+        "t,ias_hz\n0,inf\n": "finite",
+        "t,ias_hz\n0,1,2\n": "two finite numbers",
+        "t,ias_hz\n1,1\n0,1\n": "increase",
+        "t,ias_hz\n0,abc\n": "two finite",
+    }
+    for text, why in cases.items():
+        p.write_text(text)
+        got = solver_api.check_c1_csv(p)
+        assert (got is None) if why is None else (why in got), (text, got)
+
+
+def test_check_c2_json(tmp_path):
+    good = {"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": 35100.0}
+    (tmp_path / "C2.json").write_text(json.dumps(good))
+    assert solver_api.check_results(tmp_path, "c2") is None
+    for bad in ({"modes_hz": {"direct": 58.6}}, {"modes_hz": [1, 2], "shutter_hz": 1}, [1],
+                {**good, "shutter_hz": -1}, {**good, "shutter_hz": True}):
+        (tmp_path / "C2.json").write_text(json.dumps(bad))
+        assert solver_api.check_results(tmp_path, "c2"), bad
+    (tmp_path / "C2.json").write_text('{"modes_hz": {"direct": Infinity, "shadow": 1}, "shutter_hz": 1}')
+    assert "not valid JSON" in solver_api.check_results(tmp_path, "c2")
+    (tmp_path / "C2.json").write_bytes(b"\xff\xfe")
+    assert "UTF-8" in solver_api.check_results(tmp_path, "c2")
+    assert solver_api.check_results(tmp_path, "c1") == "no C1.csv written"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(allow_nan=True)), max_size=6))
+def test_check_c1_accepts_exactly_finite_increasing_rows(tmp_path_factory, rows):
+    p = tmp_path_factory.mktemp("c1") / "C1.csv"
+    p.write_text("t,ias_hz\n" + "".join(f"{t!r},{v!r}\n" for t, v in rows))
+    ts = [t for t, _ in rows]
+    valid = bool(rows) and all(math.isfinite(t) and math.isfinite(v) for t, v in rows) and \
+        all(a < b for a, b in zip(ts, ts[1:]))
+    assert (solver_api.check_c1_csv(p) is None) == valid
+
+
+def test_inspect_module_reads_without_running(tmp_path):
+    p = tmp_path / "solver.py"
+    p.write_text('import os\nos.system("touch /tmp/harness-test-should-not-run")\nNAME = "Mine"\n'
+                 'METHOD = "edge   tracking"\ndef solve_c2(video, out_dir):\n    pass\n')
+    info = solver_api.inspect_module(p)
+    assert (info.name, info.method, info.challenges) == ("Mine", "edge tracking", ("c2",))
+    assert not Path("/tmp/harness-test-should-not-run").exists()
+    p.write_text("def broken(:\n")
+    assert solver_api.inspect_module(p).challenges == ("c1", "c2")   # runs, and fails visibly
