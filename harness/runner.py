@@ -81,13 +81,20 @@ class Entry:
 
     @property
     def files(self) -> list[Path]:
-        """The files whose content the cache key covers."""
+        """The files (and symbolic links, never followed) whose content the cache key covers.
+
+        A submission: every file of its folder but hidden ones. A baseline: its
+        module, plus the shared code of ``solvers/`` (``_*.py`` and subpackages).
+        """
+        found = []
+        for top, dirs, names in os.walk(self.root):
+            dirs[:] = sorted(d for d in dirs if d not in _SKIP and not d.startswith("."))
+            found += [Path(top, n) for n in names + [d for d in dirs if os.path.islink(os.path.join(top, d))]
+                      if not n.startswith(".")]
         if self.kind == "submission":
-            return sorted(p for p in self.root.rglob("*") if p.is_file() and not _SKIP & set(p.parts)
-                          and not any(part.startswith(".") for part in p.relative_to(self.root).parts))
+            return sorted(found)
         own = self.root / (self.module.split(".", 1)[1] + ".py")
-        shared = [p for p in self.root.rglob("*.py") if not _SKIP & set(p.parts)
-                  and (p.name.startswith("_") or p.parent != self.root)]
+        shared = (p for p in found if p.suffix == ".py" and (p.name.startswith("_") or p.parent != self.root))
         return sorted({own, *shared})
 
 
@@ -145,6 +152,11 @@ def baseline_names() -> list[str]:
     return sorted(p.stem for p in solvers_dir().glob("*.py") if not p.name.startswith("_"))
 
 
+def baseline_entries() -> list[Entry]:
+    """Every baseline of ``solvers/``, as entries."""
+    return [baseline_entry(n) for n in baseline_names()]
+
+
 def baseline_entry(name: str) -> Entry:
     """The entry of baseline ``name`` (a module of ``solvers/``)."""
     path = solvers_dir() / f"{name}.py"
@@ -200,7 +212,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
     for target in targets:
         path = Path(target)
         if path.is_dir() and path.resolve() == solvers_dir():
-            entries += [baseline_entry(n) for n in baseline_names()]
+            entries += baseline_entries()
         elif path.is_file() and path.suffix == ".py" and path.resolve().parent == solvers_dir():
             entries.append(baseline_entry(path.stem))
         elif path.is_dir():
@@ -245,7 +257,8 @@ def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolate
         "harness": harness.__version__,
         "wrapper": file_hash(Path(solver_api.__file__)),
         "entry": [entry.kind, entry.module, entry.command],
-        "files": [(str(p.relative_to(entry.root)), file_hash(p)) for p in entry.files],
+        "files": [(str(p.relative_to(entry.root)), f"link:{os.readlink(p)}" if p.is_symlink() else
+                   file_hash(p) if p.is_file() else "special") for p in entry.files],
         "challenge": challenge,
         "video": file_hash(video),
         "limits": limits.as_dict(),

@@ -61,6 +61,8 @@ def inspect_module(path: Path) -> ModuleInfo:
     nor ``solve_c2`` solves nothing (``challenges == ()``). Nothing is executed.
     """
     try:
+        if path.is_symlink():  # its target is not read on the host
+            raise ValueError("a symbolic link")
         tree = ast.parse(path.read_bytes(), filename=str(path))
     except (SyntaxError, ValueError, RecursionError, MemoryError, UnicodeDecodeError):
         return ModuleInfo(path.stem, "", "", ("c1", "c2"))  # let it run and fail visibly

@@ -120,7 +120,7 @@ def test_cancelled_run_leaves_nothing(tmp_path):
 
 
 @needs_bwrap
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     contest = make_contest(tmp_path, limits={"wall_s": 20})
     token = f"harness-test-interrupt-{sig}"
@@ -141,11 +141,18 @@ def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     assert host_processes_with(token), "the solver did not start"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=20)
-    assert proc.returncode == 130, err
+    assert proc.returncode == (-9 if sig == signal.SIGKILL else 130), err
+    deadline = time.monotonic() + 5          # SIGKILL: bwrap's die-with-parent tears the sandbox down
+    while host_processes_with(token) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert host_processes_with(token) == []
+    if sig == signal.SIGKILL:                # its empty cgroups are swept by the next run
+        sandbox.Cgroup.create(Limits()).destroy()
     assert leftover_cgroups(proc.pid) == []
     team_dir = tmp_path / "runs/submissions/slow"
-    assert not team_dir.exists() or list(team_dir.iterdir()) == []
+    assert not (team_dir / "c1").exists()
+    if sig != signal.SIGKILL:                # a killed harness leaves its hidden staging folder, never read
+        assert not team_dir.exists() or list(team_dir.iterdir()) == []
 
 
 def test_no_sandbox_runs_unconfined_but_limited(tmp_path):
