@@ -397,7 +397,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     try:
         (stage / "out").mkdir()
         argv, view = _plan(entry, challenge, video, stage / "out", limits, isolated)
-        outcome = sandbox.execute(argv, view, limits, private_dir=stage / ".private", stdout_path=stage / "stdout.log",
+        outcome = sandbox.execute(argv, view, limits, stdout_path=stage / "stdout.log",
                                   stderr_path=stage / "stderr.log", watch_dir=stage / "out", sandbox=isolated,
                                   cancel=cancel)
         status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
@@ -409,7 +409,6 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
                            stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
                            leftover_processes=outcome.leftover_processes)
         shutil.rmtree(stage / "out", ignore_errors=True)
-        shutil.rmtree(stage / ".private", ignore_errors=True)
         if status in _NOT_CACHED:  # the machine failed, not the solver: keep any previous result
             return record
         atomic.write_json(stage / "run.json", record.to_dict())

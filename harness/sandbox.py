@@ -19,6 +19,7 @@ returns an :class:`Outcome`. ``docs/sandbox.md`` explains the design; in short:
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import itertools
 import json
@@ -27,6 +28,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -218,32 +220,46 @@ _ETC_FILES = {
 }
 
 
-def system_binds(private_dir: Path) -> list[str]:
+_etc_lock = threading.Lock()
+_etc: Path | None = None
+
+
+def _etc_dir() -> Path:
+    """A host folder holding the synthetic ``/etc`` files, written once per process, removed at exit."""
+    global _etc
+    with _etc_lock:
+        if _etc is None or not _etc.is_dir():
+            _etc = Path(tempfile.mkdtemp(prefix="harness-sandbox-etc-"))
+            for name, text in _ETC_FILES.items():
+                (_etc / name).write_text(text)
+            atexit.register(shutil.rmtree, _etc, True)
+        return _etc
+
+
+def system_binds() -> list[str]:
     """bwrap arguments for the system part of the view (``/usr``, Python, ``/etc``, ``/proc``, ``/dev``).
 
-    The synthetic ``/etc`` files are written into ``private_dir`` (a host folder
-    the sandbox does not otherwise see). ``/etc/ld.so.cache`` and
-    ``/etc/localtime`` are the only host files of ``/etc`` shown.
+    ``/etc`` holds four synthetic files (a ``nobody`` user and group, ``localhost``,
+    files-only name service); ``/etc/ld.so.cache`` and ``/etc/localtime`` are
+    the only host files of ``/etc`` shown.
     """
     args = ["--ro-bind", "/usr", "/usr", *_merged_usr_links()]
     for d in python_dirs():
         args += ["--ro-bind", d, d]
-    etc = private_dir / "etc"
-    etc.mkdir(parents=True, exist_ok=True)
-    for name, text in _ETC_FILES.items():
-        (etc / name).write_text(text)
+    etc = _etc_dir()
+    for name in _ETC_FILES:
         args += ["--ro-bind", str(etc / name), f"/etc/{name}"]
     for name in ("ld.so.cache", "localtime"):
         args += ["--ro-bind-try", f"/etc/{name}", f"/etc/{name}"]
     return args + ["--proc", "/proc", "--dev", "/dev"]
 
 
-def bwrap_argv(argv: list[str], view: View, limits: Limits, private_dir: Path) -> list[str]:
+def bwrap_argv(argv: list[str], view: View, limits: Limits) -> list[str]:
     """The full bwrap command line running ``argv`` inside ``view``."""
     exe = bwrap_path()
     if exe is None:
         raise HarnessError("bubblewrap (bwrap) is not installed", hint=INSTALL_HINT)
-    args = [exe, *_bwrap_namespace_args(), *system_binds(private_dir)]
+    args = [exe, *_bwrap_namespace_args(), *system_binds()]
     args += ["--size", str(limits.tmp_bytes), "--tmpfs", "/tmp", "--size", str(limits.tmp_bytes), "--tmpfs", "/dev/shm"]
     for src, dst in view.ro:
         args += ["--ro-bind", src, dst]
@@ -544,7 +560,7 @@ def _death_verdict(code: int | None, limits: Limits, cpu_s: float | None) -> tup
     return None
 
 
-def execute(argv: list[str], view: View, limits: Limits, *, private_dir: Path, stdout_path: Path,
+def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
             stderr_path: Path, watch_dir: Path | None = None, sandbox: bool = True,
             cancel: threading.Event | None = None) -> Outcome:
     """Run ``argv`` under ``limits``, sandboxed in ``view`` unless ``sandbox`` is False.
@@ -556,8 +572,6 @@ def execute(argv: list[str], view: View, limits: Limits, *, private_dir: Path, s
     view : View
         Binds, working directory and environment.
     limits : Limits
-    private_dir : Path
-        A host folder for the sandbox's own files (never bound writable); created.
     stdout_path, stderr_path : Path
         Log files, capped at ``limits.log_bytes`` each.
     watch_dir : Path, optional
@@ -572,21 +586,20 @@ def execute(argv: list[str], view: View, limits: Limits, *, private_dir: Path, s
     Outcome
         Every process of the run has ended when this returns (``leftover_processes`` says otherwise).
     """
-    private_dir.mkdir(parents=True, exist_ok=True)
     cg = Cgroup.create(limits)
     try:
-        return _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watch_dir, sandbox, cancel)
+        return _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbox, cancel)
     finally:
         cg.kill_all()
         cg.destroy()
 
 
-def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watch_dir, sandbox, cancel):
+def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbox, cancel):
     isolation = "bwrap" if sandbox else "none"
     status_r = status_w = None
     if sandbox:
         status_r, status_w = os.pipe()
-        inner = bwrap_argv(argv, view, limits, private_dir)
+        inner = bwrap_argv(argv, view, limits)
         inner[1:1] = ["--json-status-fd", str(status_w)]
         cwd, env = "/", {"PATH": "/usr/bin:/bin"}
     else:
@@ -617,6 +630,7 @@ def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watc
     rusage = None
     code = None
     next_size_check = 0.0
+    polls = 0
     try:
         while True:
             pid, wstatus, rusage = os.wait4(proc.pid, os.WNOHANG)
@@ -644,7 +658,8 @@ def _execute(argv, view, limits, cg, private_dir, stdout_path, stderr_path, watc
                 next_size_check = now + 0.1
             if verdict:
                 break
-            time.sleep(_POLL_S)
+            time.sleep(min(_POLL_S, 0.001 * 1.5 ** polls))  # quick at first: short runs end soon after exit
+            polls += 1
     finally:
         # The whole tree dies: the cgroup, the session, and bwrap's PID namespace with its pid 1.
         leftover = cg.kill_all()

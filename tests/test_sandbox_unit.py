@@ -35,7 +35,7 @@ def test_bwrap_command_hides_the_host(tmp_path):
         pytest.skip("no bwrap")
     view = View(ro=(("/some/video.mp4", "/input/video.mp4"),), rw=((str(tmp_path), "/out"),), cwd="/solver",
                 env={"A": "1"})
-    argv = sandbox.bwrap_argv(["prog"], view, Limits(), tmp_path / "priv")
+    argv = sandbox.bwrap_argv(["prog"], view, Limits())
     for flag in ("--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--clearenv",
                  "--new-session"):
         assert flag in argv
@@ -61,7 +61,7 @@ def _run(tmp_path, code, limits, **kw):
     out = tmp_path / "out"
     out.mkdir(exist_ok=True)
     view = View(rw=((str(out), "/out"),), cwd="/tmp", env={"PATH": "/usr/bin:/bin"})
-    return sandbox.execute([sys.executable, "-c", code], view, limits, private_dir=tmp_path / "priv",
+    return sandbox.execute([sys.executable, "-c", code], view, limits,
                            stdout_path=tmp_path / "o.log", stderr_path=tmp_path / "e.log", watch_dir=out, **kw)
 
 
@@ -100,7 +100,7 @@ def test_rlimit_fallback_when_no_cgroup(tmp_path, monkeypatch):
 @needs_bwrap
 def test_sandbox_setup_failure_is_not_a_crash(tmp_path):
     view = View(ro=(("/nonexistent-harness-path", "/x"),), cwd="/", env={})
-    outcome = sandbox.execute(["/usr/bin/true"], view, Limits(wall_s=5), private_dir=tmp_path / "p",
+    outcome = sandbox.execute(["/usr/bin/true"], view, Limits(wall_s=5),
                               stdout_path=tmp_path / "o", stderr_path=tmp_path / "e")
     assert outcome.verdict == "sandbox_error" and "nonexistent-harness-path" in outcome.reason
 
