@@ -373,8 +373,8 @@ class Cgroup:
         base = root / "harness"  # a child of the root: the root is exempt from the no-internal-process rule
         base.mkdir(exist_ok=True)
         _sweep_stale(base)
-        _write(root / "cgroup.subtree_control", "+memory +pids +cpu")
-        _write(base / "cgroup.subtree_control", "+memory +pids +cpu")
+        _write(root / "cgroup.subtree_control", "+memory +pids")  # cpu.stat needs no controller in v2
+        _write(base / "cgroup.subtree_control", "+memory +pids")
         d = base / name
         d.mkdir()
         self.dirs["v2"] = d
