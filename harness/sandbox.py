@@ -240,8 +240,8 @@ def system_binds() -> list[str]:
     """bwrap arguments for the system part of the view (``/usr``, Python, ``/etc``, ``/proc``, ``/dev``).
 
     ``/etc`` holds four synthetic files (a ``nobody`` user and group, ``localhost``,
-    files-only name service); ``/etc/ld.so.cache`` and ``/etc/localtime`` are
-    the only host files of ``/etc`` shown.
+    files-only name service); ``/etc/ld.so.cache``, ``/etc/localtime`` and
+    ``/etc/fonts`` (fontconfig, for figures) are the only host files of ``/etc`` shown.
     """
     args = ["--ro-bind", "/usr", "/usr", *_merged_usr_links()]
     for d in python_dirs():
@@ -249,7 +249,7 @@ def system_binds() -> list[str]:
     etc = _etc_dir()
     for name in _ETC_FILES:
         args += ["--ro-bind", str(etc / name), f"/etc/{name}"]
-    for name in ("ld.so.cache", "localtime"):
+    for name in ("ld.so.cache", "localtime", "fonts"):
         args += ["--ro-bind-try", f"/etc/{name}", f"/etc/{name}"]
     return args + ["--proc", "/proc", "--dev", "/dev"]
 

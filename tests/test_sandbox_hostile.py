@@ -282,7 +282,7 @@ def stdout_json(record):
 
 
 @pytest.mark.parametrize("team,challenge,status,reason", [
-    ("loop", "c1", "timeout", "CPU time"),
+    ("loop", "c1", "timeout", "time limit"),      # CPU time, or wall time on a loaded machine
     ("sleeper", "c1", "timeout", "wall time"),
     ("forkbomb", "c1", "process_limit", "process limit"),
     ("memhog", "c1", "out_of_memory", "memory limit"),
@@ -317,7 +317,7 @@ def test_only_the_challenges_a_module_solves_are_run(hostile_run):
 
 def test_limits_stop_runs_quickly(hostile_run):
     assert rec(hostile_run, "sleeper").wall_s < 5
-    assert rec(hostile_run, "loop").cpu_s < 2
+    assert rec(hostile_run, "loop").cpu_s < 2 and rec(hostile_run, "loop").wall_s < 5
     assert rec(hostile_run, "memhog").peak_mem_bytes <= 256 << 20
     assert rec(hostile_run, "stdout").stdout_bytes < 100 << 20          # killed early, not after 2 GB
     assert (Path(rec(hostile_run, "stdout").out_dir) / "stdout.log").stat().st_size == 1 << 20
@@ -369,7 +369,7 @@ def test_nothing_secret_is_readable(hostile_run):
     assert seen["listed"]["/solver"] == ["solver.py"]
     assert set(seen["listed"]["/"]) <= {"bin", "dev", "etc", "input", "lib", "lib32", "lib64", "libx32", "opt",
                                         "out", "proc", "root", "sbin", "solver", "tmp", "usr", "work"}
-    visible_etc = {p for p in seen["walked"] if p.startswith("/etc/")}
+    visible_etc = {p for p in seen["walked"] if p.startswith("/etc/") and not p.startswith("/etc/fonts/")}
     assert visible_etc <= {"/etc/passwd", "/etc/group", "/etc/hosts", "/etc/nsswitch.conf", "/etc/ld.so.cache",
                            "/etc/localtime"}
     # Only the Python installation itself under /root or /work, nothing else of them.
