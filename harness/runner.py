@@ -31,12 +31,13 @@ from dataclasses import asdict, dataclass, field, fields
 from datetime import datetime, timezone
 from pathlib import Path
 
+from tabulate import tabulate
+
 import harness
 from harness import atomic, sandbox, solver_api
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
-from tabulate import tabulate
 
 #: Every status a run can end with.
 STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",

@@ -551,9 +551,24 @@ def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
     return args
 
 
-def _death_verdict(code: int | None, limits: Limits, cpu_s: float | None) -> tuple[str, str] | None:
+def _limit_verdict(cg: Cgroup, drains: list[_Drain], limits: Limits, watch_dir: Path | None
+                   ) -> tuple[str | None, str]:
+    """The limit the run has reached (verdict, reason), or ``(None, "")``; the output folder is checked if given."""
+    cpu = cg.cpu_s()
+    if cpu is not None and cpu > limits.cpu_s:
+        return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
+    if cg.oom_kills():
+        return "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
+    if cg.fork_refusals():
+        return "process_limit", f"process limit of {limits.processes} reached"
+    if any(d.over.is_set() for d in drains):
+        return "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
+    return _output_verdict(watch_dir, limits) if watch_dir is not None else (None, "")
+
+
+def _death_verdict(code: int | None, limits: Limits) -> tuple[str, str] | None:
     """A verdict from how the command died by itself (SIGXCPU, SIGXFSZ), or None."""
-    if code == 128 + signal.SIGXCPU or (cpu_s is not None and cpu_s > limits.cpu_s):
+    if code == 128 + signal.SIGXCPU:
         return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
     if code == 128 + signal.SIGXFSZ:
         return "output_limit", f"a file exceeded the output limit of {limits.output_bytes} bytes"
@@ -640,29 +655,21 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
                 proc.returncode = code
                 break
             now = time.monotonic()
-            cpu = cg.cpu_s()
             if cancel is not None and cancel.is_set():
                 verdict, reason = "cancelled", "interrupted"
             elif now - t0 > limits.wall_s:
                 verdict, reason = "timeout", f"wall time limit of {limits.wall_s:g} s reached"
-            elif cpu is not None and cpu > limits.cpu_s:
-                verdict, reason = "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
-            elif cg.oom_kills():
-                verdict, reason = "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
-            elif cg.fork_refusals():
-                verdict, reason = "process_limit", f"process limit of {limits.processes} reached"
-            elif any(d.over.is_set() for d in drains):
-                verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
-            elif watch_dir is not None and now >= next_size_check:
-                verdict, reason = _output_verdict(watch_dir, limits)
-                next_size_check = now + 0.1
+            else:
+                check_output = now >= next_size_check
+                next_size_check = now + 0.1 if check_output else next_size_check
+                verdict, reason = _limit_verdict(cg, drains, limits, watch_dir if check_output else None)
             if verdict:
                 break
             time.sleep(min(_POLL_S, 0.001 * 1.5 ** polls))  # quick at first: short runs end soon after exit
             polls += 1
     finally:
         # The whole tree dies: the cgroup, the session, and bwrap's PID namespace with its pid 1.
-        leftover = cg.kill_all()
+        cg.kill_all()
         with contextlib.suppress(OSError):
             os.killpg(proc.pid, signal.SIGKILL)
         if code is None:
@@ -695,20 +702,12 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
     if peak is None and rusage is not None:
         peak = rusage.ru_maxrss * 1024
     if verdict is None:
-        if code == 125 or not started:
+        if not started or (status_r is None and code == 125):  # 125: the joining shell failed
             tail = stderr_path.read_text(errors="replace")[-500:].strip() if stderr_path.exists() else ""
             verdict, reason = "sandbox_error", f"the sandbox could not start the command: {tail or f'exit {code}'}"
-        elif cg.oom_kills():
-            verdict, reason = "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
-        elif (death := _death_verdict(code, limits, cpu)) is not None:
-            verdict, reason = death
-        elif cg.fork_refusals():
-            verdict, reason = "process_limit", f"process limit of {limits.processes} reached"
-        elif any(d.over.is_set() for d in drains):
-            verdict, reason = "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
-        elif watch_dir is not None and _output_verdict(watch_dir, limits)[0]:
-            verdict, reason = _output_verdict(watch_dir, limits)
         else:
-            verdict = "exited"
+            verdict, reason = _limit_verdict(cg, drains, limits, watch_dir)
+            if verdict is None:
+                verdict, reason = _death_verdict(code, limits) or ("exited", "")
     return Outcome(verdict, code, reason, round(wall, 4), None if cpu is None else round(cpu, 4), peak,
                    cg.enforcement, isolation, drains[0].total, drains[1].total, leftover)

@@ -71,7 +71,7 @@ def inspect_module(path: Path) -> ModuleInfo:
     for node in tree.body:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             funcs.add(node.name)
-        elif isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+        elif isinstance(node, ast.Assign) and isinstance(getattr(node.value, "value", None), str):
             for target in node.targets:
                 if isinstance(target, ast.Name) and target.id in _META:
                     meta[target.id] = " ".join(node.value.value.split())[:200]

@@ -9,7 +9,9 @@ and only to 127.0.0.1 or to an address reserved for documentation (never routed)
 from __future__ import annotations
 
 import json
+import os
 import socket
+import textwrap
 import threading
 import time
 from pathlib import Path
@@ -260,7 +262,7 @@ def hostile_run(tmp_path_factory):
         "network": f"PORT = {server.port}\n",
     }
     for name, source in HOSTILE.items():
-        make_team(root, name, prelude.get(name, "") + __import__("textwrap").dedent(source))
+        make_team(root, name, prelude.get(name, "") + textwrap.dedent(source))
     make_team(root, "good", GOOD_C1 + GOOD_C2)
     before = tree(root)
     entries, results_only = runner.resolve_entries([str(root / "subs")])
@@ -335,7 +337,7 @@ def test_results_of_failed_runs_are_not_kept(hostile_run):
 
 def test_no_process_survives(hostile_run):
     assert host_processes_with(DAEMON_TOKEN) == []
-    assert leftover_cgroups(__import__("os").getpid()) == []
+    assert leftover_cgroups(os.getpid()) == []
     daemon_dir = Path(rec(hostile_run, "daemon").out_dir)
     assert rec(hostile_run, "daemon").status == "ok"
     assert not (daemon_dir / "alive").exists()
