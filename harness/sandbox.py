@@ -236,14 +236,18 @@ def _etc_dir() -> Path:
         return _etc
 
 
-def system_binds() -> list[str]:
-    """bwrap arguments for the system part of the view (``/usr``, Python, ``/etc``, ``/proc``, ``/dev``).
+def system_binds(tmp_bytes: int) -> list[str]:
+    """bwrap arguments for the system part of the view (``/proc``, ``/dev``, ``/tmp``, ``/usr``, Python, ``/etc``).
 
+    The private ``/tmp`` and ``/dev/shm`` (``tmp_bytes`` each) come first, so
+    that a Python installation under the host's ``/tmp`` is bound over them.
     ``/etc`` holds four synthetic files (a ``nobody`` user and group, ``localhost``,
     files-only name service); ``/etc/ld.so.cache``, ``/etc/localtime`` and
     ``/etc/fonts`` (fontconfig, for figures) are the only host files of ``/etc`` shown.
     """
-    args = ["--ro-bind", "/usr", "/usr", *_merged_usr_links()]
+    args = ["--proc", "/proc", "--dev", "/dev"]
+    args += ["--size", str(tmp_bytes), "--tmpfs", "/tmp", "--size", str(tmp_bytes), "--tmpfs", "/dev/shm"]
+    args += ["--ro-bind", "/usr", "/usr", *_merged_usr_links()]
     for d in python_dirs():
         args += ["--ro-bind", d, d]
     etc = _etc_dir()
@@ -251,7 +255,7 @@ def system_binds() -> list[str]:
         args += ["--ro-bind", str(etc / name), f"/etc/{name}"]
     for name in ("ld.so.cache", "localtime", "fonts"):
         args += ["--ro-bind-try", f"/etc/{name}", f"/etc/{name}"]
-    return args + ["--proc", "/proc", "--dev", "/dev"]
+    return args
 
 
 def bwrap_argv(argv: list[str], view: View, limits: Limits) -> list[str]:
@@ -259,8 +263,7 @@ def bwrap_argv(argv: list[str], view: View, limits: Limits) -> list[str]:
     exe = bwrap_path()
     if exe is None:
         raise HarnessError("bubblewrap (bwrap) is not installed", hint=INSTALL_HINT)
-    args = [exe, *_bwrap_namespace_args(), *system_binds()]
-    args += ["--size", str(limits.tmp_bytes), "--tmpfs", "/tmp", "--size", str(limits.tmp_bytes), "--tmpfs", "/dev/shm"]
+    args = [exe, *_bwrap_namespace_args(), *system_binds(limits.tmp_bytes)]
     for src, dst in view.ro:
         args += ["--ro-bind", src, dst]
     for src, dst in view.rw:
