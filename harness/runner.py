@@ -115,6 +115,7 @@ class RunRecord:
     enforcement: str
     isolation: str
     out_dir: str
+    enforcement_note: str = ""
     cached: bool = False
     results: list[str] = field(default_factory=list)
     solver: str = ""
@@ -406,7 +407,8 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
             reason = f"the module has no solve_{challenge}: {reason}"
         record = RunRecord(**base, status=status, reason=reason, exit_code=outcome.exit_code, wall_s=outcome.wall_s,
                            cpu_s=outcome.cpu_s, peak_mem_bytes=outcome.peak_mem_bytes,
-                           enforcement=outcome.enforcement, isolation=outcome.isolation, results=results,
+                           enforcement=outcome.enforcement, enforcement_note=outcome.enforcement_note,
+                           isolation=outcome.isolation, results=results,
                            stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
                            leftover_processes=outcome.leftover_processes)
         shutil.rmtree(stage / "out", ignore_errors=True)

@@ -120,6 +120,7 @@ class Outcome:
     ``timeout``, ``out_of_memory``, ``process_limit``, ``output_limit`` or
     ``sandbox_error`` (the sandbox could not start the command).
     ``exit_code`` is the exit status, ``128 + N`` for a death by signal N, None if unknown.
+    ``enforcement_note`` says why no cgroup could be used, under ``rlimit`` enforcement.
     """
 
     verdict: str
@@ -133,6 +134,7 @@ class Outcome:
     stdout_bytes: int = 0
     stderr_bytes: int = 0
     leftover_processes: int = 0
+    enforcement_note: str = ""
 
 
 # --------------------------------------------------------------------------------------------- bubblewrap
@@ -339,7 +341,7 @@ class Cgroup:
     """The cgroup(s) of one run: limits, accounting, killing, removal.
 
     Use :meth:`create`; ``enforcement`` is ``cgroup-v2``, ``cgroup-v1`` or, when
-    neither can be made, ``rlimit`` (and the object does nothing).
+    neither can be made, ``rlimit`` (``why`` says why; the object then does nothing).
     """
 
     def __init__(self):
@@ -352,26 +354,28 @@ class Cgroup:
         cg = cls()
         name = f"harness-{os.getpid()}-{next(_counter)}"
         mounts = _mounts()
+        why = []
         try:
             if "v2" in mounts and cg._create_v2(Path(mounts["v2"]), name, limits):
                 return cg
+            why.append("cgroup v2: no memory and pids controllers" if "v2" in mounts else "no cgroup v2")
         except OSError as exc:
-            cg.why = f"cgroup v2: {exc}"
+            why.append(f"cgroup v2: {exc}")
         cg.destroy()
+        cg.dirs = {}
         try:
             if "memory" in mounts and "pids" in mounts:
                 cg._create_v1(mounts, name, limits)
                 return cg
-            cg.why = cg.why or "no cgroup v1 memory and pids controllers"
+            why.append("no cgroup v1 memory and pids controllers")
         except OSError as exc:
-            cg.why = f"cgroup v1: {exc}"
+            why.append(f"cgroup v1: {exc}")
         cg.destroy()
-        cg.dirs, cg.enforcement = {}, "rlimit"
+        cg.dirs, cg.enforcement, cg.why = {}, "rlimit", "; ".join(why)
         return cg
 
     def _create_v2(self, root: Path, name: str, limits: Limits) -> bool:
         if not {"memory", "pids"} <= set(_read(root / "cgroup.controllers").split()):
-            self.why = "cgroup v2 has no memory and pids controllers here"
             return False
         base = root / "harness"  # a child of the root: the root is exempt from the no-internal-process rule
         base.mkdir(exist_ok=True)
@@ -713,4 +717,4 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
             if verdict is None:
                 verdict, reason = _death_verdict(code, limits) or ("exited", "")
     return Outcome(verdict, code, reason, round(wall, 4), None if cpu is None else round(cpu, 4), peak,
-                   cg.enforcement, isolation, drains[0].total, drains[1].total, leftover)
+                   cg.enforcement, isolation, drains[0].total, drains[1].total, leftover, cg.why)

@@ -42,19 +42,17 @@ HOSTILE = {
     "forkbomb": """
         import os, time
         def solve_c1(video, out_dir):
-            made = 0
-            for _ in range(300):              # self-limited: 300 processes, 5 s each, at worst
+            depth = 0
+            while depth < 7:                  # every process forks twice, 7 levels: 255 processes at worst
                 try:
-                    pid = os.fork()
+                    children = [os.fork() for _ in range(2)]
                 except OSError:
-                    time.sleep(0.01)
-                    continue
-                if pid == 0:
-                    time.sleep(5)
-                    os._exit(0)
-                made += 1
-            print("forked", made)
-            time.sleep(5)
+                    break
+                if all(children):
+                    break
+                depth += 1
+            time.sleep(5)                     # and 5 s at worst
+            os._exit(0)
         """,
     "memhog": """
         def solve_c1(video, out_dir):

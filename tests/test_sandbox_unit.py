@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -114,6 +115,7 @@ def test_rlimit_fallback_when_no_cgroup(tmp_path, monkeypatch):
     monkeypatch.setattr(sandbox.Cgroup, "create", staticmethod(no_cgroup))
     outcome = _run(tmp_path, "x = bytearray(400 << 20)", Limits(wall_s=10, memory_bytes=200 * MB))
     assert outcome.enforcement == "rlimit" and outcome.verdict == "exited" and outcome.exit_code == 1
+    assert outcome.enforcement_note == "test"
     assert "MemoryError" in (tmp_path / "e.log").read_text()
     outcome = _run(tmp_path, "import time; time.sleep(20)", Limits(wall_s=1))
     assert outcome.verdict == "timeout" and outcome.cpu_s is not None
@@ -180,3 +182,33 @@ def test_inspect_module_reads_without_running(tmp_path):
     assert not Path("/tmp/harness-test-should-not-run").exists()
     p.write_text("def broken(:\n")
     assert solver_api.inspect_module(p).challenges == ("c1", "c2")   # runs, and fails visibly
+
+
+def test_cgroup_v2_files(tmp_path, monkeypatch):
+    """The v2 protocol on a fake hierarchy (the test machines have no v2 controllers): names and formats."""
+    (tmp_path / "cgroup.controllers").write_text("cpuset cpu io memory pids\n")
+    (tmp_path / "cgroup.subtree_control").write_text("")
+    monkeypatch.setattr(sandbox, "_mounts", lambda: {"v2": str(tmp_path), "memory": "/nonexistent"})
+    cg = sandbox.Cgroup.create(Limits(memory_bytes=100 * MB, processes=7))
+    assert cg.enforcement == "cgroup-v2", cg.why
+    d = cg.dirs["v2"]
+    assert d.parent == tmp_path / "harness" and d.name.startswith(f"harness-{os.getpid()}-")
+    assert (d / "memory.max").read_text() == str(100 * MB) and (d / "pids.max").read_text() == "7"
+    assert (d / "memory.swap.max").read_text() == "0"
+    assert "+memory" in (tmp_path / "cgroup.subtree_control").read_text()
+    assert cg.procs_files() == [str(d / "cgroup.procs")]
+    (d / "cpu.stat").write_text("usage_usec 1500000\nuser_usec 1000000\n")
+    (d / "memory.peak").write_text("12345\n")
+    (d / "memory.events").write_text("low 0\nhigh 0\nmax 3\noom 1\noom_kill 1\n")
+    (d / "pids.events").write_text("max 2\n")
+    (d / "cgroup.procs").write_text("")
+    assert (cg.cpu_s(), cg.peak_mem_bytes(), cg.oom_kills(), cg.fork_refusals(), cg.pids()) == (1.5, 12345, 1, 2, set())
+    assert cg.kill_all() == 0 and (d / "cgroup.kill").exists() is False
+
+
+def test_no_cgroup_v2_controllers_falls_back(tmp_path, monkeypatch):
+    (tmp_path / "cgroup.controllers").write_text("hugetlb\n")
+    monkeypatch.setattr(sandbox, "_mounts", lambda: {"v2": str(tmp_path)})
+    cg = sandbox.Cgroup.create(Limits())
+    assert cg.enforcement == "rlimit" and cg.why == "cgroup v2: no memory and pids controllers; " \
+        "no cgroup v1 memory and pids controllers"
