@@ -476,16 +476,19 @@ class Cgroup:
                     _write(freezer / "freezer.state", "THAWED")
             time.sleep(0.005)
 
-    def destroy(self) -> None:
-        """Remove the run's cgroups (they must be empty)."""
+    def destroy(self, timeout_s: float = 5.0) -> None:
+        """Remove the run's cgroups; killed processes may keep one busy for a moment after they leave its list."""
+        deadline = time.monotonic() + timeout_s
         for d in self.dirs.values():
-            for _ in range(50):
+            while True:
                 try:
                     d.rmdir()
                     break
                 except FileNotFoundError:
                     break
                 except OSError:
+                    if time.monotonic() > deadline:
+                        break
                     time.sleep(0.01)
 
 

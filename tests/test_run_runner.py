@@ -146,8 +146,10 @@ def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     while host_processes_with(token) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert host_processes_with(token) == []
-    if sig == signal.SIGKILL:                # its empty cgroups are swept by the next run
-        sandbox.Cgroup.create(Limits()).destroy()
+    deadline = time.monotonic() + 10
+    while sig == signal.SIGKILL and leftover_cgroups(proc.pid) and time.monotonic() < deadline:
+        sandbox.Cgroup.create(Limits()).destroy()     # its cgroups are swept by the next run, once empty
+        time.sleep(0.05)
     assert leftover_cgroups(proc.pid) == []
     team_dir = tmp_path / "runs/submissions/slow"
     assert not (team_dir / "c1").exists()
