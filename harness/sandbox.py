@@ -327,13 +327,17 @@ def _own_cgroup(controller: str) -> str:
 _counter = itertools.count()
 
 
-def _sweep_stale(parent: Path) -> None:
-    """Remove empty run cgroups left by a harness process that died (named ``harness-<pid>-<n>``)."""
+def _sweep_stale(parent: Path, min_age_s: float = 60.0) -> None:
+    """Remove empty run cgroups left by a harness process that died (named ``harness-<pid>-<n>``).
+
+    Only those older than ``min_age_s``: a young one may belong to a harness of
+    another PID namespace that is about to join it. A busy one cannot be removed.
+    """
     with contextlib.suppress(OSError):
         for d in parent.glob("harness-*-*"):
             pid = d.name.split("-")[1]
-            if pid.isdigit() and not Path(f"/proc/{pid}").exists():
-                with contextlib.suppress(OSError):
+            with contextlib.suppress(OSError):
+                if pid.isdigit() and not Path(f"/proc/{pid}").exists() and time.time() - d.stat().st_mtime > min_age_s:
                     d.rmdir()
 
 

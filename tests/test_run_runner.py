@@ -148,7 +148,8 @@ def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     assert host_processes_with(token) == []
     deadline = time.monotonic() + 10
     while sig == signal.SIGKILL and leftover_cgroups(proc.pid) and time.monotonic() < deadline:
-        sandbox.Cgroup.create(Limits()).destroy()     # its cgroups are swept by the next run, once empty
+        for d in leftover_cgroups(proc.pid):          # a later run sweeps them (once empty and a minute old)
+            sandbox._sweep_stale(d.parent, min_age_s=0)
         time.sleep(0.05)
     assert leftover_cgroups(proc.pid) == []
     team_dir = tmp_path / "runs/submissions/slow"
