@@ -635,8 +635,9 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
         inner, cwd, env = list(argv), view.cwd, dict(view.env)
     # A tiny trusted shell joins the cgroups, then becomes prlimit, then bwrap: no preexec_fn in threads.
     join = 'while [ "$1" != -- ]; do echo $$ > "$1" || exit 125; shift; done; shift; exec "$@"'
-    cmd = ["/bin/sh", "-c", join, "harness-join", *cg.procs_files(), "--",
-           shutil.which("prlimit") or "/usr/bin/prlimit", *_rlimit_args(limits, cg.enforcement), "--", *inner]
+    prlimit = shutil.which("prlimit", path="/usr/bin:/bin:/usr/sbin:/sbin")  # util-linux: Essential on Debian
+    rlimits = [prlimit, *_rlimit_args(limits, cg.enforcement), "--"] if prlimit else []
+    cmd = ["/bin/sh", "-c", join, "harness-join", *cg.procs_files(), "--", *rlimits, *inner]
     out_r, out_w = os.pipe()
     err_r, err_w = os.pipe()
     t0 = time.monotonic()

@@ -173,9 +173,8 @@ def test_sandbox_unavailable_is_refused_with_install_hint(tmp_path, monkeypatch)
     (record,) = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs")
     assert record.status == "sandbox_unavailable" and "apt-get install bubblewrap" in record.reason
     assert not (tmp_path / "runs").exists()       # nothing written, nothing cached
-    fake_path = tmp_path / "bin"
+    fake_path = tmp_path / "bin"                  # a PATH without bwrap
     fake_path.mkdir()
-    (fake_path / "prlimit").symlink_to("/usr/bin/prlimit")
     p = harness_cli("run", str(team), "--contest", str(contest), "--out", str(tmp_path / "runs"),
                     env={"PATH": str(fake_path)})
     assert p.returncode == 2 and "apt-get install bubblewrap" in p.stderr and "--no-sandbox" in p.stderr
