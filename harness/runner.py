@@ -218,11 +218,15 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
         elif path.is_file() and path.suffix == ".py" and path.resolve().parent == solvers_dir():
             entries.append(baseline_entry(path.stem))
         elif path.is_dir():
-            teams = [path] if is_code(path) or any(path.glob("C[12].*")) else sorted(
+            is_team = is_code(path) or any(path.glob("C[12].*")) or (path / "c1").is_dir() or (path / "c2").is_dir()
+            teams = [path] if is_team else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
                 entry = submission_entry(team)
-                (entries.append(entry) if entry else results_only.append(team))
+                if entry is None:
+                    results_only.append(team)
+                else:
+                    entries.append(entry)
         elif "/" not in target and not target.endswith(".py"):
             entries.append(baseline_entry(target))
         else:
