@@ -51,4 +51,6 @@ def run(args) -> int:
         records = runner.run_all(entries, contest, out, challenges=args.challenge, jobs=args.jobs, rerun=args.rerun,
                                  no_sandbox=args.no_sandbox, progress=progress.bar)
     print(runner.format_records(records))
+    if records:
+        print(f"runs in {out} (run.json, stdout.log, stderr.log per team and challenge)", file=sys.stderr)
     return 0
