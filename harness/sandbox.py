@@ -227,11 +227,19 @@ _etc: Path | None = None
 
 
 def _etc_dir() -> Path:
-    """A host folder holding the synthetic ``/etc`` files, written once per process, removed at exit."""
+    """A host folder holding the synthetic ``/etc`` files, written once per process, removed at exit.
+
+    Folders left by harness processes that were killed (``harness-sandbox-etc-<pid>-*``) are removed.
+    """
     global _etc
     with _etc_lock:
         if _etc is None or not _etc.is_dir():
-            _etc = Path(tempfile.mkdtemp(prefix="harness-sandbox-etc-"))
+            for old in Path(tempfile.gettempdir()).glob("harness-sandbox-etc-*-*"):
+                pid = old.name.split("-")[3]
+                with contextlib.suppress(OSError):
+                    if pid.isdigit() and not Path(f"/proc/{pid}").exists() and old.stat().st_uid == os.getuid():
+                        shutil.rmtree(old)
+            _etc = Path(tempfile.mkdtemp(prefix=f"harness-sandbox-etc-{os.getpid()}-"))
             for name, text in _ETC_FILES.items():
                 (_etc / name).write_text(text)
             atexit.register(shutil.rmtree, _etc, True)
