@@ -1,0 +1,123 @@
+"""``harness score``: score the teams' result folders against the references (and a synthetic contest's truth)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness import leaderboard, table2
+from harness.basis import Basis, has_references, load_references, load_truth
+from harness.contest import Contest, load_contest
+from harness.errors import HarnessError
+from harness.evaluate import ScoreOptions, score_submissions
+from harness.progress import bar
+from harness.results import write_results
+from harness.scoring import SeriesOptions
+
+HELP = "score team result folders: leaderboards, scores.json, Table 2 and report.html"
+
+#: Exit codes of ``harness score`` (docs/scoring.md); 2 (user error) comes from harness.errors.
+EXIT_ALL_SCORED, EXIT_SOME_REJECTED = 0, 1
+DEFAULT_REFERENCES = "references"
+
+
+def parse_edges(text: str) -> tuple[float, ...]:
+    """``"2,10,50"`` -> ``(2.0, 10.0, 50.0)``."""
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"band edges must be numbers in %, like 2,10,50 (not {text!r})") from None
+
+
+def add_basis_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments saying what to score against (shared with ``harness table2``)."""
+    parser.add_argument("--references", metavar="DIR", default=None,
+                        help=f"folder of reference files from `harness references` (default: {DEFAULT_REFERENCES}/, "
+                             "else CONTEST/references/ when --contest is given)")
+    parser.add_argument("--contest", metavar="DIR", default=None,
+                        help="contest folder: its declared C2 modes, and truth/ when synthetic "
+                             "(every score is then also computed against the truth)")
+    parser.add_argument("--closeup-s", type=float, default=1.0, metavar="S",
+                        help="duration of the C1 close-up window (default 1 s)")
+    parser.add_argument("--closeup-start-s", type=float, default=None, metavar="T",
+                        help="start of the close-up window (default: centred on the highest reference speed)")
+    parser.add_argument("--max-lag-s", type=float, default=0.3, metavar="S",
+                        help="half-range of the C1 lag diagnostic (default 0.3 s; 0 disables it)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("submissions", nargs="+", metavar="SUBMISSIONS",
+                        help="a folder of team folders (or team folders themselves)")
+    add_basis_arguments(parser)
+    parser.add_argument("--out", metavar="DIR", default="results", help="output folder (default results/)")
+    parser.add_argument("--edges", type=parse_edges, default=table2.PAPER_EDGES_PCT, metavar="A,B,C",
+                        help="Table 2 band edges in %% (default 2,10,50)")
+    parser.add_argument("--best", type=int, default=8, metavar="N", help="teams drawn in the C1 figure (default 8)")
+    parser.add_argument("--team-plots", type=int, default=None, metavar="N",
+                        help="draw per-team plots for the N best teams of each challenge only (default: all)")
+    parser.add_argument("--no-report", action="store_true", help="do not write report.html")
+    parser.epilog = ("exit code: 0 every team scored, 1 at least one team rejected (results still written), "
+                     "2 user error (bad path, no references...)")
+
+
+def options_from(args: argparse.Namespace) -> ScoreOptions:
+    """The scoring options of the command line."""
+    if args.closeup_s <= 0 or args.max_lag_s < 0:
+        raise HarnessError("--closeup-s must be > 0 and --max-lag-s >= 0")
+    return ScoreOptions(SeriesOptions(closeup_s=args.closeup_s, closeup_start_s=args.closeup_start_s,
+                                      max_lag_s=args.max_lag_s))
+
+
+def resolve_bases(args: argparse.Namespace) -> tuple[Basis | None, Basis | None, Contest | None]:
+    """(references, truth, contest) from ``--references`` and ``--contest``.
+
+    Raises
+    ------
+    HarnessError
+        An explicit ``--references`` without reference files, or nothing at all to score against.
+    """
+    contest = load_contest(args.contest) if args.contest else None
+    if args.references is not None:
+        candidates = [Path(args.references)]
+    else:
+        candidates = [Path(DEFAULT_REFERENCES)] + ([contest.root / "references"] if contest else [])
+    found = next((c for c in candidates if has_references(c)), None)
+    truth = None
+    if contest is not None and contest.synthetic and contest.truth_dir is not None and contest.truth_dir.is_dir():
+        truth = load_truth(contest.truth_dir)
+    if found is None:
+        if args.references is not None or contest is None or truth is None:
+            raise HarnessError(f"no reference files in {candidates[0]}",
+                               hint=f"run `harness references {args.contest or 'CONTEST_DIR'}`, or pass --references DIR")
+        print(f"harness score: no references in {' or '.join(map(str, candidates))}: scoring against the truth only; "
+              f"run `harness references {args.contest}` for the references", file=sys.stderr)
+        return None, truth, contest
+    return load_references(found, contest), truth, contest
+
+
+def run(args: argparse.Namespace) -> int:
+    for p in args.submissions:
+        if not Path(p).is_dir():
+            raise HarnessError("no such folder", path=p, hint="pass the folder of team folders, e.g. submissions/")
+    references, truth, contest = resolve_bases(args)
+    bases = [b for b in (references, truth) if b is not None]
+    records = score_submissions(args.submissions, references, truth, options_from(args), progress=bar)
+    if not records:
+        raise HarnessError(f"no team folders in {', '.join(args.submissions)}", hint="see docs/submission-format.md")
+    meta = {"bases": {b.name: b.source for b in bases}, "contest": str(contest.root) if contest else None,
+            "closeup_s": args.closeup_s, "max_lag_s": args.max_lag_s}
+    title = f"harness report: {contest.name}" if contest else "harness report"
+    paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
+                          team_plots=args.team_plots, best=args.best, meta=meta, title=title)
+    print(leaderboard.render(records))
+    print(table2.render(table2.from_records([r.to_json() for r in records], args.edges)))
+    print(f"results: {Path(args.out)}/ ({', '.join(paths)})")
+    if "report.html" in paths:
+        print(f"report: {paths['report.html']}")
+    n_rejected = sum(not r.ok for r in records)
+    if n_rejected:
+        print(f"harness score: {n_rejected} of {len(records)} entries rejected (see the status column)",
+              file=sys.stderr)
+        return EXIT_SOME_REJECTED
+    return EXIT_ALL_SCORED

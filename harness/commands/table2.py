@@ -1,0 +1,41 @@
+"""``harness table2``: the paper's Table 2 (distribution of C1 error scores) from scores.json or submissions."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from harness import table2
+from harness.commands.score import add_basis_arguments, options_from, parse_edges, resolve_bases
+from harness.errors import HarnessError
+from harness.evaluate import score_submissions
+
+HELP = "the paper's Table 2 (how many C1 contributions per band of E) from results/scores.json or a submissions folder"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", nargs="?", default="results/scores.json", metavar="SOURCE",
+                        help="a scores.json, a folder holding one, or a folder of team folders to score "
+                             "(default results/scores.json)")
+    parser.add_argument("--edges", type=parse_edges, default=table2.PAPER_EDGES_PCT, metavar="A,B,C",
+                        help="band edges in %% (default 2,10,50, the paper's)")
+    parser.add_argument("--format", choices=("text", "markdown", "both"), default="text",
+                        help="text (the paper's layout), markdown, or both (default text)")
+    add_basis_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    source = Path(args.source)
+    if source.is_file() or (source / "scores.json").is_file():
+        records = table2.load_scores(source)
+    elif source.is_dir():
+        references, truth, _ = resolve_bases(args)
+        records = [r.to_json() for r in score_submissions([source], references, truth, options_from(args))]
+    else:
+        raise HarnessError("no such file or folder", path=source, hint="run `harness score SUBMISSIONS` first")
+    tables = table2.from_records(records, args.edges)
+    if args.format in ("text", "both"):
+        print(table2.render(tables, "plain"))
+    if args.format in ("markdown", "both"):
+        print(table2.render(tables, "github"))
+    return 0

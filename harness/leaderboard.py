@@ -1,0 +1,136 @@
+"""Leaderboards from score records: text (tabulate), markdown, CSV and the ``scores.json`` document.
+
+C1 is sorted by E, C2 by the mean relative mode error (:func:`harness.evaluate.ranked`);
+rejected teams come last with their reason. When records were scored against
+several bases (reference and truth), each metric gets one column per basis,
+side by side.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable
+
+from tabulate import tabulate
+
+from harness.evaluate import C1_METRICS, C2_METRICS, TeamScore, ranked
+
+SCORES_SCHEMA = "harness.scores/1"
+SHORT = {"reference": "ref", "truth": "truth"}
+
+
+def _pct(x: float | None) -> str:
+    return "" if x is None else f"{100 * x:.3g}"
+
+
+def _num(fmt: str) -> Callable[[float | None], str]:
+    return lambda x: "" if x is None else format(x, fmt)
+
+
+def _ms(x: float | None) -> str:
+    return "" if x is None else f"{1000 * x:+.1f}"
+
+
+#: (metric, column title, formatter) of each challenge's leaderboard.
+COLUMNS = {
+    "c1": [("e", "E %", _pct), ("rms_hz", "RMS rev/s", _num(".3g")), ("e_closeup", "E 1 s %", _pct),
+           ("lag_s", "lag ms", _ms), ("e_at_lag", "E at lag %", _pct)],
+    "c2": [("direct_err_hz", "direct err Hz", _num("+.3g")), ("shadow_err_hz", "shadow err Hz", _num("+.3g")),
+           ("mean_rel_mode_err", "mean mode err %", _pct), ("shutter_err_hz", "f_sh err Hz", _num("+.4g")),
+           ("track_e", "track E %", _pct)],
+}
+TITLES = {"c1": "C1 (hypnotic fan): IAS error score E", "c2": "C2 (shake the snake): mode frequency errors"}
+
+
+def bases_of(records: list[TeamScore]) -> list[str]:
+    """The basis names the records were scored against, in order of first appearance."""
+    seen: list[str] = []
+    for r in records:
+        seen.extend(b for b in r.against if b not in seen)
+    return seen
+
+
+def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[list[str]]]:
+    """The leaderboard of ``challenge`` as (headers, rows of strings), ranked."""
+    rows_in = ranked(records, challenge)
+    bases = bases_of(rows_in) or ["reference"]
+    side = len(bases) > 1
+    headers = ["rank", "team"]
+    if challenge == "c2":
+        headers += ["direct Hz", "shadow Hz"]
+    for _, title, _ in COLUMNS[challenge]:
+        headers += [f"{title} ({SHORT.get(b, b)})" if side else title for b in bases]
+    headers.append("status")
+    rows = []
+    rank = 0
+    for r in rows_in:
+        row = [str(rank := rank + 1) if r.ok else "-", r.name]
+        if challenge == "c2":
+            row += [_num(".4g")(r.submitted.get("direct_hz")), _num(".4g")(r.submitted.get("shadow_hz"))]
+        for metric, _, fmt in COLUMNS[challenge]:
+            row += [fmt(r.metric(metric, b)) if r.ok else "" for b in bases]
+        row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
+        rows.append(row)
+    return headers, rows
+
+
+def rejected_folders(records: list[TeamScore]) -> list[TeamScore]:
+    """Folders rejected before any challenge could be read (challenge None)."""
+    return sorted((r for r in records if r.challenge is None), key=lambda r: r.team)
+
+
+def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
+    """Both leaderboards (and the folders rejected whole) in one tabulate format."""
+    heading = (lambda s: f"## {s}") if tablefmt in ("github", "pipe") else (lambda s: s)
+    parts = []
+    for challenge in ("c1", "c2"):
+        headers, rows = table(records, challenge)
+        body = tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True) if rows else "(no entries)"
+        parts.append(f"{heading(TITLES[challenge])}\n\n{body}")
+    whole = rejected_folders(records)
+    if whole:
+        rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
+        parts.append(f"{heading('Rejected folders')}\n\n"
+                     + tabulate(rows, ["team", "status"], tablefmt=tablefmt, disable_numparse=True))
+    return "\n\n".join(parts) + "\n"
+
+
+def to_markdown(records: list[TeamScore], title: str = "Leaderboards") -> str:
+    """``leaderboard.md``: both leaderboards as GitHub markdown tables."""
+    return f"# {title}\n\nE is in % (stored as a fraction in scores.json); see docs/scoring.md.\n\n" \
+        + render(records, "github")
+
+
+def csv_columns(records: list[TeamScore]) -> list[str]:
+    """The columns of ``leaderboard.csv``: identity, then ``<basis>.<metric>`` for each basis, then claims."""
+    cols = ["team", "name", "challenge", "status", "reason"]
+    for b in bases_of(records):
+        cols += [f"{b}.{m}" for m in C1_METRICS] + [f"{b}.{m}" for m in C2_METRICS]
+    return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"]
+
+
+def to_csv(records: list[TeamScore]) -> str:
+    """``leaderboard.csv``: one row per record, C1 rows ranked then C2 rows then folders rejected whole.
+
+    Metrics are raw values (E and relative errors as fractions); empty where not applicable.
+    """
+    cols = csv_columns(records)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cols)
+    for r in ranked(records, "c1") + ranked(records, "c2") + rejected_folders(records):
+        flat = {"team": r.team, "name": r.name, "challenge": r.challenge or "", "status": r.status,
+                "reason": r.reason or ""}
+        for b, metrics in r.against.items():
+            flat.update({f"{b}.{m}": v for m, v in metrics.items()})
+        flat.update({f"submitted.{k}": v for k, v in r.submitted.items()})
+        writer.writerow(["" if flat.get(c) is None else (repr(flat[c]) if isinstance(flat[c], float) else flat[c])
+                         for c in cols])
+    return buf.getvalue()
+
+
+def scores_document(records: list[TeamScore], meta: dict | None = None) -> dict:
+    """The content of ``scores.json``: ``{"schema", "meta", "records": [...]}``, records in leaderboard order."""
+    ordered = ranked(records, "c1") + ranked(records, "c2") + rejected_folders(records)
+    return {"schema": SCORES_SCHEMA, "meta": meta or {}, "records": [r.to_json() for r in ordered]}

@@ -1,0 +1,46 @@
+"""The results folder of ``harness score``: leaderboards, scores, Table 2 and the report, written atomically.
+
+::
+
+    results/leaderboard.md    both leaderboards, markdown
+    results/leaderboard.csv   one row per team and challenge, raw metric values
+    results/scores.json       the records (docs/scoring.md)
+    results/table2.md         the paper's Table 2
+    results/report.html       the self-contained report
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from harness import atomic, leaderboard, report, table2
+from harness.basis import Basis
+from harness.evaluate import TeamScore
+
+
+def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | os.PathLike,
+                  edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, with_report: bool = True,
+                  team_plots: int | None = None, best: int = 8, meta: dict | None = None,
+                  title: str = "harness report") -> dict[str, Path]:
+    """Write every output of a scoring into ``out_dir`` (all or nothing: :func:`harness.atomic.staged_dir`).
+
+    Returns
+    -------
+    dict
+        Output name (``leaderboard.md``...) -> final path.
+    """
+    out_dir = Path(out_dir)
+    doc = leaderboard.scores_document(records, meta)
+    tables = table2.from_records(doc["records"], edges_pct)
+    names = ["leaderboard.md", "leaderboard.csv", "scores.json", "table2.md"] + (["report.html"] if with_report else [])
+    with atomic.staged_dir(out_dir) as stage:
+        atomic.write_text(stage / "leaderboard.md", leaderboard.to_markdown(records))
+        atomic.write_text(stage / "leaderboard.csv", leaderboard.to_csv(records))
+        atomic.write_json(stage / "scores.json", doc)
+        atomic.write_text(stage / "table2.md", table2.render(tables, "github"))
+        if with_report:
+            atomic.write_text(stage / "report.html",
+                              report.build_html(records, bases, table2.render(tables, "html"), title=title,
+                                                team_plots=team_plots, best=best))
+    return {n: out_dir / n for n in names}

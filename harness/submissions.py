@@ -1,0 +1,339 @@
+"""Loading a team's folder: result files into arrays, or the reason it is rejected (``docs/submission-format.md``).
+
+Nothing a team sends is trusted: every file is size-checked before it is
+read, decoded as strict UTF-8, and parsed by rules that name the row and the
+column that break them. A broken file never raises out of :func:`load_team`;
+it becomes a rejection reason for that team (and that challenge), so that one
+broken team never stops the others.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Largest result CSV read (bytes): a 1 h video at 240 fps is ~2 MB of CSV.
+MAX_CSV_BYTES = 50 * 1024 * 1024
+#: Largest JSON or TOML file read (bytes).
+MAX_SMALL_FILE_BYTES = 1024 * 1024
+#: Most rows a result CSV may have.
+MAX_ROWS = 1_000_000
+
+C1_FILE, C2_FILE, C2_TRACK_FILE, TEAM_FILE, RUN_FILE = "C1.csv", "C2.json", "C2.csv", "team.toml", "run.json"
+C1_COLUMNS = ("t", "ias_hz")
+C2_TRACK_COLUMNS = ("t", "f_hz", "view")
+MODES = ("direct", "shadow")
+VIEWS = MODES
+CODE_FILES = ("solver.py", "solver.toml")
+RESULT_FILES = (C1_FILE, C2_FILE, C2_TRACK_FILE)
+CODE_SUBMISSION_REASON = "code submission: needs `harness run` (sandbox)"
+
+
+class Rejected(Exception):
+    """A team's file breaks the submission format; ``str(exc)`` is the reason, one line."""
+
+
+@dataclass
+class C2Result:
+    """What a team sends for C2.
+
+    Attributes
+    ----------
+    modes_hz : dict
+        ``{"direct": f, "shadow": f}``, Hz.
+    shutter_hz : float or None
+        The rolling-shutter column rate the team found, if it says.
+    track : dict or None
+        ``C2.csv`` as arrays ``t_s``, ``f_hz``, ``view`` (array of str), when given.
+    """
+
+    modes_hz: dict[str, float]
+    shutter_hz: float | None = None
+    track: dict[str, np.ndarray] | None = None
+
+
+@dataclass
+class TeamEntry:
+    """One team's folder, loaded.
+
+    Attributes
+    ----------
+    team : str
+        Folder name (the team's identifier).
+    path : Path
+    name : str
+        Display name (``team.toml``'s ``name``, else the folder name).
+    info : dict
+        The rest of ``team.toml`` (members, method, section...).
+    c1 : dict or None
+        ``{"t_s": ..., "ias_hz": ...}`` when ``C1.csv`` is valid.
+    c2 : C2Result or None
+    rejected : dict
+        Challenge (``"c1"``, ``"c2"``, or None for the whole folder) -> reason.
+    """
+
+    team: str
+    path: Path
+    name: str
+    info: dict[str, Any] = field(default_factory=dict)
+    c1: dict[str, np.ndarray] | None = None
+    c2: C2Result | None = None
+    rejected: dict[str | None, str] = field(default_factory=dict)
+
+    @property
+    def challenges(self) -> list[str]:
+        """The challenges the team entered (scored or rejected)."""
+        found = {c for c in self.rejected if c} | ({"c1"} if self.c1 is not None else set()) \
+            | ({"c2"} if self.c2 is not None else set())
+        return sorted(found)
+
+
+# --- reading untrusted files ---------------------------------------------------------------------------------
+
+def read_text(path: Path, max_bytes: int) -> str:
+    """The file's text, refusing a file larger than ``max_bytes`` before reading it, or not UTF-8."""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise Rejected(f"{path.name}: cannot read ({exc.strerror})") from None
+    if not path.is_file():
+        raise Rejected(f"{path.name}: not a regular file")
+    if size > max_bytes:
+        raise Rejected(f"{path.name}: {size / 1e6:.1f} MB is over the {max_bytes / 1e6:.0f} MB limit")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise Rejected(f"{path.name}: cannot read ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise Rejected(f"{path.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") from None
+    return text.removeprefix("\ufeff")
+
+
+def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tuple[str, ...] = ()) -> dict:
+    """Parse a result CSV with exactly the header ``columns``; numbers must be finite.
+
+    Parameters
+    ----------
+    text : str
+    columns : tuple of str
+        The required header, in order.
+    name : str
+        File name, for the reasons.
+    text_columns : tuple of str
+        Columns kept as (stripped) strings.
+
+    Returns
+    -------
+    dict
+        Column name -> ndarray (float, or str for ``text_columns``).
+
+    Raises
+    ------
+    Rejected
+    """
+    lines = text.rstrip().splitlines()
+    if not lines or not lines[0].strip():
+        raise Rejected(f"{name}: empty file")
+    header = tuple(h.strip() for h in lines[0].split(","))
+    if header != columns:
+        raise Rejected(f"{name}: header is {','.join(header)!r}, expected {','.join(columns)!r}")
+    body = lines[1:]
+    if not body:
+        raise Rejected(f"{name}: no data rows")
+    if len(body) > MAX_ROWS:
+        raise Rejected(f"{name}: {len(body)} rows, over the {MAX_ROWS} row limit")
+    ncol = len(columns)
+    rows = [line.split(",") for line in body]
+    for i, r in enumerate(rows):
+        if len(r) != ncol:
+            raise Rejected(f"{name}: row {i + 2} has {len(r)} fields, expected {ncol}")
+    cols = list(zip(*rows))
+    out = {}
+    for j, col in enumerate(columns):
+        if col in text_columns:
+            out[col] = np.array([v.strip() for v in cols[j]])
+            continue
+        try:
+            values = np.array(cols[j], dtype=float)
+        except ValueError:
+            values = None
+        if values is None or not np.all(np.isfinite(values)):
+            for i, v in enumerate(cols[j]):
+                try:
+                    x = float(v)
+                except ValueError:
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]!r} is not a number") from None
+                if not math.isfinite(x):
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number")
+        out[col] = values
+    return out
+
+
+def check_times(t_s: np.ndarray, name: str) -> None:
+    """Times must be strictly increasing (a repeated time is reported as a duplicated row)."""
+    dt = np.diff(t_s)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        i = int(bad[0])
+        what = "duplicated time" if dt[i] == 0 else "times not increasing"
+        raise Rejected(f"{name}: {what} at row {i + 3} (t={t_s[i + 1]:g} s after t={t_s[i]:g} s)")
+
+
+def read_json_object(path: Path) -> dict:
+    """A small JSON file holding an object."""
+    text = read_text(path, MAX_SMALL_FILE_BYTES)
+    try:
+        obj = json.loads(text, parse_constant=lambda c: float("nan"))
+    except json.JSONDecodeError as exc:
+        raise Rejected(f"{path.name}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(obj, dict):
+        raise Rejected(f"{path.name}: JSON must be an object, not {type(obj).__name__}")
+    return obj
+
+
+def _frequency(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise Rejected(f"{where} must be a number, not {json.dumps(value)[:30]}")
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise Rejected(f"{where} must be a positive finite number, not {value:g}")
+    return value
+
+
+# --- the result files ----------------------------------------------------------------------------------------
+
+def load_c1(path: Path) -> dict[str, np.ndarray]:
+    """``C1.csv`` -> ``{"t_s", "ias_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude)."""
+    cols = parse_csv(read_text(path, MAX_CSV_BYTES), C1_COLUMNS, path.name)
+    if cols["t"].size < 2:
+        raise Rejected(f"{path.name}: one row; one row per video frame is expected")
+    check_times(cols["t"], path.name)
+    return {"t_s": cols["t"], "ias_hz": cols["ias_hz"]}
+
+
+def load_c2(path: Path, track_path: Path | None) -> C2Result:
+    """``C2.json`` (and ``C2.csv`` if given) -> :class:`C2Result`."""
+    obj = read_json_object(path)
+    modes = obj.get("modes_hz")
+    if not isinstance(modes, dict):
+        raise Rejected(f"{path.name}: needs \"modes_hz\": {{\"direct\": f, \"shadow\": f}}")
+    missing = [m for m in MODES if m not in modes]
+    if missing:
+        raise Rejected(f"{path.name}: modes_hz lacks {', '.join(missing)}")
+    result = C2Result({m: _frequency(modes[m], f"{path.name}: modes_hz.{m}") for m in MODES})
+    if obj.get("shutter_hz") is not None:
+        result.shutter_hz = _frequency(obj["shutter_hz"], f"{path.name}: shutter_hz")
+    if track_path is not None:
+        cols = parse_csv(read_text(track_path, MAX_CSV_BYTES), C2_TRACK_COLUMNS, track_path.name,
+                         text_columns=("view",))
+        check_times(cols["t"], track_path.name)
+        bad = ~np.isin(cols["view"], VIEWS)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise Rejected(f"{track_path.name}: row {i + 2}: view {cols['view'][i][:20]!r} is not direct or shadow")
+        result.track = {"t_s": cols["t"], "f_hz": cols["f_hz"], "view": cols["view"]}
+    return result
+
+
+def _load_team_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(read_text(path, MAX_SMALL_FILE_BYTES))
+    except tomllib.TOMLDecodeError as exc:
+        raise Rejected(f"{path.name}: not valid TOML ({exc})") from None
+
+
+def _run_record_rejection(path: Path) -> tuple[str | None, str | None]:
+    """(challenge named by run.json or None, rejection reason or None) from a run record."""
+    rec = read_json_object(path)
+    status = rec.get("status")
+    challenge = rec.get("challenge") if rec.get("challenge") in ("c1", "c2") else None
+    if status == "ok":
+        return challenge, None
+    reason = rec.get("reason")
+    text = f"run {status}" if isinstance(status, str) else "run.json has no status"
+    if isinstance(reason, str) and reason.strip():
+        text += f": {' '.join(reason.split())[:300]}"
+    return challenge, text
+
+
+def load_team(folder: str | os.PathLike) -> TeamEntry:
+    """Load a team's folder; never raises for what is in it.
+
+    Returns
+    -------
+    TeamEntry
+        With ``c1``/``c2`` set for each valid result and ``rejected`` holding a
+        reason for each broken challenge (key None: the whole folder).
+    """
+    folder = Path(folder)
+    entry = TeamEntry(team=folder.name, path=folder, name=folder.name)
+    present = {p.name for p in folder.iterdir()} if folder.is_dir() else set()
+    try:
+        if TEAM_FILE in present:
+            meta = _load_team_toml(folder / TEAM_FILE)
+            team_table = meta.get("team", meta)
+            if isinstance(team_table.get("name"), str) and team_table["name"].strip():
+                entry.name = " ".join(team_table["name"].split())[:80]
+            entry.info = {k: v for k, v in team_table.items() if k != "name"}
+        if RUN_FILE in present:
+            challenge, reason = _run_record_rejection(folder / RUN_FILE)
+            if reason:
+                for c in _entered(present) or [challenge]:
+                    entry.rejected[c] = reason
+                return entry
+    except Rejected as exc:
+        for c in _entered(present) or [None]:
+            entry.rejected[c] = str(exc)
+        return entry
+    if not _entered(present):
+        if any(c in present for c in CODE_FILES):
+            entry.rejected[None] = CODE_SUBMISSION_REASON
+        else:
+            entry.rejected[None] = f"no result files ({C1_FILE} or {C2_FILE})"
+        return entry
+    if C1_FILE in present:
+        try:
+            entry.c1 = load_c1(folder / C1_FILE)
+        except Rejected as exc:
+            entry.rejected["c1"] = str(exc)
+    if C2_FILE in present or C2_TRACK_FILE in present:
+        try:
+            if C2_FILE not in present:
+                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}")
+            entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
+        except Rejected as exc:
+            entry.rejected["c2"] = str(exc)
+    return entry
+
+
+def _entered(present: set[str]) -> list[str]:
+    return [c for c, files in (("c1", (C1_FILE,)), ("c2", (C2_FILE, C2_TRACK_FILE)))
+            if any(f in present for f in files)]
+
+
+def is_team_folder(folder: Path) -> bool:
+    """Whether ``folder`` itself is a team's folder (holds a result, code or run record)."""
+    return folder.is_dir() and any((folder / f).exists() for f in RESULT_FILES + CODE_FILES + (RUN_FILE,))
+
+
+def team_folders(paths: list[str | os.PathLike]) -> list[Path]:
+    """The team folders named by ``paths``: each path is a team folder, or a folder of team folders.
+
+    Hidden folders (starting with ``.``) and files are skipped; order is by name.
+    """
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if is_team_folder(p):
+            found.append(p)
+        elif p.is_dir():
+            found.extend(sorted(q for q in p.iterdir() if q.is_dir() and not q.name.startswith(".")))
+    return found

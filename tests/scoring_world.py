@@ -1,0 +1,93 @@
+"""A small synthetic world for the scoring tests: references, truth, a contest folder and team folders.
+
+Everything is made with numpy in a temporary folder; nothing depends on the
+generator or the reference extraction.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+F_FR = 30.0
+MODES = {"direct": 58.6, "shadow": 55.0}
+F_SH = 35100.0
+
+
+def ias_profile(t):
+    """A fan run-up and run-down with a fluctuation, rev/s (unsigned)."""
+    t = np.asarray(t, dtype=float)
+    return 8.0 + 4.0 * np.sin(np.pi * t / 10.0) ** 2 + 0.4 * np.sin(2 * np.pi * 1.7 * t)
+
+
+def shaker_profile(t):
+    """A slow sweep through both modes, Hz."""
+    return 53.0 + 7.0 * np.asarray(t, dtype=float) / 10.0
+
+
+def frame_times(n):
+    return np.arange(n) / F_FR
+
+
+def write_csv(path: Path, header: str, columns) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = zip(*columns)
+    path.write_text(header + "\n" + "".join(",".join(v if isinstance(v, str) else repr(float(v)) for v in r) + "\n"
+                                            for r in rows))
+    return path
+
+
+def make_references(folder: Path, n: int = 300, noise: float = 0.0, seed: int = 0) -> Path:
+    """references/: C1_ias.csv, C2_shaker.csv, C2_modes.json (truth plus optional noise)."""
+    rng = np.random.default_rng(seed)
+    t = frame_times(n)
+    write_csv(folder / "C1_ias.csv", "t,ias_hz", [t, ias_profile(t) + noise * rng.standard_normal(n)])
+    write_csv(folder / "C2_shaker.csv", "t,f_hz", [t, shaker_profile(t) + noise * rng.standard_normal(n)])
+    (folder / "C2_modes.json").write_text(json.dumps({m: f + noise for m, f in MODES.items()}))
+    return folder
+
+
+def make_contest(folder: Path, n: int = 300) -> Path:
+    """A synthetic contest folder with contest.toml and truth/ (no videos: scoring does not read them)."""
+    t = frame_times(n)
+    truth = folder / "truth"
+    ias = ias_profile(t)
+    write_csv(truth / "C1_frames.csv", "j,t,theta_rev,omega_hz,ias_hz",
+              [np.arange(n), t, np.cumsum(ias) / F_FR, -ias, ias])
+    f = shaker_profile(t)
+    write_csv(truth / "C2_frames.csv", "j,t,f_hz,amp_direct_px,amp_shadow_px", [np.arange(n), t, f, f * 0, f * 0])
+    (truth / "C2_params.json").write_text(json.dumps({
+        "f_fr_hz": F_FR, "f_sh_hz": F_SH, "scan_direction": "rtl", "audio_lag_s": 0.127,
+        "modes": {m: {"f_hz": v, "zeta": 0.01} for m, v in MODES.items()}}))
+    (folder / "contest.toml").write_text(
+        '[contest]\nname = "tiny-test"\nsynthetic = true\n\n'
+        '[c1]\nvideo = "videos/C1.mp4"\nf_fr_hz = 30.0\naudio_lag_s = 0.127\nzebra_marks = 36\n\n'
+        '[c2]\nvideo = "videos/C2.mp4"\nf_fr_hz = 30.0\naudio_lag_s = 0.127\n'
+        'modes_hz = { direct = 58.6, shadow = 55.0 }\n\n[truth]\ndir = "truth"\n')
+    return folder
+
+
+def c1_team(root: Path, name: str, values=None, t=None, n: int = 300, sign: float = -1.0) -> Path:
+    """A team folder with C1.csv (signed speed, as a solver might send it)."""
+    t = frame_times(n) if t is None else t
+    values = ias_profile(t) if values is None else values
+    write_csv(root / name / "C1.csv", "t,ias_hz", [t, sign * np.asarray(values)])
+    return root / name
+
+
+def c2_team(root: Path, name: str, modes=None, shutter_hz=None, track: bool = False, n: int = 300,
+            track_bias_hz: float = 0.0) -> Path:
+    """A team folder with C2.json (and C2.csv when ``track``)."""
+    folder = root / name
+    folder.mkdir(parents=True, exist_ok=True)
+    obj = {"modes_hz": dict(MODES if modes is None else modes)}
+    if shutter_hz is not None:
+        obj["shutter_hz"] = shutter_hz
+    (folder / "C2.json").write_text(json.dumps(obj))
+    if track:
+        t = frame_times(n)
+        view = np.where(t < t[-1] / 2, "direct", "shadow")
+        write_csv(folder / "C2.csv", "t,f_hz,view", [t, shaker_profile(t) + track_bias_hz, view])
+    return folder
