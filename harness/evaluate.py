@@ -90,7 +90,7 @@ class TeamScore:
 
     def reject(self, reason: str) -> TeamScore:
         """Mark rejected (metrics dropped); returns self."""
-        self.status, self.reason, self.against, self.series = "rejected", reason, {}, None
+        self.status, self.reason, self.against, self.series, self.closeup = "rejected", reason, {}, None, None
         return self
 
 
@@ -119,7 +119,7 @@ def _score_c1(entry: TeamEntry, bases: list[Basis], options: ScoreOptions) -> Te
         try:
             m = scoring.series_metrics(t, v, basis.c1["t_s"], basis.c1["ias_hz"], options.series, window)
         except scoring.CoverageError as exc:
-            return rec.reject(f"C1.csv {_prefix(basis, usable)}{exc}")
+            return rec.reject(f"C1.csv: {_prefix(basis, usable)}{exc}")
         rec.against[basis.name] = {name: m[key] for name, key in C1_METRICS.items()}
     rec.series = {"t_s": t, "ias_hz": v}
     return rec
@@ -146,7 +146,7 @@ def _score_c2(entry: TeamEntry, bases: list[Basis], options: ScoreOptions) -> Te
                                             basis.c2_track["f_hz"], track_options)
                 m["track_e"], m["track_rms_hz"] = tm["e"], tm["rms"]
             except scoring.CoverageError as exc:
-                rec.notes.append(f"C2.csv not scored {_prefix(basis, usable)}{exc}")
+                rec.notes.append(f"C2.csv not scored: {_prefix(basis, usable)}{exc}")
         rec.against[basis.name] = m
     if cand.track is not None:
         rec.series = dict(cand.track)

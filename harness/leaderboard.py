@@ -2,8 +2,8 @@
 
 C1 is sorted by E, C2 by the mean relative mode error (:func:`harness.evaluate.ranked`);
 rejected teams come last with their reason. When records were scored against
-several bases (reference and truth), each metric gets one column per basis,
-side by side.
+several bases (reference and truth), each metric shows both values side by
+side in one cell, ``reference / truth``; the CSV has one column per basis.
 """
 
 from __future__ import annotations
@@ -59,8 +59,8 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
     headers = ["rank", "team"]
     if challenge == "c2":
         headers += ["direct Hz", "shadow Hz"]
-    for _, title, _ in COLUMNS[challenge]:
-        headers += [f"{title} ({SHORT.get(b, b)})" if side else title for b in bases]
+    pair = " / ".join(SHORT.get(b, b) for b in bases)
+    headers += [f"{title} ({pair})" if side else title for _, title, _ in COLUMNS[challenge]]
     headers.append("status")
     rows = []
     rank = 0
@@ -68,8 +68,8 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
         row = [str(rank := rank + 1) if r.ok else "-", r.name]
         if challenge == "c2":
             row += [_num(".4g")(r.submitted.get("direct_hz")), _num(".4g")(r.submitted.get("shadow_hz"))]
-        for metric, _, fmt in COLUMNS[challenge]:
-            row += [fmt(r.metric(metric, b)) if r.ok else "" for b in bases]
+        row += [" / ".join(fmt(r.metric(metric, b)) or "-" for b in bases) if r.ok else ""
+                for metric, _, fmt in COLUMNS[challenge]]
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
     return headers, rows

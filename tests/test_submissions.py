@@ -1,0 +1,196 @@
+"""One broken team never stops the others: each broken folder is rejected with its reason; exit codes."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scoring_world import c1_team, c2_team, frame_times, ias_profile, make_contest, make_references, write_csv
+
+from harness.basis import load_references
+from harness.evaluate import score_submissions
+from harness.submissions import CODE_SUBMISSION_REASON, MAX_CSV_BYTES, load_team
+
+GOOD_CSV = "t,ias_hz\n" + "".join(f"{j / 30},{ias_profile(j / 30)}\n" for j in range(300))
+
+
+def _lines(replace: dict[int, str] | None = None, drop=()):
+    lines = GOOD_CSV.splitlines()
+    for i, v in (replace or {}).items():
+        lines[i] = v
+    return "\n".join(v for i, v in enumerate(lines) if i not in drop) + "\n"
+
+
+BROKEN_C1 = {
+    "wrong_header": ("time,speed\n0,1\n0.1,2\n", "header is 'time,speed'"),
+    "text_in_number": (_lines({5: "0.133,fast"}), "row 6, column ias_hz: 'fast' is not a number"),
+    "nan": (_lines({7: "0.2,nan"}), "row 8, column ias_hz: nan is not a finite number"),
+    "inf": (_lines({9: "inf,3"}), "row 10, column t: inf is not a finite number"),
+    "empty": ("", "empty file"),
+    "header_only": ("t,ias_hz\n", "no data rows"),
+    "wrong_row_count": (_lines(drop=range(150, 301)), "does not cover the video: missing 4.933-9.967 s (149 rows"),
+    "missing_rows_inside": (_lines(drop=range(100, 110)), "gap of 0.367 s"),
+    "times_not_increasing": (_lines({20: "0.5,9"}), "times not increasing at row 21"),
+    "duplicated_row": (_lines({31: _lines().splitlines()[30]}), "duplicated time at row 32"),
+    "extra_field": (_lines({3: "0.066,1,2"}), "row 4 has 3 fields, expected 2"),
+}
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    root = tmp_path_factory.mktemp("world")
+    refs = make_references(root / "references")
+    subs = root / "submissions"
+    c1_team(subs, "good_c1")
+    c2_team(subs, "good_c2", track=True)
+    for name, (text, _) in BROKEN_C1.items():
+        (subs / name).mkdir(parents=True)
+        (subs / name / "C1.csv").write_text(text)
+    (subs / "non_utf8").mkdir()
+    (subs / "non_utf8" / "C1.csv").write_bytes(GOOD_CSV.encode()[:50] + b"\xff\xfe" + GOOD_CSV.encode()[50:])
+    (subs / "huge").mkdir()
+    with open(subs / "huge" / "C1.csv", "wb") as f:  # sparse: costs no disk
+        f.truncate(2 * 1024 ** 3)
+    for name, text in {"json_list": "[58.6, 55.0]", "json_broken": "{\"modes_hz\": ", "json_no_shadow":
+                       json.dumps({"modes_hz": {"direct": 58.6}}), "json_text_mode":
+                       json.dumps({"modes_hz": {"direct": "58.6", "shadow": 55}}),
+                       "json_nan": '{"modes_hz": {"direct": NaN, "shadow": 55}}'}.items():
+        (subs / name).mkdir()
+        (subs / name / "C2.json").write_text(text)
+    (subs / "track_only").mkdir()
+    write_csv(subs / "track_only" / "C2.csv", "t,f_hz,view", [[0, 1], [55, 55], ["direct", "direct"]])
+    c2_team(subs, "bad_view", track=True)
+    (subs / "bad_view" / "C2.csv").write_text("t,f_hz,view\n0,55,direct\n0.0333,55,sideways\n")
+    (subs / "empty_folder").mkdir()
+    (subs / "code_only").mkdir()
+    (subs / "code_only" / "solver.py").write_text("print('hi')\n")
+    c1_team(subs, "timed_out")
+    (subs / "timed_out" / "run.json").write_text(json.dumps({"status": "timeout", "reason": "over 600 s"}))
+    c1_team(subs, "ran_ok")
+    (subs / "ran_ok" / "run.json").write_text(json.dumps({"status": "ok", "reason": ""}))
+    c1_team(subs, "bad_toml")
+    (subs / "bad_toml" / "team.toml").write_text("name = \n")
+    c1_team(subs, "named")
+    (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n')
+    records = score_submissions([subs], load_references(refs))
+    return root, {(r.team, r.challenge): r for r in records}
+
+
+@pytest.mark.parametrize("team", sorted(BROKEN_C1))
+def test_each_broken_c1_file_rejects_that_team_with_its_reason(world, team):
+    rec = world[1][(team, "c1")]
+    assert rec.status == "rejected"
+    assert BROKEN_C1[team][1] in rec.reason
+
+
+@pytest.mark.parametrize("team, reason", [
+    ("non_utf8", "not UTF-8 text (byte 0xff at offset 50)"),
+    ("huge", "2147.5 MB is over the 52 MB limit"),
+])
+def test_bytes_and_size(world, team, reason):
+    rec = world[1][(team, "c1")]
+    assert rec.status == "rejected" and reason in rec.reason
+
+
+@pytest.mark.parametrize("team, reason", [
+    ("json_list", "JSON must be an object, not list"),
+    ("json_broken", "not valid JSON"),
+    ("json_no_shadow", "modes_hz lacks shadow"),
+    ("json_text_mode", "modes_hz.direct must be a number"),
+    ("json_nan", "modes_hz.direct must be a positive finite number"),
+    ("track_only", "C2.csv without C2.json"),
+    ("bad_view", "row 3: view 'sideways' is not direct or shadow"),
+])
+def test_each_broken_c2_file_rejects_that_team(world, team, reason):
+    rec = world[1][(team, "c2")]
+    assert rec.status == "rejected" and reason in rec.reason
+
+
+def test_folders_without_results_and_failed_runs(world):
+    recs = world[1]
+    assert recs[("empty_folder", None)].reason == "no result files (C1.csv or C2.json)"
+    assert recs[("code_only", None)].reason == CODE_SUBMISSION_REASON
+    assert recs[("timed_out", "c1")].reason == "run timeout: over 600 s"
+    assert recs[("ran_ok", "c1")].ok
+    assert "team.toml: not valid TOML" in recs[("bad_toml", "c1")].reason
+
+
+def test_the_good_teams_are_scored_beside_the_broken_ones(world):
+    recs = world[1]
+    c1, c2 = recs[("good_c1", "c1")], recs[("good_c2", "c2")]
+    assert c1.ok and c1.metric("e") == pytest.approx(0, abs=1e-20)
+    assert c2.ok and c2.metric("mean_rel_mode_err") == 0 and c2.metric("track_e") == pytest.approx(0, abs=1e-20)
+    assert recs[("named", "c1")].name == "The Named Ones"
+    assert recs[("named", "c1")].info["members"] == ["A", "B"]
+
+
+def test_the_size_cap_is_checked_before_reading(tmp_path):
+    (tmp_path / "t").mkdir()
+    with open(tmp_path / "t" / "C1.csv", "wb") as f:
+        f.truncate(MAX_CSV_BYTES + 1)
+    assert "over the" in load_team(tmp_path / "t").rejected["c1"]
+
+
+def test_a_signed_candidate_is_scored_on_its_magnitude(tmp_path):
+    refs = load_references(make_references(tmp_path / "refs"))
+    c1_team(tmp_path / "s", "negative", sign=-1.0)
+    (rec,) = score_submissions([tmp_path / "s"], refs)
+    assert rec.metric("e") == 0.0
+
+
+def test_a_c2_track_that_does_not_cover_the_video_is_noted_not_rejected(tmp_path):
+    refs = load_references(make_references(tmp_path / "refs"))
+    team = c2_team(tmp_path / "s", "partial", track=True)
+    text = (team / "C2.csv").read_text().splitlines()
+    (team / "C2.csv").write_text("\n".join(text[:100]) + "\n")
+    (rec,) = score_submissions([tmp_path / "s"], refs)
+    assert rec.ok and rec.metric("track_e") is None and "C2.csv not scored" in rec.notes[0]
+
+
+def _score(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "harness", "score", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": os.getcwd()})
+
+
+def test_exit_codes_of_harness_score(tmp_path):
+    refs = make_references(tmp_path / "references")
+    contest = make_contest(tmp_path / "contest")
+    ok, mixed = tmp_path / "ok", tmp_path / "mixed"
+    c1_team(ok, "a")
+    c2_team(ok, "b")
+    c1_team(mixed, "a", ias_profile(frame_times(300)) * 1.05)
+    (mixed / "broken").mkdir()
+    (mixed / "broken" / "C1.csv").write_text("nope\n")
+    run = _score(ok, "--references", refs, "--out", tmp_path / "r0", "--no-report", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    run = _score(mixed, "--contest", contest, "--out", tmp_path / "r1", "--no-report", cwd=tmp_path)
+    assert run.returncode == 1, run.stderr
+    assert "rejected: C1.csv: header is 'nope'" in run.stdout
+    doc = json.loads((tmp_path / "r1" / "scores.json").read_text())
+    by_team = {r["team"]: r for r in doc["records"]}
+    assert by_team["a"]["reference"]["e"] == pytest.approx(0.0025, rel=1e-9)  # (1.05 - 1)^2
+    assert by_team["a"]["truth"]["e"] == pytest.approx(0.0025, rel=1e-9)
+    assert by_team["broken"]["status"] == "rejected"
+    run = _score(ok, "--references", tmp_path / "nowhere", "--out", tmp_path / "r2", cwd=tmp_path)
+    assert run.returncode == 2 and run.stderr.count("\n") == 1 and "harness references" in run.stderr
+    assert not (tmp_path / "r2").exists()
+
+
+def test_a_contest_without_references_says_so_and_scores_against_the_truth(tmp_path):
+    contest = make_contest(tmp_path / "contest")
+    c1_team(tmp_path / "subs", "a")
+    run = _score(tmp_path / "subs", "--contest", contest, "--out", tmp_path / "r", "--no-report", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert f"harness references {contest}" in run.stderr and run.stderr.count("\n") == 1
+    rec = json.loads((tmp_path / "r" / "scores.json").read_text())["records"][0]
+    assert rec["truth"]["e"] == 0.0 and "reference" not in rec
+
+
+def test_records_hold_no_nan(tmp_path):
+    refs = load_references(make_references(tmp_path / "refs"))
+    c1_team(tmp_path / "s", "short", n=12)  # too short for the lag diagnostic... and rejected for coverage
+    c1_team(tmp_path / "s", "noisy", ias_profile(frame_times(300)) + np.random.default_rng(0).normal(0, 1, 300))
+    for r in score_submissions([tmp_path / "s"], refs):
+        json.dumps(r.to_json(), allow_nan=False)
