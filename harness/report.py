@@ -29,8 +29,9 @@ body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:1.5em auto
 padding:0 1em}
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0}
-th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right}
-th{background:#f0f0f0}td:nth-child(2),td:last-child{text-align:left}
+th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right;white-space:nowrap}
+th{background:#f0f0f0;text-align:center}td:nth-child(2),td:last-child{text-align:left;white-space:normal}
+#table2 td:first-child{text-align:left}
 tr.rejected td{color:#a00}
 img.fig{max-width:100%;border:1px solid #ddd}
 .teams{display:flex;flex-wrap:wrap;gap:.5em}

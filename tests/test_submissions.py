@@ -1,7 +1,6 @@
 """One broken team never stops the others: each broken folder is rejected with its reason; exit codes."""
 
 import json
-import os
 import subprocess
 import sys
 
@@ -151,7 +150,7 @@ def test_a_c2_track_that_does_not_cover_the_video_is_noted_not_rejected(tmp_path
 
 def _score(*args, cwd):
     return subprocess.run([sys.executable, "-m", "harness", "score", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": os.getcwd()})
+                          capture_output=True, text=True)
 
 
 def test_exit_codes_of_harness_score(tmp_path):

@@ -1,0 +1,81 @@
+"""The paper's Table 2: bands, layout, edges, and the command from scores.json or a submissions folder."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scoring_world import c1_team, frame_times, ias_profile, make_references
+
+from harness.errors import HarnessError
+from harness.table2 import distribution, from_records, render
+
+# the paper's 13 contributions: 4 above 50 %, 3 in 10-50 %, 2 in 2-10 %, 4 below 2 % (best 1.2-1.4 %)
+PAPER_E = [0.9, 0.7, 0.6, 0.55, 0.4, 0.2, 0.12, 0.08, 0.03, 0.014, 0.013, 0.012, 0.012]
+
+
+def test_the_paper_distribution_in_the_paper_layout():
+    text = render({"reference": distribution(PAPER_E)})
+    lines = [" ".join(line.split()) for line in text.splitlines() if line.strip()]
+    assert lines == [
+        "total number of contributions 13",
+        "contributions with E > 50% 4",
+        "contributions with 10% < E < 50% 3",
+        "contributions with 2% < E < 10% 2",
+        "contributions with E < 2% 4",
+        "Table 2: Distribution of error scores reached by the contestants",
+    ]
+
+
+def test_markdown_and_edges():
+    md = render({"reference": distribution(PAPER_E, edges_pct=(1.5, 20))}, "github")
+    assert "| contributions with E > 20%" in md and "| contributions with E < 1.5%" in md
+    assert "| total number of contributions" in md
+
+
+def test_an_e_on_an_edge_goes_to_the_band_above():
+    rows = dict(distribution([0.02, 0.1, 0.5]))
+    assert rows["contributions with 2% < E < 10%"] == 1 and rows["contributions with E > 50%"] == 1
+
+
+def test_rejected_contributions_are_counted_apart_and_bad_edges_refused():
+    rows = dict(distribution([0.01], n_rejected=2))
+    assert rows["total number of contributions"] == 3 and rows["contributions rejected"] == 2
+    with pytest.raises(HarnessError):
+        distribution([0.1], edges_pct=(2, 2, 10))
+
+
+def test_from_records_side_by_side():
+    recs = [{"challenge": "c1", "status": "ok", "reference": {"e": 0.6}, "truth": {"e": 0.4}},
+            {"challenge": "c1", "status": "ok", "reference": {"e": 0.01}, "truth": {"e": 0.005}},
+            {"challenge": "c2", "status": "ok", "reference": {"mean_rel_mode_err": 0.5}}]
+    tables = from_records(recs)
+    assert dict(tables["reference"])["contributions with E > 50%"] == 1
+    assert dict(tables["truth"])["contributions with E > 50%"] == 0
+    assert "against truth" in render(tables)
+
+
+def _table2(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "harness", "table2", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True)
+
+
+def test_the_command_from_scores_json_and_from_submissions(tmp_path):
+    recs = [{"challenge": "c1", "status": "ok", "reference": {"e": e}} for e in PAPER_E]
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "scores.json").write_text(json.dumps({"records": recs}))
+    run = _table2("--format", "both", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert " ".join(run.stdout.split()).count("contributions with 10% < E < 50% 3") == 1
+    assert "| contributions with E < 2%" in run.stdout
+    refs = make_references(tmp_path / "references")
+    t = frame_times(300)
+    for k, scale in enumerate([1.0, 1.1, 2.0]):
+        c1_team(tmp_path / "subs", f"team{k}", ias_profile(t) * scale)
+    run = _table2(tmp_path / "subs", "--references", refs, "--edges", "0.5,50", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    out = " ".join(run.stdout.split())
+    assert "total number of contributions 3" in out and "contributions with E > 50% 1" in out
+    assert "contributions with 0.5% < E < 50% 1" in out and "contributions with E < 0.5% 1" in out
+    assert _table2(tmp_path / "missing.json", cwd=tmp_path).returncode == 2
