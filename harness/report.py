@@ -16,6 +16,7 @@ from datetime import datetime, timezone
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.ticker  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -24,6 +25,7 @@ from harness.basis import Basis  # noqa: E402
 from harness.evaluate import TeamScore, ranked  # noqa: E402
 
 VIEW_COLOURS = {"direct": "tab:blue", "shadow": "tab:orange"}
+MODE_NAMES = ("direct", "shadow")
 CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:1.5em auto;max-width:1200px;color:#222;
 padding:0 1em}
@@ -120,46 +122,69 @@ def figure_c2(records: list[TeamScore], bases: list[Basis], best: int = 3) -> st
 
 
 class TeamPlotter:
-    """Small per-team plots, drawn on one reused figure (fast enough for hundreds of teams)."""
+    """Small per-team plots on one reused figure whose lines get new data (about 25 ms a plot)."""
 
     def __init__(self, bases: list[Basis]):
         self.bases = bases
         self.fig, self.ax = plt.subplots(figsize=(3.6, 1.8))
+        self.fig.subplots_adjust(left=0.14, right=0.98, top=0.96, bottom=0.16)
+        ax = self.ax
+        ax.tick_params(labelsize=6)
+        ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))  # few tick labels: they are most of the time
+        self.ref_line, = ax.plot([], [], color="k", lw=1.2)
+        self.team_line, = ax.plot([], [], color="tab:red", lw=0.7)
+        self.views = {v: ax.plot([], [], ".", ms=1.5, color=c)[0] for v, c in VIEW_COLOURS.items()}
+        self.ref_modes, = ax.plot([], [], "ks", label="reference")
+        self.team_modes, = ax.plot([], [], "r^", label="team")
+        self.modes = next((b.c2_modes for b in bases if b.c2_modes), {})
 
     def close(self) -> None:
         plt.close(self.fig)
+
+    def _show(self, curve: dict | None, values: str, team_t=None, team_v=None, views=None, modes=None) -> None:
+        for line in (self.ref_line, self.team_line, self.ref_modes, self.team_modes, *self.views.values()):
+            line.set_data([], [])
+        ax = self.ax
+        if modes is not None:
+            x = np.arange(len(MODE_NAMES))
+            self.ref_modes.set_data(x, [self.modes.get(m, np.nan) for m in MODE_NAMES])
+            self.team_modes.set_data(x, modes)
+            ax.set_xticks(x, MODE_NAMES)
+            ax.set_ylabel("Hz", fontsize=7)
+            ax.legend(fontsize=6, loc="best")
+        else:
+            if ax.get_legend():
+                ax.get_legend().remove()
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+            ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+            self.ref_line.set_data(curve["t_s"], curve[values])
+            if views is None:
+                self.team_line.set_data(team_t, team_v)
+            else:
+                for view, line in self.views.items():
+                    m = views == view
+                    line.set_data(team_t[m], team_v[m])
+            ax.set_ylabel("rev/s" if values == "ias_hz" else "Hz", fontsize=7)
+        ax.relim()
+        ax.autoscale_view()
+        if modes is not None:
+            ax.set_xlim(-0.5, len(MODE_NAMES) - 0.5)
 
     def plot(self, r: TeamScore) -> str | None:
         """A data URI of the team's plot, or None when there is nothing to draw."""
         if not r.ok:
             return None
-        ax = self.ax
-        ax.clear()
-        ref = next((b for b in self.bases if (b.c1 if r.challenge == "c1" else b.c2_track) is not None), None)
-        if r.challenge == "c1" and ref is not None:
-            ax.plot(ref.c1["t_s"], ref.c1["ias_hz"], color="k", lw=1.2)
-            ax.plot(r.series["t_s"], r.series["ias_hz"], color="tab:red", lw=0.7)
-            ax.set_ylabel("rev/s", fontsize=7)
-        elif r.challenge == "c2" and r.series is not None and ref is not None:
-            ax.plot(ref.c2_track["t_s"], ref.c2_track["f_hz"], color="k", lw=1.2)
-            for view, colour in VIEW_COLOURS.items():
-                m = r.series["view"] == view
-                ax.plot(r.series["t_s"][m], r.series["f_hz"][m], ".", ms=1.5, color=colour)
-            ax.set_ylabel("Hz", fontsize=7)
-        elif r.challenge == "c2":
-            modes = next((b.c2_modes for b in self.bases if b.c2_modes), {})
-            names = list(r.submitted)[:2]
-            x = np.arange(len(names))
-            ax.plot(x, [modes.get(n.removesuffix("_hz")) or np.nan for n in names], "ks", label="reference")
-            ax.plot(x, [r.submitted[n] for n in names], "r^", label="team")
-            ax.set_xticks(x, [n.removesuffix("_hz") for n in names])
-            ax.set_xlim(-0.5, len(names) - 0.5)
-            ax.set_ylabel("Hz", fontsize=7)
-            ax.legend(fontsize=6)
+        if r.challenge == "c1":
+            ref = next((b.c1 for b in self.bases if b.c1 is not None), None)
+            if ref is None:
+                return None
+            self._show(ref, "ias_hz", r.series["t_s"], r.series["ias_hz"])
         else:
-            return None
-        ax.tick_params(labelsize=6)
-        self.fig.tight_layout(pad=0.3)
+            ref = next((b.c2_track for b in self.bases if b.c2_track is not None), None)
+            if r.series is not None and ref is not None:
+                self._show(ref, "f_hz", r.series["t_s"], r.series["f_hz"], views=r.series["view"])
+            else:
+                self._show(None, "f_hz", modes=[r.submitted[f"{m}_hz"] for m in MODE_NAMES])
         return png_data_uri(self.fig, dpi=72)
 
 
