@@ -44,3 +44,16 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
                               report.build_html(records, bases, table2.render(tables, "html"), title=title,
                                                 team_plots=team_plots, best=best))
     return {n: out_dir / n for n in names}
+
+
+def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = None,
+                    edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT) -> str:
+    """What ``harness score`` prints: both leaderboards, Table 2, and where the results (and report) are."""
+    text = leaderboard.render(records) + "\n" + table2.render(table2.from_records([r.to_json() for r in records],
+                                                                                 edges_pct))
+    if paths:
+        first = next(iter(paths.values()))
+        text += f"\nresults: {first.parent}/ ({', '.join(paths)})\n"
+        if "report.html" in paths:
+            text += f"report: {paths['report.html']}\n"
+    return text

@@ -172,6 +172,11 @@ def test_exit_codes_of_harness_score(tmp_path):
     assert by_team["a"]["reference"]["e"] == pytest.approx(0.0025, rel=1e-9)  # (1.05 - 1)^2
     assert by_team["a"]["truth"]["e"] == pytest.approx(0.0025, rel=1e-9)
     assert by_team["broken"]["status"] == "rejected"
+    header = (tmp_path / "r1" / "leaderboard.csv").read_text().splitlines()[0].split(",")
+    assert header[:5] == ["team", "name", "challenge", "status", "reason"]
+    assert "reference.e" in header and "truth.e" in header and "truth.mean_rel_mode_err" in header
+    assert "| rank " in (tmp_path / "r1" / "leaderboard.md").read_text()
+    assert "report: " not in run.stdout and "results: " in run.stdout
     run = _score(ok, "--references", tmp_path / "nowhere", "--out", tmp_path / "r2", cwd=tmp_path)
     assert run.returncode == 2 and run.stderr.count("\n") == 1 and "harness references" in run.stderr
     assert not (tmp_path / "r2").exists()

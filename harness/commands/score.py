@@ -6,13 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness import leaderboard, table2
+from harness import table2
 from harness.basis import Basis, has_references, load_references, load_truth
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.evaluate import ScoreOptions, score_submissions
 from harness.progress import bar
-from harness.results import write_results
+from harness.results import console_summary, write_results
 from harness.scoring import SeriesOptions
 
 HELP = "score team result folders: leaderboards, scores.json, Table 2 and report.html"
@@ -110,11 +110,7 @@ def run(args: argparse.Namespace) -> int:
     title = f"harness report: {contest.name}" if contest else "harness report"
     paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
                           team_plots=args.team_plots, best=args.best, meta=meta, title=title)
-    print(leaderboard.render(records))
-    print(table2.render(table2.from_records([r.to_json() for r in records], args.edges)))
-    print(f"results: {Path(args.out)}/ ({', '.join(paths)})")
-    if "report.html" in paths:
-        print(f"report: {paths['report.html']}")
+    print(console_summary(records, paths, args.edges), end="")
     n_rejected = sum(not r.ok for r in records)
     if n_rejected:
         print(f"harness score: {n_rejected} of {len(records)} entries rejected (see the status column)",
