@@ -94,6 +94,16 @@ def _modes(obj: dict, path: Path) -> dict[str, float]:
         raise HarnessError("needs the direct and shadow mode frequencies", path=path) from None
 
 
+def _with_series(name: str, folder: Path, c1_file: str, c2_file: str) -> Basis:
+    """A basis with the per-frame series of ``folder`` that exist: C1 ``ias_hz``, C2 ``f_hz``."""
+    basis = Basis(name, source=str(folder))
+    if (folder / c1_file).is_file():
+        basis.c1 = _series(folder / c1_file, "ias_hz")
+    if (folder / c2_file).is_file():
+        basis.c2_track = _series(folder / c2_file, "f_hz")
+    return basis
+
+
 def has_references(folder: str | os.PathLike) -> bool:
     """Whether ``folder`` holds at least one reference file."""
     return any((Path(folder) / f).is_file() for f in REFERENCE_FILES)
@@ -111,11 +121,7 @@ def load_references(folder: str | os.PathLike, contest: Contest | None = None) -
     if not has_references(folder):
         raise HarnessError(f"no reference files ({', '.join(REFERENCE_FILES)})", path=folder,
                            hint="run `harness references CONTEST_DIR`, or pass --references DIR")
-    basis = Basis("reference", source=str(folder))
-    if (folder / "C1_ias.csv").is_file():
-        basis.c1 = _series(folder / "C1_ias.csv", "ias_hz")
-    if (folder / "C2_shaker.csv").is_file():
-        basis.c2_track = _series(folder / "C2_shaker.csv", "f_hz")
+    basis = _with_series("reference", folder, "C1_ias.csv", "C2_shaker.csv")
     if (folder / "C2_modes.json").is_file():
         obj = _json(folder / "C2_modes.json")
         basis.c2_modes = _modes(obj, folder / "C2_modes.json")
@@ -129,11 +135,7 @@ def load_references(folder: str | os.PathLike, contest: Contest | None = None) -
 def load_truth(folder: str | os.PathLike) -> Basis:
     """The exact truth of a synthetic contest (``truth/``, ``docs/contest-format.md``)."""
     folder = Path(folder)
-    basis = Basis("truth", source=str(folder))
-    if (folder / "C1_frames.csv").is_file():
-        basis.c1 = _series(folder / "C1_frames.csv", "ias_hz")
-    if (folder / "C2_frames.csv").is_file():
-        basis.c2_track = _series(folder / "C2_frames.csv", "f_hz")
+    basis = _with_series("truth", folder, "C1_frames.csv", "C2_frames.csv")
     if (folder / "C2_params.json").is_file():
         params = _json(folder / "C2_params.json")
         if "modes" in params:

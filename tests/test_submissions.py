@@ -6,6 +6,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scoring_world import c1_team, c2_team, frame_times, ias_profile, make_contest, make_references, write_csv
 
 from harness.basis import load_references
@@ -198,3 +200,18 @@ def test_records_hold_no_nan(tmp_path):
     c1_team(tmp_path / "s", "noisy", ias_profile(frame_times(300)) + np.random.default_rng(0).normal(0, 1, 300))
     for r in score_submissions([tmp_path / "s"], refs):
         json.dumps(r.to_json(), allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.one_of(st.text(max_size=300),
+                      st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e6, 1e6)),
+                               max_size=40).map(lambda rows: "t,ias_hz\n" + "".join(f"{a},{b}\n" for a, b in rows))))
+def test_no_c1_file_makes_the_scorer_raise(tmp_path, text):
+    if not (tmp_path / "refs").exists():
+        make_references(tmp_path / "refs", n=30)
+    team = tmp_path / "s" / "fuzz"
+    team.mkdir(parents=True, exist_ok=True)
+    (team / "C1.csv").write_text(text)
+    for rec in score_submissions([tmp_path / "s"], load_references(tmp_path / "refs")):
+        assert rec.status in ("ok", "rejected")
+        json.dumps(rec.to_json(), allow_nan=False)

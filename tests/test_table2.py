@@ -4,7 +4,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 from scoring_world import c1_team, frame_times, ias_profile, make_references
 
