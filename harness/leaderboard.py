@@ -82,17 +82,23 @@ def rejected_folders(records: list[TeamScore]) -> list[TeamScore]:
 
 def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
     """Both leaderboards (and the folders rejected whole) in one tabulate format."""
-    heading = (lambda s: f"## {s}") if tablefmt in ("github", "pipe") else (lambda s: s)
+    markdown = tablefmt in ("github", "pipe")
+    heading = (lambda s: f"## {s}") if markdown else (lambda s: s)
+
+    def grid(rows, headers):
+        if markdown:  # a "|" in a team's name or reason would split the cell
+            rows = [[c.replace("|", "\\|") for c in row] for row in rows]
+        return tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True)
+
     parts = []
     for challenge in ("c1", "c2"):
         headers, rows = table(records, challenge)
-        body = tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True) if rows else "(no entries)"
+        body = grid(rows, headers) if rows else "(no entries)"
         parts.append(f"{heading(TITLES[challenge])}\n\n{body}")
     whole = rejected_folders(records)
     if whole:
         rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
-        parts.append(f"{heading('Rejected folders')}\n\n"
-                     + tabulate(rows, ["team", "status"], tablefmt=tablefmt, disable_numparse=True))
+        parts.append(f"{heading('Rejected folders')}\n\n" + grid(rows, ["team", "status"]))
     return "\n\n".join(parts) + "\n"
 
 

@@ -275,7 +275,7 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
         reason for each broken challenge (key None: the whole folder).
     """
     folder = Path(folder)
-    entry = TeamEntry(team=folder.name, path=folder, name=folder.name)
+    entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
     present = {p.name for p in folder.iterdir()} if folder.is_dir() else set()
     try:
         if TEAM_FILE in present:

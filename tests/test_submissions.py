@@ -215,3 +215,14 @@ def test_no_c1_file_makes_the_scorer_raise(tmp_path, text):
     for rec in score_submissions([tmp_path / "s"], load_references(tmp_path / "refs")):
         assert rec.status in ("ok", "rejected")
         json.dumps(rec.to_json(), allow_nan=False)
+
+
+def test_a_pipe_in_a_reason_does_not_break_the_markdown_table(tmp_path):
+    from harness.leaderboard import to_markdown
+    refs = load_references(make_references(tmp_path / "refs", n=30))
+    (tmp_path / "s" / "pipes").mkdir(parents=True)
+    (tmp_path / "s" / "pipes" / "C1.csv").write_text("t|ias_hz\n0|1\n")
+    md = to_markdown(score_submissions([tmp_path / "s"], refs))
+    header = next(line for line in md.splitlines() if line.startswith("| rank"))
+    row = next(line for line in md.splitlines() if "pipes" in line)
+    assert "\\|" in row and row.count("|") - row.count("\\|") == header.count("|")
