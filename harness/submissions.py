@@ -33,6 +33,7 @@ MODES = ("direct", "shadow")
 VIEWS = MODES
 CODE_FILES = ("solver.py", "solver.toml")
 RESULT_FILES = (C1_FILE, C2_FILE, C2_TRACK_FILE)
+CHALLENGE_DIRS = ("c1", "c2")
 CODE_SUBMISSION_REASON = "code submission: needs `harness run` (sandbox)"
 
 
@@ -265,8 +266,50 @@ def _run_record_rejection(path: Path) -> tuple[str | None, str | None]:
     return challenge, text
 
 
+def _listing(folder: Path) -> set[str]:
+    return {p.name for p in folder.iterdir()} if folder.is_dir() else set()
+
+
+def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> None:
+    """Load the run record and result files of ``folder`` into ``entry`` (``only``: that challenge's files)."""
+    present = _listing(folder)
+    entered = [c for c in _entered(present) if only in (None, c)]
+    if RUN_FILE in present:
+        try:
+            challenge, reason = _run_record_rejection(folder / RUN_FILE)
+        except Rejected as exc:
+            challenge, reason = only, str(exc)
+        if reason:
+            for c in entered or [only or challenge]:
+                entry.rejected[c] = reason
+            return
+    if not entered:
+        if any(c in present for c in CODE_FILES):
+            entry.rejected[only] = CODE_SUBMISSION_REASON
+        else:
+            wanted = {None: f"{C1_FILE} or {C2_FILE}", "c1": C1_FILE, "c2": C2_FILE}[only]
+            entry.rejected[only] = f"no result files ({wanted})" + (f" in {only}/" if only else "")
+        return
+    if "c1" in entered:
+        try:
+            entry.c1 = load_c1(folder / C1_FILE)
+        except Rejected as exc:
+            entry.rejected["c1"] = str(exc)
+    if "c2" in entered:
+        try:
+            if C2_FILE not in present:
+                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}")
+            entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
+        except Rejected as exc:
+            entry.rejected["c2"] = str(exc)
+
+
 def load_team(folder: str | os.PathLike) -> TeamEntry:
     """Load a team's folder; never raises for what is in it.
+
+    The folder holds the result files itself, or one result folder per
+    challenge, ``c1/`` and ``c2/`` (the layout of ``harness run``'s runs), each
+    with its own optional ``run.json``.
 
     Returns
     -------
@@ -276,42 +319,24 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     """
     folder = Path(folder)
     entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
-    present = {p.name for p in folder.iterdir()} if folder.is_dir() else set()
-    try:
-        if TEAM_FILE in present:
+    present = _listing(folder)
+    split = [c for c in CHALLENGE_DIRS if (folder / c).is_dir()] if not _entered(present) else []
+    if TEAM_FILE in present:
+        try:
             meta = _load_team_toml(folder / TEAM_FILE)
-            team_table = meta.get("team", meta)
-            if isinstance(team_table.get("name"), str) and team_table["name"].strip():
-                entry.name = " ".join(team_table["name"].split())[:80]
-            entry.info = {k: v for k, v in team_table.items() if k != "name"}
-        if RUN_FILE in present:
-            challenge, reason = _run_record_rejection(folder / RUN_FILE)
-            if reason:
-                for c in _entered(present) or [challenge]:
-                    entry.rejected[c] = reason
-                return entry
-    except Rejected as exc:
-        for c in _entered(present) or [None]:
-            entry.rejected[c] = str(exc)
-        return entry
-    if not _entered(present):
-        if any(c in present for c in CODE_FILES):
-            entry.rejected[None] = CODE_SUBMISSION_REASON
-        else:
-            entry.rejected[None] = f"no result files ({C1_FILE} or {C2_FILE})"
-        return entry
-    if C1_FILE in present:
-        try:
-            entry.c1 = load_c1(folder / C1_FILE)
         except Rejected as exc:
-            entry.rejected["c1"] = str(exc)
-    if C2_FILE in present or C2_TRACK_FILE in present:
-        try:
-            if C2_FILE not in present:
-                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}")
-            entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
-        except Rejected as exc:
-            entry.rejected["c2"] = str(exc)
+            for c in _entered(present) or split or [None]:
+                entry.rejected[c] = str(exc)
+            return entry
+        team_table = meta.get("team", meta)
+        if isinstance(team_table.get("name"), str) and team_table["name"].strip():
+            entry.name = " ".join(team_table["name"].split())[:80]
+        entry.info = {k: v for k, v in team_table.items() if k != "name"}
+    if split:
+        for c in split:
+            _load_results(entry, folder / c, only=c)
+    else:
+        _load_results(entry, folder)
     return entry
 
 
@@ -321,8 +346,10 @@ def _entered(present: set[str]) -> list[str]:
 
 
 def is_team_folder(folder: Path) -> bool:
-    """Whether ``folder`` itself is a team's folder (holds a result, code or run record)."""
-    return folder.is_dir() and any((folder / f).exists() for f in RESULT_FILES + CODE_FILES + (RUN_FILE,))
+    """Whether ``folder`` itself is a team's folder (holds a result, code or run record, or c1/ or c2/ holding one)."""
+    marks = RESULT_FILES + CODE_FILES + (RUN_FILE,)
+    return folder.is_dir() and any((d / f).exists() for d in (folder, *(folder / c for c in CHALLENGE_DIRS))
+                                   for f in marks)
 
 
 def team_folders(paths: list[str | os.PathLike]) -> list[Path]:

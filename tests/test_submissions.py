@@ -226,3 +226,18 @@ def test_a_pipe_in_a_reason_does_not_break_the_markdown_table(tmp_path):
     header = next(line for line in md.splitlines() if line.startswith("| rank"))
     row = next(line for line in md.splitlines() if "pipes" in line)
     assert "\\|" in row and row.count("|") - row.count("\\|") == header.count("|")
+
+
+def test_one_result_folder_per_challenge_as_harness_run_lays_them_out(tmp_path):
+    refs = load_references(make_references(tmp_path / "refs"))
+    runs = tmp_path / "runs"
+    c1_team(runs / "team_a", "c1")
+    (runs / "team_a" / "c1" / "run.json").write_text(json.dumps({"status": "ok", "challenge": "c1"}))
+    (runs / "team_a" / "c2").mkdir()
+    (runs / "team_a" / "c2" / "run.json").write_text(json.dumps({"status": "crashed", "challenge": "c2",
+                                                                 "reason": "exit code 1"}))
+    (runs / "team_b" / "c2").mkdir(parents=True)  # an empty result folder
+    recs = {(r.team, r.challenge): r for r in score_submissions([runs], refs)}
+    assert recs[("team_a", "c1")].ok and recs[("team_a", "c1")].metric("e") == 0.0
+    assert recs[("team_a", "c2")].reason == "run crashed: exit code 1"
+    assert recs[("team_b", "c2")].reason == "no result files (C2.json) in c2/"
