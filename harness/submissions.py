@@ -352,15 +352,25 @@ def is_team_folder(folder: Path) -> bool:
                                    for f in marks)
 
 
-def team_folders(paths: list[str | os.PathLike]) -> list[Path]:
-    """The team folders named by ``paths``: each path is a team folder, or a folder of team folders.
+def _subfolders(folder: Path) -> list[Path]:
+    return sorted(q for q in folder.iterdir() if q.is_dir() and not q.name.startswith("."))
 
-    Hidden folders (starting with ``.``) and files are skipped; order is by name.
+
+def team_folders(paths: list[str | os.PathLike], depth: int = 3) -> list[Path]:
+    """The team folders named by ``paths``: each path is a team folder, or a folder of them.
+
+    A subfolder that is not a team folder itself but holds team folders (as
+    ``runs/<contest>/submissions/``) is a group: its subfolders are listed in
+    turn, ``depth`` levels down at most. Any other subfolder is a team folder
+    (an empty one is then rejected for having no results). Hidden folders
+    (starting with ``.``) and files are skipped; order is by name.
     """
     found: list[Path] = []
     for p in map(Path, paths):
         if is_team_folder(p):
             found.append(p)
         elif p.is_dir():
-            found.extend(sorted(q for q in p.iterdir() if q.is_dir() and not q.name.startswith(".")))
+            for q in _subfolders(p):
+                is_group = depth > 1 and not is_team_folder(q) and any(is_team_folder(r) for r in _subfolders(q))
+                found.extend(team_folders([q], depth - 1) if is_group else [q])
     return found

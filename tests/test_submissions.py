@@ -241,3 +241,14 @@ def test_one_result_folder_per_challenge_as_harness_run_lays_them_out(tmp_path):
     assert recs[("team_a", "c1")].ok and recs[("team_a", "c1")].metric("e") == 0.0
     assert recs[("team_a", "c2")].reason == "run crashed: exit code 1"
     assert recs[("team_b", "c2")].reason == "no result files (C2.json) in c2/"
+
+
+def test_team_folders_are_found_below_groups(tmp_path):
+    from harness.submissions import team_folders
+    c1_team(tmp_path / "runs" / "baselines" / "base_a", "c1")
+    c1_team(tmp_path / "runs" / "submissions", "team_x")
+    (tmp_path / "runs" / "submissions" / "empty").mkdir()
+    (tmp_path / "runs" / ".hidden").mkdir()
+    names = [p.name for p in team_folders([tmp_path / "runs"])]
+    assert names == ["base_a", "empty", "team_x"]
+    assert [p.name for p in team_folders([tmp_path / "runs" / "submissions" / "team_x"])] == ["team_x"]
