@@ -8,7 +8,8 @@ organisers' own: a malformed one is a :class:`~harness.errors.HarnessError`
 Files read (``docs/scoring.md``):
 
 - references: ``C1_ias.csv`` (``t,ias_hz``), ``C2_shaker.csv`` (``t,f_hz``),
-  ``C2_modes.json`` (``{"direct": f, "shadow": f}``, optional ``"shutter_hz"``);
+  ``C2_modes.json`` (``{"direct": f, "shadow": f}`` or ``{"modes_hz": {...}, ...}``,
+  optional ``"shutter_hz"``; an empty ``modes_hz`` means no mode is known);
   a contest's declared ``[c2].modes_hz`` stands in for a missing ``C2_modes.json``;
 - truth: ``C1_frames.csv`` (``t``, ``ias_hz``), ``C2_frames.csv`` (``t``,
   ``f_hz``), ``C2_params.json`` (``modes.<mode>.f_hz``, ``f_sh_hz``).
@@ -124,10 +125,14 @@ def load_references(folder: str | os.PathLike, contest: Contest | None = None) -
     basis = _with_series("reference", folder, "C1_ias.csv", "C2_shaker.csv")
     if (folder / "C2_modes.json").is_file():
         obj = _json(folder / "C2_modes.json")
-        basis.c2_modes = _modes(obj, folder / "C2_modes.json")
+        # {"direct": f, "shadow": f}, or harness references' {"declared": ..., "modes_hz": {...} or {}, ...}
+        modes = obj["modes_hz"] if isinstance(obj.get("modes_hz"), dict) else obj
+        if modes.get("direct") is not None or modes.get("shadow") is not None:
+            basis.c2_modes = _modes(modes, folder / "C2_modes.json")
         if obj.get("shutter_hz") is not None:
             basis.shutter_hz = float(obj["shutter_hz"])
-    elif contest is not None and "c2" in contest.challenges and contest.challenges["c2"].modes_hz:
+    if basis.c2_modes is None and contest is not None and "c2" in contest.challenges \
+            and contest.challenges["c2"].modes_hz:
         basis.c2_modes = _modes(contest.challenges["c2"].modes_hz, contest.root / "contest.toml")
     return basis
 

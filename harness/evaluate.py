@@ -130,13 +130,14 @@ def _score_c2(entry: TeamEntry, bases: list[Basis], options: ScoreOptions) -> Te
     cand = entry.c2
     rec.submitted = {"direct_hz": cand.modes_hz["direct"], "shadow_hz": cand.modes_hz["shadow"],
                      "shutter_hz": cand.shutter_hz}
-    usable = [b for b in bases if b.c2_modes is not None]
+    usable = [b for b in bases if b.has("c2")]
     if not usable:
-        return rec.reject("not scored: no C2 mode reference or truth available")
+        return rec.reject("not scored: no C2 reference or truth available")
     track_options = scoring.SeriesOptions(closeup_s=options.series.closeup_s, max_lag_s=0.0)
     for basis in usable:
         m: dict[str, float | None] = dict.fromkeys(C2_METRICS)
-        m.update(scoring.mode_metrics(cand.modes_hz, basis.c2_modes))
+        if basis.c2_modes is not None:
+            m.update(scoring.mode_metrics(cand.modes_hz, basis.c2_modes))
         if cand.shutter_hz is not None and basis.shutter_hz is not None:
             m["shutter_err_hz"] = cand.shutter_hz - basis.shutter_hz
             m["shutter_rel_err"] = scoring.relative_error(cand.shutter_hz, basis.shutter_hz)

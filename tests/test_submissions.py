@@ -252,3 +252,19 @@ def test_team_folders_are_found_below_groups(tmp_path):
     names = [p.name for p in team_folders([tmp_path / "runs"])]
     assert names == ["base_a", "empty", "team_x"]
     assert [p.name for p in team_folders([tmp_path / "runs" / "submissions" / "team_x"])] == ["team_x"]
+
+
+def test_the_modes_file_that_harness_references_writes(tmp_path):
+    from harness.contest import load_contest
+    refs = make_references(tmp_path / "refs")
+    contest = load_contest(make_contest(tmp_path / "contest"))
+    (refs / "C2_modes.json").write_text(json.dumps({"declared": True, "modes_hz": {"direct": 58.0, "shadow": 55.5},
+                                                    "source": "contest.toml", "f_range_hz": [53, 60]}))
+    assert load_references(refs).c2_modes == {"direct": 58.0, "shadow": 55.5}
+    (refs / "C2_modes.json").write_text(json.dumps({"declared": False, "modes_hz": {}, "source": None}))
+    assert load_references(refs, contest).c2_modes == {"direct": 58.6, "shadow": 55.0}  # the contest's
+    basis = load_references(refs)
+    assert basis.c2_modes is None
+    c2_team(tmp_path / "s", "tracked", track=True, track_bias_hz=0.5)
+    (rec,) = score_submissions([tmp_path / "s"], basis)
+    assert rec.ok and rec.metric("mean_rel_mode_err") is None and rec.metric("track_e") > 0
