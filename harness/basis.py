@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from harness.contest import Contest
 from harness.errors import HarnessError
@@ -62,6 +61,8 @@ class Basis:
 
 
 def _series(path: Path, value_col: str) -> dict[str, np.ndarray]:
+    import pandas as pd  # here: the command line imports this module and should start fast
+
     try:
         df = pd.read_csv(path)
     except (OSError, ValueError, pd.errors.ParserError) as exc:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from harness import atomic, leaderboard, report, table2
+from harness import atomic, leaderboard, table2
 from harness.basis import Basis
 from harness.evaluate import TeamScore
 
@@ -40,6 +40,8 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
         atomic.write_json(stage / "scores.json", doc)
         atomic.write_text(stage / "table2.md", table2.render(tables, "github"))
         if with_report:
+            from harness import report  # matplotlib: only when a report is wanted
+
             atomic.write_text(stage / "report.html",
                               report.build_html(records, bases, table2.render(tables, "html"), title=title,
                                                 team_plots=team_plots, best=best))

@@ -78,3 +78,9 @@ def test_the_command_from_scores_json_and_from_submissions(tmp_path):
     assert "total number of contributions 3" in out and "contributions with E > 50% 1" in out
     assert "contributions with 0.5% < E < 50% 1" in out and "contributions with E < 0.5% 1" in out
     assert _table2(tmp_path / "missing.json", cwd=tmp_path).returncode == 2
+
+
+def test_the_command_default_edges_are_the_papers():
+    from harness.commands.score import DEFAULT_EDGES_PCT
+    from harness.table2 import PAPER_EDGES_PCT
+    assert DEFAULT_EDGES_PCT == PAPER_EDGES_PCT

@@ -6,20 +6,18 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness import table2
-from harness.basis import Basis, has_references, load_references, load_truth
-from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
-from harness.evaluate import ScoreOptions, score_submissions
-from harness.progress import bar
-from harness.results import console_summary, write_results
-from harness.scoring import SeriesOptions
+
+# The scoring modules (pandas, matplotlib) are imported where they are used: the
+# command line imports every command to build its parser, and should start fast.
 
 HELP = "score team result folders: leaderboards, scores.json, Table 2 and report.html"
 
 #: Exit codes of ``harness score`` (docs/scoring.md); 2 (user error) comes from harness.errors.
 EXIT_ALL_SCORED, EXIT_SOME_REJECTED = 0, 1
 DEFAULT_REFERENCES = "references"
+#: The paper's Table 2 band edges, in % (harness.table2.PAPER_EDGES_PCT).
+DEFAULT_EDGES_PCT = (2.0, 10.0, 50.0)
 
 
 def parse_edges(text: str) -> tuple[float, ...]:
@@ -51,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a folder of team folders (or team folders themselves)")
     add_basis_arguments(parser)
     parser.add_argument("--out", metavar="DIR", default="results", help="output folder (default results/)")
-    parser.add_argument("--edges", type=parse_edges, default=table2.PAPER_EDGES_PCT, metavar="A,B,C",
+    parser.add_argument("--edges", type=parse_edges, default=DEFAULT_EDGES_PCT, metavar="A,B,C",
                         help="Table 2 band edges in %% (default 2,10,50)")
     parser.add_argument("--best", type=int, default=8, metavar="N", help="teams drawn in the C1 figure (default 8)")
     parser.add_argument("--team-plots", type=int, default=None, metavar="N",
@@ -61,22 +59,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      "2 user error (bad path, no references...)")
 
 
-def options_from(args: argparse.Namespace) -> ScoreOptions:
-    """The scoring options of the command line."""
+def options_from(args: argparse.Namespace):
+    """The scoring options of the command line (a :class:`harness.evaluate.ScoreOptions`)."""
+    from harness.evaluate import ScoreOptions
+    from harness.scoring import SeriesOptions
+
     if args.closeup_s <= 0 or args.max_lag_s < 0:
         raise HarnessError("--closeup-s must be > 0 and --max-lag-s >= 0")
     return ScoreOptions(SeriesOptions(closeup_s=args.closeup_s, closeup_start_s=args.closeup_start_s,
                                       max_lag_s=args.max_lag_s))
 
 
-def resolve_bases(args: argparse.Namespace) -> tuple[Basis | None, Basis | None, Contest | None]:
-    """(references, truth, contest) from ``--references`` and ``--contest``.
+def resolve_bases(args: argparse.Namespace):
+    """(references, truth, contest) from ``--references`` and ``--contest``: two :class:`harness.basis.Basis` or None,
+    and a :class:`harness.contest.Contest` or None.
 
     Raises
     ------
     HarnessError
         An explicit ``--references`` without reference files, or nothing at all to score against.
     """
+    from harness.basis import has_references, load_references, load_truth
+    from harness.contest import load_contest
+
     contest = load_contest(args.contest) if args.contest else None
     if args.references is not None:
         candidates = [Path(args.references)]
@@ -97,6 +102,10 @@ def resolve_bases(args: argparse.Namespace) -> tuple[Basis | None, Basis | None,
 
 
 def run(args: argparse.Namespace) -> int:
+    from harness.evaluate import score_submissions
+    from harness.progress import bar
+    from harness.results import console_summary, write_results
+
     for p in args.submissions:
         if not Path(p).is_dir():
             raise HarnessError("no such folder", path=p, hint="pass the folder of team folders, e.g. submissions/")

@@ -5,10 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from harness import table2
-from harness.commands.score import add_basis_arguments, options_from, parse_edges, resolve_bases
+from harness.commands.score import DEFAULT_EDGES_PCT, add_basis_arguments, options_from, parse_edges, resolve_bases
 from harness.errors import HarnessError
-from harness.evaluate import score_submissions
 
 HELP = "the paper's Table 2 (how many C1 contributions per band of E) from results/scores.json or a submissions folder"
 
@@ -17,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("source", nargs="?", default="results/scores.json", metavar="SOURCE",
                         help="a scores.json, a folder holding one, or a folder of team folders to score "
                              "(default results/scores.json)")
-    parser.add_argument("--edges", type=parse_edges, default=table2.PAPER_EDGES_PCT, metavar="A,B,C",
+    parser.add_argument("--edges", type=parse_edges, default=DEFAULT_EDGES_PCT, metavar="A,B,C",
                         help="band edges in %% (default 2,10,50, the paper's)")
     parser.add_argument("--format", choices=("text", "markdown", "both"), default="text",
                         help="text (the paper's layout), markdown, or both (default text)")
@@ -25,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from harness import table2
+    from harness.evaluate import score_submissions
+
     source = Path(args.source)
     if source.is_file() or (source / "scores.json").is_file():
         records = table2.load_scores(source)
