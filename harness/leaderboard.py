@@ -131,7 +131,7 @@ def to_csv(records: list[TeamScore]) -> str:
         for b, metrics in r.against.items():
             flat.update({f"{b}.{m}": v for m, v in metrics.items()})
         flat.update({f"submitted.{k}": v for k, v in r.submitted.items()})
-        writer.writerow(["" if flat.get(c) is None else (repr(flat[c]) if isinstance(flat[c], float) else flat[c])
+        writer.writerow(["" if flat.get(c) is None else (repr(float(flat[c])) if isinstance(flat[c], float) else flat[c])
                          for c in cols])
     return buf.getvalue()
 
