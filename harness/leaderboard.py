@@ -116,6 +116,13 @@ def csv_columns(records: list[TeamScore]) -> list[str]:
     return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"]
 
 
+def _cell(value) -> str:
+    """A CSV cell: empty for None, full precision for floats."""
+    if value is None:
+        return ""
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
 def to_csv(records: list[TeamScore]) -> str:
     """``leaderboard.csv``: one row per record, C1 rows ranked then C2 rows then folders rejected whole.
 
@@ -131,8 +138,7 @@ def to_csv(records: list[TeamScore]) -> str:
         for b, metrics in r.against.items():
             flat.update({f"{b}.{m}": v for m, v in metrics.items()})
         flat.update({f"submitted.{k}": v for k, v in r.submitted.items()})
-        writer.writerow(["" if flat.get(c) is None else (repr(float(flat[c])) if isinstance(flat[c], float) else flat[c])
-                         for c in cols])
+        writer.writerow([_cell(flat.get(c)) for c in cols])
     return buf.getvalue()
 
 

@@ -220,10 +220,11 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
     best : int
         Teams in the Fig. 8 figure.
     """
+    sources = ", ".join(f"{b.name} ({b.source})" for b in bases)
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
              f"<style>{CSS}</style></head><body>",
              f"<h1>{html.escape(title)}</h1>",
-             f"<p class=\"meta\">Scored against: {html.escape(', '.join(b.name + ' (' + b.source + ')' for b in bases))}"
+             f"<p class=\"meta\">Scored against: {html.escape(sources)}"
              f". Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}. E in %; see docs/scoring.md.</p>"]
     for challenge, ident in (("c1", "c1-leaderboard"), ("c2", "c2-leaderboard")):
         parts.append(f"<h2>{html.escape(leaderboard.TITLES[challenge])}</h2>"

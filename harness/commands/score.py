@@ -93,8 +93,8 @@ def resolve_bases(args: argparse.Namespace):
         truth = load_truth(contest.truth_dir)
     if found is None:
         if args.references is not None or contest is None or truth is None:
-            raise HarnessError(f"no reference files in {candidates[0]}",
-                               hint=f"run `harness references {args.contest or 'CONTEST_DIR'}`, or pass --references DIR")
+            raise HarnessError(f"no reference files in {candidates[0]}", hint=f"run `harness references "
+                               f"{args.contest or 'CONTEST_DIR'}`, or pass --references DIR")
         print(f"harness score: no references in {' or '.join(map(str, candidates))}: scoring against the truth only; "
               f"run `harness references {args.contest}` for the references", file=sys.stderr)
         return None, truth, contest
