@@ -62,12 +62,12 @@ def main(argv=None) -> int:
         root = args.keep or Path(tmp)
         subs, out = root / "submissions", root / "results"
         ref, truth = make(subs, args.teams)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         records = score_submissions([subs], ref, truth)
         t1 = time.perf_counter()
         write_results(records, [ref, truth], out, with_report=False)
         text = leaderboard.render(records) + table2.render(table2.from_records([r.to_json() for r in records]))
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         html_figs = report.build_html(records, [ref, truth], team_plots=0)
         t3 = time.perf_counter()
         html_all = report.build_html(records, [ref, truth])
@@ -77,7 +77,8 @@ def main(argv=None) -> int:
     print(f"teams: {args.teams}, records: {len(records)} ({n_ok} ok), C1 1800 frames, C2 1500 frames + track")
     print(f"load + score (reference and truth, lag diagnostic): {t1 - t0:.2f} s")
     print(f"leaderboards, scores.json, Table 2 written and rendered: {t2 - t1:.2f} s ({len(text)} chars)")
-    print(f"scoring total: {scoring_s:.2f} s (target < 5 s): {'OK' if scoring_s < 5 else 'TOO SLOW'}")
+    print(f"scoring total: {scoring_s:.2f} s wall, {c2 - c0:.2f} s CPU (target < 5 s): "
+          f"{'OK' if scoring_s < 5 else 'TOO SLOW'}")
     print(f"report, leaderboards + Fig. 8 + Fig. 13 only: {t3 - t2:.2f} s ({len(html_figs) / 1e6:.1f} MB)")
     print(f"report with {len(records)} per-team plots: {t4 - t3:.2f} s ({len(html_all) / 1e6:.1f} MB)")
     return 0 if scoring_s < 5 else 1

@@ -184,13 +184,27 @@ def e_versus_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref
     return (d * d) @ w / den
 
 
+def _vertex(x: np.ndarray, e: np.ndarray, i: int) -> float | None:
+    """The vertex of the parabola through points ``i - 1, i, i + 1`` (equally spaced), or None."""
+    if not 0 < i < x.size - 1:
+        return None
+    curvature = e[i - 1] - 2 * e[i] + e[i + 1]
+    if not curvature > 0:
+        return None
+    return float(x[i] + 0.5 * (x[1] - x[0]) * (e[i - 1] - e[i + 1]) / curvature)
+
+
 def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np.ndarray,
              max_lag_s: float = 0.3, step_s: float = 0.001, period_s: float | None = None) -> tuple[float, float]:
     """The lag within ``+/- max_lag_s`` that minimises E, and that E.
 
-    Lags a quarter of a frame period apart over the whole range, then lags
-    ``step_s`` apart around the best of them, then a parabola through the best
-    fine lag and its two neighbours (its vertex is kept if its E is lower).
+    1. Lags half a frame period apart over the whole range; a parabola through
+       the best three gives a first estimate.
+    2. Lags ``step_s`` apart around it (7 of them); if their best is at an end,
+       the fine lags span the whole bracket of the coarse best instead.
+    3. A parabola through the best fine lag and its two neighbours; its vertex
+       is kept if its E is lower.
+
     E is computed on the grid frames covered for every lag of the range, so
     that all lags are compared on the same frames (this E may differ slightly
     from the headline E, which uses every frame). Sign as in :func:`e_versus_lag`.
@@ -204,23 +218,28 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
     def e_at(lags):
         return e_versus_lag(t_cand, v_cand, t_grid, ref, lags, max_lag_s, period_s)
 
-    coarse_step = max(step_s, period_s / 4)
+    def fine_around(centre, k):
+        return np.unique(np.clip(centre + np.arange(-k, k + 1) * step_s, -max_lag_s, max_lag_s))
+
+    coarse_step = max(step_s, period_s / 2)
     n = int(np.ceil(max_lag_s / coarse_step))
     coarse = np.clip(np.arange(-n, n + 1) * coarse_step, -max_lag_s, max_lag_s)
-    centre = coarse[int(np.argmin(e_at(coarse)))]
-    k = int(np.ceil(coarse_step / step_s))
-    lags = np.unique(np.clip(centre + np.arange(-k, k + 1) * step_s, -max_lag_s, max_lag_s))
+    ec = e_at(coarse)
+    i = int(np.argmin(ec))
+    guess = _vertex(coarse, ec, i)
+    lags = fine_around(coarse[i] if guess is None else guess, 3)
     e = e_at(lags)
-    i = int(np.argmin(e))
-    lag, best = float(lags[i]), float(e[i])
-    if 0 < i < lags.size - 1:
-        e0, e1, e2 = e[i - 1], e[i], e[i + 1]
-        curvature = e0 - 2 * e1 + e2
-        if curvature > 0:
-            vertex = lags[i] + 0.5 * step_s * (e0 - e2) / curvature
-            ev = float(e_at(np.array([vertex]))[0])
-            if ev < best:
-                lag, best = float(vertex), ev
+    j = int(np.argmin(e))
+    if j in (0, lags.size - 1) and abs(lags[j]) < max_lag_s:
+        lags = fine_around(coarse[i], int(np.ceil(coarse_step / step_s)))
+        e = e_at(lags)
+        j = int(np.argmin(e))
+    lag, best = float(lags[j]), float(e[j])
+    vertex = _vertex(lags, e, j)
+    if vertex is not None:
+        ev = float(e_at(np.array([vertex]))[0])
+        if ev < best:
+            lag, best = vertex, ev
     return lag, best
 
 
