@@ -76,6 +76,8 @@ def _series(path: Path, value_col: str) -> dict[str, np.ndarray]:
     t, v = t[keep], v[keep]
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise HarnessError("needs at least two rows with strictly increasing times", path=path)
+    if not np.any(v):
+        raise HarnessError(f"{value_col} is zero everywhere: E would be undefined", path=path)
     return {"t_s": t, value_col: np.abs(v) if value_col == "ias_hz" else v}
 
 

@@ -25,6 +25,8 @@ MAX_CSV_BYTES = 50 * 1024 * 1024
 MAX_SMALL_FILE_BYTES = 1024 * 1024
 #: Most rows a result CSV may have.
 MAX_ROWS = 1_000_000
+#: Largest magnitude of any number a team sends (s, rev/s, Hz): beyond it, squares could overflow.
+MAX_ABS_VALUE = 1e9
 
 C1_FILE, C2_FILE, C2_TRACK_FILE, TEAM_FILE, RUN_FILE = "C1.csv", "C2.json", "C2.csv", "team.toml", "run.json"
 C1_COLUMNS = ("t", "ias_hz")
@@ -175,6 +177,10 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
                     raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]!r} is not a number") from None
                 if not math.isfinite(x):
                     raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number")
+        big = np.flatnonzero(np.abs(values) > MAX_ABS_VALUE)
+        if big.size:
+            i = int(big[0])
+            raise Rejected(f"{name}: row {i + 2}, column {col}: {values[i]:g} is out of range (|x| <= {MAX_ABS_VALUE:g})")
         out[col] = values
     return out
 
@@ -205,8 +211,8 @@ def _frequency(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise Rejected(f"{where} must be a number, not {json.dumps(value)[:30]}")
     value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise Rejected(f"{where} must be a positive finite number, not {value:g}")
+    if not (math.isfinite(value) and 0 < value <= MAX_ABS_VALUE):
+        raise Rejected(f"{where} must be a positive finite number up to {MAX_ABS_VALUE:g}, not {value:g}")
     return value
 
 
@@ -250,6 +256,17 @@ def _load_team_toml(path: Path) -> dict[str, Any]:
         return tomllib.loads(read_text(path, MAX_SMALL_FILE_BYTES))
     except tomllib.TOMLDecodeError as exc:
         raise Rejected(f"{path.name}: not valid TOML ({exc})") from None
+
+
+def _json_safe(value: Any) -> Any:
+    """A TOML value as JSON can hold it: dates and non-finite floats become strings."""
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if (isinstance(value, float) and not math.isfinite(value)) or not isinstance(value, (str, int, float, bool)):
+        return str(value)
+    return value
 
 
 def _run_record_rejection(path: Path) -> tuple[str | None, str | None]:
@@ -331,7 +348,7 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
         team_table = meta.get("team", meta)
         if isinstance(team_table.get("name"), str) and team_table["name"].strip():
             entry.name = " ".join(team_table["name"].split())[:80]
-        entry.info = {k: v for k, v in team_table.items() if k != "name"}
+        entry.info = {k: _json_safe(v) for k, v in team_table.items() if k != "name"}
     if split:
         for c in split:
             _load_results(entry, folder / c, only=c)

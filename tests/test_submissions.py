@@ -36,6 +36,7 @@ BROKEN_C1 = {
     "times_not_increasing": (_lines({20: "0.5,9"}), "times not increasing at row 21"),
     "duplicated_row": (_lines({31: _lines().splitlines()[30]}), "duplicated time at row 32"),
     "extra_field": (_lines({3: "0.066,1,2"}), "row 4 has 3 fields, expected 2"),
+    "huge_value": (_lines({4: "0.1,1e300"}), "row 5, column ias_hz: 1e+300 is out of range"),
 }
 
 
@@ -74,7 +75,8 @@ def world(tmp_path_factory):
     c1_team(subs, "bad_toml")
     (subs / "bad_toml" / "team.toml").write_text("name = \n")
     c1_team(subs, "named")
-    (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n')
+    (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n'
+                                              'entered = 2019-05-01\nodd = nan\n')
     records = score_submissions([subs], load_references(refs))
     return root, {(r.team, r.challenge): r for r in records}
 
@@ -125,6 +127,8 @@ def test_the_good_teams_are_scored_beside_the_broken_ones(world):
     assert c2.ok and c2.metric("mean_rel_mode_err") == 0 and c2.metric("track_e") == pytest.approx(0, abs=1e-20)
     assert recs[("named", "c1")].name == "The Named Ones"
     assert recs[("named", "c1")].info["members"] == ["A", "B"]
+    assert recs[("named", "c1")].info["entered"] == "2019-05-01" and recs[("named", "c1")].info["odd"] == "nan"
+    json.dumps([r.to_json() for r in recs.values()], allow_nan=False)
 
 
 def test_the_size_cap_is_checked_before_reading(tmp_path):
@@ -204,7 +208,8 @@ def test_records_hold_no_nan(tmp_path):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=st.one_of(st.text(max_size=300),
-                      st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e6, 1e6)),
+                      st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True),
+                                         st.floats(allow_nan=True, allow_infinity=True)),
                                max_size=40).map(lambda rows: "t,ias_hz\n" + "".join(f"{a},{b}\n" for a, b in rows))))
 def test_no_c1_file_makes_the_scorer_raise(tmp_path, text):
     if not (tmp_path / "refs").exists():
