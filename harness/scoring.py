@@ -202,8 +202,10 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
        the best three gives a first estimate.
     2. Lags ``step_s`` apart around it (7 of them); if their best is at an end,
        the fine lags span the whole bracket of the coarse best instead.
-    3. A parabola through the best fine lag and its two neighbours; its vertex
-       is kept if its E is lower.
+    3. The best of the fine lags and of the coarse best (E has kinks at whole
+       frame shifts, where linear interpolation changes its neighbours: the
+       coarse grid holds them), and the vertex of a parabola through the best
+       fine lag and its neighbours if its E is lower.
 
     E is computed on the grid frames covered for every lag of the range, so
     that all lags are compared on the same frames (this E may differ slightly
@@ -235,6 +237,8 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
         e = e_at(lags)
         j = int(np.argmin(e))
     lag, best = float(lags[j]), float(e[j])
+    if ec[i] < best:  # E has kinks at whole frame shifts, which the coarse grid holds
+        lag, best = float(coarse[i]), float(ec[i])
     vertex = _vertex(lags, e, j)
     if vertex is not None:
         ev = float(e_at(np.array([vertex]))[0])

@@ -180,7 +180,8 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
         big = np.flatnonzero(np.abs(values) > MAX_ABS_VALUE)
         if big.size:
             i = int(big[0])
-            raise Rejected(f"{name}: row {i + 2}, column {col}: {values[i]:g} is out of range (|x| <= {MAX_ABS_VALUE:g})")
+            raise Rejected(f"{name}: row {i + 2}, column {col}: {values[i]:g} is out of range "
+                           f"(|x| <= {MAX_ABS_VALUE:g})")
         out[col] = values
     return out
 

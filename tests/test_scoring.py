@@ -152,11 +152,12 @@ def test_mode_metrics():
     assert m["mean_rel_mode_err"] == pytest.approx((0.4 / 58.6 + 1 / 55) / 2)
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(delay=st.floats(-0.29, 0.29), seed=st.integers(0, 1000))
 def test_the_lag_search_finds_the_global_minimum_of_a_brute_force_scan(delay, seed):
     wobbly = lambda x: profile(x) + 0.3 * np.sin(2 * np.pi * 7.1 * x)  # noqa: E731  E(lag) with local minima
     cand = wobbly(t - delay) + np.random.default_rng(seed).normal(0, 0.05, t.size)
     lag, e = scoring.best_lag(t, cand, t, wobbly(t))
     brute = scoring.e_versus_lag(t, cand, t, wobbly(t), np.arange(-600, 601) * 0.0005, 0.3)
-    assert e <= brute.min() * (1 + 1e-6)
+    # a local minimum would be off by far more; 0.1 % allows for the 1 ms resolution of the search
+    assert e <= brute.min() * 1.001
