@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 #: A step longer than this many frame periods is a gap (in a reference grid or in a candidate).
 MAX_STEP_FRAMES = 1.5
@@ -204,8 +205,9 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
        the fine lags span the whole bracket of the coarse best instead.
     3. The best of the fine lags and of the coarse best (E has kinks at whole
        frame shifts, where linear interpolation changes its neighbours: the
-       coarse grid holds them), and the vertex of a parabola through the best
-       fine lag and its neighbours if its E is lower.
+       coarse grid holds them), refined within one fine step on either side by
+       Brent's bounded method (parabolic interpolation safeguarded by golden
+       sections, to 1 us), which also copes with a kink.
 
     E is computed on the grid frames covered for every lag of the range, so
     that all lags are compared on the same frames (this E may differ slightly
@@ -239,11 +241,11 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
     lag, best = float(lags[j]), float(e[j])
     if ec[i] < best:  # E has kinks at whole frame shifts, which the coarse grid holds
         lag, best = float(coarse[i]), float(ec[i])
-    vertex = _vertex(lags, e, j)
-    if vertex is not None:
-        ev = float(e_at(np.array([vertex]))[0])
-        if ev < best:
-            lag, best = vertex, ev
+    lo, hi = max(lag - step_s, -max_lag_s), min(lag + step_s, max_lag_s)
+    refined = minimize_scalar(lambda x: float(e_at(np.array([x]))[0]), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-6})
+    if refined.fun < best:
+        lag, best = float(refined.x), float(refined.fun)
     return lag, best
 
 

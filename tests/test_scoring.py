@@ -159,5 +159,4 @@ def test_the_lag_search_finds_the_global_minimum_of_a_brute_force_scan(delay, se
     cand = wobbly(t - delay) + np.random.default_rng(seed).normal(0, 0.05, t.size)
     lag, e = scoring.best_lag(t, cand, t, wobbly(t))
     brute = scoring.e_versus_lag(t, cand, t, wobbly(t), np.arange(-600, 601) * 0.0005, 0.3)
-    # a local minimum would be off by far more; 0.1 % allows for the 1 ms resolution of the search
-    assert e <= brute.min() * 1.001
+    assert e <= brute.min() * (1 + 1e-9)
