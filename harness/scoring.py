@@ -166,23 +166,38 @@ def window_mask(t_grid: np.ndarray, start_s: float, duration_s: float) -> np.nda
     return (t_grid >= start_s - 1e-9) & (t_grid <= start_s + duration_s + 1e-9)
 
 
-def e_versus_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np.ndarray,
-                 lags_s: np.ndarray, max_lag_s: float, period_s: float | None = None) -> np.ndarray:
-    """E of the candidate read at ``t + lag`` for each lag, on the grid frames covered for any lag up to ``max_lag_s``.
+def lag_scorer(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np.ndarray, max_lag_s: float,
+               period_s: float | None = None):
+    """A function ``lags_s -> E`` of the candidate read at ``t + lag``, for lags up to ``max_lag_s``.
 
-    ``lag > 0`` means the candidate is late: ``cand(t) ~ ref(t - lag)``, so it
-    is compared as ``cand(t + lag)`` against ``ref(t)``.
+    E is computed on the grid frames covered for every such lag (the same
+    frames for all lags). ``lag > 0`` means the candidate is late:
+    ``cand(t) ~ ref(t - lag)``, so it is compared as ``cand(t + lag)`` against ``ref(t)``.
+
+    Raises
+    ------
+    CoverageError
+        If fewer than three grid frames are covered for every lag.
     """
-    lags_s = np.asarray(lags_s, dtype=float)
     keep = (t_grid - max_lag_s >= t_cand[0]) & (t_grid + max_lag_s <= t_cand[-1])
     if keep.sum() < 3:
         raise CoverageError("the candidate is too short for the lag diagnostic")
     tg, rg = t_grid[keep], ref[keep]
     w = trapezoid_weights(tg, period_s)
-    den = float(np.dot(w, rg * rg))
-    shifted = np.interp((tg[None, :] + lags_s[:, None]).ravel(), t_cand, v_cand).reshape(lags_s.size, tg.size)
-    d = shifted - rg
-    return (d * d) @ w / den
+    w = w / float(np.dot(w, rg * rg))
+
+    def e_of(lags_s) -> np.ndarray:
+        lags_s = np.atleast_1d(np.asarray(lags_s, dtype=float))
+        d = np.interp((tg[None, :] + lags_s[:, None]).ravel(), t_cand, v_cand).reshape(lags_s.size, tg.size) - rg
+        return (d * d) @ w
+
+    return e_of
+
+
+def e_versus_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np.ndarray,
+                 lags_s: np.ndarray, max_lag_s: float, period_s: float | None = None) -> np.ndarray:
+    """E for each lag of ``lags_s`` (:func:`lag_scorer`)."""
+    return lag_scorer(t_cand, v_cand, t_grid, ref, max_lag_s, period_s)(lags_s)
 
 
 def _vertex(x: np.ndarray, e: np.ndarray, i: int) -> float | None:
@@ -211,7 +226,7 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
 
     E is computed on the grid frames covered for every lag of the range, so
     that all lags are compared on the same frames (this E may differ slightly
-    from the headline E, which uses every frame). Sign as in :func:`e_versus_lag`.
+    from the headline E, which uses every frame). Sign as in :func:`lag_scorer`.
 
     Returns
     -------
@@ -219,8 +234,7 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
     """
     period_s = frame_period_s(t_grid) if period_s is None else period_s
 
-    def e_at(lags):
-        return e_versus_lag(t_cand, v_cand, t_grid, ref, lags, max_lag_s, period_s)
+    e_at = lag_scorer(t_cand, v_cand, t_grid, ref, max_lag_s, period_s)
 
     def fine_around(centre, k):
         return np.unique(np.clip(centre + np.arange(-k, k + 1) * step_s, -max_lag_s, max_lag_s))
@@ -242,7 +256,7 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
     if ec[i] < best:  # E has kinks at whole frame shifts, which the coarse grid holds
         lag, best = float(coarse[i]), float(ec[i])
     lo, hi = max(lag - step_s, -max_lag_s), min(lag + step_s, max_lag_s)
-    refined = minimize_scalar(lambda x: float(e_at(np.array([x]))[0]), bounds=(lo, hi), method="bounded",
+    refined = minimize_scalar(lambda x: float(e_at(x)[0]), bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-6})
     if refined.fun < best:
         lag, best = float(refined.x), float(refined.fun)

@@ -156,9 +156,9 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
         raise Rejected(f"{name}: {len(body)} rows, over the {MAX_ROWS} row limit")
     ncol = len(columns)
     rows = [line.split(",") for line in body]
-    for i, r in enumerate(rows):
-        if len(r) != ncol:
-            raise Rejected(f"{name}: row {i + 2} has {len(r)} fields, expected {ncol}")
+    if set(map(len, rows)) != {ncol}:
+        i, r = next((i, r) for i, r in enumerate(rows) if len(r) != ncol)
+        raise Rejected(f"{name}: row {i + 2} has {len(r)} fields, expected {ncol}")
     cols = list(zip(*rows))
     out = {}
     for j, col in enumerate(columns):
