@@ -91,3 +91,25 @@ def c2_team(root: Path, name: str, modes=None, shutter_hz=None, track: bool = Fa
         view = np.where(t < t[-1] / 2, "direct", "shadow")
         write_csv(folder / "C2.csv", "t,f_hz,view", [t, shaker_profile(t) + track_bias_hz, view])
     return folder
+
+
+def run_harness(*args, cwd: Path, capsys=None):
+    """Run ``harness ARGS`` in ``cwd``: as a real subprocess, or in this process when ``capsys`` is given (faster).
+
+    Returns an object with ``returncode``, ``stdout`` and ``stderr``.
+    """
+    import contextlib
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    argv = [str(a) for a in args]
+    if capsys is None:
+        return subprocess.run([sys.executable, "-m", "harness", *argv], cwd=cwd, capture_output=True, text=True)
+    from harness.cli import main
+
+    capsys.readouterr()
+    with contextlib.chdir(cwd):
+        code = main(argv)
+    out = capsys.readouterr()
+    return SimpleNamespace(returncode=code, stdout=out.out, stderr=out.err)

@@ -1,14 +1,13 @@
 """One broken team never stops the others: each broken folder is rejected with its reason; exit codes."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scoring_world import c1_team, c2_team, frame_times, ias_profile, make_contest, make_references, write_csv
+from scoring_world import (c1_team, c2_team, frame_times, ias_profile, make_contest, make_references, run_harness,
+                           write_csv)
 
 from harness.basis import load_references
 from harness.evaluate import score_submissions
@@ -154,12 +153,11 @@ def test_a_c2_track_that_does_not_cover_the_video_is_noted_not_rejected(tmp_path
     assert rec.ok and rec.metric("track_e") is None and "C2.csv not scored" in rec.notes[0]
 
 
-def _score(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "harness", "score", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True)
+def _score(*args, cwd, capsys=None):
+    return run_harness("score", *args, cwd=cwd, capsys=capsys)
 
 
-def test_exit_codes_of_harness_score(tmp_path):
+def test_exit_codes_of_harness_score(tmp_path, capsys):
     refs = make_references(tmp_path / "references")
     contest = make_contest(tmp_path / "contest")
     ok, mixed = tmp_path / "ok", tmp_path / "mixed"
@@ -168,7 +166,7 @@ def test_exit_codes_of_harness_score(tmp_path):
     c1_team(mixed, "a", ias_profile(frame_times(300)) * 1.05)
     (mixed / "broken").mkdir()
     (mixed / "broken" / "C1.csv").write_text("nope\n")
-    run = _score(ok, "--references", refs, "--out", tmp_path / "r0", "--no-report", cwd=tmp_path)
+    run = _score(ok, "--references", refs, "--out", tmp_path / "r0", "--no-report", cwd=tmp_path, capsys=capsys)
     assert run.returncode == 0, run.stderr
     run = _score(mixed, "--contest", contest, "--out", tmp_path / "r1", "--no-report", cwd=tmp_path)
     assert run.returncode == 1, run.stderr
@@ -183,15 +181,16 @@ def test_exit_codes_of_harness_score(tmp_path):
     assert "reference.e" in header and "truth.e" in header and "truth.mean_rel_mode_err" in header
     assert "| rank " in (tmp_path / "r1" / "leaderboard.md").read_text()
     assert "report: " not in run.stdout and "results: " in run.stdout
-    run = _score(ok, "--references", tmp_path / "nowhere", "--out", tmp_path / "r2", cwd=tmp_path)
+    run = _score(ok, "--references", tmp_path / "nowhere", "--out", tmp_path / "r2", cwd=tmp_path, capsys=capsys)
     assert run.returncode == 2 and run.stderr.count("\n") == 1 and "harness references" in run.stderr
     assert not (tmp_path / "r2").exists()
 
 
-def test_a_contest_without_references_says_so_and_scores_against_the_truth(tmp_path):
+def test_a_contest_without_references_says_so_and_scores_against_the_truth(tmp_path, capsys):
     contest = make_contest(tmp_path / "contest")
     c1_team(tmp_path / "subs", "a")
-    run = _score(tmp_path / "subs", "--contest", contest, "--out", tmp_path / "r", "--no-report", cwd=tmp_path)
+    run = _score(tmp_path / "subs", "--contest", contest, "--out", tmp_path / "r", "--no-report", cwd=tmp_path,
+                 capsys=capsys)
     assert run.returncode == 0, run.stderr
     assert f"harness references {contest}" in run.stderr and run.stderr.count("\n") == 1
     rec = json.loads((tmp_path / "r" / "scores.json").read_text())["records"][0]

@@ -1,11 +1,9 @@
 """The paper's Table 2: bands, layout, edges, and the command from scores.json or a submissions folder."""
 
 import json
-import subprocess
-import sys
 
 import pytest
-from scoring_world import c1_team, frame_times, ias_profile, make_references
+from scoring_world import c1_team, frame_times, ias_profile, make_references, run_harness
 
 from harness.errors import HarnessError
 from harness.table2 import distribution, from_records, render
@@ -55,12 +53,11 @@ def test_from_records_side_by_side():
     assert "against truth" in render(tables)
 
 
-def _table2(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "harness", "table2", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True)
+def _table2(*args, cwd, capsys=None):
+    return run_harness("table2", *args, cwd=cwd, capsys=capsys)
 
 
-def test_the_command_from_scores_json_and_from_submissions(tmp_path):
+def test_the_command_from_scores_json_and_from_submissions(tmp_path, capsys):
     recs = [{"challenge": "c1", "status": "ok", "reference": {"e": e}} for e in PAPER_E]
     (tmp_path / "results").mkdir()
     (tmp_path / "results" / "scores.json").write_text(json.dumps({"records": recs}))
@@ -72,12 +69,12 @@ def test_the_command_from_scores_json_and_from_submissions(tmp_path):
     t = frame_times(300)
     for k, scale in enumerate([1.0, 1.1, 2.0]):
         c1_team(tmp_path / "subs", f"team{k}", ias_profile(t) * scale)
-    run = _table2(tmp_path / "subs", "--references", refs, "--edges", "0.5,50", cwd=tmp_path)
+    run = _table2(tmp_path / "subs", "--references", refs, "--edges", "0.5,50", cwd=tmp_path, capsys=capsys)
     assert run.returncode == 0, run.stderr
     out = " ".join(run.stdout.split())
     assert "total number of contributions 3" in out and "contributions with E > 50% 1" in out
     assert "contributions with 0.5% < E < 50% 1" in out and "contributions with E < 0.5% 1" in out
-    assert _table2(tmp_path / "missing.json", cwd=tmp_path).returncode == 2
+    assert _table2(tmp_path / "missing.json", cwd=tmp_path, capsys=capsys).returncode == 2
 
 
 def test_the_command_default_edges_are_the_papers():
