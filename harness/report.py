@@ -32,7 +32,8 @@ padding:0 1em}
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0}
 th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right;white-space:nowrap}
-th{background:#f0f0f0;text-align:center}td:nth-child(2),td:last-child{text-align:left;white-space:normal}
+th{background:#f0f0f0;text-align:center;white-space:normal}
+.board{overflow-x:auto}td:nth-child(2),td:last-child{text-align:left;white-space:normal}
 #table2 td:first-child{text-align:left}
 tr.rejected td{color:#a00}
 img.fig{max-width:100%;border:1px solid #ddd}
@@ -228,7 +229,7 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
              f". Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}. E in %; see docs/scoring.md.</p>"]
     for challenge, ident in (("c1", "c1-leaderboard"), ("c2", "c2-leaderboard")):
         parts.append(f"<h2>{html.escape(leaderboard.TITLES[challenge])}</h2>"
-                     f"<div id=\"{ident}\">{_html_table(records, challenge)}</div>")
+                     f"<div class=\"board\" id=\"{ident}\">{_html_table(records, challenge)}</div>")
     if table2_html:
         parts.append(f"<h2>Table 2</h2><div id=\"table2\">{table2_html}</div>")
     parts.append("<h2>C1: best IAS curves (as the paper's Fig. 8)</h2>"
