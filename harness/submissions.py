@@ -346,7 +346,7 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
             for c in _entered(present) or split or [None]:
                 entry.rejected[c] = str(exc)
             return entry
-        team_table = meta.get("team", meta)
+        team_table = meta["team"] if isinstance(meta.get("team"), dict) else meta
         if isinstance(team_table.get("name"), str) and team_table["name"].strip():
             entry.name = " ".join(team_table["name"].split())[:80]
         entry.info = {k: _json_safe(v) for k, v in team_table.items() if k != "name"}

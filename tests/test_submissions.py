@@ -73,6 +73,8 @@ def world(tmp_path_factory):
     (subs / "ran_ok" / "run.json").write_text(json.dumps({"status": "ok", "reason": ""}))
     c1_team(subs, "bad_toml")
     (subs / "bad_toml" / "team.toml").write_text("name = \n")
+    c1_team(subs, "team_is_a_string")
+    (subs / "team_is_a_string" / "team.toml").write_text('team = "x"\n')
     c1_team(subs, "named")
     (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n'
                                               'entered = 2019-05-01\nodd = nan\n')
@@ -116,6 +118,7 @@ def test_folders_without_results_and_failed_runs(world):
     assert recs[("code_only", None)].reason == CODE_SUBMISSION_REASON
     assert recs[("timed_out", "c1")].reason == "run timeout: over 600 s"
     assert recs[("ran_ok", "c1")].ok
+    assert recs[("team_is_a_string", "c1")].ok and recs[("team_is_a_string", "c1")].info == {"team": "x"}
     assert "team.toml: not valid TOML" in recs[("bad_toml", "c1")].reason
 
 
