@@ -184,7 +184,10 @@ def lag_scorer(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: 
         raise CoverageError("the candidate is too short for the lag diagnostic")
     tg, rg = t_grid[keep], ref[keep]
     w = trapezoid_weights(tg, period_s)
-    w = w / float(np.dot(w, rg * rg))
+    den = float(np.dot(w, rg * rg))
+    if not den > 0:
+        raise CoverageError("the reference is zero on the frames of the lag diagnostic")
+    w = w / den
 
     def e_of(lags_s) -> np.ndarray:
         lags_s = np.atleast_1d(np.asarray(lags_s, dtype=float))
@@ -320,7 +323,9 @@ def series_metrics(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, r
     out = {
         "e": e_score(ref, on_grid, w),
         "rms": rms_error(ref, on_grid, w),
-        "e_closeup": e_score(ref[m], on_grid[m], trapezoid_weights(t_grid[m], period)) if m.sum() >= 2 else None,
+        # None when the window holds too few frames, or a reference that is zero all along it
+        "e_closeup": e_score(ref[m], on_grid[m], trapezoid_weights(t_grid[m], period))
+        if m.sum() >= 2 and np.any(ref[m]) else None,
         "closeup_start_s": window[0],
         "closeup_s": window[1],
         "lag_s": None,

@@ -160,3 +160,9 @@ def test_the_lag_search_finds_the_global_minimum_of_a_brute_force_scan(delay, se
     lag, e = scoring.best_lag(t, cand, t, wobbly(t))
     brute = scoring.e_versus_lag(t, cand, t, wobbly(t), np.arange(-600, 601) * 0.0005, 0.3)
     assert e <= brute.min() * (1 + 1e-9)
+
+
+def test_a_close_up_window_where_the_reference_is_zero_gives_no_close_up_e():
+    ref = np.where(t < 2, 0.0, REF)  # the fan at rest for 2 s
+    m = scoring.series_metrics(t, ref, t, ref, scoring.SeriesOptions(closeup_start_s=0.0))
+    assert m["e"] == 0.0 and m["e_closeup"] is None
