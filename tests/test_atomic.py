@@ -29,3 +29,13 @@ def test_write_json_refuses_nan(tmp_path):
     with pytest.raises(ValueError):
         atomic.write_json(tmp_path / "x.json", {"e": float("nan")})
     assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_get_the_umask_mode_not_0600(tmp_path):
+    import os
+    old = os.umask(0o022)
+    try:
+        p = atomic.write_text(tmp_path / "r.html", "x")
+    finally:
+        os.umask(old)
+    assert (p.stat().st_mode & 0o777) == 0o644
