@@ -259,6 +259,15 @@ def test_write_video_streams_and_reports_progress(tmp_path):
     assert len(seen) == 6 and io.probe(out).n_frames == 6 and io.probe(out).fps == 25
 
 
+@pytest.mark.parametrize("fps_hz, exact", [(30, Fraction(30)), (29.97, Fraction(30000, 1001)),
+                                           (23.976, Fraction(24000, 1001)), (59.94, Fraction(60000, 1001)),
+                                           (12.5, Fraction(25, 2)), (Fraction(240, 1), Fraction(240))])
+def test_frame_rate_is_written_exactly(tmp_path, fps_hz, exact):
+    info = io.probe(io.write_video(tmp_path / "v.mp4", scene(3, 16, 16), fps_hz, preset="ultrafast"))
+    assert info.fps == exact and info.n_frames == 3
+    np.testing.assert_allclose(io.frame_times_s(tmp_path / "v.mp4"), np.arange(3) / float(exact), atol=1e-9)
+
+
 @pytest.mark.parametrize("frames, match", [([np.zeros((47, 64, 3), np.uint8)], "even"),
                                            ([np.zeros((48, 64), np.uint8)], "RGB"),
                                            ([np.zeros((48, 64, 3), np.float32)], "uint8"),
@@ -326,6 +335,11 @@ def test_read_audio_on_a_mute_copy_says_what_to_do(media):
     with pytest.raises(HarnessError, match="no soundtrack") as exc:
         io.read_audio(media["mute"])
     assert str(media["mute"]) in str(exc.value) and "original video" in exc.value.hint
+
+
+def test_read_audio_stream_out_of_range(media):
+    with pytest.raises(HarnessError, match="no audio stream 1"):
+        io.read_audio(media["mono"], stream=1)
 
 
 def test_audio_file_is_not_a_video(tmp_path):
