@@ -437,8 +437,9 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
         8-bit YUV (no colour conversion, the fast path): these are the
         luma values *as coded*, i.e. in the video range 16..235 for a
         standard (limited range) video, ``Y = 16 + (65.481 R + 128.553 G +
-        24.966 B) / 255`` for BT.601. Other pixel formats are converted to
-        gray by swscale.
+        24.966 B) / 255`` for BT.601. Other pixel formats (RGB-coded or
+        more than 8 bits) are converted to 8-bit gray by swscale (for an
+        RGB-coded video: full range, ``0.299 R + 0.587 G + 0.114 B``).
     crop : (x, y, w, h), optional
         Region in pixels (``x`` column, ``y`` row of its top-left corner).
         For gray images it is sliced from the luma plane before anything is

@@ -159,6 +159,24 @@ def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
         np.testing.assert_array_equal(a, full[j][2])
 
 
+def test_a_video_coded_in_rgb_decodes_exactly_and_gray_goes_through_swscale(tmp_path):
+    # PNG frames in a .mov: lossless RGB, so no luma plane to slice (the gray path converts instead).
+    frames = list(scene(4))
+    path = tmp_path / "png.mov"
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("png", rate=30)
+        s.width, s.height, s.pix_fmt = W, H, "rgb24"
+        for j, image in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+            frame.pts = j
+            c.mux(s.encode(frame))
+        c.mux(s.encode(None))
+    assert io.probe(path).codec == "png" and io.probe(path).n_frames == 4
+    for (_, _, rgb), (_, _, gray), written in zip(io.iter_frames(path), io.iter_frames(path, gray=True), frames):
+        np.testing.assert_array_equal(rgb, written)
+        assert np.abs(gray - written.astype(float) @ [0.299, 0.587, 0.114]).max() <= 1  # full-range luma
+
+
 def test_bad_crop_and_range(media):
     with pytest.raises(HarnessError, match="64x48"):
         next(io.iter_frames(media["mono"], crop=(60, 0, 10, 10)))
