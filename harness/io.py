@@ -823,11 +823,16 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     video). The video is libx264, yuv420p (BT.601 conversion by swscale),
     at the exact frame rate ``fps`` (30 -> 30/1, 29.97 -> 30000/1001):
     frame ``j`` has the time ``j / fps``; a keyframe every second (closed
-    groups of pictures, so :func:`iter_frames` can seek). The optional audio is AAC at
-    ``audio_rate_hz``, muxed interleaved with the video; its sample ``k`` is
-    at ``k / audio_rate_hz`` on the video clock: the encoder's priming
-    samples are signalled in the mp4 edit list, and :func:`read_audio` gives
-    the samples back at their time (within a couple of samples).
+    groups of pictures, so :func:`iter_frames` can seek).
+
+    The optional audio is AAC at ``audio_rate_hz``, muxed interleaved with
+    the video, and written whole (also past the last frame if it is longer).
+    Its sample ``k`` is at ``k / audio_rate_hz`` on the video clock: both
+    streams start at 0, the encoder's priming samples are signalled in the
+    mp4 edit list (kept in audio samples, not rounded to ms) and
+    :func:`read_audio` gives sample ``k`` back at ``k / audio_rate_hz``
+    (measured to the sample at 44.1 and 48 kHz; the tests allow 2) and the same number of
+    samples.
 
     Written atomically (a temporary file in the same folder, renamed at the
     end): an interrupted call leaves no partial video.
