@@ -831,8 +831,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     streams start at 0, the encoder's priming samples are signalled in the
     mp4 edit list (kept in audio samples, not rounded to ms) and
     :func:`read_audio` gives sample ``k`` back at ``k / audio_rate_hz``
-    (measured to the sample at 44.1 and 48 kHz; the tests allow 2) and the same number of
-    samples.
+    (measured to the sample at 44.1 and 48 kHz; the tests allow 2), and
+    the same number of samples.
 
     Written atomically (a temporary file in the same folder, renamed at the
     end): an interrupted call leaves no partial video.

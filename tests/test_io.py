@@ -12,6 +12,8 @@ import av
 import numpy as np
 import pytest
 import soundfile
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from harness import io
 from harness.errors import HarnessError
@@ -147,6 +149,24 @@ def test_crop_and_range_equal_slicing_the_full_decode(media, gray, crop, start, 
     for (_, _, a), (_, _, b) in zip(got, expected):
         assert a.flags.c_contiguous
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.fixture(scope="module")
+def long_decoded(media):
+    return {gray: decode_all(media["long"], gray=gray) for gray in (True, False)}
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(gray=st.booleans(), x=st.integers(0, W - 1), y=st.integers(0, H - 1), w=st.integers(1, W),
+       h=st.integers(1, H), start=st.integers(0, 80), length=st.integers(0, 80))
+def test_any_crop_and_range_equal_slicing(media, long_decoded, gray, x, y, w, h, start, length):
+    w, h = min(w, W - x), min(h, H - y)
+    got = decode_all(media["long"], gray=gray, crop=(x, y, w, h), start=start, stop=start + length)
+    expected = long_decoded[gray][start:start + length]
+    assert [j for j, _, _ in got] == [j for j, _, _ in expected]
+    for (_, t, a), (_, t_full, b) in zip(got, expected):
+        assert t == t_full
+        np.testing.assert_array_equal(a, b[y:y + h, x:x + w])
 
 
 @pytest.mark.parametrize("start", [1, 29, 30, 31, 60, 74])
