@@ -198,6 +198,11 @@ def test_presets_and_scale():
     assert json.loads(json.dumps(dataclasses.asdict(full)))["speed_knots"][0] == [0.0, 0.0]
     with pytest.raises(ValueError):
         c1.params_for("nope")
+    for bad in ({"scan_direction": "up"}, {"width_px": 127}, {"f_sh_hz": tiny.f_fr_hz * tiny.width_px * 0.9}):
+        with pytest.raises(ValueError):
+            dataclasses.replace(tiny, **bad)
+    ltr = dataclasses.replace(tiny, scan_direction="ltr", n_blades=7)  # other contests: other counts
+    assert ltr.scan_direction == "ltr"
 
 
 def test_same_seed_same_video_other_seed_other_noise(tmp_path):
@@ -222,3 +227,13 @@ def test_rendered_frame_levels():
     assert 10 < np.median(img[:10]) < 30  # black is not zero
     white = img[int(p.centre_y_px) - 10:int(p.centre_y_px) + 10, int(p.centre_x_px) + int(0.35 * p.rotor_radius_px)]
     assert 200 < np.median(white) < 245  # the inner disc: white, not saturated
+
+
+def test_other_scan_direction_and_blade_count_render_consistently():
+    p = dataclasses.replace(c1.params_for("tiny"), scan_direction="ltr", n_blades=7, noise_std_dn=0.0)
+    j = int(round(4.6 * p.f_fr_hz))
+    gray = cv2.cvtColor(c1.renderer(p, 0).frame(j), cv2.COLOR_RGB2GRAY)
+    res = blade_edge_residuals_rev(p, gray, j, f_sh_hz=p.f_sh_hz, direction="ltr")
+    tol = 0.3 / (2 * np.pi * 0.8 * p.rotor_radius_px)
+    assert res.size == 2 * 7 and np.sqrt(np.mean(res ** 2)) < tol
+    assert np.sqrt(np.mean(blade_edge_residuals_rev(p, gray, j, f_sh_hz=p.f_sh_hz, direction="rtl") ** 2)) > 5 * tol

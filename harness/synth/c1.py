@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from harness import atomic
-from harness.conventions import SURVISHNO_AUDIO_LAG_S, frame_times_s, mean_speed_over_frames_hz
+from harness.conventions import SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, frame_times_s, mean_speed_over_frames_hz
 from harness.synth import phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
 from harness.synth.speed_profile import AngleLaw, drill_knots
@@ -126,6 +126,18 @@ class C1Params:
     audio_clip: float = 0.9
     audio_snr_db: float = 40.0
     audio_polarity: int = 1
+
+    def __post_init__(self):
+        if self.scan_direction not in SCAN_DIRECTIONS:
+            raise ValueError(f"scan_direction must be one of {SCAN_DIRECTIONS}, not {self.scan_direction!r}")
+        if self.width_px % 2 or self.height_px % 2 or self.width_px < 2 or self.height_px < 2:
+            raise ValueError(f"frame size must be even (H.264 4:2:0), not {self.width_px}x{self.height_px}")
+        if self.n_blades < 1 or self.n_holes < 0 or self.zebra_marks < 2:
+            raise ValueError("need n_blades >= 1, n_holes >= 0 and zebra_marks >= 2")
+        if not (self.f_fr_hz > 0 and self.f_sh_hz > 0 and self.duration_s > 0):
+            raise ValueError("f_fr_hz, f_sh_hz and duration_s must be positive")
+        if self.width_px / self.f_sh_hz > 1.0 / self.f_fr_hz * (1 + 1e-9):
+            raise ValueError("the scan of a frame cannot last longer than the frame period (f_sh >= f_fr * N_C)")
 
     @property
     def n_frames(self) -> int:
