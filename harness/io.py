@@ -437,8 +437,9 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
         8-bit YUV (no colour conversion, the fast path): these are the
         luma values *as coded*, i.e. in the video range 16..235 for a
         standard (limited range) video, ``Y = 16 + (65.481 R + 128.553 G +
-        24.966 B) / 255`` for BT.601. Other pixel formats are converted to
-        gray by swscale.
+        24.966 B) / 255`` for BT.601. Other pixel formats (RGB-coded or
+        more than 8 bits) are converted to 8-bit gray by swscale (for an
+        RGB-coded video: full range, ``0.299 R + 0.587 G + 0.114 B``).
     crop : (x, y, w, h), optional
         Region in pixels (``x`` column, ``y`` row of its top-left corner).
         For gray images it is sliced from the luma plane before anything is
@@ -822,11 +823,16 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     video). The video is libx264, yuv420p (BT.601 conversion by swscale),
     at the exact frame rate ``fps`` (30 -> 30/1, 29.97 -> 30000/1001):
     frame ``j`` has the time ``j / fps``; a keyframe every second (closed
-    groups of pictures, so :func:`iter_frames` can seek). The optional audio is AAC at
-    ``audio_rate_hz``, muxed interleaved with the video; its sample ``k`` is
-    at ``k / audio_rate_hz`` on the video clock: the encoder's priming
-    samples are signalled in the mp4 edit list, and :func:`read_audio` gives
-    the samples back at their time (within a couple of samples).
+    groups of pictures, so :func:`iter_frames` can seek).
+
+    The optional audio is AAC at ``audio_rate_hz``, muxed interleaved with
+    the video, and written whole (also past the last frame if it is longer).
+    Its sample ``k`` is at ``k / audio_rate_hz`` on the video clock: both
+    streams start at 0, the encoder's priming samples are signalled in the
+    mp4 edit list (kept in audio samples, not rounded to ms) and
+    :func:`read_audio` gives sample ``k`` back at ``k / audio_rate_hz``
+    (measured to the sample at 44.1 and 48 kHz; the tests allow 2), and
+    the same number of samples.
 
     Written atomically (a temporary file in the same folder, renamed at the
     end): an interrupted call leaves no partial video.

@@ -12,6 +12,8 @@ import av
 import numpy as np
 import pytest
 import soundfile
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from harness import io
 from harness.errors import HarnessError
@@ -149,6 +151,24 @@ def test_crop_and_range_equal_slicing_the_full_decode(media, gray, crop, start, 
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.fixture(scope="module")
+def long_decoded(media):
+    return {gray: decode_all(media["long"], gray=gray) for gray in (True, False)}
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(gray=st.booleans(), x=st.integers(0, W - 1), y=st.integers(0, H - 1), w=st.integers(1, W),
+       h=st.integers(1, H), start=st.integers(0, 80), length=st.integers(0, 80))
+def test_any_crop_and_range_equal_slicing(media, long_decoded, gray, x, y, w, h, start, length):
+    w, h = min(w, W - x), min(h, H - y)
+    got = decode_all(media["long"], gray=gray, crop=(x, y, w, h), start=start, stop=start + length)
+    expected = long_decoded[gray][start:start + length]
+    assert [j for j, _, _ in got] == [j for j, _, _ in expected]
+    for (_, t, a), (_, t_full, b) in zip(got, expected):
+        assert t == t_full
+        np.testing.assert_array_equal(a, b[y:y + h, x:x + w])
+
+
 @pytest.mark.parametrize("start", [1, 29, 30, 31, 60, 74])
 def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
     full = decode_all(media["long"], gray=True)
@@ -157,6 +177,24 @@ def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
     for (j, t, a) in got:
         assert t == full[j][1]
         np.testing.assert_array_equal(a, full[j][2])
+
+
+def test_a_video_coded_in_rgb_decodes_exactly_and_gray_goes_through_swscale(tmp_path):
+    # PNG frames in a .mov: lossless RGB, so no luma plane to slice (the gray path converts instead).
+    frames = list(scene(4))
+    path = tmp_path / "png.mov"
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("png", rate=30)
+        s.width, s.height, s.pix_fmt = W, H, "rgb24"
+        for j, image in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+            frame.pts = j
+            c.mux(s.encode(frame))
+        c.mux(s.encode(None))
+    assert io.probe(path).codec == "png" and io.probe(path).n_frames == 4
+    for (_, _, rgb), (_, _, gray), written in zip(io.iter_frames(path), io.iter_frames(path, gray=True), frames):
+        np.testing.assert_array_equal(rgb, written)
+        assert np.abs(gray - written.astype(float) @ [0.299, 0.587, 0.114]).max() <= 1  # full-range luma
 
 
 def test_bad_crop_and_range(media):
@@ -259,6 +297,15 @@ def test_write_video_streams_and_reports_progress(tmp_path):
     assert len(seen) == 6 and io.probe(out).n_frames == 6 and io.probe(out).fps == 25
 
 
+@pytest.mark.parametrize("fps_hz, exact", [(30, Fraction(30)), (29.97, Fraction(30000, 1001)),
+                                           (23.976, Fraction(24000, 1001)), (59.94, Fraction(60000, 1001)),
+                                           (12.5, Fraction(25, 2)), (Fraction(240, 1), Fraction(240))])
+def test_frame_rate_is_written_exactly(tmp_path, fps_hz, exact):
+    info = io.probe(io.write_video(tmp_path / "v.mp4", scene(3, 16, 16), fps_hz, preset="ultrafast"))
+    assert info.fps == exact and info.n_frames == 3
+    np.testing.assert_allclose(io.frame_times_s(tmp_path / "v.mp4"), np.arange(3) / float(exact), atol=1e-9)
+
+
 @pytest.mark.parametrize("frames, match", [([np.zeros((47, 64, 3), np.uint8)], "even"),
                                            ([np.zeros((48, 64), np.uint8)], "RGB"),
                                            ([np.zeros((48, 64, 3), np.float32)], "uint8"),
@@ -326,6 +373,11 @@ def test_read_audio_on_a_mute_copy_says_what_to_do(media):
     with pytest.raises(HarnessError, match="no soundtrack") as exc:
         io.read_audio(media["mute"])
     assert str(media["mute"]) in str(exc.value) and "original video" in exc.value.hint
+
+
+def test_read_audio_stream_out_of_range(media):
+    with pytest.raises(HarnessError, match="no audio stream 1"):
+        io.read_audio(media["mono"], stream=1)
 
 
 def test_audio_file_is_not_a_video(tmp_path):
