@@ -61,18 +61,38 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
         headers += ["direct Hz", "shadow Hz"]
     pair = " / ".join(SHORT.get(b, b) for b in bases)
     headers += [f"{title} ({pair})" if side else title for _, title, _ in COLUMNS[challenge]]
+    with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
+    headers += ["run"] if with_runs else []
     headers.append("status")
     rows = []
     rank = 0
     for r in rows_in:
-        row = [str(rank := rank + 1) if r.ok else "-", r.name]
+        row = [str(rank := rank + 1) if r.ok else "-", display_name(r)]
         if challenge == "c2":
             row += [_num(".4g")(r.submitted.get("direct_hz")), _num(".4g")(r.submitted.get("shadow_hz"))]
         row += [" / ".join(fmt(r.metric(metric, b)) or "-" for b in bases) if r.ok else ""
                 for metric, _, fmt in COLUMNS[challenge]]
+        row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
     return headers, rows
+
+
+def display_name(r: TeamScore) -> str:
+    """The team's display name, marked when it is one of the harness' baselines."""
+    return f"{r.name} [baseline]" if r.info.get("kind") == "baseline" else r.name
+
+
+def run_cell(run: dict | None) -> str:
+    """How a sandboxed run went, in a few characters: wall time and peak memory of the run that made the results."""
+    if not run:
+        return ""
+    parts = []
+    if isinstance(run.get("wall_s"), (int, float)):
+        parts.append(f"{run['wall_s']:.1f} s")
+    if isinstance(run.get("peak_mem_bytes"), (int, float)):
+        parts.append(f"{run['peak_mem_bytes'] / 2**20:.0f} MiB")
+    return ", ".join(parts)
 
 
 def rejected_folders(records: list[TeamScore]) -> list[TeamScore]:
@@ -110,7 +130,7 @@ def to_markdown(records: list[TeamScore], title: str = "Leaderboards") -> str:
 
 def csv_columns(records: list[TeamScore]) -> list[str]:
     """The columns of ``leaderboard.csv``: identity, then ``<basis>.<metric>`` for each basis, then claims."""
-    cols = ["team", "name", "challenge", "status", "reason"]
+    cols = ["team", "name", "challenge", "status", "reason", "kind"]
     for b in bases_of(records):
         cols += [f"{b}.{m}" for m in C1_METRICS] + [f"{b}.{m}" for m in C2_METRICS]
     return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"]
@@ -133,7 +153,8 @@ def to_csv(records: list[TeamScore]) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(cols)
     for r in ranked(records, "c1") + ranked(records, "c2") + rejected_folders(records):
-        flat = {"team": r.team, "name": r.name, "challenge": r.challenge or "", "status": r.status,
+        flat = {"team": r.team, "name": r.name, "kind": r.info.get("kind", "team"), "challenge": r.challenge or "",
+                "status": r.status,
                 "reason": r.reason or ""}
         for b, metrics in r.against.items():
             flat.update({f"{b}.{m}": v for m, v in metrics.items()})

@@ -270,18 +270,30 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def _run_record_rejection(path: Path) -> tuple[str | None, str | None]:
-    """(challenge named by run.json or None, rejection reason or None) from a run record."""
+#: Fields of a run record (``docs/sandbox.md``) kept in a team's ``info["runs"][challenge]`` for display.
+RUN_FIELDS = ("status", "wall_s", "cpu_s", "peak_mem_bytes", "enforcement")
+
+
+def _run_record(path: Path) -> tuple[str | None, str | None, dict]:
+    """(challenge named by run.json or None, rejection reason or None, the record) from a run record."""
     rec = read_json_object(path)
     status = rec.get("status")
     challenge = rec.get("challenge") if rec.get("challenge") in ("c1", "c2") else None
     if status == "ok":
-        return challenge, None
+        return challenge, None, rec
     reason = rec.get("reason")
     text = f"run {status}" if isinstance(status, str) else "run.json has no status"
     if isinstance(reason, str) and reason.strip():
         text += f": {' '.join(reason.split())[:300]}"
-    return challenge, text
+    return challenge, text, rec
+
+
+def _note_run(entry: TeamEntry, challenge: str | None, rec: dict) -> None:
+    """Keep what a run record says about the run (kind, time, memory) in ``entry.info`` for the tables."""
+    if rec.get("kind") == "baseline":
+        entry.info["kind"] = "baseline"
+    if challenge is not None:
+        entry.info.setdefault("runs", {})[challenge] = {k: _json_safe(rec.get(k)) for k in RUN_FIELDS if k in rec}
 
 
 def _listing(folder: Path) -> set[str]:
@@ -294,7 +306,8 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
     entered = [c for c in _entered(present) if only in (None, c)]
     if RUN_FILE in present:
         try:
-            challenge, reason = _run_record_rejection(folder / RUN_FILE)
+            challenge, reason, rec = _run_record(folder / RUN_FILE)
+            _note_run(entry, challenge or only, rec)
         except Rejected as exc:
             challenge, reason = only, str(exc)
         if reason:

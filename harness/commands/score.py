@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from harness.atomic import write_json
 from harness.errors import HarnessError
 
 # The scoring modules (pandas, matplotlib) are imported where they are used: the
@@ -55,6 +56,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--team-plots", type=int, default=None, metavar="N",
                         help="draw per-team plots for the N best teams of each challenge only (default: all)")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html")
+    runs = parser.add_argument_group("running code submissions and baselines (needs --contest; docs/sandbox.md)")
+    runs.add_argument("--runs", metavar="DIR", default=None,
+                      help="where runs are kept and cached (default runs/<contest name>)")
+    runs.add_argument("--no-baselines", action="store_true", help="do not run and score the baselines of solvers/")
+    runs.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="runs in parallel (default 1)")
+    runs.add_argument("--rerun", action="store_true", help="ignore cached runs")
+    runs.add_argument("--no-sandbox", action="store_true",
+                      help="UNSAFE: run code without bubblewrap (trusted code only; cgroup limits still apply)")
     parser.epilog = ("exit code: 0 every team scored, 1 at least one team rejected (results still written), "
                      "2 user error (bad path, no references...)")
 
@@ -101,7 +110,51 @@ def resolve_bases(args: argparse.Namespace):
     return load_references(found, contest), truth, contest
 
 
+def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str]:
+    """Run the code submissions among ``args.submissions`` (and the baselines) in the sandbox; the folders to score.
+
+    Without a contest nothing can run: the folders are returned as they are (code
+    submissions are then rejected by the scorer, saying they need a run). A run
+    that could not start at all (``sandbox_unavailable``) leaves no run folder:
+    its record is written under ``scratch`` so that the team gets a row saying why.
+    """
+    from harness import runner
+    from harness.progress import bar
+
+    if contest is None:
+        return list(args.submissions)
+    entries, results_only = runner.resolve_entries(list(args.submissions))
+    if not args.no_baselines:
+        entries += runner.baseline_entries()
+    if not entries:
+        return [str(p) for p in results_only]
+    runs_dir = Path(args.runs) if args.runs else Path("runs") / contest.name
+    with runner.sigterm_as_interrupt():
+        records = runner.run_all(entries, contest, runs_dir, jobs=args.jobs, rerun=args.rerun,
+                                 no_sandbox=args.no_sandbox, progress=bar)
+    folders = [str(p) for p in results_only]
+    for entry in entries:
+        folder = runs_dir / f"{entry.kind}s" / entry.name
+        if folder.is_dir():
+            folders.append(str(folder))
+    for rec in records:
+        if not runner.run_dir(runs_dir, _entry_of(entries, rec), rec.challenge).is_dir():
+            stand_in = scratch / rec.team / rec.challenge
+            stand_in.mkdir(parents=True, exist_ok=True)
+            write_json(stand_in / "run.json", {"team": rec.team, "kind": rec.kind, "challenge": rec.challenge,
+                                               "status": rec.status, "reason": rec.reason})
+            if str(stand_in.parent) not in folders:
+                folders.append(str(stand_in.parent))
+    return folders
+
+
+def _entry_of(entries, rec):
+    return next(e for e in entries if e.name == rec.team and e.kind == rec.kind)
+
+
 def run(args: argparse.Namespace) -> int:
+    import tempfile
+
     from harness.evaluate import score_submissions
     from harness.progress import bar
     from harness.results import console_summary, write_results
@@ -111,7 +164,9 @@ def run(args: argparse.Namespace) -> int:
             raise HarnessError("no such folder", path=p, hint="pass the folder of team folders, e.g. submissions/")
     references, truth, contest = resolve_bases(args)
     bases = [b for b in (references, truth) if b is not None]
-    records = score_submissions(args.submissions, references, truth, options_from(args), progress=bar)
+    with tempfile.TemporaryDirectory(prefix="harness-score-") as scratch:
+        folders = run_code_first(args, contest, Path(scratch))
+        records = score_submissions(folders, references, truth, options_from(args), progress=bar)
     if not records:
         raise HarnessError(f"no team folders in {', '.join(args.submissions)}", hint="see docs/submission-format.md")
     meta = {"bases": {b.name: b.source for b in bases}, "contest": str(contest.root) if contest else None,

@@ -1,0 +1,60 @@
+"""`harness score --contest`: code submissions run in the sandbox first, then everything is scored.
+
+A real tiny synthetic contest (C1 only), a real template submission run by the
+real sandbox, a crashing one and a result-only team, through a real subprocess.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness.sandbox import bwrap_status
+from harness.synth.contest import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+# CI installs bubblewrap (.ci/run): there a missing sandbox fails instead of skipping
+pytestmark = pytest.mark.skipif(not bwrap_status()[0] and not os.environ.get("CI"), reason=bwrap_status()[1])
+
+
+@pytest.fixture(scope="module")
+def contest(tmp_path_factory):
+    return synthesize(tmp_path_factory.mktemp("contest"), "tiny", seed=3, challenges=("c1",))
+
+
+def test_code_submissions_are_run_then_scored(contest, tmp_path):
+    subs = tmp_path / "submissions"
+    shutil.copytree(ROOT / "submissions" / "_template", subs / "good")
+    crash = subs / "crash"
+    crash.mkdir()
+    (crash / "solver.py").write_text('NAME = "crash"\nMETHOD = "raises"\nPAPER_SECTION = "-"\n'
+                                     "def solve_c1(video, out_dir):\n    raise SystemExit(3)\n")
+    frames = (contest / "truth" / "C1_frames.csv").read_text().splitlines()[1:]
+    rows = ["t,ias_hz"] + [f"{line.split(',')[1]},{line.split(',')[4]}" for line in frames]
+    (subs / "oracle").mkdir()
+    (subs / "oracle" / "C1.csv").write_text("\n".join(rows) + "\n")
+    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
+                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-baselines",
+                          "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 1, out.stderr  # one team rejected
+    records = {r["team"]: r for r in json.loads((tmp_path / "results" / "scores.json").read_text())["records"]}
+    assert records["oracle"]["status"] == "ok"
+    assert records["oracle"]["truth"]["e"] < 1e-9
+    assert records["good"]["status"] == "ok" and records["good"]["truth"]["e"] > 0.1
+    assert records["good"]["info"]["runs"]["c1"]["status"] == "ok"
+    assert records["crash"]["status"] == "rejected" and "crashed" in records["crash"]["reason"]
+    # the runs are kept and cached: a second score does not re-run them
+    run_json = tmp_path / "runs" / "submissions" / "good" / "c1" / "run.json"
+    before = (run_json.stat().st_mtime_ns, run_json.read_bytes())
+    again = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
+                            "--out", str(tmp_path / "results2"), "--runs", str(tmp_path / "runs"),
+                            "--no-baselines", "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    again_records = {r["team"]: r for r in
+                     json.loads((tmp_path / "results2" / "scores.json").read_text())["records"]}
+    assert again_records["good"]["truth"]["e"] == records["good"]["truth"]["e"]
+    assert (run_json.stat().st_mtime_ns, run_json.read_bytes()) == before
+    assert again.returncode == 1
