@@ -44,14 +44,20 @@ MONO_CLICKS = [(4321, 0), (20000, 0), (51234, 0)]
 STEREO_CLICKS = [(3000, 0), (25000, 1), (50001, 0)]
 
 
-def remux(src, dst, shift_s: float = 0.0, which: str | None = None, **options: str):
-    """Packet copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
+def remux(src, dst, shift_s: float = 0.0, which: str | None = None, drop_audio: range = range(0), **options: str):
+    """Packet copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later,
+    without the audio packets numbered in ``drop_audio``."""
     options.setdefault("movie_timescale", "48000")
     with av.open(str(src)) as inp, av.open(str(dst), "w", options=options) as out:
         streams = {s.index: out.add_stream_from_template(s) for s in inp.streams}
+        n_audio = 0
         for p in inp.demux():
             if p.size == 0 and p.dts is None:
                 continue
+            if p.stream.type == "audio":
+                n_audio += 1
+                if n_audio - 1 in drop_audio:
+                    continue
             if p.stream.type == which:
                 d = round(shift_s / p.time_base)
                 p.pts += d
@@ -73,6 +79,7 @@ def media(tmp_path_factory):
     m["mute"] = io.write_mute_copy(m["mono"], d / "mute.mp4")
     m["late_video"] = remux(m["mono"], d / "late_video.mp4", 0.1, "video")
     m["late_audio"] = remux(m["mono"], d / "late_audio.mp4", 0.1, "audio")
+    m["audio_gap"] = remux(m["mono"], d / "audio_gap.mp4", drop_audio=range(30, 35))  # 5 x 1024 samples lost
     data = m["mono"].read_bytes()
     (d / "truncated.mp4").write_bytes(data[: len(data) // 2])  # index (moov) at the end: lost
     data = remux(m["mono"], d / "faststart.mp4", movflags="faststart").read_bytes()
@@ -244,6 +251,14 @@ def test_stream_start_times_move_the_audio_on_the_video_clock(media, which, t0_s
     shift_s = -0.1 if which == "video" else 0.1
     for t, (k, _) in zip(click_times_s(track, MONO_CLICKS, shift_s), MONO_CLICKS):
         assert abs(t - (k / 48000 + shift_s)) * 48000 <= 2
+
+
+def test_a_gap_in_the_soundtrack_keeps_later_samples_at_their_time(media):
+    assert len(packets(media["audio_gap"], "audio")) == len(packets(media["mono"], "audio")) - 5
+    track = io.read_audio(media["audio_gap"])
+    assert track.samples.shape == (64000, 1)  # the gap is filled, so the click after it stays in place
+    for t, (k, _) in zip(click_times_s(track, MONO_CLICKS), MONO_CLICKS):
+        assert abs(t - k / 48000) * 48000 <= 2
 
 
 def test_wav_file_is_read_with_soundfile(tmp_path):
