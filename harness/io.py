@@ -133,6 +133,11 @@ class VideoInfo:
         FFmpeg video codec name (``"h264"``, ``"hevc"``...).
     audio : tuple of AudioInfo
         The audio streams, in order; empty for a mute video.
+    rotation_deg : int
+        Display rotation, degrees counter-clockwise, that a player applies (a
+        phone filming upright usually stores landscape frames and 90 or
+        270). :func:`iter_frames` gives the frames as stored, unrotated: the
+        sensor's orientation, in which its rolling shutter scans.
     """
 
     path: str
@@ -144,6 +149,7 @@ class VideoInfo:
     duration_s: float
     codec: str
     audio: tuple[AudioInfo, ...]
+    rotation_deg: int = 0
 
 
 @dataclass(frozen=True)
@@ -301,6 +307,14 @@ def _audio_infos(container) -> tuple[AudioInfo, ...]:
     return tuple(infos)
 
 
+def _display_rotation_deg(path) -> int:
+    """The display rotation of the first frame (0 when the file states none), decoding only that frame."""
+    with _open_video(path) as (container, vs):
+        for frame in container.decode(vs):
+            return round(frame.rotation or 0) % 360
+    return 0
+
+
 def probe(path: str | os.PathLike) -> VideoInfo:
     """Describe a video file: frames, exact frame rate, size, duration, codecs, audio streams.
 
@@ -327,6 +341,7 @@ def probe(path: str | os.PathLike) -> VideoInfo:
         info = dict(path=os.fspath(path), fps=_frame_rate(vs, path), width=int(cc.width), height=int(cc.height),
                     codec=cc.name, audio=_audio_infos(container))
         scan = _scan(container, vs, path)
+    info["rotation_deg"] = _display_rotation_deg(path)
     pts = scan.sorted_pts
     end = int(pts[-1]) + scan.last_duration if scan.last_duration > 0 else None
     if end is None:

@@ -109,6 +109,21 @@ def test_probe_fields(media):
                                        duration_s=pytest.approx(64000 / 48000)),)
 
 
+def test_display_rotation_is_reported_kept_by_the_mute_copy_and_not_applied(media):
+    rotated = media["dir"] / "rotated.mp4"
+    with av.open(str(media["mono"])) as inp, av.open(str(rotated), "w") as out:
+        stream = out.add_stream_from_template(inp.streams.video[0])
+        stream.set_display_rotation(90)
+        for p in inp.demux(inp.streams.video[0]):
+            if p.size:
+                p.stream = stream
+                out.mux(p)
+    assert io.probe(media["mono"]).rotation_deg == 0
+    assert io.probe(rotated).rotation_deg == 90
+    assert io.probe(io.write_mute_copy(rotated, media["dir"] / "rotated_mute.mp4")).rotation_deg == 90
+    assert next(io.iter_frames(rotated))[2].shape == (H, W, 3)
+
+
 def test_probe_ntsc_rate_is_an_exact_fraction(media):
     info = io.probe(media["stereo"])
     assert info.fps == Fraction(30000, 1001)

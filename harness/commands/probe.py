@@ -34,6 +34,8 @@ def as_table(info: VideoInfo) -> str:
         ("resolution", f"{info.width}x{info.height}"),
         ("duration", f"{info.duration_s:.3f} s"),
         ("video codec", info.codec),
+        ("rotation", f"{info.rotation_deg} deg" + (" (for display; frames are read as stored)"
+                                                    if info.rotation_deg else "")),
     ]
     for a in info.audio:
         duration = "" if a.duration_s is None else f", {a.duration_s:.3f} s"
