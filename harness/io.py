@@ -53,7 +53,6 @@ import contextlib
 import functools
 import itertools
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
@@ -63,6 +62,7 @@ import av
 import av.error
 import numpy as np
 
+from harness import atomic
 from harness.errors import HarnessError
 
 #: libx264 threads used by :func:`write_video` when ``threads`` is None. The
@@ -713,21 +713,8 @@ def _write_errors(path: str | os.PathLike, kinds: tuple[type[BaseException], ...
 @contextlib.contextmanager
 def _replacing(dst: str | os.PathLike) -> Iterator[str]:
     """A temporary path next to ``dst`` (same suffix, so the muxer is guessed alike), renamed onto it on success."""
-    dst = Path(dst)
-    with _write_errors(dst, (OSError,)):
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=dst.suffix or ".mp4", dir=dst.parent)
-        os.close(fd)
-    try:
-        yield tmp
-        with _write_errors(dst, (OSError,)):
-            with open(tmp, "rb+") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp, dst)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with _write_errors(dst, (OSError,)), atomic.replacing(dst) as tmp:
+        yield str(tmp)
 
 
 def _read_packets(container, stream, path) -> Iterator:
