@@ -1,0 +1,9 @@
+"""Reference signals computed from a contest video's soundtrack (``docs/references.md``).
+
+- :mod:`~harness.references.edges`: TTL edges with sub-sample times;
+- :mod:`~harness.references.tape`: the zebra tape's geometry (odd mark, mark widths) from the edges;
+- :mod:`~harness.references.ias`: angle law and frame IAS, with the audio lag;
+- :mod:`~harness.references.c1`: the C1 pipeline; :mod:`~harness.references.shaker`: C2;
+- :mod:`~harness.references.lag`: the audio lag that minimises solvers' E;
+- :mod:`~harness.references.outputs`: audio loading, files and figures.
+"""

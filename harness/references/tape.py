@@ -1,0 +1,253 @@
+"""Zebra-tape geometry from the edge times alone: runs, edge angles, odd mark, mark widths.
+
+The tape has ``n_marks`` marks, i.e. ``2 n_marks`` stripe edges per revolution.
+The probe sees them in the order the rotor presents them; the harness works in
+that *observed* coordinate (an unsigned angle that increases along a run), so
+the unknown direction of rotation never enters the angle law.
+
+Geometry estimation (one linear least-squares problem per run)
+    The angle ``u`` of edge ``k`` of a run is ``n_k + psi[i_k]`` with
+    ``i_k = k mod 2N`` and ``n_k = k div 2N``: the unknown tape positions
+    ``psi`` (``psi[0] = 0``) are shared by every revolution. Over the run, the
+    angle is a smooth cubic B-spline ``u(t)`` with a knot every ``knot_revs``
+    revolutions, too stiff to follow anything that repeats once per revolution.
+    Solving ``u(t_k) - psi[i_k] = n_k`` for the spline coefficients and
+    ``psi`` jointly gives the edge positions ``psi`` seen by the data.
+
+What the data cannot tell
+    A speed ripple locked to the rotor angle (once per revolution) shifts the
+    edge times exactly as a geometry error would. The estimated positions
+    ``psi`` are decomposed over columns (constant, duty, first harmonic
+    ``cos/sin(2 pi i / 2N)``, odd-mark step) and the *marks model* decides
+    which part is corrected (``docs/references.md``):
+
+    ``none``   uniform marks (duty kept): no mark correction;
+    ``odd``    the odd mark's step only (one parameter, plus the duty);
+    ``full``   every edge position (erases any once-per-revolution ripple);
+    ``hybrid`` every edge position except the first harmonic, which is kept
+               as speed (the default: an odd mark and random mark errors are
+               corrected, a once-per-revolution ripple is kept).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import interpolate, linalg, sparse
+
+MARKS_MODELS = ("hybrid", "full", "odd", "none")
+
+
+class TapeMismatch(ValueError):
+    """The edge pattern does not repeat every ``2 n_marks`` edges."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """A span of continuous rotation: consecutive edges with no still gap between them."""
+
+    t_s: np.ndarray        # edge times
+    rising: np.ndarray     # polarity of each edge
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.t_s.size)
+
+
+@dataclass
+class Geometry:
+    """The tape as seen along one run.
+
+    Attributes
+    ----------
+    n_marks : int
+    psi_full : ndarray, shape (2 n_marks,)
+        Estimated edge positions (rev) in the observed direction, ``psi_full[0] = 0``.
+    psi : ndarray, shape (2 n_marks,)
+        Positions used for the angle law under ``model``.
+    model : str
+    odd_stripe : int
+        First stripe (``psi[j] .. psi[j+2]``) of the odd mark in the observed order.
+    odd_ratio : float
+        Estimated width of the odd mark relative to the others.
+    duty : float
+        Estimated fraction of a mark covered by the stripe that starts at even edges.
+    ripple_rev : float
+        Amplitude (rev) of the first-harmonic component of ``psi_full`` (ripple or geometry: not separable).
+    residual_rev : float
+        RMS residual of the least-squares fit (rev).
+    """
+
+    n_marks: int
+    psi_full: np.ndarray
+    psi: np.ndarray
+    model: str
+    odd_stripe: int
+    odd_ratio: float
+    duty: float
+    ripple_rev: float
+    residual_rev: float
+    extra: dict = field(default_factory=dict)
+
+    def mark_widths_rev(self, which: str = "psi") -> np.ndarray:
+        """Widths of the ``n_marks`` marks (rev, summing to 1), marks starting at even edges."""
+        p = getattr(self, which)
+        starts = np.concatenate((p[0::2], [1.0 + p[0]]))
+        return np.diff(starts)
+
+
+def split_runs(t_s: np.ndarray, rising: np.ndarray, still_gap_s: float) -> list[Run]:
+    """Split an edge train at gaps longer than ``still_gap_s`` (the rotor is still there)."""
+    t_s = np.asarray(t_s, dtype=float)
+    cut = np.flatnonzero(np.diff(t_s) > still_gap_s) + 1
+    bounds = np.concatenate(([0], cut, [t_s.size]))
+    return [Run(t_s[a:b], np.asarray(rising[a:b], dtype=bool)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _nominal(n_marks: int) -> np.ndarray:
+    return np.arange(2 * n_marks) / (2.0 * n_marks)
+
+
+def _step_column(n_marks: int, j: int) -> np.ndarray:
+    """Linearised change of the edge positions when stripes ``j, j+1`` widen by a relative ``eps``.
+
+    Positions are normalised to one revolution and gauged by ``psi[0] = 0``.
+    """
+    m2 = 2 * n_marks
+    s = np.full(m2, 1.0 / m2)
+    inside = np.zeros(m2)
+    inside[[j % m2, (j + 1) % m2]] = 1.0
+    ds = s * (inside - s[[j % m2, (j + 1) % m2]].sum())
+    p = np.concatenate(([0.0], np.cumsum(ds)[:-1]))
+    return p - p[0]
+
+
+def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 2.0) -> tuple[np.ndarray, float, np.ndarray]:
+    """Least-squares edge positions ``psi`` of a run (see the module docstring).
+
+    Returns
+    -------
+    psi : ndarray, shape (2 n_marks,)
+        ``psi[0] = 0``; positions in the observed direction.
+    residual_rev : float
+        RMS residual in revolutions.
+    spline_coef : ndarray
+        (For diagnostics.)
+    """
+    m2 = 2 * n_marks
+    t = run.t_s
+    k = np.arange(t.size)
+    n_k = (k // m2).astype(float)
+    i_k = k % m2
+    step = max(int(round(knot_revs * m2)), 4)
+    inner = t[step:-step:step] if t.size > 2 * step else t[t.size // 2:t.size // 2 + 1][:0]
+    knots = np.concatenate(([t[0]] * 4, inner, [t[-1]] * 4))
+    B = interpolate.BSpline.design_matrix(t, knots, 3)
+    nb = B.shape[1]
+    rows = np.flatnonzero(i_k > 0)
+    P = sparse.csr_matrix((-np.ones(rows.size), (rows, i_k[rows] - 1)), shape=(t.size, m2 - 1))
+    A = sparse.hstack([B, P]).tocsr()
+    # scale time columns and angle columns alike; a tiny ridge keeps the system regular
+    AtA = (A.T @ A).toarray()
+    AtA[np.diag_indices_from(AtA)] += 1e-12 * np.trace(AtA) / AtA.shape[0]
+    rhs = A.T @ n_k
+    sol = linalg.solve(AtA, rhs, assume_a="pos")
+    res = A @ sol - n_k
+    psi = np.concatenate(([0.0], sol[nb:]))
+    return psi, float(np.sqrt(np.mean(res ** 2))), sol[:nb]
+
+
+def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
+    """Split estimated edge positions into duty, odd mark, first harmonic and the rest; apply ``model``."""
+    if model not in MARKS_MODELS:
+        raise ValueError(f"marks model must be one of {MARKS_MODELS}, not {model!r}")
+    m2 = 2 * n_marks
+    nom = _nominal(n_marks)
+    e = psi_full - nom
+    stripes = np.diff(np.concatenate((psi_full, [1.0])))
+    # stripe deviation from its parity's median: the odd mark is the pair of stripes that deviates most
+    dev = stripes.copy()
+    for par in (0, 1):
+        dev[par::2] -= np.median(stripes[par::2])
+    pair = dev + np.roll(dev, -1)
+    j = int(np.argmax(np.abs(pair)))
+    ang = 2 * np.pi * nom
+    X = np.column_stack([np.ones(m2), (np.arange(m2) % 2).astype(float), np.cos(ang), np.sin(ang),
+                         _step_column(n_marks, j)])
+    beta, *_ = np.linalg.lstsq(X, e, rcond=None)
+    duty = 0.5 + beta[1] * n_marks
+    ratio = 1.0 + beta[4]
+    harmonic = X[:, 2:4] @ beta[2:4]
+    if model == "full":
+        psi = psi_full.copy()
+    elif model == "hybrid":
+        psi = psi_full - harmonic
+    elif model == "odd":
+        psi = nom + X[:, [0, 1, 4]] @ beta[[0, 1, 4]]
+    else:  # none: uniform marks, duty kept
+        psi = nom + X[:, [0, 1]] @ beta[[0, 1]]
+    psi = psi - psi[0]
+    return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j, odd_ratio=float(ratio),
+                    duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])), residual_rev=0.0)
+
+
+def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 2.0,
+                      max_residual: float = 0.1) -> Geometry:
+    """Estimate the tape geometry from one run (at least two revolutions).
+
+    Raises
+    ------
+    TapeMismatch
+        If the run is under two revolutions, or if the edge pattern does not repeat every
+        ``2 n_marks`` edges (RMS residual above ``max_residual`` of an edge spacing).
+    """
+    m2 = 2 * n_marks
+    if run.n_edges < 2 * m2 + 1:
+        raise TapeMismatch(f"the longest run has {run.n_edges} edges, under two revolutions of {n_marks} marks")
+    psi_full, resid, _ = fit_positions(run, n_marks, knot_revs=knot_revs)
+    if resid > max_residual / m2 or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
+        raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
+                           f"(residual {resid * m2:.2f} edge spacings)")
+    geo = decompose(psi_full, n_marks, model)
+    geo.residual_rev = resid
+    return geo
+
+
+def align_run(run: Run, geo: Geometry) -> tuple[int, bool]:
+    """Offset (and reversal) that best matches a run's edge intervals to the geometry's stripes.
+
+    Returns ``(offset, reversed)``: edge ``k`` of the run is tape edge ``offset + k`` (or ``offset - k``).
+    """
+    m2 = 2 * geo.n_marks
+    dt = np.diff(run.t_s)
+    if dt.size < 3:
+        return 0, False
+    # intervals normalised by a running mean over one revolution (or what the run has)
+    w = min(m2, dt.size)
+    smooth = np.convolve(dt, np.ones(w) / w, mode="same")
+    q = dt / smooth * (1.0 / m2)
+    stripes = np.diff(np.concatenate((geo.psi_full, [1.0])))
+    best = (np.inf, 0, False)
+    kk = np.arange(q.size)
+    for rev in (False, True):
+        for off in range(m2):
+            idx = (off - kk - 1) % m2 if rev else (off + kk) % m2
+            cost = float(np.sum((q - stripes[idx]) ** 2))
+            if cost < best[0]:
+                best = (cost, off, rev)
+    return best[1], best[2]
+
+
+def edge_angles(run: Run, geo: Geometry, offset: int = 0, reverse: bool = False) -> np.ndarray:
+    """Unsigned angle (rev, increasing from about 0) of each edge of a run under the geometry."""
+    m2 = 2 * geo.n_marks
+    k = np.arange(run.n_edges)
+    if reverse:
+        # going backwards over the tape: positions decrease; the unsigned angle is their negative
+        g = offset - k
+        ang = -(np.floor_divide(g, m2) + geo.psi[g % m2])
+    else:
+        g = offset + k
+        ang = np.floor_divide(g, m2) + geo.psi[g % m2]
+    return ang - ang[0]
