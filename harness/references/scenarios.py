@@ -98,3 +98,41 @@ def e_score(candidate: np.ndarray, reference: np.ndarray) -> float:
     """The paper's E: ``sum((cand - ref)^2) / sum(ref^2)`` over common frames (Sec. 3.5)."""
     candidate, reference = np.asarray(candidate, float), np.asarray(reference, float)
     return float(np.sum((candidate - reference) ** 2) / np.sum(reference ** 2))
+
+
+#: A SURVISHNO-like shaker sweep (s, Hz): 2 f_fr, then the direct and the shadow modes.
+SHAKER_KNOTS = ((0.0, 60.0), (5.0, 60.0), (8.0, 58.6), (20.0, 58.6), (24.0, 55.0), (36.0, 55.0), (40.0, 57.0))
+
+
+@dataclass
+class C2Scenario:
+    """A C2 soundtrack (the function generator's sine) and its truth."""
+
+    samples: np.ndarray
+    rate_hz: float
+    f_fr_hz: float
+    audio_lag_s: float
+    phase_video: PiecewiseLinearSpeed
+    t_frames_s: np.ndarray
+    truth_f_hz: np.ndarray
+
+
+def c2_scenario(*, knots=SHAKER_KNOTS, rate_hz: float = 48000.0, f_fr_hz: float = 30.0, audio_lag_s: float = 0.127,
+                snr_db: float = 40.0, highpass_hz: float = 20.0, clip: float = 0.9, gain: float = 0.8,
+                polarity: int = 1, stereo: bool = False, seed: int = 0) -> C2Scenario:
+    """The generator's sine for a frequency profile, recorded by a phone, with the exact frame truth."""
+    rng = np.random.default_rng(seed)
+    phase = PiecewiseLinearSpeed(tuple(knots))
+    duration_s = float(knots[-1][0])
+    n = int(round(duration_s * rate_hz))
+    tau = np.arange(n) / rate_hz
+    x = np.sin(2 * np.pi * phase(tau - audio_lag_s) + 0.4)
+    y = phone.phone_input(x, rate_hz, rng=rng, highpass_hz=highpass_hz, clip=clip, snr_db=snr_db, gain=gain,
+                          polarity=polarity)
+    if stereo:
+        y = np.column_stack([0.01 * rng.standard_normal(n).astype(np.float32), y])
+    n_frames = int(np.floor((duration_s - max(audio_lag_s, 0.0)) * f_fr_hz))
+    tf = frame_times_s(n_frames, f_fr_hz)
+    truth = mean_speed_over_frames_hz(phase, tf, f_fr_hz)
+    return C2Scenario(samples=y, rate_hz=rate_hz, f_fr_hz=f_fr_hz, audio_lag_s=audio_lag_s, phase_video=phase,
+                      t_frames_s=tf, truth_f_hz=truth)

@@ -1,0 +1,120 @@
+"""``harness references``: the reference signals computed from a contest video's soundtrack.
+
+Forms::
+
+    harness references CONTEST_DIR [-o DIR]                 # parameters from contest.toml
+    harness references c1 VIDEO_OR_WAV --marks 36 --audio-lag-ms 127 [--fps 30] -o DIR
+    harness references c2 VIDEO_OR_WAV --audio-lag-ms 127 [--fps 30] -o DIR
+
+``--audio-lag-ms auto --candidates A.csv [B.csv ...]`` estimates the lag that
+minimises those solver outputs' E over +/-500 ms. Method: ``docs/references.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+HELP = "compute the C1 (zebra-tape IAS) and C2 (shaker frequency) references from a soundtrack"
+
+
+def _lag_arg(text: str):
+    if text == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--audio-lag-ms takes a number of ms or 'auto', not {text!r}") from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from harness.references.ias import INTERPOLATIONS
+    from harness.references.tape import MARKS_MODELS
+
+    parser.add_argument("target", help="a contest folder, or 'c1' / 'c2' followed by a video or audio file")
+    parser.add_argument("source", nargs="?", help="video (with its soundtrack) or WAV/FLAC file, for c1 / c2")
+    parser.add_argument("-o", "--out", help="output folder (default: CONTEST_DIR/references, or ./references)")
+    parser.add_argument("--marks", type=int, help="c1: marks on the zebra tape (contest: zebra_marks)")
+    parser.add_argument("--audio-lag-ms", type=_lag_arg,
+                        help="audio lag in ms (reference at video time t read at audio time t + lag), or 'auto'")
+    parser.add_argument("--fps", type=float, help="frame rate; required for an audio file")
+    parser.add_argument("--candidates", nargs="+", default=[], metavar="CSV",
+                        help="solver outputs (t,ias_hz or t,f_hz) for --audio-lag-ms auto")
+    parser.add_argument("--marks-model", choices=MARKS_MODELS, default="hybrid",
+                        help="which tape-geometry errors are corrected (default hybrid; docs/references.md)")
+    parser.add_argument("--interp", choices=INTERPOLATIONS, default="pchip",
+                        help="angle interpolation between edges (default pchip)")
+    parser.add_argument("--still-gap-s", type=float, default=0.25,
+                        help="an edge gap longer than this is a still rotor (default 0.25 s)")
+    parser.add_argument("--only", choices=("c1", "c2"), help="contest form: compute one challenge only")
+
+
+def _summary(result) -> str:
+    m = result.meta
+    lag = m["lag"]
+    lag_txt = f"lag {m['audio_lag_s'] * 1e3:.1f} ms"
+    if lag.get("source") == "auto":
+        lag_txt += f" +/- {lag['sigma_s'] * 1e3:.1f} ms (auto"
+        if "configured_lag_s" in lag:
+            lag_txt += f"; configured {lag['configured_lag_s'] * 1e3:.1f} ms, difference {lag['difference_s'] * 1e3:+.1f} ms"
+        lag_txt += ")"
+    if result.name == "c1":
+        g = m["geometry"]
+        return (f"C1: {m['frames']['written']} frames, {m['edges']['count']} edges, {len(m['runs'])} run(s), "
+                f"odd mark ratio {g['odd_ratio']:.3f}, duty {g['duty']:.3f}, marks model {g['model']}, {lag_txt}")
+    return (f"C2: {m['frames']['written']} frames, f {m['modes']['f_range_hz'][0]:.2f}-"
+            f"{m['modes']['f_range_hz'][1]:.2f} Hz, {lag_txt}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from harness.references import outputs
+
+    common = {"candidates": args.candidates or None}
+    lag_ms = args.audio_lag_ms
+    if args.target in ("c1", "c2"):
+        if not args.source:
+            raise HarnessError(f"'references {args.target}' needs a video or audio file", hint="e.g. "
+                               f"harness references {args.target} videos/{args.target.upper()}.mp4 --audio-lag-ms 127")
+        if lag_ms is None:
+            raise HarnessError("no audio lag given", path=args.source,
+                               hint="give --audio-lag-ms 127 (SURVISHNO), 0, or auto with --candidates")
+        out = Path(args.out or "references")
+        if args.target == "c1":
+            if args.marks is None:
+                raise HarnessError("no marks count given", path=args.source, hint="give --marks 36")
+            results = [outputs.compute_c1(args.source, n_marks=args.marks, audio_lag_ms=lag_ms, fps=args.fps,
+                                          marks_model=args.marks_model, interp=args.interp,
+                                          still_gap_s=args.still_gap_s, **common)]
+        else:
+            results = [outputs.compute_c2(args.source, audio_lag_ms=lag_ms, fps=args.fps, **common)]
+    else:
+        from harness.contest import load_contest
+
+        contest = load_contest(args.target)
+        out = Path(args.out) if args.out else contest.root / "references"
+        results = []
+        for name, spec in contest.challenges.items():
+            if args.only and name != args.only:
+                continue
+            lag = lag_ms if lag_ms is not None else spec.audio_lag_s * 1e3
+            fps = args.fps or spec.f_fr_hz
+            if name == "c1":
+                marks = args.marks or spec.zebra_marks
+                if marks is None:
+                    raise HarnessError("[c1] has no zebra_marks", path=contest.root / "contest.toml",
+                                       hint="add zebra_marks = 36 or give --marks")
+                results.append(outputs.compute_c1(spec.video, n_marks=marks, audio_lag_ms=lag, fps=fps,
+                                                  marks_model=args.marks_model, interp=args.interp,
+                                                  still_gap_s=args.still_gap_s, configured_lag_s=spec.audio_lag_s,
+                                                  **common))
+            else:
+                results.append(outputs.compute_c2(spec.video, audio_lag_ms=lag, fps=fps, modes_hz=spec.modes_hz,
+                                                  configured_lag_s=spec.audio_lag_s, **common))
+    outputs.write_outputs(out, results)
+    for r in results:
+        print(_summary(r))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,312 @@
+"""From a file to the reference files: audio loading, user errors, CSV/JSON/PNG outputs.
+
+The numerical work is in :mod:`~harness.references.c1` and
+:mod:`~harness.references.shaker`; this module turns files into arrays,
+failures into :class:`~harness.errors.HarnessError` (one line: what, which
+file, what to try) and results into files written into a staging folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io as _stdio
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness import __version__
+from harness.errors import HarnessError
+from harness.references import c1 as _c1
+from harness.references import edges as _edges
+from harness.references import lag as _lag
+from harness.references import shaker as _shaker
+from harness.references import tape as _tape
+
+AUDIO_SUFFIXES = (".wav", ".flac", ".ogg", ".aiff", ".aif")
+
+
+@dataclass
+class Audio:
+    """A soundtrack: samples (n, channels) float32, rate, time of sample 0 on the video clock."""
+
+    samples: np.ndarray
+    rate_hz: int
+    t0_s: float
+    path: str
+
+
+def _is_audio_file(path: Path) -> bool:
+    return path.suffix.lower() in AUDIO_SUFFIXES
+
+
+def _load_audio(path: str | os.PathLike) -> Audio:
+    """Read a soundtrack: ``harness.io.read_audio`` when available, else soundfile for audio files."""
+    path = Path(path)
+    if not path.is_file():
+        raise HarnessError("no such file", path=path, hint="check the path (contest.toml's video, or the argument)")
+    try:
+        from harness.io import read_audio  # type: ignore[attr-defined]
+    except ImportError:
+        read_audio = None
+    if read_audio is not None:
+        track = read_audio(path)
+        samples = np.asarray(track.samples, dtype=np.float32)
+        return Audio(samples.reshape(len(samples), -1), int(track.rate_hz), float(track.t0_s), str(path))
+    if not _is_audio_file(path):
+        raise HarnessError("cannot read the soundtrack of a video in this installation (harness.io is missing)",
+                           path=path, hint="extract the soundtrack to a WAV file and pass it with --fps")
+    import soundfile as sf
+
+    try:
+        data, rate = sf.read(str(path), dtype="float32", always_2d=True)
+    except (RuntimeError, sf.LibsndfileError) as exc:
+        raise HarnessError(f"not a readable audio file ({exc})", path=path, hint="use a WAV or FLAC file") from None
+    return Audio(data, int(rate), 0.0, str(path))
+
+
+def _frame_times(path: Path, audio: Audio, fps: float | None, lag_s: float) -> tuple[np.ndarray, float]:
+    """Frame times (video clock) and frame rate: from the video, or from ``--fps`` for an audio file."""
+    if _is_audio_file(path):
+        if not fps:
+            raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
+        end = audio.t0_s + (len(audio.samples) - 1) / audio.rate_hz - lag_s
+        n = int(np.floor(end * fps + 1e-9)) + 1 if end >= 0 else 0
+        return np.arange(max(n, 0)) / float(fps), float(fps)
+    from harness import io as hio  # present whenever a video's audio could be read
+
+    t = np.asarray(hio.frame_times_s(path), dtype=float)
+    rate = float(fps) if fps else float(hio.probe(path).fps_hz)
+    return t, rate
+
+
+def sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _check_lag(lag_s: float, audio: Audio, path: Path) -> None:
+    dur = (len(audio.samples) - 1) / audio.rate_hz
+    if not np.isfinite(lag_s) or abs(lag_s) >= dur:
+        raise HarnessError(f"the audio lag {lag_s * 1e3:.0f} ms is beyond the recording ({dur:.2f} s)", path=path,
+                           hint="give the lag in milliseconds, e.g. --audio-lag-ms 127")
+
+
+def read_candidate(path: str | os.PathLike, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """A solver output CSV with a header holding ``t`` and ``column`` (else its first two columns)."""
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+        head = [h.strip() for h in rows[0]]
+        body = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+        it = head.index("t") if "t" in head else 0
+        iv = head.index(column) if column in head else 1
+        return body[:, it], body[:, iv]
+    except (OSError, ValueError, IndexError) as exc:
+        raise HarnessError(f"not a solver output CSV with columns t,{column} ({exc})", path=path,
+                           hint="pass the CSV a solver wrote for this challenge") from None
+
+
+# ---------------------------------------------------------------------------------------------------------- C1
+@dataclass
+class Computed:
+    """One challenge's result, ready to write."""
+
+    name: str
+    table: str
+    meta: dict
+    figure: object   # callable(path) writing the PNG
+
+
+def _lag_or_auto(lag_ms, candidates, column, reference, path) -> tuple[float, dict]:
+    if lag_ms != "auto":
+        return float(lag_ms) / 1e3, {"source": "given"}
+    if not candidates:
+        raise HarnessError("--audio-lag-ms auto needs solver outputs", path=path,
+                           hint="add --candidates SOLVER_OUTPUT.csv (one or more)")
+    est = _lag.estimate_lag(reference, [read_candidate(c, column) for c in candidates])
+    return est.lag_s, {"source": "auto", "sigma_s": est.sigma_s, "at_search_edge": est.at_search_edge,
+                       "per_candidate": [dict(p, file=str(c)) for p, c in zip(est.per_candidate, candidates)]}
+
+
+def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float | str, fps: float | None = None,
+               marks_model: str = "hybrid", interp: str = "pchip", still_gap_s: float = 0.25,
+               candidates: list | None = None, configured_lag_s: float | None = None) -> Computed:
+    """The C1 reference of a video (with its soundtrack) or a TTL audio file, as files to write."""
+    path = Path(source)
+    audio = _load_audio(path)
+    if audio.samples.size == 0:
+        raise HarnessError("the soundtrack is empty", path=path, hint="use the C1 video with its soundtrack")
+    if n_marks is None or n_marks < 2:
+        raise HarnessError(f"a zebra tape needs at least 2 marks, not {n_marks}", path=path,
+                           hint="give the tape's marks with --marks 36 (or zebra_marks in contest.toml)")
+    try:
+        et = _edges.detect_edges(audio.samples, audio.rate_hz, t0_s=audio.t0_s)
+    except _edges.NoEdges as exc:
+        raise HarnessError(f"no TTL edges in the soundtrack: {exc}", path=path,
+                           hint="use the C1 video with its soundtrack (not the mute one) or the probe's WAV") from None
+    span = (audio.t0_s, audio.t0_s + (len(audio.samples) - 1) / audio.rate_hz)
+    try:
+        law, geo, runs = _c1.angle_law(et, n_marks, marks_model=marks_model, interp=interp, still_gap_s=still_gap_s,
+                                       audio_span_s=span)
+    except _tape.TapeMismatch as exc:
+        raise HarnessError(str(exc), path=path,
+                           hint=f"check the marks count (--marks, now {n_marks}) and that the rotor turns "
+                                "at least two revolutions in one go") from None
+    from harness.references import ias as _ias
+
+    def reference(t, lag):
+        ok = _c1.usable_frames(t, lag, span)
+        out = np.full(np.shape(t), np.nan)
+        out[ok] = _ias.frame_ias_hz(law, np.asarray(t)[ok], f_fr, lag)
+        return out
+
+    f_fr = float(fps) if fps else None
+    if f_fr is None and _is_audio_file(path):
+        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
+    if f_fr is None:
+        from harness import io as hio
+        f_fr = float(hio.probe(path).fps_hz)
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "ias_hz", reference, path)
+    _check_lag(lag_s, audio, path)
+    t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
+    keep = _c1.usable_frames(t_frames, lag_s, span)
+    if not keep.any():
+        raise HarnessError(f"the audio lag {lag_s * 1e3:.0f} ms puts every frame outside the recording", path=path,
+                           hint="check --audio-lag-ms (SURVISHNO: 127)")
+    t = t_frames[keep]
+    ias_hz = _ias.frame_ias_hz(law, t, f_fr, lag_s)
+    if configured_lag_s is not None:
+        lag_info["configured_lag_s"] = configured_lag_s
+        lag_info["difference_s"] = lag_s - configured_lag_s
+    buf = _stdio.StringIO()
+    buf.write("t,ias_hz\n")
+    for a, b in zip(t, ias_hz):
+        buf.write(f"{a:.6f},{b:.9g}\n")
+    widths = geo.mark_widths_rev("psi")
+    meta = {
+        "source": str(path), "source_sha256": sha256(path),
+        "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": et.channel,
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+        "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr, "marks": n_marks,
+        "frames": {"written": int(t.size), "total": int(t_frames.size), "t_first_s": float(t[0]),
+                   "t_last_s": float(t[-1])},
+        "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise},
+        "runs": runs,
+        "geometry": {"model": geo.model, "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
+                     "duty": geo.duty, "first_harmonic_rev": geo.ripple_rev, "fit_residual_rev": geo.residual_rev,
+                     "mark_widths_rev": widths.tolist(),
+                     "mark_widths_full_rev": geo.mark_widths_rev("psi_full").tolist()},
+        "method": {"edges": "step detector + hysteresis, sub-sample area timing", "marks_model": marks_model,
+                   "interpolation": interp, "still_gap_s": still_gap_s,
+                   "ias": "|u(t + lag + T/2) - u(t + lag - T/2)| / T, rev/s"},
+    }
+
+    def figure(png):
+        from harness.references import figures
+        figures.c1_figure(png, t, ias_hz, widths, geo.mark_widths_rev("psi_full"), n_marks, lag_s)
+
+    return Computed("c1", buf.getvalue(), meta, figure)
+
+
+# ---------------------------------------------------------------------------------------------------------- C2
+def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: float | None = None,
+               modes_hz: dict | None = None, candidates: list | None = None,
+               configured_lag_s: float | None = None) -> Computed:
+    """The C2 reference of a video (with its soundtrack) or a generator audio file, as files to write."""
+    path = Path(source)
+    audio = _load_audio(path)
+    if _is_audio_file(path) and not fps:
+        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
+    f_fr = float(fps) if fps else None
+    if f_fr is None:
+        from harness import io as hio
+        f_fr = float(hio.probe(path).fps_hz)
+
+    def run(t_frames, lag):
+        try:
+            return _shaker.c2_reference(audio.samples, audio.rate_hz, t_frames, f_fr, lag, t0_s=audio.t0_s)
+        except _shaker.NoTone as exc:
+            raise HarnessError(f"no function-generator sine in the soundtrack: {exc}", path=path,
+                               hint="use the C2 video with its soundtrack (not the mute one)") from None
+
+    if audio.samples.size == 0:
+        raise HarnessError("the soundtrack is empty", path=path, hint="use the C2 video with its soundtrack")
+    probe_res = run(np.zeros(0), 0.0)
+    phase = probe_res.phase_law
+    span = probe_res.audio_span_s
+
+    def reference(t, lag):
+        tau = np.asarray(t, float) + lag
+        out = (phase(tau + 0.5 / f_fr) - phase(tau - 0.5 / f_fr)) * f_fr
+        return np.where((tau >= span[0]) & (tau <= span[1]), out, np.nan)
+
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "f_hz", reference, path)
+    _check_lag(lag_s, audio, path)
+    t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
+    res = run(t_frames, lag_s)
+    if res.t_s.size == 0:
+        raise HarnessError(f"the audio lag {lag_s * 1e3:.0f} ms puts every frame outside the recording", path=path,
+                           hint="check --audio-lag-ms (SURVISHNO: 127)")
+    if configured_lag_s is not None:
+        lag_info["configured_lag_s"] = configured_lag_s
+        lag_info["difference_s"] = lag_s - configured_lag_s
+    buf = _stdio.StringIO()
+    buf.write("t,f_hz\n")
+    for a, b in zip(res.t_s, res.f_hz):
+        buf.write(f"{a:.6f},{b:.9g}\n")
+    meta = {
+        "source": str(path), "source_sha256": sha256(path),
+        "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": res.channel,
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+        "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr,
+        "frames": {"written": int(res.t_s.size), "total": int(t_frames.size), "t_first_s": float(res.t_s[0]),
+                   "t_last_s": float(res.t_s[-1])},
+        "method": {"band_hz": list(res.band_hz), "zero_crossings": res.n_crossings,
+                   "phase": "cubic spline through half-cycle zero crossings",
+                   "f": "(phi(t + lag + T/2) - phi(t + lag - T/2)) / T, Hz"},
+    }
+    modes = {"declared": modes_hz is not None, "modes_hz": modes_hz or {},
+             "source": "contest.toml" if modes_hz is not None else None,
+             "f_range_hz": [float(np.min(res.f_hz)), float(np.max(res.f_hz))]}
+    meta["modes"] = modes
+
+    def figure(png):
+        from harness.references import figures
+        figures.c2_figure(png, res.t_s, res.f_hz, f_fr, modes_hz)
+
+    return Computed("c2", buf.getvalue(), meta, figure)
+
+
+def write_outputs(out_dir: str | os.PathLike, results: list[Computed]) -> Path:
+    """Write every result into ``out_dir`` atomically (staged, moved in only when all succeeded)."""
+    from harness.atomic import staged_dir, write_json, write_text
+
+    names = {"c1": ("C1_ias.csv", "C1_ias.png"), "c2": ("C2_shaker.csv", "C2_shaker.png")}
+    meta = {}
+    old = Path(out_dir) / "meta.json"
+    if old.is_file():  # keep the other challenge's record when one challenge is recomputed
+        import json
+
+        try:
+            meta = {k: v for k, v in json.loads(old.read_text(encoding="utf-8")).items() if k in ("c1", "c2")}
+        except (ValueError, OSError):
+            meta = {}
+    meta = {"harness_version": __version__, **meta}
+    with staged_dir(out_dir) as stage:
+        for r in results:
+            csv_name, png_name = names[r.name]
+            write_text(stage / csv_name, r.table)
+            r.figure(stage / png_name)
+            meta[r.name] = r.meta
+            if r.name == "c2":
+                write_json(stage / "C2_modes.json", r.meta["modes"])
+        write_json(stage / "meta.json", meta)
+    return Path(out_dir)
