@@ -6,9 +6,11 @@ The angle law ``u(t)`` (unsigned, rev, increasing) is built run by run:
   the default: measured best, ``docs/references.md``), a cubic spline or the
   paper's linear interpolation;
 - before a run's first edge and after its last, the rotor is starting or
-  stopping: it moves less than one edge spacing ``s`` before the next edge it
-  never reaches, so the law glides to a halt with ``u = u_L + v_L tau (1 - exp(-dt / tau))``,
-  ``tau = s / (2 v_L)`` (continuous speed, half a spacing travelled);
+  stopping: a quadratic through the last four edges gives the speed ``v`` at
+  the last edge and the deceleration ``a``; the law goes on at that constant
+  deceleration until it halts, ``v^2 / (2 a)`` later. The rotor cannot travel
+  a whole edge spacing ``s`` more (it would have made an edge), so the halt
+  distance is kept within ``[0.05 s, 0.95 s]``. The start is the same in reverse;
   where a run is cut by the end of the recording instead, the law goes on at the end speed;
 - between runs the rotor is still: ``u`` is constant, the IAS is 0.
 
@@ -44,11 +46,8 @@ class RunLaw:
             self._f = interpolate.CubicSpline(t, u, extrapolate=False)
         else:
             self._f = lambda x: np.interp(x, t, u)
-        if t.size >= 2:
-            self.v_start = (u[1] - u[0]) / (t[1] - t[0])
-            self.v_end = (u[-1] - u[-2]) / (t[-1] - t[-2])
-        else:
-            self.v_start = self.v_end = 0.0
+        self.v_start, self.a_start = _end_kinematics(t[:4] - t[0], u[:4] - u[0], self.spacing_rev, start=True)
+        self.v_end, self.a_end = _end_kinematics(t[-4:] - t[-1], u[-4:] - u[-1], self.spacing_rev, start=False)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -58,23 +57,52 @@ class RunLaw:
         if inside.any():
             out[inside] = self._f(x[inside])
         after, before = x > t[-1], x < t[0]
-        out[after] = u[-1] + self._tail(x[after] - t[-1], self.v_end, self.open_end)
-        out[before] = u[0] - self._tail(t[0] - x[before], self.v_start, self.open_start)
+        out[after] = u[-1] + self._tail(x[after] - t[-1], self.v_end, self.a_end, self.open_end)
+        out[before] = u[0] - self._tail(t[0] - x[before], self.v_start, self.a_start, self.open_start)
         return out
 
-    def _tail(self, dt: np.ndarray, v: float, open_: bool) -> np.ndarray:
+    @staticmethod
+    def _tail(dt: np.ndarray, v: float, a: float, open_: bool) -> np.ndarray:
         if open_:
             return v * dt
-        if v <= 0:
+        if v <= 0 or a <= 0:
             return np.zeros_like(dt)
-        tau = self.spacing_rev / (2.0 * v)
-        return v * tau * -np.expm1(-dt / tau)
+        d = np.minimum(dt, v / a)
+        return v * d - 0.5 * a * d ** 2
+
+    def halt_rev(self, start: bool) -> float:
+        """Angle travelled between a closed end's halt and its extreme edge."""
+        if (self.open_start if start else self.open_end):
+            return 0.0
+        v, a = (self.v_start, self.a_start) if start else (self.v_end, self.a_end)
+        return 0.5 * v * v / a if v > 0 and a > 0 else 0.0
 
     def total(self) -> float:
         """Angle travelled including the halts at both closed ends."""
-        return float(self.u_rev[-1] - self.u_rev[0]
-                     + (0 if self.open_end else 0.5 * self.spacing_rev)
-                     + (0 if self.open_start else 0.5 * self.spacing_rev))
+        return float(self.u_rev[-1] - self.u_rev[0] + self.halt_rev(True) + self.halt_rev(False))
+
+
+def _end_kinematics(dt: np.ndarray, du: np.ndarray, spacing: float, start: bool) -> tuple[float, float]:
+    """Speed at a run's extreme edge and the deceleration towards the halt beyond it.
+
+    ``dt, du``: the extreme edges relative to the extreme one (at 0). Returns ``(v, a)`` with ``v >= 0`` the
+    speed at the extreme edge and ``a > 0`` the constant deceleration (away from the run) that halts the rotor
+    within ``[0.05, 0.95]`` edge spacings.
+    """
+    if dt.size < 2:
+        return 0.0, 1.0
+    if dt.size >= 3:
+        c = np.polyfit(dt, du, 2)  # du = c0 dt^2 + c1 dt + c2
+        v, acc = c[1], 2 * c[0]
+    else:
+        v, acc = du[-1] / dt[-1] if not start else du[1] / dt[1], 0.0
+    if v <= 0:
+        v = float(np.ptp(du) / max(np.ptp(dt), 1e-12))
+    # towards the halt, time runs forward after the end and backward before the start
+    decel = -acc if not start else acc
+    d_stop = 0.5 * v * v / decel if decel > 0 else np.inf
+    d_stop = float(np.clip(d_stop, 0.05 * spacing, 0.95 * spacing))
+    return float(v), float(0.5 * v * v / d_stop)
 
 
 class AngleLaw:
@@ -85,7 +113,7 @@ class AngleLaw:
         # offsets so that u is continuous: each run starts where the previous one's halt ended
         offsets, acc = [], 0.0
         for r in runs:
-            head = 0.0 if r.open_start else 0.5 * r.spacing_rev
+            head = r.halt_rev(True)
             offsets.append(acc + head - r.u_rev[0])
             acc += r.total()
         self.offsets = offsets
