@@ -38,6 +38,12 @@ from scipy import interpolate, linalg, sparse
 
 MARKS_MODELS = ("hybrid", "full", "odd", "none")
 
+#: Largest RMS residual of the geometry fit (in edge spacings) for the marks count to be taken as fitting the data.
+MAX_RESIDUAL_SPACINGS = 0.1
+
+#: An odd mark is declared when its width deviation exceeds this many robust standard deviations of the others'.
+ODD_MARK_SIGMAS = 6.0
+
 
 class TapeMismatch(ValueError):
     """The edge pattern does not repeat every ``2 n_marks`` edges."""
@@ -68,7 +74,7 @@ class Geometry:
         Positions used for the angle law under ``model``.
     model : str
     odd_stripe : int
-        First stripe (``psi[j] .. psi[j+2]``) of the odd mark in the observed order.
+        First stripe (``psi[j] .. psi[j+2]``) of the odd mark in the observed order; -1 if no mark stands out.
     odd_ratio : float
         Estimated width of the odd mark relative to the others.
     duty : float
@@ -123,7 +129,7 @@ def _step_column(n_marks: int, j: int) -> np.ndarray:
     return p - p[0]
 
 
-def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 2.0) -> tuple[np.ndarray, float, np.ndarray]:
+def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 1.0) -> tuple[np.ndarray, float, np.ndarray]:
     """Least-squares edge positions ``psi`` of a run (see the module docstring).
 
     Returns
@@ -172,10 +178,18 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
         dev[par::2] -= np.median(stripes[par::2])
     pair = dev + np.roll(dev, -1)
     j = int(np.argmax(np.abs(pair)))
+    # an odd mark only if it stands out of the other marks' scatter; a spurious step would, through its
+    # own first harmonic, distort the first harmonic kept as speed
+    others = np.delete(pair, [(j - 1) % m2, j, (j + 1) % m2])
+    spread = 1.4826 * np.median(np.abs(others - np.median(others))) + 1e-6 / m2
+    odd = bool(abs(pair[j]) > ODD_MARK_SIGMAS * spread)
     ang = 2 * np.pi * nom
-    X = np.column_stack([np.ones(m2), (np.arange(m2) % 2).astype(float), np.cos(ang), np.sin(ang),
-                         _step_column(n_marks, j)])
-    beta, *_ = np.linalg.lstsq(X, e, rcond=None)
+    cols = [np.ones(m2), (np.arange(m2) % 2).astype(float), np.cos(ang), np.sin(ang),
+            _step_column(n_marks, j) if odd else np.zeros(m2)]
+    X = np.column_stack(cols)
+    beta = np.zeros(5)
+    use = [0, 1, 2, 3, 4] if odd else [0, 1, 2, 3]
+    beta[use], *_ = np.linalg.lstsq(X[:, use], e, rcond=None)
     duty = 0.5 + beta[1] * n_marks
     ratio = 1.0 + beta[4]
     harmonic = X[:, 2:4] @ beta[2:4]
@@ -188,12 +202,13 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     else:  # none: uniform marks, duty kept
         psi = nom + X[:, [0, 1]] @ beta[[0, 1]]
     psi = psi - psi[0]
-    return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j, odd_ratio=float(ratio),
-                    duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])), residual_rev=0.0)
+    return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
+                    odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
+                    residual_rev=0.0)
 
 
-def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 2.0,
-                      max_residual: float = 0.1) -> Geometry:
+def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 1.0,
+                      max_residual: float | None = None) -> Geometry:
     """Estimate the tape geometry from one run (at least two revolutions).
 
     Raises
@@ -206,6 +221,7 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_rev
     if run.n_edges < 2 * m2 + 1:
         raise TapeMismatch(f"the longest run has {run.n_edges} edges, under two revolutions of {n_marks} marks")
     psi_full, resid, _ = fit_positions(run, n_marks, knot_revs=knot_revs)
+    max_residual = MAX_RESIDUAL_SPACINGS if max_residual is None else max_residual
     if resid > max_residual / m2 or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
         raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
                            f"(residual {resid * m2:.2f} edge spacings)")
@@ -224,19 +240,19 @@ def align_run(run: Run, geo: Geometry) -> tuple[int, bool]:
     if dt.size < 3:
         return 0, False
     # intervals normalised by a running mean over one revolution (or what the run has)
-    w = min(m2, dt.size)
-    smooth = np.convolve(dt, np.ones(w) / w, mode="same")
-    q = dt / smooth * (1.0 / m2)
+    # (a centred window of one revolution, shrunk at the ends of the run)
+    cs = np.concatenate(([0.0], np.cumsum(dt)))
+    i = np.arange(dt.size)
+    lo = np.clip(i - m2 // 2, 0, None)
+    hi = np.clip(lo + m2, None, dt.size)
+    lo = np.clip(hi - m2, 0, None)
+    q = dt / ((cs[hi] - cs[lo]) / (hi - lo)) * (1.0 / m2)
     stripes = np.diff(np.concatenate((geo.psi_full, [1.0])))
-    best = (np.inf, 0, False)
     kk = np.arange(q.size)
-    for rev in (False, True):
-        for off in range(m2):
-            idx = (off - kk - 1) % m2 if rev else (off + kk) % m2
-            cost = float(np.sum((q - stripes[idx]) ** 2))
-            if cost < best[0]:
-                best = (cost, off, rev)
-    return best[1], best[2]
+    costs = {(off, rev): float(np.sum((q - stripes[(off - kk - 1) % m2 if rev else (off + kk) % m2]) ** 2))
+             for rev in (False, True) for off in range(m2)}
+    off, rev = min(costs, key=costs.get)
+    return off, rev
 
 
 def edge_angles(run: Run, geo: Geometry, offset: int = 0, reverse: bool = False) -> np.ndarray:

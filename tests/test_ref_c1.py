@@ -1,0 +1,118 @@
+"""C1 reference IAS against the exact truth (mean speed over the frame period centred on t_j)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from harness.references import c1, scenarios
+from harness.references.tape import TapeMismatch
+
+# still, ramp up (negative speed) to 14 rev/s, hold, stop: 15 s, light enough for the test suite
+KNOTS = ((0.0, 0.0), (1.0, 0.0), (4.0, -6.0), (6.0, -6.0), (9.0, -14.0), (12.0, -14.0), (14.0, 0.0), (15.0, 0.0))
+
+
+def _run(sc, **kw):
+    r = c1.c1_reference(sc.samples, sc.rate_hz, sc.t_frames_s, sc.f_fr_hz, sc.audio_lag_s, sc.n_marks, **kw)
+    truth = sc.truth_ias_hz[np.searchsorted(sc.t_frames_s, r.t_s)]
+    return r, scenarios.e_score(r.ias_hz, truth)
+
+
+@pytest.fixture(scope="module")
+def four():
+    """The four tape/ripple scenarios of the issue."""
+    cases = {
+        "odd": dict(odd_ratio=0.6),
+        "odd+ripple": dict(odd_ratio=0.6, ripple=0.01),
+        "random": dict(odd_ratio=1.0, jitter_std=0.01),
+        "random+ripple": dict(odd_ratio=1.0, jitter_std=0.01, ripple=0.01),
+    }
+    return {k: scenarios.c1_scenario(knots=KNOTS, seed=3, **v) for k, v in cases.items()}
+
+
+def test_odd_mark_is_corrected_and_correction_matters(four):
+    sc = four["odd"]
+    r, e = _run(sc)
+    assert e < 1e-6
+    _, e_none = _run(sc, marks_model="none")
+    assert e_none > 100 * e and e_none > 1e-5
+    assert abs(r.geometry.odd_ratio - 0.6) < 0.02
+    assert abs(r.geometry.duty - 0.5) < 1e-3
+
+
+def test_ripple_is_kept_by_the_default_and_erased_by_the_full_model(four):
+    sc = four["odd+ripple"]
+    _, e = _run(sc)
+    _, e_full = _run(sc, marks_model="full")
+    assert e < 1e-6
+    assert e_full > 1e-5  # a once-per-revolution ripple is absorbed as mark widths
+    assert e_full > 50 * e
+
+
+def test_random_mark_errors(four):
+    _, e = _run(four["random"])
+    _, e_full = _run(four["random"], marks_model="full")
+    _, e_none = _run(four["random"], marks_model="none")
+    assert e_full < 1e-7 and e < 1e-5 and e < e_none
+
+
+def test_random_mark_errors_with_ripple(four):
+    _, e = _run(four["random+ripple"])
+    _, e_full = _run(four["random+ripple"], marks_model="full")
+    assert e < 1e-5 and e < e_full
+
+
+def test_still_spans_are_zero_not_nan(four):
+    sc = four["odd"]
+    r, _ = _run(sc)
+    assert np.all(np.isfinite(r.ias_hz))
+    still = (r.t_s + sc.audio_lag_s < 0.9 + sc.audio_lag_s) | (r.t_s > 14.1)
+    assert np.all(np.abs(r.ias_hz[still]) < 1e-9)
+
+
+SHORT = ((0.0, 0.0), (0.5, 0.0), (2.0, 9.0), (3.5, 9.0), (4.5, 0.0), (5.0, 0.0))
+
+
+@settings(max_examples=6, deadline=None)
+@given(n_marks=st.sampled_from([24, 36, 60]), ratio=st.sampled_from([0.6, 0.8, 1.25, 1.4]),
+       rate=st.sampled_from([44100.0, 48000.0]), polarity=st.sampled_from([1, -1]), stereo=st.booleans(),
+       snr=st.floats(10, 50), lag=st.floats(-0.3, 0.4), sign=st.sampled_from([1, -1]), seed=st.integers(0, 999))
+def test_unseen_signals(n_marks, ratio, rate, polarity, stereo, snr, lag, sign, seed):
+    knots = tuple((t, sign * w) for t, w in SHORT)
+    sc = scenarios.c1_scenario(knots=knots, n_marks=n_marks, odd_ratio=ratio, odd_mark=seed % n_marks, rate_hz=rate,
+                               polarity=polarity, stereo=stereo, snr_db=snr, audio_lag_s=lag, ripple=0.005,
+                               duration_s=5.0, seed=seed)
+    r, e = _run(sc)
+    assert np.all(np.isfinite(r.ias_hz)) and np.all(r.ias_hz >= 0)
+    # timing noise at 10 dB SNR, sparse edges at low speed: still well inside the contest's E scale
+    assert e < (1e-5 if snr > 30 else 2e-4)
+    assert abs(r.geometry.odd_ratio - ratio) < 0.05
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.01])
+def test_rotor_that_stops_and_restarts_the_other_way(jitter):
+    knots = ((0.0, 0.0), (0.3, 0.0), (1.5, 8.0), (2.5, 8.0), (3.5, 0.0), (4.0, 0.0), (5.0, -6.0), (6.5, -6.0),
+             (7.5, 0.0), (8.0, 0.0))
+    sc = scenarios.c1_scenario(knots=knots, odd_ratio=1.3, jitter_std=jitter, seed=5)
+    r, e = _run(sc, marks_model="full")
+    assert len(r.runs) == 2
+    if jitter:  # a tape with one odd mark reads the same both ways; random mark errors tell the direction
+        assert r.runs[1]["reversed"]
+    assert e < 1e-6
+
+
+def test_marks_count_that_does_not_fit():
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=0.6)
+    with pytest.raises(TapeMismatch, match="does not repeat"):
+        _run(_with_marks(sc, 35))
+
+
+def test_under_two_revolutions():
+    sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.2, 0.0), (0.7, 2.0), (1.2, 0.0), (2.0, 0.0)), odd_ratio=0.6)
+    with pytest.raises(TapeMismatch, match="under two revolutions"):
+        _run(sc)
+
+
+def _with_marks(sc, n):
+    import dataclasses
+
+    return dataclasses.replace(sc, n_marks=n)
