@@ -129,7 +129,7 @@ def _step_column(n_marks: int, j: int) -> np.ndarray:
     return p - p[0]
 
 
-def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 1.0) -> tuple[np.ndarray, float, np.ndarray]:
+def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 0.5) -> tuple[np.ndarray, float, np.ndarray]:
     """Least-squares edge positions ``psi`` of a run (see the module docstring).
 
     Returns
@@ -207,7 +207,7 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
                     residual_rev=0.0)
 
 
-def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 1.0,
+def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 0.5,
                       max_residual: float | None = None) -> Geometry:
     """Estimate the tape geometry from one run (at least two revolutions).
 
@@ -225,9 +225,33 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_rev
     if resid > max_residual / m2 or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
         raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
                            f"(residual {resid * m2:.2f} edge spacings)")
+    better = check_marks_count(run, n_marks, knot_revs=knot_revs)
+    if better is not None:
+        raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges: {better} marks fit it far better")
     geo = decompose(psi_full, n_marks, model)
     geo.residual_rev = resid
     return geo
+
+
+def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_revs: int = 40,
+                      factor: float = 3.0) -> int | None:
+    """Another marks count that explains the edge pattern ``factor`` times better, or None.
+
+    The fit is repeated on (at most) the first ``max_revs`` revolutions for ``n_marks - 1``, ``n_marks + 1``
+    and ``2 n_marks`` (a tape counted by half): with an odd mark, a wrong count leaves the odd mark's signature
+    in the residual. A tape with no mark standing out cannot be checked this way (every count fits).
+    """
+    n = min(run.n_edges, 2 * n_marks * max_revs + 1)
+    sub = Run(run.t_s[:n], run.rising[:n])
+    own = fit_positions(sub, n_marks, knot_revs=knot_revs)[1] * 2 * n_marks
+    floor = 0.01  # edge spacings: below this, timing noise, not pattern
+    for other in (n_marks - 1, n_marks + 1, 2 * n_marks):
+        if other < 2 or n < 2 * (2 * other) + 1:
+            continue
+        r = fit_positions(sub, other, knot_revs=knot_revs)[1] * 2 * other
+        if own > factor * max(r, floor / factor):
+            return other
+    return None
 
 
 def align_run(run: Run, geo: Geometry) -> tuple[int, bool]:

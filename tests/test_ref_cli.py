@@ -1,0 +1,131 @@
+"""``harness references``: the command, its files, and its one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from harness import cli
+from harness.conventions import mean_speed_over_frames_hz
+from harness.references import scenarios
+
+KNOTS = ((0.0, 0.0), (0.5, 0.0), (2.0, -6.0), (4.0, -6.0), (6.0, -12.0), (7.5, -12.0), (9.0, 0.0), (10.0, 0.0))
+SHAKER = ((0.0, 60.0), (2.0, 60.0), (3.0, 58.6), (6.0, 58.6), (7.5, 55.0), (10.0, 55.0))
+
+
+def _harness(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "harness", "references", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def wavs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wavs")
+    sc1 = scenarios.c1_scenario(knots=KNOTS, seed=1)
+    sc2 = scenarios.c2_scenario(knots=SHAKER, seed=1)
+    sf.write(d / "c1.wav", sc1.samples, int(sc1.rate_hz))
+    sf.write(d / "c2.wav", sc2.samples, int(sc2.rate_hz))
+    return d, sc1, sc2
+
+
+def _read_csv(path):
+    return np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def test_c1_and_c2_direct_forms(wavs, tmp_path):
+    d, sc1, sc2 = wavs
+    out = tmp_path / "refs"
+    p = _harness("c1", d / "c1.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", out)
+    assert p.returncode == 0, p.stderr
+    assert "C1:" in p.stdout
+    p = _harness("c2", d / "c2.wav", "--audio-lag-ms", 127, "--fps", 30, "-o", out)
+    assert p.returncode == 0, p.stderr
+    for name in ("C1_ias.csv", "C1_ias.png", "C2_shaker.csv", "C2_shaker.png", "C2_modes.json", "meta.json"):
+        assert (out / name).is_file(), name
+    assert (out / "C1_ias.csv").read_text().startswith("t,ias_hz\n")
+    c1 = _read_csv(out / "C1_ias.csv")
+    assert np.allclose(c1[:, 0], np.arange(len(c1)) / 30, atol=1e-6)
+    assert len(c1) == int((10.0 - 0.127) * 30) + 1  # from t = 0 to the end of the usable audio
+    truth = np.abs(mean_speed_over_frames_hz(sc1.law_video, c1[:, 0], 30.0))
+    assert scenarios.e_score(c1[:, 1], truth) < 1e-6
+    c2 = _read_csv(out / "C2_shaker.csv")
+    j = np.round(c2[:, 0] * 30).astype(int)
+    assert np.sqrt(np.mean((c2[:, 1] - sc2.truth_f_hz[j]) ** 2)) < 0.01
+    meta = json.loads((out / "meta.json").read_text())
+    assert set(meta) >= {"harness_version", "c1", "c2"}  # the second command kept the first one's record
+    m = meta["c1"]
+    assert m["audio_lag_s"] == pytest.approx(0.127) and m["marks"] == 36 and len(m["source_sha256"]) == 64
+    assert len(m["geometry"]["mark_widths_rev"]) == 36
+    assert sum(m["geometry"]["mark_widths_rev"]) == pytest.approx(1.0)
+    assert not [f for f in out.iterdir() if f.name.startswith(".")]  # no staging left behind
+
+
+def test_contest_form_with_auto_lag(wavs, tmp_path):
+    d, sc1, sc2 = wavs
+    root = tmp_path / "contest"
+    (root / "videos").mkdir(parents=True)
+    for n in ("c1", "c2"):
+        (root / "videos" / f"{n}.wav").write_bytes((d / f"{n}.wav").read_bytes())
+    (root / "contest.toml").write_text(
+        '[contest]\nname = "t"\n\n[c1]\nvideo = "videos/c1.wav"\nf_fr_hz = 30.0\naudio_lag_s = 0.1\n'
+        'zebra_marks = 36\n\n[c2]\nvideo = "videos/c2.wav"\nf_fr_hz = 30.0\naudio_lag_s = 0.127\n'
+        'modes_hz = { direct = 58.6, shadow = 55.0 }\n')
+    rng = np.random.default_rng(0)
+    cand = tmp_path / "solver.csv"
+    noisy = sc1.truth_ias_hz * (1 + 0.005 * rng.standard_normal(sc1.truth_ias_hz.size))
+    cand.write_text("t,ias_hz\n" + "".join(f"{t:.6f},{v:.6f}\n" for t, v in zip(sc1.t_frames_s, noisy)))
+    p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand)
+    assert p.returncode == 0, p.stderr
+    meta = json.loads((root / "references" / "meta.json").read_text())["c1"]
+    assert meta["lag"]["source"] == "auto"
+    assert abs(meta["audio_lag_s"] - 0.127) < 0.003
+    assert meta["lag"]["difference_s"] == pytest.approx(meta["audio_lag_s"] - 0.1)
+    assert "configured 100.0 ms" in p.stdout
+    p = _harness(root, "--only", "c2")
+    assert p.returncode == 0, p.stderr
+    modes = json.loads((root / "references" / "C2_modes.json").read_text())
+    assert modes["declared"] and modes["modes_hz"] == {"direct": 58.6, "shadow": 55.0}
+
+
+def _bad_inputs(tmp_path):
+    rate = 48000
+    sf.write(tmp_path / "silent.wav", np.zeros(rate * 3, np.float32), rate)
+    sf.write(tmp_path / "noise.wav", (0.1 * np.random.default_rng(0).standard_normal(rate * 3)).astype(np.float32),
+             rate)
+    short = scenarios.c1_scenario(knots=((0.0, 0.0), (0.2, 0.0), (0.7, 2.0), (1.2, 0.0), (2.0, 0.0)))
+    sf.write(tmp_path / "short.wav", short.samples, rate)
+    ok = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.0, -8.0), (2.5, -8.0), (3.0, 0.0)))
+    sf.write(tmp_path / "ok.wav", ok.samples, rate)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["c1", "silent.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "silent"),
+    (["c1", "noise.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "no TTL edges"),
+    (["c1", "short.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "under two revolutions"),
+    (["c1", "ok.wav", "--marks", "35", "--audio-lag-ms", "127", "--fps", "30"], "does not repeat"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "5000", "--fps", "30"], "beyond the recording"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "127"], "--fps"),
+    (["c1", "missing.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "no such file"),
+    (["c2", "silent.wav", "--audio-lag-ms", "127", "--fps", "30"], "silent"),
+    (["c2", "noise.wav", "--audio-lag-ms", "127", "--fps", "30"], "no function-generator sine"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "auto", "--fps", "30"], "--candidates"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, monkeypatch, args, words):
+    _bad_inputs(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    rc = cli.main(["references", *args, "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert "\n" not in err and words in err and args[1] in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_bad_input_through_a_subprocess(tmp_path):
+    _bad_inputs(tmp_path)
+    p = _harness("c1", tmp_path / "noise.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", tmp_path / "o")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "noise.wav" in p.stderr
+    assert not (tmp_path / "o").exists()
