@@ -270,7 +270,7 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
         "frames": {"written": int(res.t_s.size), "total": int(t_frames.size), "t_first_s": float(res.t_s[0]),
                    "t_last_s": float(res.t_s[-1])},
         "method": {"band_hz": list(res.band_hz), "zero_crossings": res.n_crossings,
-                   "phase": "cubic spline through half-cycle zero crossings",
+                   "phase": "least-squares cubic spline through half-cycle zero crossings, knots every 1.5 frame periods",
                    "f": "(phi(t + lag + T/2) - phi(t + lag - T/2)) / T, Hz"},
     }
     modes = {"declared": modes_hz is not None, "modes_hz": modes_hz or {},

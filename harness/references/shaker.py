@@ -9,7 +9,8 @@
    local amplitude, at sub-sample precision by linear interpolation (the sine
    is straight at its crossings: its curvature is zero there).
 3. Crossing ``k`` is at phase ``k / 2`` cycles; the phase law ``phi(t)`` is a
-   cubic spline through these points (the generator's phase is smooth).
+   least-squares cubic spline through these points with a knot every 1.5 frame
+   periods (the generator's phase is smooth; the codec's noise is averaged).
 4. The frequency of frame ``j`` is ``(phi(t_j + lag + T/2) - phi(t_j + lag - T/2)) / T``:
    the cycles counted over the frame period, read on the audio clock.
 """
@@ -83,8 +84,23 @@ def zero_crossings(y: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, hysteres
     return t0_s + (c + frac) / rate_hz
 
 
+def phase_law(t_cross_s: np.ndarray, knot_s: float):
+    """Least-squares cubic spline of the phase (cycles) through half-cycle crossings, a knot every ``knot_s``.
+
+    ``knot_s = 0`` interpolates every crossing. A knot every 1.5 frame periods averages the codec's
+    noise, which AAC shapes around the tone where no band-pass can remove it, while following the
+    generator's frequency changes (measured in ``docs/references.md``).
+    """
+    ph = 0.5 * np.arange(t_cross_s.size)
+    inner = np.arange(t_cross_s[0] + knot_s, t_cross_s[-1] - 0.5 * knot_s, knot_s) if knot_s > 0 else []
+    if len(inner) < 2:
+        return interpolate.CubicSpline(t_cross_s, ph, extrapolate=True)
+    knots = np.concatenate(([t_cross_s[0]] * 4, inner, [t_cross_s[-1]] * 4))
+    return interpolate.make_lsq_spline(t_cross_s, ph, knots, k=3)
+
+
 def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_fr_hz: float, audio_lag_s: float,
-                 *, t0_s: float = 0.0) -> C2Result:
+                 *, t0_s: float = 0.0, phase_knot_frames: float = 1.5) -> C2Result:
     """The C2 reference: the generator's mean frequency over each usable frame.
 
     Raises
@@ -106,7 +122,7 @@ def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_
     hp = np.diff(tz)
     if np.median(np.abs(np.diff(hp))) > 0.2 * np.median(hp):
         raise NoTone("the zero crossings are irregular (noise, not a sine)")
-    phase = interpolate.CubicSpline(tz, 0.5 * np.arange(tz.size), extrapolate=True)
+    phase = phase_law(tz, knot_s=phase_knot_frames / f_fr_hz)
     tau = np.asarray(t_frames_s, dtype=float) + audio_lag_s
     # the band-pass settles within a few cycles of the ends: usable frames keep a margin of 4 slowest periods
     margin = 4.0 / band[0]

@@ -34,7 +34,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import interpolate, linalg, sparse
+from scipy import interpolate, sparse
+from scipy.sparse import linalg as sparse_linalg
 
 MARKS_MODELS = ("hybrid", "full", "odd", "none")
 
@@ -155,10 +156,10 @@ def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 0.5) -> tuple[np
     P = sparse.csr_matrix((-np.ones(rows.size), (rows, i_k[rows] - 1)), shape=(t.size, m2 - 1))
     A = sparse.hstack([B, P]).tocsr()
     # scale time columns and angle columns alike; a tiny ridge keeps the system regular
-    AtA = (A.T @ A).toarray()
-    AtA[np.diag_indices_from(AtA)] += 1e-12 * np.trace(AtA) / AtA.shape[0]
+    AtA = (A.T @ A).tocsc()
+    AtA = AtA + sparse.identity(AtA.shape[0], format="csc") * (1e-12 * AtA.diagonal().mean())
     rhs = A.T @ n_k
-    sol = linalg.solve(AtA, rhs, assume_a="pos")
+    sol = sparse_linalg.spsolve(AtA, rhs)  # banded spline block plus the dense tape columns: sparse LU
     res = A @ sol - n_k
     psi = np.concatenate(([0.0], sol[nb:]))
     return psi, float(np.sqrt(np.mean(res ** 2))), sol[:nb]

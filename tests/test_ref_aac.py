@@ -1,0 +1,81 @@
+"""Through the AAC codec: the synthetic contest's soundtrack is 48 kHz mono AAC at about 128 kb/s."""
+
+import numpy as np
+import pytest
+
+from harness.references import c1, scenarios, shaker
+
+av = pytest.importorskip("av")
+
+KNOTS = ((0.0, 0.0), (1.0, 0.0), (4.0, -6.0), (6.0, -6.0), (9.0, -14.0), (12.0, -14.0), (14.0, 0.0), (15.0, 0.0))
+
+
+def aac_round_trip(x: np.ndarray, rate: int, path, bit_rate: int = 128_000) -> tuple[np.ndarray, float]:
+    """Encode to AAC in an MP4 container with PyAV and decode back; returns samples and time of sample 0."""
+    x = np.asarray(x, np.float32).reshape(len(x), -1)
+    layout = "mono" if x.shape[1] == 1 else "stereo"
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("aac", rate=rate)
+        s.bit_rate = bit_rate
+        s.layout = layout
+        for i in range(0, len(x), 1024):
+            f = av.AudioFrame.from_ndarray(np.ascontiguousarray(x[i:i + 1024].T), format="fltp", layout=layout)
+            f.sample_rate = rate
+            f.pts = i
+            for p in s.encode(f):
+                c.mux(p)
+        for p in s.encode(None):
+            c.mux(p)
+    out, t0 = [], None
+    with av.open(str(path)) as c:
+        for fr in c.decode(c.streams.audio[0]):
+            if t0 is None:
+                t0 = float(fr.pts * fr.time_base) if fr.pts is not None else 0.0
+            out.append(fr.to_ndarray())
+    return np.concatenate(out, axis=1).T, t0
+
+
+def test_c1_reference_through_aac(tmp_path):
+    sc = scenarios.c1_scenario(knots=KNOTS, ripple=0.01, seed=4)
+    y, t0 = aac_round_trip(sc.samples, 48000, tmp_path / "c1.m4a")
+    r = c1.c1_reference(y, 48000, sc.t_frames_s, 30.0, sc.audio_lag_s, 36, t0_s=t0)
+    e = scenarios.e_score(r.ias_hz, sc.truth_ias_hz[np.searchsorted(sc.t_frames_s, r.t_s)])
+    assert e < 1e-6
+    _, e_none = (None, scenarios.e_score(
+        c1.c1_reference(y, 48000, sc.t_frames_s, 30.0, sc.audio_lag_s, 36, t0_s=t0, marks_model="none").ias_hz,
+        sc.truth_ias_hz[np.searchsorted(sc.t_frames_s, r.t_s)]))
+    assert e_none > 100 * e
+
+
+def test_c2_reference_through_aac(tmp_path):
+    # the full 40-s SURVISHNO-like sweep: the encoder's first second is its worst
+    sc = scenarios.c2_scenario()
+    y, t0 = aac_round_trip(sc.samples, 48000, tmp_path / "c2.m4a")
+    r = shaker.c2_reference(y, 48000, sc.t_frames_s, 30.0, sc.audio_lag_s, t0_s=t0)
+    truth = sc.truth_f_hz[np.searchsorted(sc.t_frames_s, r.t_s)]
+    assert np.sqrt(np.mean((r.f_hz - truth) ** 2)) < 0.01
+
+
+def test_video_with_soundtrack_through_harness_io(tmp_path):
+    """After the merge: the whole command on an MP4 written by harness.io.write_video."""
+    hio = pytest.importorskip("harness.io")
+    import subprocess
+    import sys
+
+    sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.5, -8.0), (3.5, -8.0), (4.5, 0.0), (5.0, 0.0)))
+    n = int(5.0 * 30)
+    frames = np.zeros((n, 64, 64, 3), np.uint8)
+    video = tmp_path / "C1.mp4"
+    hio.write_video(video, frames, 30.0, audio=sc.samples, audio_rate_hz=48000)
+    out = tmp_path / "refs"
+    p = subprocess.run([sys.executable, "-m", "harness", "references", "c1", str(video), "--marks", "36",
+                        "--audio-lag-ms", "127", "-o", str(out)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    data = np.loadtxt(out / "C1_ias.csv", delimiter=",", skiprows=1)
+    truth = np.abs(scenarios.mean_speed_over_frames_hz(sc.law_video, data[:, 0], 30.0))
+    assert scenarios.e_score(data[:, 1], truth) < 1e-5
+    mute = tmp_path / "C1_mute.mp4"
+    hio.write_video(mute, frames, 30.0)
+    p = subprocess.run([sys.executable, "-m", "harness", "references", "c1", str(mute), "--marks", "36",
+                        "--audio-lag-ms", "127", "-o", str(tmp_path / "o2")], capture_output=True, text=True)
+    assert p.returncode == 2 and "C1_mute.mp4" in p.stderr and p.stderr.count("\n") == 1
