@@ -4,35 +4,11 @@ import numpy as np
 import pytest
 
 from harness.references import c1, scenarios, shaker
+from harness.references.scenarios import aac_round_trip
 
-av = pytest.importorskip("av")
+pytest.importorskip("av")
 
 KNOTS = ((0.0, 0.0), (1.0, 0.0), (4.0, -6.0), (6.0, -6.0), (9.0, -14.0), (12.0, -14.0), (14.0, 0.0), (15.0, 0.0))
-
-
-def aac_round_trip(x: np.ndarray, rate: int, path, bit_rate: int = 128_000) -> tuple[np.ndarray, float]:
-    """Encode to AAC in an MP4 container with PyAV and decode back; returns samples and time of sample 0."""
-    x = np.asarray(x, np.float32).reshape(len(x), -1)
-    layout = "mono" if x.shape[1] == 1 else "stereo"
-    with av.open(str(path), "w") as c:
-        s = c.add_stream("aac", rate=rate)
-        s.bit_rate = bit_rate
-        s.layout = layout
-        for i in range(0, len(x), 1024):
-            f = av.AudioFrame.from_ndarray(np.ascontiguousarray(x[i:i + 1024].T), format="fltp", layout=layout)
-            f.sample_rate = rate
-            f.pts = i
-            for p in s.encode(f):
-                c.mux(p)
-        for p in s.encode(None):
-            c.mux(p)
-    out, t0 = [], None
-    with av.open(str(path)) as c:
-        for fr in c.decode(c.streams.audio[0]):
-            if t0 is None:
-                t0 = float(fr.pts * fr.time_base) if fr.pts is not None else 0.0
-            out.append(fr.to_ndarray())
-    return np.concatenate(out, axis=1).T, t0
 
 
 def test_c1_reference_through_aac(tmp_path):

@@ -136,3 +136,30 @@ def c2_scenario(*, knots=SHAKER_KNOTS, rate_hz: float = 48000.0, f_fr_hz: float 
     truth = mean_speed_over_frames_hz(phase, tf, f_fr_hz)
     return C2Scenario(samples=y, rate_hz=rate_hz, f_fr_hz=f_fr_hz, audio_lag_s=audio_lag_s, phase_video=phase,
                       t_frames_s=tf, truth_f_hz=truth)
+
+
+def aac_round_trip(x: np.ndarray, rate: int, path, bit_rate: int = 128_000) -> tuple[np.ndarray, float]:
+    """Encode to AAC in an MP4 container with PyAV and decode back; returns samples and time of sample 0."""
+    import av
+
+    x = np.asarray(x, np.float32).reshape(len(x), -1)
+    layout = "mono" if x.shape[1] == 1 else "stereo"
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("aac", rate=rate)
+        s.bit_rate = bit_rate
+        s.layout = layout
+        for i in range(0, len(x), 1024):
+            f = av.AudioFrame.from_ndarray(np.ascontiguousarray(x[i:i + 1024].T), format="fltp", layout=layout)
+            f.sample_rate = rate
+            f.pts = i
+            for p in s.encode(f):
+                c.mux(p)
+        for p in s.encode(None):
+            c.mux(p)
+    out, t0 = [], None
+    with av.open(str(path)) as c:
+        for fr in c.decode(c.streams.audio[0]):
+            if t0 is None:
+                t0 = float(fr.pts * fr.time_base) if fr.pts is not None else 0.0
+            out.append(fr.to_ndarray())
+    return np.concatenate(out, axis=1).T, t0
