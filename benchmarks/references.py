@@ -13,8 +13,8 @@ speed over the frame period centred on each frame time).
 
 Methods:
 
-- ``harness``: :func:`harness.references.c1.c1_reference` (default ``hybrid`` marks model), and its
-  ``odd``, ``full`` and ``none`` models;
+- ``harness``: :func:`harness.references.c1.c1_reference` (default ``auto`` marks model), and its
+  ``hybrid``, ``odd``, ``full`` and ``none`` models;
 - ``plain``: uniform marks, rising-edge zero crossings by a sign test with linear interpolation, angle
   interpolated linearly (the paper's reference, Sec. 3.5);
 - ``bladesight``: ``bladesight.ias.calculate_ias`` (Bayesian geometry compensation, Diamond et al. 2016)
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
     for name, why in (("bladesight", bs_why), ("rota-order", rota_why)):
         if why:
             print(f"# {name}: skipped ({why})")
-    methods = ["harness (hybrid)", "harness odd", "harness full", "harness none", "plain", "sign test",
+    methods = ["harness (auto)", "harness hybrid", "harness odd", "harness full", "harness none", "plain", "sign test",
                "bladesight", "rota-order"]
     rows, errs = [], {}
     first_call = {}
@@ -153,16 +153,16 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory() as d:
                 x, t0 = scenarios.aac_round_trip(sc.samples, int(sc.rate_hz), Path(d) / "c1.m4a")
         res = {}
-        for model in ("hybrid", "odd", "full", "none"):
+        for model in ("auto", "hybrid", "odd", "full", "none"):
             t_a = time.perf_counter()
             r = c1.c1_reference(x, sc.rate_hz, sc.t_frames_s, sc.f_fr_hz, sc.audio_lag_s, sc.n_marks, t0_s=t0,
                                 marks_model=model)
             dt = time.perf_counter() - t_a
-            key = "harness (hybrid)" if model == "hybrid" else f"harness {model}"
+            key = "harness (auto)" if model == "auto" else f"harness {model}"
             assert np.array_equal(r.t_s, sc.t_frames_s)
             e = scenarios.e_score(r.ias_hz, sc.truth_ias_hz)
             res[key] = (e, e, 1.0, dt)
-            if model == "hybrid":
+            if model == "auto":
                 ours = r.ias_hz
         et = edges.detect_edges(x, sc.rate_hz, t0_s=t0)
         rising = et.t_s[et.rising]
@@ -190,7 +190,7 @@ def main(argv=None) -> int:
                 print(f"# rota-order failed on {name}: {type(exc).__name__}: {exc}")
         errs[name] = res
         rows.append([name] + [_cell(res[m]) if m in res else "-" for m in methods])
-    print("cell: E on the frames the method covers [harness hybrid's E on the same frames; coverage] (time)")
+    print("cell: E on the frames the method covers [harness auto's E on the same frames; coverage] (time)")
     print(f"C1 reference E vs exact truth ({'AAC 128 kb/s' if not args.no_aac else 'PCM'}), time per 40-s track")
     print(tabulate(rows, headers=["scenario"] + methods, tablefmt="github"))
     if first_call:

@@ -41,7 +41,8 @@ def test_odd_mark_is_corrected_and_correction_matters(four):
 
 def test_ripple_is_kept_by_the_default_and_erased_by_the_full_model(four):
     sc = four["odd+ripple"]
-    _, e = _run(sc)
+    r, e = _run(sc)
+    assert r.geometry.extra["model_used"] == "hybrid"
     _, e_full = _run(sc, marks_model="full")
     assert e < 1e-6
     assert e_full > 1e-5  # a once-per-revolution ripple is absorbed as mark widths
@@ -49,15 +50,18 @@ def test_ripple_is_kept_by_the_default_and_erased_by_the_full_model(four):
 
 
 def test_random_mark_errors(four):
-    _, e = _run(four["random"])
-    _, e_full = _run(four["random"], marks_model="full")
+    r, e = _run(four["random"])
+    _, e_hybrid = _run(four["random"], marks_model="hybrid")
     _, e_none = _run(four["random"], marks_model="none")
-    assert e_full < 1e-7 and e < 1e-5 and e < e_none
+    # no first harmonic beyond what the marks' own errors give: every width is corrected
+    assert r.geometry.extra["model_used"] == "full"
+    assert e < 1e-7 and e_hybrid < 1e-5 and e < e_hybrid < e_none
 
 
 def test_random_mark_errors_with_ripple(four):
-    _, e = _run(four["random+ripple"])
+    r, e = _run(four["random+ripple"])
     _, e_full = _run(four["random+ripple"], marks_model="full")
+    assert r.geometry.extra["model_used"] == "hybrid"  # the ripple stands out of the marks' errors: kept
     assert e < 1e-5 and e < e_full
 
 

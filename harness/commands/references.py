@@ -43,8 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=float, help="frame rate; required for an audio file")
     parser.add_argument("--candidates", nargs="+", default=[], metavar="CSV",
                         help="solver outputs (t,ias_hz or t,f_hz) for --audio-lag-ms auto")
-    parser.add_argument("--marks-model", choices=MARKS_MODELS, default="hybrid",
-                        help="which tape-geometry errors are corrected (default hybrid; docs/references.md)")
+    parser.add_argument("--marks-model", choices=MARKS_MODELS, default="auto",
+                        help="which tape-geometry errors are corrected (default auto; docs/references.md)")
     parser.add_argument("--interp", choices=INTERPOLATIONS, default="pchip",
                         help="angle interpolation between edges (default pchip)")
     parser.add_argument("--still-gap-s", type=float, default=0.25,
@@ -64,7 +64,7 @@ def _summary(result) -> str:
     if result.name == "c1":
         g = m["geometry"]
         return (f"C1: {m['frames']['written']} frames, {m['edges']['count']} edges, {len(m['runs'])} run(s), "
-                f"odd mark ratio {g['odd_ratio']:.3f}, duty {g['duty']:.3f}, marks model {g['model']}, {lag_txt}")
+                f"odd mark ratio {g['odd_ratio']:.3f}, duty {g['duty']:.3f}, marks model {g['model']} ({g['model_used']}), {lag_txt}")
     return (f"C2: {m['frames']['written']} frames, f {m['modes']['f_range_hz'][0]:.2f}-"
             f"{m['modes']['f_range_hz'][1]:.2f} Hz, {lag_txt}")
 

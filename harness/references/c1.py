@@ -11,6 +11,10 @@ from harness.references import ias as _ias
 from harness.references import tape as _tape
 
 
+#: A run's next edge is overdue (the rotor has halted) after this many times its last edge interval.
+OVERDUE = 1.5
+
+
 @dataclass
 class C1Result:
     """Everything the C1 reference computation found.
@@ -40,7 +44,7 @@ class C1Result:
     audio_span_s: tuple = (0.0, 0.0)
 
 
-def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = "hybrid", interp: str = "pchip",
+def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = "auto", interp: str = "pchip",
               still_gap_s: float = 0.25, audio_span_s: tuple[float, float] | None = None,
               knot_revs: float = 0.5) -> tuple[_ias.AngleLaw, _tape.Geometry, list[dict]]:
     """Edges -> runs -> geometry (on the longest run) -> unsigned angle law.
@@ -59,8 +63,12 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
     for i, run in enumerate(runs):
         offset, reverse = (0, False) if i == longest else _tape.align_run(run, geo)
         u = _tape.edge_angles(run, geo, offset, reverse)
-        laws.append(_ias.RunLaw(run.t_s, u, spacing, open_start=run.t_s[0] - lo < still_gap_s,
-                                open_end=hi - run.t_s[-1] < still_gap_s, interp=interp))
+        # a run is cut by the recording (not ended by a halt) when its next edge is not yet overdue there
+        first_dt = run.t_s[1] - run.t_s[0] if run.n_edges > 1 else still_gap_s
+        last_dt = run.t_s[-1] - run.t_s[-2] if run.n_edges > 1 else still_gap_s
+        laws.append(_ias.RunLaw(run.t_s, u, spacing,
+                                open_start=run.t_s[0] - lo < min(OVERDUE * first_dt, still_gap_s),
+                                open_end=hi - run.t_s[-1] < min(OVERDUE * last_dt, still_gap_s), interp=interp))
         info.append({"t_first_s": float(run.t_s[0]), "t_last_s": float(run.t_s[-1]), "edges": run.n_edges,
                      "revolutions": float(u[-1]), "offset": int(offset), "reversed": bool(reverse)})
     return _ias.AngleLaw(laws), geo, info
@@ -73,7 +81,7 @@ def usable_frames(t_frames_s: np.ndarray, audio_lag_s: float, audio_span_s: tupl
 
 
 def c1_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_fr_hz: float, audio_lag_s: float,
-                 n_marks: int, *, t0_s: float = 0.0, marks_model: str = "hybrid", interp: str = "pchip",
+                 n_marks: int, *, t0_s: float = 0.0, marks_model: str = "auto", interp: str = "pchip",
                  still_gap_s: float = 0.25) -> C1Result:
     """The C1 reference IAS of each usable frame, from the recorded TTL.
 
@@ -91,7 +99,7 @@ def c1_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_
         The reference at video time t is read from audio time ``t + audio_lag_s``.
     n_marks : int
         Marks on the tape.
-    marks_model : {"hybrid", "full", "odd", "none"}
+    marks_model : {"auto", "hybrid", "full", "odd", "none"}
         See :mod:`harness.references.tape`.
     interp : {"pchip", "cubic", "linear"}
         Interpolation of the angle between edges.

@@ -11,7 +11,8 @@ The angle law ``u(t)`` (unsigned, rev, increasing) is built run by run:
   deceleration until it halts, ``v^2 / (2 a)`` later. The rotor cannot travel
   a whole edge spacing ``s`` more (it would have made an edge), so the halt
   distance is kept within ``[0.05 s, 0.95 s]``. The start is the same in reverse;
-  where a run is cut by the end of the recording instead, the law goes on at the end speed;
+  where a run is cut by the end of the recording instead (the next edge is not yet
+  overdue: less than 1.5 last intervals have passed), the law goes on at the end speed;
 - between runs the rotor is still: ``u`` is constant, the IAS is 0.
 
 The frame IAS is ``|u(t_j + lag + T/2) - u(t_j + lag - T/2)| / T``.

@@ -137,7 +137,7 @@ def _lag_or_auto(lag_ms, candidates, column, reference, path) -> tuple[float, di
 
 
 def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float | str, fps: float | None = None,
-               marks_model: str = "hybrid", interp: str = "pchip", still_gap_s: float = 0.25,
+               marks_model: str = "auto", interp: str = "pchip", still_gap_s: float = 0.25,
                candidates: list | None = None, configured_lag_s: float | None = None) -> Computed:
     """The C1 reference of a video (with its soundtrack) or a TTL audio file, as files to write."""
     path = Path(source)
@@ -200,7 +200,8 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
                    "t_last_s": float(t[-1])},
         "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise},
         "runs": runs,
-        "geometry": {"model": geo.model, "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
+        "geometry": {"model": geo.model, "model_used": geo.extra.get("model_used", geo.model),
+                     "ripple_chi2": geo.extra.get("ripple_chi2"), "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
                      "duty": geo.duty, "first_harmonic_rev": geo.ripple_rev, "fit_residual_rev": geo.residual_rev,
                      "mark_widths_rev": widths.tolist(),
                      "mark_widths_full_rev": geo.mark_widths_rev("psi_full").tolist()},

@@ -25,8 +25,11 @@ What the data cannot tell
     ``odd``    the odd mark's step only (one parameter, plus the duty);
     ``full``   every edge position (erases any once-per-revolution ripple);
     ``hybrid`` every edge position except the first harmonic, which is kept
-               as speed (the default: an odd mark and random mark errors are
-               corrected, a once-per-revolution ripple is kept).
+               as speed (an odd mark and random mark errors are corrected, a
+               once-per-revolution ripple is kept);
+    ``auto``   (the default) ``full`` when the first harmonic is no larger than
+               random mark errors of the size seen in the other harmonics would
+               make it (chi-square test, p = 0.001), else ``hybrid``.
 """
 
 from __future__ import annotations
@@ -37,7 +40,11 @@ import numpy as np
 from scipy import interpolate, sparse
 from scipy.sparse import linalg as sparse_linalg
 
-MARKS_MODELS = ("hybrid", "full", "odd", "none")
+MARKS_MODELS = ("auto", "hybrid", "full", "odd", "none")
+
+#: The first harmonic is taken as speed ripple when its chi-square (2 dof) against random mark errors exceeds
+#: this (p = 0.001).
+RIPPLE_CHI2 = 13.8
 
 #: Largest RMS residual of the geometry fit (in edge spacings) for the marks count to be taken as fitting the data.
 MAX_RESIDUAL_SPACINGS = 0.1
@@ -194,21 +201,50 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     duty = 0.5 + beta[1] * n_marks
     ratio = 1.0 + beta[4]
     harmonic = X[:, 2:4] @ beta[2:4]
-    if model == "full":
+    q = _harmonic_significance(e - X @ beta, X[:, use], beta[2:4], n_marks, j if odd else 0)
+    ripple_found = bool(q > RIPPLE_CHI2)
+    if model == "auto":
+        model_used = "hybrid" if ripple_found else "full"
+    else:
+        model_used = model
+    if model_used == "full":
         psi = psi_full.copy()
-    elif model == "hybrid":
+    elif model_used == "hybrid":
         psi = psi_full - harmonic
-    elif model == "odd":
+    elif model_used == "odd":
         psi = nom + X[:, [0, 1, 4]] @ beta[[0, 1, 4]]
     else:  # none: uniform marks, duty kept
         psi = nom + X[:, [0, 1]] @ beta[[0, 1]]
     psi = psi - psi[0]
     return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
                     odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
-                    residual_rev=0.0)
+                    residual_rev=0.0, extra={"model_used": model_used, "ripple_chi2": float(q),
+                                             "ripple_found": ripple_found})
 
 
-def estimate_geometry(run: Run, n_marks: int, model: str = "hybrid", *, knot_revs: float = 0.5,
+def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int, first: int) -> float:
+    """Chi-square (2 dof) of the first harmonic ``h`` against what random mark-width errors would give.
+
+    The marks' width errors are estimated from the residual positions (robust scatter of the mark widths);
+    iid width errors of that size, integrated into positions and projected like the data, give the
+    covariance of the first harmonic a tape alone would show.
+    """
+    m2 = 2 * n_marks
+    r = np.roll(resid, -(first % 2))  # marks start at the odd mark's parity
+    widths = np.roll(r, -2)[0::2] - r[0::2]
+    sigma = 1.4826 * np.median(np.abs(widths - np.median(widths))) + 1e-9 / m2
+    # positions from unit width errors: each mark's two stripes share its error; renormalised to one turn
+    E = np.zeros((m2, n_marks))
+    E[np.arange(m2), np.arange(m2) // 2] = 0.5
+    C = np.tril(np.ones((m2, m2)), -1)
+    P = C @ E - np.outer(np.arange(m2) / m2, np.ones(n_marks))
+    P = np.roll(P, first % 2, axis=0)
+    G = (np.linalg.pinv(X) @ P)[2:4]
+    cov = sigma ** 2 * (G @ G.T)
+    return float(h @ np.linalg.solve(cov + 1e-30 * np.eye(2), h))
+
+
+def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs: float = 0.5,
                       max_residual: float | None = None) -> Geometry:
     """Estimate the tape geometry from one run (at least two revolutions).
 
