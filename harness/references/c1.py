@@ -46,7 +46,7 @@ class C1Result:
 
 def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = "auto", interp: str = "pchip",
               still_gap_s: float = 0.25, audio_span_s: tuple[float, float] | None = None,
-              knot_revs: float = 0.5) -> tuple[_ias.AngleLaw, _tape.Geometry, list[dict]]:
+              knot_revs: float = 1.0) -> tuple[_ias.AngleLaw, _tape.Geometry, list[dict]]:
     """Edges -> runs -> geometry (on the longest run) -> unsigned angle law.
 
     Raises

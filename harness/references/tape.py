@@ -137,7 +137,7 @@ def _step_column(n_marks: int, j: int) -> np.ndarray:
     return p - p[0]
 
 
-def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 0.5) -> tuple[np.ndarray, float, np.ndarray]:
+def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 1.0) -> tuple[np.ndarray, float, np.ndarray]:
     """Least-squares edge positions ``psi`` of a run (see the module docstring).
 
     Returns
@@ -244,7 +244,7 @@ def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_ma
     return float(h @ np.linalg.solve(cov + 1e-30 * np.eye(2), h))
 
 
-def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs: float = 0.5,
+def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs: float = 1.0,
                       max_residual: float | None = None) -> Geometry:
     """Estimate the tape geometry from one run (at least two revolutions).
 
@@ -259,10 +259,10 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs:
         raise TapeMismatch(f"the longest run has {run.n_edges} edges, under two revolutions of {n_marks} marks")
     psi_full, resid, _ = fit_positions(run, n_marks, knot_revs=knot_revs)
     max_residual = MAX_RESIDUAL_SPACINGS if max_residual is None else max_residual
-    if resid > max_residual / m2 or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
+    own, better = check_marks_count(run, n_marks)
+    if own > max_residual or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
         raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
-                           f"(residual {resid * m2:.2f} edge spacings)")
-    better = check_marks_count(run, n_marks, knot_revs=knot_revs)
+                           f"(residual {own:.2f} edge spacings)")
     if better is not None:
         raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges: {better} marks fit it far better")
     geo = decompose(psi_full, n_marks, model)
@@ -271,8 +271,12 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs:
 
 
 def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_revs: int = 40,
-                      factor: float = 3.0) -> int | None:
-    """Another marks count that explains the edge pattern ``factor`` times better, or None.
+                      factor: float = 3.0) -> tuple[float, int | None]:
+    """The fit residual (edge spacings) and another marks count that explains the pattern ``factor`` times better.
+
+    A supple spline (a knot every half revolution) follows sudden speed changes, so the residual measures
+    the pattern, not the speed profile; the geometry itself is estimated with a stiffer one (one revolution,
+    measured best).
 
     The fit is repeated on (at most) the first ``max_revs`` revolutions for ``n_marks - 1``, ``n_marks + 1``
     and ``2 n_marks`` (a tape counted by half): with an odd mark, a wrong count leaves the odd mark's signature
@@ -287,8 +291,8 @@ def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_rev
             continue
         r = fit_positions(sub, other, knot_revs=knot_revs)[1] * 2 * other
         if own > factor * max(r, floor / factor):
-            return other
-    return None
+            return own, other
+    return own, None
 
 
 def align_run(run: Run, geo: Geometry) -> tuple[int, bool]:
