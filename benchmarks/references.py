@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.references import c1, edges, scenarios
+from harness.references import c1, edges, scenarios, shaker
 
 SCENARIOS = {
     "odd mark": dict(odd_ratio=0.6),
@@ -195,6 +195,27 @@ def main(argv=None) -> int:
     print(tabulate(rows, headers=["scenario"] + methods, tablefmt="github"))
     if first_call:
         print(f"bladesight first call (numba compilation, 2000 edges): {first_call['bladesight']:.1f} s")
+    c2_rows = []
+    for label, kw in (("40 dB", {}), ("10 dB", {"snr_db": 10.0}), ("44.1 kHz stereo inverted", {
+            "rate_hz": 44100.0, "stereo": True, "polarity": -1})):
+        sc2 = scenarios.c2_scenario(**kw)
+        for codec in ("PCM", "AAC"):
+            if codec == "AAC" and args.no_aac:
+                continue
+            y, t0 = sc2.samples, 0.0
+            if codec == "AAC":
+                with tempfile.TemporaryDirectory() as d:
+                    y, t0 = scenarios.aac_round_trip(sc2.samples, int(sc2.rate_hz), Path(d) / "c2.m4a")
+            t_a = time.perf_counter()
+            r2 = shaker.c2_reference(y, sc2.rate_hz, sc2.t_frames_s, sc2.f_fr_hz, sc2.audio_lag_s, t0_s=t0)
+            dt = time.perf_counter() - t_a
+            err = r2.f_hz - sc2.truth_f_hz[np.searchsorted(sc2.t_frames_s, r2.t_s)]
+            c2_rows.append([label, codec, f"{np.sqrt(np.mean(err ** 2)):.4f}", f"{np.max(np.abs(err)):.3f}",
+                            f"{r2.t_s.size}/{sc2.t_frames_s.size}", f"{dt:.2f}"])
+    print()
+    print("C2 shaker frequency vs exact truth (40-s sweep 60 -> 58.6 -> 55 -> 57 Hz)")
+    print(tabulate(c2_rows, headers=["signal", "codec", "RMS error (Hz)", "max error (Hz)", "frames", "time (s)"],
+                   tablefmt="github"))
     if args.figure:
         import matplotlib
 
