@@ -14,25 +14,32 @@ def _plt():
     return plt
 
 
+def _finish(ax, xlabel: str, ylabel: str, legend_size: float | None = None) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if legend_size:
+        ax.legend(fontsize=legend_size)
+    ax.grid(alpha=0.3)
+
+
+def _save(plt, fig, path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def c1_figure(path, t_s, ias_hz, widths_rev, widths_full_rev, n_marks, lag_s) -> None:
     """Reference IAS over time, and the estimated mark widths (relative to 1/N)."""
     plt = _plt()
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5.5), gridspec_kw={"height_ratios": [3, 1.3]})
     a.plot(t_s, ias_hz, lw=1.0, color="C0")
-    a.set_xlabel("video time t (s)")
-    a.set_ylabel("IAS (rev/s)")
     a.set_title(f"C1 reference IAS (zebra tape, {n_marks} marks, audio lag {lag_s * 1e3:.0f} ms)")
-    a.grid(alpha=0.3)
+    _finish(a, "video time t (s)", "IAS (rev/s)")
     m = np.arange(len(widths_rev))
     b.bar(m - 0.2, (np.asarray(widths_full_rev) * n_marks - 1) * 100, width=0.4, label="estimated (all)")
     b.bar(m + 0.2, (np.asarray(widths_rev) * n_marks - 1) * 100, width=0.4, label="used")
-    b.set_xlabel("mark (observed order)")
-    b.set_ylabel("width - 1/N (%)")
-    b.legend(fontsize=7)
-    b.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish(b, "mark (observed order)", "width - 1/N (%)", legend_size=7)
+    _save(plt, fig, path)
 
 
 def c2_figure(path, t_s, f_hz, f_fr_hz, modes_hz) -> None:
@@ -46,11 +53,6 @@ def c2_figure(path, t_s, f_hz, f_fr_hz, modes_hz) -> None:
     for name, f in (modes_hz or {}).items():
         a.axhline(f, color="0.5", ls=":", lw=0.8)
         a.text(t_s[0], f, f" {name} {f:g} Hz", va="bottom", fontsize=7, color="0.3")
-    a.set_xlabel("video time t (s)")
-    a.set_ylabel("frequency (Hz)")
     a.set_title("C2 reference: shaker frequency")
-    a.legend(fontsize=8)
-    a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish(a, "video time t (s)", "frequency (Hz)", legend_size=8)
+    _save(plt, fig, path)
