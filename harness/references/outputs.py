@@ -52,8 +52,17 @@ def _load_audio(path: str | os.PathLike) -> Audio:
     except ImportError:
         read_audio = None
     if read_audio is not None:
-        track = read_audio(path)
+        try:
+            track = read_audio(path)
+        except HarnessError:
+            raise
+        except Exception as exc:  # a reader's own failure, as one line for the user
+            raise HarnessError(f"cannot read the soundtrack ({type(exc).__name__}: {exc})", path=path,
+                               hint="use the video with its soundtrack, or a WAV file with --fps") from None
         samples = np.asarray(track.samples, dtype=np.float32)
+        if samples.size == 0:
+            raise HarnessError("no soundtrack in this file", path=path,
+                               hint="use the organisers' video with its soundtrack (not the mute one)")
         return Audio(samples.reshape(len(samples), -1), int(track.rate_hz), float(track.t0_s), str(path))
     if not _is_audio_file(path):
         raise HarnessError("cannot read the soundtrack of a video in this installation (harness.io is missing)",
