@@ -120,3 +120,21 @@ def _with_marks(sc, n):
     import dataclasses
 
     return dataclasses.replace(sc, n_marks=n)
+
+
+def test_clicks_and_a_dropout_on_the_line():
+    """Real recordings click and drop out: spurious edge pairs are removed, a dropout cuts and realigns the run."""
+    import dataclasses
+
+    sc = scenarios.c1_scenario(knots=KNOTS, odd_ratio=0.7, seed=8)
+    x = sc.samples.copy()
+    rate = sc.rate_hz
+    for t_click in (5.0123, 10.5071):  # 0.1-ms clicks of full amplitude
+        i = int(t_click * rate)
+        x[i:i + 5] = -x[i:i + 5] if abs(x[i]) > 0.1 else 0.6
+    i = int(7.3 * rate)
+    x[i:i + int(0.004 * rate)] = 0.0  # a 4-ms dropout at 6 rev/s: several edges lost
+    r, e = _run(dataclasses.replace(sc, samples=x))
+    assert r.geometry.extra["spurious_edges_removed"] >= 2
+    assert any(run["cut_at_dropout"][1] for run in r.runs)
+    assert e < 1e-7  # the angle across the dropout is known from the tape: as good as a clean track

@@ -54,24 +54,47 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
     harness.references.tape.TapeMismatch
         Under two revolutions, or a marks count that does not fit the edge pattern.
     """
-    runs = _tape.split_runs(edge_train.t_s, edge_train.rising, still_gap_s)
+    runs, removed = [], 0
+    for run in _tape.split_runs(edge_train.t_s, edge_train.rising, still_gap_s):
+        pieces, n = _tape.repair_glitches(run, n_marks)
+        runs += pieces
+        removed += n
     longest = int(np.argmax([r.n_edges for r in runs]))
     geo = _tape.estimate_geometry(runs[longest], n_marks, marks_model, knot_revs=knot_revs)
     spacing = 1.0 / (2 * n_marks)
     lo, hi = audio_span_s if audio_span_s is not None else (-np.inf, np.inf)
-    laws, info = [], []
+    laws, info, joins = [], [], []
+    aligned = {longest: (0, False)}
+    for i in sorted(range(len(runs)), key=lambda i: abs(i - longest)):  # outwards from the longest run
+        if i in aligned:
+            continue
+        # across a dropout the rotor keeps its direction: align in the direction of the neighbour already done
+        nb = i + 1 if i < longest else i - 1
+        cut = runs[i].cut_end if i < longest else runs[i].cut_start
+        aligned[i] = _tape.align_run(runs[i], geo, reverse=aligned[nb][1] if cut else None)
     for i, run in enumerate(runs):
-        offset, reverse = (0, False) if i == longest else _tape.align_run(run, geo)
+        offset, reverse = aligned[i]
         u = _tape.edge_angles(run, geo, offset, reverse)
+        if i > 0 and run.cut_start:
+            prev, (p_off, p_rev) = runs[i - 1], aligned[i - 1]
+            g_last = p_off - (prev.n_edges - 1) if p_rev else p_off + prev.n_edges - 1
+            gap = run.t_s[0] - prev.t_s[-1]
+            predicted = 0.5 * (laws[-1].v_end + _ias.RunLaw(run.t_s, u, 1.0 / (2 * n_marks), True, True, interp).v_start)
+            joins.append(_tape.dropout_travel(geo, g_last, offset, reverse, predicted * gap))
+        elif i > 0:
+            joins.append(None)
         # a run is cut by the recording (not ended by a halt) when its next edge is not yet overdue there
         first_dt = run.t_s[1] - run.t_s[0] if run.n_edges > 1 else still_gap_s
         last_dt = run.t_s[-1] - run.t_s[-2] if run.n_edges > 1 else still_gap_s
         laws.append(_ias.RunLaw(run.t_s, u, spacing,
-                                open_start=run.t_s[0] - lo < min(OVERDUE * first_dt, still_gap_s),
-                                open_end=hi - run.t_s[-1] < min(OVERDUE * last_dt, still_gap_s), interp=interp))
+                                open_start=run.cut_start or run.t_s[0] - lo < min(OVERDUE * first_dt, still_gap_s),
+                                open_end=run.cut_end or hi - run.t_s[-1] < min(OVERDUE * last_dt, still_gap_s),
+                                interp=interp))
         info.append({"t_first_s": float(run.t_s[0]), "t_last_s": float(run.t_s[-1]), "edges": run.n_edges,
-                     "revolutions": float(u[-1]), "offset": int(offset), "reversed": bool(reverse)})
-    return _ias.AngleLaw(laws), geo, info
+                     "revolutions": float(u[-1]), "offset": int(offset), "reversed": bool(reverse),
+                     "cut_at_dropout": [bool(run.cut_start), bool(run.cut_end)]})
+    geo.extra["spurious_edges_removed"] = removed
+    return _ias.AngleLaw(laws, joins), geo, info
 
 
 def usable_frames(t_frames_s: np.ndarray, audio_lag_s: float, audio_span_s: tuple[float, float]) -> np.ndarray:

@@ -13,7 +13,9 @@ The angle law ``u(t)`` (unsigned, rev, increasing) is built run by run:
   distance is kept within ``[0.05 s, 0.95 s]``. The start is the same in reverse;
   where a run is cut by the end of the recording instead (the next edge is not yet
   overdue: less than 1.5 last intervals have passed), the law goes on at the end speed;
-- between runs the rotor is still: ``u`` is constant, the IAS is 0.
+- between runs the rotor is still: ``u`` is constant, the IAS is 0; except across a dropout (a run cut
+  where edges were lost), where the angle travelled is known from the tape and a cubic Hermite with the
+  speeds of both sides joins the runs.
 
 The frame IAS is ``|u(t_j + lag + T/2) - u(t_j + lag - T/2)| / T``.
 """
@@ -109,17 +111,25 @@ def _end_kinematics(dt: np.ndarray, du: np.ndarray, spacing: float, start: bool)
 class AngleLaw:
     """The unsigned angle law over a whole recording: runs separated by still spans."""
 
-    def __init__(self, runs: list[RunLaw]):
+    def __init__(self, runs: list[RunLaw], joins: list[float | None] | None = None):
         self.runs = runs
-        # offsets so that u is continuous: each run starts where the previous one's halt ended
-        offsets, acc = [], 0.0
-        for r in runs:
-            head = r.halt_rev(True)
-            offsets.append(acc + head - r.u_rev[0])
-            acc += r.total()
-        self.offsets = offsets
-        # boundaries between runs: midpoint of each still gap
+        joins = joins if joins is not None else [None] * (len(runs) - 1)
+        # boundaries between runs: midpoint of each gap (a still span, or a dropout the runs were cut at)
         self.cuts = [0.5 * (a.t_s[-1] + b.t_s[0]) for a, b in zip(runs[:-1], runs[1:])]
+        # offsets so that u is continuous at each boundary: after a halt (still span); across a dropout the
+        # angle travelled is known from the tape (``joins``), and a cubic Hermite joins the two runs
+        offsets = [runs[0].halt_rev(True) - runs[0].u_rev[0]]
+        self.bridges = []
+        for a, b, cut, travel in zip(runs[:-1], runs[1:], self.cuts, joins):
+            if travel is None:
+                at = np.array([cut])
+                offsets.append(offsets[-1] + float(a(at)[0]) - float(b(at)[0]))
+            else:
+                start = a.u_rev[-1] + offsets[-1]
+                offsets.append(start + travel - b.u_rev[0])
+                self.bridges.append(interpolate.CubicHermiteSpline(
+                    [a.t_s[-1], b.t_s[0]], [start, start + travel], [a.v_end, b.v_start]))
+        self.offsets = offsets
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -129,6 +139,11 @@ class AngleLaw:
             sel = which == r_i
             if sel.any():
                 out[sel] = r(x[sel]) + off
+        for bridge in self.bridges:
+            lo, hi = bridge.x
+            sel = (x > lo) & (x < hi)
+            if sel.any():
+                out[sel] = bridge(x[sel])
         return out
 
 

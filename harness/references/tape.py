@@ -46,6 +46,10 @@ MARKS_MODELS = ("auto", "hybrid", "full", "odd", "none")
 #: this (p = 0.001).
 RIPPLE_CHI2 = 13.8
 
+#: Edge intervals under / over these multiples of the local mean are glitches (extra edges) / dropouts.
+GLITCH_SHORT = 0.25
+GLITCH_LONG = 2.5
+
 #: Largest RMS residual of the geometry fit (in edge spacings) for the marks count to be taken as fitting the data.
 MAX_RESIDUAL_SPACINGS = 0.1
 
@@ -59,10 +63,15 @@ class TapeMismatch(ValueError):
 
 @dataclass(frozen=True)
 class Run:
-    """A span of continuous rotation: consecutive edges with no still gap between them."""
+    """A span of continuous rotation: consecutive edges with no still gap between them.
+
+    ``cut_start`` / ``cut_end``: the run was cut there at a glitch (edges lost), not ended by a still rotor.
+    """
 
     t_s: np.ndarray        # edge times
     rising: np.ndarray     # polarity of each edge
+    cut_start: bool = False
+    cut_end: bool = False
 
     @property
     def n_edges(self) -> int:
@@ -117,6 +126,65 @@ def split_runs(t_s: np.ndarray, rising: np.ndarray, still_gap_s: float) -> list[
     cut = np.flatnonzero(np.diff(t_s) > still_gap_s) + 1
     bounds = np.concatenate(([0], cut, [t_s.size]))
     return [Run(t_s[a:b], np.asarray(rising[a:b], dtype=bool)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _relative_intervals(dt: np.ndarray, m2: int) -> np.ndarray:
+    """Edge intervals over their mean in a centred window of one revolution (shrunk at the run's ends)."""
+    cs = np.concatenate(([0.0], np.cumsum(dt)))
+    i = np.arange(dt.size)
+    hi = np.clip(np.clip(i - m2 // 2, 0, None) + m2, None, dt.size)
+    lo = np.clip(hi - m2, 0, None)
+    return dt / ((cs[hi] - cs[lo]) / (hi - lo))
+
+
+def repair_glitches(run: Run, n_marks: int, *, short: float = GLITCH_SHORT, long: float = GLITCH_LONG
+                    ) -> tuple[list[Run], int]:
+    """Remove spurious edge pairs and cut a run where edges were lost.
+
+    A glitch (a click on the line) makes a pair of extra edges a fraction of a stripe apart: an interval
+    under ``short`` times the local mean (over a revolution) and under half its longer neighbour (not a
+smooth change of speed). Dropping both edges
+    restores the stripe and the edge count. A dropout loses edges: an interval over ``long`` times the
+    local mean and its neighbours (not among a run's first or last three, where the rotor starts or stops);
+    the run is cut there and the pieces are realigned on the tape like separate runs.
+
+    Returns
+    -------
+    runs : list of Run
+    removed : int
+        Spurious edges removed.
+    """
+    m2 = 2 * n_marks
+    t, rising = run.t_s, run.rising
+    removed = 0
+    for _ in range(8):
+        if t.size < 8:
+            break
+        dt = np.diff(t)
+        r = _relative_intervals(dt, m2)
+        nb = np.maximum(np.concatenate(([0.0], dt[:-1])), np.concatenate((dt[1:], [0.0])))
+        bad = np.flatnonzero((r < short) & (dt < 0.5 * nb))
+        if bad.size == 0:
+            break
+        # the shortest first; never two overlapping pairs in one pass
+        keep = np.ones(t.size, bool)
+        for k in bad[np.argsort(r[bad])]:
+            if keep[k] and keep[k + 1]:
+                keep[[k, k + 1]] = False
+        removed += int((~keep).sum())
+        t, rising = t[keep], rising[keep]
+    if t.size < 8:
+        return [Run(t, rising, run.cut_start, run.cut_end)], removed
+    # a dropout: far longer than the revolution's mean and than both neighbours, away from a start or a stop
+    dt = np.diff(t)
+    nb = np.maximum(np.concatenate(([np.inf], dt[:-1])), np.concatenate((dt[1:], [np.inf])))
+    lost = (_relative_intervals(dt, m2) > long) & (dt > long * nb)
+    lost[:3] = lost[-3:] = False
+    cut = np.flatnonzero(lost) + 1
+    bounds = np.concatenate(([0], cut, [t.size]))
+    pieces = [Run(t[a:b], rising[a:b], cut_start=(a > 0) or run.cut_start, cut_end=(b < t.size) or run.cut_end)
+              for a, b in zip(bounds[:-1], bounds[1:]) if b - a >= 2]
+    return pieces, removed
 
 
 def _nominal(n_marks: int) -> np.ndarray:
@@ -295,40 +363,54 @@ def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_rev
     return own, None
 
 
-def align_run(run: Run, geo: Geometry) -> tuple[int, bool]:
+def align_run(run: Run, geo: Geometry, reverse: bool | None = None) -> tuple[int, bool]:
     """Offset (and reversal) that best matches a run's edge intervals to the geometry's stripes.
 
-    Returns ``(offset, reversed)``: edge ``k`` of the run is tape edge ``offset + k`` (or ``offset - k``).
+    ``reverse`` given: search that direction only. Returns ``(offset, reversed)``: edge ``k`` of the run is
+    tape edge ``offset + k`` (or ``offset - k``).
     """
     m2 = 2 * geo.n_marks
     dt = np.diff(run.t_s)
     if dt.size < 3:
         return 0, False
     # intervals normalised by a running mean over one revolution (or what the run has)
-    # (a centred window of one revolution, shrunk at the ends of the run)
-    cs = np.concatenate(([0.0], np.cumsum(dt)))
-    i = np.arange(dt.size)
-    lo = np.clip(i - m2 // 2, 0, None)
-    hi = np.clip(lo + m2, None, dt.size)
-    lo = np.clip(hi - m2, 0, None)
-    q = dt / ((cs[hi] - cs[lo]) / (hi - lo)) * (1.0 / m2)
+    q = _relative_intervals(dt, m2) / m2
     stripes = np.diff(np.concatenate((geo.psi_full, [1.0])))
     kk = np.arange(q.size)
     costs = {(off, rev): float(np.sum((q - stripes[(off - kk - 1) % m2 if rev else (off + kk) % m2]) ** 2))
-             for rev in (False, True) for off in range(m2)}
+             for rev in ((False, True) if reverse is None else (reverse,)) for off in range(m2)}
     off, rev = min(costs, key=costs.get)
     return off, rev
 
 
+def tape_angle(g: np.ndarray | int, geo: Geometry) -> np.ndarray:
+    """Tape position (rev, not reduced) of tape edge number ``g`` (``g`` counts edges from edge 0, any sign)."""
+    m2 = 2 * geo.n_marks
+    g = np.asarray(g)
+    return np.floor_divide(g, m2) + geo.psi[g % m2]
+
+
+def dropout_travel(geo: Geometry, g_last: int, g_next: int, reverse: bool, predicted_rev: float) -> float:
+    """Angle travelled across a dropout, from tape edge ``g_last`` to the next seen edge ``g_next`` (mod 2N).
+
+    The edges lost are a whole number of revolutions plus what the alignment says; the number of revolutions
+    is the one closest to ``predicted_rev`` (the speeds on both sides times the gap).
+    """
+    m2 = 2 * geo.n_marks
+    step = ((g_last - g_next) if reverse else (g_next - g_last)) % m2
+    best = None
+    for n in range(0, int(predicted_rev) + 2):
+        d = step + n * m2
+        far = g_last - d if reverse else g_last + d
+        travel = float(abs(tape_angle(far, geo) - tape_angle(g_last, geo)))
+        if best is None or abs(travel - predicted_rev) < abs(best - predicted_rev):
+            best = travel
+    return best
+
+
 def edge_angles(run: Run, geo: Geometry, offset: int = 0, reverse: bool = False) -> np.ndarray:
     """Unsigned angle (rev, increasing from about 0) of each edge of a run under the geometry."""
-    m2 = 2 * geo.n_marks
     k = np.arange(run.n_edges)
-    if reverse:
-        # going backwards over the tape: positions decrease; the unsigned angle is their negative
-        g = offset - k
-        ang = -(np.floor_divide(g, m2) + geo.psi[g % m2])
-    else:
-        g = offset + k
-        ang = np.floor_divide(g, m2) + geo.psi[g % m2]
+    # going backwards over the tape, positions decrease: the unsigned angle is their negative
+    ang = -tape_angle(offset - k, geo) if reverse else tape_angle(offset + k, geo)
     return ang - ang[0]
