@@ -99,7 +99,9 @@ def test_rotor_that_stops_and_restarts_the_other_way(jitter):
     sc = scenarios.c1_scenario(knots=knots, odd_ratio=1.3, jitter_std=jitter, seed=5)
     r, e = _run(sc, marks_model="full")
     assert len(r.runs) == 2
-    if jitter:  # a tape with one odd mark reads the same both ways; random mark errors tell the direction
+    # a tape with one odd mark reads the same both ways; random mark errors tell the direction
+    assert r.runs[1]["direction_observable"] == bool(jitter)
+    if jitter:
         assert r.runs[1]["reversed"]
     assert e < 1e-6
 

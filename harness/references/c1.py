@@ -92,6 +92,7 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
                                 interp=interp))
         info.append({"t_first_s": float(run.t_s[0]), "t_last_s": float(run.t_s[-1]), "edges": run.n_edges,
                      "revolutions": float(u[-1]), "offset": int(offset), "reversed": bool(reverse),
+                     "direction_observable": True if i == longest else _tape.direction_observable(run, geo),
                      "cut_at_dropout": [bool(run.cut_start), bool(run.cut_end)]})
     geo.extra["spurious_edges_removed"] = removed
     return _ias.AngleLaw(laws, joins), geo, info

@@ -363,24 +363,62 @@ def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_rev
     return own, None
 
 
-def align_run(run: Run, geo: Geometry, reverse: bool | None = None) -> tuple[int, bool]:
-    """Offset (and reversal) that best matches a run's edge intervals to the geometry's stripes.
+def _smooth_residual(t: np.ndarray, u: np.ndarray, m2: int) -> float:
+    """RMS residual (rev) of a cubic spline with a knot every half revolution fitted to edge angles."""
+    h = max(m2 // 2, 4)  # a knot every half revolution: follows starts and stops, not the tape pattern
+    inner = t[h:-h:h] if t.size > 2 * h else np.zeros(0)
+    knots = np.concatenate(([t[0]] * 4, inner, [t[-1]] * 4))
+    if t.size < 5:
+        return 0.0
+    fit = interpolate.make_lsq_spline(t, u, knots, k=3)
+    return float(np.sqrt(np.mean((fit(t) - u) ** 2)))
 
-    ``reverse`` given: search that direction only. Returns ``(offset, reversed)``: edge ``k`` of the run is
-    tape edge ``offset + k`` (or ``offset - k``).
+
+def _alignments(run: Run, geo: Geometry, directions, shortlist: int = 3) -> list[tuple[float, int, bool]]:
+    """(residual, offset, reversed) of the best alignments in each direction, best first.
+
+    The run's normalised intervals, matched against the geometry's stripes, shortlist the offsets; the
+    angle laws they give are then fitted by a smooth spline, whose residual decides (speed changes do not
+    confuse it, as they confuse a bare interval match).
     """
     m2 = 2 * geo.n_marks
     dt = np.diff(run.t_s)
     if dt.size < 3:
-        return 0, False
-    # intervals normalised by a running mean over one revolution (or what the run has)
+        return [(0.0, 0, False)]
     q = _relative_intervals(dt, m2) / m2
     stripes = np.diff(np.concatenate((geo.psi_full, [1.0])))
     kk = np.arange(q.size)
-    costs = {(off, rev): float(np.sum((q - stripes[(off - kk - 1) % m2 if rev else (off + kk) % m2]) ** 2))
-             for rev in ((False, True) if reverse is None else (reverse,)) for off in range(m2)}
-    off, rev = min(costs, key=costs.get)
+    out = []
+    for rev in directions:
+        cost = np.array([np.sum((q - stripes[(off - kk - 1) % m2 if rev else (off + kk) % m2]) ** 2)
+                         for off in range(m2)])
+        for off in np.argsort(cost)[:shortlist]:
+            u = edge_angles(run, geo, int(off), rev)
+            out.append((_smooth_residual(run.t_s, u, m2), int(off), rev))
+    return sorted(out)
+
+
+def align_run(run: Run, geo: Geometry, reverse: bool | None = None) -> tuple[int, bool]:
+    """Offset (and reversal) that best matches a run to the geometry (see :func:`_alignments`).
+
+    ``reverse`` given: search that direction only. Returns ``(offset, reversed)``: edge ``k`` of the run is
+    tape edge ``offset + k`` (or ``offset - k``).
+    """
+    _, off, rev = _alignments(run, geo, (False, True) if reverse is None else (reverse,))[0]
     return off, rev
+
+
+def direction_observable(run: Run, geo: Geometry, ratio: float = 1.5) -> bool:
+    """Whether the run's edge pattern tells its direction relative to the geometry's run.
+
+    A tape with one odd mark (any duty) reads the same both ways up to a shift: the best alignment in each
+    direction then fits alike, and the direction is not observable. Observable: the best fit in one
+    direction is ``ratio`` times better than in the other.
+    """
+    best = {}
+    for res, _, rev in _alignments(run, geo, (False, True)):
+        best.setdefault(rev, res)
+    return bool(max(best.values()) > ratio * max(min(best.values()), 1e-12))
 
 
 def tape_angle(g: np.ndarray | int, geo: Geometry) -> np.ndarray:
