@@ -75,14 +75,6 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
     for i, run in enumerate(runs):
         offset, reverse = aligned[i]
         u = _tape.edge_angles(run, geo, offset, reverse)
-        if i > 0 and run.cut_start:
-            prev, (p_off, p_rev) = runs[i - 1], aligned[i - 1]
-            g_last = p_off - (prev.n_edges - 1) if p_rev else p_off + prev.n_edges - 1
-            gap = run.t_s[0] - prev.t_s[-1]
-            predicted = 0.5 * (laws[-1].v_end + _ias.RunLaw(run.t_s, u, 1.0 / (2 * n_marks), True, True, interp).v_start)
-            joins.append(_tape.dropout_travel(geo, g_last, offset, reverse, predicted * gap))
-        elif i > 0:
-            joins.append(None)
         # a run is cut by the recording (not ended by a halt) when its next edge is not yet overdue there
         first_dt = run.t_s[1] - run.t_s[0] if run.n_edges > 1 else still_gap_s
         last_dt = run.t_s[-1] - run.t_s[-2] if run.n_edges > 1 else still_gap_s
@@ -95,6 +87,15 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
                      "direction_observable": True if i == longest else _tape.direction_observable(run, geo),
                      "cut_at_dropout": [bool(run.cut_start), bool(run.cut_end)]})
     geo.extra["spurious_edges_removed"] = removed
+    # across a dropout, the angle travelled comes from the tape (edges lost up to whole revolutions)
+    for i in range(1, len(runs)):
+        if not runs[i].cut_start:
+            joins.append(None)
+            continue
+        prev, (p_off, p_rev), (offset, reverse) = runs[i - 1], aligned[i - 1], aligned[i]
+        g_last = p_off - (prev.n_edges - 1) if p_rev else p_off + prev.n_edges - 1
+        predicted = 0.5 * (laws[i - 1].v_end + laws[i].v_start) * (runs[i].t_s[0] - prev.t_s[-1])
+        joins.append(_tape.dropout_travel(geo, g_last, offset, reverse, predicted))
     return _ias.AngleLaw(laws, joins), geo, info
 
 
