@@ -24,7 +24,9 @@ class AudioTrack:
 
 @pytest.fixture
 def fake_io(monkeypatch, tmp_path):
-    if "harness.io" in sys.modules and not getattr(sys.modules["harness.io"], "_fake", False):
+    import importlib.util
+
+    if importlib.util.find_spec("harness.io") is not None:
         pytest.skip("the real harness.io is installed: see tests/test_ref_aac.py")
     sc = scenarios.c1_scenario(knots=KNOTS)
     n_frames = 150
