@@ -1,0 +1,454 @@
+"""Zebra-tape geometry from the edge times alone: runs, edge angles, odd mark, mark widths.
+
+The tape has ``n_marks`` marks, i.e. ``2 n_marks`` stripe edges per revolution.
+The probe sees them in the order the rotor presents them; the harness works in
+that *observed* coordinate (an unsigned angle that increases along a run), so
+the unknown direction of rotation never enters the angle law.
+
+Geometry estimation (one linear least-squares problem per run)
+    The angle ``u`` of edge ``k`` of a run is ``n_k + psi[i_k]`` with
+    ``i_k = k mod 2N`` and ``n_k = k div 2N``: the unknown tape positions
+    ``psi`` (``psi[0] = 0``) are shared by every revolution. Over the run, the
+    angle is a smooth cubic B-spline ``u(t)`` with a knot every ``knot_revs``
+    revolutions, too stiff to follow anything that repeats once per revolution.
+    Solving ``u(t_k) - psi[i_k] = n_k`` for the spline coefficients and
+    ``psi`` jointly gives the edge positions ``psi`` seen by the data.
+
+What the data cannot tell
+    A speed ripple locked to the rotor angle (once per revolution) shifts the
+    edge times exactly as a geometry error would. The estimated positions
+    ``psi`` are decomposed over columns (constant, duty, first harmonic
+    ``cos/sin(2 pi i / 2N)``, odd-mark step) and the *marks model* decides
+    which part is corrected (``docs/references.md``):
+
+    ``none``   uniform marks (duty kept): no mark correction;
+    ``odd``    the odd mark's step only (one parameter, plus the duty);
+    ``full``   every edge position (erases any once-per-revolution ripple);
+    ``hybrid`` every edge position except the first harmonic, which is kept
+               as speed (an odd mark and random mark errors are corrected, a
+               once-per-revolution ripple is kept);
+    ``auto``   (the default) ``full`` when the first harmonic is no larger than
+               random mark errors of the size seen in the other harmonics would
+               make it (chi-square test, p = 0.001), else ``hybrid``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import interpolate, sparse
+from scipy.sparse import linalg as sparse_linalg
+
+MARKS_MODELS = ("auto", "hybrid", "full", "odd", "none")
+
+#: The first harmonic is taken as speed ripple when its chi-square (2 dof) against random mark errors exceeds
+#: this (p = 0.001).
+RIPPLE_CHI2 = 13.8
+
+#: Edge intervals under / over these multiples of the local mean are glitches (extra edges) / dropouts.
+GLITCH_SHORT = 0.25
+GLITCH_LONG = 2.5
+
+#: Largest RMS residual of the geometry fit (in edge spacings) for the marks count to be taken as fitting the data.
+MAX_RESIDUAL_SPACINGS = 0.1
+
+#: An odd mark is declared when its width deviation exceeds this many robust standard deviations of the others'.
+ODD_MARK_SIGMAS = 6.0
+
+
+class TapeMismatch(ValueError):
+    """The edge pattern does not repeat every ``2 n_marks`` edges."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """A span of continuous rotation: consecutive edges with no still gap between them.
+
+    ``cut_start`` / ``cut_end``: the run was cut there at a glitch (edges lost), not ended by a still rotor.
+    """
+
+    t_s: np.ndarray        # edge times
+    rising: np.ndarray     # polarity of each edge
+    cut_start: bool = False
+    cut_end: bool = False
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.t_s.size)
+
+
+@dataclass
+class Geometry:
+    """The tape as seen along one run.
+
+    Attributes
+    ----------
+    n_marks : int
+    psi_full : ndarray, shape (2 n_marks,)
+        Estimated edge positions (rev) in the observed direction, ``psi_full[0] = 0``.
+    psi : ndarray, shape (2 n_marks,)
+        Positions used for the angle law under ``model``.
+    model : str
+    odd_stripe : int
+        First stripe (``psi[j] .. psi[j+2]``) of the odd mark in the observed order; -1 if no mark stands out.
+    odd_ratio : float
+        Estimated width of the odd mark relative to the others.
+    duty : float
+        Estimated fraction of a mark covered by the stripe that starts at even edges.
+    ripple_rev : float
+        Amplitude (rev) of the first-harmonic component of ``psi_full`` (ripple or geometry: not separable).
+    residual_rev : float
+        RMS residual of the least-squares fit (rev).
+    """
+
+    n_marks: int
+    psi_full: np.ndarray
+    psi: np.ndarray
+    model: str
+    odd_stripe: int
+    odd_ratio: float
+    duty: float
+    ripple_rev: float
+    residual_rev: float
+    extra: dict = field(default_factory=dict)
+
+    def mark_widths_rev(self, which: str = "psi") -> np.ndarray:
+        """Widths of the ``n_marks`` marks (rev, summing to 1), marks starting at even edges."""
+        p = getattr(self, which)
+        starts = np.concatenate((p[0::2], [1.0 + p[0]]))
+        return np.diff(starts)
+
+
+def split_runs(t_s: np.ndarray, rising: np.ndarray, still_gap_s: float) -> list[Run]:
+    """Split an edge train at gaps longer than ``still_gap_s`` (the rotor is still there)."""
+    t_s = np.asarray(t_s, dtype=float)
+    cut = np.flatnonzero(np.diff(t_s) > still_gap_s) + 1
+    bounds = np.concatenate(([0], cut, [t_s.size]))
+    return [Run(t_s[a:b], np.asarray(rising[a:b], dtype=bool)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _relative_intervals(dt: np.ndarray, m2: int) -> np.ndarray:
+    """Edge intervals over their mean in a centred window of one revolution (shrunk at the run's ends)."""
+    cs = np.concatenate(([0.0], np.cumsum(dt)))
+    i = np.arange(dt.size)
+    hi = np.clip(np.clip(i - m2 // 2, 0, None) + m2, None, dt.size)
+    lo = np.clip(hi - m2, 0, None)
+    return dt / ((cs[hi] - cs[lo]) / (hi - lo))
+
+
+def repair_glitches(run: Run, n_marks: int, *, short: float = GLITCH_SHORT, long: float = GLITCH_LONG
+                    ) -> tuple[list[Run], int]:
+    """Remove spurious edge pairs and cut a run where edges were lost.
+
+    A glitch (a click on the line) makes a pair of extra edges a fraction of a stripe apart: an interval
+    under ``short`` times the local mean (over a revolution) and under half its longer neighbour (not a
+smooth change of speed). Dropping both edges
+    restores the stripe and the edge count. A dropout loses edges: an interval over ``long`` times the
+    local mean and its neighbours (not among a run's first or last three, where the rotor starts or stops);
+    the run is cut there and the pieces are realigned on the tape like separate runs.
+
+    Returns
+    -------
+    runs : list of Run
+    removed : int
+        Spurious edges removed.
+    """
+    m2 = 2 * n_marks
+    t, rising = run.t_s, run.rising
+    removed = 0
+    for _ in range(8):
+        if t.size < 8:
+            break
+        dt = np.diff(t)
+        r = _relative_intervals(dt, m2)
+        nb = np.maximum(np.concatenate(([0.0], dt[:-1])), np.concatenate((dt[1:], [0.0])))
+        bad = np.flatnonzero((r < short) & (dt < 0.5 * nb))
+        if bad.size == 0:
+            break
+        # the shortest first; never two overlapping pairs in one pass
+        keep = np.ones(t.size, bool)
+        for k in bad[np.argsort(r[bad])]:
+            if keep[k] and keep[k + 1]:
+                keep[[k, k + 1]] = False
+        removed += int((~keep).sum())
+        t, rising = t[keep], rising[keep]
+    if t.size < 8:
+        return [Run(t, rising, run.cut_start, run.cut_end)], removed
+    # a dropout: far longer than the revolution's mean and than both neighbours, away from a start or a stop
+    dt = np.diff(t)
+    nb = np.maximum(np.concatenate(([np.inf], dt[:-1])), np.concatenate((dt[1:], [np.inf])))
+    lost = (_relative_intervals(dt, m2) > long) & (dt > long * nb)
+    lost[:3] = lost[-3:] = False
+    cut = np.flatnonzero(lost) + 1
+    bounds = np.concatenate(([0], cut, [t.size]))
+    pieces = [Run(t[a:b], rising[a:b], cut_start=(a > 0) or run.cut_start, cut_end=(b < t.size) or run.cut_end)
+              for a, b in zip(bounds[:-1], bounds[1:]) if b - a >= 2]
+    return pieces, removed
+
+
+def _nominal(n_marks: int) -> np.ndarray:
+    return np.arange(2 * n_marks) / (2.0 * n_marks)
+
+
+def _step_column(n_marks: int, j: int) -> np.ndarray:
+    """Linearised change of the edge positions when stripes ``j, j+1`` widen by a relative ``eps``.
+
+    Positions are normalised to one revolution and gauged by ``psi[0] = 0``.
+    """
+    m2 = 2 * n_marks
+    s = np.full(m2, 1.0 / m2)
+    inside = np.zeros(m2)
+    inside[[j % m2, (j + 1) % m2]] = 1.0
+    ds = s * (inside - s[[j % m2, (j + 1) % m2]].sum())
+    p = np.concatenate(([0.0], np.cumsum(ds)[:-1]))
+    return p - p[0]
+
+
+def fit_positions(run: Run, n_marks: int, *, knot_revs: float = 1.0) -> tuple[np.ndarray, float, np.ndarray]:
+    """Least-squares edge positions ``psi`` of a run (see the module docstring).
+
+    Returns
+    -------
+    psi : ndarray, shape (2 n_marks,)
+        ``psi[0] = 0``; positions in the observed direction.
+    residual_rev : float
+        RMS residual in revolutions.
+    spline_coef : ndarray
+        (For diagnostics.)
+    """
+    m2 = 2 * n_marks
+    t = run.t_s
+    k = np.arange(t.size)
+    n_k = (k // m2).astype(float)
+    i_k = k % m2
+    step = max(int(round(knot_revs * m2)), 4)
+    inner = t[step:-step:step] if t.size > 2 * step else t[t.size // 2:t.size // 2 + 1][:0]
+    knots = np.concatenate(([t[0]] * 4, inner, [t[-1]] * 4))
+    B = interpolate.BSpline.design_matrix(t, knots, 3)
+    nb = B.shape[1]
+    rows = np.flatnonzero(i_k > 0)
+    P = sparse.csr_matrix((-np.ones(rows.size), (rows, i_k[rows] - 1)), shape=(t.size, m2 - 1))
+    A = sparse.hstack([B, P]).tocsr()
+    # scale time columns and angle columns alike; a tiny ridge keeps the system regular
+    AtA = (A.T @ A).tocsc()
+    AtA = AtA + sparse.identity(AtA.shape[0], format="csc") * (1e-12 * AtA.diagonal().mean())
+    rhs = A.T @ n_k
+    sol = sparse_linalg.spsolve(AtA, rhs)  # banded spline block plus the dense tape columns: sparse LU
+    res = A @ sol - n_k
+    psi = np.concatenate(([0.0], sol[nb:]))
+    return psi, float(np.sqrt(np.mean(res ** 2))), sol[:nb]
+
+
+def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
+    """Split estimated edge positions into duty, odd mark, first harmonic and the rest; apply ``model``."""
+    if model not in MARKS_MODELS:
+        raise ValueError(f"marks model must be one of {MARKS_MODELS}, not {model!r}")
+    m2 = 2 * n_marks
+    nom = _nominal(n_marks)
+    e = psi_full - nom
+    stripes = np.diff(np.concatenate((psi_full, [1.0])))
+    # stripe deviation from its parity's median: the odd mark is the pair of stripes that deviates most
+    dev = stripes.copy()
+    for par in (0, 1):
+        dev[par::2] -= np.median(stripes[par::2])
+    pair = dev + np.roll(dev, -1)
+    j = int(np.argmax(np.abs(pair)))
+    # an odd mark only if it stands out of the other marks' scatter; a spurious step would, through its
+    # own first harmonic, distort the first harmonic kept as speed
+    others = np.delete(pair, [(j - 1) % m2, j, (j + 1) % m2])
+    spread = 1.4826 * np.median(np.abs(others - np.median(others))) + 1e-6 / m2
+    odd = bool(abs(pair[j]) > ODD_MARK_SIGMAS * spread)
+    ang = 2 * np.pi * nom
+    cols = [np.ones(m2), (np.arange(m2) % 2).astype(float), np.cos(ang), np.sin(ang),
+            _step_column(n_marks, j) if odd else np.zeros(m2)]
+    X = np.column_stack(cols)
+    beta = np.zeros(5)
+    use = [0, 1, 2, 3, 4] if odd else [0, 1, 2, 3]
+    beta[use], *_ = np.linalg.lstsq(X[:, use], e, rcond=None)
+    duty = 0.5 + beta[1] * n_marks
+    ratio = 1.0 + beta[4]
+    harmonic = X[:, 2:4] @ beta[2:4]
+    q = _harmonic_significance(e - X @ beta, X[:, use], beta[2:4], n_marks, j if odd else 0)
+    ripple_found = bool(q > RIPPLE_CHI2)
+    if model == "auto":
+        model_used = "hybrid" if ripple_found else "full"
+    else:
+        model_used = model
+    if model_used == "full":
+        psi = psi_full.copy()
+    elif model_used == "hybrid":
+        psi = psi_full - harmonic
+    elif model_used == "odd":
+        psi = nom + X[:, [0, 1, 4]] @ beta[[0, 1, 4]]
+    else:  # none: uniform marks, duty kept
+        psi = nom + X[:, [0, 1]] @ beta[[0, 1]]
+    psi = psi - psi[0]
+    return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
+                    odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
+                    residual_rev=0.0, extra={"model_used": model_used, "ripple_chi2": float(q),
+                                             "ripple_found": ripple_found})
+
+
+def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int, first: int) -> float:
+    """Chi-square (2 dof) of the first harmonic ``h`` against what random mark-width errors would give.
+
+    The marks' width errors are estimated from the residual positions (robust scatter of the mark widths);
+    iid width errors of that size, integrated into positions and projected like the data, give the
+    covariance of the first harmonic a tape alone would show.
+    """
+    m2 = 2 * n_marks
+    r = np.roll(resid, -(first % 2))  # marks start at the odd mark's parity
+    widths = np.roll(r, -2)[0::2] - r[0::2]
+    sigma = 1.4826 * np.median(np.abs(widths - np.median(widths))) + 1e-9 / m2
+    # positions from unit width errors: each mark's two stripes share its error; renormalised to one turn
+    E = np.zeros((m2, n_marks))
+    E[np.arange(m2), np.arange(m2) // 2] = 0.5
+    C = np.tril(np.ones((m2, m2)), -1)
+    P = C @ E - np.outer(np.arange(m2) / m2, np.ones(n_marks))
+    P = np.roll(P, first % 2, axis=0)
+    G = (np.linalg.pinv(X) @ P)[2:4]
+    cov = sigma ** 2 * (G @ G.T)
+    return float(h @ np.linalg.solve(cov + 1e-30 * np.eye(2), h))
+
+
+def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs: float = 1.0,
+                      max_residual: float | None = None) -> Geometry:
+    """Estimate the tape geometry from one run (at least two revolutions).
+
+    Raises
+    ------
+    TapeMismatch
+        If the run is under two revolutions, or if the edge pattern does not repeat every
+        ``2 n_marks`` edges (RMS residual above ``max_residual`` of an edge spacing).
+    """
+    m2 = 2 * n_marks
+    if run.n_edges < 2 * m2 + 1:
+        raise TapeMismatch(f"the longest run has {run.n_edges} edges, under two revolutions of {n_marks} marks")
+    psi_full, resid, _ = fit_positions(run, n_marks, knot_revs=knot_revs)
+    max_residual = MAX_RESIDUAL_SPACINGS if max_residual is None else max_residual
+    own, better = check_marks_count(run, n_marks)
+    if own > max_residual or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
+        raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
+                           f"(residual {own:.2f} edge spacings)")
+    if better is not None:
+        raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges: {better} marks fit it far better")
+    geo = decompose(psi_full, n_marks, model)
+    geo.residual_rev = resid
+    return geo
+
+
+def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_revs: int = 40,
+                      factor: float = 3.0) -> tuple[float, int | None]:
+    """The fit residual (edge spacings) and another marks count that explains the pattern ``factor`` times better.
+
+    A supple spline (a knot every half revolution) follows sudden speed changes, so the residual measures
+    the pattern, not the speed profile; the geometry itself is estimated with a stiffer one (one revolution,
+    measured best).
+
+    The fit is repeated on (at most) the first ``max_revs`` revolutions for ``n_marks - 1``, ``n_marks + 1``
+    and ``2 n_marks`` (a tape counted by half): with an odd mark, a wrong count leaves the odd mark's signature
+    in the residual. A tape with no mark standing out cannot be checked this way (every count fits).
+    """
+    n = min(run.n_edges, 2 * n_marks * max_revs + 1)
+    sub = Run(run.t_s[:n], run.rising[:n])
+    own = fit_positions(sub, n_marks, knot_revs=knot_revs)[1] * 2 * n_marks
+    floor = 0.01  # edge spacings: below this, timing noise, not pattern
+    for other in (n_marks - 1, n_marks + 1, 2 * n_marks):
+        if other < 2 or n < 2 * (2 * other) + 1:
+            continue
+        r = fit_positions(sub, other, knot_revs=knot_revs)[1] * 2 * other
+        if own > factor * max(r, floor / factor):
+            return own, other
+    return own, None
+
+
+def _smooth_residual(t: np.ndarray, u: np.ndarray, m2: int) -> float:
+    """RMS residual (rev) of a cubic spline with a knot every half revolution fitted to edge angles."""
+    h = max(m2 // 2, 4)  # a knot every half revolution: follows starts and stops, not the tape pattern
+    inner = t[h:-h:h] if t.size > 2 * h else np.zeros(0)
+    knots = np.concatenate(([t[0]] * 4, inner, [t[-1]] * 4))
+    if t.size < 5:
+        return 0.0
+    fit = interpolate.make_lsq_spline(t, u, knots, k=3)
+    return float(np.sqrt(np.mean((fit(t) - u) ** 2)))
+
+
+def _alignments(run: Run, geo: Geometry, directions, shortlist: int = 3) -> list[tuple[float, int, bool]]:
+    """(residual, offset, reversed) of the best alignments in each direction, best first.
+
+    The run's normalised intervals, matched against the geometry's stripes, shortlist the offsets; the
+    angle laws they give are then fitted by a smooth spline, whose residual decides (speed changes do not
+    confuse it, as they confuse a bare interval match).
+    """
+    m2 = 2 * geo.n_marks
+    dt = np.diff(run.t_s)
+    if dt.size < 3:
+        return [(0.0, 0, False)]
+    q = _relative_intervals(dt, m2) / m2
+    stripes = np.diff(np.concatenate((geo.psi_full, [1.0])))
+    kk = np.arange(q.size)
+    out = []
+    for rev in directions:
+        cost = np.array([np.sum((q - stripes[(off - kk - 1) % m2 if rev else (off + kk) % m2]) ** 2)
+                         for off in range(m2)])
+        for off in np.argsort(cost)[:shortlist]:
+            u = edge_angles(run, geo, int(off), rev)
+            out.append((_smooth_residual(run.t_s, u, m2), int(off), rev))
+    return sorted(out)
+
+
+def align_run(run: Run, geo: Geometry, reverse: bool | None = None) -> tuple[int, bool]:
+    """Offset (and reversal) that best matches a run to the geometry (see :func:`_alignments`).
+
+    ``reverse`` given: search that direction only. Returns ``(offset, reversed)``: edge ``k`` of the run is
+    tape edge ``offset + k`` (or ``offset - k``).
+    """
+    _, off, rev = _alignments(run, geo, (False, True) if reverse is None else (reverse,))[0]
+    return off, rev
+
+
+def direction_observable(run: Run, geo: Geometry, ratio: float = 1.5) -> bool:
+    """Whether the run's edge pattern tells its direction relative to the geometry's run.
+
+    A tape with one odd mark (any duty) reads the same both ways up to a shift: the best alignment in each
+    direction then fits alike, and the direction is not observable. Observable: the best fit in one
+    direction is ``ratio`` times better than in the other.
+    """
+    best = {}
+    for res, _, rev in _alignments(run, geo, (False, True)):
+        best.setdefault(rev, res)
+    return bool(max(best.values()) > ratio * max(min(best.values()), 1e-12))
+
+
+def tape_angle(g: np.ndarray | int, geo: Geometry) -> np.ndarray:
+    """Tape position (rev, not reduced) of tape edge number ``g`` (``g`` counts edges from edge 0, any sign)."""
+    m2 = 2 * geo.n_marks
+    g = np.asarray(g)
+    return np.floor_divide(g, m2) + geo.psi[g % m2]
+
+
+def dropout_travel(geo: Geometry, g_last: int, g_next: int, reverse: bool, predicted_rev: float) -> float:
+    """Angle travelled across a dropout, from tape edge ``g_last`` to the next seen edge ``g_next`` (mod 2N).
+
+    The edges lost are a whole number of revolutions plus what the alignment says; the number of revolutions
+    is the one closest to ``predicted_rev`` (the speeds on both sides times the gap).
+    """
+    m2 = 2 * geo.n_marks
+    step = ((g_last - g_next) if reverse else (g_next - g_last)) % m2
+    best = None
+    for n in range(0, int(predicted_rev) + 2):
+        d = step + n * m2
+        far = g_last - d if reverse else g_last + d
+        travel = float(abs(tape_angle(far, geo) - tape_angle(g_last, geo)))
+        if best is None or abs(travel - predicted_rev) < abs(best - predicted_rev):
+            best = travel
+    return best
+
+
+def edge_angles(run: Run, geo: Geometry, offset: int = 0, reverse: bool = False) -> np.ndarray:
+    """Unsigned angle (rev, increasing from about 0) of each edge of a run under the geometry."""
+    k = np.arange(run.n_edges)
+    # going backwards over the tape, positions decrease: the unsigned angle is their negative
+    ang = -tape_angle(offset - k, geo) if reverse else tape_angle(offset + k, geo)
+    return ang - ang[0]
