@@ -43,37 +43,24 @@ def _is_audio_file(path: Path) -> bool:
 
 
 def _load_audio(path: str | os.PathLike) -> Audio:
-    """Read a soundtrack: ``harness.io.read_audio`` when available, else soundfile for audio files."""
+    """Read a soundtrack (a video's, or a WAV/FLAC file's) with :func:`harness.io.read_audio`."""
+    from harness.io import read_audio
+
     path = Path(path)
     if not path.is_file():
         raise HarnessError("no such file", path=path, hint="check the path (contest.toml's video, or the argument)")
     try:
-        from harness.io import read_audio  # type: ignore[attr-defined]
-    except ImportError:
-        read_audio = None
-    if read_audio is not None:
-        try:
-            track = read_audio(path)
-        except HarnessError:
-            raise
-        except Exception as exc:  # a reader's own failure, as one line for the user
-            raise HarnessError(f"cannot read the soundtrack ({type(exc).__name__}: {exc})", path=path,
-                               hint="use the video with its soundtrack, or a WAV file with --fps") from None
-        samples = np.asarray(track.samples, dtype=np.float32)
-        if samples.size == 0:
-            raise HarnessError("no soundtrack in this file", path=path,
-                               hint="use the organisers' video with its soundtrack (not the mute one)")
-        return Audio(samples.reshape(len(samples), -1), int(track.rate_hz), float(track.t0_s), str(path))
-    if not _is_audio_file(path):
-        raise HarnessError("cannot read the soundtrack of a video in this installation (harness.io is missing)",
-                           path=path, hint="extract the soundtrack to a WAV file and pass it with --fps")
-    import soundfile as sf
-
-    try:
-        data, rate = sf.read(str(path), dtype="float32", always_2d=True)
-    except (RuntimeError, sf.LibsndfileError) as exc:
-        raise HarnessError(f"not a readable audio file ({exc})", path=path, hint="use a WAV or FLAC file") from None
-    return Audio(data, int(rate), 0.0, str(path))
+        track = read_audio(path)
+    except HarnessError:
+        raise
+    except Exception as exc:  # a reader's own failure, as one line for the user
+        raise HarnessError(f"cannot read the soundtrack ({type(exc).__name__}: {exc})", path=path,
+                           hint="use the video with its soundtrack, or a WAV file with --fps") from None
+    samples = np.asarray(track.samples, dtype=np.float32)
+    if samples.size == 0:
+        raise HarnessError("no soundtrack in this file", path=path,
+                           hint="use the organisers' video with its soundtrack (not the mute one)")
+    return Audio(samples.reshape(len(samples), -1), int(track.rate_hz), float(track.t0_s), str(path))
 
 
 def _frame_times(path: Path, audio: Audio, fps: float | None, lag_s: float) -> tuple[np.ndarray, float]:
