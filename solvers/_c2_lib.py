@@ -1,0 +1,302 @@
+"""The numerical core of the C2 solver (paper, Sec. 4.2, step 2 and 3), on beam-position matrices.
+
+Everything here is pure numpy on a position matrix ``w[k, j]``: beam
+column ``k`` (image column ``x[k]``), frame ``j``, DC removed. Nothing here
+reads a video; :mod:`solvers.c2_unfold` builds the matrices from one.
+
+Notation (``docs/conventions.md``)
+    Column ``x`` of frame ``j`` is exposed at ``t_ij = j/f_fr + i/f_sh`` with
+    ``i`` its scan index. In frames, column ``x`` lags the frame time by
+    the *delay* ``d(x) = i(x) * f_fr / f_sh`` (0 <= d < 1 since
+    ``f_sh >= f_fr * N_C``). The *readout fraction* ``c = f_fr * N_C / f_sh``
+    (0.923 on the SURVISHNO phone) parameterises ``f_sh``.
+
+Method (paper Sec. 4.2, with what is added here)
+    1. :func:`analytic` -- envelope ``A`` and unwrapped phase ``phi`` per
+       column (Hilbert transform along the frames).
+    2. :func:`unfold` -- ``phi_SN = S phi + 2 pi N j``; amplitude and phase
+       interpolated (linearly in time, between frames ``j-1`` and ``j``) to
+       the common time ``t_1j = j / f_fr``. Interpolating the unwrapped
+       phase linearly is the paper's ``phi_SN - 2 pi f_SN i / f_sh`` with
+       ``f_SN`` the mean unfolded frequency over the frame interval.
+    3. :func:`coherence` -- ``alpha_j`` and the power ratio ``rho_j`` in
+       closed form: ``sum_i (A cos(phi + alpha))^2 = (sum A^2 + Re(e^{2i alpha}
+       sum A^2 e^{2i phi})) / 2``, so ``rho_j = (1 + |sum A^2 e^{2i phi}| /
+       sum A^2) / 2`` and ``alpha_j = -arg(sum A^2 e^{2i phi}) / 2 (mod pi)``
+       -- exact, no grid over ``alpha``.
+    4. :func:`score` -- the paper sums ``rho_j`` over the frames; here the
+       mean is weighted by the frame's energy ``sum_i A~^2`` (beyond the
+       paper: frames where the beam barely moves -- the apparently still
+       start at ``f = 2 f_fr`` -- carry no phase information and would only
+       add noise to the choice of ``{S, N}`` and ``f_sh``).
+    5. :func:`search` -- grid over scan direction, ``S``, ``N`` and ``c``;
+       the best ``(direction, c)`` is shared by the views (one camera), the
+       ``{S, N}`` is per view; ``c`` is then refined by a bounded scalar
+       search (:func:`refine_readout`).
+    6. :func:`instantaneous_frequency` -- the paper's ``f_j``, averaged over
+       the columns with ``A~^2`` weights (the nodal zone gets no weight).
+    7. :func:`mode_frequency` -- the frame of maximal space-averaged
+       envelope, smoothed; see its docstring for what is beyond the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.signal import hilbert
+
+from harness.conventions import SCAN_DIRECTIONS, scan_index
+
+TWO_PI = 2.0 * np.pi
+
+#: Readout fractions ``c = f_fr N_C / f_sh`` searched: ``f_sh`` from ``f_fr N_C`` (its lower bound) to ``f_fr N_C / 0.85``.
+C_MIN, C_MAX = 0.85, 1.0
+
+
+def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Envelope and unwrapped phase of each column's aliased motion (Hilbert transform along frames).
+
+    Parameters
+    ----------
+    w : ndarray, shape (n_columns, n_frames)
+        Beam positions, DC removed.
+
+    Returns
+    -------
+    A, phi : ndarray, shape (n_columns, n_frames)
+        Instantaneous envelope and unwrapped phase (rad).
+    """
+    z = hilbert(np.asarray(w, dtype=float), axis=1)
+    return np.abs(z), np.unwrap(np.angle(z), axis=1)
+
+
+def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float) -> np.ndarray:
+    """Delay of image columns ``x`` after the frame time, in frames: ``i(x) * readout / n_columns``.
+
+    ``readout = f_fr * n_columns / f_sh``, so this is ``i(x) * f_fr / f_sh``.
+    """
+    return scan_index(n_columns, direction)[np.asarray(x)] * (readout / n_columns)
+
+
+def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unfolded envelope and phase interpolated to the common times ``t_1j`` (paper steps (a), (b)).
+
+    Parameters
+    ----------
+    A, phi : ndarray, shape (n_columns, n_frames)
+        From :func:`analytic`.
+    S : {-1, 1}
+        Sign of the aliased frequency in ``f = S f_alias + N f_fr``.
+    N : int
+        Number of frame rates folded.
+    delay : ndarray, shape (n_columns,)
+        Each column's delay after the frame time, in frames (:func:`delays_frames`), in [0, 1).
+
+    Returns
+    -------
+    At, pt : ndarray, shape (n_columns, n_frames - 1)
+        ``A~`` and ``phi~_SN`` at ``t_1j`` for ``j = 1 .. n_frames - 1``
+        (column ``k`` at ``t_1j`` lies between its samples ``j - 1`` and ``j``).
+    """
+    d = np.asarray(delay, dtype=float)[:, None]
+    p = S * phi + (TWO_PI * N) * np.arange(phi.shape[1])
+    pt = p[:, 1:] - d * (p[:, 1:] - p[:, :-1])
+    At = A[:, 1:] - d * (A[:, 1:] - A[:, :-1])
+    return At, pt
+
+
+def coherence(At: np.ndarray, pt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Power ratio ``rho_j`` and phase ``alpha_j`` of each frame's ODS (paper steps (c), (d)), in closed form.
+
+    Returns
+    -------
+    rho : ndarray, shape (n_frames,)
+        In [0.5, 1]: 1 when all columns are in phase mod pi. NaN-free (0.5 for a still frame).
+    alpha : ndarray, shape (n_frames,)
+        In [0, pi).
+    """
+    a2 = At * At
+    z = np.einsum("kj,kj->j", a2, np.exp(2j * pt))
+    e = a2.sum(axis=0)
+    rho = 0.5 * (1.0 + np.abs(z) / np.where(e > 0, e, 1.0))
+    rho[e <= 0] = 0.5
+    alpha = np.mod(-0.5 * np.angle(z), np.pi)
+    return rho, alpha
+
+
+def score(rho: np.ndarray, energy: np.ndarray) -> float:
+    """Energy-weighted mean of ``rho_j`` (the frames where the beam moves count most)."""
+    total = float(energy.sum())
+    return float((rho * energy).sum() / total) if total > 0 else 0.5
+
+
+@dataclass
+class View:
+    """One view of the beam (direct or shadow): its position matrix and where its columns are.
+
+    Attributes
+    ----------
+    name : str
+    w : ndarray, shape (n_columns, n_frames)
+        Positions (px), DC removed.
+    x : ndarray of int, shape (n_columns,)
+        Image column of each row of ``w``.
+    n_image_columns : int
+        Width ``N_C`` of the image.
+    """
+
+    name: str
+    w: np.ndarray
+    x: np.ndarray
+    n_image_columns: int
+    A: np.ndarray = field(init=False, repr=False)
+    phi: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        self.A, self.phi = analytic(self.w)
+
+    def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None)):
+        """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns."""
+        d = delays_frames(self.x[rows], self.n_image_columns, direction, readout)
+        At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
+        rho, _ = coherence(At, pt)
+        return rho, (At * At).sum(axis=0), At, pt
+
+
+@dataclass
+class Candidate:
+    """The best interpretation of the views found by :func:`search`."""
+
+    direction: str
+    readout: float
+    SN: dict[str, tuple[int, int]]
+    score: float
+    table: dict = field(repr=False)  # (view, direction, S, N) -> best score over the readout grid
+
+
+def _strong_rows(view: View, max_rows: int) -> np.ndarray:
+    """Indices of the columns to use in the search: the moving ones (high mean envelope), at most ``max_rows``."""
+    amp = view.A.mean(axis=1)
+    keep = np.flatnonzero(amp >= 0.2 * amp.max()) if amp.max() > 0 else np.arange(len(amp))
+    step = max(1, int(np.ceil(len(keep) / max_rows)))
+    return keep[::step]
+
+
+def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96) -> Candidate:
+    """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
+
+    For each direction and readout of the grid, each view takes its best
+    ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max); the direction and readout
+    maximising the sum over views win; the readout is then refined
+    (:func:`refine_readout`).
+
+    Parameters
+    ----------
+    views : list of View
+    n_max : int
+        Largest ``N`` tried.
+    readouts : ndarray, optional
+        Grid of ``c = f_fr N_C / f_sh`` (default 0.85 .. 1.0 by 0.01).
+    directions : tuple of str
+        Scan directions tried (both by default).
+    max_rows : int
+        Columns used per view in the search (the strongest, evenly spread); the refinement uses them too.
+
+    Returns
+    -------
+    Candidate
+    """
+    readouts = np.arange(C_MIN, C_MAX + 1e-9, 0.01) if readouts is None else np.asarray(readouts, dtype=float)
+    rows = {v.name: _strong_rows(v, max_rows) for v in views}
+    sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
+    table: dict = {}
+    best = None
+    for direction in directions:
+        for c in readouts:
+            total, chosen = 0.0, {}
+            for v in views:
+                scores = [score(*v.rho(S, N, direction, c, rows[v.name])[:2]) for S, N in sn_list]
+                for (S, N), s in zip(sn_list, scores):
+                    key = (v.name, direction, S, N)
+                    table[key] = max(table.get(key, 0.0), s)
+                k = int(np.argmax(scores))
+                chosen[v.name] = sn_list[k]
+                total += scores[k]
+            if best is None or total > best[0]:
+                best = (total, direction, float(c), chosen)
+    total, direction, c, chosen = best
+    c, total = refine_readout(views, direction, chosen, c, step=float(readouts[1] - readouts[0]) if len(readouts) > 1
+                              else 0.01, rows=rows)
+    return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table)
+
+
+def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,
+                   rows: dict | None = None) -> tuple[float, float]:
+    """Refine the readout fraction around ``c0`` (bounded scalar search, +-step, within [C_MIN, C_MAX]).
+
+    Returns ``(c, sum over views of the score)`` (the paper's ``f_sh = argmax sum_j rho_j``, energy-weighted).
+    """
+    rows = rows or {v.name: slice(None) for v in views}
+
+    def cost(c):
+        return -sum(score(*v.rho(*SN[v.name], direction, c, rows[v.name])[:2]) for v in views)
+
+    lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
+    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-5})
+    c, val = (float(res.x), -float(res.fun))
+    base = -cost(c0)
+    return (c, val) if val >= base else (c0, base)
+
+
+def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> np.ndarray:
+    """The paper's ``f_j = f_fr <phi~(t_1j) - phi~(t_1,j-1)> / 2 pi``, averaged over columns with ``A~^2`` weights.
+
+    Returns an array of the same length as the frames of ``At`` (the first value repeats the second).
+    """
+    dphi = np.diff(pt, axis=1)
+    wgt = At[:, 1:] * At[:, :-1]
+    tot = wgt.sum(axis=0)
+    f = f_fr_hz * (wgt * dphi).sum(axis=0) / np.where(tot > 0, tot, 1.0) / TWO_PI
+    return np.concatenate([f[:1], f])
+
+
+def smooth(y: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (odd; shorter near the ends)."""
+    n = max(1, int(n) | 1)
+    if n == 1 or len(y) < 2:
+        return np.asarray(y, dtype=float).copy()
+    k = np.ones(n)
+    return np.convolve(y, k, mode="same") / np.convolve(np.ones(len(y)), k, mode="same")
+
+
+def mode_frequency(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, *, smooth_s: float = 0.5,
+                   ) -> tuple[float, int]:
+    """The mode's frequency: the instantaneous frequency at the frame of maximal (smoothed) envelope.
+
+    The paper reads ``f_j`` at ``argmax_j sum_i A~``. Beyond it: the envelope
+    and ``f_j`` are first smoothed over ``smooth_s`` (a centred moving
+    average), and the peak is located to a fraction of a frame by a
+    parabola through the three smoothed values around the maximum,
+    ``f`` being interpolated there -- a single-frame ``f_j`` is noisy where
+    the aliased frequency is small.
+
+    Returns
+    -------
+    f_hz : float
+    j_peak : int
+        Index (into ``envelope``) of the frame of maximal smoothed envelope.
+    """
+    n = max(1, int(round(smooth_s * f_fr_hz)))
+    e = smooth(envelope, n)
+    fs = smooth(f_hz, n)
+    j = int(np.argmax(e))
+    if 0 < j < len(e) - 1:
+        den = e[j - 1] - 2 * e[j] + e[j + 1]
+        u = 0.5 * (e[j - 1] - e[j + 1]) / den if den < 0 else 0.0
+        u = float(np.clip(u, -1, 1))
+        k = j + (1 if u > 0 else -1)
+        return float(fs[j] + abs(u) * (fs[k] - fs[j])), j
+    return float(fs[j]), j

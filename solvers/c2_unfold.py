@@ -1,0 +1,307 @@
+"""Baseline C2 solver: unfold the aliased beam motion with the rolling shutter (paper, Sec. 4.2).
+
+Pipeline
+    1. *Beam position* (paper step 1). The first frames are buffered and the
+       two dark horizontal bands (the beam and its fainter shadow) are found
+       automatically on their minimum image (:func:`find_bands`); the darker
+       one is the direct view. Then every frame is streamed once (gray, only
+       the crop holding both bands) and, in each band, the position of each
+       beam column is the *darkness centroid* of the column (sub-pixel;
+       the paper takes the row of the minimum) -- :func:`column_positions`.
+       The per-column mean over the frames is removed.
+    2. *Unfold* (paper step 2): :mod:`solvers._c2_lib` -- Hilbert transform,
+       ``phi_SN = S phi + 2 pi N j``, interpolation to ``t_1j``, the power
+       ratio ``rho_j``; ``{S, N}`` per view, the scan direction and ``f_sh``
+       (from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85``) shared,
+       chosen by the energy-weighted mean of ``rho_j``.
+    3. *Natural frequencies* (paper step 3): instantaneous frequency per
+       frame and view, each mode read at the frame of maximal (smoothed)
+       space-averaged envelope of its view.
+
+Beyond the paper (each measured on simulated data in ``tests/test_solver_c2*.py``
+and ``benchmarks/solvers_c2.py``): the closed-form ``alpha_j`` / ``rho_j``;
+energy-weighted ``rho`` (still frames carry no phase); the scan direction is
+searched, not assumed (it is decided by the views' joint fit: a single
+frequency cannot tell ``rtl`` at ``f`` from ``ltr`` at ``2 N f_fr - f``
+with another ``f_sh``, but one ``f_sh`` must fit both modes); sub-pixel
+darkness centroids; smoothed envelope with a sub-frame peak.
+
+Nothing about the video is assumed: frame rate, size, where the beam and
+its shadow lie, the scan direction, ``f_sh`` and the frequencies are all
+read or estimated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness import atomic, io
+from harness.errors import HarnessError
+from solvers import _c2_lib as lib
+
+NAME = "c2_unfold"
+METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
+          "scan direction and f_sh maximising the ODS in-phase power ratio rho; modes at the envelope peaks")
+PAPER_SECTION = "4.2"
+
+#: Shortest video accepted: the Hilbert transform and the sweep need seconds of motion.
+MIN_DURATION_S = 3.0
+#: Frames buffered (at most) to find the bands.
+BAND_FRAMES_S = 2.0
+#: Smallest darkness (gray levels below the background) of a band.
+MIN_CONTRAST = 12.0
+#: Smallest beam length, as a fraction of the image width.
+MIN_BEAM_FRACTION = 0.15
+VIEWS = ("direct", "shadow")
+
+
+@dataclass
+class Band:
+    """A dark horizontal band: a view of the beam.
+
+    Rows ``y0 <= y < y1`` are the crop searched for the beam, columns
+    ``x0 <= x < x1`` the beam's extent; ``bg`` (per column of the beam) the
+    background level, ``thr`` the darkness counted in the centroid.
+    """
+
+    name: str
+    y0: int
+    y1: int
+    x0: int
+    x1: int
+    center: float
+    contrast: float
+    bg: np.ndarray
+    thr: float
+
+    def as_dict(self) -> dict:
+        return {"rows": [self.y0, self.y1], "columns": [self.x0, self.x1], "center_row": round(self.center, 2),
+                "contrast": round(self.contrast, 2)}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of the True runs of a 1-D boolean array."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def find_bands(stack: np.ndarray, path=None) -> list[Band]:
+    """Find the beam and its shadow: the two darkest horizontal bands of the frames' minimum image.
+
+    Parameters
+    ----------
+    stack : ndarray of uint8, shape (K, H, W)
+        The first frames, gray.
+    path : optional
+        The video, for error messages.
+
+    Returns
+    -------
+    list of Band
+        ``[direct, shadow]``: the darker band is the direct view.
+
+    Raises
+    ------
+    HarnessError
+        Fewer than two dark bands long enough to be a beam.
+    """
+    mn = stack.min(axis=0).astype(np.float32)
+    mean = stack.mean(axis=0, dtype=np.float32)
+    h, w = mn.shape
+    bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
+    dark = np.clip(bg_col[None, :] - mn, 0, None)
+    dark = lib.smooth(dark.ravel(order="F"), 3).reshape(dark.shape, order="F")  # a little vertical smoothing
+    score = np.sort(dark, axis=1)[:, int(w * (1 - MIN_BEAM_FRACTION))]  # darkness reached by a beam's length
+    bands = []
+    taken = np.zeros(h, bool)
+    for _ in range(2):
+        s = np.where(taken, 0, score)
+        y = int(np.argmax(s))
+        if s[y] < MIN_CONTRAST:
+            break
+        rows = _runs(s >= 0.35 * s[y])
+        ya, yb = next((a, b) for a, b in rows if a <= y < b)
+        band_dark = dark[ya:yb].max(axis=0)
+        cols = max(_runs(band_dark >= 0.5 * s[y]), key=lambda r: r[1] - r[0])
+        thick = yb - ya
+        taken[max(0, ya - 2 * thick):min(h, yb + 2 * thick)] = True
+        prof = dark[ya:yb, cols[0]:cols[1]].mean(axis=1)
+        center = ya + float((prof * np.arange(yb - ya)).sum() / max(prof.sum(), 1e-9))
+        bands.append(dict(ya=ya, yb=yb, x0=int(cols[0]), x1=int(cols[1]), contrast=float(s[y]), center=center))
+    if len(bands) < 2:
+        found = "no dark band" if not bands else "only one dark band"
+        raise HarnessError(f"no beam found: {found} (at least {MIN_CONTRAST:g} gray levels darker than the background "
+                           f"over {MIN_BEAM_FRACTION:.0%} of the width) in the first frames", path=path,
+                           hint="C2 needs a video of a dark beam and its shadow lying along the image rows")
+    bands.sort(key=lambda b: -b["contrast"])
+    bands_sorted = sorted(bands, key=lambda b: b["center"])
+    mid = 0.5 * (bands_sorted[0]["center"] + bands_sorted[1]["center"])
+    out = []
+    for name, b in zip(VIEWS, bands):
+        above = b is bands_sorted[1]  # this band is the lower one: its crop stops at the midline above it
+        gap = abs(bands_sorted[1]["center"] - bands_sorted[0]["center"]) / 2
+        if above:
+            y0, y1 = int(np.ceil(mid)), int(min(h, b["center"] + gap))
+        else:
+            y0, y1 = int(max(0, b["center"] - gap)), int(np.floor(mid))
+        bg = np.percentile(mean[y0:y1, b["x0"]:b["x1"]], 70, axis=0).astype(np.float32)
+        out.append(Band(name, y0, y1, b["x0"], b["x1"], b["center"], b["contrast"], bg, 0.3 * b["contrast"]))
+    return out
+
+
+def column_positions(crop: np.ndarray, band: Band) -> np.ndarray:
+    """Darkness centroid (row, in the band's crop) of each beam column of one frame; NaN where nothing is dark.
+
+    Parameters
+    ----------
+    crop : ndarray, shape (band.y1 - band.y0, band.x1 - band.x0)
+        The frame's pixels of the band (gray).
+    """
+    wgt = band.bg[None, :] - band.thr - crop.astype(np.float32)
+    np.clip(wgt, 0, None, out=wgt)
+    s0 = wgt.sum(axis=0)
+    s1 = np.arange(crop.shape[0], dtype=np.float32) @ wgt
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(s0 > 0, s1 / s0, np.nan)
+
+
+def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band]]:
+    """Stream the video once and build the direct and shadow position matrices (paper step 1).
+
+    Raises
+    ------
+    HarnessError
+        The video is too short, or has no beam.
+    """
+    info = io.probe(video)
+    if info.n_frames < 16 or info.duration_s < MIN_DURATION_S:
+        raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
+                           f"at least {MIN_DURATION_S:g} s are needed", path=video,
+                           hint="the shaker sweep must be filmed for several seconds")
+    n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+    frames = io.iter_frames(video, gray=True)
+    if progress is not None:
+        frames = progress(frames, total=info.n_frames, desc="C2 frames", unit="frame")
+    buf = []
+    for _, _, img in frames:
+        buf.append(img)
+        if len(buf) == n_buf:
+            break
+    bands = find_bands(np.stack(buf), path=video)
+    pos = {b.name: np.full((b.x1 - b.x0, info.n_frames), np.nan, np.float32) for b in bands}
+
+    def measure(j, img):
+        for b in bands:
+            pos[b.name][:, j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b)
+
+    for j, img in enumerate(buf):
+        measure(j, img)
+    del buf
+    n_seen = n_buf
+    for j, _, img in frames:  # the same decoder goes on: one pass over the video
+        measure(j, img)
+        n_seen = j + 1
+    views = []
+    for b in bands:
+        w = pos[b.name][:, :n_seen].astype(float)
+        mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
+        w = np.nan_to_num(w - mean, nan=0.0)
+        views.append(lib.View(b.name, w, np.arange(b.x0, b.x1), info.width))
+    return views, info, bands
+
+
+def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
+    """Steps 2 and 3 on position matrices: the result of :func:`solve` without the video part.
+
+    Returns
+    -------
+    dict
+        ``modes_hz``, ``shutter_hz``, ``scan_direction``, ``readout_fraction``, ``views`` (per view: ``S``,
+        ``N``, ``rho`` (weighted mean), ``peak_frame``), ``direction_scores`` (best total per direction and the
+        ``{S, N}`` each gives), and the arrays ``f_hz`` (per view) and ``envelope`` (per view) per frame.
+    """
+    cand = lib.search(views, n_max=n_max)
+    n_c = views[0].n_image_columns
+    out = {"modes_hz": {}, "shutter_hz": f_fr_hz * n_c / cand.readout, "scan_direction": cand.direction,
+           "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}}
+    for v in views:
+        S, N = cand.SN[v.name]
+        rho, _, At, pt = v.rho(S, N, cand.direction, cand.readout)
+        f = lib.instantaneous_frequency(At, pt, f_fr_hz)
+        env = At.mean(axis=0)
+        fm, jp = lib.mode_frequency(env, f, f_fr_hz)
+        # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)
+        out["f_hz"][v.name] = np.concatenate([f[:1], f])
+        out["envelope"][v.name] = np.concatenate([env[:1], env])
+        out["modes_hz"][v.name] = fm
+        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, (At * At).sum(axis=0)), "peak_frame": jp + 1}
+    out["direction_scores"] = {}
+    for d in sorted({k[1] for k in cand.table}):
+        per_view = {}
+        for v in views:
+            sub = {k[2:]: s for k, s in cand.table.items() if k[0] == v.name and k[1] == d}
+            (S, N), s = max(sub.items(), key=lambda kv: kv[1])
+            per_view[v.name] = {"S": S, "N": N, "rho": s}
+        out["direction_scores"][d] = per_view
+    return out
+
+
+def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, str]]]:
+    """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``."""
+    views, info, bands = read_views(Path(video), progress)
+    moving = [v for v in views if np.abs(v.w).max() > 0.05]
+    if len(moving) < 2:
+        raise HarnessError("no beam motion found: the dark bands do not move", path=video,
+                           hint="C2 needs a vibrating beam")
+    res = analyse(views, info.fps_hz)
+    t = io.frame_times_s(video)[:views[0].w.shape[1]]
+    env = np.stack([lib.smooth(res["envelope"][n], max(1, int(round(0.5 * info.fps_hz)))) for n in VIEWS])
+    pick = np.argmax(env, axis=0)
+    rows = [(float(tj), float(res["f_hz"][VIEWS[k]][j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]
+    doc = {
+        "modes_hz": {n: round(res["modes_hz"][n], 4) for n in VIEWS},
+        "shutter_hz": round(res["shutter_hz"], 2),
+        "scan_direction": res["scan_direction"],
+        "readout_fraction": round(res["readout_fraction"], 5),
+        "frame_rate_hz": info.fps_hz,
+        "views": {n: {**{k: (round(x, 4) if isinstance(x, float) else x) for k, x in res["views"][n].items()},
+                      "peak_time_s": float(t[res["views"][n]["peak_frame"]]),
+                      **next(b for b in bands if b.name == n).as_dict()} for n in VIEWS},
+        "direction_scores": {d: {n: {"S": s["S"], "N": s["N"], "rho": round(s["rho"], 4)} for n, s in per.items()}
+                             for d, per in res["direction_scores"].items()},
+        "solver": NAME,
+    }
+    return doc, rows
+
+
+def solve_c2(video: Path, out_dir: Path) -> None:
+    """Solve C2 on ``video``: write ``out_dir/C2.json`` and ``out_dir/C2.csv`` (``t,f_hz,view``)."""
+    doc, rows = solve(Path(video))
+    out_dir = Path(out_dir)
+    atomic.write_json(out_dir / "C2.json", doc)
+    atomic.write_text(out_dir / "C2.csv", "t,f_hz,view\n" + "".join(f"{t:.6f},{f:.4f},{v}\n" for t, f, v in rows))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m solvers.c2_unfold --video V --out DIR``."""
+    ap = argparse.ArgumentParser(prog="python -m solvers.c2_unfold", description=__doc__.splitlines()[0])
+    ap.add_argument("--video", required=True, type=Path)
+    ap.add_argument("--out", required=True, type=Path)
+    args = ap.parse_args(argv)
+    try:
+        solve_c2(args.video, args.out)
+    except HarnessError as e:
+        print(f"error: {e.one_line()}", file=sys.stderr)
+        return 2
+    print((args.out / "C2.json").read_text(), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
