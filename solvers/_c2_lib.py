@@ -37,6 +37,18 @@ Method (paper Sec. 4.2, with what is added here)
        the columns with ``A~^2`` weights (the nodal zone gets no weight).
     7. :func:`mode_frequency` -- the frame of maximal space-averaged
        envelope, smoothed; see its docstring for what is beyond the paper.
+    8. :func:`fit_resonance` (beyond the paper) -- during a sweep the
+       envelope peaks *after* the drive crossed the resonance (a lightly
+       damped mode needs ``1 / (zeta omega0)`` seconds to build up), which
+       biases step 7 by about 0.1 Hz at the SURVISHNO sweep rate. The fit
+       uses the fact that a linear oscillator's complex response ``m = r
+       e^{i psi}`` to a constant-amplitude sine satisfies ``|m'' + 2 zeta
+       omega0 m' + omega0^2 m| = const``, i.e. ``|omega0^2 r + 2 zeta omega0
+       (r' + i r psi') + r'' - r psi'^2 + i (2 r' psi' + r psi'')| = F``,
+       with ``r`` the envelope and ``psi' = 2 pi f_j`` the unfolded
+       frequency (derivatives by Savitzky-Golay filters): ``omega0``,
+       ``zeta`` and ``F`` are fitted by least squares over the frames around
+       the envelope peak.
 """
 
 from __future__ import annotations
@@ -44,8 +56,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-from scipy.signal import hilbert
+from scipy.optimize import least_squares, minimize_scalar
+from scipy.signal import hilbert, savgol_filter
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index
 
@@ -185,7 +197,7 @@ def _strong_rows(view: View, max_rows: int) -> np.ndarray:
 
 
 def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
-           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96) -> Candidate:
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96, refine: bool = True) -> Candidate:
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     For each direction and readout of the grid, each view takes its best
@@ -204,6 +216,8 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         Scan directions tried (both by default).
     max_rows : int
         Columns used per view in the search (the strongest, evenly spread); the refinement uses them too.
+    refine : bool
+        Refine the readout after the grid (False: keep the grid's best, e.g. to force a readout).
 
     Returns
     -------
@@ -228,8 +242,9 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
             if best is None or total > best[0]:
                 best = (total, direction, float(c), chosen)
     total, direction, c, chosen = best
-    c, total = refine_readout(views, direction, chosen, c, step=float(readouts[1] - readouts[0]) if len(readouts) > 1
-                              else 0.01, rows=rows)
+    if refine:
+        c, total = refine_readout(views, direction, chosen, c, step=float(readouts[1] - readouts[0]) if len(readouts) > 1
+                                  else 0.01, rows=rows)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table)
 
 
@@ -300,3 +315,79 @@ def mode_frequency(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, *, sm
         k = j + (1 if u > 0 else -1)
         return float(fs[j] + abs(u) * (fs[k] - fs[j])), j
     return float(fs[j]), j
+
+
+@dataclass
+class Resonance:
+    """A mode fitted by :func:`fit_resonance`."""
+
+    f0_hz: float
+    zeta: float
+    ok: bool
+    frames: tuple[int, int]  # fitted frame range [start, stop)
+
+
+def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init_hz: float, *,
+                  smooth_s: float = 0.5, level: float = 0.3) -> Resonance:
+    """Natural frequency and damping from the swept response's envelope and unfolded frequency (constant-drive fit).
+
+    Parameters
+    ----------
+    envelope : ndarray, shape (n_frames,)
+        Space-averaged envelope ``r_j`` of the view.
+    f_hz : ndarray, shape (n_frames,)
+        Unfolded instantaneous frequency ``f_j`` (:func:`instantaneous_frequency`).
+    f_fr_hz : float
+        Frame rate.
+    f_init_hz : float
+        Starting value (:func:`mode_frequency`).
+    smooth_s : float
+        Savitzky-Golay window (cubic) for the derivatives.
+    level : float
+        Frames used: the run around the envelope maximum where the smoothed envelope exceeds ``level`` times it.
+
+    Returns
+    -------
+    Resonance
+        ``ok`` is False (and ``f0_hz`` is ``f_init_hz``) when the fit fails or lands implausibly
+        (more than 1 Hz from the start, damping outside (0, 0.1), fewer than 2 s of frames).
+    """
+    n = len(envelope)
+    win = max(5, int(round(smooth_s * f_fr_hz)) | 1)
+    if n < 2 * win:
+        return Resonance(f_init_hz, float("nan"), False, (0, n))
+    dt = 1.0 / f_fr_hz
+    r, r1, r2 = (savgol_filter(envelope, win, 3, deriv=k, delta=dt) for k in range(3))
+    w, w1 = (TWO_PI * savgol_filter(f_hz, win, 3, deriv=k, delta=dt) for k in range(2))
+    jm = int(np.argmax(r))
+    above = r > level * r[jm]
+    lo, hi = next((a, b) for a, b in true_runs(above) if a <= jm < b)
+    if hi - lo < 2 * f_fr_hz:
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    r, r1, w = r[lo:hi], r1[lo:hi], w[lo:hi]
+    m0 = r2[lo:hi] - r * w * w + 1j * (2 * r1 * w + r * w1[lo:hi])
+    m1 = r1 + 1j * r * w
+
+    def residuals(p):
+        f0, zeta, F = p
+        w0 = TWO_PI * f0
+        return np.abs(w0 * w0 * r + 2 * zeta * w0 * m1 + m0) / F - 1.0
+
+    w0 = TWO_PI * f_init_hz
+    F0 = float(np.median(np.abs(w0 * w0 * r + 0.01 * w0 * m1 + m0)))
+    if not F0 > 0:
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    try:
+        sol = least_squares(residuals, [f_init_hz, 0.005, F0], x_scale=[0.1, 0.001, F0])
+    except (ValueError, np.linalg.LinAlgError):
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    f0, zeta, _ = (float(v) for v in sol.x)
+    ok = bool(sol.success and abs(f0 - f_init_hz) < 1.0 and 0 < zeta < 0.1)
+    return Resonance(f0 if ok else f_init_hz, zeta, ok, (lo, hi))
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of the True runs of a 1-D boolean array."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))

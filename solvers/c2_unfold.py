@@ -84,13 +84,6 @@ class Band:
                 "contrast": round(self.contrast, 2)}
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """``[(start, stop), ...]`` of the True runs of a 1-D boolean array."""
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(m))
-    return list(zip(edges[::2], edges[1::2]))
-
-
 def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     """Find the beam and its shadow: the two darkest horizontal bands of the frames' minimum image.
 
@@ -125,10 +118,10 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
         y = int(np.argmax(s))
         if s[y] < MIN_CONTRAST:
             break
-        rows = _runs(s >= 0.35 * s[y])
+        rows = lib.true_runs(s >= 0.35 * s[y])
         ya, yb = next((a, b) for a, b in rows if a <= y < b)
         band_dark = dark[ya:yb].max(axis=0)
-        cols = max(_runs(band_dark >= 0.5 * s[y]), key=lambda r: r[1] - r[0])
+        cols = max(lib.true_runs(band_dark >= 0.5 * s[y]), key=lambda r: r[1] - r[0])
         thick = yb - ya
         taken[max(0, ya - 2 * thick):min(h, yb + 2 * thick)] = True
         prof = dark[ya:yb, cols[0]:cols[1]].mean(axis=1)
@@ -235,12 +228,14 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
         rho, _, At, pt = v.rho(S, N, cand.direction, cand.readout)
         f = lib.instantaneous_frequency(At, pt, f_fr_hz)
         env = At.mean(axis=0)
-        fm, jp = lib.mode_frequency(env, f, f_fr_hz)
+        f_peak, jp = lib.mode_frequency(env, f, f_fr_hz)
+        fit = lib.fit_resonance(env, f, f_fr_hz, f_peak)
         # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)
         out["f_hz"][v.name] = np.concatenate([f[:1], f])
         out["envelope"][v.name] = np.concatenate([env[:1], env])
-        out["modes_hz"][v.name] = fm
-        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, (At * At).sum(axis=0)), "peak_frame": jp + 1}
+        out["modes_hz"][v.name] = fit.f0_hz
+        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, (At * At).sum(axis=0)), "peak_frame": jp + 1,
+                                "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
     out["direction_scores"] = {}
     for d in sorted({k[1] for k in cand.table}):
         per_view = {}

@@ -1,0 +1,142 @@
+"""The C2 solver (paper Sec. 4.2) on simulated beam-position matrices and small rendered videos."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from harness.errors import HarnessError
+from solvers import _c2_lib as lib
+from solvers import c2_unfold
+from solvers._c2_sim import render_video, simulate_views
+
+
+def make_views(**kw):
+    sims, truth = simulate_views(**kw)
+    return [lib.View(n, w, x, truth.n_image_columns) for n, w, x in sims], truth
+
+
+@pytest.fixture(scope="module")
+def rtl():
+    return make_views()
+
+
+def test_coherence_closed_form_matches_a_grid_over_alpha():
+    rng = np.random.default_rng(3)
+    At, pt = rng.random((40, 7)), rng.uniform(-9, 9, (40, 7))
+    rho, alpha = lib.coherence(At, pt)
+    grid = np.linspace(0, np.pi, 20001)
+    energy = ((At[:, :, None] * np.cos(pt[:, :, None] + grid)) ** 2).sum(axis=0)
+    np.testing.assert_allclose(rho, energy.max(axis=1) / (At ** 2).sum(axis=0), atol=1e-7)
+    np.testing.assert_allclose(alpha, grid[energy.argmax(axis=1)], atol=1e-3)
+    in_phase, _ = lib.coherence(At, np.full_like(pt, 0.3) + np.pi * (rng.random((40, 7)) > 0.5))
+    np.testing.assert_allclose(in_phase, 1.0)
+
+
+def test_phi2_is_the_second_cantilever_mode():
+    from solvers._c2_sim import phi2
+    xi = np.linspace(0, 1, 2001)
+    y = phi2(xi)
+    assert y[0] == pytest.approx(0, abs=1e-12) and y[-1] == pytest.approx(1)
+    assert np.count_nonzero(np.diff(np.sign(y[1:]))) == 1  # one node: the 2nd mode
+    assert xi[2:][np.diff(np.sign(y[1:])) != 0][0] == pytest.approx(0.783, abs=0.002)
+
+
+def analyse_and_check(views, truth, tol_hz=0.1):
+    res = c2_unfold.analyse(views, truth.f_fr_hz)
+    assert res["scan_direction"] == truth.direction
+    assert res["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01)
+    for name in ("direct", "shadow"):
+        assert (res["views"][name]["S"], res["views"][name]["N"]) == (-1, 2)
+        assert res["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=tol_hz)
+    return res
+
+
+def test_matrices_rtl_sn_fsh_and_modes(rtl):
+    res = analyse_and_check(*rtl)
+    # beyond the paper: the constant-drive fit beats the envelope peak during the sweep
+    truth = rtl[1]
+    for name in ("direct", "shadow"):
+        v = res["views"][name]
+        assert v["fit_ok"]
+        assert abs(res["modes_hz"][name] - truth.modes_hz[name]) < abs(v["peak_hz"] - truth.modes_hz[name])
+    # the flipped direction fits worse overall (and needs S = +1 to mimic 2 N f_fr - f)
+    ds = res["direction_scores"]
+    assert sum(s["rho"] for s in ds["ltr"].values()) < sum(s["rho"] for s in ds["rtl"].values()) - 0.02
+    assert ds["ltr"]["direct"]["S"] == 1
+
+
+def test_matrices_ltr_other_shutter_and_modes():
+    analyse_and_check(*make_views(direction="ltr", readout=0.87, modes_hz=(58.9, 55.4), n_image_columns=120,
+                                  clamp_right=False, seed=5, noise_px=0.1))
+
+
+def test_forcing_a_wrong_shutter_or_direction_does_worse(rtl):
+    views, truth = rtl
+    c_true = truth.f_fr_hz * truth.n_image_columns / truth.f_sh_hz
+    good = lib.search(views)
+    worse_fsh = lib.search(views, readouts=[c_true / 1.1], directions=("rtl",), refine=False)  # f_sh 10 % high
+    flipped = lib.search(views, directions=("ltr",))
+    assert good.score > worse_fsh.score + 0.01
+    assert good.score > flipped.score + 0.01
+    assert flipped.SN["direct"] != (-1, 2)
+
+    def mode_error(cand):
+        v = views[0]
+        rho, _, At, pt = v.rho(*cand.SN["direct"], cand.direction, cand.readout)
+        f = lib.instantaneous_frequency(At, pt, truth.f_fr_hz)
+        return abs(lib.mode_frequency(At.mean(axis=0), f, truth.f_fr_hz)[0] - truth.modes_hz["direct"])
+
+    assert mode_error(flipped) > 1.0  # 2 N f_fr - f: the mirror frequency
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory):
+    d = tmp_path_factory.mktemp("c2video")
+    sims, truth = simulate_views(amp_px=0.06, noise_px=0.0, n_image_columns=128, duration_s=20.0,
+                                 sweep=((0, 60), (2, 60), (19, 53.8)))
+    return render_video(d / "C2.mp4", sims, truth, height=224), truth
+
+
+def test_video_end_to_end(video, tmp_path):
+    path, truth = video
+    c2_unfold.solve_c2(path, tmp_path)
+    doc = json.loads((tmp_path / "C2.json").read_text())
+    assert doc["scan_direction"] == "rtl"
+    assert doc["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01)
+    for name in ("direct", "shadow"):
+        assert (doc["views"][name]["S"], doc["views"][name]["N"]) == (-1, 2)
+        assert doc["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=0.1)
+    assert doc["views"]["direct"]["center_row"] < doc["views"]["shadow"]["center_row"]
+    lines = (tmp_path / "C2.csv").read_text().splitlines()
+    assert lines[0] == "t,f_hz,view" and len(lines) == 1 + len(truth.f_frames_hz)
+    t, f, view = zip(*(ln.split(",") for ln in lines[1:]))
+    f, view = np.array(f, float), np.array(view)
+    # where a view resonates, the per-frame frequency follows the drive
+    moving = np.abs(np.array(f) - truth.f_frames_hz) < 0.5
+    assert moving.mean() > 0.5
+    assert set(view) == {"direct", "shadow"}
+
+
+def test_cli(video, tmp_path, capsys):
+    path, _ = video
+    assert c2_unfold.main(["--video", str(path), "--out", str(tmp_path)]) == 0
+    assert json.loads(capsys.readouterr().out)["solver"] == "c2_unfold"
+    assert c2_unfold.main(["--video", str(tmp_path / "missing.mp4"), "--out", str(tmp_path)]) == 2
+
+
+def test_uniform_gray_video_has_no_beam(tmp_path):
+    sims, truth = simulate_views(n_image_columns=64, duration_s=4.0)
+    path = render_video(tmp_path / "gray.mp4", sims, truth, height=96, blank=True)
+    with pytest.raises(HarnessError, match="no beam found"):
+        c2_unfold.solve_c2(path, tmp_path / "out")
+    assert not (tmp_path / "out" / "C2.json").exists()
+
+
+def test_too_short_video(tmp_path):
+    sims, truth = simulate_views(n_image_columns=64, duration_s=1.0)
+    path = render_video(tmp_path / "short.mp4", sims, truth, height=96)
+    with pytest.raises(HarnessError, match="too short"):
+        c2_unfold.solve_c2(path, tmp_path / "out")
