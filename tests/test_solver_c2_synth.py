@@ -1,0 +1,53 @@
+"""The C2 solver end to end on the harness's synthetic C2 video (tiny preset), scored against its exact truth."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from solvers import _c2_lib as lib
+from solvers import c2_unfold
+
+c2 = pytest.importorskip("harness.synth.c2")
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    d = tmp_path_factory.mktemp("c2tiny")
+    c2.generate(c2.params_for("tiny"), seed=7, video_path=d / "C2.mp4", truth_dir=d / "truth")
+    return d, json.loads((d / "truth" / "C2_params.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def solved(tiny):
+    d, truth = tiny
+    c2_unfold.solve_c2(d / "C2.mp4", d / "out")
+    return json.loads((d / "out" / "C2.json").read_text()), truth
+
+
+def test_modes_shutter_and_unfolding(solved):
+    doc, truth = solved
+    assert doc["scan_direction"] == truth["scan_direction"]
+    assert doc["shutter_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.01)
+    for view in ("direct", "shadow"):
+        assert (doc["views"][view]["S"], doc["views"][view]["N"]) == (-1, 2)
+        assert doc["modes_hz"][view] == pytest.approx(truth["modes"][view]["f_hz"], abs=0.1)
+        assert doc["views"][view]["fit_ok"]
+        # the paper's estimate (envelope peak) is worse under the sweep than the constant-drive fit
+        err_fit = abs(doc["modes_hz"][view] - truth["modes"][view]["f_hz"])
+        assert err_fit < abs(doc["views"][view]["peak_hz"] - truth["modes"][view]["f_hz"])
+    # the direct view resonates first (58.6 Hz near 1/4 of the run), the shadow later
+    assert doc["views"]["direct"]["peak_time_s"] < doc["views"]["shadow"]["peak_time_s"]
+
+
+def test_a_wrong_shutter_or_direction_scores_lower(tiny):
+    d, truth = tiny
+    views, info, _ = c2_unfold.read_views(d / "C2.mp4")
+    c_true = info.fps_hz * info.width / truth["f_sh_hz"]
+    good = lib.search(views)
+    flipped = lib.search(views, directions=("ltr",))
+    off = lib.search(views, readouts=[c_true / 1.1], directions=("rtl",), refine=False)
+    assert good.direction == "rtl" and good.score > flipped.score + 0.005
+    assert flipped.SN["direct"] == (1, 2)  # the mirror 2 N f_fr - f: 61.4 Hz
+    assert good.score > off.score + 0.005
