@@ -29,10 +29,12 @@ Method (paper Sec. 4.2, with what is added here)
        paper: frames where the beam barely moves -- the apparently still
        start at ``f = 2 f_fr`` -- carry no phase information and would only
        add noise to the choice of ``{S, N}`` and ``f_sh``).
-    5. :func:`search` -- grid over scan direction, ``S``, ``N`` and ``c``;
-       the best ``(direction, c)`` is shared by the views (one camera), the
-       ``{S, N}`` is per view; ``c`` is then refined by a bounded scalar
-       search (:func:`refine_readout`).
+    5. :func:`search` -- grid over scan direction, ``S``, ``N`` and ``c``
+       (coarse to fine); the best ``(direction, c)`` is shared by the views
+       (one camera), the ``{S, N}`` is per view; ``c`` is then refined by a
+       bounded scalar search (:func:`refine_readout`). The search scores in
+       float32 on angles reduced modulo pi (:meth:`View.score`, 20 times
+       faster than complex float64 exponentials).
     6. :func:`instantaneous_frequency` -- the paper's ``f_j``, averaged over
        the columns with ``A~^2`` weights (the nodal zone gets no weight).
     7. :func:`mode_frequency` -- the frame of maximal space-averaged
@@ -168,6 +170,10 @@ class View:
 
     def __post_init__(self):
         self.A, self.phi = analytic(self.w)
+        # the search's fast path, float32 on small numbers only: phase mod pi at frame j and the phase step
+        self._a32 = self.A.astype(np.float32)
+        self._p32 = np.mod(self.phi[:, 1:], np.pi).astype(np.float32)
+        self._dp32 = np.diff(self.phi, axis=1).astype(np.float32)
 
     def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None)):
         """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns."""
@@ -175,6 +181,23 @@ class View:
         At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
         rho, _ = coherence(At, pt)
         return rho, (At * At).sum(axis=0), At, pt
+
+    def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None)) -> float:
+        """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |z_j| / sum_j e_j) / 2`` in float32.
+
+        ``2 phi~ = 2 S phi_j - 2 d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j`` vanishes), so only
+        small angles reach the float32 ``cos`` and ``sin``.
+        """
+        d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
+        a = self._a32[rows]
+        At = a[:, 1:] - d * (a[:, 1:] - a[:, :-1])
+        a2 = At * At
+        ang = np.float32(2 * S) * self._p32[rows] - (2 * d) * (np.float32(S) * self._dp32[rows]
+                                                               + np.float32(TWO_PI * N))
+        zr = np.einsum("kj,kj->j", a2, np.cos(ang))
+        zi = np.einsum("kj,kj->j", a2, np.sin(ang))
+        e = float(a2.sum(dtype=np.float64))
+        return 0.5 * (1.0 + float(np.hypot(zr, zi).sum(dtype=np.float64)) / e) if e > 0 else 0.5
 
 
 @dataclass
@@ -185,7 +208,7 @@ class Candidate:
     readout: float
     SN: dict[str, tuple[int, int]]
     score: float
-    table: dict = field(repr=False)  # (view, direction, S, N) -> best score over the readout grid
+    table: dict = field(repr=False)  # (view, direction, S, N) -> best score over the coarse readout grid
 
 
 def _strong_rows(view: View, max_rows: int) -> np.ndarray:
@@ -200,9 +223,11 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
            directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96, refine: bool = True) -> Candidate:
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
-    For each direction and readout of the grid, each view takes its best
-    ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max); the direction and readout
-    maximising the sum over views win; the readout is then refined
+    Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
+    every view and direction is scored on a coarse readout grid (every
+    third point of ``readouts``) and each view keeps its best ``{S, N}`` per
+    direction; those are scored on the whole grid, the direction and
+    readout maximising the sum over views win, and the readout is refined
     (:func:`refine_readout`).
 
     Parameters
@@ -224,27 +249,25 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     Candidate
     """
     readouts = np.arange(C_MIN, C_MAX + 1e-9, 0.01) if readouts is None else np.asarray(readouts, dtype=float)
+    coarse = readouts[::3] if len(readouts) > 3 else readouts
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
     table: dict = {}
+    for direction in directions:
+        for v in views:
+            for S, N in sn_list:
+                table[(v.name, direction, S, N)] = max(v.score(S, N, direction, c, rows[v.name]) for c in coarse)
     best = None
     for direction in directions:
+        chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, direction, *sn)]) for v in views}
         for c in readouts:
-            total, chosen = 0.0, {}
-            for v in views:
-                scores = [score(*v.rho(S, N, direction, c, rows[v.name])[:2]) for S, N in sn_list]
-                for (S, N), s in zip(sn_list, scores):
-                    key = (v.name, direction, S, N)
-                    table[key] = max(table.get(key, 0.0), s)
-                k = int(np.argmax(scores))
-                chosen[v.name] = sn_list[k]
-                total += scores[k]
+            total = sum(v.score(*chosen[v.name], direction, c, rows[v.name]) for v in views)
             if best is None or total > best[0]:
                 best = (total, direction, float(c), chosen)
     total, direction, c, chosen = best
     if refine:
-        c, total = refine_readout(views, direction, chosen, c, step=float(readouts[1] - readouts[0]) if len(readouts) > 1
-                                  else 0.01, rows=rows)
+        step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
+        c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table)
 
 
@@ -257,7 +280,7 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
     rows = rows or {v.name: slice(None) for v in views}
 
     def cost(c):
-        return -sum(score(*v.rho(*SN[v.name], direction, c, rows[v.name])[:2]) for v in views)
+        return -sum(v.score(*SN[v.name], direction, c, rows[v.name]) for v in views)
 
     lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
     res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-5})
