@@ -121,22 +121,35 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
     return At, pt
 
 
-def coherence(At: np.ndarray, pt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Power ratio ``rho_j`` and phase ``alpha_j`` of each frame's ODS (paper steps (c), (d)), in closed form.
+
+    With ``z_i = A~_i e^{i phi~_i}``: ``rho_j = (1 + |sum_i z_i^2| / sum_i |z_i|^2) / 2``.
+
+    Parameters
+    ----------
+    At, pt : ndarray, shape (n_columns, n_frames)
+        From :func:`unfold`.
+    rigid : bool
+        True (beyond the paper): remove each frame's column mean of ``z`` first, which makes ``rho``
+        blind to a rigid translation of the whole beam (the shaker's base motion, in phase with the
+        drive, not with the mode) while a real ODS stays real. False: the paper's ``rho``.
 
     Returns
     -------
     rho : ndarray, shape (n_frames,)
-        In [0.5, 1]: 1 when all columns are in phase mod pi. NaN-free (0.5 for a still frame).
+        In [0.5, 1]: 1 when all columns are in phase mod pi; 0.5 for a still frame.
     alpha : ndarray, shape (n_frames,)
-        In [0, pi).
+        In [0, pi): the phase maximising ``sum_i (Re(z_i e^{i alpha}))^2``.
     """
-    a2 = At * At
-    z = np.einsum("kj,kj->j", a2, np.exp(2j * pt))
-    e = a2.sum(axis=0)
-    rho = 0.5 * (1.0 + np.abs(z) / np.where(e > 0, e, 1.0))
+    z = At * np.exp(1j * pt)
+    if rigid:
+        z = z - z.mean(axis=0)
+    z2 = (z * z).sum(axis=0)
+    e = (np.abs(z) ** 2).sum(axis=0)
+    rho = 0.5 * (1.0 + np.abs(z2) / np.where(e > 0, e, 1.0))
     rho[e <= 0] = 0.5
-    alpha = np.mod(-0.5 * np.angle(z), np.pi)
+    alpha = np.mod(-0.5 * np.angle(z2), np.pi)
     return rho, alpha
 
 
@@ -159,45 +172,73 @@ class View:
         Image column of each row of ``w``.
     n_image_columns : int
         Width ``N_C`` of the image.
+    f_fr_hz : float
+        Frame rate.
+    min_alias_hz : float
+        Frames whose aliased frequency (column-averaged) is within this of 0 or of ``f_fr / 2`` carry
+        no weight in the scores (beyond the paper): there the Hilbert phase is that of a still
+        (or Nyquist-folded) snake, not of the motion -- at the SURVISHNO start (``f = 2 f_fr``) it
+        biased ``f_sh`` by +0.6 %.
     """
 
     name: str
     w: np.ndarray
     x: np.ndarray
     n_image_columns: int
+    f_fr_hz: float = 30.0
+    min_alias_hz: float = 0.4
     A: np.ndarray = field(init=False, repr=False)
     phi: np.ndarray = field(init=False, repr=False)
+    gate: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         self.A, self.phi = analytic(self.w)
+        a2 = self.A[:, 1:] ** 2
+        tot = a2.sum(axis=0)
+        f_alias = self.f_fr_hz * np.abs((a2 * np.diff(self.phi, axis=1)).sum(axis=0)) / np.where(tot > 0, tot, 1) / TWO_PI
+        self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= self.f_fr_hz / 2 - self.min_alias_hz))
+        if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
+            self.gate[:] = True
         # the search's fast path, float32 on small numbers only: phase mod pi at frame j and the phase step
         self._a32 = self.A.astype(np.float32)
-        self._p32 = np.mod(self.phi[:, 1:], np.pi).astype(np.float32)
+        self._p32 = np.mod(self.phi[:, 1:], TWO_PI).astype(np.float32)
         self._dp32 = np.diff(self.phi, axis=1).astype(np.float32)
+        self._gate32 = self.gate.astype(np.float32)
 
-    def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None)):
-        """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns."""
+    def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
+            rigid: bool = True):
+        """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns.
+
+        ``energy_j`` is ``sum_i |z_i|^2`` of the ODS :func:`coherence` scores (rigid motion removed if
+        ``rigid``), 0 on the frames out of ``gate``.
+        """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout)
         At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
-        rho, _ = coherence(At, pt)
-        return rho, (At * At).sum(axis=0), At, pt
+        rho, _ = coherence(At, pt, rigid)
+        z = At * np.exp(1j * pt)
+        if rigid:
+            z = z - z.mean(axis=0)
+        return rho, (np.abs(z) ** 2).sum(axis=0) * self.gate, At, pt
 
-    def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None)) -> float:
-        """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |z_j| / sum_j e_j) / 2`` in float32.
+    def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
+              rigid: bool = True) -> float:
+        """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |sum_i z_ij^2| / sum_ij |z_ij|^2) / 2``.
 
-        ``2 phi~ = 2 S phi_j - 2 d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j`` vanishes), so only
-        small angles reach the float32 ``cos`` and ``sin``.
+        Float32 on small angles only: ``phi~ = S phi_j - d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
+        vanishes), ``phi_j`` stored modulo 2 pi.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
         a = self._a32[rows]
-        At = a[:, 1:] - d * (a[:, 1:] - a[:, :-1])
-        a2 = At * At
-        ang = np.float32(2 * S) * self._p32[rows] - (2 * d) * (np.float32(S) * self._dp32[rows]
-                                                               + np.float32(TWO_PI * N))
-        zr = np.einsum("kj,kj->j", a2, np.cos(ang))
-        zi = np.einsum("kj,kj->j", a2, np.sin(ang))
-        e = float(a2.sum(dtype=np.float64))
-        return 0.5 * (1.0 + float(np.hypot(zr, zi).sum(dtype=np.float64)) / e) if e > 0 else 0.5
+        At = (a[:, 1:] - d * (a[:, 1:] - a[:, :-1])) * self._gate32
+        ang = np.float32(S) * self._p32[rows] - d * (np.float32(S) * self._dp32[rows] + np.float32(TWO_PI * N))
+        zr, zi = At * np.cos(ang), At * np.sin(ang)
+        if rigid:
+            zr -= zr.mean(axis=0)
+            zi -= zi.mean(axis=0)
+        re = np.einsum("kj,kj->j", zr, zr) - np.einsum("kj,kj->j", zi, zi)
+        im = 2 * np.einsum("kj,kj->j", zr, zi)
+        e = float(np.einsum("kj,kj->", zr, zr, dtype=np.float64) + np.einsum("kj,kj->", zi, zi, dtype=np.float64))
+        return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
 
 
 @dataclass
@@ -220,7 +261,7 @@ def _strong_rows(view: View, max_rows: int) -> np.ndarray:
 
 
 def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
-           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96, refine: bool = True) -> Candidate:
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96, refine: bool = True, rigid: bool = True) -> Candidate:
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
@@ -243,6 +284,8 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         Columns used per view in the search (the strongest, evenly spread); the refinement uses them too.
     refine : bool
         Refine the readout after the grid (False: keep the grid's best, e.g. to force a readout).
+    rigid : bool
+        Score rigid-motion-blind ``rho`` (:func:`coherence`); False: the paper's.
 
     Returns
     -------
@@ -256,23 +299,24 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     for direction in directions:
         for v in views:
             for S, N in sn_list:
-                table[(v.name, direction, S, N)] = max(v.score(S, N, direction, c, rows[v.name]) for c in coarse)
+                table[(v.name, direction, S, N)] = max(v.score(S, N, direction, c, rows[v.name], rigid)
+                                                       for c in coarse)
     best = None
     for direction in directions:
         chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, direction, *sn)]) for v in views}
         for c in readouts:
-            total = sum(v.score(*chosen[v.name], direction, c, rows[v.name]) for v in views)
+            total = sum(v.score(*chosen[v.name], direction, c, rows[v.name], rigid) for v in views)
             if best is None or total > best[0]:
                 best = (total, direction, float(c), chosen)
     total, direction, c, chosen = best
     if refine:
         step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
-        c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows)
+        c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows, rigid=rigid)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table)
 
 
 def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,
-                   rows: dict | None = None) -> tuple[float, float]:
+                   rows: dict | None = None, rigid: bool = True) -> tuple[float, float]:
     """Refine the readout fraction around ``c0`` (bounded scalar search, +-step, within [C_MIN, C_MAX]).
 
     Returns ``(c, sum over views of the score)`` (the paper's ``f_sh = argmax sum_j rho_j``, energy-weighted).
@@ -280,7 +324,7 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
     rows = rows or {v.name: slice(None) for v in views}
 
     def cost(c):
-        return -sum(v.score(*SN[v.name], direction, c, rows[v.name]) for v in views)
+        return -sum(v.score(*SN[v.name], direction, c, rows[v.name], rigid) for v in views)
 
     lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
     res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-5})

@@ -164,8 +164,10 @@ def column_positions(crop: np.ndarray, band: Band) -> np.ndarray:
         return np.where(s0 > 0, s1 / s0, np.nan)
 
 
-def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band]]:
+def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
     """Stream the video once and build the direct and shadow position matrices (paper step 1).
+
+    Returns the views, the video's description, the bands found and the frame times (s).
 
     Raises
     ------
@@ -182,8 +184,10 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
     if progress is not None:
         frames = progress(frames, total=info.n_frames, desc="C2 frames", unit="frame")
     buf = []
-    for _, _, img in frames:
+    times = np.full(info.n_frames, np.nan)
+    for j, t_s, img in frames:
         buf.append(img)
+        times[j] = t_s
         if len(buf) == n_buf:
             break
     bands = find_bands(np.stack(buf), path=video)
@@ -197,16 +201,17 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
         measure(j, img)
     del buf
     n_seen = n_buf
-    for j, _, img in frames:  # the same decoder goes on: one pass over the video
+    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
         measure(j, img)
+        times[j] = t_s
         n_seen = j + 1
     views = []
     for b in bands:
         w = pos[b.name][:, :n_seen].astype(float)
         mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
         w = np.nan_to_num(w - mean, nan=0.0)
-        views.append(lib.View(b.name, w, np.arange(b.x0, b.x1), info.width))
-    return views, info, bands
+        views.append(lib.View(b.name, w, np.arange(b.x0, b.x1), info.width, info.fps_hz))
+    return views, info, bands, times[:n_seen]
 
 
 def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
@@ -249,13 +254,12 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
 
 def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, str]]]:
     """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``."""
-    views, info, bands = read_views(Path(video), progress)
+    views, info, bands, t = read_views(Path(video), progress)
     moving = [v for v in views if np.abs(v.w).max() > 0.05]
     if len(moving) < 2:
         raise HarnessError("no beam motion found: the dark bands do not move", path=video,
                            hint="C2 needs a vibrating beam")
     res = analyse(views, info.fps_hz)
-    t = io.frame_times_s(video)[:views[0].w.shape[1]]
     env = np.stack([lib.smooth(res["envelope"][n], max(1, int(round(0.5 * info.fps_hz)))) for n in VIEWS])
     pick = np.argmax(env, axis=0)
     rows = [(float(tj), float(res["f_hz"][VIEWS[k]][j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]

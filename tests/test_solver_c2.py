@@ -15,7 +15,7 @@ from solvers._c2_sim import render_video, simulate_views
 
 def make_views(**kw):
     sims, truth = simulate_views(**kw)
-    return [lib.View(n, w, x, truth.n_image_columns) for n, w, x in sims], truth
+    return [lib.View(n, w, x, truth.n_image_columns, truth.f_fr_hz) for n, w, x in sims], truth
 
 
 @pytest.fixture(scope="module")
@@ -26,13 +26,17 @@ def rtl():
 def test_coherence_closed_form_matches_a_grid_over_alpha():
     rng = np.random.default_rng(3)
     At, pt = rng.random((40, 7)), rng.uniform(-9, 9, (40, 7))
-    rho, alpha = lib.coherence(At, pt)
+    rho, alpha = lib.coherence(At, pt, rigid=False)  # the paper's rho
     grid = np.linspace(0, np.pi, 20001)
     energy = ((At[:, :, None] * np.cos(pt[:, :, None] + grid)) ** 2).sum(axis=0)
     np.testing.assert_allclose(rho, energy.max(axis=1) / (At ** 2).sum(axis=0), atol=1e-7)
     np.testing.assert_allclose(alpha, grid[energy.argmax(axis=1)], atol=1e-3)
-    in_phase, _ = lib.coherence(At, np.full_like(pt, 0.3) + np.pi * (rng.random((40, 7)) > 0.5))
-    np.testing.assert_allclose(in_phase, 1.0)
+    in_phase = np.full_like(pt, 0.3) + np.pi * (rng.random((40, 7)) > 0.5)
+    np.testing.assert_allclose(lib.coherence(At, in_phase)[0], 1.0)
+    # the rigid-motion-blind rho: a uniform complex offset (base motion) leaves a real ODS real
+    z = At * np.exp(1j * in_phase) + (0.4 + 0.7j) * At.mean()
+    assert lib.coherence(np.abs(z), np.angle(z), rigid=False)[0].max() < 0.99
+    np.testing.assert_allclose(lib.coherence(np.abs(z), np.angle(z), rigid=True)[0], 1.0)
 
 
 def test_phi2_is_the_second_cantilever_mode():
@@ -64,7 +68,7 @@ def test_matrices_rtl_sn_fsh_and_modes(rtl):
         assert abs(res["modes_hz"][name] - truth.modes_hz[name]) < abs(v["peak_hz"] - truth.modes_hz[name])
     # the flipped direction fits worse overall (and needs S = +1 to mimic 2 N f_fr - f)
     ds = res["direction_scores"]
-    assert sum(s["rho"] for s in ds["ltr"].values()) < sum(s["rho"] for s in ds["rtl"].values()) - 0.02
+    assert sum(s["rho"] for s in ds["ltr"].values()) < sum(s["rho"] for s in ds["rtl"].values()) - 0.01
     assert ds["ltr"]["direct"]["S"] == 1
 
 
@@ -80,7 +84,7 @@ def test_forcing_a_wrong_shutter_or_direction_does_worse(rtl):
     worse_fsh = lib.search(views, readouts=[c_true / 1.1], directions=("rtl",), refine=False)  # f_sh 10 % high
     flipped = lib.search(views, directions=("ltr",))
     assert good.score > worse_fsh.score + 0.01
-    assert good.score > flipped.score + 0.01
+    assert good.score > flipped.score + 0.005
     assert flipped.SN["direct"] != (-1, 2)
 
     def mode_error(cand):

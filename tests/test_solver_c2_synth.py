@@ -43,7 +43,7 @@ def test_modes_shutter_and_unfolding(solved):
 
 def test_a_wrong_shutter_or_direction_scores_lower(tiny):
     d, truth = tiny
-    views, info, _ = c2_unfold.read_views(d / "C2.mp4")
+    views, info, _, _ = c2_unfold.read_views(d / "C2.mp4")
     c_true = info.fps_hz * info.width / truth["f_sh_hz"]
     good = lib.search(views)
     flipped = lib.search(views, directions=("ltr",))

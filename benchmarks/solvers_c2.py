@@ -1,0 +1,110 @@
+"""Benchmark of the C2 solver ``c2_unfold``: speed against decoding alone, peak memory, accuracy against the truth.
+
+Usage::
+
+    python benchmarks/solvers_c2.py --preset survishno2019 --scale 0.5   # generate (cached in --workdir), then measure
+    python benchmarks/solvers_c2.py --video C2.mp4 [--truth TRUTH_DIR]
+
+Decoding alone (``harness.io.iter_frames(gray=True)`` over every frame) and
+the solver (``solve_c2``) each run in a fresh child process, which reports
+its wall time and peak resident memory; the rates are frames per second of
+wall time and the ratio is solver rate / decode rate (target >= 0.7). With a
+truth folder (``C2_params.json``), the errors of the modes, of ``f_sh``, and
+the ``{S, N}`` and scan direction found are printed too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _child(kind: str, video: str, out: str) -> None:
+    sys.path.insert(0, str(ROOT))
+    from harness import io
+    from solvers import c2_unfold
+
+    t0 = time.perf_counter()
+    if kind == "decode":
+        n = sum(1 for _ in io.iter_frames(video, gray=True))
+    else:
+        c2_unfold.solve_c2(Path(video), Path(out))
+        n = io.probe(video).n_frames
+    dt = time.perf_counter() - t0
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"frames": n, "s": dt, "peak_rss_mb": rss_mb}))
+
+
+def _run(kind: str, video: Path, out: Path) -> dict:
+    cmd = [sys.executable, __file__, "--child", kind, str(video), str(out)]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode:
+        sys.exit(f"{kind} failed:\n{res.stderr}")
+    return json.loads(res.stdout.splitlines()[-1])
+
+
+def _generate(preset: str, scale: float | None, duration_s: float | None, seed: int, workdir: Path) -> Path:
+    sys.path.insert(0, str(ROOT))
+    from harness.synth import c2
+
+    params = c2.params_for(preset, scale=scale, duration_s=duration_s)
+    d = workdir / f"{preset}_s{params.scale:g}_d{params.duration_s:g}_seed{seed}"
+    if not (d / "C2.mp4").exists() or not (d / "truth" / "C2_params.json").exists():
+        print(f"generating {d} ...", file=sys.stderr)
+        c2.generate(params, seed=seed, video_path=d / "C2.mp4", truth_dir=d / "truth")
+    return d
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--video", type=Path)
+    ap.add_argument("--truth", type=Path, help="folder with C2_params.json")
+    ap.add_argument("--preset", default="survishno2019", choices=("survishno2019", "tiny"))
+    ap.add_argument("--scale", type=float, default=0.5)
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--workdir", type=Path, default=Path("/tmp/harness-bench-c2"))
+    args = ap.parse_args(argv)
+    if args.child:
+        _child(*args.child)
+        return 0
+    if args.video is None:
+        d = _generate(args.preset, args.scale, args.duration, args.seed, args.workdir)
+        video, truth = d / "C2.mp4", d / "truth"
+    else:
+        video, truth = args.video, args.truth
+    out = args.workdir / "out"
+    dec = _run("decode", video, out)
+    sol = _run("solve", video, out)
+    r_dec, r_sol = dec["frames"] / dec["s"], sol["frames"] / sol["s"]
+    print(f"video            {video} ({dec['frames']} frames)")
+    print(f"decode only      {r_dec:8.1f} frames/s  ({dec['s']:.2f} s, peak RSS {dec['peak_rss_mb']:.0f} MB)")
+    print(f"c2_unfold        {r_sol:8.1f} frames/s  ({sol['s']:.2f} s, peak RSS {sol['peak_rss_mb']:.0f} MB)")
+    print(f"ratio            {r_sol / r_dec:8.2f}  (target >= 0.70)")
+    doc = json.loads((out / "C2.json").read_text())
+    if truth is not None and (truth / "C2_params.json").exists():
+        tr = json.loads((truth / "C2_params.json").read_text())
+        for v in ("direct", "shadow"):
+            f_true = tr["modes"][v]["f_hz"]
+            vd = doc["views"][v]
+            print(f"{v:7s} mode      {doc['modes_hz'][v]:.3f} Hz, error {doc['modes_hz'][v] - f_true:+.3f} Hz "
+                  f"(paper's envelope peak {vd['peak_hz']:.3f}, error {vd['peak_hz'] - f_true:+.3f}); "
+                  f"S={vd['S']} N={vd['N']} rho={vd['rho']:.4f}")
+        err = doc["shutter_hz"] / tr["f_sh_hz"] - 1
+        print(f"f_sh             {doc['shutter_hz']:.1f} Hz (true {tr['f_sh_hz']:.1f}), error {100 * err:+.2f} %")
+        print(f"scan direction   {doc['scan_direction']} (true {tr['scan_direction']}); per direction: "
+              + "; ".join(f"{d}: " + ", ".join(f"{v} S={s['S']} N={s['N']} rho={s['rho']:.4f}" for v, s in per.items())
+                          for d, per in doc["direction_scores"].items()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
