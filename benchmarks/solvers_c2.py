@@ -7,8 +7,11 @@ Usage::
 
 Decoding alone (``harness.io.iter_frames(gray=True)`` over every frame) and
 the solver (``solve_c2``) each run in a fresh child process, which reports
-its wall time and peak resident memory; the rates are frames per second of
-wall time and the ratio is solver rate / decode rate (target >= 0.7). With a
+its wall time, CPU time and peak resident memory; each runs ``--repeat``
+times, alternated, and the best counts (the machine may be shared). The
+rates are frames per second of wall time and the ratio is solver rate /
+decode rate (target >= 0.7); the CPU ratio (decode CPU / solver CPU) is
+printed too, being less sensitive to other load. With a
 truth folder (``C2_params.json``), the errors of the modes, of ``f_sh``, and
 the ``{S, N}`` and scan direction found are printed too.
 """
@@ -31,15 +34,16 @@ def _child(kind: str, video: str, out: str) -> None:
     from harness import io
     from solvers import c2_unfold
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if kind == "decode":
         n = sum(1 for _ in io.iter_frames(video, gray=True))
     else:
         c2_unfold.solve_c2(Path(video), Path(out))
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if kind != "decode":
         n = io.probe(video).n_frames
-    dt = time.perf_counter() - t0
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"frames": n, "s": dt, "peak_rss_mb": rss_mb}))
+    print(json.dumps({"frames": n, "s": dt, "cpu_s": cpu, "peak_rss_mb": rss_mb}))
 
 
 def _run(kind: str, video: Path, out: Path) -> dict:
@@ -71,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scale", type=float, default=0.5)
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each (the best counts)")
     ap.add_argument("--workdir", type=Path, default=Path("/tmp/harness-bench-c2"))
     args = ap.parse_args(argv)
     if args.child:
@@ -82,13 +87,19 @@ def main(argv: list[str] | None = None) -> int:
     else:
         video, truth = args.video, args.truth
     out = args.workdir / "out"
-    dec = _run("decode", video, out)
-    sol = _run("solve", video, out)
+    runs = {"decode": [], "solve": []}
+    for _ in range(args.repeat):  # alternated, the best of each: the machine may be shared
+        for kind in runs:
+            runs[kind].append(_run(kind, video, out))
+    dec, sol = (min(runs[k], key=lambda r: r["s"]) for k in ("decode", "solve"))
+    cpu_dec, cpu_sol = (min(r["cpu_s"] for r in runs[k]) for k in ("decode", "solve"))
     r_dec, r_sol = dec["frames"] / dec["s"], sol["frames"] / sol["s"]
-    print(f"video            {video} ({dec['frames']} frames)")
-    print(f"decode only      {r_dec:8.1f} frames/s  ({dec['s']:.2f} s, peak RSS {dec['peak_rss_mb']:.0f} MB)")
-    print(f"c2_unfold        {r_sol:8.1f} frames/s  ({sol['s']:.2f} s, peak RSS {sol['peak_rss_mb']:.0f} MB)")
-    print(f"ratio            {r_sol / r_dec:8.2f}  (target >= 0.70)")
+    print(f"video            {video} ({dec['frames']} frames), best of {args.repeat}")
+    print(f"decode only      {r_dec:8.1f} frames/s  ({dec['s']:.2f} s wall, {cpu_dec:.2f} s CPU, "
+          f"peak RSS {dec['peak_rss_mb']:.0f} MB)")
+    print(f"c2_unfold        {r_sol:8.1f} frames/s  ({sol['s']:.2f} s wall, {cpu_sol:.2f} s CPU, "
+          f"peak RSS {sol['peak_rss_mb']:.0f} MB)")
+    print(f"ratio            {r_sol / r_dec:8.2f} wall, {cpu_dec / cpu_sol:.2f} CPU  (target >= 0.70)")
     doc = json.loads((out / "C2.json").read_text())
     if truth is not None and (truth / "C2_params.json").exists():
         tr = json.loads((truth / "C2_params.json").read_text())

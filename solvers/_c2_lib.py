@@ -121,7 +121,7 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
     return At, pt
 
 
-def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True, energy: bool = False):
     """Power ratio ``rho_j`` and phase ``alpha_j`` of each frame's ODS (paper steps (c), (d)), in closed form.
 
     With ``z_i = A~_i e^{i phi~_i}``: ``rho_j = (1 + |sum_i z_i^2| / sum_i |z_i|^2) / 2``.
@@ -134,6 +134,8 @@ def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True) -> tuple[np.nd
         True (beyond the paper): remove each frame's column mean of ``z`` first, which makes ``rho``
         blind to a rigid translation of the whole beam (the shaker's base motion, in phase with the
         drive, not with the mode) while a real ODS stays real. False: the paper's ``rho``.
+    energy : bool
+        Also return ``sum_i |z_i|^2`` per frame.
 
     Returns
     -------
@@ -141,6 +143,8 @@ def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True) -> tuple[np.nd
         In [0.5, 1]: 1 when all columns are in phase mod pi; 0.5 for a still frame.
     alpha : ndarray, shape (n_frames,)
         In [0, pi): the phase maximising ``sum_i (Re(z_i e^{i alpha}))^2``.
+    e : ndarray, shape (n_frames,)
+        Only with ``energy``.
     """
     z = At * np.exp(1j * pt)
     if rigid:
@@ -150,7 +154,7 @@ def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True) -> tuple[np.nd
     rho = 0.5 * (1.0 + np.abs(z2) / np.where(e > 0, e, 1.0))
     rho[e <= 0] = 0.5
     alpha = np.mod(-0.5 * np.angle(z2), np.pi)
-    return rho, alpha
+    return (rho, alpha, e) if energy else (rho, alpha)
 
 
 def score(rho: np.ndarray, energy: np.ndarray) -> float:
@@ -199,11 +203,19 @@ class View:
         self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= self.f_fr_hz / 2 - self.min_alias_hz))
         if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
             self.gate[:] = True
-        # the search's fast path, float32 on small numbers only: phase mod pi at frame j and the phase step
-        self._a32 = self.A.astype(np.float32)
-        self._p32 = np.mod(self.phi[:, 1:], TWO_PI).astype(np.float32)
-        self._dp32 = np.diff(self.phi, axis=1).astype(np.float32)
-        self._gate32 = self.gate.astype(np.float32)
+        # the search's fast path keeps only the frames that count (in the gate, energy above 1e-4 of the peak)
+        self._frames = np.flatnonzero(self.gate & (tot >= 1e-4 * tot.max())) + 1
+        self._fast_cache: dict = {}
+
+    def _fast(self, rows) -> tuple[np.ndarray, ...]:
+        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``."""
+        key = "all" if isinstance(rows, slice) else np.asarray(rows).tobytes()
+        if key not in self._fast_cache:
+            A, phi, j = self.A[rows], self.phi[rows], self._frames
+            self._fast_cache[key] = (A[:, j].astype(np.float32), A[:, j - 1].astype(np.float32),
+                                     np.mod(phi[:, j], TWO_PI).astype(np.float32),
+                                     (phi[:, j] - phi[:, j - 1]).astype(np.float32))
+        return self._fast_cache[key]
 
     def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
             rigid: bool = True):
@@ -214,11 +226,8 @@ class View:
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout)
         At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
-        rho, _ = coherence(At, pt, rigid)
-        z = At * np.exp(1j * pt)
-        if rigid:
-            z = z - z.mean(axis=0)
-        return rho, (np.abs(z) ** 2).sum(axis=0) * self.gate, At, pt
+        rho, _, energy = coherence(At, pt, rigid, energy=True)
+        return rho, energy * self.gate, At, pt
 
     def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
               rigid: bool = True) -> float:
@@ -228,9 +237,9 @@ class View:
         vanishes), ``phi_j`` stored modulo 2 pi.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
-        a = self._a32[rows]
-        At = (a[:, 1:] - d * (a[:, 1:] - a[:, :-1])) * self._gate32
-        ang = np.float32(S) * self._p32[rows] - d * (np.float32(S) * self._dp32[rows] + np.float32(TWO_PI * N))
+        a1, a0, p, dp = self._fast(rows)
+        At = a1 - d * (a1 - a0)
+        ang = np.float32(S) * p - d * (np.float32(S) * dp + np.float32(TWO_PI * N))
         zr, zi = At * np.cos(ang), At * np.sin(ang)
         if rigid:
             zr -= zr.mean(axis=0)
@@ -261,12 +270,12 @@ def _strong_rows(view: View, max_rows: int) -> np.ndarray:
 
 
 def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
-           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 96, refine: bool = True, rigid: bool = True) -> Candidate:
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 64, refine: bool = True, rigid: bool = True) -> Candidate:
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
     every view and direction is scored on a coarse readout grid (every
-    third point of ``readouts``) and each view keeps its best ``{S, N}`` per
+    fifth point of ``readouts``) and each view keeps its best ``{S, N}`` per
     direction; those are scored on the whole grid, the direction and
     readout maximising the sum over views win, and the readout is refined
     (:func:`refine_readout`).
@@ -277,7 +286,7 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     n_max : int
         Largest ``N`` tried.
     readouts : ndarray, optional
-        Grid of ``c = f_fr N_C / f_sh`` (default 0.85 .. 1.0 by 0.01).
+        Grid of ``c = f_fr N_C / f_sh`` (default 0.85 .. 1.0 by 0.0125).
     directions : tuple of str
         Scan directions tried (both by default).
     max_rows : int
@@ -291,8 +300,8 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     -------
     Candidate
     """
-    readouts = np.arange(C_MIN, C_MAX + 1e-9, 0.01) if readouts is None else np.asarray(readouts, dtype=float)
-    coarse = readouts[::3] if len(readouts) > 3 else readouts
+    readouts = np.linspace(C_MIN, C_MAX, 13) if readouts is None else np.asarray(readouts, dtype=float)
+    coarse = readouts[::5] if len(readouts) > 5 else readouts
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
     table: dict = {}

@@ -148,18 +148,25 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     return out
 
 
-def column_positions(crop: np.ndarray, band: Band) -> np.ndarray:
+def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
     """Darkness centroid (row, in the band's crop) of each beam column of one frame; NaN where nothing is dark.
+
+    The weight of a pixel is its darkness beyond ``band.thr`` below the column's background,
+    ``max(0, bg - thr - I)``.
 
     Parameters
     ----------
-    crop : ndarray, shape (band.y1 - band.y0, band.x1 - band.x0)
+    crop : ndarray of uint8, shape (band.y1 - band.y0, band.x1 - band.x0)
         The frame's pixels of the band (gray).
+    buf : ndarray of float32, same shape, optional
+        Work space (saves an allocation per frame).
     """
-    wgt = band.bg[None, :] - band.thr - crop.astype(np.float32)
-    np.clip(wgt, 0, None, out=wgt)
-    s0 = wgt.sum(axis=0)
-    s1 = np.arange(crop.shape[0], dtype=np.float32) @ wgt
+    if buf is None:
+        buf = np.empty(crop.shape, np.float32)
+    np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
+    np.maximum(buf, 0, out=buf)
+    s0 = buf.sum(axis=0)
+    s1 = np.arange(crop.shape[0], dtype=np.float32) @ buf
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(s0 > 0, s1 / s0, np.nan)
 
@@ -193,9 +200,11 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
     bands = find_bands(np.stack(buf), path=video)
     pos = {b.name: np.full((b.x1 - b.x0, info.n_frames), np.nan, np.float32) for b in bands}
 
+    bufs = {b.name: np.empty((b.y1 - b.y0, b.x1 - b.x0), np.float32) for b in bands}
+
     def measure(j, img):
         for b in bands:
-            pos[b.name][:, j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b)
+            pos[b.name][:, j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b, bufs[b.name])
 
     for j, img in enumerate(buf):
         measure(j, img)
