@@ -58,6 +58,10 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Smallest mean power ratio of a view: random phases give about 0.5 + 1 / (2 sqrt(columns)), a mode about 1.
+MIN_RHO = 0.8
+#: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
+MIN_ENVELOPE_PX = 0.1
 
 
 @dataclass
@@ -264,11 +268,15 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
 def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, str]]]:
     """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``."""
     views, info, bands, t = read_views(Path(video), progress)
-    moving = [v for v in views if np.abs(v.w).max() > 0.05]
-    if len(moving) < 2:
-        raise HarnessError("no beam motion found: the dark bands do not move", path=video,
-                           hint="C2 needs a vibrating beam")
     res = analyse(views, info.fps_hz)
+    n_smooth = max(1, int(round(0.5 * info.fps_hz)))
+    peak_px = {n: float(lib.smooth(res["envelope"][n], n_smooth).max()) for n in VIEWS}
+    weak = [n for n in VIEWS if res["views"][n]["rho"] < MIN_RHO or peak_px[n] < MIN_ENVELOPE_PX]
+    if weak:
+        found = ", ".join(f"{n}: rho {res['views'][n]['rho']:.2f}, peak envelope {peak_px[n]:.3f} px" for n in weak)
+        raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
+                           f"a vibrating beam has rho >= {MIN_RHO} and an envelope >= {MIN_ENVELOPE_PX} px)",
+                           path=video, hint="C2 needs a vibrating beam filmed along the image rows")
     env = np.stack([lib.smooth(res["envelope"][n], max(1, int(round(0.5 * info.fps_hz)))) for n in VIEWS])
     pick = np.argmax(env, axis=0)
     rows = [(float(tj), float(res["f_hz"][VIEWS[k]][j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]

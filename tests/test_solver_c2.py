@@ -139,6 +139,13 @@ def test_uniform_gray_video_has_no_beam(tmp_path):
     assert not (tmp_path / "out" / "C2.json").exists()
 
 
+def test_still_beam_is_no_vibration(tmp_path):
+    sims, truth = simulate_views(n_image_columns=96, duration_s=5.0, amp_px=0.0, noise_px=0.0)
+    path = render_video(tmp_path / "still.mp4", sims, truth, height=128)
+    with pytest.raises(HarnessError, match="no beam vibration found"):
+        c2_unfold.solve_c2(path, tmp_path / "out")
+
+
 def test_too_short_video(tmp_path):
     sims, truth = simulate_views(n_image_columns=64, duration_s=1.0)
     path = render_video(tmp_path / "short.mp4", sims, truth, height=96)
