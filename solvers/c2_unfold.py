@@ -34,7 +34,10 @@ read or estimated.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import queue
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -175,6 +178,81 @@ def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None
         return np.where(s0 > 0, s1 / s0, np.nan)
 
 
+def prefetch(iterable, depth: int = 16):
+    """Iterate over ``iterable`` in a background thread, ``depth`` items ahead (decoding releases the GIL).
+
+    An exception raised by the iterable is raised again here, in the consumer. Closing (or dropping) this
+    generator stops the producer at its next item.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def produce():
+        it = iter(iterable)
+        try:
+            for item in it:
+                while not stop.is_set():
+                    try:
+                        q.put((True, item), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put((True, done))
+        except BaseException as e:  # handed to the consumer
+            q.put((False, e))
+        finally:
+            close = getattr(it, "close", None)
+            if close is not None:
+                close()
+
+    thread = threading.Thread(target=produce, name="c2-decode", daemon=True)
+    thread.start()
+    try:
+        while True:
+            ok, item = q.get()
+            if not ok:
+                raise item
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+
+
+def _measure_all(decoder, info: io.VideoInfo, video: Path, progress):
+    """One pass over the frames: buffer the first ones, find the bands, then measure every frame."""
+    n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+    frames = decoder if progress is None else progress(decoder, total=info.n_frames, desc="C2 frames", unit="frame")
+    buf = []
+    times = np.full(info.n_frames, np.nan)
+    for j, t_s, img in frames:
+        buf.append(img)
+        times[j] = t_s
+        if len(buf) == n_buf:
+            break
+    bands = find_bands(np.stack(buf), path=video)
+    pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}  # (frame, column)
+    bufs = {b.name: np.empty((b.y1 - b.y0, b.x1 - b.x0), np.float32) for b in bands}
+
+    def measure(j, img):
+        for b in bands:
+            pos[b.name][j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b, bufs[b.name])
+
+    for j, img in enumerate(buf):
+        measure(j, img)
+    del buf
+    n_seen = n_buf
+    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
+        measure(j, img)
+        times[j] = t_s
+        n_seen = j + 1
+    return pos, times, bands, n_seen
+
+
 def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
     """Stream the video once and build the direct and shadow position matrices (paper step 1).
 
@@ -190,37 +268,12 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
         raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
-    n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
-    frames = io.iter_frames(video, gray=True)
-    if progress is not None:
-        frames = progress(frames, total=info.n_frames, desc="C2 frames", unit="frame")
-    buf = []
-    times = np.full(info.n_frames, np.nan)
-    for j, t_s, img in frames:
-        buf.append(img)
-        times[j] = t_s
-        if len(buf) == n_buf:
-            break
-    bands = find_bands(np.stack(buf), path=video)
-    pos = {b.name: np.full((b.x1 - b.x0, info.n_frames), np.nan, np.float32) for b in bands}
-
-    bufs = {b.name: np.empty((b.y1 - b.y0, b.x1 - b.x0), np.float32) for b in bands}
-
-    def measure(j, img):
-        for b in bands:
-            pos[b.name][:, j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b, bufs[b.name])
-
-    for j, img in enumerate(buf):
-        measure(j, img)
-    del buf
-    n_seen = n_buf
-    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
-        measure(j, img)
-        times[j] = t_s
-        n_seen = j + 1
+    decoder = prefetch(io.iter_frames(video, gray=True))
+    with contextlib.closing(decoder):
+        pos, times, bands, n_seen = _measure_all(decoder, info, video, progress)
     views = []
     for b in bands:
-        w = pos[b.name][:, :n_seen].astype(float)
+        w = pos[b.name][:n_seen].T.astype(float)
         mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
         w = np.nan_to_num(w - mean, nan=0.0)
         views.append(lib.View(b.name, w, np.arange(b.x0, b.x1), info.width, info.fps_hz))
