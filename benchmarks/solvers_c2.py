@@ -13,7 +13,8 @@ rates are frames per second of wall time and the ratio is solver rate /
 decode rate (target >= 0.7); the CPU ratio (decode CPU / solver CPU) is
 printed too, being less sensitive to other load. With a
 truth folder (``C2_params.json``), the errors of the modes, of ``f_sh``, and
-the ``{S, N}`` and scan direction found are printed too.
+the ``{S, N}`` and scan direction found are printed too; ``--paper`` adds
+the same figures for steps 2-3 exactly as the paper writes them.
 """
 
 from __future__ import annotations
@@ -66,6 +67,19 @@ def _generate(preset: str, scale: float | None, duration_s: float | None, seed: 
     return d
 
 
+def _paper_comparison(video: Path, tr: dict) -> None:
+    """Steps 2-3 as the paper writes them, on the same position matrices (the solver's centroids)."""
+    sys.path.insert(0, str(ROOT))
+    from solvers import c2_unfold
+
+    views, info, _, _ = c2_unfold.read_views(video)
+    res = c2_unfold.analyse(views, info.fps_hz, paper=True)
+    errs = ", ".join(f"{v} {res['modes_hz'][v] - tr['modes'][v]['f_hz']:+.3f} Hz "
+                     f"(S={res['views'][v]['S']} N={res['views'][v]['N']})" for v in ("direct", "shadow"))
+    print(f"paper steps 2-3  modes {errs}; f_sh error {100 * (res['shutter_hz'] / tr['f_sh_hz'] - 1):+.2f} %, "
+          f"direction {res['scan_direction']}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
@@ -76,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=3, help="runs of each (the best counts)")
+    ap.add_argument("--paper", action="store_true", help="also run steps 2-3 exactly as the paper (for comparison)")
     ap.add_argument("--workdir", type=Path, default=Path("/tmp/harness-bench-c2"))
     args = ap.parse_args(argv)
     if args.child:
@@ -114,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scan direction   {doc['scan_direction']} (true {tr['scan_direction']}); per direction: "
               + "; ".join(f"{d}: " + ", ".join(f"{v} S={s['S']} N={s['N']} rho={s['rho']:.4f}" for v, s in per.items())
                           for d, per in doc["direction_scores"].items()))
+        if args.paper:
+            _paper_comparison(video, tr)
     return 0
 
 

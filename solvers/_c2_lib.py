@@ -61,7 +61,7 @@ import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import hilbert, savgol_filter
 
-from harness.conventions import SCAN_DIRECTIONS, scan_index
+from harness.conventions import SCAN_DIRECTIONS
 
 TWO_PI = 2.0 * np.pi
 
@@ -89,9 +89,15 @@ def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float) -> np.ndarray:
     """Delay of image columns ``x`` after the frame time, in frames: ``i(x) * readout / n_columns``.
 
-    ``readout = f_fr * n_columns / f_sh``, so this is ``i(x) * f_fr / f_sh``.
+    ``readout = f_fr * n_columns / f_sh``, so this is ``i(x) * f_fr / f_sh``. ``x`` may be fractional
+    (the centre of a bin of columns); ``i(x)`` is the scan index of ``harness.conventions.scan_index``
+    (``x`` for ``ltr``, ``n_columns - 1 - x`` for ``rtl``), extended linearly.
     """
-    return scan_index(n_columns, direction)[np.asarray(x)] * (readout / n_columns)
+    if direction not in SCAN_DIRECTIONS:
+        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
+    x = np.asarray(x, dtype=float)
+    i = x if direction == "ltr" else (n_columns - 1) - x
+    return i * (readout / n_columns)
 
 
 def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -172,8 +178,8 @@ class View:
     name : str
     w : ndarray, shape (n_columns, n_frames)
         Positions (px), DC removed.
-    x : ndarray of int, shape (n_columns,)
-        Image column of each row of ``w``.
+    x : ndarray, shape (n_columns,)
+        Image column of each row of ``w`` (fractional for a bin of columns: its centre).
     n_image_columns : int
         Width ``N_C`` of the image.
     f_fr_hz : float

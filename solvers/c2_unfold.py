@@ -38,6 +38,7 @@ import contextlib
 import queue
 import sys
 import threading
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,6 +62,8 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Most columns per view analysed (adjacent columns are averaged beyond, :func:`bin_columns`).
+MAX_COLUMNS = 240
 #: Smallest mean power ratio of a view: random phases give about 0.5 + 1 / (2 sqrt(columns)), a mode about 1.
 MIN_RHO = 0.8
 #: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
@@ -273,15 +276,36 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
         pos, times, bands, n_seen = _measure_all(decoder, info, video, progress)
     views = []
     for b in bands:
-        w = pos[b.name][:n_seen].T.astype(float)
+        w, x = bin_columns(pos[b.name][:n_seen].T, np.arange(b.x0, b.x1, dtype=float), MAX_COLUMNS)
         mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
         w = np.nan_to_num(w - mean, nan=0.0)
-        views.append(lib.View(b.name, w, np.arange(b.x0, b.x1), info.width, info.fps_hz))
+        views.append(lib.View(b.name, w, x, info.width, info.fps_hz))
     return views, info, bands, times[:n_seen]
 
 
-def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
+def bin_columns(w: np.ndarray, x: np.ndarray, max_columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Average adjacent columns by the smallest whole factor leaving at most ``max_columns`` (NaN-aware).
+
+    Adjacent columns are exposed ``1 / f_sh`` apart (0.02 rad at 60 Hz on the SURVISHNO phone), so a bin is
+    the beam at its mean column ``x`` and time; binning lowers the noise and the cost of what follows.
+    Returns ``(w, x)`` as float64.
+    """
+    k = max(1, -(-len(x) // max_columns))
+    n = len(x) // k
+    if k == 1:
+        return w.astype(float), x
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bins stay NaN
+        wb = np.nanmean(w[:n * k].reshape(n, k, -1), axis=1, dtype=float)
+    return wb, x[:n * k].reshape(n, k).mean(axis=1)
+
+
+def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool = False) -> dict:
     """Steps 2 and 3 on position matrices: the result of :func:`solve` without the video part.
+
+    ``paper=True`` runs the paper's steps 2 and 3 as written (for comparison): the paper's ``rho``
+    (no rigid-motion removal), every frame counted (no aliased-frequency gate), and each mode read at
+    the frame of maximal (unsmoothed) envelope, without the resonance fit.
 
     Returns
     -------
@@ -290,22 +314,25 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4) -> dict:
         ``N``, ``rho`` (weighted mean), ``peak_frame``), ``direction_scores`` (best total per direction and the
         ``{S, N}`` each gives), and the arrays ``f_hz`` (per view) and ``envelope`` (per view) per frame.
     """
-    cand = lib.search(views, n_max=n_max)
+    if paper:
+        views = [lib.View(v.name, v.w, v.x, v.n_image_columns, v.f_fr_hz, min_alias_hz=0.0) for v in views]
+    cand = lib.search(views, n_max=n_max, rigid=not paper)
     n_c = views[0].n_image_columns
     out = {"modes_hz": {}, "shutter_hz": f_fr_hz * n_c / cand.readout, "scan_direction": cand.direction,
            "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}}
     for v in views:
         S, N = cand.SN[v.name]
-        rho, _, At, pt = v.rho(S, N, cand.direction, cand.readout)
+        rho, energy, At, pt = v.rho(S, N, cand.direction, cand.readout, rigid=not paper)
         f = lib.instantaneous_frequency(At, pt, f_fr_hz)
         env = At.mean(axis=0)
-        f_peak, jp = lib.mode_frequency(env, f, f_fr_hz)
-        fit = lib.fit_resonance(env, f, f_fr_hz, f_peak)
+        f_peak, jp = lib.mode_frequency(env, f, f_fr_hz, smooth_s=0.0 if paper else 0.5)
+        fit = (lib.Resonance(f_peak, float("nan"), False, (jp, jp + 1)) if paper
+               else lib.fit_resonance(env, f, f_fr_hz, f_peak))
         # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)
         out["f_hz"][v.name] = np.concatenate([f[:1], f])
         out["envelope"][v.name] = np.concatenate([env[:1], env])
         out["modes_hz"][v.name] = fit.f0_hz
-        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, (At * At).sum(axis=0)), "peak_frame": jp + 1,
+        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
                                 "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
     out["direction_scores"] = {}
     for d in sorted({k[1] for k in cand.table}):
