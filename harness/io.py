@@ -23,18 +23,34 @@ naming the file; PyAV's own exceptions never leave this module.
 
 Reproducibility
 ---------------
-H.264 and AAC *decoding* is bit exact: the same file always decodes to the
-same frames and samples. libx264 *encoding* is byte-reproducible run to run
-for a given thread count (x264 is deterministic unless told otherwise), but
-the bitstream depends on the number of encoder threads; :func:`write_video`
-therefore pins it (:data:`DEFAULT_X264_THREADS`) instead of letting x264
-pick one from the machine's core count. The native FFmpeg AAC encoder is
-deterministic run to run on one machine.
+H.264 *decoding* is bit exact (the standard requires it): a file always
+decodes to the same frames. FFmpeg's AAC decoder computes in floating point:
+the same samples run after run on one machine (last-bit differences between
+CPUs are possible). For *encoding*, measured with x264 core 165 and FFmpeg 8
+(PyAV 18) on a Xeon with AVX-512:
+
+- x264's frame threads are deterministic, but the bitstream depends on the
+  number of threads; :func:`write_video` pins it
+  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
+  machine's core count;
+- x264's AVX-512 code is *not* reproducible run to run, even with one
+  thread (up to 8 different bitstreams in 8 runs at 64x48, 2 in 8 at
+  320x240; reproducible with ``mbtree=0``, ``bframes=0`` or
+  ``rc-lookahead=0``, or with the instruction set capped at AVX2):
+  :func:`write_video` caps x264 at AVX2 on such CPUs;
+- x264's instruction set levels do not all give the same bitstream (AVX2
+  and SSE2 differ at 320x240), so a video is byte-identical across
+  machines only with the same x264 build and instruction set level;
+- the native FFmpeg AAC encoder is reproducible run to run.
+
+So with the same frames, audio and arguments, :func:`write_video` writes the
+same packets, hence decodes to the same frames and samples, run after run.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import os
 import tempfile
@@ -62,6 +78,13 @@ _LUMA_PLANE_FORMATS = frozenset({
     "yuv420p", "yuvj420p", "yuv422p", "yuvj422p", "yuv444p", "yuvj444p", "yuv440p", "yuvj440p",
     "yuv411p", "yuv410p", "yuva420p", "nv12", "nv21", "nv16", "gray",
 })
+
+#: Sample rates of AAC (ISO/IEC 14496-3 sampling frequency index).
+AAC_RATES_HZ = frozenset({96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000, 7350})
+
+#: The x264 presets, fastest first.
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
+                "placebo")
 
 _NO_SOUNDTRACK_HINT = ("use the original video with its soundtrack (a mute copy has none), "
                        "or the audio file recorded with it")
@@ -114,6 +137,11 @@ class VideoInfo:
         FFmpeg video codec name (``"h264"``, ``"hevc"``...).
     audio : tuple of AudioInfo
         The audio streams, in order; empty for a mute video.
+    rotation_deg : int
+        Display rotation, degrees counter-clockwise, that a player applies (a
+        phone filming upright usually stores landscape frames and 90 or
+        270). :func:`iter_frames` gives the frames as stored, unrotated: the
+        sensor's orientation, in which its rolling shutter scans.
     """
 
     path: str
@@ -125,6 +153,7 @@ class VideoInfo:
     duration_s: float
     codec: str
     audio: tuple[AudioInfo, ...]
+    rotation_deg: int = 0
 
 
 @dataclass(frozen=True)
@@ -220,24 +249,34 @@ class _Scan:
         return np.sort(self.pts)
 
 
+def _check_complete(stream, n_packets: int, path) -> None:
+    """HarnessError if fewer packets were read than the container's index lists (a truncated file)."""
+    stated = stream.frames
+    if stated and n_packets < stated:
+        kind = "video frames" if stream.type == "video" else f"{stream.type} packets"
+        raise HarnessError(f"is truncated: only {n_packets} of its {stated} {kind} are present", path=path,
+                           hint="copy or download the file again")
+
+
 def _scan(container, stream, path) -> _Scan:
     """Demux every packet of ``stream`` (cheap: no decoding) and check the count against the container's."""
     pts, key, durations = [], [], {}
+    n_packets = 0
     for packet in container.demux(stream):
-        if packet.size == 0 or packet.is_discard:
-            continue  # flush packet at the end, or dropped by an edit list
+        if packet.size == 0:
+            continue  # the demuxer's end-of-stream marker
+        n_packets += 1
+        if packet.is_discard:
+            continue  # decoded as a reference but never presented (edit list)
         if packet.pts is None:
             raise HarnessError("has video packets without timestamps", path=path,
                                hint="remux it into an mp4 or mov container (e.g. ffmpeg -i IN -c copy OUT.mp4)")
         pts.append(packet.pts)
         key.append(packet.is_keyframe)
         durations[packet.pts] = packet.duration or 0
+    _check_complete(stream, n_packets, path)
     if not pts:
         raise HarnessError("has no video frames", path=path)
-    stated = stream.frames
-    if stated and len(pts) < stated:
-        raise HarnessError(f"is truncated: {len(pts)} of its {stated} video frames are present", path=path,
-                           hint="copy or download the file again")
     pts_arr = np.asarray(pts, dtype=np.int64)
     return _Scan(pts=pts_arr, keyframe=np.asarray(key, dtype=bool), last_duration=durations[int(pts_arr.max())],
                  time_base=Fraction(stream.time_base))
@@ -272,6 +311,14 @@ def _audio_infos(container) -> tuple[AudioInfo, ...]:
     return tuple(infos)
 
 
+def _display_rotation_deg(path) -> int:
+    """The display rotation of the first frame (0 when the file states none), decoding only that frame."""
+    with _open_video(path) as (container, vs):
+        for frame in container.decode(vs):
+            return round(frame.rotation or 0) % 360
+    return 0
+
+
 def probe(path: str | os.PathLike) -> VideoInfo:
     """Describe a video file: frames, exact frame rate, size, duration, codecs, audio streams.
 
@@ -298,6 +345,7 @@ def probe(path: str | os.PathLike) -> VideoInfo:
         info = dict(path=os.fspath(path), fps=_frame_rate(vs, path), width=int(cc.width), height=int(cc.height),
                     codec=cc.name, audio=_audio_infos(container))
         scan = _scan(container, vs, path)
+    info["rotation_deg"] = _display_rotation_deg(path)
     pts = scan.sorted_pts
     end = int(pts[-1]) + scan.last_duration if scan.last_duration > 0 else None
     if end is None:
@@ -408,8 +456,9 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
         8-bit YUV (no colour conversion, the fast path): these are the
         luma values *as coded*, i.e. in the video range 16..235 for a
         standard (limited range) video, ``Y = 16 + (65.481 R + 128.553 G +
-        24.966 B) / 255`` for BT.601. Other pixel formats are converted to
-        gray by swscale.
+        24.966 B) / 255`` for BT.601. Other pixel formats (RGB-coded or
+        more than 8 bits) are converted to 8-bit gray by swscale (for an
+        RGB-coded video: full range, ``0.299 R + 0.587 G + 0.114 B``).
     crop : (x, y, w, h), optional
         Region in pixels (``x`` column, ``y`` row of its top-left corner).
         For gray images it is sliced from the luma plane before anything is
@@ -461,6 +510,12 @@ def _frames_from(path, crop, seek_pts: int | None) -> Iterator[tuple[object, tup
             yield frame, box
 
 
+def _stated_frames(path) -> int:
+    """The container's frame count (0 if it states none)."""
+    with _open_video(path) as (_, vs):
+        return int(vs.frames or 0)
+
+
 def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np.ndarray]]:
     if stop is not None and stop <= start:
         return
@@ -485,8 +540,9 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
         else:
             source = itertools.chain([first], decoder)
     with contextlib.closing(decoder):
-        j = -1
+        j, n_decoded = -1, 0
         for frame, box in source:
+            n_decoded += 1
             if index_of is None:
                 j += 1
                 if pts0 is None:
@@ -498,6 +554,9 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
             if stop is not None and j >= stop:
                 break
             yield j, float((frame.pts - pts0) * frame.time_base), convert(frame, box)
+        else:
+            if index_of is None and n_decoded < _stated_frames(path):
+                frame_times_s(path)  # fewer frames than the index says: raises if the file is truncated
 
 
 # ---------------------------------------------------------------------------
@@ -533,11 +592,22 @@ def _first_video_time_s(path) -> float | None:
         return float(min(first) * vs.time_base)
 
 
+def _decoded_audio(container, stream) -> Iterator:
+    """The decoded frames of ``stream``, with a None before each packet's (to count the packets)."""
+    for packet in container.demux(stream):
+        if packet.size:
+            yield None
+        yield from packet.decode()
+
+
 def _decode_audio(container, stream, path) -> tuple[np.ndarray, float | None]:
     """Decode a whole audio stream: samples (n, ch) placed by their timestamps, and the first one's time."""
     rate = stream.codec_context.sample_rate
-    chunks, t_first, next_k = [], None, 0
-    for frame in container.decode(stream):
+    chunks, t_first, next_k, n_packets = [], None, 0, 0
+    for frame in _decoded_audio(container, stream):
+        if frame is None:
+            n_packets += 1
+            continue
         samples = _frame_samples(frame)
         if frame.pts is not None and frame.time_base:
             t = float(frame.pts * frame.time_base)
@@ -551,6 +621,7 @@ def _decode_audio(container, stream, path) -> tuple[np.ndarray, float | None]:
                 samples = samples[next_k - k:]
         chunks.append(samples)
         next_k += len(samples)
+    _check_complete(stream, n_packets, path)
     if not chunks:
         raise HarnessError("has an empty audio stream", path=path, hint=_NO_SOUNDTRACK_HINT)
     samples = np.concatenate(chunks)
@@ -628,21 +699,41 @@ def _read_audio_file(path) -> AudioTrack:
 # ---------------------------------------------------------------------------
 
 @contextlib.contextmanager
+def _write_errors(path: str | os.PathLike, kinds: tuple[type[BaseException], ...] = (av.error.FFmpegError,)
+                  ) -> Iterator[None]:
+    """Turn a failure to write ``path`` (FFmpeg's, or the OS's for ``kinds=(OSError,)``) into a HarnessError."""
+    try:
+        yield
+    except kinds as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise HarnessError(f"cannot be written ({reason})", path=path,
+                           hint="check that its folder is writable and the disk is not full") from exc
+
+
+@contextlib.contextmanager
 def _replacing(dst: str | os.PathLike) -> Iterator[str]:
     """A temporary path next to ``dst`` (same suffix, so the muxer is guessed alike), renamed onto it on success."""
     dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=dst.suffix or ".mp4", dir=dst.parent)
-    os.close(fd)
+    with _write_errors(dst, (OSError,)):
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=dst.suffix or ".mp4", dir=dst.parent)
+        os.close(fd)
     try:
         yield tmp
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, dst)
+        with _write_errors(dst, (OSError,)):
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, dst)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _read_packets(container, stream, path) -> Iterator:
+    """The packets of ``stream``, read errors raised as HarnessError about ``path`` (the source, not the output)."""
+    with _user_errors(path):
+        yield from container.demux(stream)
 
 
 def write_mute_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
@@ -668,19 +759,22 @@ def write_mute_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
     Raises
     ------
     HarnessError
-        ``src`` missing, unreadable or without a video stream.
+        ``src`` missing, unreadable or without a video stream; ``dst`` cannot be written.
     """
     dst = Path(dst)
     with _open_video(src) as (container, vs), _replacing(dst) as tmp:
-        with av.open(tmp, "w") as out:
+        with _write_errors(dst), av.open(tmp, "w") as out:
             ovs = out.add_stream_from_template(vs)
             for key, value in vs.metadata.items():
                 ovs.metadata[key] = value
-            for packet in container.demux(vs):
+            n_packets = 0
+            for packet in _read_packets(container, vs, src):
                 if packet.size == 0 and packet.dts is None:
                     continue  # the demuxer's end-of-stream marker
                 packet.stream = ovs
                 out.mux(packet)
+                n_packets += 1
+            _check_complete(vs, n_packets, src)
     return dst
 
 
@@ -747,19 +841,26 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     Frames are consumed one at a time (a generator never has to hold the
     video). The video is libx264, yuv420p (BT.601 conversion by swscale),
     at the exact frame rate ``fps`` (30 -> 30/1, 29.97 -> 30000/1001):
-    frame ``j`` has the time ``j / fps``. The optional audio is AAC at
-    ``audio_rate_hz``, muxed interleaved with the video; its sample ``k`` is
-    at ``k / audio_rate_hz`` on the video clock: the encoder's priming
-    samples are signalled in the mp4 edit list, and :func:`read_audio` gives
-    the samples back at their time (within a couple of samples).
+    frame ``j`` has the time ``j / fps``; a keyframe every second (closed
+    groups of pictures, so :func:`iter_frames` can seek).
+
+    The optional audio is AAC at ``audio_rate_hz``, muxed interleaved with
+    the video, and written whole (also past the last frame if it is longer).
+    Its sample ``k`` is at ``k / audio_rate_hz`` on the video clock: both
+    streams start at 0, the encoder's priming samples are signalled in the
+    mp4 edit list (kept in audio samples, not rounded to ms) and
+    :func:`read_audio` gives sample ``k`` back at ``k / audio_rate_hz``
+    (measured to the sample at 44.1 and 48 kHz; the tests allow 2), and
+    the same number of samples.
 
     Written atomically (a temporary file in the same folder, renamed at the
     end): an interrupted call leaves no partial video.
 
     Determinism: with the same frames, audio and arguments, two calls write
-    the same video and audio packets (byte-identical bitstreams on one
-    machine; with the default ``threads`` also on another machine with the
-    same x264), hence identical decoded frames and samples.
+    the same video and audio packets on one machine, hence identical decoded
+    frames and samples (thread count pinned, x264's non-reproducible AVX-512
+    code avoided); across machines only with the same x264 build and SIMD
+    level (see the module's notes).
 
     Parameters
     ----------
@@ -792,14 +893,24 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     Raises
     ------
     ValueError
-        No frames; a frame not uint8 (H, W, 3), of odd size, or of another size than the first; bad audio.
+        No frames; a frame not uint8 (H, W, 3), of odd size, or of another size than the first; bad audio,
+        audio rate, ``crf`` or ``preset``.
+    HarnessError
+        ``path`` cannot be written (folder not writable, disk full).
     """
     rate = _exact_fps(fps_hz)
+    if int(audio_rate_hz) not in AAC_RATES_HZ:
+        raise ValueError(f"audio_rate_hz must be an AAC rate {sorted(AAC_RATES_HZ)}, not {audio_rate_hz}")
+    if preset not in X264_PRESETS:
+        raise ValueError(f"preset must be one of {X264_PRESETS}, not {preset!r}")
+    if not 0 <= crf <= 51:
+        raise ValueError(f"crf must be within 0..51, not {crf}")
     planes = None if audio is None else _audio_planes(audio)
     items = progress(frames) if progress is not None else frames
     path = Path(path)
     # movie_timescale: the mp4 edit lists (audio priming, durations) in audio samples, not in ms.
-    with _replacing(path) as tmp, av.open(tmp, "w", options={"movie_timescale": str(int(audio_rate_hz))}) as container:
+    with _replacing(path) as tmp, _write_errors(path), av.open(
+            tmp, "w", options={"movie_timescale": str(int(audio_rate_hz))}) as container:
         video = feed = None
         size = None
         for j, image in enumerate(items):
@@ -810,7 +921,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.width, video.height = size[1], size[0]
                 video.pix_fmt = "yuv420p"
                 video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
-                video.options = {"crf": str(crf), "preset": preset}
+                video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
+                video.options = {"crf": str(crf), "preset": preset, **_x264_determinism_options()}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:
@@ -826,6 +938,26 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         if feed is not None:
             feed.close()
     return path
+
+
+@functools.lru_cache(maxsize=1)
+def _x264_determinism_options() -> dict[str, str]:
+    """x264 options that make its output reproducible run to run on this machine.
+
+    Measured (x264 core 165, FFmpeg 8, Xeon with AVX-512): with its AVX-512
+    code x264 writes a different bitstream from one run to the next with the
+    same input and one thread (small frames mostly, e.g. 7 different
+    bitstreams in 8 runs at 64x48); capped at AVX2 it is reproducible. So on
+    a CPU with AVX-512 the instruction set is capped at AVX2 (which such a
+    CPU also has); elsewhere x264 picks as usual.
+    """
+    try:
+        flags = set(Path("/proc/cpuinfo").read_text().split())
+    except OSError:
+        return {}
+    if "avx2" in flags and any(f.startswith("avx512") for f in flags):
+        return {"x264-params": "asm=avx2"}
+    return {}
 
 
 def _check_first_frame(image: np.ndarray) -> tuple[int, int]:
