@@ -191,7 +191,7 @@ def params_for(preset: str, *, scale: float | None = None, duration_s: float | N
         preset=preset, scale=s, f_fr_hz=f_fr, width_px=w, height_px=h,
         f_sh_hz=f_fr * w / SURVISHNO_SHUTTER_RATIO, scan_direction="rtl", duration_s=dur,
         exposure_s=1.0 / 2000.0, exposure_subsamples=4, gamma=2.2, noise_std_dn=1.2, video_crf=18,
-        video_preset="medium",
+        video_preset="faster",
         shaker_knots=profile_knots(dur, still), base_amp_px=0.3 * s,
         mode_direct_hz=58.6, zeta_direct=0.005, mode_shadow_hz=55.0, zeta_shadow=0.006,
         amp_direct_px=amp_d, amp_shadow_px=amp_s, coupling_direct=0.08, coupling_shadow=0.10,
@@ -227,13 +227,18 @@ def shaker_frequency_hz(params: C2Params, t_s) -> np.ndarray:
     Knots with equal times make a jump; at the jump the value after it is returned.
     """
     t, f, _ = _knot_arrays(params)
+    ts, k, slope, inside = _segments(t, f, t_s)
+    return np.where(inside, f[k] + slope * (ts - t[k]), np.where(ts < t[0], f[0], f[-1]))
+
+
+def _segments(t: np.ndarray, f: np.ndarray, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For each time: the time array, the index of its knot segment, the segment's slope (Hz/s), inside the knots."""
     ts = np.asarray(t_s, dtype=float)
     k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 1)
     k1 = np.minimum(k + 1, len(t) - 1)
     dt = t[k1] - t[k]
     slope = np.divide(f[k1] - f[k], dt, out=np.zeros_like(dt), where=dt > 0)
-    inside = (ts >= t[0]) & (ts < t[-1])
-    return np.where(inside, f[k] + slope * (ts - t[k]), np.where(ts < t[0], f[0], f[-1]))
+    return ts, k, slope, (ts >= t[0]) & (ts < t[-1])
 
 
 def shaker_phase(params: C2Params) -> Callable[[np.ndarray], np.ndarray]:
@@ -244,14 +249,8 @@ def shaker_phase(params: C2Params) -> Callable[[np.ndarray], np.ndarray]:
     c0 = cycles - cycles[0] - f[0] * t[0]  # phase at knot k, with phase(0) = 0 when t[0] = 0
 
     def phase_cycles(t_s):
-        ts = np.asarray(t_s, dtype=float)
-        k = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, len(t) - 1)
-        k1 = np.minimum(k + 1, len(t) - 1)
-        dt = t[k1] - t[k]
-        slope = np.divide(f[k1] - f[k], dt, out=np.zeros_like(dt), where=dt > 0)
-        tau = ts - t[k]
-        inside = (ts >= t[0]) & (ts < t[-1])
-        tau_in = np.where(inside, tau, 0.0)
+        ts, k, slope, inside = _segments(t, f, t_s)
+        tau_in = np.where(inside, ts - t[k], 0.0)
         ph = c0[k] + f[k] * tau_in + 0.5 * slope * tau_in * tau_in
         before = c0[0] + f[0] * (ts - t[0])
         after = c0[-1] + f[-1] * (ts - t[-1])
@@ -346,8 +345,8 @@ class C2Model:
     def max_abs_px(self, view: str) -> tuple[float, float]:
         """Upper bounds of ``|d|`` (px) and ``|d'|`` (px/s) of a view over the integrated span."""
         gain, shares = self._mix[view]
-        amp = sum(gain * abs(s) * np.abs(self.modes[m]._q).max() for m, s in shares.items())
-        vel = sum(gain * abs(s) * np.abs(self.modes[m]._dq).max() for m, s in shares.items())
+        amp = sum(gain * abs(s) * self.modes[m].max_abs()[0] for m, s in shares.items())
+        vel = sum(gain * abs(s) * self.modes[m].max_abs()[1] for m, s in shares.items())
         return float(amp), float(vel)
 
 
@@ -541,7 +540,7 @@ def frame_rng(seed: int, j: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2, int(j))))
 
 
-def iter_frames(params: C2Params, *, seed: int, model: C2Model | None = None, start: int = 0,
+def render_frames(params: C2Params, *, seed: int, model: C2Model | None = None, start: int = 0,
                 stop: int | None = None) -> Iterator[np.ndarray]:
     """Render frames ``start <= j < stop`` one at a time (uint8 RGB), as :func:`generate` encodes them."""
     renderer = _Renderer(model or C2Model(params))
@@ -612,7 +611,7 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
     from harness import io
 
     model = C2Model(params)
-    frames = iter_frames(params, seed=seed, model=model)
+    frames = render_frames(params, seed=seed, model=model)
     if progress is not None:
         frames = progress(frames, total=params.n_frames, desc="C2")
     io.write_video(video_path, frames, params.f_fr_hz, audio=soundtrack(params, seed=seed),
