@@ -360,6 +360,31 @@ def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> n
     return np.concatenate([f[:1], f])
 
 
+def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Space-averaged envelope and instantaneous frequency of the ODS with the rigid motion removed (beyond the paper).
+
+    With ``z = A~ e^{i phi~}`` and ``zc = z - mean_i z`` (each frame's column mean removed, as in
+    :func:`coherence`), the envelope is ``mean_i |zc|`` and the frequency the ``|zc_j zc_{j-1}|``-weighted
+    mean of the phase step of ``zc``, unwrapped around the step of ``phi~``. The shaker's base motion (in
+    phase with the drive) would otherwise add to the modal envelope and bias the resonance fit
+    (simulation, base motion 2 % of the resonant tip amplitude: 0.046 -> 0.019 Hz).
+
+    Returns
+    -------
+    envelope, f_hz : ndarray, shape (n_frames,)
+        (``f_hz[0]`` repeats ``f_hz[1]``.)
+    """
+    z = At * np.exp(1j * pt)
+    zc = z - z.mean(axis=0)
+    step = np.diff(pt, axis=1)
+    prod = zc[:, 1:] * np.conj(zc[:, :-1])
+    wgt = np.abs(prod)
+    tot = wgt.sum(axis=0)
+    d = ((step + np.angle(prod * np.exp(-1j * step))) * wgt).sum(axis=0) / np.where(tot > 0, tot, 1.0)
+    f = f_fr_hz * d / TWO_PI
+    return np.abs(zc).mean(axis=0), np.concatenate([f[:1], f])
+
+
 def smooth(y: np.ndarray, n: int) -> np.ndarray:
     """Centred moving average over ``n`` samples (odd; shorter near the ends)."""
     n = max(1, int(n) | 1)

@@ -62,7 +62,8 @@ class SimTruth:
 def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout: float = 0.923,
                    direction: str = "rtl", duration_s: float = 24.0, modes_hz=(58.6, 55.0), zeta: float = 0.004,
                    sweep=((0.0, 60.0), (2.0, 60.0), (22.0, 53.5)), x_span=(0.08, 0.92), clamp_right: bool = True,
-                   amp_px: float = 0.15, leak: float = 0.08, noise_px: float = 0.05, seed: int = 0):
+                   amp_px: float = 0.15, leak: float = 0.08, noise_px: float = 0.05, base_px: float = 0.0,
+                   seed: int = 0):
     """Position matrices of a direct and a shadow view (columns = beam pixels, DC removed) and their truth.
 
     Parameters
@@ -89,6 +90,8 @@ def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout
         Fraction of the other mode seen in each view.
     noise_px : float
         Position noise (px, Gaussian).
+    base_px : float
+        Amplitude of a rigid translation of the whole beam in phase with the drive (the shaker's table).
     seed : int
 
     Returns
@@ -103,6 +106,8 @@ def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout
     knots_t, knots_f = np.array(sweep, dtype=float).T
     f_drive = np.interp(t, knots_t, knots_f)
     q = [sdof_response(t, f_drive, f0, zeta) for f0 in modes_hz]
+    theta = 2 * np.pi * np.concatenate([[0.0], np.cumsum(0.5 * (f_drive[1:] + f_drive[:-1]) / fs)])
+    base = base_px * np.cos(theta)
     n_frames = int(round(duration_s * f_fr_hz))
     x = np.arange(int(x_span[0] * n_image_columns), int(x_span[1] * n_image_columns))
     xi = (x - x[0]) / (x[-1] - x[0])
@@ -112,9 +117,10 @@ def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout
     i = scan_index(n_image_columns, direction)[x]
     tij = np.arange(n_frames)[None, :] / f_fr_hz + i[:, None] / f_sh
     qi = [np.interp(tij, t, qq) for qq in q]
+    bi = np.interp(tij, t, base)
     views = []
     for name, (a, b) in (("direct", (1.0, leak)), ("shadow", (leak, 1.0))):
-        w = amp_px * (a * qi[0] + b * qi[1]) * shape[:, None] + noise_px * rng.standard_normal(tij.shape)
+        w = amp_px * (a * qi[0] + b * qi[1]) * shape[:, None] + bi + noise_px * rng.standard_normal(tij.shape)
         views.append((name, w - w.mean(axis=1, keepdims=True), x))
     tj = np.arange(n_frames) / f_fr_hz
     f_frames = np.interp(tj, knots_t, knots_f)

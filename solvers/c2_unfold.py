@@ -19,12 +19,25 @@ Pipeline
        space-averaged envelope of its view.
 
 Beyond the paper (each measured on simulated data in ``tests/test_solver_c2*.py``
-and ``benchmarks/solvers_c2.py``): the closed-form ``alpha_j`` / ``rho_j``;
-energy-weighted ``rho`` (still frames carry no phase); the scan direction is
-searched, not assumed (it is decided by the views' joint fit: a single
-frequency cannot tell ``rtl`` at ``f`` from ``ltr`` at ``2 N f_fr - f``
-with another ``f_sh``, but one ``f_sh`` must fit both modes); sub-pixel
-darkness centroids; smoothed envelope with a sub-frame peak.
+and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
+
+- the modes come from a constant-drive resonance fit
+  (:func:`solvers._c2_lib.fit_resonance`) instead of the envelope peak, which
+  lags the resonance during a sweep (tiny synthetic video: errors +0.03 /
+  -0.02 Hz instead of -0.14 / -0.09 Hz);
+- ``rho`` is made blind to a rigid translation of the beam (the shaker's base
+  motion) and frames whose aliased frequency is near 0 or ``f_fr / 2`` (the
+  apparently still start) are left out of the scores: ``f_sh`` error 0.74 %
+  -> 0.12 % on the demo-scale synthetic video;
+- the scan direction is searched, not assumed. A single frequency cannot tell
+  ``rtl`` at ``f`` from ``ltr`` at ``2 N f_fr - f`` with another ``f_sh``; one
+  ``f_sh`` must however serve both modes, which breaks the tie
+  (``direction_scores`` in ``C2.json``);
+- closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
+  darkness centroids; smoothed envelope with a sub-frame peak; adjacent
+  columns binned beyond 240 per view;
+- speed: one decoding pass, in a prefetch thread that overlaps the per-frame
+  centroids; the candidate search in float32 on angles reduced modulo 2 pi.
 
 Nothing about the video is assumed: frame rate, size, where the beam and
 its shadow lie, the scan direction, ``f_sh`` and the frequencies are all
@@ -50,7 +63,8 @@ from solvers import _c2_lib as lib
 
 NAME = "c2_unfold"
 METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
-          "scan direction and f_sh maximising the ODS in-phase power ratio rho; modes at the envelope peaks")
+          "scan direction and f_sh maximising the ODS in-phase power ratio rho; modes by a constant-drive resonance fit "
+          "around each view's envelope peak")
 PAPER_SECTION = "4.2"
 
 #: Shortest video accepted: the Hilbert transform and the sweep need seconds of motion.
@@ -305,7 +319,8 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
 
     ``paper=True`` runs the paper's steps 2 and 3 as written (for comparison): the paper's ``rho``
     (no rigid-motion removal), every frame counted (no aliased-frequency gate), and each mode read at
-    the frame of maximal (unsmoothed) envelope, without the resonance fit.
+    the frame of maximal (unsmoothed) envelope, without the resonance fit; envelope and instantaneous
+    frequency of the ODS as it is (not :func:`solvers._c2_lib.rigid_envelope_frequency`).
 
     Returns
     -------
@@ -323,8 +338,10 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
     for v in views:
         S, N = cand.SN[v.name]
         rho, energy, At, pt = v.rho(S, N, cand.direction, cand.readout, rigid=not paper)
-        f = lib.instantaneous_frequency(At, pt, f_fr_hz)
-        env = At.mean(axis=0)
+        if paper:
+            f, env = lib.instantaneous_frequency(At, pt, f_fr_hz), At.mean(axis=0)
+        else:
+            env, f = lib.rigid_envelope_frequency(At, pt, f_fr_hz)
         f_peak, jp = lib.mode_frequency(env, f, f_fr_hz, smooth_s=0.0 if paper else 0.5)
         fit = (lib.Resonance(f_peak, float("nan"), False, (jp, jp + 1)) if paper
                else lib.fit_resonance(env, f, f_fr_hz, f_peak))

@@ -72,6 +72,14 @@ def test_matrices_rtl_sn_fsh_and_modes(rtl):
     assert ds["ltr"]["direct"]["S"] == 1
 
 
+def test_rigid_blind_rho_and_gate_beat_the_papers_rho_under_base_motion():
+    views, truth = make_views(base_px=0.4, n_image_columns=120, noise_px=0.02, seed=2)
+    ours = c2_unfold.analyse(views, truth.f_fr_hz)
+    paper = c2_unfold.analyse(views, truth.f_fr_hz, paper=True)
+    err = {k: abs(r["shutter_hz"] / truth.f_sh_hz - 1) for k, r in (("ours", ours), ("paper", paper))}
+    assert err["ours"] < 0.005 < err["paper"]
+
+
 def test_matrices_ltr_other_shutter_and_modes():
     analyse_and_check(*make_views(direction="ltr", readout=0.87, modes_hz=(58.9, 55.4), n_image_columns=120,
                                   clamp_right=False, seed=5, noise_px=0.1))
