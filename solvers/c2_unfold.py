@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from harness import atomic, io
 from harness.errors import HarnessError
@@ -133,7 +134,7 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     h, w = mn.shape
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
-    dark = lib.smooth(dark.ravel(order="F"), 3).reshape(dark.shape, order="F")  # a little vertical smoothing
+    dark = uniform_filter1d(dark, 3, axis=0)  # a little vertical smoothing
     score = np.sort(dark, axis=1)[:, int(w * (1 - MIN_BEAM_FRACTION))]  # darkness reached by a beam's length
     bands = []
     taken = np.zeros(h, bool)
@@ -160,13 +161,12 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     bands_sorted = sorted(bands, key=lambda b: b["center"])
     mid = 0.5 * (bands_sorted[0]["center"] + bands_sorted[1]["center"])
     out = []
-    for name, b in zip(VIEWS, bands):
-        above = b is bands_sorted[1]  # this band is the lower one: its crop stops at the midline above it
-        gap = abs(bands_sorted[1]["center"] - bands_sorted[0]["center"]) / 2
-        if above:
-            y0, y1 = int(np.ceil(mid)), int(min(h, b["center"] + gap))
+    half_gap = (bands_sorted[1]["center"] - bands_sorted[0]["center"]) / 2
+    for name, b in zip(VIEWS, bands):  # each crop reaches half-way to the other band, as far on the other side
+        if b is bands_sorted[1]:  # the lower band
+            y0, y1 = int(np.ceil(mid)), int(min(h, b["center"] + half_gap))
         else:
-            y0, y1 = int(max(0, b["center"] - gap)), int(np.floor(mid))
+            y0, y1 = int(max(0, b["center"] - half_gap)), int(np.floor(mid))
         bg = np.percentile(mean[y0:y1, b["x0"]:b["x1"]], 70, axis=0).astype(np.float32)
         out.append(Band(name, y0, y1, b["x0"], b["x1"], b["center"], b["contrast"], bg, 0.3 * b["contrast"]))
     return out

@@ -183,3 +183,19 @@ def test_prefetch_order_errors_and_early_close():
     next(g)
     g.close()
     assert closed == [True]
+
+
+@pytest.mark.parametrize("direct_row, shadow_row", [(30, 70), (70, 30)])
+def test_find_bands_darker_band_is_direct_wherever_it_lies(direct_row, shadow_row):
+    img = np.full((4, 100, 80), 200, np.uint8)
+    img[:, direct_row - 2:direct_row + 2, 10:70] = 40
+    img[:, shadow_row - 3:shadow_row + 3, 8:68] = 150
+    direct, shadow = c2_unfold.find_bands(img)
+    assert (direct.name, shadow.name) == ("direct", "shadow")
+    assert direct.center == pytest.approx(direct_row - 0.5, abs=0.6)
+    assert shadow.center == pytest.approx(shadow_row - 0.5, abs=0.6)
+    assert (direct.x0, direct.x1) == (10, 70) and (shadow.x0, shadow.x1) == (8, 68)
+    assert direct.y0 <= direct_row - 10 and direct.y1 >= direct_row + 10 and shadow.y0 <= shadow_row - 10
+    assert max(direct.y0, shadow.y0) >= min(direct.y1, shadow.y1)  # the crops do not overlap
+    pos = c2_unfold.column_positions(img[0, direct.y0:direct.y1, direct.x0:direct.x1], direct)
+    np.testing.assert_allclose(pos + direct.y0, direct_row - 0.5)
