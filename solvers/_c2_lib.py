@@ -127,6 +127,18 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
     return At, pt
 
 
+def phasor(phase: np.ndarray) -> np.ndarray:
+    """``exp(i phase)`` as complex64, via float32 ``cos`` and ``sin`` of the phase reduced modulo 2 pi in float64.
+
+    Unwrapped phases reach thousands of radians: reducing first keeps float32 exact to ~1e-6 rad.
+    """
+    p = np.mod(phase, TWO_PI).astype(np.float32)
+    out = np.empty(p.shape, np.complex64)
+    np.cos(p, out=out.real)
+    np.sin(p, out=out.imag)
+    return out
+
+
 def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True, energy: bool = False):
     """Power ratio ``rho_j`` and phase ``alpha_j`` of each frame's ODS (paper steps (c), (d)), in closed form.
 
@@ -152,11 +164,11 @@ def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True, energy: bool =
     e : ndarray, shape (n_frames,)
         Only with ``energy``.
     """
-    z = At * np.exp(1j * pt)
+    z = At.astype(np.float32) * phasor(pt)
     if rigid:
-        z = z - z.mean(axis=0)
-    z2 = (z * z).sum(axis=0)
-    e = (np.abs(z) ** 2).sum(axis=0)
+        z -= z.mean(axis=0)
+    z2 = (z * z).sum(axis=0, dtype=np.complex128)
+    e = (z.real * z.real + z.imag * z.imag).sum(axis=0, dtype=np.float64)
     rho = 0.5 * (1.0 + np.abs(z2) / np.where(e > 0, e, 1.0))
     rho[e <= 0] = 0.5
     alpha = np.mod(-0.5 * np.angle(z2), np.pi)
@@ -374,15 +386,17 @@ def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> 
     envelope, f_hz : ndarray, shape (n_frames,)
         (``f_hz[0]`` repeats ``f_hz[1]``.)
     """
-    z = At * np.exp(1j * pt)
-    zc = z - z.mean(axis=0)
-    step = np.diff(pt, axis=1)
-    prod = zc[:, 1:] * np.conj(zc[:, :-1])
-    wgt = np.abs(prod)
+    e = phasor(pt)
+    zc = At.astype(np.float32) * e
+    zc -= zc.mean(axis=0)
+    y = zc * np.conj(e)  # zc without the phase phi~: y_j conj(y_{j-1}) = zc_j conj(zc_{j-1}) e^{-i step}
+    prod = y[:, 1:] * np.conj(y[:, :-1])
+    wgt = np.abs(prod).astype(float)
     tot = wgt.sum(axis=0)
-    d = ((step + np.angle(prod * np.exp(-1j * step))) * wgt).sum(axis=0) / np.where(tot > 0, tot, 1.0)
+    step = np.diff(pt, axis=1)
+    d = ((step + np.angle(prod)) * wgt).sum(axis=0) / np.where(tot > 0, tot, 1.0)
     f = f_fr_hz * d / TWO_PI
-    return np.abs(zc).mean(axis=0), np.concatenate([f[:1], f])
+    return np.abs(zc).mean(axis=0, dtype=np.float64), np.concatenate([f[:1], f])
 
 
 def smooth(y: np.ndarray, n: int) -> np.ndarray:
