@@ -77,6 +77,8 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
+EDGE_TOLERANCE = 1e-3
 #: Most columns per view analysed (adjacent columns are averaged beyond, :func:`bin_columns`).
 MAX_COLUMNS = 240
 #: Smallest mean power ratio of a view: random phases give about 0.5 + 1 / (2 sqrt(columns)), a mode about 1.
@@ -89,24 +91,31 @@ MIN_ENVELOPE_PX = 0.1
 class Band:
     """A dark horizontal band: a view of the beam.
 
-    Rows ``y0 <= y < y1`` are the crop searched for the beam, columns
-    ``x0 <= x < x1`` the beam's extent; ``bg`` (per column of the beam) the
-    background level, ``thr`` the darkness counted in the centroid.
+    Rows ``y0 <= y < y1`` are the crop where the beam may be (half-way to
+    the other band), ``fy0 <= y < fy1`` the narrower crop tried first (the
+    band seen in the first frames, widened by three times its height);
+    columns ``x0 <= x < x1`` are the beam's extent; ``bg`` (per column of the
+    beam) the background level, ``thr`` the darkness counted in the centroid.
     """
 
     name: str
     y0: int
     y1: int
+    fy0: int
+    fy1: int
     x0: int
     x1: int
     center: float
     contrast: float
     bg: np.ndarray
     thr: float
+    passes: int = 1
+    edge_fraction: float = 0.0
 
     def as_dict(self) -> dict:
-        return {"rows": [self.y0, self.y1], "columns": [self.x0, self.x1], "center_row": round(self.center, 2),
-                "contrast": round(self.contrast, 2)}
+        return {"rows": [self.y0, self.y1], "fast_rows": [self.fy0, self.fy1], "columns": [self.x0, self.x1],
+                "center_row": round(self.center, 2), "contrast": round(self.contrast, 2), "passes": self.passes,
+                "edge_fraction": round(self.edge_fraction, 5)}
 
 
 def find_bands(stack: np.ndarray, path=None) -> list[Band]:
@@ -168,7 +177,9 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
         else:
             y0, y1 = int(max(0, b["center"] - half_gap)), int(np.floor(mid))
         bg = np.percentile(mean[y0:y1, b["x0"]:b["x1"]], 70, axis=0).astype(np.float32)
-        out.append(Band(name, y0, y1, b["x0"], b["x1"], b["center"], b["contrast"], bg, 0.3 * b["contrast"]))
+        margin = max(3 * (b["yb"] - b["ya"]), 8)
+        fy0, fy1 = max(y0, b["ya"] - margin), min(y1, b["yb"] + margin)
+        out.append(Band(name, y0, y1, fy0, fy1, b["x0"], b["x1"], b["center"], b["contrast"], bg, 0.3 * b["contrast"]))
     return out
 
 
@@ -240,38 +251,56 @@ def prefetch(iterable, depth: int = 16):
         thread.join(timeout=5)
 
 
-def _measure_all(decoder, info: io.VideoInfo, video: Path, progress):
-    """One pass over the frames: buffer the first ones, find the bands, then measure every frame."""
-    n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list[Band] | None = None):
+    """One pass over the frames: positions ``(frame, column)`` per band, frame times, bands, frames seen, and the
+    fraction of (frame, column) where the beam touched the crop's top or bottom row.
+
+    Without ``bands``: the first frames are buffered, the bands found, and every frame measured in the bands'
+    narrow crops (``fy0:fy1``). With ``bands``: the full crops (``y0:y1``).
+    """
     frames = decoder if progress is None else progress(decoder, total=info.n_frames, desc="C2 frames", unit="frame")
-    buf = []
     times = np.full(info.n_frames, np.nan)
-    for j, t_s, img in frames:
-        buf.append(img)
-        times[j] = t_s
-        if len(buf) == n_buf:
-            break
-    bands = find_bands(np.stack(buf), path=video)
-    pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}  # (frame, column)
-    bufs = {b.name: np.empty((b.y1 - b.y0, b.x1 - b.x0), np.float32) for b in bands}
+    buf = []
+    if bands is None:
+        n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+        for j, t_s, img in frames:
+            buf.append(img)
+            times[j] = t_s
+            if len(buf) == n_buf:
+                break
+        bands = find_bands(np.stack(buf), path=video)
+        rows = {b.name: (b.fy0, b.fy1) for b in bands}
+    else:
+        rows = {b.name: (b.y0, b.y1) for b in bands}
+    pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
+    work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
+    touched = dict.fromkeys(pos, 0)
 
     def measure(j, img):
         for b in bands:
-            pos[b.name][j] = column_positions(img[b.y0:b.y1, b.x0:b.x1], b, bufs[b.name])
+            (r0, r1), w = rows[b.name], work[b.name]
+            pos[b.name][j] = column_positions(img[r0:r1, b.x0:b.x1], b, w)
+            touched[b.name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
 
     for j, img in enumerate(buf):
         measure(j, img)
     del buf
-    n_seen = n_buf
+    n_seen = int(np.count_nonzero(np.isfinite(times)))
     for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
         measure(j, img)
         times[j] = t_s
         n_seen = j + 1
-    return pos, times, bands, n_seen
+    for b in bands:
+        b.edge_fraction = float(touched[b.name] / max(1, n_seen * (b.x1 - b.x0)))
+    return pos, times, bands, n_seen, max(b.edge_fraction for b in bands)
 
 
 def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
     """Stream the video once and build the direct and shadow position matrices (paper step 1).
+
+    The beam is first measured in narrow crops around the bands seen in the first frames; if it touched a
+    crop's edge in more than ``EDGE_TOLERANCE`` of (frame, column), the video is read a second time with
+    the full crops (half-way to the other band).
 
     Returns the views, the video's description, the bands found and the frame times (s).
 
@@ -285,9 +314,13 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
         raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
-    decoder = prefetch(io.iter_frames(video, gray=True))
-    with contextlib.closing(decoder):
-        pos, times, bands, n_seen = _measure_all(decoder, info, video, progress)
+    with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+        pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress)
+    if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
+        with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+            pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands)
+        for b in bands:
+            b.passes = 2
     views = []
     for b in bands:
         w, x = bin_columns(pos[b.name][:n_seen].T, np.arange(b.x0, b.x1, dtype=float), MAX_COLUMNS)

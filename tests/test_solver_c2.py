@@ -122,6 +122,7 @@ def test_video_end_to_end(video, tmp_path):
         assert (doc["views"][name]["S"], doc["views"][name]["N"]) == (-1, 2)
         assert doc["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=0.1)
     assert doc["views"]["direct"]["center_row"] < doc["views"]["shadow"]["center_row"]
+    assert doc["views"]["direct"]["passes"] == 1  # the narrow crops were enough
     lines = (tmp_path / "C2.csv").read_text().splitlines()
     assert lines[0] == "t,f_hz,view" and len(lines) == 1 + len(truth.f_frames_hz)
     t, f, view = zip(*(ln.split(",") for ln in lines[1:]))
@@ -130,6 +131,20 @@ def test_video_end_to_end(video, tmp_path):
     moving = np.abs(np.array(f) - truth.f_frames_hz) < 0.5
     assert moving.mean() > 0.5
     assert set(view) == {"direct", "shadow"}
+
+
+def test_a_beam_outgrowing_the_narrow_crop_is_read_again_with_the_full_crop(tmp_path):
+    # far from resonance at the start (64 Hz), the band is thin; at resonance the beam swings beyond it
+    sims, truth = simulate_views(amp_px=0.25, noise_px=0.0, n_image_columns=128, duration_s=20.0,
+                                 sweep=((0, 64), (2, 64), (19, 53.8)))
+    path = render_video(tmp_path / "wide.mp4", sims, truth, height=320, rows=(0.3, 0.7), thickness_px=2.5)
+    doc, _ = c2_unfold.solve(path)
+    for name in ("direct", "shadow"):
+        v = doc["views"][name]
+        assert v["passes"] == 2 and v["fast_rows"] != v["rows"]
+        assert (v["S"], v["N"]) == (-1, 2)
+        assert doc["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=0.1)
+    assert doc["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01)
 
 
 def test_cli(video, tmp_path, capsys):
