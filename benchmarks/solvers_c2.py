@@ -127,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
         err = doc["shutter_hz"] / tr["f_sh_hz"] - 1
         print(f"f_sh             {doc['shutter_hz']:.1f} Hz (true {tr['f_sh_hz']:.1f}), error {100 * err:+.2f} %")
         print(f"scan direction   {doc['scan_direction']} (true {tr['scan_direction']}); per direction: "
-              + "; ".join(f"{d}: " + ", ".join(f"{v} S={s['S']} N={s['N']} rho={s['rho']:.4f}" for v, s in per.items())
+              + "; ".join(f"{d} (readout {per['readout_fraction']:.3f}): "
+                          + ", ".join(f"{v} S={per[v]['S']} N={per[v]['N']} rho={per[v]['rho']:.4f}"
+                                      for v in ("direct", "shadow"))
                           for d, per in doc["direction_scores"].items()))
         if args.paper:
             _paper_comparison(video, tr)

@@ -276,7 +276,9 @@ class Candidate:
     readout: float
     SN: dict[str, tuple[int, int]]
     score: float
-    table: dict = field(repr=False)  # (view, direction, S, N) -> best score over the coarse readout grid
+    table: dict = field(repr=False)  # (view, direction, S, N) -> score at the middle readout
+    #: per direction tried: its best ``readout`` on the grid, the ``SN`` per view and their ``scores``
+    by_direction: dict = field(default_factory=dict, repr=False)
 
 
 def _strong_rows(view: View, max_rows: int) -> np.ndarray:
@@ -292,9 +294,9 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
-    every view and direction is scored on a coarse readout grid (every
-    fifth point of ``readouts``) and each view keeps its best ``{S, N}`` per
-    direction; those are scored on the whole grid, the direction and
+    every view and direction is scored at the middle readout of the grid
+    (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off costs)
+    and each view keeps its best ``{S, N}`` per direction; those are scored on the whole grid, the direction and
     readout maximising the sum over views win, and the readout is refined
     (:func:`refine_readout`).
 
@@ -319,27 +321,26 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     Candidate
     """
     readouts = np.linspace(C_MIN, C_MAX, 13) if readouts is None else np.asarray(readouts, dtype=float)
-    coarse = readouts[::5] if len(readouts) > 5 else readouts
+    mid = float(readouts[len(readouts) // 2])  # a wrong {S, N} loses by far more than an f_sh 8 % off costs
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
-    table: dict = {}
-    for direction in directions:
-        for v in views:
-            for S, N in sn_list:
-                table[(v.name, direction, S, N)] = max(v.score(S, N, direction, c, rows[v.name], rigid)
-                                                       for c in coarse)
-    best = None
-    for direction in directions:
-        chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, direction, *sn)]) for v in views}
-        for c in readouts:
-            total = sum(v.score(*chosen[v.name], direction, c, rows[v.name], rigid) for v in views)
-            if best is None or total > best[0]:
-                best = (total, direction, float(c), chosen)
-    total, direction, c, chosen = best
+    table = {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid)
+             for d in directions for v in views for S, N in sn_list}
+    by_direction = {}
+    for d in directions:
+        chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
+        per_c = [[v.score(*chosen[v.name], d, c, rows[v.name], rigid) for v in views] for c in readouts]
+        k = int(np.argmax([sum(p) for p in per_c]))
+        by_direction[d] = {"readout": float(readouts[k]), "SN": chosen,
+                           "scores": {v.name: per_c[k][i] for i, v in enumerate(views)}}
+    direction = max(by_direction, key=lambda d: sum(by_direction[d]["scores"].values()))
+    best = by_direction[direction]
+    c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
     if refine:
         step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
         c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows, rigid=rigid)
-    return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table)
+    return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
+                     by_direction=by_direction)
 
 
 def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,

@@ -144,7 +144,8 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
     dark = uniform_filter1d(dark, 3, axis=0)  # a little vertical smoothing
-    score = np.sort(dark, axis=1)[:, int(w * (1 - MIN_BEAM_FRACTION))]  # darkness reached by a beam's length
+    k = int(w * (1 - MIN_BEAM_FRACTION))
+    score = np.partition(dark, k, axis=1)[:, k]  # the darkness a row reaches over a beam's length
     bands = []
     taken = np.zeros(h, bool)
     for _ in range(2):
@@ -384,14 +385,9 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         out["modes_hz"][v.name] = fit.f0_hz
         out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
                                 "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
-    out["direction_scores"] = {}
-    for d in sorted({k[1] for k in cand.table}):
-        per_view = {}
-        for v in views:
-            sub = {k[2:]: s for k, s in cand.table.items() if k[0] == v.name and k[1] == d}
-            (S, N), s = max(sub.items(), key=lambda kv: kv[1])
-            per_view[v.name] = {"S": S, "N": N, "rho": s}
-        out["direction_scores"][d] = per_view
+    out["direction_scores"] = {
+        d: {n: {"S": b["SN"][n][0], "N": b["SN"][n][1], "rho": b["scores"][n]} for n in b["SN"]}
+        | {"readout_fraction": b["readout"]} for d, b in sorted(cand.by_direction.items())}
     return out
 
 
@@ -419,7 +415,8 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         "views": {n: {**{k: (round(x, 4) if isinstance(x, float) else x) for k, x in res["views"][n].items()},
                       "peak_time_s": float(t[res["views"][n]["peak_frame"]]),
                       **next(b for b in bands if b.name == n).as_dict()} for n in VIEWS},
-        "direction_scores": {d: {n: {"S": s["S"], "N": s["N"], "rho": round(s["rho"], 4)} for n, s in per.items()}
+        "direction_scores": {d: {n: (round(s, 5) if n == "readout_fraction" else
+                                     {"S": s["S"], "N": s["N"], "rho": round(s["rho"], 4)}) for n, s in per.items()}
                              for d, per in res["direction_scores"].items()},
         "solver": NAME,
     }

@@ -68,8 +68,11 @@ def test_matrices_rtl_sn_fsh_and_modes(rtl):
         assert abs(res["modes_hz"][name] - truth.modes_hz[name]) < abs(v["peak_hz"] - truth.modes_hz[name])
     # the flipped direction fits worse overall (and needs S = +1 to mimic 2 N f_fr - f)
     ds = res["direction_scores"]
-    assert sum(s["rho"] for s in ds["ltr"].values()) < sum(s["rho"] for s in ds["rtl"].values()) - 0.01
+    joint = {d: ds[d]["direct"]["rho"] + ds[d]["shadow"]["rho"] for d in ds}
+    assert joint["ltr"] < joint["rtl"] - 0.005
     assert ds["ltr"]["direct"]["S"] == 1
+    # ltr mimics f with 2 N f_fr - f: it needs a smaller readout (a larger f_sh), near c f / (2 N f_fr - f)
+    assert ds["ltr"]["readout_fraction"] < ds["rtl"]["readout_fraction"] - 0.02
 
 
 def test_rigid_blind_rho_and_gate_beat_the_papers_rho_under_base_motion():
