@@ -355,7 +355,7 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
         return -sum(v.score(*SN[v.name], direction, c, rows[v.name], rigid) for v in views)
 
     lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
-    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-5})
+    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 2e-5})
     c, val = (float(res.x), -float(res.fun))
     base = -cost(c0)
     return (c, val) if val >= base else (c0, base)

@@ -342,9 +342,13 @@ def bin_columns(w: np.ndarray, x: np.ndarray, max_columns: int) -> tuple[np.ndar
     n = len(x) // k
     if k == 1:
         return w.astype(float), x
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bins stay NaN
-        wb = np.nanmean(w[:n * k].reshape(n, k, -1), axis=1, dtype=float)
+    blocks = w[:n * k].reshape(n, k, -1)
+    if np.isfinite(blocks).all():
+        wb = blocks.mean(axis=1, dtype=float)
+    else:
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bins stay NaN
+            wb = np.nanmean(blocks, axis=1, dtype=float)
     return wb, x[:n * k].reshape(n, k).mean(axis=1)
 
 
