@@ -77,6 +77,8 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Darkness (fraction of the band's contrast) below which a pixel has no weight in the centroid.
+DARKNESS_THRESHOLD = 0.3
 #: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
 EDGE_TOLERANCE = 1e-3
 #: Most columns per view analysed (adjacent columns are averaged beyond, :func:`bin_columns`).
@@ -180,7 +182,8 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
         bg = np.percentile(mean[y0:y1, b["x0"]:b["x1"]], 70, axis=0).astype(np.float32)
         margin = max(3 * (b["yb"] - b["ya"]), 8)
         fy0, fy1 = max(y0, b["ya"] - margin), min(y1, b["yb"] + margin)
-        out.append(Band(name, y0, y1, fy0, fy1, b["x0"], b["x1"], b["center"], b["contrast"], bg, 0.3 * b["contrast"]))
+        out.append(Band(name, y0, y1, fy0, fy1, b["x0"], b["x1"], b["center"], b["contrast"], bg,
+                        DARKNESS_THRESHOLD * b["contrast"]))
     return out
 
 
