@@ -20,23 +20,30 @@ Method (paper Sec. 4.2, with what is added here)
        phase linearly is the paper's ``phi_SN - 2 pi f_SN i / f_sh`` with
        ``f_SN`` the mean unfolded frequency over the frame interval.
     3. :func:`coherence` -- ``alpha_j`` and the power ratio ``rho_j`` in
-       closed form: ``sum_i (A cos(phi + alpha))^2 = (sum A^2 + Re(e^{2i alpha}
-       sum A^2 e^{2i phi})) / 2``, so ``rho_j = (1 + |sum A^2 e^{2i phi}| /
-       sum A^2) / 2`` and ``alpha_j = -arg(sum A^2 e^{2i phi}) / 2 (mod pi)``
-       -- exact, no grid over ``alpha``.
+       closed form: with ``z_i = A~_i e^{i phi~_i}``, ``sum_i (Re(z_i
+       e^{i alpha}))^2 = (sum |z|^2 + Re(e^{2i alpha} sum z^2)) / 2``, so
+       ``rho_j = (1 + |sum z^2| / sum |z|^2) / 2`` and ``alpha_j = -arg(sum
+       z^2) / 2 (mod pi)`` -- exact, no grid over ``alpha``. Beyond the
+       paper (``rigid=True``, the default): each frame's column mean of ``z``
+       is removed first, which makes ``rho`` blind to a rigid translation
+       of the beam (the shaker's base motion) while a real ODS stays real.
     4. :func:`score` -- the paper sums ``rho_j`` over the frames; here the
-       mean is weighted by the frame's energy ``sum_i A~^2`` (beyond the
-       paper: frames where the beam barely moves -- the apparently still
-       start at ``f = 2 f_fr`` -- carry no phase information and would only
-       add noise to the choice of ``{S, N}`` and ``f_sh``).
-    5. :func:`search` -- grid over scan direction, ``S``, ``N`` and ``c``
-       (coarse to fine); the best ``(direction, c)`` is shared by the views
-       (one camera), the ``{S, N}`` is per view; ``c`` is then refined by a
+       mean is weighted by the frame's energy ``sum_i |z_i|^2``, and frames
+       whose aliased frequency is within 0.4 Hz of 0 or ``f_fr / 2`` get no
+       weight (:class:`View` ``gate``; beyond the paper: still frames -- the
+       apparent stillness at ``f = 2 f_fr`` -- carry the Hilbert phase of a
+       still snake and biased ``f_sh``).
+    5. :func:`search` -- scan direction, ``S``, ``N`` and ``c`` (coarse to
+       fine); the best ``(direction, c)`` is shared by the views (one
+       camera), the ``{S, N}`` is per view; ``c`` is then refined by a
        bounded scalar search (:func:`refine_readout`). The search scores in
-       float32 on angles reduced modulo pi (:meth:`View.score`, 20 times
+       float32 on angles reduced modulo 2 pi (:meth:`View.score`, 20 times
        faster than complex float64 exponentials).
     6. :func:`instantaneous_frequency` -- the paper's ``f_j``, averaged over
-       the columns with ``A~^2`` weights (the nodal zone gets no weight).
+       the columns with ``A~^2`` weights (the nodal zone gets no weight);
+       :func:`rigid_envelope_frequency` -- the same, and the space-averaged
+       envelope, on the ODS with the rigid motion removed (what the solver
+       uses).
     7. :func:`mode_frequency` -- the frame of maximal space-averaged
        envelope, smoothed; see its docstring for what is beyond the paper.
     8. :func:`fit_resonance` (beyond the paper) -- during a sweep the
