@@ -81,6 +81,8 @@ VIEWS = ("direct", "shadow")
 DARKNESS_THRESHOLD = 0.3
 #: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
 EDGE_TOLERANCE = 1e-3
+#: Window of the moving average of the per-frame frequency written to C2.csv (s).
+CSV_SMOOTH_S = 0.3
 #: Most columns per view analysed (adjacent columns are averaged beyond, :func:`bin_columns`).
 MAX_COLUMNS = 240
 #: Smallest mean power ratio of a view: random phases give about 0.5 + 1 / (2 sqrt(columns)), a mode about 1.
@@ -410,9 +412,11 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
                            f"a vibrating beam has rho >= {MIN_RHO} and an envelope >= {MIN_ENVELOPE_PX} px)",
                            path=video, hint="C2 needs a vibrating beam filmed along the image rows")
-    env = np.stack([lib.smooth(res["envelope"][n], max(1, int(round(0.5 * info.fps_hz)))) for n in VIEWS])
+    env = np.stack([lib.smooth(res["envelope"][n], n_smooth) for n in VIEWS])
+    # beyond the paper: f_j smoothed over 0.3 s (mean error 0.062 -> 0.041 Hz on the demo-scale synthetic video)
+    f = np.stack([lib.smooth(res["f_hz"][n], int(round(CSV_SMOOTH_S * info.fps_hz))) for n in VIEWS])
     pick = np.argmax(env, axis=0)
-    rows = [(float(tj), float(res["f_hz"][VIEWS[k]][j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]
+    rows = [(float(tj), float(f[k, j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]
     doc = {
         "modes_hz": {n: round(res["modes_hz"][n], 4) for n in VIEWS},
         "shutter_hz": round(res["shutter_hz"], 2),
