@@ -52,6 +52,7 @@ import queue
 import sys
 import threading
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -327,12 +328,15 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
             pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands)
         for b in bands:
             b.passes = 2
-    views = []
-    for b in bands:
+
+    def view(b: Band) -> lib.View:
         w, x = bin_columns(pos[b.name][:n_seen].T, np.arange(b.x0, b.x1, dtype=float), MAX_COLUMNS)
         mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
         w = np.nan_to_num(w - mean, nan=0.0)
-        views.append(lib.View(b.name, w, x, info.width, info.fps_hz))
+        return lib.View(b.name, w, x, info.width, info.fps_hz)
+
+    with ThreadPoolExecutor(len(bands)) as pool:  # numpy and the FFT release the GIL: one core per view
+        views = list(pool.map(view, bands))
     return views, info, bands, times[:n_seen]
 
 
@@ -378,7 +382,8 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
     n_c = views[0].n_image_columns
     out = {"modes_hz": {}, "shutter_hz": f_fr_hz * n_c / cand.readout, "scan_direction": cand.direction,
            "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}}
-    for v in views:
+
+    def final(v: lib.View):
         S, N = cand.SN[v.name]
         rho, energy, At, pt = v.rho(S, N, cand.direction, cand.readout, rigid=not paper)
         if paper:
@@ -388,6 +393,11 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         f_peak, jp = lib.mode_frequency(env, f, f_fr_hz, smooth_s=0.0 if paper else 0.5)
         fit = (lib.Resonance(f_peak, float("nan"), False, (jp, jp + 1)) if paper
                else lib.fit_resonance(env, f, f_fr_hz, f_peak))
+        return v, S, N, rho, energy, f, env, f_peak, jp, fit
+
+    with ThreadPoolExecutor(len(views)) as pool:
+        finals = list(pool.map(final, views))
+    for v, S, N, rho, energy, f, env, f_peak, jp, fit in finals:
         # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)
         out["f_hz"][v.name] = np.concatenate([f[:1], f])
         out["envelope"][v.name] = np.concatenate([env[:1], env])
