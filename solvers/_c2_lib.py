@@ -62,6 +62,7 @@ Method (paper Sec. 4.2, with what is added here)
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -331,15 +332,20 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     mid = float(readouts[len(readouts) // 2])  # a wrong {S, N} loses by far more than an f_sh 8 % off costs
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
-    table = {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid)
-             for d in directions for v in views for S, N in sn_list}
-    by_direction = {}
-    for d in directions:
-        chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
-        per_c = [[v.score(*chosen[v.name], d, c, rows[v.name], rigid) for v in views] for c in readouts]
-        k = int(np.argmax([sum(p) for p in per_c]))
-        by_direction[d] = {"readout": float(readouts[k]), "SN": chosen,
-                           "scores": {v.name: per_c[k][i] for i, v in enumerate(views)}}
+    with ThreadPoolExecutor(len(views)) as pool:  # one view per core (numpy releases the GIL)
+        table = {}
+        for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid)
+                                        for d in directions for S, N in sn_list}, views):
+            table.update(part)
+        by_direction = {}
+        for d in directions:
+            chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
+            per_view = list(pool.map(lambda v: [v.score(*chosen[v.name], d, c, rows[v.name], rigid) for c in readouts],
+                                     views))
+            per_c = [list(scores) for scores in zip(*per_view)]
+            k = int(np.argmax([sum(p) for p in per_c]))
+            by_direction[d] = {"readout": float(readouts[k]), "SN": chosen,
+                               "scores": {v.name: per_c[k][i] for i, v in enumerate(views)}}
     direction = max(by_direction, key=lambda d: sum(by_direction[d]["scores"].values()))
     best = by_direction[direction]
     c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
