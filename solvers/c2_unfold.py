@@ -1,22 +1,24 @@
 """Baseline C2 solver: unfold the aliased beam motion with the rolling shutter (paper, Sec. 4.2).
 
 Pipeline
-    1. *Beam position* (paper step 1). The first frames are buffered and the
-       two dark horizontal bands (the beam and its fainter shadow) are found
-       automatically on their minimum image (:func:`find_bands`); the darker
-       one is the direct view. Then every frame is streamed once (gray, only
-       the crop holding both bands) and, in each band, the position of each
-       beam column is the *darkness centroid* of the column (sub-pixel;
-       the paper takes the row of the minimum) -- :func:`column_positions`.
-       The per-column mean over the frames is removed.
+    1. *Beam position* (paper step 1). The first 2 s of frames are buffered
+       and the two dark horizontal bands (the beam and its fainter shadow)
+       are found automatically on their minimum image (:func:`find_bands`);
+       the darker one is the direct view. Every frame is decoded once (gray,
+       in a prefetch thread) and, in each band's narrow crop, the position of
+       each beam column is its *darkness centroid* (sub-pixel; the paper
+       takes the row of the minimum) -- :func:`column_positions`; a second
+       pass with wider crops follows if the beam outgrew them. Columns are
+       binned to at most 240 per view and their mean over the frames removed.
     2. *Unfold* (paper step 2): :mod:`solvers._c2_lib` -- Hilbert transform,
        ``phi_SN = S phi + 2 pi N j``, interpolation to ``t_1j``, the power
        ratio ``rho_j``; ``{S, N}`` per view, the scan direction and ``f_sh``
        (from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85``) shared,
        chosen by the energy-weighted mean of ``rho_j``.
     3. *Natural frequencies* (paper step 3): instantaneous frequency per
-       frame and view, each mode read at the frame of maximal (smoothed)
-       space-averaged envelope of its view.
+       frame and view; each mode from the frames around the maximal
+       space-averaged envelope of its view (the paper reads ``f`` at the
+       peak; here a resonance fit, below).
 
 Beyond the paper (each measured on simulated data in ``tests/test_solver_c2*.py``
 and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
@@ -422,9 +424,13 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
                            f"a vibrating beam has rho >= {MIN_RHO} and an envelope >= {MIN_ENVELOPE_PX} px)",
                            path=video, hint="C2 needs a vibrating beam filmed along the image rows")
+    if not all(np.isfinite(res["modes_hz"][n]) for n in VIEWS) or not np.isfinite(res["shutter_hz"]):
+        raise HarnessError("the beam's frequencies could not be estimated (non-finite result)", path=video,
+                           hint="check that the video shows the beam vibrating for several seconds")
     env = np.stack([lib.smooth(res["envelope"][n], n_smooth) for n in VIEWS])
+    f_frames = np.stack([np.nan_to_num(res["f_hz"][n], nan=0.0) for n in VIEWS])
     # beyond the paper: f_j smoothed over 0.3 s (mean error 0.062 -> 0.041 Hz on the demo-scale synthetic video)
-    f = np.stack([lib.smooth(res["f_hz"][n], int(round(CSV_SMOOTH_S * info.fps_hz))) for n in VIEWS])
+    f = np.stack([lib.smooth(fv, int(round(CSV_SMOOTH_S * info.fps_hz))) for fv in f_frames])
     pick = np.argmax(env, axis=0)
     rows = [(float(tj), float(f[k, j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]
     doc = {
