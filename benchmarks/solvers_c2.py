@@ -14,7 +14,8 @@ decode rate (target >= 0.7); the CPU ratio (decode CPU / solver CPU) is
 printed too, being less sensitive to other load. With a
 truth folder (``C2_params.json``), the errors of the modes, of ``f_sh``, and
 the ``{S, N}`` and scan direction found are printed too; ``--paper`` adds
-the same figures for steps 2-3 exactly as the paper writes them.
+the same figures for steps 2-3 exactly as the paper writes them, and for
+step 1 with the paper's row of the minimum instead of the darkness centroid.
 """
 
 from __future__ import annotations
@@ -68,16 +69,19 @@ def _generate(preset: str, scale: float | None, duration_s: float | None, seed: 
 
 
 def _paper_comparison(video: Path, tr: dict) -> None:
-    """Steps 2-3 as the paper writes them, on the same position matrices (the solver's centroids)."""
+    """Steps 2-3 as the paper writes them, on the solver's centroids and on the paper's row of the minimum."""
     sys.path.insert(0, str(ROOT))
     from solvers import c2_unfold
 
-    views, info, _, _ = c2_unfold.read_views(video)
-    res = c2_unfold.analyse(views, info.fps_hz, paper=True)
-    errs = ", ".join(f"{v} {res['modes_hz'][v] - tr['modes'][v]['f_hz']:+.3f} Hz "
-                     f"(S={res['views'][v]['S']} N={res['views'][v]['N']})" for v in ("direct", "shadow"))
-    print(f"paper steps 2-3  modes {errs}; f_sh error {100 * (res['shutter_hz'] / tr['f_sh_hz'] - 1):+.2f} %, "
-          f"direction {res['scan_direction']}")
+    for position in ("centroid", "argmin"):
+        views, info, _, _ = c2_unfold.read_views(video, position=position)
+        for paper in (True, False):
+            res = c2_unfold.analyse(views, info.fps_hz, paper=paper)
+            errs = ", ".join(f"{v} {res['modes_hz'][v] - tr['modes'][v]['f_hz']:+.3f} Hz "
+                             f"(S={res['views'][v]['S']} N={res['views'][v]['N']})" for v in ("direct", "shadow"))
+            label = f"{'paper' if paper else 'solver'} steps 2-3, {position:8s}"
+            print(f"{label} modes {errs}; f_sh error {100 * (res['shutter_hz'] / tr['f_sh_hz'] - 1):+.2f} %, "
+                  f"direction {res['scan_direction']}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -260,7 +260,23 @@ def prefetch(iterable, depth: int = 16):
         thread.join(timeout=5)
 
 
-def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list[Band] | None = None):
+def column_argmin(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
+    """The paper's position: the row (in the crop) of each column's darkest pixel, as float.
+
+    Same signature as :func:`column_positions` (``buf``, if given, receives the darkness weights, so that
+    the crop-edge check still works).
+    """
+    if buf is not None:
+        np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
+        np.maximum(buf, 0, out=buf)
+    return np.argmin(crop, axis=0).astype(np.float32)
+
+
+POSITIONS = {"centroid": column_positions, "argmin": column_argmin}
+
+
+def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list[Band] | None = None,
+                 position: str = "centroid"):
     """One pass over the frames: positions ``(frame, column)`` per band, frame times, bands, frames seen, and the
     fraction of (frame, column) where the beam touched the crop's top or bottom row.
 
@@ -284,11 +300,12 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
     work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
     touched = dict.fromkeys(pos, 0)
+    locate = POSITIONS[position]
 
     def measure(j, img):
         for b in bands:
             (r0, r1), w = rows[b.name], work[b.name]
-            pos[b.name][j] = column_positions(img[r0:r1, b.x0:b.x1], b, w)
+            pos[b.name][j] = locate(img[r0:r1, b.x0:b.x1], b, w)
             touched[b.name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
 
     for j, img in enumerate(buf):
@@ -304,12 +321,16 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     return pos, times, bands, n_seen, max(b.edge_fraction for b in bands)
 
 
-def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
+def read_views(video: Path, progress=None, position: str = "centroid",
+               ) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
     """Stream the video once and build the direct and shadow position matrices (paper step 1).
 
     The beam is first measured in narrow crops around the bands seen in the first frames; if it touched a
     crop's edge in more than ``EDGE_TOLERANCE`` of (frame, column), the video is read a second time with
     the full crops (half-way to the other band).
+
+    ``position``: ``"centroid"`` (sub-pixel darkness centroid, the default) or ``"argmin"`` (the paper's
+    row of the darkest pixel, for comparison).
 
     Returns the views, the video's description, the bands found and the frame times (s).
 
@@ -324,10 +345,10 @@ def read_views(video: Path, progress=None) -> tuple[list[lib.View], io.VideoInfo
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
     with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
-        pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress)
+        pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, position=position)
     if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
         with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
-            pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands)
+            pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands, position)
         for b in bands:
             b.passes = 2
 
