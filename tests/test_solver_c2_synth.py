@@ -51,3 +51,13 @@ def test_a_wrong_shutter_or_direction_scores_lower(tiny):
     assert good.direction == "rtl" and good.score > flipped.score + 0.005
     assert flipped.SN["direct"] == (1, 2)  # the mirror 2 N f_fr - f: 61.4 Hz
     assert good.score > off.score + 0.005
+
+
+def test_darkness_centroid_beats_the_papers_row_of_the_minimum(tiny, solved):
+    d, truth = tiny
+    doc, _ = solved
+    views, info, _, _ = c2_unfold.read_views(d / "C2.mp4", position="argmin")
+    res = c2_unfold.analyse(views, info.fps_hz)
+    err = {v: abs(res["modes_hz"][v] - truth["modes"][v]["f_hz"]) for v in ("direct", "shadow")}
+    err_centroid = {v: abs(doc["modes_hz"][v] - truth["modes"][v]["f_hz"]) for v in ("direct", "shadow")}
+    assert max(err.values()) > 0.3 > 0.1 > max(err_centroid.values())
