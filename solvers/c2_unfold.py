@@ -459,6 +459,8 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         "shutter_hz": round(res["shutter_hz"], 2),
         "scan_direction": res["scan_direction"],
         "readout_fraction": round(res["readout_fraction"], 5),
+        # the f_sh searched is f_fr N_C / [0.85, 1]: at a bound the true f_sh may lie beyond it
+        "readout_at_bound": bool(min(abs(res["readout_fraction"] - c) for c in (lib.C_MIN, lib.C_MAX)) < 1e-3),
         "frame_rate_hz": info.fps_hz,
         "views": {n: {**{k: (round(x, 4) if isinstance(x, float) else x) for k, x in res["views"][n].items()},
                       "peak_time_s": float(t[res["views"][n]["peak_frame"]]),

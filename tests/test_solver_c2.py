@@ -120,7 +120,7 @@ def test_video_end_to_end(video, tmp_path):
     c2_unfold.solve_c2(path, tmp_path)
     doc = json.loads((tmp_path / "C2.json").read_text())
     assert doc["scan_direction"] == "rtl"
-    assert doc["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01)
+    assert doc["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01) and not doc["readout_at_bound"]
     for name in ("direct", "shadow"):
         assert (doc["views"][name]["S"], doc["views"][name]["N"]) == (-1, 2)
         assert doc["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=0.1)
