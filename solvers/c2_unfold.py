@@ -1,0 +1,500 @@
+"""Baseline C2 solver: unfold the aliased beam motion with the rolling shutter (paper, Sec. 4.2).
+
+Pipeline
+    1. *Beam position* (paper step 1). The first 2 s of frames are buffered
+       and the two dark horizontal bands (the beam and its fainter shadow)
+       are found automatically on their minimum image (:func:`find_bands`);
+       the darker one is the direct view. Every frame is decoded once (gray,
+       in a prefetch thread) and, in each band's narrow crop, the position of
+       each beam column is its *darkness centroid* (sub-pixel; the paper
+       takes the row of the minimum) -- :func:`column_positions`; a second
+       pass with wider crops follows if the beam outgrew them. Columns are
+       binned to at most 240 per view and their mean over the frames removed.
+    2. *Unfold* (paper step 2): :mod:`solvers._c2_lib` -- Hilbert transform,
+       ``phi_SN = S phi + 2 pi N j``, interpolation to ``t_1j``, the power
+       ratio ``rho_j``; ``{S, N}`` per view, the scan direction and ``f_sh``
+       (from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85``) shared,
+       chosen by the energy-weighted mean of ``rho_j``.
+    3. *Natural frequencies* (paper step 3): instantaneous frequency per
+       frame and view; each mode from the frames around the maximal
+       space-averaged envelope of its view (the paper reads ``f`` at the
+       peak; here a resonance fit, below).
+
+Beyond the paper (each measured on simulated data in ``tests/test_solver_c2*.py``
+and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
+
+- the modes come from a constant-drive resonance fit
+  (:func:`solvers._c2_lib.fit_resonance`) instead of the envelope peak, which
+  lags the resonance during a sweep (tiny synthetic video: errors +0.03 /
+  -0.02 Hz instead of -0.14 / -0.09 Hz);
+- ``rho`` is made blind to a rigid translation of the beam (the shaker's base
+  motion) and frames whose aliased frequency is near 0 or ``f_fr / 2`` (the
+  apparently still start) are left out of the scores: ``f_sh`` error 0.74 %
+  -> 0.12 % on the demo-scale synthetic video;
+- the scan direction is searched, not assumed. A single frequency cannot tell
+  ``rtl`` at ``f`` from ``ltr`` at ``2 N f_fr - f`` with another ``f_sh``; one
+  ``f_sh`` must however serve both modes, which breaks the tie
+  (``direction_scores`` in ``C2.json``);
+- closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
+  darkness centroids; smoothed envelope with a sub-frame peak; adjacent
+  columns binned beyond 240 per view;
+- speed: one decoding pass, in a prefetch thread that overlaps the per-frame
+  centroids; the candidate search in float32 on angles reduced modulo 2 pi.
+
+Nothing about the video is assumed: frame rate, size, where the beam and
+its shadow lie, the scan direction, ``f_sh`` and the frequencies are all
+read or estimated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import queue
+import sys
+import threading
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from harness import atomic, io
+from harness.errors import HarnessError
+from solvers import _c2_lib as lib
+
+NAME = "c2_unfold"
+METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
+          "scan direction and f_sh maximising the ODS in-phase power ratio rho; modes by a constant-drive resonance fit "
+          "around each view's envelope peak")
+PAPER_SECTION = "4.2"
+
+#: Shortest video accepted: the Hilbert transform and the sweep need seconds of motion.
+MIN_DURATION_S = 3.0
+#: Frames buffered (at most) to find the bands.
+BAND_FRAMES_S = 2.0
+#: Smallest darkness (gray levels below the background) of a band.
+MIN_CONTRAST = 12.0
+#: Smallest beam length, as a fraction of the image width.
+MIN_BEAM_FRACTION = 0.15
+VIEWS = ("direct", "shadow")
+#: Darkness (fraction of the band's contrast) below which a pixel has no weight in the centroid.
+DARKNESS_THRESHOLD = 0.3
+#: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
+EDGE_TOLERANCE = 1e-3
+#: Window of the moving average of the per-frame frequency written to C2.csv (s).
+CSV_SMOOTH_S = 0.3
+#: Most columns per view analysed (adjacent columns are averaged beyond, :func:`bin_columns`).
+MAX_COLUMNS = 240
+#: Smallest mean power ratio of a view: random phases give about 0.5 + 1 / (2 sqrt(columns)), a mode about 1.
+MIN_RHO = 0.8
+#: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
+MIN_ENVELOPE_PX = 0.1
+
+
+@dataclass
+class Band:
+    """A dark horizontal band: a view of the beam.
+
+    Rows ``y0 <= y < y1`` are the crop where the beam may be (half-way to
+    the other band), ``fy0 <= y < fy1`` the narrower crop tried first (the
+    band seen in the first frames, widened by three times its height);
+    columns ``x0 <= x < x1`` are the beam's extent; ``bg`` (per column of the
+    beam) the background level, ``thr`` the darkness counted in the centroid.
+    """
+
+    name: str
+    y0: int
+    y1: int
+    fy0: int
+    fy1: int
+    x0: int
+    x1: int
+    center: float
+    contrast: float
+    bg: np.ndarray
+    thr: float
+    passes: int = 1
+    edge_fraction: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {"rows": [self.y0, self.y1], "fast_rows": [self.fy0, self.fy1], "columns": [self.x0, self.x1],
+                "center_row": round(self.center, 2), "contrast": round(self.contrast, 2), "passes": self.passes,
+                "edge_fraction": round(self.edge_fraction, 5)}
+
+
+def find_bands(stack: np.ndarray, path=None) -> list[Band]:
+    """Find the beam and its shadow: the two darkest horizontal bands of the frames' minimum image.
+
+    Parameters
+    ----------
+    stack : ndarray of uint8, shape (K, H, W)
+        The first frames, gray.
+    path : optional
+        The video, for error messages.
+
+    Returns
+    -------
+    list of Band
+        ``[direct, shadow]``: the darker band is the direct view.
+
+    Raises
+    ------
+    HarnessError
+        Fewer than two dark bands long enough to be a beam.
+    """
+    mn = stack.min(axis=0).astype(np.float32)
+    mean = stack.mean(axis=0, dtype=np.float32)
+    h, w = mn.shape
+    bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
+    dark = np.clip(bg_col[None, :] - mn, 0, None)
+    dark = uniform_filter1d(dark, 3, axis=0)  # a little vertical smoothing
+    k = int(w * (1 - MIN_BEAM_FRACTION))
+    score = np.partition(dark, k, axis=1)[:, k]  # the darkness a row reaches over a beam's length
+    bands = []
+    taken = np.zeros(h, bool)
+    for _ in range(2):
+        s = np.where(taken, 0, score)
+        y = int(np.argmax(s))
+        if s[y] < MIN_CONTRAST:
+            break
+        rows = lib.true_runs(s >= 0.35 * s[y])
+        ya, yb = next((a, b) for a, b in rows if a <= y < b)
+        band_dark = dark[ya:yb].max(axis=0)
+        cols = max(lib.true_runs(band_dark >= 0.5 * s[y]), key=lambda r: r[1] - r[0])
+        thick = yb - ya
+        taken[max(0, ya - 2 * thick):min(h, yb + 2 * thick)] = True
+        prof = dark[ya:yb, cols[0]:cols[1]].mean(axis=1)
+        center = ya + float((prof * np.arange(yb - ya)).sum() / max(prof.sum(), 1e-9))
+        bands.append(dict(ya=ya, yb=yb, x0=int(cols[0]), x1=int(cols[1]), contrast=float(s[y]), center=center))
+    if len(bands) < 2:
+        found = "no dark band" if not bands else "only one dark band"
+        raise HarnessError(f"no beam found: {found} (at least {MIN_CONTRAST:g} gray levels darker than the background "
+                           f"over {MIN_BEAM_FRACTION:.0%} of the width) in the first frames", path=path,
+                           hint="C2 needs a video of a dark beam and its shadow lying along the image rows")
+    bands.sort(key=lambda b: -b["contrast"])
+    bands_sorted = sorted(bands, key=lambda b: b["center"])
+    mid = 0.5 * (bands_sorted[0]["center"] + bands_sorted[1]["center"])
+    out = []
+    half_gap = (bands_sorted[1]["center"] - bands_sorted[0]["center"]) / 2
+    for name, b in zip(VIEWS, bands):  # each crop reaches half-way to the other band, as far on the other side
+        if b is bands_sorted[1]:  # the lower band
+            y0, y1 = int(np.ceil(mid)), int(min(h, b["center"] + half_gap))
+        else:
+            y0, y1 = int(max(0, b["center"] - half_gap)), int(np.floor(mid))
+        bg = np.percentile(mean[y0:y1, b["x0"]:b["x1"]], 70, axis=0).astype(np.float32)
+        margin = max(3 * (b["yb"] - b["ya"]), 8)
+        fy0, fy1 = max(y0, b["ya"] - margin), min(y1, b["yb"] + margin)
+        out.append(Band(name, y0, y1, fy0, fy1, b["x0"], b["x1"], b["center"], b["contrast"], bg,
+                        DARKNESS_THRESHOLD * b["contrast"]))
+    return out
+
+
+def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
+    """Darkness centroid (row, in the band's crop) of each beam column of one frame; NaN where nothing is dark.
+
+    The weight of a pixel is its darkness beyond ``band.thr`` below the column's background,
+    ``max(0, bg - thr - I)``.
+
+    Parameters
+    ----------
+    crop : ndarray of uint8, shape (band.y1 - band.y0, band.x1 - band.x0)
+        The frame's pixels of the band (gray).
+    buf : ndarray of float32, same shape, optional
+        Work space (saves an allocation per frame).
+    """
+    if buf is None:
+        buf = np.empty(crop.shape, np.float32)
+    np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
+    np.maximum(buf, 0, out=buf)
+    s0 = buf.sum(axis=0)
+    s1 = np.arange(crop.shape[0], dtype=np.float32) @ buf
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(s0 > 0, s1 / s0, np.nan)
+
+
+def prefetch(iterable, depth: int = 16):
+    """Iterate over ``iterable`` in a background thread, ``depth`` items ahead (decoding releases the GIL).
+
+    An exception raised by the iterable is raised again here, in the consumer. Closing (or dropping) this
+    generator stops the producer at its next item.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def produce():
+        it = iter(iterable)
+        try:
+            for item in it:
+                while not stop.is_set():
+                    try:
+                        q.put((True, item), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put((True, done))
+        except BaseException as e:  # handed to the consumer
+            q.put((False, e))
+        finally:
+            close = getattr(it, "close", None)
+            if close is not None:
+                close()
+
+    thread = threading.Thread(target=produce, name="c2-decode", daemon=True)
+    thread.start()
+    try:
+        while True:
+            ok, item = q.get()
+            if not ok:
+                raise item
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+
+
+def column_argmin(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
+    """The paper's position: the row (in the crop) of each column's darkest pixel, as float.
+
+    Same signature as :func:`column_positions` (``buf``, if given, receives the darkness weights, so that
+    the crop-edge check still works).
+    """
+    if buf is not None:
+        np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
+        np.maximum(buf, 0, out=buf)
+    return np.argmin(crop, axis=0).astype(np.float32)
+
+
+POSITIONS = {"centroid": column_positions, "argmin": column_argmin}
+
+
+def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list[Band] | None = None,
+                 position: str = "centroid"):
+    """One pass over the frames: positions ``(frame, column)`` per band, frame times, bands, frames seen, and the
+    fraction of (frame, column) where the beam touched the crop's top or bottom row.
+
+    Without ``bands``: the first frames are buffered, the bands found, and every frame measured in the bands'
+    narrow crops (``fy0:fy1``). With ``bands``: the full crops (``y0:y1``).
+    """
+    frames = decoder if progress is None else progress(decoder, total=info.n_frames, desc="C2 frames", unit="frame")
+    times = np.full(info.n_frames, np.nan)
+    buf = []
+    if bands is None:
+        n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+        for j, t_s, img in frames:
+            buf.append(img)
+            times[j] = t_s
+            if len(buf) == n_buf:
+                break
+        bands = find_bands(np.stack(buf), path=video)
+        rows = {b.name: (b.fy0, b.fy1) for b in bands}
+    else:
+        rows = {b.name: (b.y0, b.y1) for b in bands}
+    pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
+    work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
+    touched = dict.fromkeys(pos, 0)
+    locate = POSITIONS[position]
+
+    def measure(j, img):
+        for b in bands:
+            (r0, r1), w = rows[b.name], work[b.name]
+            pos[b.name][j] = locate(img[r0:r1, b.x0:b.x1], b, w)
+            touched[b.name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
+
+    for j, img in enumerate(buf):
+        measure(j, img)
+    del buf
+    n_seen = int(np.count_nonzero(np.isfinite(times)))
+    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
+        measure(j, img)
+        times[j] = t_s
+        n_seen = j + 1
+    for b in bands:
+        b.edge_fraction = float(touched[b.name] / max(1, n_seen * (b.x1 - b.x0)))
+    return pos, times, bands, n_seen, max(b.edge_fraction for b in bands)
+
+
+def read_views(video: Path, progress=None, position: str = "centroid",
+               ) -> tuple[list[lib.View], io.VideoInfo, list[Band], np.ndarray]:
+    """Stream the video once and build the direct and shadow position matrices (paper step 1).
+
+    The beam is first measured in narrow crops around the bands seen in the first frames; if it touched a
+    crop's edge in more than ``EDGE_TOLERANCE`` of (frame, column), the video is read a second time with
+    the full crops (half-way to the other band).
+
+    ``position``: ``"centroid"`` (sub-pixel darkness centroid, the default) or ``"argmin"`` (the paper's
+    row of the darkest pixel, for comparison).
+
+    Returns the views, the video's description, the bands found and the frame times (s).
+
+    Raises
+    ------
+    HarnessError
+        The video is too short, or has no beam.
+    """
+    info = io.probe(video)
+    if info.n_frames < 16 or info.duration_s < MIN_DURATION_S:
+        raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
+                           f"at least {MIN_DURATION_S:g} s are needed", path=video,
+                           hint="the shaker sweep must be filmed for several seconds")
+    with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+        pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, position=position)
+    if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
+        with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+            pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands, position)
+        for b in bands:
+            b.passes = 2
+
+    def view(b: Band) -> lib.View:
+        w, x = bin_columns(pos[b.name][:n_seen].T, np.arange(b.x0, b.x1, dtype=float), MAX_COLUMNS)
+        mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
+        w = np.nan_to_num(w - mean, nan=0.0)
+        return lib.View(b.name, w, x, info.width, info.fps_hz)
+
+    with ThreadPoolExecutor(len(bands)) as pool:  # numpy and the FFT release the GIL: one core per view
+        views = list(pool.map(view, bands))
+    return views, info, bands, times[:n_seen]
+
+
+def bin_columns(w: np.ndarray, x: np.ndarray, max_columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Average adjacent columns by the smallest whole factor leaving at most ``max_columns`` (NaN-aware).
+
+    Adjacent columns are exposed ``1 / f_sh`` apart (0.02 rad at 60 Hz on the SURVISHNO phone), so a bin is
+    the beam at its mean column ``x`` and time; binning lowers the noise and the cost of what follows.
+    Returns ``(w, x)`` as float64.
+    """
+    k = max(1, -(-len(x) // max_columns))
+    n = len(x) // k
+    if k == 1:
+        return w.astype(float), x
+    blocks = w[:n * k].reshape(n, k, -1)
+    if np.isfinite(blocks).all():
+        wb = blocks.mean(axis=1, dtype=float)
+    else:
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bins stay NaN
+            wb = np.nanmean(blocks, axis=1, dtype=float)
+    return wb, x[:n * k].reshape(n, k).mean(axis=1)
+
+
+def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool = False) -> dict:
+    """Steps 2 and 3 on position matrices: the result of :func:`solve` without the video part.
+
+    ``paper=True`` runs the paper's steps 2 and 3 as written (for comparison): the paper's ``rho``
+    (no rigid-motion removal), every frame counted (no aliased-frequency gate), and each mode read at
+    the frame of maximal (unsmoothed) envelope, without the resonance fit; envelope and instantaneous
+    frequency of the ODS as it is (not :func:`solvers._c2_lib.rigid_envelope_frequency`).
+
+    Returns
+    -------
+    dict
+        ``modes_hz``, ``shutter_hz``, ``scan_direction``, ``readout_fraction``, ``views`` (per view: ``S``,
+        ``N``, ``rho`` (weighted mean), ``peak_frame``), ``direction_scores`` (best total per direction and the
+        ``{S, N}`` each gives), and the arrays ``f_hz`` (per view) and ``envelope`` (per view) per frame.
+    """
+    if paper:
+        views = [lib.View(v.name, v.w, v.x, v.n_image_columns, v.f_fr_hz, min_alias_hz=0.0) for v in views]
+    cand = lib.search(views, n_max=n_max, rigid=not paper)
+    n_c = views[0].n_image_columns
+    out = {"modes_hz": {}, "shutter_hz": f_fr_hz * n_c / cand.readout, "scan_direction": cand.direction,
+           "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}}
+
+    def final(v: lib.View):
+        S, N = cand.SN[v.name]
+        rho, energy, At, pt = v.rho(S, N, cand.direction, cand.readout, rigid=not paper)
+        if paper:
+            f, env = lib.instantaneous_frequency(At, pt, f_fr_hz), At.mean(axis=0)
+        else:
+            env, f = lib.rigid_envelope_frequency(At, pt, f_fr_hz)
+        f_peak, jp = lib.mode_frequency(env, f, f_fr_hz, smooth_s=0.0 if paper else 0.5)
+        fit = (lib.Resonance(f_peak, float("nan"), False, (jp, jp + 1)) if paper
+               else lib.fit_resonance(env, f, f_fr_hz, f_peak))
+        return v, S, N, rho, energy, f, env, f_peak, jp, fit
+
+    with ThreadPoolExecutor(len(views)) as pool:
+        finals = list(pool.map(final, views))
+    for v, S, N, rho, energy, f, env, f_peak, jp, fit in finals:
+        # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)
+        out["f_hz"][v.name] = np.concatenate([f[:1], f])
+        out["envelope"][v.name] = np.concatenate([env[:1], env])
+        out["modes_hz"][v.name] = fit.f0_hz
+        out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
+                                "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
+    out["direction_scores"] = {
+        d: {n: {"S": b["SN"][n][0], "N": b["SN"][n][1], "rho": b["scores"][n]} for n in b["SN"]}
+        | {"readout_fraction": b["readout"]} for d, b in sorted(cand.by_direction.items())}
+    return out
+
+
+def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, str]]]:
+    """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``."""
+    views, info, bands, t = read_views(Path(video), progress)
+    res = analyse(views, info.fps_hz)
+    n_smooth = max(1, int(round(0.5 * info.fps_hz)))
+    peak_px = {n: float(lib.smooth(res["envelope"][n], n_smooth).max()) for n in VIEWS}
+    weak = [n for n in VIEWS if res["views"][n]["rho"] < MIN_RHO or peak_px[n] < MIN_ENVELOPE_PX]
+    if weak:
+        found = ", ".join(f"{n}: rho {res['views'][n]['rho']:.2f}, peak envelope {peak_px[n]:.3f} px" for n in weak)
+        raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
+                           f"a vibrating beam has rho >= {MIN_RHO} and an envelope >= {MIN_ENVELOPE_PX} px)",
+                           path=video, hint="C2 needs a vibrating beam filmed along the image rows")
+    if not all(np.isfinite(res["modes_hz"][n]) for n in VIEWS) or not np.isfinite(res["shutter_hz"]):
+        raise HarnessError("the beam's frequencies could not be estimated (non-finite result)", path=video,
+                           hint="check that the video shows the beam vibrating for several seconds")
+    env = np.stack([lib.smooth(res["envelope"][n], n_smooth) for n in VIEWS])
+    f_frames = np.stack([np.nan_to_num(res["f_hz"][n], nan=0.0) for n in VIEWS])
+    # beyond the paper: f_j smoothed over 0.3 s (mean error 0.062 -> 0.041 Hz on the demo-scale synthetic video)
+    f = np.stack([lib.smooth(fv, int(round(CSV_SMOOTH_S * info.fps_hz))) for fv in f_frames])
+    pick = np.argmax(env, axis=0)
+    rows = [(float(tj), float(f[k, j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]
+    doc = {
+        "modes_hz": {n: round(res["modes_hz"][n], 4) for n in VIEWS},
+        "shutter_hz": round(res["shutter_hz"], 2),
+        "scan_direction": res["scan_direction"],
+        "readout_fraction": round(res["readout_fraction"], 5),
+        # the f_sh searched is f_fr N_C / [0.85, 1]: at a bound the true f_sh may lie beyond it
+        "readout_at_bound": bool(min(abs(res["readout_fraction"] - c) for c in (lib.C_MIN, lib.C_MAX)) < 1e-3),
+        "frame_rate_hz": info.fps_hz,
+        "views": {n: {**{k: (round(x, 4) if isinstance(x, float) else x) for k, x in res["views"][n].items()},
+                      "peak_time_s": float(t[res["views"][n]["peak_frame"]]),
+                      **next(b for b in bands if b.name == n).as_dict()} for n in VIEWS},
+        "direction_scores": {d: {n: (round(s, 5) if n == "readout_fraction" else
+                                     {"S": s["S"], "N": s["N"], "rho": round(s["rho"], 4)}) for n, s in per.items()}
+                             for d, per in res["direction_scores"].items()},
+        "solver": NAME,
+    }
+    return doc, rows
+
+
+def solve_c2(video: Path, out_dir: Path) -> None:
+    """Solve C2 on ``video``: write ``out_dir/C2.json`` and ``out_dir/C2.csv`` (``t,f_hz,view``)."""
+    doc, rows = solve(Path(video))
+    out_dir = Path(out_dir)
+    atomic.write_json(out_dir / "C2.json", doc)
+    atomic.write_text(out_dir / "C2.csv", "t,f_hz,view\n" + "".join(f"{t:.6f},{f:.4f},{v}\n" for t, f, v in rows))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m solvers.c2_unfold --video V --out DIR``."""
+    ap = argparse.ArgumentParser(prog="python -m solvers.c2_unfold", description=__doc__.splitlines()[0])
+    ap.add_argument("--video", required=True, type=Path)
+    ap.add_argument("--out", required=True, type=Path)
+    args = ap.parse_args(argv)
+    try:
+        solve_c2(args.video, args.out)
+    except HarnessError as e:
+        print(f"error: {e.one_line()}", file=sys.stderr)
+        return 2
+    print((args.out / "C2.json").read_text(), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
