@@ -43,17 +43,20 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 
 @contextlib.contextmanager
-def replacing(path: str | os.PathLike) -> Iterator[Path]:
+def replacing(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterator[Path]:
     """A temporary path next to ``path``, renamed onto it when the block succeeds, removed otherwise.
 
     For writers that need a file name rather than bytes (a muxer, a plotting
-    library): the temporary file has the same suffix, so a format guessed from
-    the name is the same; it is fsynced before the rename and gets the usual
-    mode of a new file (the umask), not ``mkstemp``'s 0600.
+    library). The temporary file is hidden and ends in ``.tmp`` (so that no
+    reader globbing ``*.csv`` picks it up), or, with ``keep_suffix``, in the
+    destination's suffix (for a writer that guesses the format from the name).
+    It is fsynced before the rename and gets the usual mode of a new file (the
+    umask), not ``mkstemp``'s 0600.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    suffix = (path.suffix or ".tmp") if keep_suffix else ".tmp"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())
         os.close(fd)

@@ -713,7 +713,7 @@ def _write_errors(path: str | os.PathLike, kinds: tuple[type[BaseException], ...
 @contextlib.contextmanager
 def _replacing(dst: str | os.PathLike) -> Iterator[str]:
     """A temporary path next to ``dst`` (same suffix, so the muxer is guessed alike), renamed onto it on success."""
-    with _write_errors(dst, (OSError,)), atomic.replacing(dst) as tmp:
+    with _write_errors(dst, (OSError,)), atomic.replacing(dst, keep_suffix=True) as tmp:
         yield str(tmp)
 
 
