@@ -1,0 +1,273 @@
+"""Shared numpy building blocks of the C1 solvers (paper, Sec. 3.2-3.4 and 5).
+
+Angles are in revolutions, counter-clockwise in the image with y up
+(``docs/conventions.md``); ``x`` is the image column, ``y`` the image row.
+A *ring* is a circle of radius ``rho`` around the rotation centre, sampled
+at about one pixel per sample (the paper's ``d theta = 1 / (2 pi rho)``).
+
+Small pure functions:
+
+- :func:`otsu_threshold`, :func:`sample_bilinear`, :func:`circle_offsets`;
+- :func:`inscribed_circle` - centring by the largest inscribed white circle (Sec. 3.2.3);
+- :func:`dominant_count` - blade / hole count from the angular spectrum of a ring;
+- :func:`ring_edges` - sub-pixel threshold crossings along a ring (Sec. 3.4, Fig. 7);
+- :func:`fit_lattice` - least-squares angle and slope of a ``K``-periodic edge lattice
+  in one frame (Sec. 3.4, eq. ``theta_0^(b) = Omega t_b + Theta``, in column units);
+- :func:`singular_filter`, :func:`circular_shift` - tracking a singular feature
+  (the screw mark, the stain: Sec. 3.3.1, M1/M2) by circular cross-correlation;
+- :func:`unwrap_lattice` - unfolding the wagon wheel of a ``1/K``-periodic angle
+  with a rough speed (Sec. 3.3.1).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+
+def otsu_threshold(values: np.ndarray) -> float:
+    """Otsu's threshold of 8-bit-range values (between-class variance maximum)."""
+    hist = np.bincount(np.clip(np.asarray(values, float).ravel(), 0, 255).astype(np.int64), minlength=256)
+    p = hist / max(hist.sum(), 1)
+    w0 = np.cumsum(p)
+    mu = np.cumsum(p * np.arange(256))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sb = (mu[-1] * w0 - mu) ** 2 / (w0 * (1 - w0))
+    return float(np.nanargmax(np.where(np.isfinite(sb), sb, np.nan)) + 0.5)
+
+
+def sample_bilinear(img: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Image values at sub-pixel points (bilinear, edge pixels replicated outside).
+
+    Parameters
+    ----------
+    img : ndarray (H, W)
+        Gray image (uint8 or float32).
+    xs, ys : ndarray, same shape
+        Column and row coordinates in pixels (pixel centres at integers).
+    """
+    shape = np.shape(xs)
+    n = int(np.prod(shape))
+    cols = min(n, 4096) or 1
+    rows = -(-n // cols)
+    mx = np.zeros(rows * cols, np.float32)
+    my = np.zeros(rows * cols, np.float32)
+    mx[:n] = np.ravel(xs)
+    my[:n] = np.ravel(ys)
+    src = img if img.dtype in (np.uint8, np.float32) else img.astype(np.float32)
+    out = cv2.remap(src, mx.reshape(rows, cols), my.reshape(rows, cols), interpolation=cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.ravel()[:n].reshape(shape).astype(np.float32, copy=False)
+
+
+def n_samples_for(rho: float, minimum: int = 64) -> int:
+    """Samples of a ring of radius ``rho``: about one per pixel, at least ``minimum``."""
+    return max(minimum, int(round(TWO_PI * rho)))
+
+
+def circle_offsets(rho: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angles ``k/n`` (rev) and the (dx, dy) image offsets of a ring (y row axis points down)."""
+    th = np.arange(n) / n
+    return th, rho * np.cos(TWO_PI * th), -rho * np.sin(TWO_PI * th)
+
+
+def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *, search_px: int,
+                     r_max: float, step_px: float = 1.0) -> tuple[float, float, float]:
+    """Centre of the largest circle whose pixels are all brighter than ``thr`` (paper, Sec. 3.2.3).
+
+    For each candidate centre on a grid around ``guess``, circles of growing
+    radius are sampled; the candidate's radius is the largest one whose
+    minimum stays above ``thr``. The sub-pixel centre is the mean of the
+    candidates within one grid step of the best radius (the radius is a cone
+    around the true centre, so its upper level set is centred on it).
+
+    Returns
+    -------
+    cx, cy, radius : float
+        Centre (column, row) and radius in pixels.
+    """
+    offs = np.arange(-search_px, search_px + step_px / 2, step_px)
+    gx, gy = np.meshgrid(guess[0] + offs, guess[1] + offs)
+    gx, gy = gx.ravel(), gy.ravel()
+    radii = np.arange(2.0, r_max, 0.5)
+    n = n_samples_for(r_max, 128)
+    th = np.arange(n) / n
+    cos, sin = np.cos(TWO_PI * th), np.sin(TWO_PI * th)
+    best = np.zeros(gx.size)
+    for r in radii:  # few radii, each vectorised over centres x angles
+        v = sample_bilinear(img, gx[:, None] + r * cos, gy[:, None] - r * sin)
+        ok = v.min(axis=1) > thr
+        best = np.where(ok, r, best)
+    top = best >= best.max() - step_px
+    if best.max() <= 2.0:
+        return float(guess[0]), float(guess[1]), 0.0
+    return float(gx[top].mean()), float(gy[top].mean()), float(best.max())
+
+
+def dominant_count(profile: np.ndarray, k_max: int = 40) -> tuple[int, float]:
+    """Dominant number of periods of a ring profile and its share of the AC energy.
+
+    Returns
+    -------
+    k : int
+        Harmonic (>= 2) of largest amplitude, a candidate blade or hole count.
+    share : float
+        Fraction of the AC energy in harmonics ``k, 2k, 3k...`` (1 for a perfectly ``1/k``-periodic ring).
+    """
+    spec = np.abs(np.fft.rfft(profile - profile.mean())) ** 2
+    total = spec[1:].sum()
+    if total <= 0:
+        return 0, 0.0
+    k = int(np.argmax(spec[2:k_max + 1]) + 2)
+    return k, float(spec[k::k].sum() / total)
+
+
+def ring_edges(profile: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-pixel threshold crossings of a closed ring profile.
+
+    Parameters
+    ----------
+    profile : ndarray (n,)
+        Values at angles ``k / n`` rev.
+    thr : float
+        Threshold (mid-level between rotor and background).
+
+    Returns
+    -------
+    theta_rev : ndarray
+        Crossing angles in [0, 1), linear interpolation between samples.
+    polarity : ndarray of int8
+        +1 dark to bright with increasing angle, -1 bright to dark.
+    """
+    p = np.asarray(profile, np.float32)
+    n = p.size
+    above = p > thr
+    nxt = np.roll(above, -1)
+    k = np.flatnonzero(above != nxt)
+    p0, p1 = p[k], p[(k + 1) % n]
+    frac = (thr - p0) / (p1 - p0)
+    return np.mod((k + frac) / n, 1.0), np.where(nxt[k], 1, -1).astype(np.int8)
+
+
+def circular_mean(values: np.ndarray, period: float, weights: np.ndarray | None = None) -> float:
+    """Mean of angles defined modulo ``period``, in [0, period)."""
+    z = np.exp(1j * TWO_PI * np.asarray(values) / period)
+    m = np.average(z, weights=weights)
+    return float(np.mod(np.angle(m) / TWO_PI * period, period))
+
+
+def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float, *,
+                x_ref: float = 0.0, n_iter: int = 3, reject: float = 0.2) -> tuple[float, float, float, int]:
+    """Angle and slope of a ``1/count``-periodic edge lattice seen along the columns of one frame.
+
+    Each edge ``e`` (calibration offsets already removed) obeys
+    ``theta_e = Theta + n_e / count + slope * (x_e - x_ref)`` with an unknown
+    integer ``n_e``: the rolling shutter makes the angle a linear function of
+    the column (paper, Sec. 3.4, with ``t_b = i_b / f_sh``). The labels come
+    from the prior slope (previous frame), then ``(Theta, slope)`` by least
+    squares, iterated; edges off the lattice by more than ``reject / count``
+    (folds of fast blades, noise) are dropped.
+
+    Returns
+    -------
+    theta_ref : float
+        ``Theta`` (rev, modulo ``1/count``): lattice angle at column ``x_ref``.
+    slope : float
+        rev per column.
+    rms : float
+        Residual rms (rev) of the kept edges.
+    n_used : int
+        Number of edges kept (0: no fit, the prior is returned).
+    """
+    period = 1.0 / count
+    dx = np.asarray(x, float) - x_ref
+    th = np.asarray(theta, float)
+    slope = float(slope_prior)
+    keep = np.ones(th.size, bool)
+    theta0 = 0.0
+    rms = np.inf
+    for _ in range(n_iter):
+        if keep.sum() < 3:
+            return theta0, float(slope_prior), np.inf, 0
+        u = th - slope * dx
+        theta0 = circular_mean(u[keep], period)
+        lab = np.round((u - theta0) / period)
+        y = th - lab * period
+        a = np.column_stack([np.ones(keep.sum()), dx[keep]])
+        sol, *_ = np.linalg.lstsq(a, y[keep], rcond=None)
+        res = y - sol[0] - sol[1] * dx
+        theta0, slope = float(sol[0]), float(sol[1])
+        keep = np.abs(res) < reject * period
+        rms = float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf
+    return theta0, slope, rms, int(keep.sum())
+
+
+def singular_filter(spec: np.ndarray, counts: tuple[int, ...]) -> np.ndarray:
+    """Zero the mean and the harmonics of every ``1/k``-periodic pattern (``k`` in ``counts``) of ring spectra.
+
+    What is left of a ring's spectrum belongs to its singular features (the
+    screw mark, the stain), which identify the rotor's absolute angle.
+    """
+    out = spec.copy()
+    out[..., 0] = 0
+    for k in counts:
+        if k >= 1:
+            out[..., ::k] = 0
+    return out
+
+
+def circular_shift(ref_spec: np.ndarray, spec: np.ndarray, n: int) -> tuple[float, float]:
+    """Rotation (rev, in [-0.5, 0.5)) that best maps the reference rings on the current ones.
+
+    Parameters
+    ----------
+    ref_spec, spec : ndarray (n_rings, n // 2 + 1)
+        rfft of the rings of the reference and of the current frame along the angle.
+    n : int
+        Samples per ring.
+
+    Returns
+    -------
+    shift_rev : float
+        Sub-sample (parabolic) peak of the circular cross-correlation summed over rings.
+    quality : float
+        Normalised correlation at the peak (1: identical up to the rotation).
+    """
+    cross = np.fft.irfft((np.conj(ref_spec) * spec).sum(axis=0), n)
+    k = int(np.argmax(cross))
+    c0, cm, cp = cross[k], cross[k - 1], cross[(k + 1) % n]
+    den = cm - 2 * c0 + cp
+    frac = 0.5 * (cm - cp) / den if den < 0 else 0.0
+    e1 = np.sqrt(np.sum(np.abs(ref_spec) ** 2) * np.sum(np.abs(spec) ** 2)) * 2 / n
+    shift = (k + frac) / n
+    return float(shift - np.floor(shift + 0.5)), float(c0 / e1) if e1 > 0 else 0.0
+
+
+def unwrap_lattice(angle: np.ndarray, period: float, increment_prior: np.ndarray) -> np.ndarray:
+    """Unfold the wagon wheel: add multiples of ``period`` so each step follows the prior.
+
+    Parameters
+    ----------
+    angle : ndarray (n,)
+        Angles known modulo ``period`` (e.g. a blade lattice, ``1/B`` rev).
+    period : float
+        The ambiguity.
+    increment_prior : ndarray (n - 1,)
+        Expected increments (e.g. rough speed x time step from a singular feature),
+        accurate to better than ``period / 2``.
+
+    Returns
+    -------
+    ndarray (n,)
+        Continuous angle.
+    """
+    d = np.diff(angle)
+    d = d + period * np.round((increment_prior - d) / period)
+    return angle[0] + np.concatenate([[0.0], np.cumsum(d)])
+
+
+def wrap_half(x: np.ndarray, period: float = 1.0) -> np.ndarray:
+    """Values folded into [-period/2, period/2)."""
+    return np.asarray(x) - period * np.floor(np.asarray(x) / period + 0.5)

@@ -1,0 +1,216 @@
+"""From per-frame measurements to speeds: scan direction, f_sh, wagon-wheel unfolding, IAS (Sec. 3.3-3.4).
+
+Everything here works on a :class:`solvers._c1_track.Track` and its
+:class:`solvers._c1_track.Geometry`, after the video has been read once.
+
+Time of a column: ``t = t_j + i(x) / f_sh`` (``harness.conventions``).
+Per-frame lattice fits are made in *column* units (``theta_e = Theta +
+slope * (x_e - x_ref)``), so they depend neither on the scan direction nor
+on ``f_sh``: the direction only gives the sign ``s`` (+1 ltr, -1 rtl) in
+``Omega = s * slope * f_sh``, and ``f_sh`` only the scale.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from harness.errors import HarnessError
+
+from solvers._c1_lib import circular_mean, fit_lattice, unwrap_lattice, wrap_half
+from solvers._c1_track import Geometry, Track
+
+
+def scan_sign(direction: str) -> int:
+    """+1 for ``ltr`` (scan index = column), -1 for ``rtl``."""
+    return 1 if direction == "ltr" else -1
+
+
+def scan_index(x, width: int, direction: str):
+    """Scan index ``i`` of (sub-pixel) column ``x``."""
+    return np.asarray(x, float) if direction == "ltr" else (width - 1) - np.asarray(x, float)
+
+
+def column_of_index(i, width: int, direction: str):
+    """Column ``x`` of (sub-pixel) scan index ``i``."""
+    return np.asarray(i, float) if direction == "ltr" else (width - 1) - np.asarray(i, float)
+
+
+def frame_groups(track: Track, rings: list[int] | None = None) -> list[np.ndarray]:
+    """Indices of the edges of each frame (optionally of some rings only)."""
+    n = track.t_s.size
+    sel = np.ones(track.edge_frame.size, bool) if rings is None else np.isin(track.edge_ring, rings)
+    idx = np.flatnonzero(sel)
+    bounds = np.searchsorted(track.edge_frame[idx], np.arange(n + 1))
+    return [idx[bounds[j]:bounds[j + 1]] for j in range(n)]
+
+
+@dataclasses.dataclass
+class LatticeFits:
+    """Per-frame lattice angle at column ``x_ref`` (rev, modulo 1/B) and slope (rev per column)."""
+
+    theta: np.ndarray
+    slope: np.ndarray
+    rms: np.ndarray
+    n_used: np.ndarray
+    x_ref: float
+
+
+def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None) -> LatticeFits:
+    """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame."""
+    groups = frame_groups(track, rings)
+    n = len(groups)
+    th, sl, rms, nu = np.zeros(n), np.zeros(n), np.full(n, np.inf), np.zeros(n, int)
+    prior = 0.0
+    for j, g in enumerate(groups):
+        th[j], sl[j], rms[j], nu[j] = fit_lattice(track.edge_theta[g], track.edge_x[g], geo.n_blades, prior,
+                                                  x_ref=geo.cx)
+        if nu[j] == 0:
+            th[j] = th[j - 1] if j else 0.0
+        else:
+            prior = sl[j]
+    return LatticeFits(th, sl, rms, nu, geo.cx)
+
+
+def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None) -> np.ndarray:
+    """Unwrap angles known modulo ``period`` assuming a slowly changing increment (Sec. 3.3.1, recursion)."""
+    out = np.empty_like(wrapped, dtype=float)
+    out[0] = wrapped[0]
+    inc = 0.0
+    for j in range(1, wrapped.size):
+        if valid is not None and not valid[j]:
+            out[j] = out[j - 1] + inc
+            continue
+        pred = out[j - 1] + inc
+        out[j] = pred + wrap_half(wrapped[j] - pred, period)
+        inc = out[j] - out[j - 1]
+    return out
+
+
+def mark_speed_rough(track: Track) -> np.ndarray:
+    """Signed speed of the singular feature from frame to frame, rolling shutter ignored (rev/s, per frame)."""
+    if not np.isfinite(track.mark_shift).any():
+        return np.full(track.t_s.size, np.nan)
+    f_fr = 1.0 / np.median(np.diff(track.t_s))
+    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3)
+    return np.gradient(ang) * f_fr
+
+
+def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
+    """Scan direction from the start-up (Sec. 3.3.2).
+
+    The singular feature, which never aliases (speed below ``f_fr / 2``), gives the true
+    sign of the rotation; the single-frame slope (blades wider when moving with the scan)
+    gives ``sign(Omega) * s``. Frames where the rotor moves are those whose slope clearly
+    exceeds the still frames' noise.
+    """
+    w = mark_speed_rough(track)
+    f_fr = 1.0 / np.median(np.diff(track.t_s))
+    noise = np.median(np.abs(fits.slope[:5])) + 1e-12
+    moving = (np.abs(fits.slope) > 8 * noise) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
+    if moving.sum() < 3:
+        raise HarnessError("the rotor never moves clearly: cannot tell the rolling shutter's direction",
+                           hint="C1 needs a video of the fan running")
+    agree = np.sign(w[moving]) * np.sign(fits.slope[moving])
+    # ltr: Omega = +slope * f_sh, so the signs agree.
+    vote = float(np.mean(agree))
+    first = int(np.flatnonzero(moving)[0])
+    return ("ltr" if vote > 0 else "rtl"), {"direction_vote": round(vote, 3), "first_moving_frame": first,
+                                           "n_moving_frames": int(moving.sum())}
+
+
+def column_time_s(track: Track, geo: Geometry, x, f_sh_hz: float, direction: str):
+    """Exposure time of column ``x`` in each frame: ``t_j + i(x) / f_sh`` (broadcast)."""
+    return track.t_s + scan_index(x, geo.width, direction) / f_sh_hz
+
+
+def mark_angle_at_ref(track: Track, geo: Geometry, f_sh_hz: float, direction: str) -> np.ndarray:
+    """Unwrapped angle of the singular feature at the time of column ``x_ref`` in each frame (rev).
+
+    Rolling shutter corrected: the feature is seen at column ``mark_x``, moved to ``x_ref`` by
+    the rough speed times the time between the two columns (eq. 1).
+    """
+    w = mark_speed_rough(track)
+    dt = (scan_index(geo.cx, geo.width, direction) - scan_index(track.mark_x, geo.width, direction)) / f_sh_hz
+    corrected = np.mod(track.mark_shift + np.nan_to_num(w) * dt, 1.0)
+    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3)
+
+
+def unwrap_blades(track: Track, geo: Geometry, fits: LatticeFits, direction: str, f_sh_hz: float,
+                  speed_prior_hz: np.ndarray | None = None) -> np.ndarray:
+    """Continuous lattice angle at column ``x_ref`` (wagon wheel unfolded, Sec. 3.3.1).
+
+    The increments follow ``speed_prior_hz`` (per frame, at the time of column ``x_ref``) if given,
+    else the singular feature's rolling-shutter-corrected track, else the recursion on the
+    previous increment.
+    """
+    period = 1.0 / geo.n_blades
+    t_ref = column_time_s(track, geo, geo.cx, f_sh_hz, direction)
+    if speed_prior_hz is not None:
+        inc = 0.5 * (speed_prior_hz[1:] + speed_prior_hz[:-1]) * np.diff(t_ref)
+        return unwrap_lattice(fits.theta, period, inc)
+    if np.isfinite(track.mark_shift).any():
+        return unwrap_lattice(fits.theta, period, np.diff(mark_angle_at_ref(track, geo, f_sh_hz, direction)))
+    return unwrap_recursive(fits.theta, period, fits.n_used > 0)
+
+
+def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str) -> tuple[float, dict]:
+    """Column rate by matching the single-frame slopes to the frame-to-frame speed (end of Sec. 3.4).
+
+    The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
+    ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
+    """
+    f_fr = geo.fps_hz
+    f_sh0 = f_fr * geo.width
+    ang = unwrap_blades(track, geo, fits, direction, f_sh0)
+    w_f2f = np.diff(ang) / np.diff(track.t_s)
+    w_mid = np.full(ang.size, np.nan)
+    w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
+    u = scan_sign(direction) * fits.slope
+    ok = np.isfinite(w_mid) & (fits.n_used >= max(4, geo.n_blades)) & (np.abs(w_mid) > 0.25 * np.nanmax(np.abs(w_mid)))
+    if ok.sum() < 5:
+        return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
+    for _ in range(3):
+        g = float(np.sum(w_mid[ok] * u[ok]) / np.sum(u[ok] ** 2))
+        res = w_mid - g * u
+        mad = np.median(np.abs(res[ok])) + 1e-12
+        ok = ok & (np.abs(res) < 5 * mad)
+    return g, {"f_sh_estimated": True, "f_sh_ratio_fr_nc_over_fsh": round(f_sh0 / g, 5),
+               "f_sh_frames_used": int(ok.sum())}
+
+
+def still_speed_mask(fits: LatticeFits) -> np.ndarray:
+    """Frames of the still start (slope within the noise of the first frames)."""
+    noise = np.median(np.abs(fits.slope[:5])) + 1e-12
+    moving = np.abs(fits.slope) > 8 * noise
+    first = int(np.argmax(moving)) if moving.any() else fits.slope.size
+    out = np.zeros(fits.slope.size, bool)
+    out[:first] = True
+    return out
+
+
+def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float) -> np.ndarray:
+    """Mean speed over each frame period from the angles at its end ``m_end[j] = theta(t_j + T/2)``.
+
+    ``m_start0`` is ``theta(t_0 - T/2)``; frame ``j``'s window starts where frame ``j-1``'s ends.
+    """
+    return np.diff(np.concatenate([[m_start0], m_end])) * f_fr_hz
+
+
+def smooth_zero_phase(y: np.ndarray, half_width: int) -> np.ndarray:
+    """Centred (zero-phase) triangular moving average, shrinking at the ends."""
+    if half_width <= 0:
+        return y.copy()
+    k = np.concatenate([np.arange(1, half_width + 2), np.arange(half_width, 0, -1)]).astype(float)
+    num = np.convolve(y, k, mode="same")
+    den = np.convolve(np.ones_like(y), k, mode="same")
+    return num / den
+
+
+def circ_mean_per_frame(values: np.ndarray, groups: list[np.ndarray], period: float) -> np.ndarray:
+    """Circular mean (modulo ``period``) of each frame's values."""
+    out = np.zeros(len(groups))
+    for j, g in enumerate(groups):
+        out[j] = circular_mean(values[g], period) if g.size else (out[j - 1] if j else 0.0)
+    return out

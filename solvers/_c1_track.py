@@ -1,0 +1,333 @@
+"""Reading a C1 video: locating the rotor, calibrating it on the still frames, streaming the measurements.
+
+Two passes over the video, both through :func:`harness.io.iter_frames` on
+the decoder's luma:
+
+1. :func:`locate_rotor` reads the first frames (the rotor is still at the
+   start of a SURVISHNO video, Sec. 3.3.2), averages the still ones, finds
+   the rotation centre by the largest inscribed white circle (Sec. 3.2.3),
+   the rotor's extent, the blade and hole counts (angular spectrum of the
+   rings), the measurement rings with their thresholds and edge offsets, and
+   the rings that carry singular features (screw mark, stain).
+2. :func:`track_video` streams the crop around the rotor only and, per
+   frame, re-centres (soft centroid), samples every ring in one ``remap``,
+   detects the sub-pixel blade edges and the rotation of the singular
+   features. Per-frame fits are left to the solvers (:mod:`solvers._c1_post`).
+
+Decoding runs in a background thread (PyAV releases the GIL), so the
+numpy work of frame ``j`` overlaps the decoding of frame ``j + 1``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import queue
+import threading
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from harness import io
+from harness.errors import HarnessError
+
+from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, inscribed_circle,
+                             n_samples_for, otsu_threshold, ring_edges, sample_bilinear, singular_filter)
+
+#: Fewest frames a C1 video must have (still start, then motion).
+MIN_FRAMES = 10
+#: Frames read to find the still start.
+STILL_PROBE_S = 0.5
+
+
+@dataclasses.dataclass
+class Ring:
+    """A measurement circle: radius (px), samples, threshold, per-polarity lattice offset (rev)."""
+
+    rho: float
+    n: int
+    thr: float
+    count: int
+    offset_rise: float
+    offset_fall: float
+
+
+@dataclasses.dataclass
+class Geometry:
+    """What the still frames tell about the rotor (full-frame pixel coordinates)."""
+
+    width: int
+    height: int
+    fps_hz: float
+    n_frames: int
+    cx: float
+    cy: float
+    r_disc: float
+    r_out: float
+    thr: float
+    n_blades: int
+    n_holes: int | None
+    rings: list[Ring]
+    mark_radii: np.ndarray
+    mark_n: int
+    mark_ref_spec: np.ndarray | None
+    mark_angle_rev: float
+    mark_rho: float
+    crop: tuple[int, int, int, int]
+    centroid_offset: tuple[float, float]
+    n_still: int
+
+    def summary(self) -> dict:
+        return {"centre_px": [round(self.cx, 3), round(self.cy, 3)], "r_disc_px": round(self.r_disc, 2),
+                "r_out_px": round(self.r_out, 2), "n_blades": self.n_blades, "n_holes": self.n_holes,
+                "ring_radii_px": [round(r.rho, 2) for r in self.rings],
+                "mark_radii_px": [round(float(r), 2) for r in self.mark_radii],
+                "crop_xywh": list(self.crop), "still_frames": self.n_still}
+
+
+def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
+    """Mean of the leading still frames (at least the first one) and their number."""
+    frames = [im.astype(np.float32) for _, _, im in io.iter_frames(path, gray=True, stop=n_probe)]
+    f0 = frames[0]
+    diffs = np.array([np.mean(np.abs(f - f0)) for f in frames[1:]])
+    if diffs.size == 0:
+        return f0, 1
+    noise = max(np.min(diffs), 0.05)
+    n_still = 1
+    for d in diffs:
+        if d > 2.5 * noise + 0.3:
+            break
+        n_still += 1
+    return np.mean(frames[:n_still], axis=0), n_still
+
+
+def _rings_profiles(img, cx, cy, radii, n=None):
+    out = []
+    for r in radii:
+        m = n or n_samples_for(r)
+        th, dx, dy = circle_offsets(r, m)
+        out.append(sample_bilinear(img, cx + dx, cy + dy))
+    return out
+
+
+def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8)) -> Geometry:
+    """Find and calibrate the rotor on the still start of a C1 video.
+
+    Parameters
+    ----------
+    path : path-like
+        The video.
+    n_rings : int
+        Number of blade measurement rings (1: a single ring in the middle of the blades).
+    ring_span : (float, float)
+        Fractions of the blade band ``[r_disc, r_out]`` spanned by the rings.
+
+    Raises
+    ------
+    HarnessError
+        Too short, or no rotor (no contrast, no white disc, no periodic blades).
+    """
+    path = Path(path)
+    info = io.probe(path)
+    if info.n_frames < MIN_FRAMES:
+        raise HarnessError(f"too short for C1: {info.n_frames} frames, at least {MIN_FRAMES} needed", path=path,
+                           hint="give the whole fan video (still start, then the run)")
+    n_probe = min(info.n_frames, max(3, int(round(STILL_PROBE_S * info.fps_hz))))
+    mean, n_still = _still_mean(path, n_probe)
+    lo, hi = np.percentile(mean, [1, 99])
+    if hi - lo < 40:
+        raise HarnessError("no rotor found: the first frames have no contrast (uniform image)", path=path,
+                           hint="C1 needs a bright rotor on a dark background")
+    thr = otsu_threshold(mean)
+    mask = (mean > thr).astype(np.uint8)
+    n_lab, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n_lab < 2:
+        raise HarnessError("no rotor found: nothing bright in the first frames", path=path)
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    area = stats[big, cv2.CC_STAT_AREA]
+    size = 0.5 * max(stats[big, cv2.CC_STAT_WIDTH], stats[big, cv2.CC_STAT_HEIGHT])
+    if area < 300 or size < 12:
+        raise HarnessError(f"no rotor found: the largest bright region is {area} px", path=path)
+    guess = (float(cents[big][0]), float(cents[big][1]))
+    # Coarse inscribed circle on a reduced image, then refined at full resolution.
+    f = min(1.0, 40.0 / size)
+    small = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
+    sx, sy, sr = inscribed_circle(small, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.3 * size * f)),
+                                  r_max=size * f)
+    cx, cy, r_disc = inscribed_circle(mean, (sx / f, sy / f), thr, search_px=max(2, int(round(1.5 / f))),
+                                      r_max=sr / f + 3 / f + 2, step_px=0.5)
+    if r_disc < 4:
+        raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
+    # Radial analysis: extent, counts, rings.
+    radii = np.arange(1.5, 1.4 * size, 1.0)
+    profs = _rings_profiles(mean, cx, cy, radii)
+    white = np.array([np.mean(p > thr) for p in profs])
+    outside = np.flatnonzero((radii > r_disc) & (white < 0.03))
+    r_out = float(radii[outside[0]] if outside.size else radii[-1])
+    counts = [dominant_count(p) for p in profs]
+    band = [(r, k, s) for r, (k, s) in zip(radii, counts) if r_disc + 1 < r < r_out - 1 and s > 0.6]
+    if not band:
+        raise HarnessError("no rotor found: no periodic blades around the white disc", path=path)
+    ks, nk = np.unique([k for _, k, _ in band], return_counts=True)
+    n_blades = int(ks[np.argmax(nk)])
+    inner = [(r, k, s, float(np.std(p))) for r, (k, s), p in zip(radii, counts, profs)
+             if 0.25 * r_disc < r < r_disc - 1 and s > 0.5]
+    n_holes = None
+    if inner:
+        amp = max(a for *_, a in inner)
+        ks, nk = np.unique([k for _, k, _, a in inner if a > 0.5 * amp], return_counts=True)
+        n_holes = int(ks[np.argmax(nk)])
+    # Measurement rings in the blade band.
+    good = np.array([r for r, k, s in band if k == n_blades])
+    b_lo, b_hi = good.min(), good.max()
+    fr = np.linspace(*ring_span, n_rings) if n_rings > 1 else np.array([0.5 * sum(ring_span)])
+    rings = []
+    for r in b_lo + fr * (b_hi - b_lo):
+        prof = _rings_profiles(mean, cx, cy, [r])[0]
+        p5, p95 = np.percentile(prof, [5, 95])
+        t = 0.5 * (p5 + p95)
+        th, pol = ring_edges(prof, t)
+        per = 1.0 / n_blades
+        if th.size != 2 * n_blades:
+            continue
+        rings.append(Ring(float(r), prof.size, float(t), n_blades, circular_mean(th[pol > 0], per),
+                          circular_mean(th[pol < 0], per)))
+    if not rings:
+        raise HarnessError("no rotor found: the blades are not cleanly separated on any circle", path=path)
+    # Singular features: rings inside the disc with energy outside the periodic patterns.
+    mark_n = n_samples_for(r_disc, 128)
+    m_radii = np.arange(1.5, r_disc - 0.5, 1.0)
+    m_prof = np.array(_rings_profiles(mean, cx, cy, m_radii, mark_n))
+    spec = np.fft.rfft(m_prof, axis=1)
+    sing = singular_filter(spec, (n_blades, n_holes or 0))
+    e_sing = np.sum(np.abs(sing[:, 1:mark_n // 4]) ** 2, axis=1)
+    e_tot = np.sum(np.abs(spec[:, 1:]) ** 2, axis=1) + 1e-9
+    sel = (e_sing > 0.15 * e_sing.max()) & (e_sing / e_tot > 0.3) if e_sing.max() > 0 else np.zeros(0, bool)
+    mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
+    if sel.any():
+        ref_spec = sing[sel]
+        ref_spec[:, mark_n // 4:] = 0
+        resid = np.fft.irfft(ref_spec, mark_n)
+        w = np.sum(resid ** 2, axis=1)
+        mark_rho = float(np.sum(w * mark_radii) / np.sum(w))
+        k = int(np.argmax(np.sum(resid ** 2, axis=0)))
+        mark_angle = k / mark_n
+    # Crop with room for the centre's drift.
+    half = int(np.ceil(r_out + 4 + 0.08 * r_out))
+    x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
+    x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
+    crop = (x0, y0, x1 - x0, y1 - y0)
+    geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, (0.0, 0.0), n_still)
+    ccx, ccy = soft_centroid(mean[y0:y1, x0:x1], thr, _centroid_step(r_out))
+    geo.centroid_offset = (cx - x0 - ccx, cy - y0 - ccy)
+    return geo
+
+
+def _centroid_step(r_out: float) -> int:
+    return max(1, int(r_out // 60))
+
+
+def soft_centroid(img: np.ndarray, thr: float, step: int = 1) -> tuple[float, float]:
+    """Centroid (column, row) of the brightness above ``thr`` (every ``step``-th pixel)."""
+    sub = img[::step, ::step].astype(np.float32)
+    w = np.maximum(sub - np.float32(thr), 0)
+    tot = float(w.sum())
+    if tot <= 0:
+        return np.nan, np.nan
+    ys = np.arange(sub.shape[0], dtype=np.float32) * step
+    xs = np.arange(sub.shape[1], dtype=np.float32) * step
+    return float(w.sum(axis=0) @ xs / tot), float(w.sum(axis=1) @ ys / tot)
+
+
+@dataclasses.dataclass
+class Track:
+    """Per-frame measurements of :func:`track_video` (full-frame pixel coordinates)."""
+
+    t_s: np.ndarray            # frame times
+    centre: np.ndarray         # (n, 2) rotation centre per frame
+    edge_frame: np.ndarray     # frame index of each edge
+    edge_theta: np.ndarray     # edge angle minus its ring/polarity offset (rev, mod 1/B)
+    edge_x: np.ndarray         # image column of each edge
+    edge_ring: np.ndarray      # ring index of each edge
+    mark_shift: np.ndarray     # rotation of the singular features since the still frames (rev, wrapped)
+    mark_quality: np.ndarray   # normalised correlation at the peak
+    mark_x: np.ndarray         # image column where the singular feature was seen
+
+
+def _threaded(it, depth: int = 4):
+    """Iterate ``it`` in a background thread (decode ahead while the caller computes)."""
+    q: queue.Queue = queue.Queue(depth)
+    stop = object()
+
+    def run():
+        try:
+            for item in it:
+                q.put(item)
+            q.put(stop)
+        except BaseException as exc:  # handed to the consumer
+            q.put(exc)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    while True:
+        item = q.get()
+        if item is stop:
+            break
+        if isinstance(item, BaseException):
+            raise item
+        yield item
+    th.join()
+
+
+def track_video(path: str | Path, geo: Geometry) -> Track:
+    """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre)."""
+    x0, y0, w, h = geo.crop
+    offs = []
+    for ring in geo.rings:
+        th, dx, dy = circle_offsets(ring.rho, ring.n)
+        offs.append((th, dx, dy))
+    cos_m, sin_m = np.cos(TWO_PI * np.arange(geo.mark_n) / geo.mark_n), np.sin(TWO_PI * np.arange(geo.mark_n) / geo.mark_n)
+    if geo.mark_ref_spec is not None:
+        offs.append((None, (geo.mark_radii[:, None] * cos_m).ravel(), (-geo.mark_radii[:, None] * sin_m).ravel()))
+    all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
+    all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
+    splits = np.cumsum([o[1].size for o in offs])[:-1]
+    step = _centroid_step(geo.r_out)
+    per_ring = [(r, 1.0 / r.count) for r in geo.rings]
+    counts = (geo.n_blades, geo.n_holes or 0)
+    ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
+    prev_c = (geo.cx - x0, geo.cy - y0)
+    for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
+        ccx, ccy = soft_centroid(img, geo.thr, step)
+        if not np.isfinite(ccx):
+            ccx, ccy = prev_c
+        else:
+            ccx, ccy = ccx + geo.centroid_offset[0], ccy + geo.centroid_offset[1]
+        prev_c = (ccx, ccy)
+        vals = sample_bilinear(img, all_dx + np.float32(ccx), all_dy + np.float32(ccy))
+        parts = np.split(vals, splits)
+        for k, ((ring, per), (th0, _, _)) in enumerate(zip(per_ring, offs)):
+            th, pol = ring_edges(parts[k], ring.thr)
+            th = th - np.where(pol > 0, ring.offset_rise, ring.offset_fall)
+            xe = x0 + ccx + ring.rho * np.cos(TWO_PI * (th + np.where(pol > 0, ring.offset_rise, ring.offset_fall)))
+            e_f.append(np.full(th.size, j, np.int32))
+            e_t.append(th)
+            e_x.append(xe)
+            e_r.append(np.full(th.size, k, np.int16))
+        if geo.mark_ref_spec is not None:
+            patch = parts[-1].reshape(len(geo.mark_radii), geo.mark_n)
+            spec = singular_filter(np.fft.rfft(patch, axis=1), counts)
+            spec[:, geo.mark_n // 4:] = 0
+            s, q = circular_shift(geo.mark_ref_spec, spec, geo.mark_n)
+            m_s.append(s)
+            m_q.append(q)
+            m_x.append(x0 + ccx + geo.mark_rho * np.cos(TWO_PI * (geo.mark_angle_rev + s)))
+        else:
+            m_s.append(np.nan)
+            m_q.append(0.0)
+            m_x.append(x0 + ccx)
+        ts.append(t_s)
+        centres.append((x0 + ccx, y0 + ccy))
+    return Track(np.array(ts), np.array(centres), np.concatenate(e_f), np.concatenate(e_t), np.concatenate(e_x),
+                 np.concatenate(e_r), np.array(m_s), np.array(m_q), np.array(m_x))

@@ -1,0 +1,75 @@
+"""C1 best: the winner's combination (Sec. 3.3.2 end, 3.4, 5), taken beyond the paper.
+
+Paper part
+    A singular spot (screw mark / stain, found automatically as what is left
+    of the rings inside the disc once the blade and hole periodicities are
+    removed) gives a rough speed that never aliases; the rolling shutter is
+    corrected (eq. 1, with the estimated scan direction and ``f_sh``); then
+    all the blade edges, on several radii (Sec. 5), give the precise angle.
+
+Beyond the paper (each measurable: see ``docs/solvers-c1.md`` and the tests)
+    * every frame is fitted *jointly* on all radii, both edges of every
+      blade, each ring's edge offsets calibrated on the still start
+      (Sec. 5's "geometry of the blade edges ... from static pictures"):
+      ``theta_e = Theta_j + slope_j * (x_e - x_c)`` modulo ``1/B``;
+    * the speed is not the frame's slope (Sec. 3.4) nor the difference of
+      frame angles at the first column (Sec. 3.3): the line of frame ``j`` is
+      evaluated at the column scanned at ``t_j + T/2``, which lies inside the
+      frame's scan, so ``theta(t_j + T/2)`` is interpolated, never
+      extrapolated, and the IAS of frame ``j`` is exactly the scored quantity
+      ``(theta(t_j + T/2) - theta(t_j - T/2)) / T``. No filter is needed, so
+      there is no delay (the paper's team 3 lost to a causal low-pass);
+      the optional ``smooth_frames`` is a centred, zero-phase average;
+    * the wagon wheel is unfolded twice: with the singular spot, then with
+      the single-frame speed (``f_sh`` known by then), and the two must agree.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from solvers._c1_post import (column_of_index, column_time_s, ias_from_angles, mark_angle_at_ref,
+                              smooth_zero_phase, scan_sign, unwrap_blades)
+from solvers._c1_run import Analysis, analyse, main, write_outputs
+
+NAME = "c1_best"
+METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit of all blade edges on 4 radii per frame, "
+          "IAS from the angles interpolated at the ends of each scored frame window")
+PAPER_SECTION = "3.3.2 + 3.4 + 5"
+
+#: Blade measurement rings of c1_best.
+N_RINGS = 4
+
+
+def best_ias(a: Analysis, *, smooth_frames: int = 0) -> tuple[np.ndarray, dict]:
+    """Signed IAS per frame (rev/s) and unfolding diagnostics."""
+    geo, fits = a.geo, a.fits
+    T = 1.0 / geo.fps_hz
+    omega_sf = scan_sign(a.direction) * fits.slope * a.f_sh_hz
+    ang_mark = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz)
+    ang = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz, speed_prior_hz=omega_sf)
+    steps_disagree = int(np.sum(np.abs(np.diff(ang - ang_mark)) > 0.5 / geo.n_blades))
+    x_end = column_of_index(a.f_sh_hz * T / 2, geo.width, a.direction)
+    x_start = column_of_index(-a.f_sh_hz * T / 2, geo.width, a.direction)
+    m_end = ang + fits.slope * (x_end - geo.cx)
+    m_start0 = ang[0] + fits.slope[0] * (x_start - geo.cx)
+    ias = ias_from_angles(m_end, m_start0, geo.fps_hz)
+    ias = smooth_zero_phase(ias, smooth_frames)
+    info = {"unfold_steps_mark_vs_single_frame_disagree": steps_disagree,
+            "x_column_of_t_plus_half_T": round(float(x_end), 2),
+            "t_plus_half_T_inside_rotor_scan": bool(abs(x_end - geo.cx) <= geo.r_out)}
+    return ias, info
+
+
+def solve_c1(video: Path, out_dir: Path) -> None:
+    """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
+    a = analyse(video, n_rings=N_RINGS)
+    ias, info = best_ias(a)
+    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:], solve_c1, NAME))
