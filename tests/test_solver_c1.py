@@ -1,0 +1,123 @@
+"""End-to-end tests of the C1 solvers on a tiny synthetic contest video (harness.synth.c1, preset "tiny").
+
+Bounds are set to fail broken solvers: a flipped scan direction, ``f_sh``
+off by 10 %, a tracker that does not unfold the wagon wheel.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from harness import io
+from harness.errors import HarnessError
+from harness.synth import c1 as synth_c1
+from solvers import c1_best, c1_frame_to_frame, c1_single_frame
+from solvers._c1_model import FanModel, write_model_video
+from solvers._c1_run import analyse, main
+
+SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
+#: E bounds (%) on the tiny video, where the solvers reach ~0.0001 % (f2f, best) and ~0.02 % (single frame).
+BOUNDS = {"c1_frame_to_frame": 0.02, "c1_single_frame": 0.2, "c1_best": 0.02}
+
+
+def error_pct(candidate, ref) -> float:
+    """The paper's E (Sec. 3.5) on the frame grid, candidate scored on its magnitude."""
+    return float(np.sum((np.abs(candidate) - ref) ** 2) / np.sum(ref ** 2) * 100)
+
+
+@pytest.fixture(scope="module")
+def contest(tmp_path_factory):
+    d = tmp_path_factory.mktemp("c1tiny")
+    params = synth_c1.params_for("tiny")
+    synth_c1.generate(params, seed=3, video_path=d / "C1.mp4", truth_dir=d / "truth")
+    frames = np.genfromtxt(d / "truth" / "C1_frames.csv", delimiter=",", names=True)
+    truth = json.loads((d / "truth" / "C1_params.json").read_text())
+    return d / "C1.mp4", frames, truth
+
+
+@pytest.fixture(scope="module")
+def analyses(contest):
+    video, _, _ = contest
+    return {1: analyse(video, n_rings=1), c1_best.N_RINGS: analyse(video, n_rings=c1_best.N_RINGS)}
+
+
+@pytest.mark.parametrize("solver", SOLVERS, ids=lambda s: s.NAME)
+def test_solver_writes_outputs_within_bound(solver, contest, tmp_path):
+    video, frames, truth = contest
+    solver.solve_c1(video, tmp_path)
+    out = np.genfromtxt(tmp_path / "C1.csv", delimiter=",", names=True)
+    assert out.dtype.names == ("t", "ias_hz")
+    assert np.allclose(out["t"], io.frame_times_s(video), atol=1e-6)
+    e = error_pct(out["ias_hz"], np.abs(frames["ias_hz"]))
+    assert e <= BOUNDS[solver.NAME], f"{solver.NAME}: E = {e:.4f} %"
+    meta = json.loads((tmp_path / "C1.json").read_text())
+    assert meta["scan_direction"] == truth["scan_direction"]
+    assert meta["n_blades"] == truth["n_blades"] and meta["n_holes"] == truth["n_holes"]
+    assert meta["f_sh_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.02)
+    assert meta["solver"] == solver.NAME and solver.PAPER_SECTION
+    assert (tmp_path / "C1_centre.csv").exists()
+
+
+def test_estimated_parameters_and_centre(analyses, contest):
+    video, frames, truth = contest
+    a = analyses[c1_best.N_RINGS]
+    assert a.direction == "rtl"
+    assert a.f_sh_hz == pytest.approx(truth["f_sh_hz"], rel=0.015)
+    centre = np.genfromtxt(video.parent / "truth" / "C1_centre.csv", delimiter=",", names=True)
+    err = np.hypot(a.track.centre[:, 0] - centre["x_px"], a.track.centre[:, 1] - centre["y_px"])
+    assert np.median(err) < 0.6
+
+
+def test_single_frame_needs_the_right_f_sh_and_direction(analyses, contest):
+    _, frames, _ = contest
+    a = analyses[1]
+    ref = np.abs(frames["ias_hz"])
+    good = error_pct(c1_single_frame.single_frame_ias(a), ref)
+    off = error_pct(c1_single_frame.single_frame_ias(a, f_sh_hz=1.1 * a.f_sh_hz), ref)
+    assert off > 0.5 and off > 10 * good
+    # A flipped scan direction flips the single-frame sign (|IAS| alone cannot see it, the
+    # rotation sense from the singular mark does): the signed error is then huge.
+    signed_ref = frames["omega_hz"] if "omega_hz" in frames.dtype.names else -ref
+    flipped = c1_single_frame.single_frame_ias(a, direction="ltr")
+    assert np.sum((flipped - signed_ref) ** 2) / np.sum(signed_ref ** 2) > 1.0
+    assert np.sum((c1_single_frame.single_frame_ias(a) - signed_ref) ** 2) / np.sum(signed_ref ** 2) < 0.01
+
+
+def test_frame_to_frame_must_unfold_the_wagon_wheel(analyses, contest):
+    _, frames, _ = contest
+    ref = np.abs(frames["ias_hz"])
+    naive = error_pct(c1_frame_to_frame.frame_to_frame_ias(analyses[1], unfold=False), ref)
+    assert naive > 20
+
+
+def test_best_beats_the_paper_single_frame(analyses, contest):
+    _, frames, _ = contest
+    ref = np.abs(frames["ias_hz"])
+    best, info = c1_best.best_ias(analyses[c1_best.N_RINGS])
+    assert error_pct(best, ref) < 0.2 * error_pct(c1_single_frame.single_frame_ias(analyses[1]), ref)
+    assert info["t_plus_half_T_inside_rotor_scan"]
+
+
+def test_left_to_right_scan_is_detected(tmp_path):
+    m = FanModel(direction="ltr", duration_s=3.0, speeds_hz=(-3.0, -7.0))
+    video = write_model_video(m, tmp_path / "ltr.mp4")
+    a = analyse(video, n_rings=1)
+    assert a.direction == "ltr"
+    assert a.f_sh_hz == pytest.approx(m.f_sh_hz, rel=0.03)
+
+
+def test_uniform_video_is_no_rotor(tmp_path):
+    video = write_model_video(FanModel(duration_s=0.5), tmp_path / "gray.mp4", blank=True)
+    with pytest.raises(HarnessError, match="no rotor"):
+        c1_best.solve_c1(video, tmp_path / "out")
+    assert main(["--video", str(video), "--out", str(tmp_path / "out")], c1_best.solve_c1, "c1_best") == 2
+    assert not (tmp_path / "out" / "C1.csv").exists()
+
+
+def test_too_short_video(tmp_path):
+    video = write_model_video(FanModel(duration_s=0.2), tmp_path / "short.mp4")
+    with pytest.raises(HarnessError, match="too short"):
+        c1_single_frame.solve_c1(video, tmp_path / "out")

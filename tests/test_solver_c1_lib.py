@@ -1,0 +1,99 @@
+"""Unit tests of the C1 building blocks on frames rendered by the numpy fan model (no video)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solvers import _c1_lib as lib
+from solvers._c1_model import FanModel, angle_law, render_frame
+
+
+@pytest.fixture(scope="module")
+def still():
+    m = FanModel(orbit_px=0.0, noise=0.0)
+    return m, render_frame(m, 0, angle_law(m)).astype(np.float32)
+
+
+def test_otsu_splits_two_levels():
+    v = np.concatenate([np.full(500, 20.0), np.full(300, 220.0)])
+    assert 20 < lib.otsu_threshold(v) < 220
+
+
+def test_inscribed_circle_finds_the_centre(still):
+    m, img = still
+    thr = lib.otsu_threshold(img)
+    cx, cy, r = lib.inscribed_circle(img, (m.cx + 3, m.cy - 2), thr, search_px=6, r_max=40, step_px=0.5)
+    assert abs(cx - m.cx) < 0.4 and abs(cy - m.cy) < 0.4
+    assert m.r_disc - 2 < r <= m.r_disc + 0.5
+
+
+def test_dominant_count_of_blades_and_holes(still):
+    m, img = still
+    for rho, expected in ((40.0, m.n_blades), (m.r_holes, m.n_holes)):
+        th, dx, dy = lib.circle_offsets(rho, lib.n_samples_for(rho))
+        k, share = lib.dominant_count(lib.sample_bilinear(img, m.cx + dx, m.cy + dy))
+        assert k == expected and share > 0.6
+
+
+def test_ring_edges_are_sub_pixel():
+    n = 200
+    true = np.array([0.1234, 0.3987])
+    k = np.arange(n) / n
+    # edges two samples wide, as a bilinear ring sees a sharp image edge
+    prof = 100 * (np.clip((k - true[0]) * n / 2 + 0.5, 0, 1) - np.clip((k - true[1]) * n / 2 + 0.5, 0, 1))
+    th, pol = lib.ring_edges(prof, 50.0)
+    assert list(pol) == [1, -1]
+    assert np.allclose(th, true, atol=0.05 / n)
+
+
+def test_fit_lattice_recovers_angle_and_slope_without_labels():
+    rng = np.random.default_rng(3)
+    b, slope, theta = 10, 2.3e-3, 0.0371
+    x = rng.uniform(-60, 60, 40)
+    lab = rng.integers(-5, 5, 40)
+    th = np.mod(theta + lab / b + slope * x + rng.normal(0, 2e-4, 40), 1.0)
+    t0, s, rms, n = lib.fit_lattice(th, x, b, slope_prior=0.8 * slope)
+    assert n == 40 and rms < 5e-4
+    assert abs(s - slope) < 2e-5
+    assert abs(lib.wrap_half(t0 - theta, 1 / b)) < 2e-4
+
+
+def test_unwrap_lattice_unfolds_the_wagon_wheel():
+    t = np.arange(60) / 30
+    true = -0.5 * 7.0 * t ** 2                      # up to 14 rev/s, far beyond f_fr / (2B)
+    wrapped = np.mod(true, 0.1)
+    prior = np.diff(true) * (1 + 0.05)               # a rough speed, 5 % off
+    out = lib.unwrap_lattice(wrapped, 0.1, prior)
+    assert np.allclose(out - out[0], true - true[0], atol=1e-9)
+
+
+def test_circular_shift_of_a_singular_feature():
+    n = 256
+    rng = np.random.default_rng(0)
+    rings = rng.normal(size=(3, n))
+    shifted = np.roll(rings, 37, axis=1)
+    s, q = lib.circular_shift(np.fft.rfft(rings, axis=1), np.fft.rfft(shifted, axis=1), n)
+    assert abs(s - 37 / n) < 1e-6 and q > 0.99
+
+
+def test_single_frame_slope_gives_the_speed_on_a_skewed_frame():
+    """Sec. 3.4 on one rendered rolling-shutter frame: slope * f_sh = Omega (rtl: minus sign)."""
+    m = FanModel(orbit_px=0.0, noise=0.0, speeds_hz=(-8.0,), t_still_s=0.0, ramp_s=0.01, hold_s=10.0,
+                 ripple_rev=0.0)
+    law = angle_law(m)
+    j = 30
+    img = render_frame(m, j, law).astype(np.float32)
+    thr = lib.otsu_threshold(img)
+    th_all, x_all = [], []
+    for rho in (32.0, 40.0, 48.0):
+        th, dx, dy = lib.circle_offsets(rho, lib.n_samples_for(rho))
+        e, pol = lib.ring_edges(lib.sample_bilinear(img, m.cx + dx, m.cy + dy), thr)
+        e = e[pol > 0]                                    # rising edges: one per blade
+        th_all.append(e)
+        x_all.append(m.cx + rho * np.cos(2 * np.pi * e))
+    t0, slope, rms, n = lib.fit_lattice(np.concatenate(th_all), np.concatenate(x_all), m.n_blades,
+                                        slope_prior=8.0 / m.f_sh_hz)
+    omega = -slope * m.f_sh_hz
+    assert n >= 25
+    assert omega == pytest.approx(-8.0, rel=0.01)
