@@ -73,8 +73,9 @@ def circle_offsets(rho: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return th, rho * np.cos(TWO_PI * th), -rho * np.sin(TWO_PI * th)
 
 
-def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *, search_px: int,
-                     r_max: float, step_px: float = 1.0) -> tuple[float, float, float]:
+def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *, search_px: float,
+                     r_max: float, step_px: float = 1.0, r_min: float = 2.0,
+                     r_step: float = 0.5) -> tuple[float, float, float]:
     """Centre of the largest circle whose pixels are all brighter than ``thr`` (paper, Sec. 3.2.3).
 
     For each candidate centre on a grid around ``guess``, circles of growing
@@ -91,7 +92,7 @@ def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *,
     offs = np.arange(-search_px, search_px + step_px / 2, step_px)
     gx, gy = np.meshgrid(guess[0] + offs, guess[1] + offs)
     gx, gy = gx.ravel(), gy.ravel()
-    radii = np.arange(2.0, r_max, 0.5)
+    radii = np.arange(r_min, r_max, r_step)
     n = n_samples_for(r_max, 128)
     th = np.arange(n) / n
     cos, sin = np.cos(TWO_PI * th), np.sin(TWO_PI * th)
@@ -101,7 +102,7 @@ def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *,
         ok = v.min(axis=1) > thr
         best = np.where(ok, r, best)
     top = best >= best.max() - step_px
-    if best.max() <= 2.0:
+    if best.max() <= r_min:
         return float(guess[0]), float(guess[1]), 0.0
     return float(gx[top].mean()), float(gy[top].mean()), float(best.max())
 
@@ -195,23 +196,25 @@ def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float
         theta0 = circular_mean(u[keep], period)
         lab = np.round((u - theta0) / period)
         y = th - lab * period
-        a = np.column_stack([np.ones(keep.sum()), dx[keep]])
-        sol, *_ = np.linalg.lstsq(a, y[keep], rcond=None)
-        res = y - sol[0] - sol[1] * dx
-        theta0, slope = float(sol[0]), float(sol[1])
+        xk, yk = dx[keep], y[keep]
+        xm, ym = xk.mean(), yk.mean()
+        sxx = float(np.dot(xk - xm, xk - xm))
+        slope = float(np.dot(xk - xm, yk - ym) / sxx) if sxx > 0 else slope
+        theta0 = float(ym - slope * xm)
+        res = y - theta0 - slope * dx
         keep = np.abs(res) < reject * period
         rms = float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf
     return theta0, slope, rms, int(keep.sum())
 
 
 def singular_filter(spec: np.ndarray, counts: tuple[int, ...]) -> np.ndarray:
-    """Zero the mean and the harmonics of every ``1/k``-periodic pattern (``k`` in ``counts``) of ring spectra.
+    """Zero the mean, the first harmonic and those of every ``1/k``-periodic pattern (``k`` in ``counts``).
 
     What is left of a ring's spectrum belongs to its singular features (the
     screw mark, the stain), which identify the rotor's absolute angle.
     """
     out = spec.copy()
-    out[..., 0] = 0
+    out[..., :2] = 0  # mean, and the first harmonic: a lighting gradient or a centring error, fixed in the image
     for k in counts:
         if k >= 1:
             out[..., ::k] = 0

@@ -21,6 +21,9 @@ from harness.errors import HarnessError
 from solvers._c1_lib import circular_mean, fit_lattice, unwrap_lattice, wrap_half
 from solvers._c1_track import Geometry, Track
 
+#: Frames of the start-up (first moving frames) that vote for the scan direction.
+START_UP_FRAMES = 40
+
 
 def scan_sign(direction: str) -> int:
     """+1 for ``ltr`` (scan index = column), -1 for ``rtl``."""
@@ -108,7 +111,9 @@ def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
     w = mark_speed_rough(track)
     f_fr = 1.0 / np.median(np.diff(track.t_s))
     noise = np.median(np.abs(fits.slope[:5])) + 1e-12
-    moving = (np.abs(fits.slope) > 8 * noise) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
+    moving = ((np.abs(fits.slope) > 8 * noise) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
+              & (np.abs(w) < 0.25 * f_fr) & (track.mark_quality > 0.5))
+    moving[np.flatnonzero(moving)[START_UP_FRAMES:]] = False  # the start-up only: the mark is surest there
     if moving.sum() < 3:
         raise HarnessError("the rotor never moves clearly: cannot tell the rolling shutter's direction",
                            hint="C1 needs a video of the fan running")
@@ -117,7 +122,7 @@ def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
     vote = float(np.mean(agree))
     first = int(np.flatnonzero(moving)[0])
     return ("ltr" if vote > 0 else "rtl"), {"direction_vote": round(vote, 3), "first_moving_frame": first,
-                                           "n_moving_frames": int(moving.sum())}
+                                           "n_direction_frames": int(moving.sum())}
 
 
 def column_time_s(track: Track, geo: Geometry, x, f_sh_hz: float, direction: str):
@@ -137,22 +142,25 @@ def mark_angle_at_ref(track: Track, geo: Geometry, f_sh_hz: float, direction: st
     return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3)
 
 
+def single_frame_speed_hz(fits: LatticeFits, direction: str, f_sh_hz: float) -> np.ndarray:
+    """Signed single-frame speed of each frame (Sec. 3.4): ``s * slope * f_sh``."""
+    return scan_sign(direction) * fits.slope * f_sh_hz
+
+
 def unwrap_blades(track: Track, geo: Geometry, fits: LatticeFits, direction: str, f_sh_hz: float,
-                  speed_prior_hz: np.ndarray | None = None) -> np.ndarray:
+                  prior: str = "single_frame") -> np.ndarray:
     """Continuous lattice angle at column ``x_ref`` (wagon wheel unfolded, Sec. 3.3.1).
 
-    The increments follow ``speed_prior_hz`` (per frame, at the time of column ``x_ref``) if given,
-    else the singular feature's rolling-shutter-corrected track, else the recursion on the
-    previous increment.
+    ``prior`` gives the expected increments between frames: ``"single_frame"`` the frames'
+    own rolling-shutter speeds (trapezoid between consecutive frames), ``"mark"`` the singular
+    feature's rolling-shutter-corrected track.
     """
     period = 1.0 / geo.n_blades
-    t_ref = column_time_s(track, geo, geo.cx, f_sh_hz, direction)
-    if speed_prior_hz is not None:
-        inc = 0.5 * (speed_prior_hz[1:] + speed_prior_hz[:-1]) * np.diff(t_ref)
-        return unwrap_lattice(fits.theta, period, inc)
-    if np.isfinite(track.mark_shift).any():
+    if prior == "mark" and np.isfinite(track.mark_shift).any():
         return unwrap_lattice(fits.theta, period, np.diff(mark_angle_at_ref(track, geo, f_sh_hz, direction)))
-    return unwrap_recursive(fits.theta, period, fits.n_used > 0)
+    w = single_frame_speed_hz(fits, direction, f_sh_hz)
+    t_ref = column_time_s(track, geo, geo.cx, f_sh_hz, direction)
+    return unwrap_lattice(fits.theta, period, 0.5 * (w[1:] + w[:-1]) * np.diff(t_ref))
 
 
 def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str) -> tuple[float, dict]:
@@ -160,22 +168,27 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
 
     The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
     ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
+    Starting from the rule of thumb ``f_fr * N_C``, the unfolding and the regression are
+    iterated (outlier frames dropped at 5 MAD).
     """
-    f_fr = geo.fps_hz
-    f_sh0 = f_fr * geo.width
-    ang = unwrap_blades(track, geo, fits, direction, f_sh0)
-    w_f2f = np.diff(ang) / np.diff(track.t_s)
-    w_mid = np.full(ang.size, np.nan)
-    w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
+    f_sh0 = geo.fps_hz * geo.width
+    g = f_sh0
     u = scan_sign(direction) * fits.slope
-    ok = np.isfinite(w_mid) & (fits.n_used >= max(4, geo.n_blades)) & (np.abs(w_mid) > 0.25 * np.nanmax(np.abs(w_mid)))
-    if ok.sum() < 5:
-        return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
+    ok = np.zeros(u.size, bool)
     for _ in range(3):
-        g = float(np.sum(w_mid[ok] * u[ok]) / np.sum(u[ok] ** 2))
-        res = w_mid - g * u
-        mad = np.median(np.abs(res[ok])) + 1e-12
-        ok = ok & (np.abs(res) < 5 * mad)
+        ang = unwrap_blades(track, geo, fits, direction, g)
+        w_f2f = np.diff(ang) / np.diff(track.t_s)
+        w_mid = np.full(ang.size, np.nan)
+        w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
+        ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
+        ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
+        if ok.sum() < 5:
+            return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
+        for _ in range(3):
+            g = float(np.sum(w_mid[ok] * u[ok]) / np.sum(u[ok] ** 2))
+            res = w_mid - g * u
+            mad = np.median(np.abs(res[ok])) + 1e-12
+            ok = ok & (np.abs(res) < 5 * mad)
     return g, {"f_sh_estimated": True, "f_sh_ratio_fr_nc_over_fsh": round(f_sh0 / g, 5),
                "f_sh_frames_used": int(ok.sum())}
 

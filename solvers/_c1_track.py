@@ -154,8 +154,14 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     small = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
     sx, sy, sr = inscribed_circle(small, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.3 * size * f)),
                                   r_max=size * f)
-    cx, cy, r_disc = inscribed_circle(mean, (sx / f, sy / f), thr, search_px=max(2, int(round(1.5 / f))),
-                                      r_max=sr / f + 3 / f + 2, step_px=0.5)
+    if f < 1:  # two refinements at full resolution, on radii near the coarse one only
+        cx, cy, r_disc = inscribed_circle(mean, (sx / f, sy / f), thr, search_px=np.ceil(1 / f) + 1,
+                                          r_min=max(2.0, (sr - 2) / f), r_max=(sr + 2) / f, r_step=0.5)
+        cx, cy, r_disc = inscribed_circle(mean, (cx, cy), thr, search_px=1.5, step_px=0.25, r_min=r_disc - 2,
+                                          r_max=r_disc + 2, r_step=0.25)
+    else:
+        cx, cy, r_disc = inscribed_circle(mean, (sx, sy), thr, search_px=1.5, step_px=0.25, r_min=max(2.0, sr - 2),
+                                          r_max=sr + 2, r_step=0.25)
     if r_disc < 4:
         raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
     # Radial analysis: extent, counts, rings.
@@ -203,6 +209,15 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     e_sing = np.sum(np.abs(sing[:, 1:mark_n // 4]) ** 2, axis=1)
     e_tot = np.sum(np.abs(spec[:, 1:]) ** 2, axis=1) + 1e-9
     sel = (e_sing > 0.15 * e_sing.max()) & (e_sing / e_tot > 0.3) if e_sing.max() > 0 else np.zeros(0, bool)
+    if sel.any():  # the contiguous group of rings around the strongest one: one feature, little skew
+        top = int(np.argmax(np.where(sel, e_sing, -1)))
+        lo_i, hi_i = top, top
+        while lo_i > 0 and sel[lo_i - 1]:
+            lo_i -= 1
+        while hi_i < sel.size - 1 and sel[hi_i + 1]:
+            hi_i += 1
+        sel = np.zeros_like(sel)
+        sel[lo_i:hi_i + 1] = True
     mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
     if sel.any():
         ref_spec = sing[sel]
@@ -293,6 +308,13 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
     all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
     all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
     splits = np.cumsum([o[1].size for o in offs])[:-1]
+    n_map = all_dx.size  # remap's maps must be narrower than 32767 columns: a padded 2-D block
+    cols = min(n_map, 4096)
+    rows = -(-n_map // cols)
+    map_x = np.zeros(rows * cols, np.float32)
+    map_y = np.zeros(rows * cols, np.float32)
+    map_x[:n_map], map_y[:n_map] = all_dx, all_dy
+    map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
     step = _centroid_step(geo.r_out)
     per_ring = [(r, 1.0 / r.count) for r in geo.rings]
     counts = (geo.n_blades, geo.n_holes or 0)
@@ -305,7 +327,8 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
         else:
             ccx, ccy = ccx + geo.centroid_offset[0], ccy + geo.centroid_offset[1]
         prev_c = (ccx, ccy)
-        vals = sample_bilinear(img, all_dx + np.float32(ccx), all_dy + np.float32(ccy))
+        vals = cv2.remap(img, map_x + np.float32(ccx), map_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)
         parts = np.split(vals, splits)
         for k, ((ring, per), (th0, _, _)) in enumerate(zip(per_ring, offs)):
             th, pol = ring_edges(parts[k], ring.thr)

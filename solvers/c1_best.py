@@ -31,8 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers._c1_post import (column_of_index, column_time_s, ias_from_angles, mark_angle_at_ref,
-                              smooth_zero_phase, scan_sign, unwrap_blades)
+from solvers._c1_post import column_of_index, ias_from_angles, smooth_zero_phase, unwrap_blades
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 
 NAME = "c1_best"
@@ -48,17 +47,17 @@ def best_ias(a: Analysis, *, smooth_frames: int = 0) -> tuple[np.ndarray, dict]:
     """Signed IAS per frame (rev/s) and unfolding diagnostics."""
     geo, fits = a.geo, a.fits
     T = 1.0 / geo.fps_hz
-    omega_sf = scan_sign(a.direction) * fits.slope * a.f_sh_hz
-    ang_mark = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz)
-    ang = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz, speed_prior_hz=omega_sf)
-    steps_disagree = int(np.sum(np.abs(np.diff(ang - ang_mark)) > 0.5 / geo.n_blades))
+    ang = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz, prior="single_frame")
+    ang_mark = unwrap_blades(a.track, geo, fits, a.direction, a.f_sh_hz, prior="mark")
+    good = a.track.mark_quality[1:] > 0.8
+    steps_disagree = int(np.sum((np.abs(np.diff(ang - ang_mark)) > 0.5 / geo.n_blades) & good))
     x_end = column_of_index(a.f_sh_hz * T / 2, geo.width, a.direction)
     x_start = column_of_index(-a.f_sh_hz * T / 2, geo.width, a.direction)
     m_end = ang + fits.slope * (x_end - geo.cx)
     m_start0 = ang[0] + fits.slope[0] * (x_start - geo.cx)
     ias = ias_from_angles(m_end, m_start0, geo.fps_hz)
     ias = smooth_zero_phase(ias, smooth_frames)
-    info = {"unfold_steps_mark_vs_single_frame_disagree": steps_disagree,
+    info = {"unfold_steps_mark_vs_single_frame_disagree": steps_disagree, "mark_good_steps": int(good.sum()),
             "x_column_of_t_plus_half_T": round(float(x_end), 2),
             "t_plus_half_T_inside_rotor_scan": bool(abs(x_end - geo.cx) <= geo.r_out)}
     return ias, info
