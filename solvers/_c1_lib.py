@@ -274,3 +274,64 @@ def unwrap_lattice(angle: np.ndarray, period: float, increment_prior: np.ndarray
 def wrap_half(x: np.ndarray, period: float = 1.0) -> np.ndarray:
     """Values folded into [-period/2, period/2)."""
     return np.asarray(x) - period * np.floor(np.asarray(x) / period + 0.5)
+
+
+def ray_offsets(r_mid: float, half_width: float, n_rays: int, dr: float = 0.5):
+    """Radial rays crossing the circle ``r_mid``: angles (rev), radii, and (dx, dy) offsets (n_rays, n_r)."""
+    phi = (np.arange(n_rays) + 0.5) / n_rays
+    r = np.arange(r_mid - half_width, r_mid + half_width + dr / 2, dr)
+    dx = r[None, :] * np.cos(TWO_PI * phi)[:, None]
+    dy = -r[None, :] * np.sin(TWO_PI * phi)[:, None]
+    return phi, r, dx, dy
+
+
+def outward_edges(profiles: np.ndarray, r: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]:
+    """Radius of the first bright-to-dark crossing going outward on each ray (sub-pixel).
+
+    Only rays bright at their inner end and dark at their outer end count
+    (those through a gap between blades, for rays across the hub's rim).
+
+    Returns
+    -------
+    valid : ndarray of bool (n_rays,)
+    radius : ndarray (n_rays,)
+        Crossing radius (NaN where not valid).
+    """
+    below = profiles < thr
+    valid = ~below[:, 0] & below[:, -1]
+    k = np.argmax(below, axis=1)                 # first dark sample
+    rows = np.arange(profiles.shape[0])
+    p1 = profiles[rows, k]
+    p0 = profiles[rows, np.maximum(k - 1, 0)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.clip((p0 - thr) / (p0 - p1), 0, 1)
+    dr = r[1] - r[0]
+    rad = r[0] + (k - 1 + frac) * dr
+    return valid, np.where(valid, rad, np.nan)
+
+
+def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float, float, int]:
+    """Linearised circle fit ``radius = R + ex cos(phi) + ey sin(phi)`` (phi in rev, CCW, y up), robust.
+
+    Returns
+    -------
+    ex, ey : float
+        Shift of the circle's centre from the rays' origin (x right, y **up**), px.
+    R : float
+        Radius, px.
+    n : int
+        Rays used (0: fewer than 8 valid rays, no fit).
+    """
+    ok = np.isfinite(radius)
+    if ok.sum() < 8:
+        return 0.0, 0.0, float(np.nanmean(radius)) if ok.any() else 0.0, 0
+    a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
+    sol = np.zeros(3)
+    for _ in range(2):
+        sol, *_ = np.linalg.lstsq(a[ok], radius[ok], rcond=None)
+        res = radius - a @ sol
+        mad = np.median(np.abs(res[ok])) + 1e-3
+        ok = ok & (np.abs(res) < 4 * mad)
+        if ok.sum() < 8:
+            break
+    return float(sol[1]), float(sol[2]), float(sol[0]), int(ok.sum())

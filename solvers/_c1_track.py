@@ -10,7 +10,7 @@ the decoder's luma:
    rings), the measurement rings with their thresholds and edge offsets, and
    the rings that carry singular features (screw mark, stain).
 2. :func:`track_video` streams the crop around the rotor only and, per
-   frame, re-centres (soft centroid), samples every ring in one ``remap``,
+   frame, re-centres (circle fit of the hub rim), samples every ring in one ``remap``,
    detects the sub-pixel blade edges and the rotation of the singular
    features. Per-frame fits are left to the solvers (:mod:`solvers._c1_post`).
 
@@ -31,8 +31,9 @@ import numpy as np
 from harness import io
 from harness.errors import HarnessError
 
-from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, inscribed_circle,
-                             n_samples_for, otsu_threshold, ring_edges, sample_bilinear, singular_filter)
+from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
+                             inscribed_circle, n_samples_for, otsu_threshold, outward_edges, ray_offsets,
+                             ring_edges, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -74,7 +75,6 @@ class Geometry:
     mark_angle_rev: float
     mark_rho: float
     crop: tuple[int, int, int, int]
-    centroid_offset: tuple[float, float]
     n_still: int
 
     def summary(self) -> dict:
@@ -233,26 +233,25 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
     crop = (x0, y0, x1 - x0, y1 - y0)
     geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
-                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, (0.0, 0.0), n_still)
-    ccx, ccy = soft_centroid(mean[y0:y1, x0:x1], thr, _centroid_step(r_out))
-    geo.centroid_offset = (cx - x0 - ccx, cy - y0 - ccy)
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still)
     return geo
 
 
-def _centroid_step(r_out: float) -> int:
-    return max(1, int(r_out // 60))
+def rim_rays(geo: "Geometry"):
+    """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
+    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(256, n_samples_for(geo.r_disc)))
 
 
-def soft_centroid(img: np.ndarray, thr: float, step: int = 1) -> tuple[float, float]:
-    """Centroid (column, row) of the brightness above ``thr`` (every ``step``-th pixel)."""
-    sub = img[::step, ::step].astype(np.float32)
-    w = np.maximum(sub - np.float32(thr), 0)
-    tot = float(w.sum())
-    if tot <= 0:
-        return np.nan, np.nan
-    ys = np.arange(sub.shape[0], dtype=np.float32) * step
-    xs = np.arange(sub.shape[1], dtype=np.float32) * step
-    return float(w.sum(axis=0) @ xs / tot), float(w.sum(axis=1) @ ys / tot)
+def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float) -> tuple[float, float, int]:
+    """Image shift (columns, rows) of the hub rim's centre from the rays' origin, and rays used.
+
+    The rim is where the inscribed white circle touches the gaps between the blades (Sec.
+    3.2.3). Unlike a centroid, it is not moved by the rolling shutter: every point of a
+    rotor turning about a fixed centre is seen at its true radius, only at another angle.
+    """
+    valid, rad = outward_edges(profiles, r, thr)
+    ex, ey, _, n = fit_circle_shift(phi, rad)
+    return ex, -ey, n
 
 
 @dataclasses.dataclass
@@ -315,17 +314,19 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
     map_y = np.zeros(rows * cols, np.float32)
     map_x[:n_map], map_y[:n_map] = all_dx, all_dy
     map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
-    step = _centroid_step(geo.r_out)
+    phi_rim, r_rim, rdx, rdy = rim_rays(geo)
+    rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
     per_ring = [(r, 1.0 / r.count) for r in geo.rings]
     counts = (geo.n_blades, geo.n_holes or 0)
     ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     prev_c = (geo.cx - x0, geo.cy - y0)
     for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
-        ccx, ccy = soft_centroid(img, geo.thr, step)
-        if not np.isfinite(ccx):
-            ccx, ccy = prev_c
-        else:
-            ccx, ccy = ccx + geo.centroid_offset[0], ccy + geo.centroid_offset[1]
+        ccx, ccy = prev_c
+        rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        sx, sy, n_rim = rim_centre_shift(rim, phi_rim, r_rim, geo.thr)
+        if n_rim and abs(sx) < 3 and abs(sy) < 3:
+            ccx, ccy = ccx + sx, ccy + sy
         prev_c = (ccx, ccy)
         vals = cv2.remap(img, map_x + np.float32(ccx), map_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)

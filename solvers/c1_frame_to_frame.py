@@ -1,7 +1,7 @@
 """C1 baseline: frame-to-frame blade tracking with the rolling shutter transported away (Sec. 3.2.3, 3.3).
 
 Centring by the largest inscribed white circle on the still start, then a
-soft centroid per frame (Sec. 3.2.3). On one circle in the middle of the
+circle fit of the hub rim per frame (Sec. 3.2.3). On one circle in the middle of the
 blades, every blade edge is moved to the middle of its frame period by
 eq. 1 (``theta_0 = theta_i - Omega (t_i - t_0)``, Sec. 3.3.2); the blade
 angle of the frame is the circular mean of the moved edges, known modulo
