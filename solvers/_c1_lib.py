@@ -125,6 +125,40 @@ def dominant_count(profile: np.ndarray, k_max: int = 40) -> tuple[int, float]:
     return k, float(spec[k::k].sum() / total)
 
 
+class RingLayout:
+    """Several closed rings sampled into one flat array: per sample its ring, position, ring size, next sample."""
+
+    def __init__(self, sizes, thresholds):
+        sizes = np.asarray(sizes, int)
+        self.ring = np.repeat(np.arange(sizes.size), sizes)
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self.pos = np.arange(sizes.sum()) - starts[self.ring]
+        self.size = sizes[self.ring]
+        self.nxt = starts[self.ring] + (self.pos + 1) % self.size
+        self.thr = np.asarray(thresholds, np.float32)[self.ring]
+
+
+def layout_edges(values: np.ndarray, lay: RingLayout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sub-pixel threshold crossings of every ring of a layout at once.
+
+    Returns
+    -------
+    ring : ndarray of int
+        Ring of each crossing.
+    theta_rev : ndarray
+        Crossing angle in [0, 1) on its ring (linear interpolation between samples).
+    rising : ndarray of bool
+        True for dark to bright with increasing angle.
+    """
+    v = np.asarray(values, np.float32)
+    above = v > lay.thr
+    k = np.flatnonzero(above != above[lay.nxt])
+    nk = lay.nxt[k]
+    p0, p1 = v[k], v[nk]
+    frac = (lay.thr[k] - p0) / (p1 - p0)
+    return lay.ring[k], np.mod((lay.pos[k] + frac) / lay.size[k], 1.0), above[nk]
+
+
 def ring_edges(profile: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]:
     """Sub-pixel threshold crossings of a closed ring profile.
 
@@ -142,14 +176,8 @@ def ring_edges(profile: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]
     polarity : ndarray of int8
         +1 dark to bright with increasing angle, -1 bright to dark.
     """
-    p = np.asarray(profile, np.float32)
-    n = p.size
-    above = p > thr
-    nxt = np.roll(above, -1)
-    k = np.flatnonzero(above != nxt)
-    p0, p1 = p[k], p[(k + 1) % n]
-    frac = (thr - p0) / (p1 - p0)
-    return np.mod((k + frac) / n, 1.0), np.where(nxt[k], 1, -1).astype(np.int8)
+    _, th, rising = layout_edges(profile, RingLayout([np.size(profile)], [thr]))
+    return th, np.where(rising, 1, -1).astype(np.int8)
 
 
 def circular_mean(values: np.ndarray, period: float, weights: np.ndarray | None = None) -> float:
@@ -197,13 +225,16 @@ def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float
         lab = np.round((u - theta0) / period)
         y = th - lab * period
         xk, yk = dx[keep], y[keep]
-        xm, ym = xk.mean(), yk.mean()
-        sxx = float(np.dot(xk - xm, xk - xm))
-        slope = float(np.dot(xk - xm, yk - ym) / sxx) if sxx > 0 else slope
+        nk = xk.size
+        xm, ym = xk.sum() / nk, yk.sum() / nk
+        xc = xk - xm
+        sxx = float(xc @ xc)
+        slope = float(xc @ (yk - ym) / sxx) if sxx > 0 else slope
         theta0 = float(ym - slope * xm)
         res = y - theta0 - slope * dx
         keep = np.abs(res) < reject * period
-        rms = float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf
+        nk = int(keep.sum())
+        rms = float(np.sqrt((res[keep] @ res[keep]) / nk)) if nk else np.inf
     return theta0, slope, rms, int(keep.sum())
 
 
@@ -327,8 +358,10 @@ def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float,
         return 0.0, 0.0, float(np.nanmean(radius)) if ok.any() else 0.0, 0
     a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
     sol = np.zeros(3)
+    rad = np.where(ok, radius, 0.0)
     for _ in range(2):
-        sol, *_ = np.linalg.lstsq(a[ok], radius[ok], rcond=None)
+        ak = a * ok[:, None]
+        sol = np.linalg.solve(ak.T @ a, ak.T @ rad)
         res = radius - a @ sol
         mad = np.median(np.abs(res[ok])) + 1e-3
         ok = ok & (np.abs(res) < 4 * mad)

@@ -32,8 +32,8 @@ from harness import io
 from harness.errors import HarnessError
 
 from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
-                             inscribed_circle, n_samples_for, otsu_threshold, outward_edges, ray_offsets,
-                             ring_edges, sample_bilinear, singular_filter)
+                             inscribed_circle, layout_edges, n_samples_for, otsu_threshold, outward_edges,
+                             ray_offsets, ring_edges, RingLayout, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -152,7 +152,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     # Coarse inscribed circle on a reduced image, then refined at full resolution.
     f = min(1.0, 40.0 / size)
     small = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
-    sx, sy, sr = inscribed_circle(small, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.3 * size * f)),
+    sx, sy, sr = inscribed_circle(small, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.15 * size * f)),
                                   r_max=size * f)
     if f < 1:  # two refinements at full resolution, on radii near the coarse one only
         cx, cy, r_disc = inscribed_circle(mean, (sx / f, sy / f), thr, search_px=np.ceil(1 / f) + 1,
@@ -306,7 +306,6 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
         offs.append((None, (geo.mark_radii[:, None] * cos_m).ravel(), (-geo.mark_radii[:, None] * sin_m).ravel()))
     all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
     all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
-    splits = np.cumsum([o[1].size for o in offs])[:-1]
     n_map = all_dx.size  # remap's maps must be narrower than 32767 columns: a padded 2-D block
     cols = min(n_map, 4096)
     rows = -(-n_map // cols)
@@ -316,7 +315,11 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
     map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
     phi_rim, r_rim, rdx, rdy = rim_rays(geo)
     rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
-    per_ring = [(r, 1.0 / r.count) for r in geo.rings]
+    lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
+    n_ring_samples = lay.ring.size
+    rho = np.array([r.rho for r in geo.rings])
+    off_rise = np.array([r.offset_rise for r in geo.rings])
+    off_fall = np.array([r.offset_fall for r in geo.rings])
     counts = (geo.n_blades, geo.n_holes or 0)
     ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     prev_c = (geo.cx - x0, geo.cy - y0)
@@ -330,17 +333,13 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
         prev_c = (ccx, ccy)
         vals = cv2.remap(img, map_x + np.float32(ccx), map_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)
-        parts = np.split(vals, splits)
-        for k, ((ring, per), (th0, _, _)) in enumerate(zip(per_ring, offs)):
-            th, pol = ring_edges(parts[k], ring.thr)
-            th = th - np.where(pol > 0, ring.offset_rise, ring.offset_fall)
-            xe = x0 + ccx + ring.rho * np.cos(TWO_PI * (th + np.where(pol > 0, ring.offset_rise, ring.offset_fall)))
-            e_f.append(np.full(th.size, j, np.int32))
-            e_t.append(th)
-            e_x.append(xe)
-            e_r.append(np.full(th.size, k, np.int16))
+        ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
+        e_f.append(np.full(th.size, j, np.int32))
+        e_t.append(th - np.where(rising, off_rise[ring], off_fall[ring]))
+        e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
+        e_r.append(ring.astype(np.int16))
         if geo.mark_ref_spec is not None:
-            patch = parts[-1].reshape(len(geo.mark_radii), geo.mark_n)
+            patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
             spec = singular_filter(np.fft.rfft(patch, axis=1), counts)
             spec[:, geo.mark_n // 4:] = 0
             s, q = circular_shift(geo.mark_ref_spec, spec, geo.mark_n)
