@@ -368,3 +368,36 @@ def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float,
         if ok.sum() < 8:
             break
     return float(sol[1]), float(sol[2]), float(sol[0]), int(ok.sum())
+
+
+def fit_rim_ellipse(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float, float]:
+    """Ellipticity of a circle seen in perspective (Sec. 3.2.2) from radii along rays.
+
+    Fits ``radius = R + c1 cos + s1 sin + A cos(2 (phi - tilt))``: a circle squashed into an
+    ellipse of axes ``R (1 + eps/2)`` (at ``tilt``) and ``R (1 - eps/2)`` has ``A = eps R / 2``.
+
+    Returns
+    -------
+    eps, tilt_rev, R : float
+    """
+    ok = np.isfinite(radius)
+    if ok.sum() < 12:
+        return 0.0, 0.0, float(np.nanmean(radius)) if ok.any() else 0.0
+    w = TWO_PI * phi[ok]
+    a = np.column_stack([np.ones(w.size), np.cos(w), np.sin(w), np.cos(2 * w), np.sin(2 * w)])
+    sol, *_ = np.linalg.lstsq(a, radius[ok], rcond=None)
+    amp = float(np.hypot(sol[3], sol[4]))
+    return float(2 * amp / sol[0]), float(np.arctan2(sol[4], sol[3]) / (2 * TWO_PI)), float(sol[0])
+
+
+def rectify_angles(theta_rev: np.ndarray, eps: float, tilt_rev: float) -> np.ndarray:
+    """Image angles to angles on the rotor's plane, undoing the ellipse of :func:`fit_rim_ellipse`."""
+    if eps == 0.0:
+        return theta_rev
+    a = TWO_PI * (np.asarray(theta_rev) - tilt_rev)
+    return tilt_rev + np.arctan2(np.sin(a) / (1 - eps / 2), np.cos(a) / (1 + eps / 2)) / TWO_PI
+
+
+def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: float) -> np.ndarray:
+    """Second-harmonic radius term ``eps R / 2 cos(2 (phi - tilt))`` of the ellipse."""
+    return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))

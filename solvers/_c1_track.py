@@ -32,8 +32,9 @@ from harness import io
 from harness.errors import HarnessError
 
 from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
-                             inscribed_circle, layout_edges, n_samples_for, otsu_threshold, outward_edges,
-                             ray_offsets, ring_edges, RingLayout, sample_bilinear, singular_filter)
+                             ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
+                             otsu_threshold, outward_edges, ray_offsets, rectify_angles, ring_edges, RingLayout,
+                             sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -76,13 +77,17 @@ class Geometry:
     mark_rho: float
     crop: tuple[int, int, int, int]
     n_still: int
+    ellipse_eps: float = 0.0
+    ellipse_tilt_rev: float = 0.0
 
     def summary(self) -> dict:
         return {"centre_px": [round(self.cx, 3), round(self.cy, 3)], "r_disc_px": round(self.r_disc, 2),
                 "r_out_px": round(self.r_out, 2), "n_blades": self.n_blades, "n_holes": self.n_holes,
                 "ring_radii_px": [round(r.rho, 2) for r in self.rings],
                 "mark_radii_px": [round(float(r), 2) for r in self.mark_radii],
-                "crop_xywh": list(self.crop), "still_frames": self.n_still}
+                "crop_xywh": list(self.crop), "still_frames": self.n_still,
+                "ellipse_eps": round(float(self.ellipse_eps), 5),
+                "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4)}
 
 
 def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
@@ -164,6 +169,10 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
                                           r_max=sr + 2, r_step=0.25)
     if r_disc < 4:
         raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
+    # Perspective (Sec. 3.2.2): the hub rim's second harmonic along rays through the gaps.
+    phi_r, r_r, dx_r, dy_r = ray_offsets(r_disc, max(3.0, 0.06 * r_disc), min(256, n_samples_for(r_disc)))
+    _, rim_rad = outward_edges(sample_bilinear(mean, cx + dx_r, cy + dy_r), r_r, thr)
+    eps, tilt, _ = fit_rim_ellipse(phi_r, rim_rad)
     # Radial analysis: extent, counts, rings.
     radii = np.arange(1.5, 1.4 * size, 1.0)
     profs = _rings_profiles(mean, cx, cy, radii)
@@ -193,6 +202,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         p5, p95 = np.percentile(prof, [5, 95])
         t = 0.5 * (p5 + p95)
         th, pol = ring_edges(prof, t)
+        th = rectify_angles(th, eps, tilt)
         per = 1.0 / n_blades
         if th.size != 2 * n_blades:
             continue
@@ -233,7 +243,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
     crop = (x0, y0, x1 - x0, y1 - y0)
     geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
-                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still)
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt)
     return geo
 
 
@@ -242,15 +252,17 @@ def rim_rays(geo: "Geometry"):
     return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(256, n_samples_for(geo.r_disc)))
 
 
-def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float) -> tuple[float, float, int]:
+def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
+                     ellipse_term: np.ndarray | float = 0.0) -> tuple[float, float, int]:
     """Image shift (columns, rows) of the hub rim's centre from the rays' origin, and rays used.
 
     The rim is where the inscribed white circle touches the gaps between the blades (Sec.
     3.2.3). Unlike a centroid, it is not moved by the rolling shutter: every point of a
     rotor turning about a fixed centre is seen at its true radius, only at another angle.
+    ``ellipse_term`` (the view's ellipse, fixed in the image) is removed from the radii first.
     """
     valid, rad = outward_edges(profiles, r, thr)
-    ex, ey, _, n = fit_circle_shift(phi, rad)
+    ex, ey, _, n = fit_circle_shift(phi, rad - ellipse_term)
     return ex, -ey, n
 
 
@@ -315,6 +327,7 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
     map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
     phi_rim, r_rim, rdx, rdy = rim_rays(geo)
     rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
+    rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
     lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
     n_ring_samples = lay.ring.size
     rho = np.array([r.rho for r in geo.rings])
@@ -327,7 +340,7 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
         ccx, ccy = prev_c
         rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_REPLICATE)
-        sx, sy, n_rim = rim_centre_shift(rim, phi_rim, r_rim, geo.thr)
+        sx, sy, n_rim = rim_centre_shift(rim, phi_rim, r_rim, geo.thr, rim_ellipse)
         if n_rim and abs(sx) < 3 and abs(sy) < 3:
             ccx, ccy = ccx + sx, ccy + sy
         prev_c = (ccx, ccy)
@@ -335,7 +348,8 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
                          borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(np.full(th.size, j, np.int32))
-        e_t.append(th - np.where(rising, off_rise[ring], off_fall[ring]))
+        e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
+                   - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
         e_r.append(ring.astype(np.int16))
         if geo.mark_ref_spec is not None:

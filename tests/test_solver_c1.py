@@ -19,8 +19,8 @@ from solvers._c1_model import FanModel, write_model_video
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
-#: E bounds (%) on the tiny video, where the solvers reach ~0.0001 % (f2f, best) and ~0.02 % (single frame).
-BOUNDS = {"c1_frame_to_frame": 0.02, "c1_single_frame": 0.2, "c1_best": 0.02}
+#: E bounds (%) on the tiny video, where the solvers reach ~0.0001 % (f2f, best) and ~0.0005 % (single frame).
+BOUNDS = {"c1_frame_to_frame": 0.01, "c1_single_frame": 0.05, "c1_best": 0.005}
 
 
 def error_pct(candidate, ref) -> float:
