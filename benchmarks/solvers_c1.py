@@ -11,8 +11,9 @@ present). Then, each in its own process (so that ``ru_maxrss`` is its own
 peak memory): decoding only (``harness.io.iter_frames(gray=True)`` over the
 whole frame, what a solver could not do faster), and each solver's
 ``solve_c1``. Printed: wall time, frames per second, the ratio of the
-solver's rate to the decode-only rate (the target is >= 0.70), CPU time,
-peak RSS, and the paper's E (Sec. 3.5) when the truth is known. The machine
+solver's rate to the decode-only rate (the target is >= 0.70), CPU time
+and the CPU ratio (decode CPU / solver CPU, all threads: what the ratio
+would be on a machine busy with other work), peak RSS, and the paper's E (Sec. 3.5) when the truth is known. The machine
 may be shared: the 1-minute load average is printed, and ``--repeat`` keeps
 each process's best wall time.
 """
@@ -112,9 +113,9 @@ def main(argv=None) -> int:
     dec = run_child("decode", video, args.repeat)
     dec_fps = dec["frames"] / dec["time_s"]
     print(f"video {video} ({dec['frames']} frames)")
-    print(f"{'task':18s} {'time s':>7s} {'fps':>7s} {'ratio':>6s} {'cpu s':>6s} {'peak MB':>8s} {'load':>5s} "
-          f"{'E %':>9s}  estimates")
-    print(f"{'decode (gray)':18s} {dec['time_s']:7.2f} {dec_fps:7.1f} {1:6.2f} {dec['cpu_s']:6.2f} "
+    print(f"{'task':18s} {'time s':>7s} {'fps':>7s} {'ratio':>6s} {'cpu s':>6s} {'cpu ratio':>9s} {'peak MB':>8s} "
+          f"{'load':>5s} {'E %':>9s}  estimates")
+    print(f"{'decode (gray)':18s} {dec['time_s']:7.2f} {dec_fps:7.1f} {1:6.2f} {dec['cpu_s']:6.2f} {1:9.2f} "
           f"{dec['peak_rss_mb']:8.1f} {dec['load_1min']:5.1f}")
     for name in args.solver or SOLVERS:
         r = run_child(name, video, args.repeat)
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
             est += (f"  (truth f_sh={truth['f_sh_hz']:.0f} {truth['scan_direction']} B={truth['n_blades']} "
                     f"holes={truth['n_holes']})")
         print(f"{name:18s} {r['time_s']:7.2f} {fps:7.1f} {fps / dec_fps:6.2f} {r['cpu_s']:6.2f} "
-              f"{r['peak_rss_mb']:8.1f} {r['load_1min']:5.1f} {e:>9s}  {est}")
+              f"{dec['cpu_s'] / r['cpu_s']:9.2f} {r['peak_rss_mb']:8.1f} {r['load_1min']:5.1f} {e:>9s}  {est}")
     return 0
 
 

@@ -356,17 +356,23 @@ def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float,
     ok = np.isfinite(radius)
     if ok.sum() < 8:
         return 0.0, 0.0, float(np.nanmean(radius)) if ok.any() else 0.0, 0
-    a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
-    sol = np.zeros(3)
+    c, s = np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)
     rad = np.where(ok, radius, 0.0)
+    sol = np.zeros(3)
     for _ in range(2):
-        ak = a * ok[:, None]
-        sol = np.linalg.solve(ak.T @ a, ak.T @ rad)
-        res = radius - a @ sol
-        mad = np.median(np.abs(res[ok])) + 1e-3
-        ok = ok & (np.abs(res) < 4 * mad)
-        if ok.sum() < 8:
+        w = ok.astype(float)
+        wc, ws = w * c, w * s
+        ata = np.array([[w.sum(), wc.sum(), ws.sum()],
+                        [wc.sum(), wc @ c, wc @ s],
+                        [ws.sum(), ws @ c, ws @ s]])
+        atb = np.array([w @ rad, wc @ rad, ws @ rad])
+        sol = np.linalg.solve(ata, atb)
+        res = np.where(ok, rad - sol[0] - sol[1] * c - sol[2] * s, 0.0)
+        rms = np.sqrt((res @ res) / ok.sum())
+        keep = ok & (np.abs(res) < max(3 * rms, 0.05))
+        if keep.sum() < 8 or keep.sum() == ok.sum():
             break
+        ok = keep
     return float(sol[1]), float(sol[2]), float(sol[0]), int(ok.sum())
 
 

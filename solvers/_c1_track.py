@@ -38,6 +38,8 @@ from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shi
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
+#: Most rings used to track the singular feature.
+MAX_MARK_RINGS = 6
 #: Frames read to find the still start.
 STILL_PROBE_S = 0.5
 
@@ -91,28 +93,56 @@ class Geometry:
 
 
 def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
-    """Mean of the leading still frames (at least the first one) and their number."""
-    frames = [im.astype(np.float32) for _, _, im in io.iter_frames(path, gray=True, stop=n_probe)]
-    f0 = frames[0]
-    diffs = np.array([np.mean(np.abs(f - f0)) for f in frames[1:]])
-    if diffs.size == 0:
-        return f0, 1
-    noise = max(np.min(diffs), 0.05)
-    n_still = 1
-    for d in diffs:
-        if d > 2.5 * noise + 0.3:
-            break
+    """Mean of the leading still frames (at least the first one) and their number.
+
+    A frame is still while it differs from frame 0 (on every 4th pixel) by no more than the noise.
+    """
+    acc = f0 = None
+    diffs, n_still, moving = [], 0, False
+    for _, _, im in io.iter_frames(path, gray=True, stop=n_probe):
+        sub = im[::4, ::4].astype(np.float32)
+        if f0 is None:
+            f0, acc, n_still = sub, im.astype(np.float32), 1
+            continue
+        diffs.append(float(np.mean(np.abs(sub - f0))))
+        noise = max(min(diffs), 0.05)
+        if moving or diffs[-1] > 2.5 * noise + 0.3:
+            moving = True
+            continue
+        acc += im
         n_still += 1
-    return np.mean(frames[:n_still], axis=0), n_still
+    return acc / n_still, n_still
 
 
 def _rings_profiles(img, cx, cy, radii, n=None):
-    out = []
-    for r in radii:
-        m = n or n_samples_for(r)
-        th, dx, dy = circle_offsets(r, m)
-        out.append(sample_bilinear(img, cx + dx, cy + dy))
-    return out
+    """Profiles of rings of the given radii (``n`` samples each, or one per pixel), in one remap."""
+    sizes = [n or n_samples_for(r) for r in radii]
+    offs = [circle_offsets(r, m) for r, m in zip(radii, sizes)]
+    vals = sample_bilinear(img, cx + np.concatenate([o[1] for o in offs]), cy + np.concatenate([o[2] for o in offs]))
+    return np.split(vals, np.cumsum(sizes)[:-1])
+
+
+def _centre_by_inscribed_circle(mean: np.ndarray, guess: tuple[float, float], size: float, thr: float):
+    """Largest inscribed white circle (Sec. 3.2.3), coarse to fine: 40 px, x3 per level, then full resolution."""
+    f = min(1.0, 40.0 / size)
+    img = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
+    cx, cy, r = inscribed_circle(img, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.15 * size * f)),
+                                 r_max=size * f)
+    while f < 1:
+        g = min(1.0, 3 * f)
+        k = g / f
+        img = cv2.resize(mean, None, fx=g, fy=g, interpolation=cv2.INTER_AREA) if g < 1 else mean
+        last = g == 1.0
+        # resize maps pixel centres by (x + 0.5) * k - 0.5
+        cx, cy, r = inscribed_circle(img, ((cx + 0.5) * k - 0.5, (cy + 0.5) * k - 0.5), thr,
+                                     search_px=1.5 if last else 1.5 * k + 1, step_px=0.25 if last else 1.0,
+                                     r_min=max(2.0, (r - 1.5) * k), r_max=(r + 1.5) * k + 1,
+                                     r_step=0.25 if last else 0.5)
+        f = g
+    if f == 1.0 and 40.0 / size >= 1:  # the image was small: refine at sub-pixel steps
+        cx, cy, r = inscribed_circle(mean, (cx, cy), thr, search_px=1.5, step_px=0.25, r_min=max(2.0, r - 2),
+                                     r_max=r + 2, r_step=0.25)
+    return cx, cy, r
 
 
 def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8)) -> Geometry:
@@ -154,19 +184,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     if area < 300 or size < 12:
         raise HarnessError(f"no rotor found: the largest bright region is {area} px", path=path)
     guess = (float(cents[big][0]), float(cents[big][1]))
-    # Coarse inscribed circle on a reduced image, then refined at full resolution.
-    f = min(1.0, 40.0 / size)
-    small = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
-    sx, sy, sr = inscribed_circle(small, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.15 * size * f)),
-                                  r_max=size * f)
-    if f < 1:  # two refinements at full resolution, on radii near the coarse one only
-        cx, cy, r_disc = inscribed_circle(mean, (sx / f, sy / f), thr, search_px=np.ceil(1 / f) + 1,
-                                          r_min=max(2.0, (sr - 2) / f), r_max=(sr + 2) / f, r_step=0.5)
-        cx, cy, r_disc = inscribed_circle(mean, (cx, cy), thr, search_px=1.5, step_px=0.25, r_min=r_disc - 2,
-                                          r_max=r_disc + 2, r_step=0.25)
-    else:
-        cx, cy, r_disc = inscribed_circle(mean, (sx, sy), thr, search_px=1.5, step_px=0.25, r_min=max(2.0, sr - 2),
-                                          r_max=sr + 2, r_step=0.25)
+    cx, cy, r_disc = _centre_by_inscribed_circle(mean, guess, size, thr)
     if r_disc < 4:
         raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
     # Perspective (Sec. 3.2.2): the hub rim's second harmonic along rays through the gaps.
@@ -227,7 +245,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         while hi_i < sel.size - 1 and sel[hi_i + 1]:
             hi_i += 1
         sel = np.zeros_like(sel)
-        sel[lo_i:hi_i + 1] = True
+        sel[np.unique(np.linspace(lo_i, hi_i, min(MAX_MARK_RINGS, hi_i - lo_i + 1)).round().astype(int))] = True
     mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
     if sel.any():
         ref_spec = sing[sel]
@@ -249,7 +267,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
 
 def rim_rays(geo: "Geometry"):
     """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
-    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(256, n_samples_for(geo.r_disc)))
+    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(128, n_samples_for(geo.r_disc)))
 
 
 def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
@@ -308,6 +326,16 @@ def _threaded(it, depth: int = 4):
 
 def track_video(path: str | Path, geo: Geometry) -> Track:
     """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre)."""
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
+    try:
+        return _track(path, geo)
+    finally:
+        cv2.setNumThreads(cv_threads)
+
+
+def _track(path: Path, geo: Geometry) -> Track:
+    """The body of :func:`track_video`: layout of the samples, then one loop over the frames."""
     x0, y0, w, h = geo.crop
     offs = []
     for ring in geo.rings:
@@ -334,8 +362,8 @@ def track_video(path: str | Path, geo: Geometry) -> Track:
     off_rise = np.array([r.offset_rise for r in geo.rings])
     off_fall = np.array([r.offset_fall for r in geo.rings])
     counts = (geo.n_blades, geo.n_holes or 0)
-    ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     prev_c = (geo.cx - x0, geo.cy - y0)
+    ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
         ccx, ccy = prev_c
         rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
