@@ -6,6 +6,7 @@ off by 10 %, a tracker that does not unfold the wagon wheel.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -15,12 +16,17 @@ from harness import io
 from harness.errors import HarnessError
 from harness.synth import c1 as synth_c1
 from solvers import c1_best, c1_frame_to_frame, c1_single_frame
-from solvers._c1_model import FanModel, write_model_video
+from solvers._c1_model import FanModel, truth, write_model_video
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
 #: E bounds (%) on the tiny video, where the solvers reach ~0.0001 % (f2f, best) and ~0.0005 % (single frame).
 BOUNDS = {"c1_frame_to_frame": 0.01, "c1_single_frame": 0.05, "c1_best": 0.005}
+
+
+def truth_ias(m: FanModel, t) -> np.ndarray:
+    """Signed reference IAS of the test model at the frame times ``t``."""
+    return truth(m)[1][: len(t)]
 
 
 def error_pct(candidate, ref) -> float:
@@ -102,11 +108,21 @@ def test_best_beats_the_paper_single_frame(analyses, contest):
 
 
 def test_left_to_right_scan_is_detected(tmp_path):
-    m = FanModel(direction="ltr", duration_s=3.0, speeds_hz=(-3.0, -7.0))
-    video = write_model_video(m, tmp_path / "ltr.mp4")
-    a = analyse(video, n_rings=1)
+    params = dataclasses.replace(synth_c1.params_for("tiny", duration_s=3.2), scan_direction="ltr")
+    synth_c1.generate(params, seed=5, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path / "truth")
+    a = analyse(tmp_path / "C1.mp4", n_rings=1)
     assert a.direction == "ltr"
-    assert a.f_sh_hz == pytest.approx(m.f_sh_hz, rel=0.03)
+    assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.02)
+
+
+def test_numpy_model_fan_other_geometry(tmp_path):
+    """The test model's fan (narrower blades, other radii, holes and stain elsewhere) is read as well."""
+    m = FanModel(duration_s=3.0, speeds_hz=(-3.0, -7.0))
+    a = analyse(write_model_video(m, tmp_path / "m.mp4"), n_rings=c1_best.N_RINGS)
+    t = np.arange(a.track.t_s.size) / m.fps_hz
+    ref = np.abs(truth_ias(m, t))
+    assert (a.geo.n_blades, a.geo.n_holes, a.direction) == (m.n_blades, m.n_holes, m.direction)
+    assert error_pct(c1_best.best_ias(a)[0], ref) < 0.01
 
 
 def test_uniform_video_is_no_rotor(tmp_path):
