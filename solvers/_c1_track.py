@@ -247,8 +247,10 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         sel = np.zeros_like(sel)
         sel[np.unique(np.linspace(lo_i, hi_i, min(MAX_MARK_RINGS, hi_i - lo_i + 1)).round().astype(int))] = True
     mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
-    if sel.any():
-        ref_spec = sing[sel]
+    if sel.any():  # resampled at about 2 samples per pixel of the largest selected ring
+        mark_n = max(64, 1 << int(np.ceil(np.log2(2 * TWO_PI * mark_radii.max()))))
+        spec = np.fft.rfft(np.array(_rings_profiles(mean, cx, cy, mark_radii, mark_n)), axis=1)
+        ref_spec = singular_filter(spec, (n_blades, n_holes or 0))
         ref_spec[:, mark_n // 4:] = 0
         resid = np.fft.irfft(ref_spec, mark_n)
         w = np.sum(resid ** 2, axis=1)
