@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -11,6 +12,8 @@ import av
 import numpy as np
 import pytest
 import soundfile
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from harness import io
 from harness.errors import HarnessError
@@ -41,9 +44,10 @@ MONO_CLICKS = [(4321, 0), (20000, 0), (51234, 0)]
 STEREO_CLICKS = [(3000, 0), (25000, 1), (50001, 0)]
 
 
-def shifted_copy(src, dst, shift_s: float, which: str):
-    """Copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
-    with av.open(str(src)) as inp, av.open(str(dst), "w", options={"movie_timescale": "48000"}) as out:
+def remux(src, dst, shift_s: float = 0.0, which: str | None = None, **options: str):
+    """Packet copy of ``src`` whose ``which`` ("audio" or "video") packets start ``shift_s`` later."""
+    options.setdefault("movie_timescale", "48000")
+    with av.open(str(src)) as inp, av.open(str(dst), "w", options=options) as out:
         streams = {s.index: out.add_stream_from_template(s) for s in inp.streams}
         for p in inp.demux():
             if p.size == 0 and p.dts is None:
@@ -67,10 +71,12 @@ def media(tmp_path_factory):
                                  audio_rate_hz=44100)
     m["long"] = io.write_video(d / "long.mp4", scene(75), 30)  # keyframes at 0, ~1 s, ~2 s: seeks
     m["mute"] = io.write_mute_copy(m["mono"], d / "mute.mp4")
-    m["late_video"] = shifted_copy(m["mono"], d / "late_video.mp4", 0.1, "video")
-    m["late_audio"] = shifted_copy(m["mono"], d / "late_audio.mp4", 0.1, "audio")
+    m["late_video"] = remux(m["mono"], d / "late_video.mp4", 0.1, "video")
+    m["late_audio"] = remux(m["mono"], d / "late_audio.mp4", 0.1, "audio")
     data = m["mono"].read_bytes()
-    (d / "truncated.mp4").write_bytes(data[: len(data) // 2])
+    (d / "truncated.mp4").write_bytes(data[: len(data) // 2])  # index (moov) at the end: lost
+    data = remux(m["mono"], d / "faststart.mp4", movflags="faststart").read_bytes()
+    (d / "truncated_faststart.mp4").write_bytes(data[: len(data) * 6 // 10])  # index first: frames lost
     (d / "text.mp4").write_text("this is not a video\n")
     return m
 
@@ -145,6 +151,24 @@ def test_crop_and_range_equal_slicing_the_full_decode(media, gray, crop, start, 
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.fixture(scope="module")
+def long_decoded(media):
+    return {gray: decode_all(media["long"], gray=gray) for gray in (True, False)}
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(gray=st.booleans(), x=st.integers(0, W - 1), y=st.integers(0, H - 1), w=st.integers(1, W),
+       h=st.integers(1, H), start=st.integers(0, 80), length=st.integers(0, 80))
+def test_any_crop_and_range_equal_slicing(media, long_decoded, gray, x, y, w, h, start, length):
+    w, h = min(w, W - x), min(h, H - y)
+    got = decode_all(media["long"], gray=gray, crop=(x, y, w, h), start=start, stop=start + length)
+    expected = long_decoded[gray][start:start + length]
+    assert [j for j, _, _ in got] == [j for j, _, _ in expected]
+    for (_, t, a), (_, t_full, b) in zip(got, expected):
+        assert t == t_full
+        np.testing.assert_array_equal(a, b[y:y + h, x:x + w])
+
+
 @pytest.mark.parametrize("start", [1, 29, 30, 31, 60, 74])
 def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
     full = decode_all(media["long"], gray=True)
@@ -153,6 +177,24 @@ def test_seeking_into_a_later_group_of_pictures_is_exact(media, start):
     for (j, t, a) in got:
         assert t == full[j][1]
         np.testing.assert_array_equal(a, full[j][2])
+
+
+def test_a_video_coded_in_rgb_decodes_exactly_and_gray_goes_through_swscale(tmp_path):
+    # PNG frames in a .mov: lossless RGB, so no luma plane to slice (the gray path converts instead).
+    frames = list(scene(4))
+    path = tmp_path / "png.mov"
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("png", rate=30)
+        s.width, s.height, s.pix_fmt = W, H, "rgb24"
+        for j, image in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+            frame.pts = j
+            c.mux(s.encode(frame))
+        c.mux(s.encode(None))
+    assert io.probe(path).codec == "png" and io.probe(path).n_frames == 4
+    for (_, _, rgb), (_, _, gray), written in zip(io.iter_frames(path), io.iter_frames(path, gray=True), frames):
+        np.testing.assert_array_equal(rgb, written)
+        assert np.abs(gray - written.astype(float) @ [0.299, 0.587, 0.114]).max() <= 1  # full-range luma
 
 
 def test_bad_crop_and_range(media):
@@ -255,6 +297,15 @@ def test_write_video_streams_and_reports_progress(tmp_path):
     assert len(seen) == 6 and io.probe(out).n_frames == 6 and io.probe(out).fps == 25
 
 
+@pytest.mark.parametrize("fps_hz, exact", [(30, Fraction(30)), (29.97, Fraction(30000, 1001)),
+                                           (23.976, Fraction(24000, 1001)), (59.94, Fraction(60000, 1001)),
+                                           (12.5, Fraction(25, 2)), (Fraction(240, 1), Fraction(240))])
+def test_frame_rate_is_written_exactly(tmp_path, fps_hz, exact):
+    info = io.probe(io.write_video(tmp_path / "v.mp4", scene(3, 16, 16), fps_hz, preset="ultrafast"))
+    assert info.fps == exact and info.n_frames == 3
+    np.testing.assert_allclose(io.frame_times_s(tmp_path / "v.mp4"), np.arange(3) / float(exact), atol=1e-9)
+
+
 @pytest.mark.parametrize("frames, match", [([np.zeros((47, 64, 3), np.uint8)], "even"),
                                            ([np.zeros((48, 64), np.uint8)], "RGB"),
                                            ([np.zeros((48, 64, 3), np.float32)], "uint8"),
@@ -281,12 +332,12 @@ def test_interrupted_write_leaves_the_old_file(tmp_path):
 # --- user errors ----------------------------------------------------------------------------------
 
 READERS = {"probe": io.probe, "frame_times_s": io.frame_times_s, "read_audio": io.read_audio,
-           "iter_frames": lambda p: next(io.iter_frames(p)), "write_mute_copy": lambda p: io.write_mute_copy(
-               p, p.parent / "never.mp4")}
+           "iter_frames": lambda p: list(io.iter_frames(p)), "iter_frames_gray": lambda p: list(io.iter_frames(
+               p, gray=True)), "write_mute_copy": lambda p: io.write_mute_copy(p, p.parent / "never.mp4")}
 
 
 @pytest.mark.parametrize("reader", READERS)
-@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4"])
+@pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4", "truncated_faststart.mp4"])
 def test_unreadable_files_are_harness_errors_naming_the_file(media, reader, name):
     path = media["dir"] / name
     with pytest.raises(HarnessError) as exc:
@@ -295,10 +346,38 @@ def test_unreadable_files_are_harness_errors_naming_the_file(media, reader, name
     assert not (media["dir"] / "never.mp4").exists()
 
 
+def test_a_truncated_file_is_not_silently_short(media):
+    path = media["dir"] / "truncated_faststart.mp4"
+    assert len(list(itertools.islice(io.iter_frames(path), 3))) == 3  # what is there can be read...
+    for reader in READERS.values():
+        with pytest.raises(HarnessError, match="truncated"):  # ...but reading it all says it is truncated
+            reader(path)
+
+
+def test_unwritable_output_is_a_harness_error(media, tmp_path):
+    (tmp_path / "file").write_text("")
+    for write in (lambda p: io.write_video(p, scene(2), 30), lambda p: io.write_mute_copy(media["mono"], p)):
+        with pytest.raises(HarnessError, match="cannot be written") as exc:
+            write(tmp_path / "file" / "out.mp4")  # its folder is a file
+        assert "out.mp4" in str(exc.value)
+
+
+@pytest.mark.parametrize("kw, match", [({"audio_rate_hz": 12345}, "AAC rate"), ({"preset": "quick"}, "preset"),
+                                       ({"crf": 60}, "crf"), ({"audio": np.zeros((10, 3))}, "channels")])
+def test_write_video_rejects_bad_arguments(tmp_path, kw, match):
+    with pytest.raises(ValueError, match=match):
+        io.write_video(tmp_path / "v.mp4", scene(2), 30, **kw)
+
+
 def test_read_audio_on_a_mute_copy_says_what_to_do(media):
     with pytest.raises(HarnessError, match="no soundtrack") as exc:
         io.read_audio(media["mute"])
     assert str(media["mute"]) in str(exc.value) and "original video" in exc.value.hint
+
+
+def test_read_audio_stream_out_of_range(media):
+    with pytest.raises(HarnessError, match="no audio stream 1"):
+        io.read_audio(media["mono"], stream=1)
 
 
 def test_audio_file_is_not_a_video(tmp_path):
