@@ -10,7 +10,8 @@ The synthetic video is generated once into ``--work`` (kept, reused when
 present). Then, each in its own process (so that ``ru_maxrss`` is its own
 peak memory): decoding only (``harness.io.iter_frames(gray=True)`` over the
 whole frame, what a solver could not do faster), and each solver's
-``solve_c1``. Printed: wall time, frames per second, the ratio of the
+``solve_c1`` (module imports are done before the clock starts, as for the
+decoder). Printed: wall time, frames per second, the ratio of the
 solver's rate to the decode-only rate (the target is >= 0.70), CPU time
 and the CPU ratio (decode CPU / solver CPU, all threads: what the ratio
 would be on a machine busy with other work), peak RSS, and the paper's E (Sec. 3.5) when the truth is known. The machine
@@ -38,12 +39,13 @@ def child(task: str, video: Path) -> dict:
     """Run one task in this process: ``decode`` or a solver name; wall and CPU time, peak RSS."""
     from harness import io
 
+    module = None if task == "decode" else importlib.import_module(f"solvers.{task}")  # imports: not timed
     start = time.perf_counter()
-    if task == "decode":
+    cpu0 = time.process_time()
+    if module is None:
         n = sum(1 for _ in io.iter_frames(video, gray=True))
         out = {}
     else:
-        module = importlib.import_module(f"solvers.{task}")
         with tempfile.TemporaryDirectory(prefix="c1solve-") as tmp:
             module.solve_c1(video, Path(tmp))
             csv = (Path(tmp) / "C1.csv").read_text().splitlines()[1:]
@@ -53,8 +55,9 @@ def child(task: str, video: Path) -> dict:
                "f_sh_hz": meta["f_sh_hz"], "scan_direction": meta["scan_direction"], "n_blades": meta["n_blades"],
                "n_holes": meta["n_holes"]}
     elapsed = time.perf_counter() - start
+    cpu = time.process_time() - cpu0
     usage = resource.getrusage(resource.RUSAGE_SELF)
-    return {"task": task, "frames": n, "time_s": elapsed, "cpu_s": usage.ru_utime + usage.ru_stime,
+    return {"task": task, "frames": n, "time_s": elapsed, "cpu_s": cpu,
             "peak_rss_mb": usage.ru_maxrss / 1024, "load_1min": os.getloadavg()[0], **out}
 
 

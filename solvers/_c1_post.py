@@ -21,6 +21,8 @@ from harness.errors import HarnessError
 from solvers._c1_lib import circular_mean, fit_lattice, unwrap_lattice, wrap_half
 from solvers._c1_track import Geometry, Track
 
+#: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
+MARK_MAX_STEP_REV = 0.6
 #: Frames of the start-up (first moving frames) that vote for the scan direction.
 START_UP_FRAMES = 40
 
@@ -76,8 +78,14 @@ def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None) ->
     return LatticeFits(th, sl, rms, nu, geo.cx)
 
 
-def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None) -> np.ndarray:
-    """Unwrap angles known modulo ``period`` assuming a slowly changing increment (Sec. 3.3.1, recursion)."""
+def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None,
+                     max_step: float | None = None) -> np.ndarray:
+    """Unwrap angles known modulo ``period`` assuming a slowly changing increment (Sec. 3.3.1, recursion).
+
+    ``max_step`` bounds the increment (a singular feature below ``f_fr / 2`` moves less than
+    half a turn per frame, a little more with the rolling shutter): a wrong branch taken on a
+    bad frame cannot persist.
+    """
     out = np.empty_like(wrapped, dtype=float)
     out[0] = wrapped[0]
     inc = 0.0
@@ -85,9 +93,11 @@ def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray
         if valid is not None and not valid[j]:
             out[j] = out[j - 1] + inc
             continue
-        pred = out[j - 1] + inc
-        out[j] = pred + wrap_half(wrapped[j] - pred, period)
-        inc = out[j] - out[j - 1]
+        step = inc + wrap_half(wrapped[j] - out[j - 1] - inc, period)
+        if max_step is not None and abs(step) > max_step:
+            step -= period * np.sign(step)
+        out[j] = out[j - 1] + step
+        inc = step
     return out
 
 
@@ -96,7 +106,7 @@ def mark_speed_rough(track: Track) -> np.ndarray:
     if not np.isfinite(track.mark_shift).any():
         return np.full(track.t_s.size, np.nan)
     f_fr = 1.0 / np.median(np.diff(track.t_s))
-    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3)
+    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
     return np.gradient(ang) * f_fr
 
 
@@ -139,7 +149,7 @@ def mark_angle_at_ref(track: Track, geo: Geometry, f_sh_hz: float, direction: st
     w = mark_speed_rough(track)
     dt = (scan_index(geo.cx, geo.width, direction) - scan_index(track.mark_x, geo.width, direction)) / f_sh_hz
     corrected = np.mod(track.mark_shift + np.nan_to_num(w) * dt, 1.0)
-    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3)
+    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
 
 
 def single_frame_speed_hz(fits: LatticeFits, direction: str, f_sh_hz: float) -> np.ndarray:

@@ -38,6 +38,8 @@ from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shi
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
+#: Samples per pixel of arc on the blade rings (2 lowers E by only ~4 % on the tiny video, at a cost).
+RING_OVERSAMPLING = 1
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
 #: Frames read to find the still start.
@@ -216,7 +218,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     fr = np.linspace(*ring_span, n_rings) if n_rings > 1 else np.array([0.5 * sum(ring_span)])
     rings = []
     for r in b_lo + fr * (b_hi - b_lo):
-        prof = _rings_profiles(mean, cx, cy, [r])[0]
+        prof = _rings_profiles(mean, cx, cy, [r], RING_OVERSAMPLING * n_samples_for(r))[0]
         p5, p95 = np.percentile(prof, [5, 95])
         t = 0.5 * (p5 + p95)
         th, pol = ring_edges(prof, t)
