@@ -39,11 +39,11 @@ class Analysis:
     diagnostics: dict
 
 
-def analyse(video: str | Path, *, n_rings: int) -> Analysis:
+def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True) -> Analysis:
     """Locate, calibrate, stream, fit each frame, estimate the scan direction and ``f_sh``."""
     video = Path(video)
     geo = locate_rotor(video, n_rings=n_rings)
-    track = track_video(video, geo)
+    track = track_video(video, geo, mark_all_frames=mark_all_frames)
     fits = lattice_fits(track, geo)
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)

@@ -40,6 +40,8 @@ from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shi
 MIN_FRAMES = 10
 #: Samples per pixel of arc on the blade rings (2 lowers E by only ~4 % on the tiny video, at a cost).
 RING_OVERSAMPLING = 1
+#: Seconds the singular feature is tracked after it first moves, when not on all frames.
+MARK_AFTER_START_S = 4.0
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
 #: Frames read to find the still start.
@@ -271,7 +273,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
 
 def rim_rays(geo: "Geometry"):
     """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
-    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(128, n_samples_for(geo.r_disc)))
+    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(96, n_samples_for(geo.r_disc)))
 
 
 def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
@@ -328,17 +330,21 @@ def _threaded(it, depth: int = 4):
     th.join()
 
 
-def track_video(path: str | Path, geo: Geometry) -> Track:
-    """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre)."""
+def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True) -> Track:
+    """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre).
+
+    ``mark_all_frames`` False tracks the singular feature only through the start-up
+    (:data:`MARK_AFTER_START_S` after it first moves), which is all the scan-direction vote needs.
+    """
     cv_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
     try:
-        return _track(path, geo)
+        return _track(path, geo, mark_all_frames)
     finally:
         cv2.setNumThreads(cv_threads)
 
 
-def _track(path: Path, geo: Geometry) -> Track:
+def _track(path: Path, geo: Geometry, mark_all_frames: bool) -> Track:
     """The body of :func:`track_video`: layout of the samples, then one loop over the frames."""
     x0, y0, w, h = geo.crop
     offs = []
@@ -368,6 +374,7 @@ def _track(path: Path, geo: Geometry) -> Track:
     counts = (geo.n_blades, geo.n_holes or 0)
     prev_c = (geo.cx - x0, geo.cy - y0)
     ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
+    started, mark_until = None, geo.n_frames
     for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
         ccx, ccy = prev_c
         rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
@@ -384,11 +391,14 @@ def _track(path: Path, geo: Geometry) -> Track:
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
         e_r.append(ring.astype(np.int16))
-        if geo.mark_ref_spec is not None:
+        if geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until):
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
             spec = singular_filter(np.fft.rfft(patch, axis=1), counts)
             spec[:, geo.mark_n // 4:] = 0
             s, q = circular_shift(geo.mark_ref_spec, spec, geo.mark_n)
+            if started is None and abs(s) > 0.02 and q > 0.5:
+                started = j
+                mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
             m_s.append(s)
             m_q.append(q)
             m_x.append(x0 + ccx + geo.mark_rho * np.cos(TWO_PI * (geo.mark_angle_rev + s)))

@@ -71,7 +71,7 @@ def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
-    a = analyse(video, n_rings=1)
+    a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     ias = frame_to_frame_ias(a)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION)
 

@@ -38,7 +38,7 @@ def single_frame_ias(a: Analysis, *, f_sh_hz: float | None = None, direction: st
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
-    a = analyse(video, n_rings=1)
+    a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     write_outputs(out_dir, a, single_frame_ias(a), name=NAME, method=METHOD, paper_section=PAPER_SECTION)
 
 
