@@ -178,15 +178,17 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
 
     The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
     ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
-    Starting from the rule of thumb ``f_fr * N_C``, the unfolding and the regression are
-    iterated (outlier frames dropped at 5 MAD).
+    The first unfolding is the recursion (no ``f_sh`` needed), the next two use the
+    single-frame speed with the current ``f_sh``; outlier frames are dropped at 5 MAD.
     """
     f_sh0 = geo.fps_hz * geo.width
     g = f_sh0
     u = scan_sign(direction) * fits.slope
     ok = np.zeros(u.size, bool)
-    for _ in range(3):
-        ang = unwrap_blades(track, geo, fits, direction, g)
+    for it in range(3):
+        # First pass: the recursion of Sec. 3.3.1, which needs no f_sh; then the single-frame prior.
+        ang = (unwrap_recursive(fits.theta, 1.0 / geo.n_blades, fits.n_used > 0) if it == 0
+               else unwrap_blades(track, geo, fits, direction, g))
         w_f2f = np.diff(ang) / np.diff(track.t_s)
         w_mid = np.full(ang.size, np.nan)
         w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])

@@ -107,12 +107,24 @@ def test_best_beats_the_paper_single_frame(analyses, contest):
     assert info["t_plus_half_T_inside_rotor_scan"]
 
 
-def test_left_to_right_scan_is_detected(tmp_path):
-    params = dataclasses.replace(synth_c1.params_for("tiny", duration_s=3.2), scan_direction="ltr")
+VARIANTS = {
+    "ltr": {"scan_direction": "ltr"},
+    # nothing of the preset assumed: other frame rate, scan ratio, blade and hole counts
+    "other_camera_and_fan": {"f_fr_hz": 25.0, "shutter_ratio": 0.8, "f_sh_hz": 25.0 * 128 / 0.8, "n_blades": 7,
+                             "n_holes": 5},
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
+    params = dataclasses.replace(synth_c1.params_for("tiny", duration_s=3.6), **VARIANTS[variant])
     synth_c1.generate(params, seed=5, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path / "truth")
-    a = analyse(tmp_path / "C1.mp4", n_rings=1)
-    assert a.direction == "ltr"
-    assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.02)
+    ref = np.abs(np.genfromtxt(tmp_path / "truth" / "C1_frames.csv", delimiter=",", names=True)["ias_hz"])
+    a = analyse(tmp_path / "C1.mp4", n_rings=c1_best.N_RINGS)
+    assert (a.direction, a.geo.n_blades, a.geo.n_holes) == (params.scan_direction, params.n_blades, params.n_holes)
+    assert a.geo.fps_hz == params.f_fr_hz
+    assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
+    assert error_pct(c1_best.best_ias(a)[0], ref) < BOUNDS["c1_best"]
 
 
 def test_numpy_model_fan_other_geometry(tmp_path):
