@@ -101,6 +101,61 @@ def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray
     return out
 
 
+def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """The recursion of :func:`unwrap_recursive`, predicting with ``seed_inc`` where it is finite.
+
+    ``seed_inc`` (n - 1): increments known from a singular feature (which never aliases), NaN
+    elsewhere; without a still start, they keep the recursion off the wagon wheel's branch.
+    """
+    seed_inc = start_up_seeds(seed_inc)
+    out = np.empty_like(wrapped, dtype=float)
+    out[0] = wrapped[0]
+    inc = 0.0
+    for j in range(1, wrapped.size):
+        pred = seed_inc[j - 1] if np.isfinite(seed_inc[j - 1]) else inc
+        if valid is not None and not valid[j]:
+            out[j] = out[j - 1] + pred
+        else:
+            out[j] = out[j - 1] + pred + wrap_half(wrapped[j] - out[j - 1] - pred, period)
+        inc = out[j] - out[j - 1]
+    return out
+
+
+def start_up_seeds(seed_inc: np.ndarray, n_moving: int = 15, still_rev: float = 0.01) -> np.ndarray:
+    """Keep the seeds of the start-up only: up to the ``n_moving``-th one that moves.
+
+    Enough to set the recursion on the right branch (with or without a still start); later
+    the recursion is surer than a small feature (autofocus blur, noise).
+    """
+    out = np.full_like(seed_inc, np.nan, dtype=float)
+    moving = np.flatnonzero(np.isfinite(seed_inc) & (np.abs(seed_inc) > still_rev))
+    last = moving[n_moving - 1] if moving.size >= n_moving else (moving[-1] if moving.size else -1)
+    out[:last + 1] = seed_inc[:last + 1]
+    return out
+
+
+def mark_increments(track: Track, geo: Geometry, direction: str, quality: float = 0.5) -> np.ndarray:
+    """Rotation of the singular feature between consecutive frames at column ``x_ref`` (rev; NaN if unsure).
+
+    Each is the median of 5 consecutive increments (3 known at least).
+
+    Rolling shutter corrected with the rule-of-thumb ``f_sh = f_fr N_C`` (a small correction: the
+    feature lies near the centre).
+    """
+    good = track.mark_quality > quality
+    if not good.any():
+        return np.full(track.t_s.size - 1, np.nan)
+    ang = mark_angle_at_ref(track, geo, geo.fps_hz * geo.width, direction)
+    inc = np.diff(ang)
+    inc[~(good[1:] & good[:-1])] = np.nan
+    # centred running median of 5: the speed is smooth, the feature's angle is noisy (few pixels)
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(inc, 2, constant_values=np.nan), 5)
+    enough = np.sum(np.isfinite(win), axis=1) >= 3
+    with np.errstate(all="ignore"):
+        med = np.nanmedian(np.where(enough[:, None], win, 0.0), axis=1)
+    return np.where(enough, med, np.nan)
+
+
 def mark_speed_rough(track: Track) -> np.ndarray:
     """Signed speed of the singular feature from frame to frame, rolling shutter ignored (rev/s, per frame)."""
     if not np.isfinite(track.mark_shift).any():
@@ -115,13 +170,13 @@ def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
 
     The singular feature, which never aliases (speed below ``f_fr / 2``), gives the true
     sign of the rotation; the single-frame slope (blades wider when moving with the scan)
-    gives ``sign(Omega) * s``. Frames where the rotor moves are those whose slope clearly
-    exceeds the still frames' noise.
+    gives ``sign(Omega) * s``. The vote takes the first frames where both clearly move
+    (the start-up of a SURVISHNO video; any moderate speed does).
     """
     w = mark_speed_rough(track)
     f_fr = 1.0 / np.median(np.diff(track.t_s))
-    noise = np.median(np.abs(fits.slope[:5])) + 1e-12
-    moving = ((np.abs(fits.slope) > 8 * noise) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
+    # moving: a skew of more than 2 % of a turn across the frame's width (about 0.6 rev/s at 30 fps)
+    moving = ((np.abs(fits.slope) * track_width(track) > 0.02) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
               & (np.abs(w) < 0.25 * f_fr) & (track.mark_quality > 0.5))
     moving[np.flatnonzero(moving)[START_UP_FRAMES:]] = False  # the start-up only: the mark is surest there
     if moving.sum() < 3:
@@ -133,6 +188,11 @@ def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
     first = int(np.flatnonzero(moving)[0])
     return ("ltr" if vote > 0 else "rtl"), {"direction_vote": round(vote, 3), "first_moving_frame": first,
                                            "n_direction_frames": int(moving.sum())}
+
+
+def track_width(track: Track) -> float:
+    """Span of the edge columns (px): the rotor's width in the image."""
+    return float(np.ptp(track.edge_x)) if track.edge_x.size else 1.0
 
 
 def column_time_s(track: Track, geo: Geometry, x, f_sh_hz: float, direction: str):
@@ -178,7 +238,8 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
 
     The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
     ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
-    The first unfolding is the recursion (no ``f_sh`` needed), the next two use the
+    The first unfolding is the recursion (no ``f_sh`` needed), seeded by the singular
+    feature where it is tracked (for a video without a still start), the next two use the
     single-frame speed with the current ``f_sh``; outlier frames are dropped at 5 MAD.
     """
     f_sh0 = geo.fps_hz * geo.width
@@ -187,8 +248,8 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
     ok = np.zeros(u.size, bool)
     for it in range(3):
         # First pass: the recursion of Sec. 3.3.1, which needs no f_sh; then the single-frame prior.
-        ang = (unwrap_recursive(fits.theta, 1.0 / geo.n_blades, fits.n_used > 0) if it == 0
-               else unwrap_blades(track, geo, fits, direction, g))
+        ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0)
+               if it == 0 else unwrap_blades(track, geo, fits, direction, g))
         w_f2f = np.diff(ang) / np.diff(track.t_s)
         w_mid = np.full(ang.size, np.nan)
         w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
@@ -203,16 +264,6 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
             ok = ok & (np.abs(res) < 5 * mad)
     return g, {"f_sh_estimated": True, "f_sh_ratio_fr_nc_over_fsh": round(f_sh0 / g, 5),
                "f_sh_frames_used": int(ok.sum())}
-
-
-def still_speed_mask(fits: LatticeFits) -> np.ndarray:
-    """Frames of the still start (slope within the noise of the first frames)."""
-    noise = np.median(np.abs(fits.slope[:5])) + 1e-12
-    moving = np.abs(fits.slope) > 8 * noise
-    first = int(np.argmax(moving)) if moving.any() else fits.slope.size
-    out = np.zeros(fits.slope.size, bool)
-    out[:first] = True
-    return out
 
 
 def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float) -> np.ndarray:

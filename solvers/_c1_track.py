@@ -99,18 +99,21 @@ class Geometry:
 def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
     """Mean of the leading still frames (at least the first one) and their number.
 
-    A frame is still while it differs from frame 0 (on every 4th pixel) by no more than the noise.
+    A frame is still while its difference from frame 0 (every 4th pixel) is no larger on
+    the edges of frame 0 than on its flat parts: noise is everywhere alike, motion shows
+    on the edges first.
     """
-    acc = f0 = None
-    diffs, n_still, moving = [], 0, False
+    acc = f0 = edge = flat = None
+    n_still, moving = 0, False
     for _, _, im in io.iter_frames(path, gray=True, stop=n_probe):
         sub = im[::4, ::4].astype(np.float32)
         if f0 is None:
             f0, acc, n_still = sub, im.astype(np.float32), 1
+            grad = np.hypot(*np.gradient(f0))
+            edge, flat = grad >= np.percentile(grad, 90), grad <= np.percentile(grad, 50)
             continue
-        diffs.append(float(np.mean(np.abs(sub - f0))))
-        noise = max(min(diffs), 0.05)
-        if moving or diffs[-1] > 2.5 * noise + 0.3:
+        d = np.abs(sub - f0)
+        if moving or d[edge].mean() > 2.0 * d[flat].mean() + 2.0:
             moving = True
             continue
         acc += im

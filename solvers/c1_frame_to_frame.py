@@ -7,7 +7,9 @@ eq. 1 (``theta_0 = theta_i - Omega (t_i - t_0)``, Sec. 3.3.2); the blade
 angle of the frame is the circular mean of the moved edges, known modulo
 ``1/B``. The wagon wheel is unfolded by the recursion of Sec. 3.3.1:
 starting from the still start, each frame's angle is predicted from the
-previous ones (position and speed) and the closest blade is taken. The IAS
+previous ones (position and speed) and the closest blade is taken; through
+the start-up, the singular mark's increment is the prediction (it never
+aliases), which also serves a video that does not start still. The IAS
 of frame ``j`` is the angle swept between the middles of frames ``j-1`` and
 ``j`` times ``f_fr`` (the scored window ``[t_j - T/2, t_j + T/2]``); eq. 1
 is then applied again with that speed. Scan direction and ``f_sh`` are
@@ -22,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from solvers._c1_lib import circular_mean, unwrap_lattice, wrap_half
-from solvers._c1_post import circ_mean_per_frame, frame_groups, ias_from_angles, scan_index
+from solvers._c1_post import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
+                              start_up_seeds)
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 
 NAME = "c1_frame_to_frame"
@@ -50,8 +53,11 @@ def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
     n = len(groups)
     ang = np.zeros(n)
     incs: list[float] = []
+    seed = start_up_seeds(mark_increments(tr, geo, a.direction)) if unfold else np.full(n - 1, np.nan)
     for j, g in enumerate(groups):
         inc = float(np.median(incs[-3:])) if (incs and unfold) else 0.0
+        if j and np.isfinite(seed[j - 1]):
+            inc = float(seed[j - 1])  # the singular mark, where tracked, seeds the recursion
         moved = tr.edge_theta[g] - (inc / T) * dt_e[g]  # eq. 1 with the predicted speed
         m = circular_mean(moved, period) if g.size else ang[j - 1] + inc
         if j == 0:

@@ -112,6 +112,8 @@ VARIANTS = {
     # nothing of the preset assumed: other frame rate, scan ratio, blade and hole counts
     "other_camera_and_fan": {"f_fr_hz": 25.0, "shutter_ratio": 0.8, "f_sh_hz": 25.0 * 128 / 0.8, "n_blades": 7,
                              "n_holes": 5},
+    # no still start: the singular mark sets the wagon-wheel branch and votes for the direction
+    "no_still_start": {"speed_knots": ((0.0, -2.0), (1.0, -4.0), (2.5, -8.0), (5.0, -8.0))},
 }
 
 
@@ -125,6 +127,7 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     assert a.geo.fps_hz == params.f_fr_hz
     assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
     assert error_pct(c1_best.best_ias(a)[0], ref) < BOUNDS["c1_best"]
+    assert error_pct(c1_frame_to_frame.frame_to_frame_ias(a), ref) < BOUNDS["c1_frame_to_frame"]
 
 
 def test_numpy_model_fan_other_geometry(tmp_path):
