@@ -66,7 +66,7 @@ def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
         pred = ang[j - 1] + inc
         ang[j] = pred + wrap_half(m - pred, period)
         incs.append(ang[j] - ang[j - 1])
-    ias = ias_from_angles(ang, ang[0], geo.fps_hz)
+    ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz)  # frame 0: the speed of frame 1
     if not unfold:
         return ias
     # Second pass: eq. 1 with the speed of each frame, unfolded along the first pass.
