@@ -128,7 +128,7 @@ def main(argv=None) -> int:
             import numpy as np
 
             ias = np.abs(np.asarray(r["ias"]))
-            e = f"{np.sum((ias - ref) ** 2) / np.sum(ref ** 2) * 100:9.5f}"
+            e = f"{np.sum((ias - ref) ** 2) / np.sum(ref ** 2) * 100:9.2e}"
         est = f"f_sh={r['f_sh_hz']:.0f} {r['scan_direction']} B={r['n_blades']} holes={r['n_holes']}"
         if truth:
             est += (f"  (truth f_sh={truth['f_sh_hz']:.0f} {truth['scan_direction']} B={truth['n_blades']} "
