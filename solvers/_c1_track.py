@@ -42,6 +42,8 @@ MIN_FRAMES = 10
 RING_OVERSAMPLING = 1
 #: Seconds the singular feature is tracked after it first moves, when not on all frames.
 MARK_AFTER_START_S = 4.0
+#: Radial step of the rim rays (px).
+RIM_STEP_PX = 1.0
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
 #: Frames read to find the still start.
@@ -276,7 +278,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
 
 def rim_rays(geo: "Geometry"):
     """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
-    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(96, n_samples_for(geo.r_disc)))
+    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
 
 
 def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
