@@ -188,7 +188,7 @@ def circular_mean(values: np.ndarray, period: float, weights: np.ndarray | None 
 
 
 def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float, *,
-                x_ref: float = 0.0, n_iter: int = 3, reject: float = 0.2) -> tuple[float, float, float, int]:
+                x_ref: float = 0.0, n_iter: int = 2, reject: float = 0.2) -> tuple[float, float, float, int]:
     """Angle and slope of a ``1/count``-periodic edge lattice seen along the columns of one frame.
 
     Each edge ``e`` (calibration offsets already removed) obeys

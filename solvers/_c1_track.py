@@ -201,7 +201,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     _, rim_rad = outward_edges(sample_bilinear(mean, cx + dx_r, cy + dy_r), r_r, thr)
     eps, tilt, _ = fit_rim_ellipse(phi_r, rim_rad)
     # Radial analysis: extent, counts, rings.
-    radii = np.arange(1.5, 1.4 * size, 1.0)
+    radii = np.arange(1.5, 1.4 * size, max(1.0, size / 120))  # about 170 rings whatever the scale
     profs = _rings_profiles(mean, cx, cy, radii)
     white = np.array([np.mean(p > thr) for p in profs])
     outside = np.flatnonzero((radii > r_disc) & (white < 0.03))
