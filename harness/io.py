@@ -23,20 +23,24 @@ naming the file; PyAV's own exceptions never leave this module.
 
 Reproducibility
 ---------------
-H.264 and AAC *decoding* is bit exact: the same file always decodes to the
-same frames and samples. For *encoding*, measured with x264 core 165 and
-FFmpeg 8 (PyAV 18):
+H.264 *decoding* is bit exact (the standard requires it): a file always
+decodes to the same frames. FFmpeg's AAC decoder computes in floating point:
+the same samples run after run on one machine (last-bit differences between
+CPUs are possible). For *encoding*, measured with x264 core 165 and FFmpeg 8
+(PyAV 18) on a Xeon with AVX-512:
 
 - x264's frame threads are deterministic, but the bitstream depends on the
   number of threads; :func:`write_video` pins it
   (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
   machine's core count;
-- x264's AVX-512 code is *not* reproducible run to run (even with one
-  thread); :func:`write_video` caps x264 at AVX2 on such CPUs;
-- x264's SIMD levels do not all give the same bitstream (AVX2 differs from
-  SSE2 and C, through floating-point rounding in the lookahead), so a
-  video is byte-identical across machines only on the same instruction set
-  level and x264 build;
+- x264's AVX-512 code is *not* reproducible run to run, even with one
+  thread (up to 8 different bitstreams in 8 runs at 64x48, 2 in 8 at
+  320x240; reproducible with ``mbtree=0``, ``bframes=0`` or
+  ``rc-lookahead=0``, or with the instruction set capped at AVX2):
+  :func:`write_video` caps x264 at AVX2 on such CPUs;
+- x264's instruction set levels do not all give the same bitstream (AVX2
+  and SSE2 differ at 320x240), so a video is byte-identical across
+  machines only with the same x264 build and instruction set level;
 - the native FFmpeg AAC encoder is reproducible run to run.
 
 So with the same frames, audio and arguments, :func:`write_video` writes the
@@ -133,6 +137,11 @@ class VideoInfo:
         FFmpeg video codec name (``"h264"``, ``"hevc"``...).
     audio : tuple of AudioInfo
         The audio streams, in order; empty for a mute video.
+    rotation_deg : int
+        Display rotation, degrees counter-clockwise, that a player applies (a
+        phone filming upright usually stores landscape frames and 90 or
+        270). :func:`iter_frames` gives the frames as stored, unrotated: the
+        sensor's orientation, in which its rolling shutter scans.
     """
 
     path: str
@@ -144,6 +153,7 @@ class VideoInfo:
     duration_s: float
     codec: str
     audio: tuple[AudioInfo, ...]
+    rotation_deg: int = 0
 
 
 @dataclass(frozen=True)
@@ -301,6 +311,14 @@ def _audio_infos(container) -> tuple[AudioInfo, ...]:
     return tuple(infos)
 
 
+def _display_rotation_deg(path) -> int:
+    """The display rotation of the first frame (0 when the file states none), decoding only that frame."""
+    with _open_video(path) as (container, vs):
+        for frame in container.decode(vs):
+            return round(frame.rotation or 0) % 360
+    return 0
+
+
 def probe(path: str | os.PathLike) -> VideoInfo:
     """Describe a video file: frames, exact frame rate, size, duration, codecs, audio streams.
 
@@ -327,6 +345,7 @@ def probe(path: str | os.PathLike) -> VideoInfo:
         info = dict(path=os.fspath(path), fps=_frame_rate(vs, path), width=int(cc.width), height=int(cc.height),
                     codec=cc.name, audio=_audio_infos(container))
         scan = _scan(container, vs, path)
+    info["rotation_deg"] = _display_rotation_deg(path)
     pts = scan.sorted_pts
     end = int(pts[-1]) + scan.last_duration if scan.last_duration > 0 else None
     if end is None:
