@@ -97,3 +97,38 @@ def test_single_frame_slope_gives_the_speed_on_a_skewed_frame():
     omega = -slope * m.f_sh_hz
     assert n >= 25
     assert omega == pytest.approx(-8.0, rel=0.01)
+
+
+def test_rim_rays_give_the_centre_and_the_ellipse():
+    """A white disc squashed 3 % at 0.1 rev, shifted by (0.4, -0.3) px: rim fit and ellipse fit."""
+    h, w, cx, cy, r0, eps, tilt = 120, 120, 60.4, 59.7, 30.0, 0.03, 0.1
+    yy, xx = np.mgrid[:h, :w].astype(float)
+    dx, dy = xx - cx, cy - yy
+    a = 2 * np.pi * tilt
+    u, v = dx * np.cos(a) + dy * np.sin(a), -dx * np.sin(a) + dy * np.cos(a)
+    rr = np.hypot(u / (1 + eps / 2), v / (1 - eps / 2))
+    img = (20 + 200 * np.clip(r0 - rr + 0.5, 0, 1)).astype(np.float32)
+    phi, r, ox, oy = lib.ray_offsets(r0, 5.0, 96, dr=1.0)
+    prof = lib.sample_bilinear(img, 60.0 + ox, 60.0 + oy)
+    valid, rad = lib.outward_edges(prof, r, 120.0)
+    assert valid.all()
+    e, t, big_r = lib.fit_rim_ellipse(phi, rad)
+    assert e == pytest.approx(eps, abs=0.004) and abs(lib.wrap_half(t - tilt, 0.5)) < 0.02
+    ex, ey, _, n = lib.fit_circle_shift(phi, rad - lib.ellipse_radius_term(phi, e, t, big_r))
+    assert n > 80 and abs(ex - 0.4) < 0.05 and abs(ey - 0.3) < 0.05      # ey: y up
+    # rectification undoes the squash: points of the ellipse at body angles 0.2, 0.7 rev
+    body = np.array([0.2, 0.7])
+    pu = np.cos(2 * np.pi * (body - tilt)) * (1 + eps / 2)
+    pv = np.sin(2 * np.pi * (body - tilt)) * (1 - eps / 2)
+    seen = tilt + np.arctan2(pv, pu) / (2 * np.pi)
+    assert np.allclose(lib.wrap_half(lib.rectify_angles(seen, eps, tilt) - body), 0, atol=1e-9)
+
+
+def test_layout_edges_of_several_rings_at_once():
+    prof_a = np.where((np.arange(100) >= 10) & (np.arange(100) < 30), 200.0, 20.0)
+    prof_b = np.where((np.arange(60) >= 50) | (np.arange(60) < 5), 200.0, 20.0)   # wraps round
+    lay = lib.RingLayout([100, 60], [110.0, 110.0])
+    ring, th, rising = lib.layout_edges(np.concatenate([prof_a, prof_b]), lay)
+    assert list(ring) == [0, 0, 1, 1]
+    assert list(rising) == [True, False, False, True]
+    assert np.allclose(th, [9.5 / 100, 29.5 / 100, 4.5 / 60, 49.5 / 60])
