@@ -152,3 +152,9 @@ def test_too_short_video(tmp_path):
     video = write_model_video(FanModel(duration_s=0.2), tmp_path / "short.mp4")
     with pytest.raises(HarnessError, match="too short"):
         c1_single_frame.solve_c1(video, tmp_path / "out")
+
+
+def test_fan_that_never_turns(tmp_path):
+    video = write_model_video(FanModel(duration_s=1.0, speeds_hz=(0.0,)), tmp_path / "still.mp4")
+    with pytest.raises(HarnessError, match="never moves"):
+        c1_frame_to_frame.solve_c1(video, tmp_path / "out")
