@@ -20,8 +20,20 @@ Beyond the paper (each measurable: see ``docs/solvers-c1.md`` and the tests)
       ``(theta(t_j + T/2) - theta(t_j - T/2)) / T``. No filter is needed, so
       there is no delay (the paper's team 3 lost to a causal low-pass);
       the optional ``smooth_frames`` is a centred, zero-phase average;
-    * the wagon wheel is unfolded twice: with the singular spot, then with
-      the single-frame speed (``f_sh`` known by then), and the two must agree.
+    * the edge angles are rectified for the view's ellipse (Sec. 3.2.2,
+      measured on the hub rim), which makes ``f_sh`` right to 0.05 %;
+    * the centre is re-found every frame by a circle fit of the hub rim,
+      which the rolling shutter does not move (a centroid would);
+    * the wagon wheel is unfolded with the single-frame speed (``f_sh``
+      known by then, error far below half a blade per frame) and checked,
+      step by step, against the singular spot's rolling-shutter-corrected
+      track wherever that is sure (``unfold_steps_mark_vs_single_frame_disagree``
+      in ``C1.json``, 0 on the synthetic videos); through the start-up the
+      spot seeds the recursion that gives ``f_sh``.
+
+Measured (E %, synthetic survishno2019 at scale 0.5): 6.5e-5 against 5.1e-4
+for the paper's single-frame slope and 1.1e-4 for the frame-to-frame
+tracker; ``docs/solvers-c1.md`` has the rest.
 """
 
 from __future__ import annotations
