@@ -238,6 +238,35 @@ def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float
     return theta0, slope, rms, int(keep.sum())
 
 
+def refine_quadratic(theta: np.ndarray, x: np.ndarray, count: int, theta0: float, slope: float, *,
+                     x_ref: float = 0.0, reject: float = 0.2) -> tuple[float, float, float, float, int]:
+    """Add a curvature to a :func:`fit_lattice` solution: ``theta = Theta + slope dx + curv dx^2``.
+
+    The speed changes within a frame (the once-per-revolution ripple turns by a
+    radian across the rotor at 14 rev/s), which bends the lattice line; the
+    labels are those of the linear fit.
+
+    Returns
+    -------
+    theta_ref, slope, curv, rms, n_used
+        As :func:`fit_lattice`, ``slope`` at ``x_ref``, ``curv`` in rev per column squared.
+    """
+    period = 1.0 / count
+    dx = np.asarray(x, float) - x_ref
+    th = np.asarray(theta, float)
+    lab = np.round((th - theta0 - slope * dx) / period)
+    y = th - lab * period
+    res = y - theta0 - slope * dx
+    keep = np.abs(res) < reject * period
+    if keep.sum() < 6:
+        return theta0, slope, 0.0, float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf, int(keep.sum())
+    d = dx[keep]
+    a = np.column_stack([np.ones(d.size), d, d * d])
+    sol = np.linalg.solve(a.T @ a, a.T @ y[keep])
+    r = y[keep] - a @ sol
+    return float(sol[0]), float(sol[1]), float(sol[2]), float(np.sqrt(r @ r / r.size)), int(keep.sum())
+
+
 def singular_filter(spec: np.ndarray, counts: tuple[int, ...]) -> np.ndarray:
     """Zero the mean, the first harmonic and those of every ``1/k``-periodic pattern (``k`` in ``counts``).
 

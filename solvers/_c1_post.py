@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.errors import HarnessError
 
-from solvers._c1_lib import circular_mean, fit_lattice, unwrap_lattice, wrap_half
+from solvers._c1_lib import circular_mean, fit_lattice, refine_quadratic, unwrap_lattice, wrap_half
 from solvers._c1_track import Geometry, Track
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
@@ -53,29 +53,38 @@ def frame_groups(track: Track, rings: list[int] | None = None) -> list[np.ndarra
 
 @dataclasses.dataclass
 class LatticeFits:
-    """Per-frame lattice angle at column ``x_ref`` (rev, modulo 1/B) and slope (rev per column)."""
+    """Per-frame lattice angle at column ``x_ref`` (rev, modulo 1/B), slope (rev per column), curvature."""
 
     theta: np.ndarray
     slope: np.ndarray
     rms: np.ndarray
     n_used: np.ndarray
     x_ref: float
+    curv: np.ndarray | None = None
 
 
-def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None) -> LatticeFits:
-    """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame."""
+def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None, *,
+                 quadratic: bool = False) -> LatticeFits:
+    """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame.
+
+    ``quadratic`` adds a curvature (speed change within the frame) once the labels are known.
+    """
     groups = frame_groups(track, rings)
     n = len(groups)
     th, sl, rms, nu = np.zeros(n), np.zeros(n), np.full(n, np.inf), np.zeros(n, int)
+    cv = np.zeros(n) if quadratic else None
     prior = 0.0
     for j, g in enumerate(groups):
         th[j], sl[j], rms[j], nu[j] = fit_lattice(track.edge_theta[g], track.edge_x[g], geo.n_blades, prior,
                                                   x_ref=geo.cx)
         if nu[j] == 0:
             th[j] = th[j - 1] if j else 0.0
-        else:
-            prior = sl[j]
-    return LatticeFits(th, sl, rms, nu, geo.cx)
+            continue
+        prior = sl[j]
+        if quadratic:
+            th[j], sl[j], cv[j], rms[j], nu[j] = refine_quadratic(track.edge_theta[g], track.edge_x[g],
+                                                                 geo.n_blades, th[j], sl[j], x_ref=geo.cx)
+    return LatticeFits(th, sl, rms, nu, geo.cx, cv)
 
 
 def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None,

@@ -39,12 +39,15 @@ class Analysis:
     diagnostics: dict
 
 
-def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True) -> Analysis:
-    """Locate, calibrate, stream, fit each frame, estimate the scan direction and ``f_sh``."""
+def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, quadratic: bool = False) -> Analysis:
+    """Locate, calibrate, stream, fit each frame, estimate the scan direction and ``f_sh``.
+
+    ``quadratic`` fits each frame's lattice with a curvature (speed change within the frame).
+    """
     video = Path(video)
     geo = locate_rotor(video, n_rings=n_rings)
     track = track_video(video, geo, mark_all_frames=mark_all_frames)
-    fits = lattice_fits(track, geo)
+    fits = lattice_fits(track, geo, quadratic=quadratic)
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)
         f_sh, f_info = estimate_f_sh(track, geo, fits, direction)

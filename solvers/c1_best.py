@@ -12,8 +12,11 @@ Beyond the paper (each measurable: see ``docs/solvers-c1.md`` and the tests)
       blade, each ring's edge offsets calibrated on the still start
       (Sec. 5's "geometry of the blade edges ... from static pictures"):
       ``theta_e = Theta_j + slope_j * (x_e - x_c)`` modulo ``1/B``;
+    * the lattice is fitted with a curvature: the speed changes within a
+      frame (the once-per-rev ripple turns by about a radian across the
+      rotor's scan at 14 rev/s), which a line (Sec. 3.4) cannot follow;
     * the speed is not the frame's slope (Sec. 3.4) nor the difference of
-      frame angles at the first column (Sec. 3.3): the line of frame ``j`` is
+      frame angles at the first column (Sec. 3.3): the curve of frame ``j`` is
       evaluated at the column scanned at ``t_j + T/2``, which lies inside the
       frame's scan, so ``theta(t_j + T/2)`` is interpolated, never
       extrapolated, and the IAS of frame ``j`` is exactly the scored quantity
@@ -31,9 +34,9 @@ Beyond the paper (each measurable: see ``docs/solvers-c1.md`` and the tests)
       in ``C1.json``, 0 on the synthetic videos); through the start-up the
       spot seeds the recursion that gives ``f_sh``.
 
-Measured (E %, synthetic survishno2019 at scale 0.5): 6.5e-5 against 5.1e-4
-for the paper's single-frame slope and 1.1e-4 for the frame-to-frame
-tracker; ``docs/solvers-c1.md`` has the rest.
+Measured (E %, synthetic survishno2019 at scale 0.5): 5.9e-6 (6.5e-5 with a
+line per frame) against 5.1e-4 for the paper's single-frame slope and 1.1e-4
+for the frame-to-frame tracker; ``docs/solvers-c1.md`` has the rest.
 """
 
 from __future__ import annotations
@@ -47,8 +50,8 @@ from solvers._c1_post import column_of_index, ias_from_angles, smooth_zero_phase
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 
 NAME = "c1_best"
-METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit of all blade edges on 4 radii per frame, "
-          "IAS from the angles interpolated at the ends of each scored frame window")
+METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit (with curvature) of all blade edges on 4 radii "
+          "per frame, IAS from the angles interpolated at the ends of each scored frame window")
 PAPER_SECTION = "3.3.2 + 3.4 + 5"
 
 #: Blade measurement rings of c1_best.
@@ -65,8 +68,10 @@ def best_ias(a: Analysis, *, smooth_frames: int = 0) -> tuple[np.ndarray, dict]:
     steps_disagree = int(np.sum((np.abs(np.diff(ang - ang_mark)) > 0.5 / geo.n_blades) & good))
     x_end = column_of_index(a.f_sh_hz * T / 2, geo.width, a.direction)
     x_start = column_of_index(-a.f_sh_hz * T / 2, geo.width, a.direction)
-    m_end = ang + fits.slope * (x_end - geo.cx)
-    m_start0 = ang[0] + fits.slope[0] * (x_start - geo.cx)
+    curv = fits.curv if fits.curv is not None else np.zeros_like(fits.slope)
+    d_end, d_start = x_end - geo.cx, x_start - geo.cx
+    m_end = ang + fits.slope * d_end + curv * d_end ** 2
+    m_start0 = ang[0] + fits.slope[0] * d_start  # outside frame 0's scan: no curvature extrapolated
     ias = ias_from_angles(m_end, m_start0, geo.fps_hz)
     ias = smooth_zero_phase(ias, smooth_frames)
     info = {"unfold_steps_mark_vs_single_frame_disagree": steps_disagree, "mark_good_steps": int(good.sum()),
@@ -77,7 +82,7 @@ def best_ias(a: Analysis, *, smooth_frames: int = 0) -> tuple[np.ndarray, dict]:
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
-    a = analyse(video, n_rings=N_RINGS)
+    a = analyse(video, n_rings=N_RINGS, quadratic=True)
     ias, info = best_ias(a)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info)
 

@@ -20,8 +20,8 @@ from solvers._c1_model import FanModel, truth, write_model_video
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
-#: E bounds (%) on the tiny video, where the solvers reach ~0.0001 % (f2f, best) and ~0.0005 % (single frame).
-BOUNDS = {"c1_frame_to_frame": 0.01, "c1_single_frame": 0.05, "c1_best": 0.005}
+#: E bounds (%) on the tiny video, where the solvers reach ~4e-4 % (f2f), ~1e-3 % (single frame), ~1e-4 % (best).
+BOUNDS = {"c1_frame_to_frame": 0.01, "c1_single_frame": 0.05, "c1_best": 0.002}
 
 
 def truth_ias(m: FanModel, t) -> np.ndarray:
@@ -47,7 +47,7 @@ def contest(tmp_path_factory):
 @pytest.fixture(scope="module")
 def analyses(contest):
     video, _, _ = contest
-    return {1: analyse(video, n_rings=1), c1_best.N_RINGS: analyse(video, n_rings=c1_best.N_RINGS)}
+    return {1: analyse(video, n_rings=1), c1_best.N_RINGS: analyse(video, n_rings=c1_best.N_RINGS, quadratic=True)}
 
 
 @pytest.mark.parametrize("solver", SOLVERS, ids=lambda s: s.NAME)
@@ -103,7 +103,8 @@ def test_best_beats_the_paper_single_frame(analyses, contest):
     _, frames, _ = contest
     ref = np.abs(frames["ias_hz"])
     best, info = c1_best.best_ias(analyses[c1_best.N_RINGS])
-    assert error_pct(best, ref) < 0.6 * error_pct(c1_single_frame.single_frame_ias(analyses[1]), ref)
+    assert error_pct(best, ref) < 0.3 * error_pct(c1_single_frame.single_frame_ias(analyses[1]), ref)
+    assert error_pct(best, ref) < 0.6 * error_pct(c1_frame_to_frame.frame_to_frame_ias(analyses[1]), ref)
     assert info["t_plus_half_T_inside_rotor_scan"]
 
 
@@ -122,7 +123,7 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     params = dataclasses.replace(synth_c1.params_for("tiny", duration_s=3.6), **VARIANTS[variant])
     synth_c1.generate(params, seed=5, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path / "truth")
     ref = np.abs(np.genfromtxt(tmp_path / "truth" / "C1_frames.csv", delimiter=",", names=True)["ias_hz"])
-    a = analyse(tmp_path / "C1.mp4", n_rings=c1_best.N_RINGS)
+    a = analyse(tmp_path / "C1.mp4", n_rings=c1_best.N_RINGS, quadratic=True)
     assert (a.direction, a.geo.n_blades, a.geo.n_holes) == (params.scan_direction, params.n_blades, params.n_holes)
     assert a.geo.fps_hz == params.f_fr_hz
     assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
@@ -133,7 +134,7 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
 def test_numpy_model_fan_other_geometry(tmp_path):
     """The test model's fan (narrower blades, other radii, holes and stain elsewhere) is read as well."""
     m = FanModel(duration_s=3.0, speeds_hz=(-3.0, -7.0))
-    a = analyse(write_model_video(m, tmp_path / "m.mp4"), n_rings=c1_best.N_RINGS)
+    a = analyse(write_model_video(m, tmp_path / "m.mp4"), n_rings=c1_best.N_RINGS, quadratic=True)
     t = np.arange(a.track.t_s.size) / m.fps_hz
     ref = np.abs(truth_ias(m, t))
     assert (a.geo.n_blades, a.geo.n_holes, a.direction) == (m.n_blades, m.n_holes, m.direction)
