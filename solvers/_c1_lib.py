@@ -21,6 +21,8 @@ Small pure functions:
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 
@@ -265,6 +267,48 @@ def refine_quadratic(theta: np.ndarray, x: np.ndarray, count: int, theta0: float
     sol = np.linalg.solve(a.T @ a, a.T @ y[keep])
     r = y[keep] - a @ sol
     return float(sol[0]), float(sol[1]), float(sol[2]), float(np.sqrt(r @ r / r.size)), int(keep.sum())
+
+
+@dataclasses.dataclass
+class LatticeFits:
+    """Per-frame lattice angle at column ``x_ref`` (rev, modulo 1/B), slope (rev per column), curvature."""
+
+    theta: np.ndarray
+    slope: np.ndarray
+    rms: np.ndarray
+    n_used: np.ndarray
+    x_ref: float
+    curv: np.ndarray | None = None
+
+
+class LatticeTracker:
+    """Frame-by-frame lattice fits in video order: each frame's labels from the previous frame's slope.
+
+    Fed while the video streams (:meth:`add`, one call per frame), so that the fits overlap the
+    decoding; ``quadratic`` adds :func:`refine_quadratic`'s curvature.
+    """
+
+    def __init__(self, count: int, x_ref: float, quadratic: bool = False):
+        self.count, self.x_ref, self.quadratic = count, x_ref, quadratic
+        self.rows: list[tuple[float, float, float, int, float]] = []
+        self.prior = 0.0
+
+    def add(self, theta: np.ndarray, x: np.ndarray) -> None:
+        """Fit one frame's edges (calibration offsets removed) at columns ``x``."""
+        th, sl, rms, nu = fit_lattice(theta, x, self.count, self.prior, x_ref=self.x_ref)
+        cv = 0.0
+        if nu == 0:
+            th = self.rows[-1][0] if self.rows else 0.0
+        else:
+            self.prior = sl
+            if self.quadratic:
+                th, sl, cv, rms, nu = refine_quadratic(theta, x, self.count, th, sl, x_ref=self.x_ref)
+        self.rows.append((th, sl, rms, nu, cv))
+
+    def result(self) -> LatticeFits:
+        a = np.array(self.rows, float).reshape(-1, 5)
+        return LatticeFits(a[:, 0], a[:, 1], a[:, 2], a[:, 3].astype(int), self.x_ref,
+                           a[:, 4] if self.quadratic else None)
 
 
 def singular_filter(spec: np.ndarray, counts: tuple[int, ...]) -> np.ndarray:

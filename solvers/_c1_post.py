@@ -12,13 +12,11 @@ on ``f_sh``: the direction only gives the sign ``s`` (+1 ltr, -1 rtl) in
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from harness.errors import HarnessError
 
-from solvers._c1_lib import circular_mean, fit_lattice, refine_quadratic, unwrap_lattice, wrap_half
+from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, unwrap_lattice, wrap_half
 from solvers._c1_track import Geometry, Track
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
@@ -51,40 +49,17 @@ def frame_groups(track: Track, rings: list[int] | None = None) -> list[np.ndarra
     return [idx[bounds[j]:bounds[j + 1]] for j in range(n)]
 
 
-@dataclasses.dataclass
-class LatticeFits:
-    """Per-frame lattice angle at column ``x_ref`` (rev, modulo 1/B), slope (rev per column), curvature."""
-
-    theta: np.ndarray
-    slope: np.ndarray
-    rms: np.ndarray
-    n_used: np.ndarray
-    x_ref: float
-    curv: np.ndarray | None = None
-
-
 def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None, *,
                  quadratic: bool = False) -> LatticeFits:
     """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame.
 
     ``quadratic`` adds a curvature (speed change within the frame) once the labels are known.
+    The same fits are made while streaming when :func:`solvers._c1_track.track_video` is asked to.
     """
-    groups = frame_groups(track, rings)
-    n = len(groups)
-    th, sl, rms, nu = np.zeros(n), np.zeros(n), np.full(n, np.inf), np.zeros(n, int)
-    cv = np.zeros(n) if quadratic else None
-    prior = 0.0
-    for j, g in enumerate(groups):
-        th[j], sl[j], rms[j], nu[j] = fit_lattice(track.edge_theta[g], track.edge_x[g], geo.n_blades, prior,
-                                                  x_ref=geo.cx)
-        if nu[j] == 0:
-            th[j] = th[j - 1] if j else 0.0
-            continue
-        prior = sl[j]
-        if quadratic:
-            th[j], sl[j], cv[j], rms[j], nu[j] = refine_quadratic(track.edge_theta[g], track.edge_x[g],
-                                                                 geo.n_blades, th[j], sl[j], x_ref=geo.cx)
-    return LatticeFits(th, sl, rms, nu, geo.cx, cv)
+    fitter = LatticeTracker(geo.n_blades, geo.cx, quadratic)
+    for g in frame_groups(track, rings):
+        fitter.add(track.edge_theta[g], track.edge_x[g])
+    return fitter.result()
 
 
 def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None,

@@ -22,7 +22,8 @@ import numpy as np
 from harness import atomic
 from harness.errors import EXIT_USER_ERROR, HarnessError
 
-from solvers._c1_post import LatticeFits, estimate_direction, estimate_f_sh, lattice_fits
+from solvers._c1_lib import LatticeFits, LatticeTracker
+from solvers._c1_post import estimate_direction, estimate_f_sh
 from solvers._c1_track import Geometry, Track, locate_rotor, track_video
 
 
@@ -46,8 +47,9 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
     """
     video = Path(video)
     geo = locate_rotor(video, n_rings=n_rings)
-    track = track_video(video, geo, mark_all_frames=mark_all_frames)
-    fits = lattice_fits(track, geo, quadratic=quadratic)
+    track = track_video(video, geo, mark_all_frames=mark_all_frames,
+                        fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic))
+    fits = track.fits
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)
         f_sh, f_info = estimate_f_sh(track, geo, fits, direction)

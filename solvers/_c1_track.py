@@ -33,8 +33,8 @@ from harness.errors import HarnessError
 
 from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
-                             otsu_threshold, outward_edges, ray_offsets, rectify_angles, ring_edges, RingLayout,
-                             sample_bilinear, singular_filter)
+                             otsu_threshold, outward_edges, ray_offsets, rectify_angles, ring_edges, LatticeFits,
+                             LatticeTracker, RingLayout, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -308,6 +308,7 @@ class Track:
     mark_shift: np.ndarray     # rotation of the singular features since the still frames (rev, wrapped)
     mark_quality: np.ndarray   # normalised correlation at the peak
     mark_x: np.ndarray         # image column where the singular feature was seen
+    fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
 
 
 def _threaded(it, depth: int = 4):
@@ -335,21 +336,24 @@ def _threaded(it, depth: int = 4):
     th.join()
 
 
-def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True) -> Track:
+def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True,
+                fitter: LatticeTracker | None = None) -> Track:
     """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre).
 
     ``mark_all_frames`` False tracks the singular feature only through the start-up
     (:data:`MARK_AFTER_START_S` after it first moves), which is all the scan-direction vote needs.
+    ``fitter`` (a :class:`solvers._c1_lib.LatticeTracker`) is fed each frame's edges as they come,
+    so the per-frame fits overlap the decoding; ``Track.fits`` then holds them.
     """
     cv_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
     try:
-        return _track(path, geo, mark_all_frames)
+        return _track(path, geo, mark_all_frames, fitter)
     finally:
         cv2.setNumThreads(cv_threads)
 
 
-def _track(path: Path, geo: Geometry, mark_all_frames: bool) -> Track:
+def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTracker | None) -> Track:
     """The body of :func:`track_video`: layout of the samples, then one loop over the frames."""
     x0, y0, w, h = geo.crop
     offs = []
@@ -395,6 +399,8 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool) -> Track:
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
+        if fitter is not None:
+            fitter.add(e_t[-1], e_x[-1])
         e_r.append(ring.astype(np.int16))
         if geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until):
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
@@ -414,4 +420,5 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool) -> Track:
         ts.append(t_s)
         centres.append((x0 + ccx, y0 + ccy))
     return Track(np.array(ts), np.array(centres), np.concatenate(e_f), np.concatenate(e_t), np.concatenate(e_x),
-                 np.concatenate(e_r), np.array(m_s), np.array(m_q), np.array(m_x))
+                 np.concatenate(e_r), np.array(m_s), np.array(m_q), np.array(m_x),
+                 None if fitter is None else fitter.result())

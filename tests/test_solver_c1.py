@@ -17,6 +17,7 @@ from harness.errors import HarnessError
 from harness.synth import c1 as synth_c1
 from solvers import c1_best, c1_frame_to_frame, c1_single_frame
 from solvers._c1_model import FanModel, truth, write_model_video
+from solvers._c1_post import lattice_fits
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
@@ -65,6 +66,12 @@ def test_solver_writes_outputs_within_bound(solver, contest, tmp_path):
     assert meta["f_sh_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.02)
     assert meta["solver"] == solver.NAME and solver.PAPER_SECTION
     assert (tmp_path / "C1_centre.csv").exists()
+
+
+def test_streaming_fits_equal_the_fits_after_the_stream(analyses):
+    a = analyses[c1_best.N_RINGS]
+    again = lattice_fits(a.track, a.geo, quadratic=True)
+    assert np.array_equal(again.theta, a.fits.theta) and np.array_equal(again.curv, a.fits.curv)
 
 
 def test_estimated_parameters_and_centre(analyses, contest):
