@@ -237,7 +237,27 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
                           circular_mean(th[pol < 0], per)))
     if not rings:
         raise HarnessError("no rotor found: the blades are not cleanly separated on any circle", path=path)
-    # Singular features: rings inside the disc with energy outside the periodic patterns.
+    mark_radii, mark_n, ref_spec, mark_angle, mark_rho = _singular_feature(mean, cx, cy, r_disc, n_blades, n_holes)
+    # Crop with room for the centre's drift.
+    half = int(np.ceil(r_out + 4 + 0.08 * r_out))
+    x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
+    x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
+    crop = (x0, y0, x1 - x0, y1 - y0)
+    geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt)
+    return geo
+
+
+def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_blades: int, n_holes: int | None):
+    """Rings inside the disc whose energy lies outside the blade and hole periodicities (Sec. 3.3.1, M1/M2).
+
+    Returns
+    -------
+    mark_radii, mark_n, ref_spec, mark_angle_rev, mark_rho
+        The rings tracked (one contiguous group around the strongest, at most
+        :data:`MAX_MARK_RINGS`), their samples, their filtered reference spectra (None: no
+        feature), the feature's angle and mean radius on the still frames.
+    """
     mark_n = n_samples_for(r_disc, 128)
     m_radii = np.arange(1.5, r_disc - 0.5, 1.0)
     m_prof = np.array(_rings_profiles(mean, cx, cy, m_radii, mark_n))
@@ -245,7 +265,9 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     sing = singular_filter(spec, (n_blades, n_holes or 0))
     e_sing = np.sum(np.abs(sing[:, 1:mark_n // 4]) ** 2, axis=1)
     e_tot = np.sum(np.abs(spec[:, 1:]) ** 2, axis=1) + 1e-9
-    sel = (e_sing > 0.15 * e_sing.max()) & (e_sing / e_tot > 0.3) if e_sing.max() > 0 else np.zeros(0, bool)
+    sel = np.zeros(m_radii.size, bool)
+    if e_sing.max() > 0:
+        sel = (e_sing > 0.15 * e_sing.max()) & (e_sing / e_tot > 0.3)
     if sel.any():  # the contiguous group of rings around the strongest one: one feature, little skew
         top = int(np.argmax(np.where(sel, e_sing, -1)))
         lo_i, hi_i = top, top
@@ -266,14 +288,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         mark_rho = float(np.sum(w * mark_radii) / np.sum(w))
         k = int(np.argmax(np.sum(resid ** 2, axis=0)))
         mark_angle = k / mark_n
-    # Crop with room for the centre's drift.
-    half = int(np.ceil(r_out + 4 + 0.08 * r_out))
-    x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
-    x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
-    crop = (x0, y0, x1 - x0, y1 - y0)
-    geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
-                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt)
-    return geo
+    return mark_radii, mark_n, ref_spec, mark_angle, mark_rho
 
 
 def rim_rays(geo: "Geometry"):
