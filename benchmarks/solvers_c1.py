@@ -7,8 +7,8 @@ Usage::
     python benchmarks/solvers_c1.py --video C1.mp4       # any video (E only if --truth-dir is given)
 
 The synthetic video is generated once into ``--work`` (kept, reused when
-present). Then, each in its own process (so that ``ru_maxrss`` is its own
-peak memory): decoding only (``harness.io.iter_frames(gray=True)`` over the
+present). Then, each in its own process (peak memory: ``VmHWM`` reset at
+the child's start, since ``ru_maxrss`` survives fork and exec): decoding only (``harness.io.iter_frames(gray=True)`` over the
 whole frame, what a solver could not do faster), and each solver's
 ``solve_c1`` (module imports are done before the clock starts, as for the
 decoder). Printed: wall time, frames per second, the ratio of the
@@ -35,9 +35,28 @@ from pathlib import Path
 SOLVERS = ("c1_frame_to_frame", "c1_single_frame", "c1_best")
 
 
+def _reset_peak_rss() -> bool:
+    """Reset this process's peak RSS (``VmHWM``): it would else inherit the parent's across fork/exec."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss_mb(reset: bool) -> float:
+    if reset:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def child(task: str, video: Path) -> dict:
     """Run one task in this process: ``decode`` or a solver name; wall and CPU time, peak RSS."""
     from harness import io
+
+    reset = _reset_peak_rss()
 
     module = None if task == "decode" else importlib.import_module(f"solvers.{task}")  # imports: not timed
     start = time.perf_counter()
@@ -56,9 +75,8 @@ def child(task: str, video: Path) -> dict:
                "n_holes": meta["n_holes"]}
     elapsed = time.perf_counter() - start
     cpu = time.process_time() - cpu0
-    usage = resource.getrusage(resource.RUSAGE_SELF)
     return {"task": task, "frames": n, "time_s": elapsed, "cpu_s": cpu,
-            "peak_rss_mb": usage.ru_maxrss / 1024, "load_1min": os.getloadavg()[0], **out}
+            "peak_rss_mb": _peak_rss_mb(reset), "load_1min": os.getloadavg()[0], **out}
 
 
 def run_child(task: str, video: Path, repeat: int) -> dict:
