@@ -58,6 +58,7 @@ class FanModel:
     white: float = 225.0
     screw_gray: float = 150.0
     stain_gray: float = 120.0
+    bright_box: tuple | None = None   # (x0, y0, x1, y1): a bright object beside the fan (a stand, a drill)
 
     @property
     def f_sh_hz(self) -> float:
@@ -129,6 +130,9 @@ def render_frame(m: FanModel, j: int, theta_rev, rng: np.random.Generator | None
             psi = np.arctan2(dy, dx) / (2 * np.pi) - th[None, :]
             acc += _body_value(m, r, psi)
     img = acc / 4
+    if m.bright_box is not None:
+        x0, y0, x1, y1 = m.bright_box
+        img[y0:y1, x0:x1] = m.white
     if rng is not None and m.noise:
         img = img + rng.normal(0.0, m.noise, img.shape)
     return img

@@ -42,6 +42,10 @@ MIN_FRAMES = 10
 RING_OVERSAMPLING = 1
 #: Seconds the singular feature is tracked after it first moves, when not on all frames.
 MARK_AFTER_START_S = 4.0
+#: Largest ellipticity of the hub rim accepted as a rotor seen in perspective.
+MAX_ELLIPSE = 0.25
+#: Bright regions tried, largest first, when looking for the rotor.
+MAX_CANDIDATES = 3
 #: Radial step of the rim rays (px).
 RIM_STEP_PX = 1.0
 #: Most rings used to track the singular feature.
@@ -187,12 +191,27 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     n_lab, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n_lab < 2:
         raise HarnessError("no rotor found: nothing bright in the first frames", path=path)
-    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    area = stats[big, cv2.CC_STAT_AREA]
-    size = 0.5 * max(stats[big, cv2.CC_STAT_WIDTH], stats[big, cv2.CC_STAT_HEIGHT])
-    if area < 300 or size < 12:
-        raise HarnessError(f"no rotor found: the largest bright region is {area} px", path=path)
-    guess = (float(cents[big][0]), float(cents[big][1]))
+    order = 1 + np.argsort(-stats[1:, cv2.CC_STAT_AREA])
+    candidates = [k for k in order[:MAX_CANDIDATES]
+                  if stats[k, cv2.CC_STAT_AREA] >= 300
+                  and max(stats[k, cv2.CC_STAT_WIDTH], stats[k, cv2.CC_STAT_HEIGHT]) >= 24]
+    if not candidates:
+        raise HarnessError(f"no rotor found: the largest bright region is {stats[order[0], cv2.CC_STAT_AREA]} px",
+                           path=path)
+    first_error = None
+    for k in candidates:  # the largest bright regions in turn: a bright stand or drill may be larger
+        size = 0.5 * max(stats[k, cv2.CC_STAT_WIDTH], stats[k, cv2.CC_STAT_HEIGHT])
+        try:
+            return _locate_in_region(path, info, mean, thr, (float(cents[k][0]), float(cents[k][1])), size,
+                                     n_still, n_rings, ring_span)
+        except HarnessError as exc:
+            first_error = first_error or exc
+    raise first_error
+
+
+def _locate_in_region(path: Path, info, mean: np.ndarray, thr: float, guess: tuple[float, float], size: float,
+                      n_still: int, n_rings: int, ring_span: tuple[float, float]) -> Geometry:
+    """:func:`locate_rotor` on one bright region (centroid ``guess``, half-size ``size`` px)."""
     cx, cy, r_disc = _centre_by_inscribed_circle(mean, guess, size, thr)
     if r_disc < 4:
         raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
@@ -200,6 +219,8 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     phi_r, r_r, dx_r, dy_r = ray_offsets(r_disc, max(3.0, 0.06 * r_disc), min(256, n_samples_for(r_disc)))
     _, rim_rad = outward_edges(sample_bilinear(mean, cx + dx_r, cy + dy_r), r_r, thr)
     eps, tilt, _ = fit_rim_ellipse(phi_r, rim_rad)
+    if abs(eps) > MAX_ELLIPSE:
+        raise HarnessError(f"no rotor found: the white disc is not round (ellipticity {eps:.2f})", path=path)
     # Radial analysis: extent, counts, rings.
     radii = np.arange(1.5, 1.4 * size, max(1.0, size / 120))  # about 170 rings whatever the scale
     profs = _rings_profiles(mean, cx, cy, radii)
@@ -207,7 +228,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     outside = np.flatnonzero((radii > r_disc) & (white < 0.03))
     r_out = float(radii[outside[0]] if outside.size else radii[-1])
     counts = [dominant_count(p) for p in profs]
-    band = [(r, k, s) for r, (k, s) in zip(radii, counts) if r_disc + 1 < r < r_out - 1 and s > 0.6]
+    band = [(r, k, s) for r, (k, s) in zip(radii, counts) if r_disc + 1 < r < r_out - 1 and s > 0.6 and k >= 3]
     if not band:
         raise HarnessError("no rotor found: no periodic blades around the white disc", path=path)
     ks, nk = np.unique([k for _, k, _ in band], return_counts=True)

@@ -139,8 +139,9 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
 
 
 def test_numpy_model_fan_other_geometry(tmp_path):
-    """The test model's fan (narrower blades, other radii, holes and stain elsewhere) is read as well."""
-    m = FanModel(duration_s=3.0, speeds_hz=(-3.0, -7.0))
+    """The test model's fan (narrower blades, other radii, holes and stain elsewhere) is read as well,
+    beside a bright object larger than the rotor."""
+    m = FanModel(duration_s=3.0, speeds_hz=(-3.0, -7.0), bright_box=(8, 2, 122, 60))
     a = analyse(write_model_video(m, tmp_path / "m.mp4"), n_rings=c1_best.N_RINGS, quadratic=True)
     t = np.arange(a.track.t_s.size) / m.fps_hz
     ref = np.abs(truth_ias(m, t))
