@@ -32,31 +32,22 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from decode import peak_rss_mb, peak_rss_reset  # noqa: E402  (benchmarks/decode.py: VmHWM reset and read)
+
 SOLVERS = ("c1_frame_to_frame", "c1_single_frame", "c1_best")
 
 
-def _reset_peak_rss() -> bool:
-    """Reset this process's peak RSS (``VmHWM``): it would else inherit the parent's across fork/exec."""
-    try:
-        Path("/proc/self/clear_refs").write_text("5")
-        return True
-    except OSError:
-        return False
-
-
 def _peak_rss_mb(reset: bool) -> float:
-    if reset:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    """Peak RSS of this process since ``peak_rss_reset`` (or since its start, from ``ru_maxrss``)."""
+    return peak_rss_mb() if reset else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def child(task: str, video: Path) -> dict:
     """Run one task in this process: ``decode`` or a solver name; wall and CPU time, peak RSS."""
     from harness import io
 
-    reset = _reset_peak_rss()
+    reset = peak_rss_reset()
 
     module = None if task == "decode" else importlib.import_module(f"solvers.{task}")  # imports: not timed
     start = time.perf_counter()
