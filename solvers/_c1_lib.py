@@ -295,7 +295,9 @@ class LatticeTracker:
 
     def add(self, theta: np.ndarray, x: np.ndarray) -> None:
         """Fit one frame's edges (calibration offsets removed) at columns ``x``."""
-        th, sl, rms, nu = fit_lattice(theta, x, self.count, self.prior, x_ref=self.x_ref)
+        # with the curvature refit (which relabels), one linear pass is enough
+        th, sl, rms, nu = fit_lattice(theta, x, self.count, self.prior, x_ref=self.x_ref,
+                                      n_iter=1 if self.quadratic else 2)
         cv = 0.0
         if nu == 0:
             th = self.rows[-1][0] if self.rows else 0.0
