@@ -1,0 +1,276 @@
+"""From per-frame measurements to speeds: scan direction, f_sh, wagon-wheel unfolding, IAS (Sec. 3.3-3.4).
+
+Everything here works on a :class:`solvers._c1_track.Track` and its
+:class:`solvers._c1_track.Geometry`, after the video has been read once.
+
+Time of a column: ``t = t_j + i(x) / f_sh`` (``harness.conventions``).
+Per-frame lattice fits are made in *column* units (``theta_e = Theta +
+slope * (x_e - x_ref)``), so they depend neither on the scan direction nor
+on ``f_sh``: the direction only gives the sign ``s`` (+1 ltr, -1 rtl) in
+``Omega = s * slope * f_sh``, and ``f_sh`` only the scale.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.errors import HarnessError
+
+from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, unwrap_lattice, wrap_half
+from solvers._c1_track import Geometry, Track
+
+#: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
+MARK_MAX_STEP_REV = 0.6
+#: Frames of the start-up (first moving frames) that vote for the scan direction.
+START_UP_FRAMES = 40
+
+
+def scan_sign(direction: str) -> int:
+    """+1 for ``ltr`` (scan index = column), -1 for ``rtl``."""
+    return 1 if direction == "ltr" else -1
+
+
+def scan_index(x, width: int, direction: str):
+    """Scan index ``i`` of (sub-pixel) column ``x``."""
+    return np.asarray(x, float) if direction == "ltr" else (width - 1) - np.asarray(x, float)
+
+
+def column_of_index(i, width: int, direction: str):
+    """Column ``x`` of (sub-pixel) scan index ``i``."""
+    return np.asarray(i, float) if direction == "ltr" else (width - 1) - np.asarray(i, float)
+
+
+def frame_groups(track: Track, rings: list[int] | None = None) -> list[np.ndarray]:
+    """Indices of the edges of each frame (optionally of some rings only)."""
+    n = track.t_s.size
+    sel = np.ones(track.edge_frame.size, bool) if rings is None else np.isin(track.edge_ring, rings)
+    idx = np.flatnonzero(sel)
+    bounds = np.searchsorted(track.edge_frame[idx], np.arange(n + 1))
+    return [idx[bounds[j]:bounds[j + 1]] for j in range(n)]
+
+
+def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None, *,
+                 quadratic: bool = False) -> LatticeFits:
+    """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame.
+
+    ``quadratic`` adds a curvature (speed change within the frame) once the labels are known.
+    The same fits are made while streaming when :func:`solvers._c1_track.track_video` is asked to.
+    """
+    fitter = LatticeTracker(geo.n_blades, geo.cx, quadratic)
+    for g in frame_groups(track, rings):
+        fitter.add(track.edge_theta[g], track.edge_x[g])
+    return fitter.result()
+
+
+def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None,
+                     max_step: float | None = None) -> np.ndarray:
+    """Unwrap angles known modulo ``period`` assuming a slowly changing increment (Sec. 3.3.1, recursion).
+
+    ``max_step`` bounds the increment (a singular feature below ``f_fr / 2`` moves less than
+    half a turn per frame, a little more with the rolling shutter): a wrong branch taken on a
+    bad frame cannot persist.
+    """
+    out = np.empty_like(wrapped, dtype=float)
+    out[0] = wrapped[0]
+    inc = 0.0
+    for j in range(1, wrapped.size):
+        if valid is not None and not valid[j]:
+            out[j] = out[j - 1] + inc
+            continue
+        step = inc + wrap_half(wrapped[j] - out[j - 1] - inc, period)
+        if max_step is not None and abs(step) > max_step:
+            step -= period * np.sign(step)
+        out[j] = out[j - 1] + step
+        inc = step
+    return out
+
+
+def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """The recursion of :func:`unwrap_recursive`, predicting with ``seed_inc`` where it is finite.
+
+    ``seed_inc`` (n - 1): increments known from a singular feature (which never aliases), NaN
+    elsewhere; without a still start, they keep the recursion off the wagon wheel's branch.
+    """
+    seed_inc = start_up_seeds(seed_inc)
+    out = np.empty_like(wrapped, dtype=float)
+    out[0] = wrapped[0]
+    inc = 0.0
+    for j in range(1, wrapped.size):
+        pred = seed_inc[j - 1] if np.isfinite(seed_inc[j - 1]) else inc
+        if valid is not None and not valid[j]:
+            out[j] = out[j - 1] + pred
+        else:
+            out[j] = out[j - 1] + pred + wrap_half(wrapped[j] - out[j - 1] - pred, period)
+        inc = out[j] - out[j - 1]
+    return out
+
+
+def start_up_seeds(seed_inc: np.ndarray, n_moving: int = 15, still_rev: float = 0.01) -> np.ndarray:
+    """Keep the seeds of the start-up only: up to the ``n_moving``-th one that moves.
+
+    Enough to set the recursion on the right branch (with or without a still start); later
+    the recursion is surer than a small feature (autofocus blur, noise).
+    """
+    out = np.full_like(seed_inc, np.nan, dtype=float)
+    moving = np.flatnonzero(np.isfinite(seed_inc) & (np.abs(seed_inc) > still_rev))
+    last = moving[n_moving - 1] if moving.size >= n_moving else (moving[-1] if moving.size else -1)
+    out[:last + 1] = seed_inc[:last + 1]
+    return out
+
+
+def mark_increments(track: Track, geo: Geometry, direction: str, quality: float = 0.5) -> np.ndarray:
+    """Rotation of the singular feature between consecutive frames at column ``x_ref`` (rev; NaN if unsure).
+
+    Each is the median of 5 consecutive increments (3 known at least).
+
+    Rolling shutter corrected with the rule-of-thumb ``f_sh = f_fr N_C`` (a small correction: the
+    feature lies near the centre).
+    """
+    good = track.mark_quality > quality
+    if not good.any():
+        return np.full(track.t_s.size - 1, np.nan)
+    ang = mark_angle_at_ref(track, geo, geo.fps_hz * geo.width, direction)
+    inc = np.diff(ang)
+    inc[~(good[1:] & good[:-1])] = np.nan
+    # centred running median of 5: the speed is smooth, the feature's angle is noisy (few pixels)
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(inc, 2, constant_values=np.nan), 5)
+    enough = np.sum(np.isfinite(win), axis=1) >= 3
+    with np.errstate(all="ignore"):
+        med = np.nanmedian(np.where(enough[:, None], win, 0.0), axis=1)
+    return np.where(enough, med, np.nan)
+
+
+def mark_speed_rough(track: Track) -> np.ndarray:
+    """Signed speed of the singular feature from frame to frame, rolling shutter ignored (rev/s, per frame)."""
+    if not np.isfinite(track.mark_shift).any():
+        return np.full(track.t_s.size, np.nan)
+    f_fr = 1.0 / np.median(np.diff(track.t_s))
+    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
+    return np.gradient(ang) * f_fr
+
+
+def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
+    """Scan direction from the start-up (Sec. 3.3.2).
+
+    The singular feature, which never aliases (speed below ``f_fr / 2``), gives the true
+    sign of the rotation; the single-frame slope (blades wider when moving with the scan)
+    gives ``sign(Omega) * s``. The vote takes the first frames where both clearly move
+    (the start-up of a SURVISHNO video; any moderate speed does).
+    """
+    w = mark_speed_rough(track)
+    f_fr = 1.0 / np.median(np.diff(track.t_s))
+    # moving: a skew of more than 2 % of a turn across the frame's width (about 0.6 rev/s at 30 fps)
+    moving = ((np.abs(fits.slope) * track_width(track) > 0.02) & np.isfinite(w) & (np.abs(w) > 0.02 * f_fr)
+              & (np.abs(w) < 0.25 * f_fr) & (track.mark_quality > 0.5))
+    moving[np.flatnonzero(moving)[START_UP_FRAMES:]] = False  # the start-up only: the mark is surest there
+    if moving.sum() < 3:
+        raise HarnessError("the rotor never moves clearly: cannot tell the rolling shutter's direction",
+                           hint="C1 needs a video of the fan running")
+    agree = np.sign(w[moving]) * np.sign(fits.slope[moving])
+    # ltr: Omega = +slope * f_sh, so the signs agree.
+    vote = float(np.mean(agree))
+    first = int(np.flatnonzero(moving)[0])
+    return ("ltr" if vote > 0 else "rtl"), {"direction_vote": round(vote, 3), "first_moving_frame": first,
+                                           "n_direction_frames": int(moving.sum())}
+
+
+def track_width(track: Track) -> float:
+    """Span of the edge columns (px): the rotor's width in the image."""
+    return float(np.ptp(track.edge_x)) if track.edge_x.size else 1.0
+
+
+def column_time_s(track: Track, geo: Geometry, x, f_sh_hz: float, direction: str):
+    """Exposure time of column ``x`` in each frame: ``t_j + i(x) / f_sh`` (broadcast)."""
+    return track.t_s + scan_index(x, geo.width, direction) / f_sh_hz
+
+
+def mark_angle_at_ref(track: Track, geo: Geometry, f_sh_hz: float, direction: str) -> np.ndarray:
+    """Unwrapped angle of the singular feature at the time of column ``x_ref`` in each frame (rev).
+
+    Rolling shutter corrected: the feature is seen at column ``mark_x``, moved to ``x_ref`` by
+    the rough speed times the time between the two columns (eq. 1).
+    """
+    w = mark_speed_rough(track)
+    dt = (scan_index(geo.cx, geo.width, direction) - scan_index(track.mark_x, geo.width, direction)) / f_sh_hz
+    corrected = np.mod(track.mark_shift + np.nan_to_num(w) * dt, 1.0)
+    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
+
+
+def single_frame_speed_hz(fits: LatticeFits, direction: str, f_sh_hz: float) -> np.ndarray:
+    """Signed single-frame speed of each frame (Sec. 3.4): ``s * slope * f_sh``."""
+    return scan_sign(direction) * fits.slope * f_sh_hz
+
+
+def unwrap_blades(track: Track, geo: Geometry, fits: LatticeFits, direction: str, f_sh_hz: float,
+                  prior: str = "single_frame") -> np.ndarray:
+    """Continuous lattice angle at column ``x_ref`` (wagon wheel unfolded, Sec. 3.3.1).
+
+    ``prior`` gives the expected increments between frames: ``"single_frame"`` the frames'
+    own rolling-shutter speeds (trapezoid between consecutive frames), ``"mark"`` the singular
+    feature's rolling-shutter-corrected track.
+    """
+    period = 1.0 / geo.n_blades
+    if prior == "mark" and np.isfinite(track.mark_shift).any():
+        return unwrap_lattice(fits.theta, period, np.diff(mark_angle_at_ref(track, geo, f_sh_hz, direction)))
+    w = single_frame_speed_hz(fits, direction, f_sh_hz)
+    t_ref = column_time_s(track, geo, geo.cx, f_sh_hz, direction)
+    return unwrap_lattice(fits.theta, period, 0.5 * (w[1:] + w[:-1]) * np.diff(t_ref))
+
+
+def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str) -> tuple[float, dict]:
+    """Column rate by matching the single-frame slopes to the frame-to-frame speed (end of Sec. 3.4).
+
+    The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
+    ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
+    The first unfolding is the recursion (no ``f_sh`` needed), seeded by the singular
+    feature where it is tracked (for a video without a still start), the next two use the
+    single-frame speed with the current ``f_sh``; outlier frames are dropped at 5 MAD.
+    """
+    f_sh0 = geo.fps_hz * geo.width
+    g = f_sh0
+    u = scan_sign(direction) * fits.slope
+    ok = np.zeros(u.size, bool)
+    for it in range(3):
+        # First pass: the recursion of Sec. 3.3.1, which needs no f_sh; then the single-frame prior.
+        ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0)
+               if it == 0 else unwrap_blades(track, geo, fits, direction, g))
+        w_f2f = np.diff(ang) / np.diff(track.t_s)
+        w_mid = np.full(ang.size, np.nan)
+        w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
+        ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
+        ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
+        if ok.sum() < 5:
+            return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
+        for _ in range(3):
+            g = float(np.sum(w_mid[ok] * u[ok]) / np.sum(u[ok] ** 2))
+            res = w_mid - g * u
+            mad = np.median(np.abs(res[ok])) + 1e-12
+            ok = ok & (np.abs(res) < 5 * mad)
+    return g, {"f_sh_estimated": True, "f_sh_ratio_fr_nc_over_fsh": round(f_sh0 / g, 5),
+               "f_sh_frames_used": int(ok.sum())}
+
+
+def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float) -> np.ndarray:
+    """Mean speed over each frame period from the angles at its end ``m_end[j] = theta(t_j + T/2)``.
+
+    ``m_start0`` is ``theta(t_0 - T/2)``; frame ``j``'s window starts where frame ``j-1``'s ends.
+    """
+    return np.diff(np.concatenate([[m_start0], m_end])) * f_fr_hz
+
+
+def smooth_zero_phase(y: np.ndarray, half_width: int) -> np.ndarray:
+    """Centred (zero-phase) triangular moving average, shrinking at the ends."""
+    if half_width <= 0:
+        return y.copy()
+    k = np.concatenate([np.arange(1, half_width + 2), np.arange(half_width, 0, -1)]).astype(float)
+    num = np.convolve(y, k, mode="same")
+    den = np.convolve(np.ones_like(y), k, mode="same")
+    return num / den
+
+
+def circ_mean_per_frame(values: np.ndarray, groups: list[np.ndarray], period: float) -> np.ndarray:
+    """Circular mean (modulo ``period``) of each frame's values."""
+    out = np.zeros(len(groups))
+    for j, g in enumerate(groups):
+        out[j] = circular_mean(values[g], period) if g.size else (out[j - 1] if j else 0.0)
+    return out
