@@ -58,3 +58,23 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     assert again_records["good"]["truth"]["e"] == records["good"]["truth"]["e"]
     assert (run_json.stat().st_mtime_ns, run_json.read_bytes()) == before
     assert again.returncode == 1
+
+
+def test_a_missing_contest_video_rejects_the_code_team_only(contest, tmp_path):
+    bare = tmp_path / "bare"
+    shutil.copytree(contest, bare, ignore=shutil.ignore_patterns("videos"))
+    subs = tmp_path / "submissions"
+    shutil.copytree(ROOT / "submissions" / "_template", subs / "good")
+    frames = (contest / "truth" / "C1_frames.csv").read_text().splitlines()[1:]
+    (subs / "oracle").mkdir()
+    (subs / "oracle" / "C1.csv").write_text(
+        "t,ias_hz\n" + "\n".join(f"{r.split(',')[1]},{r.split(',')[4]}" for r in frames) + "\n")
+    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(bare),
+                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-report"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 1, out.stderr
+    assert "Traceback" not in out.stderr
+    records = {r["team"]: r for r in json.loads((tmp_path / "results" / "scores.json").read_text())["records"]}
+    assert records["oracle"]["status"] == "ok"
+    assert records["good"]["status"] == "rejected" and "video for c1 is missing" in records["good"]["reason"]
+    assert "baselines not run on c1" in out.stdout

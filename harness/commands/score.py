@@ -129,22 +129,32 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
     if not entries:
         return [str(p) for p in results_only]
     runs_dir = Path(args.runs) if args.runs else Path("runs") / contest.name
-    with runner.sigterm_as_interrupt():
-        records = runner.run_all(entries, contest, runs_dir, jobs=args.jobs, rerun=args.rerun,
-                                 no_sandbox=args.no_sandbox, progress=bar)
+    missing = {c: spec.mute_video for c, spec in contest.challenges.items() if not spec.mute_video.is_file()}
+    if missing and any(e.kind == "baseline" for e in entries):
+        print(f"note: baselines not run on {', '.join(missing)}: no video "
+              f"({', '.join(map(str, missing.values()))})")
+    available = [c for c in contest.challenges if c not in missing]
+    records = []
+    if available:
+        with runner.sigterm_as_interrupt():
+            records = runner.run_all(entries, contest, runs_dir, challenges=available, jobs=args.jobs,
+                                     rerun=args.rerun, no_sandbox=args.no_sandbox, progress=bar)
     folders = [str(p) for p in results_only]
     for entry in entries:
         folder = runs_dir / f"{entry.kind}s" / entry.name
         if folder.is_dir():
             folders.append(str(folder))
-    for rec in records:
-        if not runner.run_dir(runs_dir, _entry_of(entries, rec), rec.challenge).is_dir():
-            stand_in = scratch / rec.team / rec.challenge
-            stand_in.mkdir(parents=True, exist_ok=True)
-            write_json(stand_in / "run.json", {"team": rec.team, "kind": rec.kind, "challenge": rec.challenge,
-                                               "status": rec.status, "reason": rec.reason})
-            if str(stand_in.parent) not in folders:
-                folders.append(str(stand_in.parent))
+    stand_ins = [(r.team, r.kind, r.challenge, r.status, r.reason) for r in records
+                 if not runner.run_dir(runs_dir, _entry_of(entries, r), r.challenge).is_dir()]
+    stand_ins += [(e.name, e.kind, c, "not_run", f"the contest's video for {c} is missing: {missing[c]}")
+                  for e in entries if e.kind == "submission" for c in e.challenges if c in missing]
+    for team, kind, challenge, status, reason in stand_ins:
+        stand_in = scratch / team / challenge
+        stand_in.mkdir(parents=True, exist_ok=True)
+        write_json(stand_in / "run.json", {"team": team, "kind": kind, "challenge": challenge, "status": status,
+                                           "reason": reason})
+        if str(stand_in.parent) not in folders:
+            folders.append(str(stand_in.parent))
     return folders
 
 
