@@ -469,6 +469,10 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
         contest = load_contest(contest)
     limits = limits or Limits.from_table(contest.limits, contest.root / "contest.toml")
     wanted = tuple(challenges or contest.challenges)
+    for c in wanted:
+        if c in contest.challenges and not contest.challenge(c).mute_video.is_file():
+            raise HarnessError(f"the {c} video solvers are given is missing", path=contest.challenge(c).mute_video,
+                               hint="fix mute_video in contest.toml, or regenerate the contest")
     tasks = [(e, c) for e in entries for c in e.challenges if c in wanted and c in contest.challenges]
     cancel = threading.Event()
     records: list[RunRecord | None] = [None] * len(tasks)

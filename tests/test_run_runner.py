@@ -239,3 +239,15 @@ def test_solve_command_runs_a_baseline(tmp_path):
                     "--out", str(tmp_path / "runs"), env=env)
     assert p.returncode == 0 and "constant (baseline)" in p.stdout, p.stdout + p.stderr
     assert (tmp_path / "runs/baselines/constant/c1/C1.csv").is_file()
+
+
+def test_run_with_a_missing_contest_video_is_a_one_line_error(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "contest.toml").write_text('[c1]\nvideo = "videos/C1.mp4"\nmute_video = "videos/C1_mute.mp4"\n'
+                                           'f_fr_hz = 30.0\n')
+    p = subprocess.run([sys.executable, "-m", "harness", "run", "c1_best", "--contest", str(tmp_path),
+                        "--out", str(tmp_path / "runs")], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "C1_mute.mp4" in p.stderr
+    assert not (tmp_path / "runs").exists()
