@@ -1,0 +1,138 @@
+"""The demo submissions (submissions/demo_*/): real code, run by the real sandbox, failing the way the paper says.
+
+One tiny synthetic contest (seed 0, both challenges) and its references; the
+demo teams go through ``harness score --contest ... --no-baselines`` as a
+subprocess, as the organisers would run them. The bounds come from measuring
+the teams on that contest (docs/demo-submissions.md) with margins, and each
+one would fail if the team's failure mode went away.
+"""
+
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.sandbox import bwrap_status
+from harness.synth.contest import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMOS = sorted(p for p in (ROOT / "submissions").glob("demo_*") if p.is_dir())
+# CI installs bubblewrap (.ci/run): there a missing sandbox fails instead of skipping
+needs_sandbox = pytest.mark.skipif(not bwrap_status()[0] and not os.environ.get("CI"), reason=bwrap_status()[1])
+
+
+@pytest.fixture(scope="module")
+def contest(tmp_path_factory):
+    folder = synthesize(tmp_path_factory.mktemp("contest"), "tiny", seed=0)
+    subprocess.run([sys.executable, "-m", "harness", "references", str(folder)], check=True, capture_output=True)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def scored(contest, tmp_path_factory):
+    """The records of scores.json per (team, challenge), and the printed summary."""
+    work = tmp_path_factory.mktemp("demo_runs")
+    for demo in DEMOS:
+        shutil.copytree(demo, work / "submissions" / demo.name)
+    out = subprocess.run([sys.executable, "-m", "harness", "score", str(work / "submissions"),
+                          "--contest", str(contest), "--references", str(contest / "references"),
+                          "--no-baselines", "--runs", str(work / "runs"), "--out", str(work / "results"),
+                          "--no-report"], capture_output=True, text=True, cwd=work)
+    assert out.returncode == 1, out.stderr       # demo_broken is rejected, on purpose
+    records = json.loads((work / "results" / "scores.json").read_text())["records"]
+    return {(r["team"], r["challenge"]): r for r in records}, out.stdout
+
+
+def test_every_demo_is_labelled_and_documented():
+    assert {d.name for d in DEMOS} >= {"demo_no_rolling_shutter", "demo_causal_lowpass", "demo_no_unfold",
+                                        "demo_stain_no_rs", "demo_broken"}
+    for demo in DEMOS:
+        team = tomllib.loads((demo / "team.toml").read_text())
+        assert team["demo"] is True and team["name"].startswith("Demo: "), demo
+        assert team["method"] and team["section"] and team["failure"], demo
+        assert (demo / "solver.py").is_file() and (demo / "README.md").is_file(), demo
+
+
+def _c1(scored, team):
+    record = scored[0][(team, "c1")]
+    assert record["status"] == "ok", record["reason"]
+    return record
+
+
+@needs_sandbox
+def test_no_unfold_is_aliased(scored):
+    record = _c1(scored, "demo_no_unfold")
+    for basis in ("reference", "truth"):
+        assert record[basis]["e"] > 0.5              # measured 0.92: speeds folded into [-1.5, 1.5) rev/s
+        assert record[basis]["e_at_lag"] > 0.5       # no lag explains it
+
+
+@needs_sandbox
+def test_causal_lowpass_is_late(scored):
+    record = _c1(scored, "demo_causal_lowpass")
+    for basis in ("reference", "truth"):
+        assert 0.05 < record[basis]["lag_s"] < 0.15   # measured +92.7 ms (2nd-order Butterworth at 2 Hz)
+        assert record[basis]["e_at_lag"] < record[basis]["e"] / 3   # measured 0.057 % vs 0.34 %: the delay is the error
+        assert record[basis]["e"] < 0.02
+
+
+@needs_sandbox
+def test_no_rolling_shutter_fluctuates(scored):
+    record = _c1(scored, "demo_no_rolling_shutter")
+    causal = _c1(scored, "demo_causal_lowpass")
+    for basis in ("reference", "truth"):
+        assert 0.02 < record[basis]["e"] < 0.10      # measured 3.2 % / 3.5 %
+        assert record[basis]["e"] > 10 * causal[basis]["e_at_lag"]
+
+
+@needs_sandbox
+def test_stain_smallest_step(scored):
+    """At the tiny contest's 9 rev/s the read step stays under half a turn: only flutter and the autofocus blur.
+
+    (The fold itself needs the demo contest's 14 rev/s: E 31 % there, docs/demo-submissions.md.)
+    """
+    record = _c1(scored, "demo_stain_no_rs")
+    for basis in ("reference", "truth"):
+        assert 0.02 < record[basis]["e"] < 0.12      # measured 5.7 %
+
+
+def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
+    """The same tracked angles, each put at its column's exposure time (truth f_sh): E drops (measured 3.5 % -> 1.6 %)."""
+    spec = importlib.util.spec_from_file_location("demo_no_rs", ROOT / "submissions" / "demo_no_rolling_shutter" / "solver.py")
+    solver = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(solver)
+    video = contest / "videos" / "C1_mute.mp4"
+    params = json.loads((contest / "truth" / "C1_params.json").read_text())
+    assert params["scan_direction"] == "rtl"
+    truth = np.loadtxt(contest / "truth" / "C1_frames.csv", delimiter=",", skiprows=1)
+    t, ref = truth[:, 1], truth[:, 4]
+    cx, _, radius = solver._geometry(video)
+    theta = solver._track(video)
+    x = cx + solver.BLADE_RING * radius * np.cos(2 * np.pi * theta)
+    t_col = t + (params["width_px"] - 1 - x) / params["f_sh_hz"]
+
+    def e(omega):
+        return np.trapezoid((np.abs(omega) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
+
+    as_read = e(solver.speeds_hz(theta, t))
+    corrected = e(np.interp(t, t_col, solver.speeds_hz(theta, t_col)))
+    assert as_read > 0.02 and corrected < 0.6 * as_read
+
+
+@needs_sandbox
+def test_broken_is_rejected_and_table2_fills_its_bins(scored):
+    records, printed = scored
+    for challenge, what in (("c1", "C1.csv"), ("c2", "C2.json")):
+        record = records[("demo_broken", challenge)]
+        assert record["status"] == "rejected" and "invalid_output" in record["reason"] and what in record["reason"]
+    e = [r["truth"]["e"] for (team, ch), r in records.items() if ch == "c1" and r["status"] == "ok"]
+    bins = np.histogram(e, [0, 0.02, 0.10, 0.50, np.inf])[0]
+    assert list(bins) == [1, 2, 0, 1]                # causal; no rolling shutter, stain; (none); no unfold
+    assert "contributions rejected            1" in printed
