@@ -52,7 +52,7 @@ def scored(contest, tmp_path_factory):
 
 def test_every_demo_is_labelled_and_documented():
     assert {d.name for d in DEMOS} >= {"demo_no_rolling_shutter", "demo_causal_lowpass", "demo_no_unfold",
-                                        "demo_stain_no_rs", "demo_broken"}
+                                        "demo_stain_no_rs", "demo_c2_aliased", "demo_broken"}
     for demo in DEMOS:
         team = tomllib.loads((demo / "team.toml").read_text())
         assert team["demo"] is True and team["name"].startswith("Demo: "), demo
@@ -136,3 +136,13 @@ def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     bins = np.histogram(e, [0, 0.02, 0.10, 0.50, np.inf])[0]
     assert list(bins) == [1, 2, 0, 1]                # causal; no rolling shutter, stain; (none); no unfold
     assert "contributions rejected            1" in printed
+
+
+@needs_sandbox
+def test_c2_reports_the_aliased_frequencies(scored):
+    record = scored[0][("demo_c2_aliased", "c2")]
+    assert record["status"] == "ok", record["reason"]
+    assert abs(record["submitted"]["direct_hz"] - abs(58.6 - 60)) < 0.3    # measured 1.51 Hz
+    assert abs(record["submitted"]["shadow_hz"] - abs(55.0 - 60)) < 0.3    # measured 5.11 Hz
+    for basis in ("reference", "truth"):
+        assert record[basis]["mean_rel_mode_err"] > 0.9
