@@ -45,15 +45,18 @@ def _bands(mean: np.ndarray) -> list[int]:
     return [beam, shadow]
 
 
-def _positions(band: np.ndarray) -> np.ndarray:
-    """Darkness-weighted centre row of each column of a band (J, rows, C), per frame, minus its mean: (J, C)."""
-    band = band.astype(float)
-    dark = np.clip(np.median(band, axis=1, keepdims=True).max(axis=1, keepdims=True) - band, 0, None)
-    mean_dark = dark.mean(axis=0).max(axis=0)
-    cols = mean_dark > 0.3 * mean_dark.max()                 # the columns where the beam (or shadow) is
-    rows = np.arange(band.shape[1])[None, :, None]
-    centre = (dark * rows).sum(axis=1) / np.maximum(dark.sum(axis=1), 1e-9)
-    centre = centre[:, cols]
+def _centre_rows(band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Darkness-weighted centre row of each column of one frame's band (rows, C), and the column's darkness."""
+    band = band.astype(np.float32)
+    dark = np.clip(np.median(band, axis=0) - band, 0, None)
+    weight = dark.sum(axis=0)
+    return (dark * np.arange(band.shape[0])[:, None]).sum(axis=0) / np.maximum(weight, 1e-6), weight
+
+
+def _positions(centres: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The beam's position (J, C) in the columns where it is (dark enough on average), minus its mean."""
+    mean_dark = weights.mean(axis=0)
+    centre = centres[:, mean_dark > 0.3 * mean_dark.max()]
     return centre - centre.mean(axis=0)
 
 
@@ -78,10 +81,12 @@ def solve_c2(video: Path, out_dir: Path) -> None:
         total += gray
     half = max(2, int(round(BAND_REL * info.height)))
     spans = [slice(max(0, r - half), r + half + 1) for r in _bands(total / info.n_frames)]
-    bands = [[], []]
-    for _, _, gray in io.iter_frames(video, gray=True):      # second pass: keep the two bands only
-        for kept, span in zip(bands, spans):
-            kept.append(gray[span])
-    f = [_apparent_frequency(_positions(np.stack(b)), info.fps_hz) for b in bands]
+    per_view = [([], []), ([], [])]
+    for _, _, gray in io.iter_frames(video, gray=True):      # second pass: the beam's rows in the two bands
+        for (centres, weights), span in zip(per_view, spans):
+            centre, weight = _centre_rows(gray[span])
+            centres.append(centre)
+            weights.append(weight)
+    f = [_apparent_frequency(_positions(np.array(c), np.array(w)), info.fps_hz) for c, w in per_view]
     answer = {"modes_hz": {"direct": f[0], "shadow": f[1]}, "shutter_hz": info.fps_hz * info.width}
     (out_dir / "C2.json").write_text(json.dumps(answer) + "\n")
