@@ -71,24 +71,26 @@ def _stain_score(gray: np.ndarray, cx: float, cy: float, radius: float) -> np.nd
     return local.ravel()[N_PHI:2 * N_PHI]
 
 
+def _follow(score: np.ndarray, angles: list[float], steps: list[float], ref_peak: float) -> float:
+    """The stain's next continuous angle: the best peak near the previous angle plus the recent step (coast if weak)."""
+    pred = angles[-1] + float(np.median(steps[-3:]))
+    near = np.abs(_wrap(np.arange(N_PHI) / N_PHI - pred)) <= GATE_REV
+    k = int(np.flatnonzero(near)[np.argmax(score[near])])
+    return pred + float(_wrap(k / N_PHI - pred)) if score[k] >= WEAK * ref_peak else pred
+
+
 def _track_stain(video: Path) -> np.ndarray:
     """The stain's continuous angle (rev) per frame, as read at the frame times."""
     cx, cy, radius = _geometry(video)
-    phi = np.arange(N_PHI) / N_PHI
     angles, steps, ref_peak = [], [0.0], None
     for _, _, gray in io.iter_frames(video, gray=True):
         score = _stain_score(gray, cx, cy, radius)
-        if ref_peak is None:                    # first frame: the stain is where it is darkest
-            k = int(np.argmax(score))
-            angles.append(k / N_PHI)
-            ref_peak = score[k]
-            continue
-        pred = angles[-1] + float(np.median(steps[-3:]))    # continuity: the recent step
-        near = np.abs(_wrap(phi - pred)) <= GATE_REV
-        k = int(np.flatnonzero(near)[np.argmax(score[near])])
-        new = pred + float(_wrap(k / N_PHI - pred)) if score[k] >= WEAK * ref_peak else pred
-        steps.append(new - angles[-1])
-        angles.append(new)
+        if ref_peak is None:                    # first (still) frame: the stain is where it is darkest
+            ref_peak = float(score.max())
+            angles.append(int(np.argmax(score)) / N_PHI)
+        else:
+            angles.append(_follow(score, angles, steps, ref_peak))
+            steps.append(angles[-1] - angles[-2])
     return np.array(angles)
 
 

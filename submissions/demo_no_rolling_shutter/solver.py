@@ -81,32 +81,38 @@ def _rising_edges(profile: np.ndarray) -> np.ndarray:
     return (k + level[k] / (level[k] - nxt[k])) / N_PHI
 
 
+def _follow(score: np.ndarray, angles: list[float], steps: list[float], ref_peak: float) -> float:
+    """The stain's next continuous angle: the best peak near the previous angle plus the recent step (coast if weak)."""
+    pred = angles[-1] + float(np.median(steps[-3:]))
+    near = np.abs(_wrap(np.arange(N_PHI) / N_PHI - pred)) <= GATE_REV
+    k = int(np.flatnonzero(near)[np.argmax(score[near])])
+    return pred + float(_wrap(k / N_PHI - pred)) if score[k] >= WEAK * ref_peak else pred
+
+
+def _nearest(candidates: np.ndarray, aim: float) -> float:
+    """The candidate angle nearest ``aim`` modulo one turn, continued next to ``aim``."""
+    d = _wrap(candidates - aim)
+    return aim + float(d[np.argmin(np.abs(d))])
+
+
 def _track(video: Path) -> np.ndarray:
     """The tracked blade's continuous angle (rev) per frame, as read at the frame times."""
     cx, cy, radius = _geometry(video)
-    stain = offset = ref_peak = None
-    steps = [0.0]
-    angles = []
-    for j, _, gray in io.iter_frames(video, gray=True):
+    stains, steps, blades = [], [0.0], []
+    ref_peak = offset = None
+    for _, _, gray in io.iter_frames(video, gray=True):
         score = _stain_score(gray, cx, cy, radius)
-        phi = np.arange(N_PHI) / N_PHI
-        if stain is None:                       # first frame: the stain is where it is darkest
-            k = int(np.argmax(score))
-            stain, ref_peak = k / N_PHI, score[k]
-        else:                                   # continuity: previous angle plus the recent step
-            pred = stain + float(np.median(steps[-3:]))
-            near = np.abs(_wrap(phi - pred)) <= GATE_REV
-            k = int(np.flatnonzero(near)[np.argmax(score[near])])
-            new = pred + float(_wrap(k / N_PHI - pred)) if score[k] >= WEAK * ref_peak else pred
-            stain = (steps.append(new - stain), new)[1]
+        if ref_peak is None:                    # first (still) frame: the stain is where it is darkest
+            ref_peak = float(score.max())
+            stains.append(int(np.argmax(score)) / N_PHI)
+        else:
+            stains.append(_follow(score, stains, steps, ref_peak))
+            steps.append(stains[-1] - stains[-2])
         edges = _rising_edges(_ring(gray, cx, cy, [BLADE_RING * radius])[0])
-        if j < STILL_FRAMES:                    # the blade nearest the stain's bearing, and its offset
-            if offset is None:
-                offset = float(_wrap(edges - stain)[np.argmin(np.abs(_wrap(edges - stain)))])
-        aim = stain + offset
-        blade = aim + float(_wrap(edges - aim)[np.argmin(np.abs(_wrap(edges - aim)))])
-        angles.append(blade)
-    return np.array(angles)
+        if offset is None:                      # the blade nearest the stain's bearing on the still start
+            offset = _nearest(edges, stains[0]) - stains[0]
+        blades.append(_nearest(edges, stains[-1] + offset))
+    return np.array(blades)
 
 
 def speeds_hz(theta_rev: np.ndarray, t_s: np.ndarray) -> np.ndarray:
