@@ -46,6 +46,8 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     assert records["oracle"]["truth"]["e"] < 1e-9
     assert records["good"]["status"] == "ok" and records["good"]["truth"]["e"] > 0.1
     assert records["good"]["info"]["runs"]["c1"]["status"] == "ok"
+    team_toml = (ROOT / "submissions" / "_template" / "team.toml").read_text()
+    assert records["good"]["name"] != "good" and records["good"]["name"] in team_toml  # team.toml's name is kept
     assert records["crash"]["status"] == "rejected" and "crashed" in records["crash"]["reason"]
     # the runs are kept and cached: a second score does not re-run them
     run_json = tmp_path / "runs" / "submissions" / "good" / "c1" / "run.json"

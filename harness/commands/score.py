@@ -143,6 +143,7 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
     for entry in entries:
         folder = runs_dir / f"{entry.kind}s" / entry.name
         if folder.is_dir():
+            _carry_team_file(entry, folder)
             folders.append(str(folder))
     stand_ins = [(r.team, r.kind, r.challenge, r.status, r.reason) for r in records
                  if not runner.run_dir(runs_dir, _entry_of(entries, r), r.challenge).is_dir()]
@@ -156,6 +157,28 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
         if str(stand_in.parent) not in folders:
             folders.append(str(stand_in.parent))
     return folders
+
+
+#: Largest team.toml carried from a team's folder to its runs (the scorer caps it too).
+MAX_TEAM_FILE_BYTES = 64 * 1024
+
+
+def _carry_team_file(entry, run_folder: Path) -> None:
+    """Put the team's ``team.toml`` (display name, members, method...) beside its runs, for the leaderboards.
+
+    A submission's own file is copied if it is a small regular file (a link is
+    not followed); a baseline gets one made from its module's metadata.
+    """
+    from harness.atomic import write_bytes, write_text
+    from harness.contest import toml_dumps
+
+    if entry.kind == "baseline":
+        meta = {"name": entry.name, "method": entry.method, "paper_section": entry.paper_section, "baseline": True}
+        write_text(run_folder / "team.toml", toml_dumps({"team": {k: v for k, v in meta.items() if v != ""}}))
+        return
+    src = entry.root / "team.toml"
+    if src.is_file() and not src.is_symlink() and src.stat().st_size <= MAX_TEAM_FILE_BYTES:
+        write_bytes(run_folder / "team.toml", src.read_bytes())  # as sent: the scorer judges it
 
 
 def _entry_of(entries, rec):
