@@ -1,0 +1,439 @@
+"""Reading a C1 video: locating the rotor, calibrating it on the still frames, streaming the measurements.
+
+Two passes over the video, both through :func:`harness.io.iter_frames` on
+the decoder's luma:
+
+1. :func:`locate_rotor` reads the first frames (the rotor is still at the
+   start of a SURVISHNO video, Sec. 3.3.2), averages the still ones, finds
+   the rotation centre by the largest inscribed white circle (Sec. 3.2.3),
+   the rotor's extent, the blade and hole counts (angular spectrum of the
+   rings), the measurement rings with their thresholds and edge offsets, and
+   the rings that carry singular features (screw mark, stain).
+2. :func:`track_video` streams the crop around the rotor only and, per
+   frame, re-centres (circle fit of the hub rim), samples every ring in one ``remap``,
+   detects the sub-pixel blade edges and the rotation of the singular
+   features. Per-frame fits are left to the solvers (:mod:`solvers._c1_post`).
+
+Decoding runs in a background thread (PyAV releases the GIL), so the
+numpy work of frame ``j`` overlaps the decoding of frame ``j + 1``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import queue
+import threading
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from harness import io
+from harness.errors import HarnessError
+
+from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
+                             ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
+                             otsu_threshold, outward_edges, ray_offsets, rectify_angles, ring_edges, LatticeFits,
+                             LatticeTracker, RingLayout, sample_bilinear, singular_filter)
+
+#: Fewest frames a C1 video must have (still start, then motion).
+MIN_FRAMES = 10
+#: Samples per pixel of arc on the blade rings (2 lowers E by only ~4 % on the tiny video, at a cost).
+RING_OVERSAMPLING = 1
+#: Seconds the singular feature is tracked after it first moves, when not on all frames.
+MARK_AFTER_START_S = 4.0
+#: Radial step of the rim rays (px).
+RIM_STEP_PX = 1.0
+#: Most rings used to track the singular feature.
+MAX_MARK_RINGS = 6
+#: Frames read to find the still start.
+STILL_PROBE_S = 0.5
+
+
+@dataclasses.dataclass
+class Ring:
+    """A measurement circle: radius (px), samples, threshold, per-polarity lattice offset (rev)."""
+
+    rho: float
+    n: int
+    thr: float
+    count: int
+    offset_rise: float
+    offset_fall: float
+
+
+@dataclasses.dataclass
+class Geometry:
+    """What the still frames tell about the rotor (full-frame pixel coordinates)."""
+
+    width: int
+    height: int
+    fps_hz: float
+    n_frames: int
+    cx: float
+    cy: float
+    r_disc: float
+    r_out: float
+    thr: float
+    n_blades: int
+    n_holes: int | None
+    rings: list[Ring]
+    mark_radii: np.ndarray
+    mark_n: int
+    mark_ref_spec: np.ndarray | None
+    mark_angle_rev: float
+    mark_rho: float
+    crop: tuple[int, int, int, int]
+    n_still: int
+    ellipse_eps: float = 0.0
+    ellipse_tilt_rev: float = 0.0
+
+    def summary(self) -> dict:
+        return {"centre_px": [round(self.cx, 3), round(self.cy, 3)], "r_disc_px": round(self.r_disc, 2),
+                "r_out_px": round(self.r_out, 2), "n_blades": self.n_blades, "n_holes": self.n_holes,
+                "ring_radii_px": [round(r.rho, 2) for r in self.rings],
+                "mark_radii_px": [round(float(r), 2) for r in self.mark_radii],
+                "crop_xywh": list(self.crop), "still_frames": self.n_still,
+                "ellipse_eps": round(float(self.ellipse_eps), 5),
+                "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4)}
+
+
+def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
+    """Mean of the leading still frames (at least the first one) and their number.
+
+    A frame is still while its difference from frame 0 (every 4th pixel) is no larger on
+    the edges of frame 0 than on its flat parts: noise is everywhere alike, motion shows
+    on the edges first.
+    """
+    acc = f0 = edge = flat = None
+    n_still, moving = 0, False
+    for _, _, im in io.iter_frames(path, gray=True, stop=n_probe):
+        sub = im[::4, ::4].astype(np.float32)
+        if f0 is None:
+            f0, acc, n_still = sub, im.astype(np.float32), 1
+            grad = np.hypot(*np.gradient(f0))
+            edge, flat = grad >= np.percentile(grad, 90), grad <= np.percentile(grad, 50)
+            continue
+        d = np.abs(sub - f0)
+        if moving or d[edge].mean() > 2.0 * d[flat].mean() + 2.0:
+            moving = True
+            continue
+        acc += im
+        n_still += 1
+    return acc / n_still, n_still
+
+
+def _rings_profiles(img, cx, cy, radii, n=None):
+    """Profiles of rings of the given radii (``n`` samples each, or one per pixel), in one remap."""
+    sizes = [n or n_samples_for(r) for r in radii]
+    offs = [circle_offsets(r, m) for r, m in zip(radii, sizes)]
+    vals = sample_bilinear(img, cx + np.concatenate([o[1] for o in offs]), cy + np.concatenate([o[2] for o in offs]))
+    return np.split(vals, np.cumsum(sizes)[:-1])
+
+
+def _centre_by_inscribed_circle(mean: np.ndarray, guess: tuple[float, float], size: float, thr: float):
+    """Largest inscribed white circle (Sec. 3.2.3), coarse to fine: 40 px, x3 per level, then full resolution."""
+    f = min(1.0, 40.0 / size)
+    img = cv2.resize(mean, None, fx=f, fy=f, interpolation=cv2.INTER_AREA) if f < 1 else mean
+    cx, cy, r = inscribed_circle(img, (guess[0] * f, guess[1] * f), thr, search_px=max(3, int(0.15 * size * f)),
+                                 r_max=size * f)
+    while f < 1:
+        g = min(1.0, 3 * f)
+        k = g / f
+        img = cv2.resize(mean, None, fx=g, fy=g, interpolation=cv2.INTER_AREA) if g < 1 else mean
+        last = g == 1.0
+        # resize maps pixel centres by (x + 0.5) * k - 0.5
+        cx, cy, r = inscribed_circle(img, ((cx + 0.5) * k - 0.5, (cy + 0.5) * k - 0.5), thr,
+                                     search_px=1.5 if last else 1.5 * k + 1, step_px=0.25 if last else 1.0,
+                                     r_min=max(2.0, (r - 1.5) * k), r_max=(r + 1.5) * k + 1,
+                                     r_step=0.25 if last else 0.5)
+        f = g
+    if f == 1.0 and 40.0 / size >= 1:  # the image was small: refine at sub-pixel steps
+        cx, cy, r = inscribed_circle(mean, (cx, cy), thr, search_px=1.5, step_px=0.25, r_min=max(2.0, r - 2),
+                                     r_max=r + 2, r_step=0.25)
+    return cx, cy, r
+
+
+def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8)) -> Geometry:
+    """Find and calibrate the rotor on the still start of a C1 video.
+
+    Parameters
+    ----------
+    path : path-like
+        The video.
+    n_rings : int
+        Number of blade measurement rings (1: a single ring in the middle of the blades).
+    ring_span : (float, float)
+        Fractions of the blade band ``[r_disc, r_out]`` spanned by the rings.
+
+    Raises
+    ------
+    HarnessError
+        Too short, or no rotor (no contrast, no white disc, no periodic blades).
+    """
+    path = Path(path)
+    info = io.probe(path)
+    if info.n_frames < MIN_FRAMES:
+        raise HarnessError(f"too short for C1: {info.n_frames} frames, at least {MIN_FRAMES} needed", path=path,
+                           hint="give the whole fan video (still start, then the run)")
+    n_probe = min(info.n_frames, max(3, int(round(STILL_PROBE_S * info.fps_hz))))
+    mean, n_still = _still_mean(path, n_probe)
+    lo, hi = np.percentile(mean, [1, 99])
+    if hi - lo < 40:
+        raise HarnessError("no rotor found: the first frames have no contrast (uniform image)", path=path,
+                           hint="C1 needs a bright rotor on a dark background")
+    thr = otsu_threshold(mean)
+    mask = (mean > thr).astype(np.uint8)
+    n_lab, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n_lab < 2:
+        raise HarnessError("no rotor found: nothing bright in the first frames", path=path)
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    area = stats[big, cv2.CC_STAT_AREA]
+    size = 0.5 * max(stats[big, cv2.CC_STAT_WIDTH], stats[big, cv2.CC_STAT_HEIGHT])
+    if area < 300 or size < 12:
+        raise HarnessError(f"no rotor found: the largest bright region is {area} px", path=path)
+    guess = (float(cents[big][0]), float(cents[big][1]))
+    cx, cy, r_disc = _centre_by_inscribed_circle(mean, guess, size, thr)
+    if r_disc < 4:
+        raise HarnessError("no rotor found: no white disc at the centre of the bright region", path=path)
+    # Perspective (Sec. 3.2.2): the hub rim's second harmonic along rays through the gaps.
+    phi_r, r_r, dx_r, dy_r = ray_offsets(r_disc, max(3.0, 0.06 * r_disc), min(256, n_samples_for(r_disc)))
+    _, rim_rad = outward_edges(sample_bilinear(mean, cx + dx_r, cy + dy_r), r_r, thr)
+    eps, tilt, _ = fit_rim_ellipse(phi_r, rim_rad)
+    # Radial analysis: extent, counts, rings.
+    radii = np.arange(1.5, 1.4 * size, max(1.0, size / 120))  # about 170 rings whatever the scale
+    profs = _rings_profiles(mean, cx, cy, radii)
+    white = np.array([np.mean(p > thr) for p in profs])
+    outside = np.flatnonzero((radii > r_disc) & (white < 0.03))
+    r_out = float(radii[outside[0]] if outside.size else radii[-1])
+    counts = [dominant_count(p) for p in profs]
+    band = [(r, k, s) for r, (k, s) in zip(radii, counts) if r_disc + 1 < r < r_out - 1 and s > 0.6]
+    if not band:
+        raise HarnessError("no rotor found: no periodic blades around the white disc", path=path)
+    ks, nk = np.unique([k for _, k, _ in band], return_counts=True)
+    n_blades = int(ks[np.argmax(nk)])
+    inner = [(r, k, s, float(np.std(p))) for r, (k, s), p in zip(radii, counts, profs)
+             if 0.25 * r_disc < r < r_disc - 1 and s > 0.5]
+    n_holes = None
+    if inner:
+        amp = max(a for *_, a in inner)
+        ks, nk = np.unique([k for _, k, _, a in inner if a > 0.5 * amp], return_counts=True)
+        n_holes = int(ks[np.argmax(nk)])
+    # Measurement rings in the blade band.
+    good = np.array([r for r, k, s in band if k == n_blades])
+    b_lo, b_hi = good.min(), good.max()
+    fr = np.linspace(*ring_span, n_rings) if n_rings > 1 else np.array([0.5 * sum(ring_span)])
+    rings = []
+    for r in b_lo + fr * (b_hi - b_lo):
+        prof = _rings_profiles(mean, cx, cy, [r], RING_OVERSAMPLING * n_samples_for(r))[0]
+        p5, p95 = np.percentile(prof, [5, 95])
+        t = 0.5 * (p5 + p95)
+        th, pol = ring_edges(prof, t)
+        th = rectify_angles(th, eps, tilt)
+        per = 1.0 / n_blades
+        if th.size != 2 * n_blades:
+            continue
+        rings.append(Ring(float(r), prof.size, float(t), n_blades, circular_mean(th[pol > 0], per),
+                          circular_mean(th[pol < 0], per)))
+    if not rings:
+        raise HarnessError("no rotor found: the blades are not cleanly separated on any circle", path=path)
+    mark_radii, mark_n, ref_spec, mark_angle, mark_rho = _singular_feature(mean, cx, cy, r_disc, n_blades, n_holes)
+    # Crop with room for the centre's drift.
+    half = int(np.ceil(r_out + 4 + 0.08 * r_out))
+    x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
+    x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
+    crop = (x0, y0, x1 - x0, y1 - y0)
+    geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt)
+    return geo
+
+
+def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_blades: int, n_holes: int | None):
+    """Rings inside the disc whose energy lies outside the blade and hole periodicities (Sec. 3.3.1, M1/M2).
+
+    Returns
+    -------
+    mark_radii, mark_n, ref_spec, mark_angle_rev, mark_rho
+        The rings tracked (one contiguous group around the strongest, at most
+        :data:`MAX_MARK_RINGS`), their samples, their filtered reference spectra (None: no
+        feature), the feature's angle and mean radius on the still frames.
+    """
+    mark_n = n_samples_for(r_disc, 128)
+    m_radii = np.arange(1.5, r_disc - 0.5, 1.0)
+    m_prof = np.array(_rings_profiles(mean, cx, cy, m_radii, mark_n))
+    spec = np.fft.rfft(m_prof, axis=1)
+    sing = singular_filter(spec, (n_blades, n_holes or 0))
+    e_sing = np.sum(np.abs(sing[:, 1:mark_n // 4]) ** 2, axis=1)
+    e_tot = np.sum(np.abs(spec[:, 1:]) ** 2, axis=1) + 1e-9
+    sel = np.zeros(m_radii.size, bool)
+    if e_sing.max() > 0:
+        sel = (e_sing > 0.15 * e_sing.max()) & (e_sing / e_tot > 0.3)
+    if sel.any():  # the contiguous group of rings around the strongest one: one feature, little skew
+        top = int(np.argmax(np.where(sel, e_sing, -1)))
+        lo_i, hi_i = top, top
+        while lo_i > 0 and sel[lo_i - 1]:
+            lo_i -= 1
+        while hi_i < sel.size - 1 and sel[hi_i + 1]:
+            hi_i += 1
+        sel = np.zeros_like(sel)
+        sel[np.unique(np.linspace(lo_i, hi_i, min(MAX_MARK_RINGS, hi_i - lo_i + 1)).round().astype(int))] = True
+    mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
+    if sel.any():  # resampled at about 2 samples per pixel of the largest selected ring
+        mark_n = max(64, 1 << int(np.ceil(np.log2(2 * TWO_PI * mark_radii.max()))))
+        spec = np.fft.rfft(np.array(_rings_profiles(mean, cx, cy, mark_radii, mark_n)), axis=1)
+        ref_spec = singular_filter(spec, (n_blades, n_holes or 0))
+        ref_spec[:, mark_n // 4:] = 0
+        resid = np.fft.irfft(ref_spec, mark_n)
+        w = np.sum(resid ** 2, axis=1)
+        mark_rho = float(np.sum(w * mark_radii) / np.sum(w))
+        k = int(np.argmax(np.sum(resid ** 2, axis=0)))
+        mark_angle = k / mark_n
+    return mark_radii, mark_n, ref_spec, mark_angle, mark_rho
+
+
+def rim_rays(geo: "Geometry"):
+    """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
+    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
+
+
+def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
+                     ellipse_term: np.ndarray | float = 0.0) -> tuple[float, float, int]:
+    """Image shift (columns, rows) of the hub rim's centre from the rays' origin, and rays used.
+
+    The rim is where the inscribed white circle touches the gaps between the blades (Sec.
+    3.2.3). Unlike a centroid, it is not moved by the rolling shutter: every point of a
+    rotor turning about a fixed centre is seen at its true radius, only at another angle.
+    ``ellipse_term`` (the view's ellipse, fixed in the image) is removed from the radii first.
+    """
+    valid, rad = outward_edges(profiles, r, thr)
+    ex, ey, _, n = fit_circle_shift(phi, rad - ellipse_term)
+    return ex, -ey, n
+
+
+@dataclasses.dataclass
+class Track:
+    """Per-frame measurements of :func:`track_video` (full-frame pixel coordinates)."""
+
+    t_s: np.ndarray            # frame times
+    centre: np.ndarray         # (n, 2) rotation centre per frame
+    edge_frame: np.ndarray     # frame index of each edge
+    edge_theta: np.ndarray     # edge angle minus its ring/polarity offset (rev, mod 1/B)
+    edge_x: np.ndarray         # image column of each edge
+    edge_ring: np.ndarray      # ring index of each edge
+    mark_shift: np.ndarray     # rotation of the singular features since the still frames (rev, wrapped)
+    mark_quality: np.ndarray   # normalised correlation at the peak
+    mark_x: np.ndarray         # image column where the singular feature was seen
+    fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
+
+
+def _threaded(it, depth: int = 4):
+    """Iterate ``it`` in a background thread (decode ahead while the caller computes)."""
+    q: queue.Queue = queue.Queue(depth)
+    stop = object()
+
+    def run():
+        try:
+            for item in it:
+                q.put(item)
+            q.put(stop)
+        except BaseException as exc:  # handed to the consumer
+            q.put(exc)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    while True:
+        item = q.get()
+        if item is stop:
+            break
+        if isinstance(item, BaseException):
+            raise item
+        yield item
+    th.join()
+
+
+def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True,
+                fitter: LatticeTracker | None = None) -> Track:
+    """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre).
+
+    ``mark_all_frames`` False tracks the singular feature only through the start-up
+    (:data:`MARK_AFTER_START_S` after it first moves), which is all the scan-direction vote needs.
+    ``fitter`` (a :class:`solvers._c1_lib.LatticeTracker`) is fed each frame's edges as they come,
+    so the per-frame fits overlap the decoding; ``Track.fits`` then holds them.
+    """
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
+    try:
+        return _track(path, geo, mark_all_frames, fitter)
+    finally:
+        cv2.setNumThreads(cv_threads)
+
+
+def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTracker | None) -> Track:
+    """The body of :func:`track_video`: layout of the samples, then one loop over the frames."""
+    x0, y0, w, h = geo.crop
+    offs = []
+    for ring in geo.rings:
+        th, dx, dy = circle_offsets(ring.rho, ring.n)
+        offs.append((th, dx, dy))
+    cos_m, sin_m = np.cos(TWO_PI * np.arange(geo.mark_n) / geo.mark_n), np.sin(TWO_PI * np.arange(geo.mark_n) / geo.mark_n)
+    if geo.mark_ref_spec is not None:
+        offs.append((None, (geo.mark_radii[:, None] * cos_m).ravel(), (-geo.mark_radii[:, None] * sin_m).ravel()))
+    all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
+    all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
+    n_map = all_dx.size  # remap's maps must be narrower than 32767 columns: a padded 2-D block
+    cols = min(n_map, 4096)
+    rows = -(-n_map // cols)
+    map_x = np.zeros(rows * cols, np.float32)
+    map_y = np.zeros(rows * cols, np.float32)
+    map_x[:n_map], map_y[:n_map] = all_dx, all_dy
+    map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
+    phi_rim, r_rim, rdx, rdy = rim_rays(geo)
+    rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
+    rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
+    lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
+    n_ring_samples = lay.ring.size
+    rho = np.array([r.rho for r in geo.rings])
+    off_rise = np.array([r.offset_rise for r in geo.rings])
+    off_fall = np.array([r.offset_fall for r in geo.rings])
+    counts = (geo.n_blades, geo.n_holes or 0)
+    prev_c = (geo.cx - x0, geo.cy - y0)
+    ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
+    started, mark_until = None, geo.n_frames
+    for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
+        ccx, ccy = prev_c
+        rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        sx, sy, n_rim = rim_centre_shift(rim, phi_rim, r_rim, geo.thr, rim_ellipse)
+        if n_rim and abs(sx) < 3 and abs(sy) < 3:
+            ccx, ccy = ccx + sx, ccy + sy
+        prev_c = (ccx, ccy)
+        vals = cv2.remap(img, map_x + np.float32(ccx), map_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)
+        ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
+        e_f.append(np.full(th.size, j, np.int32))
+        e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
+                   - np.where(rising, off_rise[ring], off_fall[ring]))
+        e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
+        if fitter is not None:
+            fitter.add(e_t[-1], e_x[-1])
+        e_r.append(ring.astype(np.int16))
+        if geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until):
+            patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
+            spec = singular_filter(np.fft.rfft(patch, axis=1), counts)
+            spec[:, geo.mark_n // 4:] = 0
+            s, q = circular_shift(geo.mark_ref_spec, spec, geo.mark_n)
+            if started is None and abs(s) > 0.02 and q > 0.5:
+                started = j
+                mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
+            m_s.append(s)
+            m_q.append(q)
+            m_x.append(x0 + ccx + geo.mark_rho * np.cos(TWO_PI * (geo.mark_angle_rev + s)))
+        else:
+            m_s.append(np.nan)
+            m_q.append(0.0)
+            m_x.append(x0 + ccx)
+        ts.append(t_s)
+        centres.append((x0 + ccx, y0 + ccy))
+    return Track(np.array(ts), np.array(centres), np.concatenate(e_f), np.concatenate(e_t), np.concatenate(e_x),
+                 np.concatenate(e_r), np.array(m_s), np.array(m_q), np.array(m_x),
+                 None if fitter is None else fitter.result())
