@@ -1,0 +1,528 @@
+"""The numerical core of the C2 solver (paper, Sec. 4.2, step 2 and 3), on beam-position matrices.
+
+Everything here is pure numpy on a position matrix ``w[k, j]``: beam
+column ``k`` (image column ``x[k]``), frame ``j``, DC removed. Nothing here
+reads a video; :mod:`solvers.c2_unfold` builds the matrices from one.
+
+Notation (``docs/conventions.md``)
+    Column ``x`` of frame ``j`` is exposed at ``t_ij = j/f_fr + i/f_sh`` with
+    ``i`` its scan index. In frames, column ``x`` lags the frame time by
+    the *delay* ``d(x) = i(x) * f_fr / f_sh`` (0 <= d < 1 since
+    ``f_sh >= f_fr * N_C``). The *readout fraction* ``c = f_fr * N_C / f_sh``
+    (0.923 on the SURVISHNO phone) parameterises ``f_sh``.
+
+Method (paper Sec. 4.2, with what is added here)
+    1. :func:`analytic` -- envelope ``A`` and unwrapped phase ``phi`` per
+       column (Hilbert transform along the frames).
+    2. :func:`unfold` -- ``phi_SN = S phi + 2 pi N j``; amplitude and phase
+       interpolated (linearly in time, between frames ``j-1`` and ``j``) to
+       the common time ``t_1j = j / f_fr``. Interpolating the unwrapped
+       phase linearly is the paper's ``phi_SN - 2 pi f_SN i / f_sh`` with
+       ``f_SN`` the mean unfolded frequency over the frame interval.
+    3. :func:`coherence` -- ``alpha_j`` and the power ratio ``rho_j`` in
+       closed form: with ``z_i = A~_i e^{i phi~_i}``, ``sum_i (Re(z_i
+       e^{i alpha}))^2 = (sum |z|^2 + Re(e^{2i alpha} sum z^2)) / 2``, so
+       ``rho_j = (1 + |sum z^2| / sum |z|^2) / 2`` and ``alpha_j = -arg(sum
+       z^2) / 2 (mod pi)`` -- exact, no grid over ``alpha``. Beyond the
+       paper (``rigid=True``, the default): each frame's column mean of ``z``
+       is removed first, which makes ``rho`` blind to a rigid translation
+       of the beam (the shaker's base motion) while a real ODS stays real.
+    4. :func:`score` -- the paper sums ``rho_j`` over the frames; here the
+       mean is weighted by the frame's energy ``sum_i |z_i|^2``, and frames
+       whose aliased frequency is within 0.4 Hz of 0 or ``f_fr / 2`` get no
+       weight (:class:`View` ``gate``; beyond the paper: still frames -- the
+       apparent stillness at ``f = 2 f_fr`` -- carry the Hilbert phase of a
+       still snake and biased ``f_sh``).
+    5. :func:`search` -- scan direction, ``S``, ``N`` and ``c`` (coarse to
+       fine); the best ``(direction, c)`` is shared by the views (one
+       camera), the ``{S, N}`` is per view; ``c`` is then refined by a
+       bounded scalar search (:func:`refine_readout`). The search scores in
+       float32 on angles reduced modulo 2 pi (:meth:`View.score`, 20 times
+       faster than complex float64 exponentials).
+    6. :func:`instantaneous_frequency` -- the paper's ``f_j``, averaged over
+       the columns with ``A~^2`` weights (the nodal zone gets no weight);
+       :func:`rigid_envelope_frequency` -- the same, and the space-averaged
+       envelope, on the ODS with the rigid motion removed (what the solver
+       uses).
+    7. :func:`mode_frequency` -- the frame of maximal space-averaged
+       envelope, smoothed; see its docstring for what is beyond the paper.
+    8. :func:`fit_resonance` (beyond the paper) -- during a sweep the
+       envelope peaks *after* the drive crossed the resonance (a lightly
+       damped mode needs ``1 / (zeta omega0)`` seconds to build up), which
+       biases step 7 by about 0.1 Hz at the SURVISHNO sweep rate. The fit
+       uses the fact that a linear oscillator's complex response ``m = r
+       e^{i psi}`` to a constant-amplitude sine satisfies ``|m'' + 2 zeta
+       omega0 m' + omega0^2 m| = const``, i.e. ``|omega0^2 r + 2 zeta omega0
+       (r' + i r psi') + r'' - r psi'^2 + i (2 r' psi' + r psi'')| = F``,
+       with ``r`` the envelope and ``psi' = 2 pi f_j`` the unfolded
+       frequency (derivatives by Savitzky-Golay filters): ``omega0``,
+       ``zeta`` and ``F`` are fitted by least squares over the frames around
+       the envelope peak.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares, minimize_scalar
+from scipy.signal import hilbert, savgol_filter
+
+from harness.conventions import SCAN_DIRECTIONS
+
+TWO_PI = 2.0 * np.pi
+
+#: Readout fractions ``c = f_fr N_C / f_sh`` searched: ``f_sh`` from ``f_fr N_C`` (its lower bound) to ``f_fr N_C / 0.85``.
+C_MIN, C_MAX = 0.85, 1.0
+
+
+def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Envelope and unwrapped phase of each column's aliased motion (Hilbert transform along frames).
+
+    Parameters
+    ----------
+    w : ndarray, shape (n_columns, n_frames)
+        Beam positions, DC removed.
+
+    Returns
+    -------
+    A, phi : ndarray, shape (n_columns, n_frames)
+        Instantaneous envelope and unwrapped phase (rad).
+    """
+    z = hilbert(np.asarray(w, dtype=float), axis=1)
+    return np.abs(z), np.unwrap(np.angle(z), axis=1)
+
+
+def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float) -> np.ndarray:
+    """Delay of image columns ``x`` after the frame time, in frames: ``i(x) * readout / n_columns``.
+
+    ``readout = f_fr * n_columns / f_sh``, so this is ``i(x) * f_fr / f_sh``. ``x`` may be fractional
+    (the centre of a bin of columns); ``i(x)`` is the scan index of ``harness.conventions.scan_index``
+    (``x`` for ``ltr``, ``n_columns - 1 - x`` for ``rtl``), extended linearly.
+    """
+    if direction not in SCAN_DIRECTIONS:
+        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
+    x = np.asarray(x, dtype=float)
+    i = x if direction == "ltr" else (n_columns - 1) - x
+    return i * (readout / n_columns)
+
+
+def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unfolded envelope and phase interpolated to the common times ``t_1j`` (paper steps (a), (b)).
+
+    Parameters
+    ----------
+    A, phi : ndarray, shape (n_columns, n_frames)
+        From :func:`analytic`.
+    S : {-1, 1}
+        Sign of the aliased frequency in ``f = S f_alias + N f_fr``.
+    N : int
+        Number of frame rates folded.
+    delay : ndarray, shape (n_columns,)
+        Each column's delay after the frame time, in frames (:func:`delays_frames`), in [0, 1).
+
+    Returns
+    -------
+    At, pt : ndarray, shape (n_columns, n_frames - 1)
+        ``A~`` and ``phi~_SN`` at ``t_1j`` for ``j = 1 .. n_frames - 1``
+        (column ``k`` at ``t_1j`` lies between its samples ``j - 1`` and ``j``).
+    """
+    d = np.asarray(delay, dtype=float)[:, None]
+    p = S * phi + (TWO_PI * N) * np.arange(phi.shape[1])
+    pt = p[:, 1:] - d * (p[:, 1:] - p[:, :-1])
+    At = A[:, 1:] - d * (A[:, 1:] - A[:, :-1])
+    return At, pt
+
+
+def phasor(phase: np.ndarray) -> np.ndarray:
+    """``exp(i phase)`` as complex64, via float32 ``cos`` and ``sin`` of the phase reduced modulo 2 pi in float64.
+
+    Unwrapped phases reach thousands of radians: reducing first keeps float32 exact to ~1e-6 rad.
+    """
+    p = np.mod(phase, TWO_PI).astype(np.float32)
+    out = np.empty(p.shape, np.complex64)
+    np.cos(p, out=out.real)
+    np.sin(p, out=out.imag)
+    return out
+
+
+def coherence(At: np.ndarray, pt: np.ndarray, rigid: bool = True, energy: bool = False):
+    """Power ratio ``rho_j`` and phase ``alpha_j`` of each frame's ODS (paper steps (c), (d)), in closed form.
+
+    With ``z_i = A~_i e^{i phi~_i}``: ``rho_j = (1 + |sum_i z_i^2| / sum_i |z_i|^2) / 2``.
+
+    Parameters
+    ----------
+    At, pt : ndarray, shape (n_columns, n_frames)
+        From :func:`unfold`.
+    rigid : bool
+        True (beyond the paper): remove each frame's column mean of ``z`` first, which makes ``rho``
+        blind to a rigid translation of the whole beam (the shaker's base motion, in phase with the
+        drive, not with the mode) while a real ODS stays real. False: the paper's ``rho``.
+    energy : bool
+        Also return ``sum_i |z_i|^2`` per frame.
+
+    Returns
+    -------
+    rho : ndarray, shape (n_frames,)
+        In [0.5, 1]: 1 when all columns are in phase mod pi; 0.5 for a still frame.
+    alpha : ndarray, shape (n_frames,)
+        In [0, pi): the phase maximising ``sum_i (Re(z_i e^{i alpha}))^2``.
+    e : ndarray, shape (n_frames,)
+        Only with ``energy``.
+    """
+    z = At.astype(np.float32) * phasor(pt)
+    if rigid:
+        z -= z.mean(axis=0)
+    z2 = (z * z).sum(axis=0, dtype=np.complex128)
+    e = (z.real * z.real + z.imag * z.imag).sum(axis=0, dtype=np.float64)
+    rho = 0.5 * (1.0 + np.abs(z2) / np.where(e > 0, e, 1.0))
+    rho[e <= 0] = 0.5
+    alpha = np.mod(-0.5 * np.angle(z2), np.pi)
+    return (rho, alpha, e) if energy else (rho, alpha)
+
+
+def score(rho: np.ndarray, energy: np.ndarray) -> float:
+    """Energy-weighted mean of ``rho_j`` (the frames where the beam moves count most)."""
+    total = float(energy.sum())
+    return float((rho * energy).sum() / total) if total > 0 else 0.5
+
+
+@dataclass
+class View:
+    """One view of the beam (direct or shadow): its position matrix and where its columns are.
+
+    Attributes
+    ----------
+    name : str
+    w : ndarray, shape (n_columns, n_frames)
+        Positions (px), DC removed.
+    x : ndarray, shape (n_columns,)
+        Image column of each row of ``w`` (fractional for a bin of columns: its centre).
+    n_image_columns : int
+        Width ``N_C`` of the image.
+    f_fr_hz : float
+        Frame rate.
+    min_alias_hz : float
+        Frames whose aliased frequency (column-averaged) is within this of 0 or of ``f_fr / 2`` carry
+        no weight in the scores (beyond the paper): there the Hilbert phase is that of a still
+        (or Nyquist-folded) snake, not of the motion -- at the SURVISHNO start (``f = 2 f_fr``) it
+        biased ``f_sh`` by +0.6 %.
+    """
+
+    name: str
+    w: np.ndarray
+    x: np.ndarray
+    n_image_columns: int
+    f_fr_hz: float = 30.0
+    min_alias_hz: float = 0.4
+    A: np.ndarray = field(init=False, repr=False)
+    phi: np.ndarray = field(init=False, repr=False)
+    gate: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        self.A, self.phi = analytic(self.w)
+        a2 = self.A[:, 1:] ** 2
+        tot = a2.sum(axis=0)
+        f_alias = self.f_fr_hz * np.abs((a2 * np.diff(self.phi, axis=1)).sum(axis=0)) / np.where(tot > 0, tot, 1) / TWO_PI
+        self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= self.f_fr_hz / 2 - self.min_alias_hz))
+        if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
+            self.gate[:] = True
+        # the search's fast path keeps only the frames that count (in the gate, energy above 1e-4 of the peak)
+        self._frames = np.flatnonzero(self.gate & (tot >= 1e-4 * tot.max())) + 1
+        self._fast_cache: dict = {}
+
+    def _fast(self, rows) -> tuple[np.ndarray, ...]:
+        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``."""
+        key = "all" if isinstance(rows, slice) else np.asarray(rows).tobytes()
+        if key not in self._fast_cache:
+            A, phi, j = self.A[rows], self.phi[rows], self._frames
+            self._fast_cache[key] = (A[:, j].astype(np.float32), A[:, j - 1].astype(np.float32),
+                                     np.mod(phi[:, j], TWO_PI).astype(np.float32),
+                                     (phi[:, j] - phi[:, j - 1]).astype(np.float32))
+        return self._fast_cache[key]
+
+    def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
+            rigid: bool = True):
+        """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns.
+
+        ``energy_j`` is ``sum_i |z_i|^2`` of the ODS :func:`coherence` scores (rigid motion removed if
+        ``rigid``), 0 on the frames out of ``gate``.
+        """
+        d = delays_frames(self.x[rows], self.n_image_columns, direction, readout)
+        At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
+        rho, _, energy = coherence(At, pt, rigid, energy=True)
+        return rho, energy * self.gate, At, pt
+
+    def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
+              rigid: bool = True) -> float:
+        """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |sum_i z_ij^2| / sum_ij |z_ij|^2) / 2``.
+
+        Float32 on small angles only: ``phi~ = S phi_j - d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
+        vanishes), ``phi_j`` stored modulo 2 pi.
+        """
+        d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
+        a1, a0, p, dp = self._fast(rows)
+        At = a1 - d * (a1 - a0)
+        ang = np.float32(S) * p - d * (np.float32(S) * dp + np.float32(TWO_PI * N))
+        zr, zi = At * np.cos(ang), At * np.sin(ang)
+        if rigid:
+            zr -= zr.mean(axis=0)
+            zi -= zi.mean(axis=0)
+        re = np.einsum("kj,kj->j", zr, zr) - np.einsum("kj,kj->j", zi, zi)
+        im = 2 * np.einsum("kj,kj->j", zr, zi)
+        e = float(np.einsum("kj,kj->", zr, zr, dtype=np.float64) + np.einsum("kj,kj->", zi, zi, dtype=np.float64))
+        return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
+
+
+@dataclass
+class Candidate:
+    """The best interpretation of the views found by :func:`search`."""
+
+    direction: str
+    readout: float
+    SN: dict[str, tuple[int, int]]
+    score: float
+    table: dict = field(repr=False)  # (view, direction, S, N) -> score at the middle readout
+    #: per direction tried: its best ``readout`` on the grid, the ``SN`` per view and their ``scores``
+    by_direction: dict = field(default_factory=dict, repr=False)
+
+
+def _strong_rows(view: View, max_rows: int) -> np.ndarray:
+    """Indices of the columns to use in the search: the moving ones (high mean envelope), at most ``max_rows``."""
+    amp = view.A.mean(axis=1)
+    keep = np.flatnonzero(amp >= 0.2 * amp.max()) if amp.max() > 0 else np.arange(len(amp))
+    step = max(1, int(np.ceil(len(keep) / max_rows)))
+    return keep[::step]
+
+
+def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 64, refine: bool = True, rigid: bool = True) -> Candidate:
+    """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
+
+    Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
+    every view and direction is scored at the middle readout of the grid
+    (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off costs)
+    and each view keeps its best ``{S, N}`` per direction; those are scored on the whole grid, the direction and
+    readout maximising the sum over views win, and the readout is refined
+    (:func:`refine_readout`).
+
+    Parameters
+    ----------
+    views : list of View
+    n_max : int
+        Largest ``N`` tried.
+    readouts : ndarray, optional
+        Grid of ``c = f_fr N_C / f_sh`` (default 0.85 .. 1.0 by 0.0125).
+    directions : tuple of str
+        Scan directions tried (both by default).
+    max_rows : int
+        Columns used per view in the search (the strongest, evenly spread); the refinement uses them too.
+    refine : bool
+        Refine the readout after the grid (False: keep the grid's best, e.g. to force a readout).
+    rigid : bool
+        Score rigid-motion-blind ``rho`` (:func:`coherence`); False: the paper's.
+
+    Returns
+    -------
+    Candidate
+    """
+    readouts = np.linspace(C_MIN, C_MAX, 13) if readouts is None else np.asarray(readouts, dtype=float)
+    mid = float(readouts[len(readouts) // 2])  # a wrong {S, N} loses by far more than an f_sh 8 % off costs
+    rows = {v.name: _strong_rows(v, max_rows) for v in views}
+    sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
+    with ThreadPoolExecutor(len(views)) as pool:  # one view per core (numpy releases the GIL)
+        table = {}
+        for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid)
+                                        for d in directions for S, N in sn_list}, views):
+            table.update(part)
+        by_direction = {}
+        for d in directions:
+            chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
+            per_view = list(pool.map(lambda v: [v.score(*chosen[v.name], d, c, rows[v.name], rigid) for c in readouts],
+                                     views))
+            per_c = [list(scores) for scores in zip(*per_view)]
+            k = int(np.argmax([sum(p) for p in per_c]))
+            by_direction[d] = {"readout": float(readouts[k]), "SN": chosen,
+                               "scores": {v.name: per_c[k][i] for i, v in enumerate(views)}}
+    direction = max(by_direction, key=lambda d: sum(by_direction[d]["scores"].values()))
+    best = by_direction[direction]
+    c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
+    if refine:
+        step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
+        c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows, rigid=rigid)
+    return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
+                     by_direction=by_direction)
+
+
+def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,
+                   rows: dict | None = None, rigid: bool = True) -> tuple[float, float]:
+    """Refine the readout fraction around ``c0`` (bounded scalar search, +-step, within [C_MIN, C_MAX]).
+
+    Returns ``(c, sum over views of the score)`` (the paper's ``f_sh = argmax sum_j rho_j``, energy-weighted).
+    """
+    rows = rows or {v.name: slice(None) for v in views}
+
+    def cost(c):
+        return -sum(v.score(*SN[v.name], direction, c, rows[v.name], rigid) for v in views)
+
+    lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
+    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 2e-5})
+    c, val = (float(res.x), -float(res.fun))
+    base = -cost(c0)
+    return (c, val) if val >= base else (c0, base)
+
+
+def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> np.ndarray:
+    """The paper's ``f_j = f_fr <phi~(t_1j) - phi~(t_1,j-1)> / 2 pi``, averaged over columns with ``A~^2`` weights.
+
+    Returns an array of the same length as the frames of ``At`` (the first value repeats the second).
+    """
+    dphi = np.diff(pt, axis=1)
+    wgt = At[:, 1:] * At[:, :-1]
+    tot = wgt.sum(axis=0)
+    f = f_fr_hz * (wgt * dphi).sum(axis=0) / np.where(tot > 0, tot, 1.0) / TWO_PI
+    return np.concatenate([f[:1], f])
+
+
+def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Space-averaged envelope and instantaneous frequency of the ODS with the rigid motion removed (beyond the paper).
+
+    With ``z = A~ e^{i phi~}`` and ``zc = z - mean_i z`` (each frame's column mean removed, as in
+    :func:`coherence`), the envelope is ``mean_i |zc|`` and the frequency the ``|zc_j zc_{j-1}|``-weighted
+    mean of the phase step of ``zc``, unwrapped around the step of ``phi~``. The shaker's base motion (in
+    phase with the drive) would otherwise add to the modal envelope and bias the resonance fit
+    (simulation, base motion 2 % of the resonant tip amplitude: 0.046 -> 0.019 Hz).
+
+    Returns
+    -------
+    envelope, f_hz : ndarray, shape (n_frames,)
+        (``f_hz[0]`` repeats ``f_hz[1]``.)
+    """
+    e = phasor(pt)
+    zc = At.astype(np.float32) * e
+    zc -= zc.mean(axis=0)
+    y = zc * np.conj(e)  # zc without the phase phi~: y_j conj(y_{j-1}) = zc_j conj(zc_{j-1}) e^{-i step}
+    prod = y[:, 1:] * np.conj(y[:, :-1])
+    wgt = np.abs(prod).astype(float)
+    tot = wgt.sum(axis=0)
+    step = np.diff(pt, axis=1)
+    d = ((step + np.angle(prod)) * wgt).sum(axis=0) / np.where(tot > 0, tot, 1.0)
+    f = f_fr_hz * d / TWO_PI
+    return np.abs(zc).mean(axis=0, dtype=np.float64), np.concatenate([f[:1], f])
+
+
+def smooth(y: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (odd; shorter near the ends)."""
+    n = max(1, int(n) | 1)
+    if n == 1 or len(y) < 2:
+        return np.asarray(y, dtype=float).copy()
+    k = np.ones(n)
+    return np.convolve(y, k, mode="same") / np.convolve(np.ones(len(y)), k, mode="same")
+
+
+def mode_frequency(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, *, smooth_s: float = 0.5,
+                   ) -> tuple[float, int]:
+    """The mode's frequency: the instantaneous frequency at the frame of maximal (smoothed) envelope.
+
+    The paper reads ``f_j`` at ``argmax_j sum_i A~``. Beyond it: the envelope
+    and ``f_j`` are first smoothed over ``smooth_s`` (a centred moving
+    average), and the peak is located to a fraction of a frame by a
+    parabola through the three smoothed values around the maximum,
+    ``f`` being interpolated there -- a single-frame ``f_j`` is noisy where
+    the aliased frequency is small.
+
+    Returns
+    -------
+    f_hz : float
+    j_peak : int
+        Index (into ``envelope``) of the frame of maximal smoothed envelope.
+    """
+    n = max(1, int(round(smooth_s * f_fr_hz)))
+    e = smooth(envelope, n)
+    fs = smooth(f_hz, n)
+    j = int(np.argmax(e))
+    if 0 < j < len(e) - 1:
+        den = e[j - 1] - 2 * e[j] + e[j + 1]
+        u = 0.5 * (e[j - 1] - e[j + 1]) / den if den < 0 else 0.0
+        u = float(np.clip(u, -1, 1))
+        k = j + (1 if u > 0 else -1)
+        return float(fs[j] + abs(u) * (fs[k] - fs[j])), j
+    return float(fs[j]), j
+
+
+@dataclass
+class Resonance:
+    """A mode fitted by :func:`fit_resonance`."""
+
+    f0_hz: float
+    zeta: float
+    ok: bool
+    frames: tuple[int, int]  # fitted frame range [start, stop)
+
+
+def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init_hz: float, *,
+                  smooth_s: float = 0.5, level: float = 0.3) -> Resonance:
+    """Natural frequency and damping from the swept response's envelope and unfolded frequency (constant-drive fit).
+
+    Parameters
+    ----------
+    envelope : ndarray, shape (n_frames,)
+        Space-averaged envelope ``r_j`` of the view.
+    f_hz : ndarray, shape (n_frames,)
+        Unfolded instantaneous frequency ``f_j`` (:func:`instantaneous_frequency`).
+    f_fr_hz : float
+        Frame rate.
+    f_init_hz : float
+        Starting value (:func:`mode_frequency`).
+    smooth_s : float
+        Savitzky-Golay window (cubic) for the derivatives.
+    level : float
+        Frames used: the run around the envelope maximum where the smoothed envelope exceeds ``level`` times it.
+
+    Returns
+    -------
+    Resonance
+        ``ok`` is False (and ``f0_hz`` is ``f_init_hz``) when the fit fails or lands implausibly
+        (more than 1 Hz from the start, damping outside (0, 0.1), fewer than 2 s of frames).
+    """
+    n = len(envelope)
+    win = max(5, int(round(smooth_s * f_fr_hz)) | 1)
+    if n < 2 * win:
+        return Resonance(f_init_hz, float("nan"), False, (0, n))
+    dt = 1.0 / f_fr_hz
+    r, r1, r2 = (savgol_filter(envelope, win, 3, deriv=k, delta=dt) for k in range(3))
+    w, w1 = (TWO_PI * savgol_filter(f_hz, win, 3, deriv=k, delta=dt) for k in range(2))
+    jm = int(np.argmax(r))
+    above = r > level * r[jm]
+    lo, hi = next((a, b) for a, b in true_runs(above) if a <= jm < b)
+    if hi - lo < 2 * f_fr_hz:
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    r, r1, w = r[lo:hi], r1[lo:hi], w[lo:hi]
+    m0 = r2[lo:hi] - r * w * w + 1j * (2 * r1 * w + r * w1[lo:hi])
+    m1 = r1 + 1j * r * w
+
+    def residuals(p):
+        f0, zeta, F = p
+        w0 = TWO_PI * f0
+        return np.abs(w0 * w0 * r + 2 * zeta * w0 * m1 + m0) / F - 1.0
+
+    w0 = TWO_PI * f_init_hz
+    F0 = float(np.median(np.abs(w0 * w0 * r + 0.01 * w0 * m1 + m0)))
+    if not F0 > 0:
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    try:
+        sol = least_squares(residuals, [f_init_hz, 0.005, F0], x_scale=[0.1, 0.001, F0])
+    except (ValueError, np.linalg.LinAlgError):
+        return Resonance(f_init_hz, float("nan"), False, (lo, hi))
+    f0, zeta, _ = (float(v) for v in sol.x)
+    ok = bool(sol.success and abs(f0 - f_init_hz) < 1.0 and 0 < zeta < 0.1)
+    return Resonance(f0 if ok else f_init_hz, zeta, ok, (lo, hi))
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of the True runs of a 1-D boolean array."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
