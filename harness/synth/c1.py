@@ -165,18 +165,124 @@ def _tiny_knots() -> tuple[tuple[float, float], ...]:
     return drill_knots(1.0, set_points_hz=(-3.1, -9.2), hold_s=(1.2, 1.1), ramp_s=(0.7, 1.0), sag_rel=(0.02, -0.01))
 
 
+def _ltr60_knots() -> tuple[tuple[float, float], ...]:
+    # a faster fan, turning counter-clockwise (positive), up to 26.7 rev/s = 0.445 f_fr at 60 fps
+    return drill_knots(0.8, set_points_hz=(4.2, 9.5, 15.3, 21.0, 26.4, 17.8),
+                       hold_s=(2.2, 2.6, 2.8, 2.8, 3.0, 2.0), ramp_s=(0.6, 0.8, 0.9, 1.0, 1.1, 1.4),
+                       sag_rel=(0.02, -0.01, 0.015, -0.01, 0.01, -0.02))
+
+
+def _ltr60_tiny_knots() -> tuple[tuple[float, float], ...]:
+    return drill_knots(0.6, set_points_hz=(9.5, 26.0), hold_s=(1.0, 1.4), ramp_s=(0.8, 1.2), sag_rel=(0.02, 0.01))
+
+
+def _noisy_knots() -> tuple[tuple[float, float], ...]:
+    # up and down between set points, up to 13.5 rev/s (0.45 f_fr), negative
+    return drill_knots(1.5, set_points_hz=(-5.8, -11.6, -8.3, -13.3, -10.4),
+                       hold_s=(3.5, 3.8, 3.2, 4.0, 2.8), ramp_s=(1.0, 1.2, 0.7, 1.4, 0.9),
+                       sag_rel=(-0.02, 0.015, -0.01, 0.012, 0.02))
+
+
+def _noisy_tiny_knots() -> tuple[tuple[float, float], ...]:
+    return drill_knots(0.8, set_points_hz=(-5.8, -13.0), hold_s=(1.0, 1.4), ramp_s=(0.8, 1.0), sag_rel=(-0.02, 0.01))
+
+
+def _pal25_knots() -> tuple[tuple[float, float], ...]:
+    # 25 fps: up to 10.7 rev/s (0.43 f_fr), a short still start, a slow-down in the middle
+    return drill_knots(0.5, set_points_hz=(-3.6, -7.4, -10.6, -6.1, -9.8),
+                       hold_s=(3.5, 3.8, 4.2, 3.0, 4.2), ramp_s=(0.8, 1.0, 1.3, 0.9, 0.8),
+                       sag_rel=(0.015, -0.02, 0.01, 0.02, -0.01))
+
+
+def _pal25_tiny_knots() -> tuple[tuple[float, float], ...]:
+    return drill_knots(0.5, set_points_hz=(-4.0, -10.5), hold_s=(1.2, 1.4), ramp_s=(0.9, 1.0), sag_rel=(0.02, 0.01))
+
+
+@dataclass(frozen=True)
+class Preset:
+    """How :func:`params_for` builds a preset (``docs/synthetic-c1.md``, ``docs/variants.md``).
+
+    Attributes
+    ----------
+    scale : float
+        Default image scale (relative to 1080x1920).
+    duration_s : float
+        Default duration.
+    knots : callable
+        The speed profile's knots.
+    knobs : dict
+        :class:`C1Params` fields set before scaling; the pixel sizes among them (:data:`SCALED_KNOBS`) are
+        given at scale 1 and scaled like the defaults.
+    floors : dict
+        Set after scaling: for a pixel size, the larger of the scaled value and this floor (small frames keep
+        the centre motion and the autofocus visible); any other field is set to this value.
+    geometry : (radius, x, y)
+        Rotor radius relative to the frame width, centre relative to the frame size (plus 0.3 px and
+        0.2 px: off the pixel grid).
+    """
+
+    scale: float
+    duration_s: float
+    knots: Callable[[], tuple[tuple[float, float], ...]]
+    knobs: dict[str, Any] = dataclasses.field(default_factory=dict)
+    floors: dict[str, Any] = dataclasses.field(default_factory=dict)
+    geometry: tuple[float, float, float] = (0.42, 0.5, 0.47)
+
+
+#: Pixel sizes of :class:`C1Params` given at scale 1 and multiplied by the scale.
+SCALED_KNOBS = ("orbit_px", "shift_x_px_per_hz", "drift_y_px_per_s", "autofocus_sigma_px")
+TINY_SCALE = 128.0 / FULL_WIDTH_PX
+_TINY_FLOORS = {"autofocus_start_s": 2.4, "autofocus_duration_s": 0.5, "autofocus_ramp_s": 0.15,
+                "orbit_ref_hz": 9.0, "orbit_px": 0.5, "drift_y_px_per_s": 0.1, "autofocus_sigma_px": 1.5}
+
+# The variant contests (docs/variants.md): other cameras, fans, noise and tapes; each has a quick "-tiny" form.
+_LTR60 = {"f_fr_hz": 60.0, "shutter_ratio": 0.88, "scan_direction": "ltr", "n_blades": 7, "n_holes": 5,
+          "blade_duty": 0.42, "blade_sweep_rev": 0.05, "blade_phase_rev": 0.07, "hole_phase_rev": 0.11,
+          "exposure_s": 0.00015, "theta0_rev": 0.3, "ripple_rel": 0.006, "ripple_phase_rev": 0.6,
+          "orbit_ref_hz": 24.0, "shift_x_px_per_hz": -0.06, "autofocus_start_s": 11.0,
+          "mark_angle_rev": 0.8, "stain_angle_rev": 0.15, "audio_lag_s": 0.094}
+_NOISY = {"n_blades": 12, "n_holes": 4, "noise_std_dn": 6.0, "exposure_s": 0.0004, "ripple_rel": 0.012,
+          "orbit_px": 5.0, "orbit_ref_hz": 12.0, "orbit_phase_rev": 0.55, "orbit_aspect": 0.6,
+          "shift_x_px_per_hz": -0.25, "drift_y_px_per_s": 0.2, "ellipse_rel": 0.06, "ellipse_tilt_deg": -15.0,
+          "light_gradient_rel": (0.07, -0.05), "autofocus_start_s": 12.7, "autofocus_duration_s": 1.4,
+          "autofocus_sigma_px": 5.0, "zebra_marks": 30, "odd_mark": 5, "odd_ratio": 1.6, "mark_jitter_std": 0.005,
+          "audio_snr_db": 32.0}
+_PAL25 = {"f_fr_hz": 25.0, "shutter_ratio": 0.95, "scan_direction": "ltr", "n_blades": 8, "n_holes": 3,
+          "noise_std_dn": 2.5, "ellipse_rel": 0.035, "ellipse_tilt_deg": 25.0, "blade_sweep_rev": 0.015,
+          "hole_radius_rel": 0.08, "orbit_ref_hz": 10.0, "orbit_phase_rev": 0.9, "autofocus_start_s": 15.2,
+          "zebra_marks": 40, "odd_mark": 30, "odd_ratio": 0.55, "audio_lag_s": 0.085}
+
+#: Every C1 preset (the names of harness.synth.contest.PRESETS).
+PRESETS: dict[str, Preset] = {
+    "survishno2019": Preset(1.0, 40.5, _survishno_knots),
+    "tiny": Preset(TINY_SCALE, 5.0, _tiny_knots, floors=_TINY_FLOORS),
+    "ltr60": Preset(0.5, 22.0, _ltr60_knots, _LTR60),
+    "ltr60-tiny": Preset(TINY_SCALE, 5.0, _ltr60_tiny_knots, _LTR60, {**_TINY_FLOORS, "orbit_ref_hz": 18.0}),
+    "noisy": Preset(0.5, 24.0, _noisy_knots, _NOISY, geometry=(0.40, 0.52, 0.45)),
+    "noisy-tiny": Preset(TINY_SCALE, 5.0, _noisy_tiny_knots, _NOISY,
+                         {**_TINY_FLOORS, "autofocus_start_s": 2.6, "autofocus_duration_s": 0.6,
+                          "orbit_px": 1.2, "drift_y_px_per_s": 0.25, "autofocus_sigma_px": 1.8},
+                         geometry=(0.40, 0.52, 0.45)),
+    "pal25": Preset(0.5, 24.0, _pal25_knots, _PAL25, geometry=(0.38, 0.48, 0.52)),
+    "pal25-tiny": Preset(TINY_SCALE, 5.0, _pal25_tiny_knots, _PAL25, {**_TINY_FLOORS, "orbit_ref_hz": 7.0},
+                         geometry=(0.38, 0.48, 0.52)),
+}
+
+
 def params_for(preset: str = "survishno2019", *, scale: float | None = None,
                duration_s: float | None = None) -> C1Params:
     """The parameters of a preset.
 
     Parameters
     ----------
-    preset : {"survishno2019", "tiny"}
-        ``survishno2019``: the paper's 1080x1920 portrait video at scale 1, 40.5 s;
-        ``tiny``: 128x224, 5 s (still start, a ramp, speeds that alias the blades), for quick tests.
+    preset : str
+        A key of :data:`PRESETS`. ``survishno2019``: the paper's 1080x1920 portrait video at scale 1, 40.5 s;
+        ``tiny``: 128x224, 5 s (still start, a ramp, speeds that alias the blades), for quick tests;
+        ``ltr60``, ``noisy``, ``pal25`` (scale 0.5 by default) and their ``-tiny`` forms: the variant
+        contests of ``docs/variants.md``.
     scale : float, optional
-        Image scale relative to 1080x1920 (survishno2019 default 1; tiny default 128/1080).
-        Pixel sizes (orbit, drift, blur) scale with it; ``f_sh`` keeps the scan at 0.923 of a frame.
+        Image scale relative to 1080x1920 (the preset's default if None).
+        Pixel sizes (orbit, drift, blur) scale with it; ``f_sh`` keeps the scan at ``shutter_ratio`` of a frame.
     duration_s : float, optional
         Override the duration; the speed profile is kept (its last speed is held beyond its knots).
 
@@ -184,33 +290,26 @@ def params_for(preset: str = "survishno2019", *, scale: float | None = None,
     -------
     C1Params
     """
-    if preset == "survishno2019":
-        scale = 1.0 if scale is None else float(scale)
-        knots, dur = _survishno_knots(), 40.5
-        extra: dict[str, Any] = {}
-    elif preset == "tiny":
-        scale = 128.0 / FULL_WIDTH_PX if scale is None else float(scale)
-        knots, dur = _tiny_knots(), 5.0
-        # small frames: floors keep the centre motion and the autofocus visible (above coding noise)
-        extra = {"autofocus_start_s": 2.4, "autofocus_duration_s": 0.5, "autofocus_ramp_s": 0.15,
-                 "orbit_ref_hz": 9.0, "orbit_px": 0.5, "drift_y_px_per_s": 0.1, "autofocus_sigma_px": 1.5}
-    else:
-        raise ValueError(f"unknown C1 preset {preset!r}; choose 'survishno2019' or 'tiny'")
+    if preset not in PRESETS:
+        raise ValueError(f"unknown C1 preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    spec = PRESETS[preset]
+    scale = spec.scale if scale is None else float(scale)
     if not scale > 0:
         raise ValueError("scale must be positive")
-    base = C1Params()
+    knobs = {"f_fr_hz": C1Params.f_fr_hz, "shutter_ratio": C1Params.shutter_ratio, **spec.knobs}
+    base = dataclasses.replace(C1Params(), f_sh_hz=knobs["f_fr_hz"] * FULL_WIDTH_PX / knobs["shutter_ratio"], **knobs)
     width, height = _even(FULL_WIDTH_PX * scale), _even(FULL_HEIGHT_PX * scale)
     s = width / FULL_WIDTH_PX
-    scaled = {"orbit_px": base.orbit_px * s, "shift_x_px_per_hz": base.shift_x_px_per_hz * s,
-              "drift_y_px_per_s": base.drift_y_px_per_s * s, "autofocus_sigma_px": base.autofocus_sigma_px * s}
-    for name, floor in extra.items():
+    scaled = {name: getattr(base, name) * s for name in SCALED_KNOBS}
+    for name, floor in spec.floors.items():
         scaled[name] = max(scaled[name], floor) if name in scaled else floor
+    radius_rel, cx_rel, cy_rel = spec.geometry
     params = dataclasses.replace(
         base, preset=preset, scale=scale, width_px=width, height_px=height,
         f_sh_hz=base.f_fr_hz * width / base.shutter_ratio,
-        duration_s=float(dur if duration_s is None else duration_s),
-        rotor_radius_px=0.42 * width, centre_x_px=0.5 * width + 0.3, centre_y_px=0.47 * height + 0.2,
-        speed_knots=knots, **scaled)
+        duration_s=float(spec.duration_s if duration_s is None else duration_s),
+        rotor_radius_px=radius_rel * width, centre_x_px=cx_rel * width + 0.3, centre_y_px=cy_rel * height + 0.2,
+        speed_knots=spec.knots(), **scaled)
     return params
 
 
