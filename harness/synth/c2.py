@@ -140,18 +140,109 @@ def _even(v: float) -> int:
     return max(2, 2 * int(round(v / 2.0)))
 
 
-def profile_knots(duration_s: float, still_s: float) -> tuple[tuple[float, float], ...]:
-    """The template shaker profile fitted to ``duration_s``, its 60 Hz still start lasting ``still_s``."""
+def profile_knots(duration_s: float, still_s: float, template: tuple[tuple[float, float], ...] = PROFILE_TEMPLATE,
+                  template_still_s: float = TEMPLATE_STILL_S) -> tuple[tuple[float, float], ...]:
+    """A shaker profile ``template`` (default: the SURVISHNO-like one) fitted to ``duration_s``, its still start
+    (``template_still_s`` long in the template, ending at its last time) lasting ``still_s``."""
     if not 0 < still_s < duration_s:
         raise ValueError("the still start must be shorter than the video")
+    template_duration_s = template[-1][0]
     out = []
-    for t, f in PROFILE_TEMPLATE:
-        if t <= TEMPLATE_STILL_S:
-            t2 = t * still_s / TEMPLATE_STILL_S
+    for t, f in template:
+        if t <= template_still_s:
+            t2 = t * still_s / template_still_s
         else:
-            t2 = still_s + (t - TEMPLATE_STILL_S) * (duration_s - still_s) / (TEMPLATE_DURATION_S - TEMPLATE_STILL_S)
+            t2 = still_s + (t - template_still_s) * (duration_s - still_s) / (template_duration_s - template_still_s)
         out.append((round(t2, 9), f))
     return tuple(out)
+
+
+def _survishno_geometry(s: float, w: int, h: int) -> dict[str, float]:
+    """The SURVISHNO-like scene at scale ``s`` (frame ``w`` x ``h``): shaker on the right, shadow below."""
+    return dict(clamp_x_px=0.86 * w, tip_x_px=0.12 * w, row_direct_px=0.40 * h,
+                thickness_direct_px=max(14.0 * s, 3.0), blur_direct_px=max(0.8 * s, 0.5),
+                shadow_dx_px=-0.02 * w, shadow_dy_px=0.15 * h, thickness_shadow_px=max(18.0 * s, 4.0),
+                blur_shadow_px=max(5.0 * s, 1.0), shadow_contrast=0.45,
+                shaker_width_px=0.10 * w, shaker_height_px=0.07 * h)
+
+
+def _pal25_geometry(s: float, w: int, h: int) -> dict[str, float]:
+    """Another set-up: shaker on the left, a longer and thicker beam lower in the image, its shadow above."""
+    return dict(clamp_x_px=0.13 * w, tip_x_px=0.89 * w, row_direct_px=0.56 * h,
+                thickness_direct_px=max(20.0 * s, 3.5), blur_direct_px=max(1.2 * s, 0.6),
+                shadow_dx_px=0.03 * w, shadow_dy_px=-0.14 * h, thickness_shadow_px=max(26.0 * s, 5.0),
+                blur_shadow_px=max(6.0 * s, 1.2), shadow_contrast=0.40,
+                shaker_width_px=0.11 * w, shaker_height_px=0.08 * h)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """How :func:`params_for` builds a preset (``docs/synthetic-c2.md``, ``docs/variants.md``).
+
+    Attributes
+    ----------
+    scale, duration_s, still_s : float
+        Default image scale, duration, and length of the still start at ``2 f_fr`` (at most a quarter of
+        the video).
+    amp_px : (float, float)
+        Settled resonant tip amplitudes (direct, shadow) at scale 1, scaled.
+    amp_floor_px : (float, float)
+        Their floors on small frames.
+    template, template_still_s
+        The shaker profile (``(t_s, f_hz)`` knots from 0, a still start of ``template_still_s`` at
+        ``2 f_fr``), stretched by :func:`profile_knots`.
+    geometry : callable
+        ``geometry(s, w, h)`` -> beam, shadow and shaker-block knobs in pixels.
+    knobs : dict
+        Any other :class:`C2Params` field (camera, modes, noise...); ``shutter_ratio`` sets
+        ``f_sh = f_fr N_C / shutter_ratio`` (default 0.923).
+    """
+
+    scale: float
+    duration_s: float
+    still_s: float
+    amp_px: tuple[float, float] = (30.0, 38.0)
+    amp_floor_px: tuple[float, float] = (0.0, 0.0)
+    template: tuple[tuple[float, float], ...] = PROFILE_TEMPLATE
+    template_still_s: float = TEMPLATE_STILL_S
+    geometry: Callable[[float, int, int], dict[str, float]] = _survishno_geometry
+    knobs: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+# The variant contests (docs/variants.md). ltr60: a 60 fps phone scanning left to right, modes above 2 f_fr
+# (the shaker sweeps up from 120 Hz: S = +1); noisy: stronger noise, weaker and more coupled modes, a fainter
+# shadow; pal25: 25 fps, left to right, modes 47.3 / 44.1 Hz (the shaker starts at 50 Hz), another beam.
+_LTR60_TEMPLATE = ((0.0, 120.0), (3.0, 120.0), (3.25, 121.0), (15.5, 124.6), (15.75, 125.2), (18.0, 125.2),
+                   (18.25, 125.8), (29.6, 127.8), (30.0, 127.8))
+_LTR60 = {"f_fr_hz": 60.0, "shutter_ratio": 0.88, "scan_direction": "ltr", "exposure_s": 1.0 / 4000.0,
+          "mode_direct_hz": 123.4, "zeta_direct": 0.004, "mode_shadow_hz": 126.9, "zeta_shadow": 0.0045,
+          "coupling_direct": 0.06, "coupling_shadow": 0.09, "audio_lag_s": 0.094}
+_NOISY_TEMPLATE = ((0.0, 60.0), (3.0, 60.0), (3.25, 59.0), (16.0, 56.4), (16.25, 55.6), (19.0, 55.6),
+                   (19.25, 55.0), (35.6, 52.6), (36.0, 52.6))
+_NOISY = {"noise_std_dn": 4.5, "mode_direct_hz": 57.4, "zeta_direct": 0.008, "mode_shadow_hz": 53.6,
+          "zeta_shadow": 0.009, "coupling_direct": 0.15, "coupling_shadow": 0.18, "gamma": 2.4,
+          "shadow_contrast": 0.30, "vignetting": 0.35, "light_gradient": 0.15}
+_PAL25_TEMPLATE = ((0.0, 50.0), (3.0, 50.0), (3.25, 49.2), (19.0, 46.4), (19.25, 45.9), (22.0, 45.9),
+                   (22.25, 45.3), (39.6, 43.2), (40.0, 43.2))
+_PAL25 = {"f_fr_hz": 25.0, "shutter_ratio": 0.95, "scan_direction": "ltr", "exposure_s": 1.0 / 1500.0,
+          "noise_std_dn": 1.6, "mode_direct_hz": 47.3, "zeta_direct": 0.006, "mode_shadow_hz": 44.1,
+          "zeta_shadow": 0.007, "base_amp_px": 0.2, "audio_lag_s": 0.085,
+          "background_rgb": (0.74, 0.76, 0.80), "beam_rgb": (0.06, 0.05, 0.05)}
+_TINY_AMP_FLOOR_PX = (8.0, 9.0)
+
+#: Every C2 preset (the names of harness.synth.contest.PRESETS).
+PRESETS: dict[str, Preset] = {
+    "survishno2019": Preset(1.0, TEMPLATE_DURATION_S, TEMPLATE_STILL_S),
+    "tiny": Preset(0.12, 14.0, 2.0, amp_floor_px=_TINY_AMP_FLOOR_PX),
+    "ltr60": Preset(0.5, 30.0, 3.0, (24.0, 30.0), template=_LTR60_TEMPLATE, template_still_s=3.0, knobs=_LTR60),
+    "ltr60-tiny": Preset(0.12, 12.0, 2.0, (24.0, 30.0), _TINY_AMP_FLOOR_PX, _LTR60_TEMPLATE, 3.0, knobs=_LTR60),
+    "noisy": Preset(0.5, 36.0, 3.0, (16.0, 20.0), template=_NOISY_TEMPLATE, template_still_s=3.0, knobs=_NOISY),
+    "noisy-tiny": Preset(0.12, 14.0, 2.0, (16.0, 20.0), (6.0, 7.0), _NOISY_TEMPLATE, 3.0, knobs=_NOISY),
+    "pal25": Preset(0.5, 40.0, 3.0, (34.0, 42.0), template=_PAL25_TEMPLATE, template_still_s=3.0,
+                    geometry=_pal25_geometry, knobs=_PAL25),
+    "pal25-tiny": Preset(0.12, 14.0, 2.0, (34.0, 42.0), _TINY_AMP_FLOOR_PX, _PAL25_TEMPLATE, 3.0, _pal25_geometry,
+                         _PAL25),
+}
 
 
 def params_for(preset: str, *, scale: float | None = None, duration_s: float | None = None) -> C2Params:
@@ -159,53 +250,50 @@ def params_for(preset: str, *, scale: float | None = None, duration_s: float | N
 
     Parameters
     ----------
-    preset : {"survishno2019", "tiny"}
-        ``survishno2019``: the paper's 1080x1920 portrait video (scale 1), 50 s,
+    preset : str
+        A key of :data:`PRESETS`. ``survishno2019``: the paper's 1080x1920 portrait video (scale 1), 50 s,
         ``f_sh = f_fr N_C / 0.923``. ``tiny``: 130x230 (scale 0.12), 14 s with a
-        2 s still start and both resonances, for quick solver tests.
+        2 s still start and both resonances, for quick solver tests. ``ltr60``, ``noisy``, ``pal25``
+        (scale 0.5 by default) and their ``-tiny`` forms: the variant contests of ``docs/variants.md``.
     scale : float, optional
         Image scale relative to 1080x1920; lengths in pixels scale with it,
-        ``f_sh`` too (the scan still lasts 0.923 of a frame period).
+        ``f_sh`` too (the scan still lasts the same fraction of a frame period).
     duration_s : float, optional
         Override the duration; the shaker profile is stretched to fit (still start kept).
     """
-    if preset == "survishno2019":
-        s = 1.0 if scale is None else float(scale)
-        dur = TEMPLATE_DURATION_S if duration_s is None else float(duration_s)
-        still = TEMPLATE_STILL_S
-        amp_d, amp_s = 30.0 * s, 38.0 * s
-    elif preset == "tiny":
-        s = 0.12 if scale is None else float(scale)
-        dur = 14.0 if duration_s is None else float(duration_s)
-        still = 2.0
-        # a few pixels of swing even on the small image, so that a solver test sees the snake
-        amp_d, amp_s = max(30.0 * s, 8.0), max(38.0 * s, 9.0)
-    else:
-        raise ValueError(f"unknown preset {preset!r}")
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    spec = PRESETS[preset]
+    s = spec.scale if scale is None else float(scale)
+    dur = spec.duration_s if duration_s is None else float(duration_s)
+    # a few pixels of swing even on a small image (floors), so that a solver test sees the snake
+    amp_d, amp_s = (max(a * s, floor) for a, floor in zip(spec.amp_px, spec.amp_floor_px))
     if s <= 0:
         raise ValueError("scale must be positive")
-    still = min(still, 0.25 * dur)
+    still = min(spec.still_s, 0.25 * dur)
     w, h = _even(FULL_WIDTH_PX * s), _even(FULL_HEIGHT_PX * s)
-    f_fr = 30.0
-    return C2Params(
+    knobs = dict(spec.knobs)
+    f_fr = knobs.pop("f_fr_hz", 30.0)
+    shutter_ratio = knobs.pop("shutter_ratio", SURVISHNO_SHUTTER_RATIO)
+    base = C2Params(
         preset=preset, scale=s, f_fr_hz=f_fr, width_px=w, height_px=h,
-        f_sh_hz=f_fr * w / SURVISHNO_SHUTTER_RATIO, scan_direction="rtl", duration_s=dur,
+        f_sh_hz=f_fr * w / shutter_ratio, scan_direction="rtl", duration_s=dur,
         exposure_s=1.0 / 2000.0, exposure_subsamples=4, gamma=2.2, noise_std_dn=1.2, video_crf=18,
         video_preset="faster",
-        shaker_knots=profile_knots(dur, still), base_amp_px=0.3 * s,
+        shaker_knots=profile_knots(dur, still, spec.template, spec.template_still_s), base_amp_px=0.3 * s,
         mode_direct_hz=58.6, zeta_direct=0.005, mode_shadow_hz=55.0, zeta_shadow=0.006,
         amp_direct_px=amp_d, amp_shadow_px=amp_s, coupling_direct=0.08, coupling_shadow=0.10,
         ode_rate_hz=24000.0,
-        clamp_x_px=0.86 * w, tip_x_px=0.12 * w, row_direct_px=0.40 * h,
-        thickness_direct_px=max(14.0 * s, 3.0), blur_direct_px=max(0.8 * s, 0.5),
-        shadow_dx_px=-0.02 * w, shadow_dy_px=0.15 * h, thickness_shadow_px=max(18.0 * s, 4.0),
-        blur_shadow_px=max(5.0 * s, 1.0), shadow_contrast=0.45,
-        shaker_width_px=0.10 * w, shaker_height_px=0.07 * h,
+        **spec.geometry(s, w, h),
         background_rgb=(0.80, 0.78, 0.74), beam_rgb=(0.05, 0.05, 0.06), shaker_rgb=(0.10, 0.11, 0.14),
         vignetting=0.25, light_gradient=0.08,
         audio_rate_hz=48000, audio_lag_s=SURVISHNO_AUDIO_LAG_S, audio_bitrate=128000, generator_amp=1.0,
         audio_highpass_hz=20.0, audio_gain=0.6, audio_clip=0.9, audio_snr_db=40.0, audio_polarity=1,
     )
+    if "base_amp_px" in knobs:
+        knobs["base_amp_px"] = knobs["base_amp_px"] * s
+    return dataclasses.replace(base, **knobs)
+
 
 
 # ---------------------------------------------------------------------------

@@ -25,7 +25,9 @@ from typing import Any
 from harness import __version__, atomic
 from harness.contest import toml_dumps
 
-PRESETS = ("survishno2019", "tiny")
+#: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
+#: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
+PRESETS = ("survishno2019", "tiny", "ltr60", "ltr60-tiny", "noisy", "noisy-tiny", "pal25", "pal25-tiny")
 CHALLENGE_MODULES = {"c1": "harness.synth.c1", "c2": "harness.synth.c2"}
 VIDEO_NAMES = {"c1": "C1", "c2": "C2"}
 
@@ -44,8 +46,8 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
     ----------
     out_dir : path-like
         Destination folder (created; existing files of the same names are replaced).
-    preset : {"survishno2019", "tiny"}
-        Parameter set.
+    preset : str
+        Parameter set, one of :data:`PRESETS`.
     seed : int
         Seed of every random draw (noise, tape errors, centre orbit...): the same seed gives the
         same decoded frames and samples.
