@@ -57,7 +57,7 @@ EXPECT = {
     "pal25": {"f_fr_hz": 25.0, "scan": "ltr", "blades": 8, "holes": 3, "modes": (47.3, 44.1), "sn": (-1, 2)},
 }
 
-#: Test bounds on the -tiny contests (seed 0), about 10 times the measured figures (docs/variants.md):
+#: Test bounds on the -tiny contests (seed 0), 6 to 10 times the largest measured figure (docs/variants.md):
 #: E (a fraction) per C1 baseline; the C1 solvers' f_sh within 0.5 %; C2 modes within 0.12 Hz, f_sh within 1 %.
 C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 5e-5}
 C1_BOUND_F_SH_REL = 0.005
