@@ -28,6 +28,7 @@ import argparse
 import importlib
 import json
 import math
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -216,6 +217,10 @@ def _fmt(x, spec: str, none: str = "-") -> str:
     return none if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
 
 
+def _sn(sn) -> str:
+    return "-" if sn is None or None in sn else f"({sn[0]:+d}, {sn[1]})"
+
+
 def c1_table(rows: list[tuple[str, dict]]) -> list[list[str]]:
     out = []
     for label, r in rows:
@@ -239,7 +244,7 @@ def c2_table(rows: list[tuple[str, dict]]) -> list[list[str]]:
                     " / ".join(f"{r['true_modes'][v]:g}" for v in VIEWS),
                     " / ".join(_fmt(err.get(v), "+.3f") for v in VIEWS),
                     f"{_fmt(r['f_sh_hz'], '.1f')} / {r['true_f_sh_hz']:.1f} ({_fmt(None if r['f_sh_rel'] is None else 100 * r['f_sh_rel'], '+.2f')} %)",
-                    " ".join(f"{sn.get(v)}" for v in VIEWS) + " / " + " ".join(f"{r['true_sn'][v]}" for v in VIEWS),
+                    " ".join(_sn(sn.get(v)) for v in VIEWS) + " / " + " ".join(_sn(r["true_sn"][v]) for v in VIEWS),
                     f"{r['direction'] or '-'} / {r['true_direction']}",
                     _fmt(r["wall_s"], ".1f"), "PASS" if r["pass"] else f"FAIL: {r['why']}"])
     return out
@@ -269,6 +274,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     c1_rows, c2_rows, synth_times = [], [], []
+    commit = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%h %cI"], capture_output=True,
+                            text=True).stdout.strip()
+    print(f"harness {commit or '(not a git checkout)'}; seed {args.seed}; runs: "
+          f"{'in-process' if args.direct else 'runner, ' + ('no sandbox' if args.no_sandbox else 'sandbox')}\n")
     for text in args.presets:
         item = Item.parse(text, args.scale)
         folder, synth_s = ensure_contest(item, args.cache, args.seed)
