@@ -151,9 +151,8 @@ def _json(path: Path) -> dict:
 
 
 def _score(folder: Path, truth_dir: Path, challenge: str) -> evaluate.TeamScore:
-    rec = next(r for r in evaluate.score_entry(load_team(folder), [load_truth(truth_dir)])
-               if r.challenge in (challenge, None))
-    return rec
+    return next(r for r in evaluate.score_entry(load_team(folder), [load_truth(truth_dir)])
+                if r.challenge in (challenge, None))
 
 
 def c1_row(solver: str, run: dict, truth_dir: Path) -> dict:

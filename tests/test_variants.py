@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _matrix():
     spec = importlib.util.spec_from_file_location("solvers_matrix", ROOT / "benchmarks" / "solvers_matrix.py")
     module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("solvers_matrix", module)
+    sys.modules[spec.name] = module  # before running it: its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 
