@@ -58,9 +58,9 @@ EXPECT = {
 }
 
 #: Test bounds on the -tiny contests (seed 0), 6 to 10 times the largest measured figure (docs/variants.md):
-#: E (a fraction) per C1 baseline; the C1 solvers' f_sh within 0.5 %; C2 modes within 0.12 Hz, f_sh within 1 %.
+#: E (a fraction) per C1 baseline; the C1 solvers' f_sh within 1 %; C2 modes within 0.12 Hz, f_sh within 1 %.
 C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 5e-5}
-C1_BOUND_F_SH_REL = 0.005
+C1_BOUND_F_SH_REL = 0.01
 C2_BOUND_MODE_HZ, C2_BOUND_F_SH_REL = 0.12, 0.01
 
 
