@@ -69,10 +69,27 @@ def n_samples_for(rho: float, minimum: int = 64) -> int:
     return max(minimum, int(round(TWO_PI * rho)))
 
 
-def circle_offsets(rho: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Angles ``k/n`` (rev) and the (dx, dy) image offsets of a ring (y row axis points down)."""
+def circle_offsets(rho: float, n: int, eps: float = 0.0, tilt_rev: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angles ``k/n`` (rev) and the (dx, dy) image offsets of a ring (y row axis points down).
+
+    With the view's ellipse (``eps``, ``tilt_rev`` of :func:`fit_rim_ellipse`) the ring is a circle
+    on the rotor's plane, the angles are the plane's: see :func:`plane_offsets`.
+    """
     th = np.arange(n) / n
-    return th, rho * np.cos(TWO_PI * th), -rho * np.sin(TWO_PI * th)
+    return (th, *plane_offsets(rho, th, eps, tilt_rev))
+
+
+def plane_offsets(rho, theta_rev, eps: float = 0.0, tilt_rev: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Image offsets (dx, dy) of the rotor-plane point at radius ``rho``, angle ``theta_rev``.
+
+    The inverse of :func:`rectify_angles`: a circle of the plane is seen as an ellipse of axes
+    ``rho (1 + eps/2)`` (at ``tilt_rev``) and ``rho (1 - eps/2)``.
+    """
+    a = TWO_PI * (np.asarray(theta_rev, float) - tilt_rev)
+    u, v = (1 + eps / 2) * np.cos(a), (1 - eps / 2) * np.sin(a)
+    c, s = np.cos(TWO_PI * tilt_rev), np.sin(TWO_PI * tilt_rev)
+    rho = np.asarray(rho, float)
+    return rho * (c * u - s * v), -rho * (s * u + c * v)
 
 
 def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *, search_px: float,

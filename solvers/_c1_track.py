@@ -33,8 +33,8 @@ from harness.errors import HarnessError
 
 from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
-                             otsu_threshold, outward_edges, ray_offsets, rectify_angles, ring_edges, LatticeFits,
-                             LatticeTracker, RingLayout, sample_bilinear, singular_filter)
+                             otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
+                             LatticeFits, LatticeTracker, RingLayout, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -123,10 +123,13 @@ def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
     return acc / n_still, n_still
 
 
-def _rings_profiles(img, cx, cy, radii, n=None):
-    """Profiles of rings of the given radii (``n`` samples each, or one per pixel), in one remap."""
+def _rings_profiles(img, cx, cy, radii, n=None, eps: float = 0.0, tilt_rev: float = 0.0):
+    """Profiles of rings of the given radii (``n`` samples each, or one per pixel), in one remap.
+
+    ``eps``, ``tilt_rev``: rings that are circles on the rotor's plane (the view's ellipse).
+    """
     sizes = [n or n_samples_for(r) for r in radii]
-    offs = [circle_offsets(r, m) for r, m in zip(radii, sizes)]
+    offs = [circle_offsets(r, m, eps, tilt_rev) for r, m in zip(radii, sizes)]
     vals = sample_bilinear(img, cx + np.concatenate([o[1] for o in offs]), cy + np.concatenate([o[2] for o in offs]))
     return np.split(vals, np.cumsum(sizes)[:-1])
 
@@ -237,7 +240,8 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
                           circular_mean(th[pol < 0], per)))
     if not rings:
         raise HarnessError("no rotor found: the blades are not cleanly separated on any circle", path=path)
-    mark_radii, mark_n, ref_spec, mark_angle, mark_rho = _singular_feature(mean, cx, cy, r_disc, n_blades, n_holes)
+    mark_radii, mark_n, ref_spec, mark_angle, mark_rho = _singular_feature(mean, cx, cy, r_disc, n_blades, n_holes,
+                                                                           eps, tilt)
     # Crop with room for the centre's drift.
     half = int(np.ceil(r_out + 4 + 0.08 * r_out))
     x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
@@ -248,8 +252,14 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     return geo
 
 
-def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_blades: int, n_holes: int | None):
+def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_blades: int, n_holes: int | None,
+                      eps: float = 0.0, tilt_rev: float = 0.0):
     """Rings inside the disc whose energy lies outside the blade and hole periodicities (Sec. 3.3.1, M1/M2).
+
+    The rings are circles on the rotor's plane (the view's ellipse ``eps``, ``tilt_rev`` undone):
+    an image circle would cut the disc's round features (hub, holes, screw) at radii that change
+    twice a turn, a pattern fixed in the image, half-turn periodic, that no count filter removes
+    and that outweighs the feature under a strong ellipse (the shift then jumps by half a turn).
 
     Returns
     -------
@@ -260,7 +270,7 @@ def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_b
     """
     mark_n = n_samples_for(r_disc, 128)
     m_radii = np.arange(1.5, r_disc - 0.5, 1.0)
-    m_prof = np.array(_rings_profiles(mean, cx, cy, m_radii, mark_n))
+    m_prof = np.array(_rings_profiles(mean, cx, cy, m_radii, mark_n, eps, tilt_rev))
     spec = np.fft.rfft(m_prof, axis=1)
     sing = singular_filter(spec, (n_blades, n_holes or 0))
     e_sing = np.sum(np.abs(sing[:, 1:mark_n // 4]) ** 2, axis=1)
@@ -280,7 +290,7 @@ def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_b
     mark_radii, ref_spec, mark_angle, mark_rho = m_radii[sel], None, 0.0, 0.0
     if sel.any():  # resampled at about 2 samples per pixel of the largest selected ring
         mark_n = max(64, 1 << int(np.ceil(np.log2(2 * TWO_PI * mark_radii.max()))))
-        spec = np.fft.rfft(np.array(_rings_profiles(mean, cx, cy, mark_radii, mark_n)), axis=1)
+        spec = np.fft.rfft(np.array(_rings_profiles(mean, cx, cy, mark_radii, mark_n, eps, tilt_rev)), axis=1)
         ref_spec = singular_filter(spec, (n_blades, n_holes or 0))
         ref_spec[:, mark_n // 4:] = 0
         resid = np.fft.irfft(ref_spec, mark_n)
@@ -375,9 +385,10 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     for ring in geo.rings:
         th, dx, dy = circle_offsets(ring.rho, ring.n)
         offs.append((th, dx, dy))
-    cos_m, sin_m = np.cos(TWO_PI * np.arange(geo.mark_n) / geo.mark_n), np.sin(TWO_PI * np.arange(geo.mark_n) / geo.mark_n)
-    if geo.mark_ref_spec is not None:
-        offs.append((None, (geo.mark_radii[:, None] * cos_m).ravel(), (-geo.mark_radii[:, None] * sin_m).ravel()))
+    if geo.mark_ref_spec is not None:  # circles on the rotor's plane, as on the still frames
+        m_dx, m_dy = plane_offsets(geo.mark_radii[:, None], np.arange(geo.mark_n) / geo.mark_n, geo.ellipse_eps,
+                                   geo.ellipse_tilt_rev)
+        offs.append((None, m_dx.ravel(), m_dy.ravel()))
     all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
     all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
     n_map = all_dx.size  # remap's maps must be narrower than 32767 columns: a padded 2-D block
@@ -427,7 +438,8 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
                 mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
             m_s.append(s)
             m_q.append(q)
-            m_x.append(x0 + ccx + geo.mark_rho * np.cos(TWO_PI * (geo.mark_angle_rev + s)))
+            m_x.append(x0 + ccx + plane_offsets(geo.mark_rho, geo.mark_angle_rev + s, geo.ellipse_eps,
+                                                geo.ellipse_tilt_rev)[0])
         else:
             m_s.append(np.nan)
             m_q.append(0.0)
