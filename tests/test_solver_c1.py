@@ -17,7 +17,7 @@ from harness.errors import HarnessError
 from harness.synth import c1 as synth_c1
 from solvers import c1_best, c1_frame_to_frame, c1_single_frame
 from solvers._c1_model import FanModel, truth, write_model_video
-from solvers._c1_post import lattice_fits
+from solvers._c1_post import lattice_fits, mark_speed_rough
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
@@ -136,6 +136,27 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
     assert error_pct(c1_best.best_ias(a)[0], ref) < BOUNDS["c1_best"]
     assert error_pct(c1_frame_to_frame.frame_to_frame_ias(a), ref) < BOUNDS["c1_frame_to_frame"]
+
+
+def test_strong_ellipse_keeps_the_singular_mark(tmp_path):
+    """A 6 % ellipse (noisy-tiny's view at scale 0.2, 2.5 s): the mark's rings are circles on the rotor.
+
+    Sampled on image circles, the disc's round features gave a half-turn pattern fixed in the
+    image that outweighed the mark: its shift jumped by half a turn, the direction vote fell
+    to -0.18 and ``f_sh`` came out at -11 300 Hz (true 7 021), E = 41 %.
+    """
+    params = synth_c1.params_for("noisy-tiny", scale=0.2, duration_s=2.5)
+    synth_c1.generate(params, seed=0, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path / "truth")
+    frames = np.genfromtxt(tmp_path / "truth" / "C1_frames.csv", delimiter=",", names=True)
+    a = analyse(tmp_path / "C1.mp4", n_rings=c1_best.N_RINGS, quadratic=True)
+    assert a.geo.ellipse_eps > 0.05
+    assert a.direction == params.scan_direction and a.diagnostics["direction_vote"] <= -0.9
+    # the mark's rough speed follows the truth through the start-up (never off by half a turn per frame)
+    w = mark_speed_rough(a.track)
+    moving = np.flatnonzero(np.abs(frames["ias_hz"]) > 1.0)[:30]
+    assert np.median(np.abs(w[moving] - frames["omega_hz"][moving])) < 0.5
+    assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
+    assert error_pct(c1_best.best_ias(a)[0], np.abs(frames["ias_hz"])) < BOUNDS["c1_best"]
 
 
 def test_numpy_model_fan_other_geometry(tmp_path):

@@ -124,6 +124,18 @@ def test_rim_rays_give_the_centre_and_the_ellipse():
     assert np.allclose(lib.wrap_half(lib.rectify_angles(seen, eps, tilt) - body), 0, atol=1e-9)
 
 
+def test_plane_offsets_invert_the_rectification():
+    """Points of a rotor-plane circle seen through a 6 % ellipse: rectified back to their plane angles."""
+    eps, tilt = 0.06, 0.21
+    theta = np.linspace(0, 1, 37)
+    dx, dy = lib.plane_offsets(10.0, theta, eps, tilt)
+    seen = np.arctan2(-dy, dx) / (2 * np.pi)  # y up
+    assert np.allclose(lib.wrap_half(lib.rectify_angles(seen, eps, tilt) - theta), 0, atol=1e-12)
+    assert np.hypot(*lib.plane_offsets(10.0, np.array([tilt, tilt + 0.25]), eps, tilt)) == pytest.approx([10.3, 9.7])
+    th, cx, cy = lib.circle_offsets(10.0, 64)  # no ellipse: the image circle
+    assert np.allclose(np.hypot(cx, cy), 10.0) and np.allclose(lib.wrap_half(np.arctan2(-cy, cx) / (2 * np.pi) - th), 0, atol=1e-12)
+
+
 def test_layout_edges_of_several_rings_at_once():
     prof_a = np.where((np.arange(100) >= 10) & (np.arange(100) < 30), 200.0, 20.0)
     prof_b = np.where((np.arange(60) >= 50) | (np.arange(60) < 5), 200.0, 20.0)   # wraps round

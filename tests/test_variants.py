@@ -252,10 +252,10 @@ def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, p
 # ------------------------------------------------------------------------------------------ known failures
 
 
-@pytest.mark.xfail(strict=True, reason="c1 baselines on a 6 % ellipse (noisy-tiny at scale 0.2, seed 0): direction "
-                                       "vote -0.23 instead of -1, f_sh 3 077 Hz (true 7 021), E 32 % / 32 % / 62 % "
-                                       "(best / single frame / frame to frame); 4 % ellipse: E 4e-5 %, f_sh +0.3 %")
 def test_c1_baselines_on_a_strong_ellipse(tmp_path):
+    """A 6 % ellipse (noisy-tiny at scale 0.2, seed 0): once a known failure (direction vote -0.23,
+    f_sh 3 077 Hz for 7 021, E 32 % / 32 % / 62 %), fixed by sampling the singular mark's rings on
+    the rotor's plane (docs/variants.md, "A strong ellipse")."""
     folder = contest.synthesize(tmp_path / "c", "noisy-tiny", seed=SEED, scale=0.2, challenges=("c1",))
     rows_ = run_rows(folder, C1_SOLVERS, tmp_path / "runs")
     assert all(not c1_failures(rows_[s]) for s in C1_SOLVERS)
