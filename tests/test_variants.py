@@ -249,7 +249,7 @@ def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, p
     assert c2_failures(row) and not row["pass"]
 
 
-# ------------------------------------------------------------------------------------------ known failures
+# ------------------------------------------------------------------------------- a known failure, fixed
 
 
 def test_c1_baselines_on_a_strong_ellipse(tmp_path):
