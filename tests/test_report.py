@@ -46,12 +46,11 @@ def test_the_report_is_self_contained_and_escapes_team_text(report):
 
 def _chromium() -> str:
     found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not found and hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
-        subprocess.run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"],
-                       capture_output=True, timeout=900, env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
-        found = shutil.which("chromium")
     if not found:
-        pytest.skip("Debian's chromium is not installed and could not be installed (apt-get install chromium)")
+        # .ci/run installs it: in CI a missing browser is a failure, elsewhere a skip saying what to install
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed; .ci/run should have installed Debian's chromium")
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
     return found
 
 

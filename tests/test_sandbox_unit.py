@@ -16,7 +16,8 @@ from harness import sandbox, solver_api
 from harness.errors import HarnessError
 from harness.sandbox import MB, Limits, View
 
-needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0], reason="bubblewrap cannot run here")
+needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
+                              reason="bubblewrap cannot run here (in CI, where .ci/run installs it, this fails instead)")
 
 
 def test_limits_from_contest_table():
