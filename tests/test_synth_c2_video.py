@@ -1,7 +1,6 @@
 """C2 synthesis, end to end: decode the generated tiny video and its soundtrack and check them on the truth."""
 
 import csv
-import dataclasses
 import json
 
 import numpy as np
@@ -120,7 +119,7 @@ def test_both_resonances_are_crossed_in_the_video(tiny):
 
 
 def test_truth_files(tiny):
-    p, m, d = tiny["params"], tiny["model"], tiny["dir"]
+    p, _m, d = tiny["params"], tiny["model"], tiny["dir"]
     assert tiny["table"] == {"f_fr_hz": 30.0, "audio_lag_s": 0.127, "modes_hz": {"direct": 58.6, "shadow": 55.0}}
     with open(d / "truth" / "C2_frames.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
