@@ -201,8 +201,8 @@ def ring_edges(profile: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]
 
 def circular_mean(values: np.ndarray, period: float, weights: np.ndarray | None = None) -> float:
     """Mean of angles defined modulo ``period``, in [0, period)."""
-    z = np.exp(1j * TWO_PI * np.asarray(values) / period)
-    m = np.average(z, weights=weights)
+    z = np.exp((1j * TWO_PI / period) * np.asarray(values))
+    m = z.mean() if weights is None else np.average(z, weights=weights)
     return float(np.mod(np.angle(m) / TWO_PI * period, period))
 
 
@@ -280,9 +280,13 @@ def refine_quadratic(theta: np.ndarray, x: np.ndarray, count: int, theta0: float
     if keep.sum() < 6:
         return theta0, slope, 0.0, float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf, int(keep.sum())
     d = dx[keep]
-    a = np.column_stack([np.ones(d.size), d, d * d])
-    sol = np.linalg.solve(a.T @ a, a.T @ y[keep])
-    r = y[keep] - a @ sol
+    a = np.empty((3, d.size))
+    a[0] = 1.0
+    a[1] = d
+    np.multiply(d, d, out=a[2])
+    yk = y[keep]
+    sol = solve_normal(a @ a.T, a @ yk)
+    r = yk - sol @ a
     return float(sol[0]), float(sol[1]), float(sol[2]), float(np.sqrt(r @ r / r.size)), int(keep.sum())
 
 
@@ -433,6 +437,51 @@ def outward_edges(profiles: np.ndarray, r: np.ndarray, thr: float) -> tuple[np.n
     return valid, np.where(valid, rad, np.nan)
 
 
+def solve_normal(ata: np.ndarray, atb: np.ndarray) -> np.ndarray:
+    """``ata^-1 atb`` for a small symmetric positive system (normal equations), in Python floats.
+
+    Gaussian elimination without pivoting (the matrix is positive definite): for the 3x3
+    systems of the per-frame fits it costs a fraction of ``np.linalg.solve``'s call overhead.
+    Falls back to ``np.linalg.solve`` on a zero pivot (which then raises as it would).
+    """
+    m = ata.tolist()
+    b = atb.tolist()
+    n = len(b)
+    for i in range(n):
+        piv = m[i][i]
+        if piv == 0.0:
+            return np.linalg.solve(ata, atb)
+        for k in range(i + 1, n):
+            f = m[k][i] / piv
+            if f:
+                rk, ri = m[k], m[i]
+                for c in range(i, n):
+                    rk[c] -= f * ri[c]
+                b[k] -= f * b[i]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for c in range(i + 1, n):
+            acc -= m[i][c] * x[c]
+        x[i] = acc / m[i][i]
+    return np.array(x)
+
+
+_RIM_DESIGN: dict = {}
+
+
+def _rim_design(phi: np.ndarray) -> np.ndarray:
+    """Columns ``1, cos(phi), sin(phi)`` of the rim's circle fit (cached: the rays are fixed for a video)."""
+    key = (phi.size, phi.tobytes())
+    a = _RIM_DESIGN.get(key)
+    if a is None:
+        if len(_RIM_DESIGN) > 16:
+            _RIM_DESIGN.clear()
+        a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
+        _RIM_DESIGN[key] = a
+    return a
+
+
 def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float, float, int]:
     """Linearised circle fit ``radius = R + ex cos(phi) + ey sin(phi)`` (phi in rev, CCW, y up), robust.
 
@@ -446,26 +495,23 @@ def fit_circle_shift(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float,
         Rays used (0: fewer than 8 valid rays, no fit).
     """
     ok = np.isfinite(radius)
-    if ok.sum() < 8:
-        return 0.0, 0.0, float(np.nanmean(radius)) if ok.any() else 0.0, 0
-    c, s = np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)
+    n_ok = int(np.count_nonzero(ok))
+    if n_ok < 8:
+        return 0.0, 0.0, float(np.nanmean(radius)) if n_ok else 0.0, 0
+    a = _rim_design(phi)
     rad = np.where(ok, radius, 0.0)
     sol = np.zeros(3)
     for _ in range(2):
-        w = ok.astype(float)
-        wc, ws = w * c, w * s
-        ata = np.array([[w.sum(), wc.sum(), ws.sum()],
-                        [wc.sum(), wc @ c, wc @ s],
-                        [ws.sum(), ws @ c, ws @ s]])
-        atb = np.array([w @ rad, wc @ rad, ws @ rad])
-        sol = np.linalg.solve(ata, atb)
-        res = np.where(ok, rad - sol[0] - sol[1] * c - sol[2] * s, 0.0)
-        rms = np.sqrt((res @ res) / ok.sum())
+        a_ok = a[ok]
+        sol = solve_normal(a_ok.T @ a_ok, a_ok.T @ rad[ok])
+        res = np.where(ok, rad - a @ sol, 0.0)
+        rms = np.sqrt((res @ res) / n_ok)
         keep = ok & (np.abs(res) < max(3 * rms, 0.05))
-        if keep.sum() < 8 or keep.sum() == ok.sum():
+        n_keep = int(np.count_nonzero(keep))
+        if n_keep < 8 or n_keep == n_ok:
             break
-        ok = keep
-    return float(sol[1]), float(sol[2]), float(sol[0]), int(ok.sum())
+        ok, n_ok = keep, n_keep
+    return float(sol[1]), float(sol[2]), float(sol[0]), n_ok
 
 
 def fit_rim_ellipse(phi: np.ndarray, radius: np.ndarray) -> tuple[float, float, float]:

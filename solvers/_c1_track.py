@@ -33,7 +33,7 @@ from harness.errors import HarnessError
 
 from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
-                             otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
+                             otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges, solve_normal,
                              LatticeFits, LatticeTracker, RingLayout, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
@@ -341,6 +341,78 @@ def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: 
     return ex, -ey, n
 
 
+class RimTracker:
+    """:func:`rim_centre_shift` for one video's fixed rays, streamlined for the per-frame loop.
+
+    The same crossings and the same robust circle fit, computed on the rays through a gap only
+    (the others are dropped before any arithmetic), with the design matrix made once.
+    """
+
+    def __init__(self, phi: np.ndarray, r: np.ndarray, thr: float, ellipse_term: np.ndarray | float = 0.0):
+        self.thr = float(thr)
+        self.r0, self.dr = float(r[0]), float(r[1] - r[0])
+        self.ell = np.broadcast_to(np.asarray(ellipse_term, float), phi.shape).copy()
+        self.a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
+
+    def shift(self, profiles: np.ndarray) -> tuple[float, float, int]:
+        """Image shift (columns, rows) of the rim's centre and rays used, as :func:`rim_centre_shift`."""
+        thr = self.thr
+        below = profiles < thr
+        rows = np.flatnonzero(below[:, -1] & ~below[:, 0])
+        if rows.size < 8:
+            return 0.0, 0.0, 0
+        k = np.argmax(below[rows], axis=1)
+        p1 = profiles[rows, k].astype(float)
+        p0 = profiles[rows, k - 1].astype(float)  # k >= 1: the inner end is bright
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.clip((p0 - thr) / (p0 - p1), 0, 1)
+        rad = self.r0 + (k - 1 + frac) * self.dr - self.ell[rows]
+        fin = np.isfinite(rad)
+        if not fin.all():
+            rows, rad = rows[fin], rad[fin]
+        a = self.a[rows]
+        n_ok = rows.size
+        if n_ok < 8:
+            return 0.0, 0.0, 0
+        sol = None
+        for _ in range(2):
+            sol = solve_normal(a.T @ a, a.T @ rad)
+            res = rad - a @ sol
+            rms = np.sqrt((res @ res) / n_ok)
+            keep = np.abs(res) < max(3 * rms, 0.05)
+            n_keep = int(np.count_nonzero(keep))
+            if n_keep < 8 or n_keep == n_ok:
+                break
+            a, rad, n_ok = a[keep], rad[keep], n_keep
+        return float(sol[1]), -float(sol[2]), n_ok
+
+
+class MarkTracker:
+    """The singular feature's rotation per frame: :func:`solvers._c1_lib.circular_shift` with the filter made once."""
+
+    def __init__(self, ref_spec: np.ndarray, n: int, counts: tuple[int, ...]):
+        self.ref, self.n = ref_spec, n
+        keep = singular_filter(np.ones((1, n // 2 + 1)), counts)[0]
+        keep[n // 4:] = 0
+        self.keep = keep
+        self.conj_ref = np.conj(ref_spec)
+        self.e_ref = float(np.sum(np.abs(ref_spec) ** 2))
+
+    def shift(self, patch: np.ndarray) -> tuple[float, float]:
+        """Rotation (rev, in [-0.5, 0.5)) and quality of the rings ``patch`` (n_rings, n) against the reference."""
+        n = self.n
+        spec = np.fft.rfft(patch, axis=1)
+        spec *= self.keep
+        cross = np.fft.irfft((self.conj_ref * spec).sum(axis=0), n)
+        k = int(np.argmax(cross))
+        c0, cm, cp = float(cross[k]), float(cross[k - 1]), float(cross[(k + 1) % n])
+        den = cm - 2 * c0 + cp
+        frac = 0.5 * (cm - cp) / den if den < 0 else 0.0
+        e1 = np.sqrt(self.e_ref * float(np.vdot(spec, spec).real)) * 2 / n
+        sh = (k + frac) / n
+        return sh - np.floor(sh + 0.5), (c0 / e1) if e1 > 0 else 0.0
+
+
 @dataclasses.dataclass
 class Track:
     """Per-frame measurements of :func:`track_video` (full-frame pixel coordinates)."""
@@ -422,12 +494,14 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     phi_rim, r_rim, rdx, rdy = rim_rays(geo)
     rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
     rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
+    rim_tracker = RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse)
     lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
     n_ring_samples = lay.ring.size
     rho = np.array([r.rho for r in geo.rings])
     off_rise = np.array([r.offset_rise for r in geo.rings])
     off_fall = np.array([r.offset_fall for r in geo.rings])
     counts = (geo.n_blades, geo.n_holes or 0)
+    marker = None if geo.mark_ref_spec is None else MarkTracker(geo.mark_ref_spec, geo.mark_n, counts)
     prev_c = (geo.cx - x0, geo.cy - y0)
     ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     started, mark_until = None, geo.n_frames
@@ -435,7 +509,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         ccx, ccy = prev_c
         rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_REPLICATE)
-        sx, sy, n_rim = rim_centre_shift(rim, phi_rim, r_rim, geo.thr, rim_ellipse)
+        sx, sy, n_rim = rim_tracker.shift(rim)
         if n_rim and abs(sx) < 3 and abs(sy) < 3:
             ccx, ccy = ccx + sx, ccy + sy
         prev_c = (ccx, ccy)
@@ -451,9 +525,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         e_r.append(ring.astype(np.int16))
         if geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until):
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
-            spec = singular_filter(np.fft.rfft(patch, axis=1), counts)
-            spec[:, geo.mark_n // 4:] = 0
-            s, q = circular_shift(geo.mark_ref_spec, spec, geo.mark_n)
+            s, q = marker.shift(patch)
             if started is None and abs(s) > 0.02 and q > 0.5:
                 started = j
                 mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
