@@ -233,18 +233,18 @@ def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float
     dx = np.asarray(x, float) - x_ref
     th = np.asarray(theta, float)
     slope = float(slope_prior)
-    keep = np.ones(th.size, bool)
+    keep = None  # all edges
+    nk = th.size
     theta0 = 0.0
     rms = np.inf
     for _ in range(n_iter):
-        if keep.sum() < 3:
+        if nk < 3:
             return theta0, float(slope_prior), np.inf, 0
         u = th - slope * dx
-        theta0 = circular_mean(u[keep], period)
-        lab = np.round((u - theta0) / period)
+        theta0 = circular_mean(u if keep is None else u[keep], period)
+        lab = np.round((u - theta0) * count)
         y = th - lab * period
-        xk, yk = dx[keep], y[keep]
-        nk = xk.size
+        xk, yk = (dx, y) if keep is None else (dx[keep], y[keep])
         xm, ym = xk.sum() / nk, yk.sum() / nk
         xc = xk - xm
         sxx = float(xc @ xc)
@@ -252,9 +252,10 @@ def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float
         theta0 = float(ym - slope * xm)
         res = y - theta0 - slope * dx
         keep = np.abs(res) < reject * period
-        nk = int(keep.sum())
-        rms = float(np.sqrt((res[keep] @ res[keep]) / nk)) if nk else np.inf
-    return theta0, slope, rms, int(keep.sum())
+        nk = int(np.count_nonzero(keep))
+        rk = res[keep]
+        rms = float(np.sqrt((rk @ rk) / nk)) if nk else np.inf
+    return theta0, slope, rms, nk
 
 
 def refine_quadratic(theta: np.ndarray, x: np.ndarray, count: int, theta0: float, slope: float, *,
@@ -273,12 +274,14 @@ def refine_quadratic(theta: np.ndarray, x: np.ndarray, count: int, theta0: float
     period = 1.0 / count
     dx = np.asarray(x, float) - x_ref
     th = np.asarray(theta, float)
-    lab = np.round((th - theta0 - slope * dx) / period)
+    line = theta0 + slope * dx
+    lab = np.round((th - line) * count)
     y = th - lab * period
-    res = y - theta0 - slope * dx
+    res = y - line
     keep = np.abs(res) < reject * period
-    if keep.sum() < 6:
-        return theta0, slope, 0.0, float(np.sqrt(np.mean(res[keep] ** 2))) if keep.any() else np.inf, int(keep.sum())
+    nk = int(np.count_nonzero(keep))
+    if nk < 6:
+        return theta0, slope, 0.0, float(np.sqrt(np.mean(res[keep] ** 2))) if nk else np.inf, nk
     d = dx[keep]
     a = np.empty((3, d.size))
     a[0] = 1.0
