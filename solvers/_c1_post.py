@@ -12,6 +12,8 @@ on ``f_sh``: the direction only gives the sign ``s`` (+1 ltr, -1 rtl) in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from harness.errors import HarnessError
@@ -70,19 +72,25 @@ def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray
     half a turn per frame, a little more with the rolling shutter): a wrong branch taken on a
     bad frame cannot persist.
     """
-    out = np.empty_like(wrapped, dtype=float)
-    out[0] = wrapped[0]
+    w = np.asarray(wrapped, float).tolist()  # Python floats: the same IEEE arithmetic, no numpy scalars
+    ok = [True] * len(w) if valid is None else np.asarray(valid, bool).tolist()
+    out = [0.0] * len(w)
+    if not w:
+        return np.empty(0)
+    out[0] = prev = w[0]
     inc = 0.0
-    for j in range(1, wrapped.size):
-        if valid is not None and not valid[j]:
-            out[j] = out[j - 1] + inc
+    p = float(period)
+    for j in range(1, len(w)):
+        if not ok[j]:
+            prev = out[j] = prev + inc
             continue
-        step = inc + wrap_half(wrapped[j] - out[j - 1] - inc, period)
+        x = w[j] - prev - inc
+        step = inc + (x - p * math.floor(x / p + 0.5))
         if max_step is not None and abs(step) > max_step:
-            step -= period * np.sign(step)
-        out[j] = out[j - 1] + step
+            step -= p if step > 0 else -p
+        prev = out[j] = prev + step
         inc = step
-    return out
+    return np.array(out)
 
 
 def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
@@ -92,17 +100,25 @@ def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, vali
     elsewhere; without a still start, they keep the recursion off the wagon wheel's branch.
     """
     seed_inc = start_up_seeds(seed_inc)
-    out = np.empty_like(wrapped, dtype=float)
-    out[0] = wrapped[0]
+    w = np.asarray(wrapped, float).tolist()
+    seeds = np.asarray(seed_inc, float).tolist()
+    ok = [True] * len(w) if valid is None else np.asarray(valid, bool).tolist()
+    if not w:
+        return np.empty(0)
+    out = [0.0] * len(w)
+    out[0] = w[0]
     inc = 0.0
-    for j in range(1, wrapped.size):
-        pred = seed_inc[j - 1] if np.isfinite(seed_inc[j - 1]) else inc
-        if valid is not None and not valid[j]:
+    p = float(period)
+    for j in range(1, len(w)):
+        sj = seeds[j - 1]
+        pred = sj if math.isfinite(sj) else inc
+        if not ok[j]:
             out[j] = out[j - 1] + pred
         else:
-            out[j] = out[j - 1] + pred + wrap_half(wrapped[j] - out[j - 1] - pred, period)
+            x = w[j] - out[j - 1] - pred
+            out[j] = out[j - 1] + pred + (x - p * math.floor(x / p + 0.5))
         inc = out[j] - out[j - 1]
-    return out
+    return np.array(out)
 
 
 def start_up_seeds(seed_inc: np.ndarray, n_moving: int = 15, still_rev: float = 0.01) -> np.ndarray:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import queue
 import threading
+import time
 from pathlib import Path
 
 import cv2
@@ -429,14 +430,23 @@ class Track:
     fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
 
 
-def _threaded(it, depth: int = 4):
-    """Iterate ``it`` in a background thread (decode ahead while the caller computes)."""
-    q: queue.Queue = queue.Queue(depth)
+def _threaded(it, depth: int = 16):
+    """Iterate ``it`` in a background thread (decode ahead while the caller computes).
+
+    A ``SimpleQueue`` (C, no Python-level locking per item); the producer holds back while
+    ``depth`` items wait, polling every millisecond (a few frames of work), which bounds memory.
+    """
+    q: queue.SimpleQueue = queue.SimpleQueue()
     stop = object()
+    halt = threading.Event()
 
     def run():
         try:
             for item in it:
+                while q.qsize() >= depth and not halt.is_set():
+                    time.sleep(0.001)
+                if halt.is_set():
+                    return
                 q.put(item)
             q.put(stop)
         except BaseException as exc:  # handed to the consumer
@@ -444,13 +454,16 @@ def _threaded(it, depth: int = 4):
 
     th = threading.Thread(target=run, daemon=True)
     th.start()
-    while True:
-        item = q.get()
-        if item is stop:
-            break
-        if isinstance(item, BaseException):
-            raise item
-        yield item
+    try:
+        while True:
+            item = q.get()
+            if item is stop:
+                break
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        halt.set()
     th.join()
 
 
