@@ -22,6 +22,7 @@ Small pure functions:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import cv2
 import numpy as np
@@ -202,8 +203,8 @@ def ring_edges(profile: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]
 def circular_mean(values: np.ndarray, period: float, weights: np.ndarray | None = None) -> float:
     """Mean of angles defined modulo ``period``, in [0, period)."""
     z = np.exp((1j * TWO_PI / period) * np.asarray(values))
-    m = z.mean() if weights is None else np.average(z, weights=weights)
-    return float(np.mod(np.angle(m) / TWO_PI * period, period))
+    m = complex(z.mean() if weights is None else np.average(z, weights=weights))
+    return float(math.atan2(m.imag, m.real) / TWO_PI * period % period)
 
 
 def fit_lattice(theta: np.ndarray, x: np.ndarray, count: int, slope_prior: float, *,

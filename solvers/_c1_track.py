@@ -21,6 +21,7 @@ numpy work of frame ``j`` overlaps the decoding of frame ``j + 1``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import queue
 import threading
 import time
@@ -351,6 +352,8 @@ class RimTracker:
 
     def __init__(self, phi: np.ndarray, r: np.ndarray, thr: float, ellipse_term: np.ndarray | float = 0.0):
         self.thr = float(thr)
+        # p < thr for the integer values of uint8 profiles is p < ceil(thr): an integer compare
+        self.thr_u8 = np.uint16(min(256, max(0, math.ceil(self.thr))))
         self.r0, self.dr = float(r[0]), float(r[1] - r[0])
         self.ell = np.broadcast_to(np.asarray(ellipse_term, float), phi.shape).copy()
         self.a = np.column_stack([np.ones(phi.size), np.cos(TWO_PI * phi), np.sin(TWO_PI * phi)])
@@ -358,7 +361,7 @@ class RimTracker:
     def shift(self, profiles: np.ndarray) -> tuple[float, float, int]:
         """Image shift (columns, rows) of the rim's centre and rays used, as :func:`rim_centre_shift`."""
         thr = self.thr
-        below = profiles < thr
+        below = profiles < self.thr_u8 if profiles.dtype == np.uint8 else profiles < thr
         rows = np.flatnonzero(below[:, -1] & ~below[:, 0])
         if rows.size < 8:
             return 0.0, 0.0, 0
@@ -467,6 +470,17 @@ def _threaded(it, depth: int = 16):
     th.join()
 
 
+def _remap_block(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Offsets as remap maps: remap's maps must be narrower than 32767 columns, so a padded 2-D block."""
+    n = dx.size
+    cols = max(1, min(n, 4096))
+    rows = -(-n // cols)
+    map_x = np.zeros(rows * cols, np.float32)
+    map_y = np.zeros(rows * cols, np.float32)
+    map_x[:n], map_y[:n] = dx, dy
+    return map_x.reshape(rows, cols), map_y.reshape(rows, cols), n
+
+
 def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True,
                 fitter: LatticeTracker | None = None) -> Track:
     """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre).
@@ -497,19 +511,15 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         offs.append((None, m_dx.ravel(), m_dy.ravel()))
     all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
     all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
-    n_map = all_dx.size  # remap's maps must be narrower than 32767 columns: a padded 2-D block
-    cols = min(n_map, 4096)
-    rows = -(-n_map // cols)
-    map_x = np.zeros(rows * cols, np.float32)
-    map_y = np.zeros(rows * cols, np.float32)
-    map_x[:n_map], map_y[:n_map] = all_dx, all_dy
-    map_x, map_y = map_x.reshape(rows, cols), map_y.reshape(rows, cols)
+    map_x, map_y, n_map = _remap_block(all_dx, all_dy)
     phi_rim, r_rim, rdx, rdy = rim_rays(geo)
     rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
     rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
     rim_tracker = RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse)
     lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
     n_ring_samples = lay.ring.size
+    # the blade rings alone, for the frames whose singular feature is not tracked
+    ring_x, ring_y, _ = _remap_block(all_dx[:n_ring_samples], all_dy[:n_ring_samples])
     rho = np.array([r.rho for r in geo.rings])
     off_rise = np.array([r.offset_rise for r in geo.rings])
     off_fall = np.array([r.offset_fall for r in geo.rings])
@@ -526,8 +536,10 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         if n_rim and abs(sx) < 3 and abs(sy) < 3:
             ccx, ccy = ccx + sx, ccy + sy
         prev_c = (ccx, ccy)
-        vals = cv2.remap(img, map_x + np.float32(ccx), map_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE).ravel()[:n_map].astype(np.float32)
+        with_mark = geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until)
+        mx, my, nm = (map_x, map_y, n_map) if with_mark else (ring_x, ring_y, n_ring_samples)
+        vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).ravel()[:nm].astype(np.float32)
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(np.full(th.size, j, np.int32))
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
@@ -536,7 +548,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         if fitter is not None:
             fitter.add(e_t[-1], e_x[-1])
         e_r.append(ring.astype(np.int16))
-        if geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until):
+        if with_mark:
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
             s, q = marker.shift(patch)
             if started is None and abs(s) > 0.02 and q > 0.5:
