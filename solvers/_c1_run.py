@@ -24,7 +24,7 @@ from harness.errors import EXIT_USER_ERROR, HarnessError
 
 from solvers._c1_lib import LatticeFits, LatticeTracker
 from solvers._c1_post import estimate_direction, estimate_f_sh
-from solvers._c1_track import Geometry, Track, locate_rotor, track_video
+from solvers._c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
 
 
 @dataclasses.dataclass
@@ -46,9 +46,10 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
     ``quadratic`` fits each frame's lattice with a curvature (speed change within the frame).
     """
     video = Path(video)
-    geo = locate_rotor(video, n_rings=n_rings)
-    track = track_video(video, geo, mark_all_frames=mark_all_frames,
-                        fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic))
+    with FrameStream(video) as stream:  # one decoding for both passes, running on while the rotor is located
+        geo = locate_rotor(video, n_rings=n_rings, stream=stream)
+        track = track_video(video, geo, mark_all_frames=mark_all_frames,
+                            fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic), stream=stream)
     fits = track.fits
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)

@@ -104,7 +104,7 @@ class Geometry:
                 "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4)}
 
 
-def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
+def _still_mean(path: Path, n_probe: int, stream: "FrameStream | None" = None) -> tuple[np.ndarray, int]:
     """Mean of the leading still frames (at least the first one) and their number.
 
     A frame is still while its difference from frame 0 (every 4th pixel) is no larger on
@@ -113,7 +113,8 @@ def _still_mean(path: Path, n_probe: int) -> tuple[np.ndarray, int]:
     """
     acc = f0 = edge = flat = None
     n_still, moving = 0, False
-    for _, _, im in io.iter_frames(path, gray=True, stop=n_probe):
+    frames = io.iter_frames(path, gray=True, stop=n_probe) if stream is None else stream.first(n_probe)
+    for _, _, im in frames:
         sub = im[::4, ::4].astype(np.float32)
         if f0 is None:
             f0, acc, n_still = sub, im.astype(np.float32), 1
@@ -163,7 +164,8 @@ def _centre_by_inscribed_circle(mean: np.ndarray, guess: tuple[float, float], si
     return cx, cy, r
 
 
-def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8)) -> Geometry:
+def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8),
+                 stream: "FrameStream | None" = None) -> Geometry:
     """Find and calibrate the rotor on the still start of a C1 video.
 
     Parameters
@@ -174,6 +176,8 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         Number of blade measurement rings (1: a single ring in the middle of the blades).
     ring_span : (float, float)
         Fractions of the blade band ``[r_disc, r_out]`` spanned by the rings.
+    stream : FrameStream, optional
+        The video's frames already decoding (then read once for both passes).
 
     Raises
     ------
@@ -186,7 +190,7 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
         raise HarnessError(f"too short for C1: {info.n_frames} frames, at least {MIN_FRAMES} needed", path=path,
                            hint="give the whole fan video (still start, then the run)")
     n_probe = min(info.n_frames, max(3, int(round(STILL_PROBE_S * info.fps_hz))))
-    mean, n_still = _still_mean(path, n_probe)
+    mean, n_still = _still_mean(path, n_probe, stream)
     lo, hi = np.percentile(mean, [1, 99])
     if hi - lo < 40:
         raise HarnessError("no rotor found: the first frames have no contrast (uniform image)", path=path,
@@ -433,23 +437,34 @@ class Track:
     fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
 
 
-def _threaded(it, depth: int = 16):
+def _threaded(it, depth: int = 16, max_bytes: int = 0):
     """Iterate ``it`` in a background thread (decode ahead while the caller computes).
 
     A ``SimpleQueue`` (C, no Python-level locking per item); the producer holds back while
-    ``depth`` items wait, polling every millisecond (a few frames of work), which bounds memory.
+    ``depth`` items wait, or (``max_bytes`` > 0) while the waiting images hold ``max_bytes``,
+    polling every millisecond (a few frames of work), which bounds memory.
     """
     q: queue.SimpleQueue = queue.SimpleQueue()
     stop = object()
     halt = threading.Event()
+    sizes = [0, 0]  # bytes put (written by the producer only), bytes taken (by the consumer only)
+
+    def nbytes(item) -> int:
+        return item[2].nbytes if isinstance(item, tuple) and len(item) == 3 and hasattr(item[2], "nbytes") else 0
+
+    def full() -> bool:
+        if max_bytes > 0:
+            return sizes[0] - sizes[1] >= max_bytes and q.qsize() >= 2
+        return q.qsize() >= depth
 
     def run():
         try:
             for item in it:
-                while q.qsize() >= depth and not halt.is_set():
+                while full() and not halt.is_set():
                     time.sleep(0.001)
                 if halt.is_set():
                     return
+                sizes[0] += nbytes(item)
                 q.put(item)
             q.put(stop)
         except BaseException as exc:  # handed to the consumer
@@ -464,10 +479,55 @@ def _threaded(it, depth: int = 16):
                 break
             if isinstance(item, BaseException):
                 raise item
+            sizes[1] += nbytes(item)
             yield item
     finally:
         halt.set()
     th.join()
+
+
+#: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
+#: rotor is located on the first frames (about 0.1-0.2 s of decoding at 540x960 or 1080x1920).
+READ_AHEAD_BYTES = 64 << 20
+
+
+class FrameStream:
+    """A video's full luma frames, decoded once from the start in a background thread, for both passes.
+
+    :func:`locate_rotor` reads the first frames (:meth:`first`, kept) while the decoder runs on
+    (up to :data:`READ_AHEAD_BYTES` ahead); :func:`track_video` then iterates all of them, the
+    kept ones first. Use as a context manager (or :meth:`close`) to stop the decoder early.
+    """
+
+    def __init__(self, path: str | Path):
+        self._it = _threaded(io.iter_frames(path, gray=True), max_bytes=READ_AHEAD_BYTES)
+        self._head: list = []
+        self._done = False
+
+    def first(self, n: int) -> list:
+        """The first ``n`` frames ``(j, t_s, image)`` (fewer if the video is shorter)."""
+        while not self._done and len(self._head) < n:
+            item = next(self._it, None)
+            if item is None:
+                self._done = True
+                break
+            self._head.append(item)
+        return self._head[:n]
+
+    def __iter__(self):
+        head, self._head = self._head, []
+        yield from head
+        if not self._done:
+            yield from self._it
+
+    def close(self) -> None:
+        self._it.close()
+
+    def __enter__(self) -> "FrameStream":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def _remap_block(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
@@ -482,23 +542,26 @@ def _remap_block(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True,
-                fitter: LatticeTracker | None = None) -> Track:
+                fitter: LatticeTracker | None = None, stream: FrameStream | None = None) -> Track:
     """Stream the video's crop and measure every frame (edges, singular-feature rotation, centre).
 
     ``mark_all_frames`` False tracks the singular feature only through the start-up
     (:data:`MARK_AFTER_START_S` after it first moves), which is all the scan-direction vote needs.
     ``fitter`` (a :class:`solvers._c1_lib.LatticeTracker`) is fed each frame's edges as they come,
     so the per-frame fits overlap the decoding; ``Track.fits`` then holds them.
+    ``stream`` (the :class:`FrameStream` given to :func:`locate_rotor`) supplies the full frames,
+    which are measured on their crop without copying; without it the crop is decoded anew.
     """
     cv_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
     try:
-        return _track(path, geo, mark_all_frames, fitter)
+        return _track(path, geo, mark_all_frames, fitter, stream)
     finally:
         cv2.setNumThreads(cv_threads)
 
 
-def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTracker | None) -> Track:
+def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTracker | None,
+           stream: FrameStream | None = None) -> Track:
     """The body of :func:`track_video`: layout of the samples, then one loop over the frames."""
     x0, y0, w, h = geo.crop
     offs = []
@@ -528,7 +591,11 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     prev_c = (geo.cx - x0, geo.cy - y0)
     ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
     started, mark_until = None, geo.n_frames
-    for j, t_s, img in _threaded(io.iter_frames(path, gray=True, crop=geo.crop)):
+    if stream is None:
+        frames = _threaded(io.iter_frames(path, gray=True, crop=geo.crop))
+    else:  # full frames: the crop is a view (remap reads through its row stride)
+        frames = ((j, t_s, full[y0:y0 + h, x0:x0 + w]) for j, t_s, full in stream)
+    for j, t_s, img in frames:
         ccx, ccy = prev_c
         rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_REPLICATE)
