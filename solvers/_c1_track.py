@@ -589,7 +589,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     counts = (geo.n_blades, geo.n_holes or 0)
     marker = None if geo.mark_ref_spec is None else MarkTracker(geo.mark_ref_spec, geo.mark_n, counts)
     prev_c = (geo.cx - x0, geo.cy - y0)
-    ts, centres, e_f, e_t, e_x, e_r, m_s, m_q, m_x = [], [], [], [], [], [], [], [], []
+    js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
     started, mark_until = None, geo.n_frames
     if stream is None:
         frames = _threaded(io.iter_frames(path, gray=True, crop=geo.crop))
@@ -608,13 +608,13 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).ravel()[:nm].astype(np.float32)
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
-        e_f.append(np.full(th.size, j, np.int32))
+        e_f.append(th.size)
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
         if fitter is not None:
             fitter.add(e_t[-1], e_x[-1])
-        e_r.append(ring.astype(np.int16))
+        e_r.append(ring)
         if with_mark:
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
             s, q = marker.shift(patch)
@@ -623,14 +623,20 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
                 mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
             m_s.append(s)
             m_q.append(q)
-            m_x.append(x0 + ccx + plane_offsets(geo.mark_rho, geo.mark_angle_rev + s, geo.ellipse_eps,
-                                                geo.ellipse_tilt_rev)[0])
         else:
             m_s.append(np.nan)
             m_q.append(0.0)
-            m_x.append(x0 + ccx)
+        js.append(j)
         ts.append(t_s)
         centres.append((x0 + ccx, y0 + ccy))
-    return Track(np.array(ts), np.array(centres), np.concatenate(e_f), np.concatenate(e_t), np.concatenate(e_x),
-                 np.concatenate(e_r), np.array(m_s), np.array(m_q), np.array(m_x),
+    centre = np.array(centres, float).reshape(-1, 2)
+    mark_shift = np.array(m_s, float)
+    # the column where the singular feature was seen (the rotation centre's where it was not tracked)
+    tracked = np.isfinite(mark_shift)
+    mark_x = centre[:, 0].copy()
+    mark_x[tracked] += plane_offsets(geo.mark_rho, geo.mark_angle_rev + mark_shift[tracked], geo.ellipse_eps,
+                                     geo.ellipse_tilt_rev)[0]
+    edge_frame = np.repeat(np.array(js, np.int32), np.array(e_f, int))
+    return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
+                 np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
                  None if fitter is None else fitter.result())
