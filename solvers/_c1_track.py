@@ -488,7 +488,7 @@ def _threaded(it, depth: int = 16, max_bytes: int = 0):
 
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
 #: rotor is located on the first frames (about 0.1-0.2 s of decoding at 540x960 or 1080x1920).
-READ_AHEAD_BYTES = 64 << 20
+READ_AHEAD_BYTES = 48 << 20
 
 
 class FrameStream:
