@@ -18,12 +18,13 @@ estimated (Sec. 3.3.2 and 3.4).
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from solvers._c1_lib import circular_mean, unwrap_lattice, wrap_half
+from solvers._c1_lib import circular_mean, unwrap_lattice
 from solvers._c1_post import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
                               start_up_seeds)
 from solvers._c1_run import Analysis, analyse, main, write_outputs
@@ -31,6 +32,13 @@ from solvers._c1_run import Analysis, analyse, main, write_outputs
 NAME = "c1_frame_to_frame"
 METHOD = "blade edges on one circle moved to mid-frame by eq. 1, wagon wheel unfolded by recursion from the still start"
 PAPER_SECTION = "3.3"
+
+
+def _median_few(values: list[float]) -> float:
+    """``np.median`` of a few Python floats (same value, without numpy's per-call cost)."""
+    v = sorted(values)
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
@@ -55,7 +63,7 @@ def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
     incs: list[float] = []
     seed = start_up_seeds(mark_increments(tr, geo, a.direction)) if unfold else np.full(n - 1, np.nan)
     for j, g in enumerate(groups):
-        inc = float(np.median(incs[-3:])) if (incs and unfold) else 0.0
+        inc = _median_few(incs[-3:]) if (incs and unfold) else 0.0
         if j and np.isfinite(seed[j - 1]):
             inc = float(seed[j - 1])  # the singular mark, where tracked, seeds the recursion
         moved = tr.edge_theta[g] - (inc / T) * dt_e[g]  # eq. 1 with the predicted speed
@@ -64,8 +72,8 @@ def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
             ang[0] = m
             continue
         pred = ang[j - 1] + inc
-        ang[j] = pred + wrap_half(m - pred, period)
-        incs.append(ang[j] - ang[j - 1])
+        ang[j] = a_j = pred + (m - pred - period * math.floor((m - pred) / period + 0.5))  # wrap_half
+        incs.append(float(a_j - ang[j - 1]))
     ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz)  # frame 0: the speed of frame 1
     if not unfold:
         return ias
