@@ -469,6 +469,10 @@ def _threaded(it, depth: int = 16, max_bytes: int = 0):
             q.put(stop)
         except BaseException as exc:  # handed to the consumer
             q.put(exc)
+        finally:
+            close = getattr(it, "close", None)
+            if close is not None:  # the decoder's file, closed in its own thread when stopped early
+                close()
 
     th = threading.Thread(target=run, daemon=True)
     th.start()
