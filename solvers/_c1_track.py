@@ -1,7 +1,7 @@
 """Reading a C1 video: locating the rotor, calibrating it on the still frames, streaming the measurements.
 
-Two passes over the video, both through :func:`harness.io.iter_frames` on
-the decoder's luma:
+Two passes over the video's luma (:func:`harness.io.iter_frames`), which a
+:class:`FrameStream` decodes only once (without one, each pass decodes):
 
 1. :func:`locate_rotor` reads the first frames (the rotor is still at the
    start of a SURVISHNO video, Sec. 3.3.2), averages the still ones, finds
@@ -9,13 +9,14 @@ the decoder's luma:
    the rotor's extent, the blade and hole counts (angular spectrum of the
    rings), the measurement rings with their thresholds and edge offsets, and
    the rings that carry singular features (screw mark, stain).
-2. :func:`track_video` streams the crop around the rotor only and, per
+2. :func:`track_video` measures the crop around the rotor only and, per
    frame, re-centres (circle fit of the hub rim), samples every ring in one ``remap``,
    detects the sub-pixel blade edges and the rotation of the singular
    features. Per-frame fits are left to the solvers (:mod:`solvers._c1_post`).
 
 Decoding runs in a background thread (PyAV releases the GIL), so the
-numpy work of frame ``j`` overlaps the decoding of frame ``j + 1``.
+numpy work of frame ``j`` overlaps the decoding of the next frames, and the
+decoder runs on (up to :data:`READ_AHEAD_BYTES` ahead) while pass 1 works.
 """
 
 from __future__ import annotations
