@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.errors import HarnessError
 
-from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, unwrap_lattice, wrap_half
+from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, unwrap_lattice
 from solvers._c1_track import Geometry, Track
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.

@@ -34,10 +34,10 @@ import numpy as np
 from harness import io
 from harness.errors import HarnessError
 
-from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, circular_shift, dominant_count, fit_circle_shift,
+from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
-                             otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges, solve_normal,
-                             LatticeFits, LatticeTracker, RingLayout, sample_bilinear, singular_filter)
+                             otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
+                             solve_normal, LatticeFits, LatticeTracker, RingLayout, sample_bilinear, singular_filter)
 
 #: Fewest frames a C1 video must have (still start, then motion).
 MIN_FRAMES = 10
@@ -105,7 +105,7 @@ class Geometry:
                 "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4)}
 
 
-def _still_mean(path: Path, n_probe: int, stream: "FrameStream | None" = None) -> tuple[np.ndarray, int]:
+def _still_mean(path: Path, n_probe: int, stream: FrameStream | None = None) -> tuple[np.ndarray, int]:
     """Mean of the leading still frames (at least the first one) and their number.
 
     A frame is still while its difference from frame 0 (every 4th pixel) is no larger on
@@ -166,7 +166,7 @@ def _centre_by_inscribed_circle(mean: np.ndarray, guess: tuple[float, float], si
 
 
 def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, float] = (0.12, 0.8),
-                 stream: "FrameStream | None" = None) -> Geometry:
+                 stream: FrameStream | None = None) -> Geometry:
     """Find and calibrate the rotor on the still start of a C1 video.
 
     Parameters
@@ -528,7 +528,7 @@ class FrameStream:
     def close(self) -> None:
         self._it.close()
 
-    def __enter__(self) -> "FrameStream":
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
