@@ -145,8 +145,36 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     HarnessError
         Fewer than two dark bands long enough to be a beam.
     """
-    mn = stack.min(axis=0).astype(np.float32)
-    mean = stack.mean(axis=0, dtype=np.float32)
+    return bands_from_images(stack.min(axis=0), stack.mean(axis=0, dtype=np.float32), path)
+
+
+class _BandImages:
+    """Running minimum and sum of the first frames, fed one frame at a time (what :func:`find_bands` needs).
+
+    Cheaper than stacking the frames (a copy of all of them, 124 MB at 1080p over 2 s) and fed while the
+    decoder goes on; ``mean`` equals ``stack.mean(axis=0, dtype=float32)`` exactly (integer sums).
+    """
+
+    def __init__(self, n_max: int):
+        self.dtype = np.uint16 if n_max * 255 < 2 ** 16 else np.uint32
+        self.n = 0
+        self.min = self.sum = None
+
+    def add(self, img: np.ndarray) -> None:
+        if self.n == 0:
+            self.min, self.sum = img.copy(), img.astype(self.dtype)
+        else:
+            np.minimum(self.min, img, out=self.min)
+            np.add(self.sum, img, out=self.sum)
+        self.n += 1
+
+    def bands(self, path=None) -> list[Band]:
+        return bands_from_images(self.min, self.sum.astype(np.float32) / np.float32(self.n), path)
+
+
+def bands_from_images(mn: np.ndarray, mean: np.ndarray, path=None) -> list[Band]:
+    """:func:`find_bands` from the frames' minimum image ``mn`` and mean image ``mean`` (float32)."""
+    mn = mn.astype(np.float32)
     h, w = mn.shape
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
@@ -288,12 +316,14 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     buf = []
     if bands is None:
         n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+        images = _BandImages(n_buf)
         for j, t_s, img in frames:
             buf.append(img)
+            images.add(img)
             times[j] = t_s
             if len(buf) == n_buf:
                 break
-        bands = find_bands(np.stack(buf), path=video)
+        bands = images.bands(path=video)
         rows = {b.name: (b.fy0, b.fy1) for b in bands}
     else:
         rows = {b.name: (b.y0, b.y1) for b in bands}
