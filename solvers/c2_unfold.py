@@ -233,14 +233,21 @@ def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None
     buf : ndarray of float32, same shape, optional
         Work space (saves an allocation per frame).
     """
-    if buf is None:
-        buf = np.empty(crop.shape, np.float32)
-    np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
+    return _centroids(crop, (band.bg - band.thr)[None, :], _moment_rows(crop.shape[0]),
+                      np.empty(crop.shape, np.float32) if buf is None else buf)
+
+
+def _moment_rows(n_rows: int) -> np.ndarray:
+    """``[1, ..., 1]`` and ``[0, 1, ..., n_rows - 1]`` (float32): one product gives a column's weight and moment."""
+    return np.stack([np.ones(n_rows, np.float32), np.arange(n_rows, dtype=np.float32)])
+
+
+def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np.ndarray) -> np.ndarray:
+    """:func:`column_positions` with its per-band constants given: ``level = bg - thr`` (1, columns), ``moments``."""
+    np.subtract(level, crop, out=buf)
     np.maximum(buf, 0, out=buf)
-    s0 = buf.sum(axis=0)
-    s1 = np.arange(crop.shape[0], dtype=np.float32) @ buf
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(s0 > 0, s1 / s0, np.nan)
+    s0, s1 = moments @ buf  # one pass over the weights (BLAS) instead of a sum and a product
+    return np.divide(s1, s0, out=np.full_like(s1, np.nan), where=s0 > 0)
 
 
 def prefetch(iterable, depth: int = 16):
@@ -330,13 +337,18 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
     work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
     touched = dict.fromkeys(pos, 0)
-    locate = POSITIONS[position]
+    if position == "centroid":  # the per-band constants computed once
+        consts = {b.name: ((b.bg - b.thr)[None, :].astype(np.float32), _moment_rows(rows[b.name][1] - rows[b.name][0]))
+                  for b in bands}
+        locators = {b.name: (lambda crop, b, w, c=consts[b.name]: _centroids(crop, *c, w)) for b in bands}
+    else:
+        locators = dict.fromkeys(pos, POSITIONS[position])
+    jobs = [(b, b.name, *rows[b.name], pos[b.name], work[b.name], locators[b.name]) for b in bands]
 
     def measure(j, img):
-        for b in bands:
-            (r0, r1), w = rows[b.name], work[b.name]
-            pos[b.name][j] = locate(img[r0:r1, b.x0:b.x1], b, w)
-            touched[b.name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
+        for b, name, r0, r1, p, w, locate in jobs:
+            p[j] = locate(img[r0:r1, b.x0:b.x1], b, w)
+            touched[name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
 
     for j, img in enumerate(buf):
         measure(j, img)
