@@ -67,11 +67,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
-from scipy.signal import hilbert, savgol_filter
+from scipy import fft as sp_fft
+from scipy.signal import savgol_filter
 
 from harness.conventions import SCAN_DIRECTIONS
 
 TWO_PI = 2.0 * np.pi
+
+#: Frames (about) scored per candidate in the ``{S, N}`` table of :func:`search` (every k-th frame that counts).
+TABLE_FRAMES = 300
 
 #: Readout fractions ``c = f_fr N_C / f_sh`` searched: ``f_sh`` from ``f_fr N_C`` (its lower bound) to ``f_fr N_C / 0.85``.
 C_MIN, C_MAX = 0.85, 1.0
@@ -90,8 +94,26 @@ def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     A, phi : ndarray, shape (n_columns, n_frames)
         Instantaneous envelope and unwrapped phase (rad).
     """
-    z = hilbert(np.asarray(w, dtype=float), axis=1)
-    return np.abs(z), np.unwrap(np.angle(z), axis=1)
+    z = _hilbert_rows(np.asarray(w, dtype=float))
+    # unwrapped phase: the cumulative sum of the phase steps arg(z_j conj(z_{j-1})), each in (-pi, pi] -- what
+    # np.unwrap gives, in one complex product instead of its several passes
+    phi = np.empty(z.shape)
+    phi[:, 0] = np.angle(z[:, 0])
+    phi[:, 1:] = np.angle(z[:, 1:] * np.conj(z[:, :-1]))
+    return np.abs(z), np.cumsum(phi, axis=1, out=phi)
+
+
+def _hilbert_rows(x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.hilbert(x, axis=1)`` from a real FFT (half the forward transform's work)."""
+    n = x.shape[1]
+    X = sp_fft.rfft(x, axis=1)
+    h = np.full(X.shape[1], 2.0)
+    h[0] = 1.0
+    if n % 2 == 0:
+        h[-1] = 1.0
+    Z = np.zeros(x.shape, complex)
+    np.multiply(X, h, out=Z[:, :X.shape[1]])
+    return sp_fft.ifft(Z, axis=1, overwrite_x=True)
 
 
 def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float) -> np.ndarray:
@@ -135,12 +157,17 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
     return At, pt
 
 
+def _mod_2pi(phase: np.ndarray) -> np.ndarray:
+    """``phase`` reduced to [0, 2 pi] (float64): ``np.mod`` to rounding, without its slow floating remainder."""
+    return phase - TWO_PI * np.floor(phase * (1.0 / TWO_PI))
+
+
 def phasor(phase: np.ndarray) -> np.ndarray:
     """``exp(i phase)`` as complex64, via float32 ``cos`` and ``sin`` of the phase reduced modulo 2 pi in float64.
 
     Unwrapped phases reach thousands of radians: reducing first keeps float32 exact to ~1e-6 rad.
     """
-    p = np.mod(phase, TWO_PI).astype(np.float32)
+    p = _mod_2pi(phase).astype(np.float32)
     out = np.empty(p.shape, np.complex64)
     np.cos(p, out=out.real)
     np.sin(p, out=out.imag)
@@ -233,13 +260,14 @@ class View:
         self._frames = np.flatnonzero(self.gate & (tot >= 1e-4 * tot.max())) + 1
         self._fast_cache: dict = {}
 
-    def _fast(self, rows) -> tuple[np.ndarray, ...]:
-        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``."""
-        key = "all" if isinstance(rows, slice) else np.asarray(rows).tobytes()
+    def _fast(self, rows, frame_step: int = 1) -> tuple[np.ndarray, ...]:
+        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``
+        (every ``frame_step``-th frame that counts)."""
+        key = ("all" if isinstance(rows, slice) else np.asarray(rows).tobytes(), frame_step)
         if key not in self._fast_cache:
-            A, phi, j = self.A[rows], self.phi[rows], self._frames
+            A, phi, j = self.A[rows], self.phi[rows], self._frames[::frame_step]
             self._fast_cache[key] = (A[:, j].astype(np.float32), A[:, j - 1].astype(np.float32),
-                                     np.mod(phi[:, j], TWO_PI).astype(np.float32),
+                                     _mod_2pi(phi[:, j]).astype(np.float32),
                                      (phi[:, j] - phi[:, j - 1]).astype(np.float32))
         return self._fast_cache[key]
 
@@ -256,14 +284,14 @@ class View:
         return rho, energy * self.gate, At, pt
 
     def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
-              rigid: bool = True) -> float:
+              rigid: bool = True, frame_step: int = 1) -> float:
         """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |sum_i z_ij^2| / sum_ij |z_ij|^2) / 2``.
 
         Float32 on small angles only: ``phi~ = S phi_j - d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
         vanishes), ``phi_j`` stored modulo 2 pi.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
-        a1, a0, p, dp = self._fast(rows)
+        a1, a0, p, dp = self._fast(rows, frame_step)
         At = a1 - d * (a1 - a0)
         ang = np.float32(S) * p - d * (np.float32(S) * dp + np.float32(TWO_PI * N))
         zr, zi = At * np.cos(ang), At * np.sin(ang)
@@ -332,18 +360,24 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     mid = float(readouts[len(readouts) // 2])  # a wrong {S, N} loses by far more than an f_sh 8 % off costs
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
+    # the {S, N} table on every step-th frame that counts: a wrong {S, N} loses by far more than that costs
+    step = {v.name: max(1, len(v._frames) // TABLE_FRAMES) for v in views}
     with ThreadPoolExecutor(len(views)) as pool:  # one view per core (numpy releases the GIL)
         table = {}
-        for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid)
+        for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid, step[v.name])
                                         for d in directions for S, N in sn_list}, views):
             table.update(part)
         by_direction = {}
         for d in directions:
             chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
-            per_view = list(pool.map(lambda v: [v.score(*chosen[v.name], d, c, rows[v.name], rigid) for c in readouts],
-                                     views))
-            per_c = [list(scores) for scores in zip(*per_view)]
-            k = int(np.argmax([sum(p) for p in per_c]))
+
+            def at(ks):  # (k, [score per view]) for the grid indices ks
+                per_view = pool.map(lambda v: [v.score(*chosen[v.name], d, readouts[k], rows[v.name], rigid)
+                                               for k in ks], views)
+                return dict(zip(ks, (list(sc) for sc in zip(*per_view))))
+
+            per_c = _grid_max(at, len(readouts))
+            k = max(per_c, key=lambda k: sum(per_c[k]))
             by_direction[d] = {"readout": float(readouts[k]), "SN": chosen,
                                "scores": {v.name: per_c[k][i] for i, v in enumerate(views)}}
     direction = max(by_direction, key=lambda d: sum(by_direction[d]["scores"].values()))
@@ -354,6 +388,19 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows, rigid=rigid)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
                      by_direction=by_direction)
+
+
+def _grid_max(at, n: int) -> dict:
+    """Scores on the grid points needed to find the best of ``n``: every other point, then the best one's neighbours.
+
+    ``at(ks)`` returns ``{k: [score per view]}``; the best is that of the largest sum. The total
+    score is smooth and unimodal in the readout (one peak, about 0.1 wide, over a grid step of 0.0125), so the
+    coarse grid's best is the fine grid's best or next to it.
+    """
+    scores = at(list(range(0, n, 2)) + ([n - 1] if n > 1 and (n - 1) % 2 else []))
+    k = max(scores, key=lambda k: sum(scores[k]))
+    scores.update(at([i for i in (k - 1, k + 1) if 0 <= i < n and i not in scores]))
+    return scores
 
 
 def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,
