@@ -80,6 +80,8 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Frames decoded ahead (prefetch thread), handed over by batches of ``DECODE_BATCH``.
+DECODE_AHEAD, DECODE_BATCH = 16, 4
 #: Darkness (fraction of the band's contrast) below which a pixel has no weight in the centroid.
 DARKNESS_THRESHOLD = 0.3
 #: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
@@ -250,31 +252,43 @@ def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np
     return np.divide(s1, s0, out=np.full_like(s1, np.nan), where=s0 > 0)
 
 
-def prefetch(iterable, depth: int = 16):
+def prefetch(iterable, depth: int = 16, batch: int = 1):
     """Iterate over ``iterable`` in a background thread, ``depth`` items ahead (decoding releases the GIL).
 
-    An exception raised by the iterable is raised again here, in the consumer. Closing (or dropping) this
-    generator stops the producer at its next item.
+    The items are handed over ``batch`` at a time (one queue transfer, one wake-up of the consumer, per batch).
+    An exception raised by the iterable is raised again here, in the consumer, after the items before it.
+    Closing (or dropping) this generator stops the producer at its next item.
     """
-    q: queue.Queue = queue.Queue(maxsize=depth)
+    batch = max(1, int(batch))
+    q: queue.Queue = queue.Queue(maxsize=max(1, depth // batch))
     stop = threading.Event()
     done = object()
 
+    def put(entry) -> bool:
+        while not stop.is_set():
+            try:
+                q.put(entry, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
     def produce():
         it = iter(iterable)
+        chunk = []
         try:
             for item in it:
-                while not stop.is_set():
-                    try:
-                        q.put((True, item), timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            q.put((True, done))
+                chunk.append(item)
+                if len(chunk) == batch:
+                    if not put((True, chunk)):
+                        return
+                    chunk = []
+            if chunk and not put((True, chunk)):
+                return
+            put((True, done))
         except BaseException as e:  # handed to the consumer
-            q.put((False, e))
+            if not chunk or put((True, chunk)):
+                put((False, e))
         finally:
             close = getattr(it, "close", None)
             if close is not None:
@@ -289,7 +303,7 @@ def prefetch(iterable, depth: int = 16):
                 raise item
             if item is done:
                 return
-            yield item
+            yield from item
     finally:
         stop.set()
         thread.join(timeout=5)
@@ -386,10 +400,10 @@ def read_views(video: Path, progress=None, position: str = "centroid",
         raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
-    with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+    with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
         pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, position=position)
     if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
-        with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+        with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
             pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands, position)
         for b in bands:
             b.passes = 2
