@@ -261,12 +261,12 @@ class View:
         self._fast_cache: dict = {}
 
     def _fast(self, rows, frame_step: int = 1) -> tuple[np.ndarray, ...]:
-        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``
+        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_j - A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``
         (every ``frame_step``-th frame that counts)."""
         key = ("all" if isinstance(rows, slice) else np.asarray(rows).tobytes(), frame_step)
         if key not in self._fast_cache:
             A, phi, j = self.A[rows], self.phi[rows], self._frames[::frame_step]
-            self._fast_cache[key] = (A[:, j].astype(np.float32), A[:, j - 1].astype(np.float32),
+            self._fast_cache[key] = (A[:, j].astype(np.float32), (A[:, j] - A[:, j - 1]).astype(np.float32),
                                      _mod_2pi(phi[:, j]).astype(np.float32),
                                      (phi[:, j] - phi[:, j - 1]).astype(np.float32))
         return self._fast_cache[key]
@@ -288,19 +288,22 @@ class View:
         """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |sum_i z_ij^2| / sum_ij |z_ij|^2) / 2``.
 
         Float32 on small angles only: ``phi~ = S phi_j - d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
-        vanishes), ``phi_j`` stored modulo 2 pi.
+        vanishes), ``phi_j`` stored modulo 2 pi. The score only depends on ``|sum z^2|`` and ``sum |z|^2``, which
+        conjugating every ``z`` leaves alone: ``S phi~ = phi_j - d (dphi_j + 2 pi S N)`` is used instead.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
-        a1, a0, p, dp = self._fast(rows, frame_step)
-        At = a1 - d * (a1 - a0)
-        ang = np.float32(S) * p - d * (np.float32(S) * dp + np.float32(TWO_PI * N))
-        zr, zi = At * np.cos(ang), At * np.sin(ang)
+        a1, da, p, dp = self._fast(rows, frame_step)
+        At = a1 - d * da
+        ang = p - d * (dp + np.float32(TWO_PI * S * N))
+        zr, zi = np.cos(ang), np.sin(ang)
+        zr *= At
+        zi *= At
         if rigid:
             zr -= zr.mean(axis=0)
             zi -= zi.mean(axis=0)
-        re = np.einsum("kj,kj->j", zr, zr) - np.einsum("kj,kj->j", zi, zi)
-        im = 2 * np.einsum("kj,kj->j", zr, zi)
-        e = float(np.einsum("kj,kj->", zr, zr, dtype=np.float64) + np.einsum("kj,kj->", zi, zi, dtype=np.float64))
+        rr, ii = np.einsum("kj,kj->j", zr, zr), np.einsum("kj,kj->j", zi, zi)
+        re, im = rr - ii, 2 * np.einsum("kj,kj->j", zr, zi)
+        e = float(rr.sum(dtype=np.float64) + ii.sum(dtype=np.float64))
         return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
 
 
