@@ -235,8 +235,9 @@ def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None
     buf : ndarray of float32, same shape, optional
         Work space (saves an allocation per frame).
     """
-    return _centroids(crop, (band.bg - band.thr)[None, :], _moment_rows(crop.shape[0]),
-                      np.empty(crop.shape, np.float32) if buf is None else buf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _centroids(crop, (band.bg - band.thr)[None, :], _moment_rows(crop.shape[0]),
+                          np.empty(crop.shape, np.float32) if buf is None else buf)
 
 
 def _moment_rows(n_rows: int) -> np.ndarray:
@@ -244,12 +245,17 @@ def _moment_rows(n_rows: int) -> np.ndarray:
     return np.stack([np.ones(n_rows, np.float32), np.arange(n_rows, dtype=np.float32)])
 
 
-def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np.ndarray) -> np.ndarray:
-    """:func:`column_positions` with its per-band constants given: ``level = bg - thr`` (1, columns), ``moments``."""
+def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np.ndarray,
+               out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`column_positions` with its per-band constants given: ``level = bg - thr`` (1, columns), ``moments``.
+
+    A column with no dark pixel has weight and moment 0: 0 / 0 gives its NaN (call under ``np.errstate``
+    ignoring invalid values).
+    """
     np.subtract(level, crop, out=buf)
     np.maximum(buf, 0, out=buf)
     s0, s1 = moments @ buf  # one pass over the weights (BLAS) instead of a sum and a product
-    return np.divide(s1, s0, out=np.full_like(s1, np.nan), where=s0 > 0)
+    return np.divide(s1, s0, out=out)
 
 
 def prefetch(iterable, depth: int = 16, batch: int = 1):
@@ -350,30 +356,31 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
         rows = {b.name: (b.y0, b.y1) for b in bands}
     pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
     work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
-    touched = dict.fromkeys(pos, 0)
     if position == "centroid":  # the per-band constants computed once
         consts = {b.name: ((b.bg - b.thr)[None, :].astype(np.float32), _moment_rows(rows[b.name][1] - rows[b.name][0]))
                   for b in bands}
-        locators = {b.name: (lambda crop, b, w, c=consts[b.name]: _centroids(crop, *c, w)) for b in bands}
+        locators = {b.name: (lambda crop, b, w, p, c=consts[b.name]: _centroids(crop, *c, w, p)) for b in bands}
     else:
-        locators = dict.fromkeys(pos, POSITIONS[position])
-    jobs = [(b, b.name, *rows[b.name], pos[b.name], work[b.name], locators[b.name]) for b in bands]
+        locators = {b.name: (lambda crop, b, w, p: np.copyto(p, POSITIONS[position](crop, b, w))) for b in bands}
+    jobs = [(b, k, *rows[b.name], pos[b.name], work[b.name], locators[b.name]) for k, b in enumerate(bands)]
+    edges = np.zeros(len(bands), np.int64)  # weights > 0 in the crops' first and last rows, per band
 
     def measure(j, img):
-        for b, name, r0, r1, p, w, locate in jobs:
-            p[j] = locate(img[r0:r1, b.x0:b.x1], b, w)
-            touched[name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
+        for b, k, r0, r1, p, w, locate in jobs:
+            locate(img[r0:r1, b.x0:b.x1], b, w, p[j])
+            edges[k] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
 
-    for j, img in enumerate(buf):
-        measure(j, img)
-    del buf
-    n_seen = int(np.count_nonzero(np.isfinite(times)))
-    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
-        measure(j, img)
-        times[j] = t_s
-        n_seen = j + 1
-    for b in bands:
-        b.edge_fraction = float(touched[b.name] / max(1, n_seen * (b.x1 - b.x0)))
+    with np.errstate(invalid="ignore", divide="ignore"):  # a column with nothing dark: 0 / 0, NaN
+        for j, img in enumerate(buf):
+            measure(j, img)
+        del buf
+        n_seen = int(np.count_nonzero(np.isfinite(times)))
+        for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
+            measure(j, img)
+            times[j] = t_s
+            n_seen = j + 1
+    for b, touched in zip(bands, edges):
+        b.edge_fraction = float(touched / max(1, n_seen * (b.x1 - b.x0)))
     return pos, times, bands, n_seen, max(b.edge_fraction for b in bands)
 
 
