@@ -38,7 +38,9 @@ Method (paper Sec. 4.2, with what is added here)
        camera), the ``{S, N}`` is per view; ``c`` is then refined by a
        bounded scalar search (:func:`refine_readout`). The search scores in
        float32 on angles reduced modulo 2 pi (:meth:`View.score`, 20 times
-       faster than complex float64 exponentials).
+       faster than complex float64 exponentials), the ``{S, N}`` table on
+       about ``TABLE_FRAMES`` frames, the readout grid coarse to fine
+       (:func:`_grid_max`).
     6. :func:`instantaneous_frequency` -- the paper's ``f_j``, averaged over
        the columns with ``A~^2`` weights (the nodal zone gets no weight);
        :func:`rigid_envelope_frequency` -- the same, and the space-averaged
@@ -333,11 +335,12 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
-    every view and direction is scored at the middle readout of the grid
-    (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off costs)
-    and each view keeps its best ``{S, N}`` per direction; those are scored on the whole grid, the direction and
+    every view and direction is scored at the middle readout of the grid, on about ``TABLE_FRAMES`` of the
+    frames that count (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off or the subsampling costs)
+    and each view keeps its best ``{S, N}`` per direction; those are scored on the grid (every other point,
+    then the best one's neighbours: :func:`_grid_max`), the direction and
     readout maximising the sum over views win, and the readout is refined
-    (:func:`refine_readout`).
+    (:func:`refine_readout`) on all the frames.
 
     Parameters
     ----------

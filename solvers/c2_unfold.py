@@ -39,7 +39,9 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
 - speed: one decoding pass, in a prefetch thread that overlaps the per-frame
-  centroids; the candidate search in float32 on angles reduced modulo 2 pi.
+  centroids (one matrix product per band and frame); the bands found from a
+  running minimum and sum of the first frames; the candidate search in float32
+  on angles reduced modulo 2 pi, coarse to fine (``docs/solvers-c2.md``).
 
 Nothing about the video is assumed: frame rate, size, where the beam and
 its shadow lie, the scan direction, ``f_sh`` and the frequencies are all
