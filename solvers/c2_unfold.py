@@ -39,7 +39,9 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
 - speed: one decoding pass, in a prefetch thread that overlaps the per-frame
-  centroids; the candidate search in float32 on angles reduced modulo 2 pi.
+  centroids (one matrix product per band and frame); the bands found from a
+  running minimum and sum of the first frames; the candidate search in float32
+  on angles reduced modulo 2 pi, coarse to fine (``docs/solvers-c2.md``).
 
 Nothing about the video is assumed: frame rate, size, where the beam and
 its shadow lie, the scan direction, ``f_sh`` and the frequencies are all
@@ -80,6 +82,8 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
+#: Frames decoded ahead (prefetch thread), handed over by batches of ``DECODE_BATCH``.
+DECODE_AHEAD, DECODE_BATCH = 16, 4
 #: Darkness (fraction of the band's contrast) below which a pixel has no weight in the centroid.
 DARKNESS_THRESHOLD = 0.3
 #: Largest fraction of (frame, column) where the beam may touch the narrow crop's edge before a second pass.
@@ -145,8 +149,36 @@ def find_bands(stack: np.ndarray, path=None) -> list[Band]:
     HarnessError
         Fewer than two dark bands long enough to be a beam.
     """
-    mn = stack.min(axis=0).astype(np.float32)
-    mean = stack.mean(axis=0, dtype=np.float32)
+    return bands_from_images(stack.min(axis=0), stack.mean(axis=0, dtype=np.float32), path)
+
+
+class _BandImages:
+    """Running minimum and sum of the first frames, fed one frame at a time (what :func:`find_bands` needs).
+
+    Cheaper than stacking the frames (a copy of all of them, 124 MB at 1080p over 2 s) and fed while the
+    decoder goes on; ``mean`` equals ``stack.mean(axis=0, dtype=float32)`` exactly (integer sums).
+    """
+
+    def __init__(self, n_max: int):
+        self.dtype = np.uint16 if n_max * 255 < 2 ** 16 else np.uint32
+        self.n = 0
+        self.min = self.sum = None
+
+    def add(self, img: np.ndarray) -> None:
+        if self.n == 0:
+            self.min, self.sum = img.copy(), img.astype(self.dtype)
+        else:
+            np.minimum(self.min, img, out=self.min)
+            np.add(self.sum, img, out=self.sum)
+        self.n += 1
+
+    def bands(self, path=None) -> list[Band]:
+        return bands_from_images(self.min, self.sum.astype(np.float32) / np.float32(self.n), path)
+
+
+def bands_from_images(mn: np.ndarray, mean: np.ndarray, path=None) -> list[Band]:
+    """:func:`find_bands` from the frames' minimum image ``mn`` and mean image ``mean`` (float32)."""
+    mn = mn.astype(np.float32)
     h, w = mn.shape
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
@@ -205,41 +237,66 @@ def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None
     buf : ndarray of float32, same shape, optional
         Work space (saves an allocation per frame).
     """
-    if buf is None:
-        buf = np.empty(crop.shape, np.float32)
-    np.subtract((band.bg - band.thr)[None, :], crop, out=buf)
-    np.maximum(buf, 0, out=buf)
-    s0 = buf.sum(axis=0)
-    s1 = np.arange(crop.shape[0], dtype=np.float32) @ buf
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(s0 > 0, s1 / s0, np.nan)
+        return _centroids(crop, (band.bg - band.thr)[None, :], _moment_rows(crop.shape[0]),
+                          np.empty(crop.shape, np.float32) if buf is None else buf)
 
 
-def prefetch(iterable, depth: int = 16):
+def _moment_rows(n_rows: int) -> np.ndarray:
+    """``[1, ..., 1]`` and ``[0, 1, ..., n_rows - 1]`` (float32): one product gives a column's weight and moment."""
+    return np.stack([np.ones(n_rows, np.float32), np.arange(n_rows, dtype=np.float32)])
+
+
+def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np.ndarray,
+               out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`column_positions` with its per-band constants given: ``level = bg - thr`` (1, columns), ``moments``.
+
+    A column with no dark pixel has weight and moment 0: 0 / 0 gives its NaN (call under ``np.errstate``
+    ignoring invalid values).
+    """
+    np.subtract(level, crop, out=buf)
+    np.maximum(buf, 0, out=buf)
+    s0, s1 = moments @ buf  # one pass over the weights (BLAS) instead of a sum and a product
+    return np.divide(s1, s0, out=out)
+
+
+def prefetch(iterable, depth: int = 16, batch: int = 1):
     """Iterate over ``iterable`` in a background thread, ``depth`` items ahead (decoding releases the GIL).
 
-    An exception raised by the iterable is raised again here, in the consumer. Closing (or dropping) this
-    generator stops the producer at its next item.
+    The items are handed over ``batch`` at a time (one queue transfer, one wake-up of the consumer, per batch).
+    An exception raised by the iterable is raised again here, in the consumer, after the items before it.
+    Closing (or dropping) this generator stops the producer at its next item.
     """
-    q: queue.Queue = queue.Queue(maxsize=depth)
+    batch = max(1, int(batch))
+    q: queue.Queue = queue.Queue(maxsize=max(1, depth // batch))
     stop = threading.Event()
     done = object()
 
+    def put(entry) -> bool:
+        while not stop.is_set():
+            try:
+                q.put(entry, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
     def produce():
         it = iter(iterable)
+        chunk = []
         try:
             for item in it:
-                while not stop.is_set():
-                    try:
-                        q.put((True, item), timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            q.put((True, done))
+                chunk.append(item)
+                if len(chunk) == batch:
+                    if not put((True, chunk)):
+                        return
+                    chunk = []
+            if chunk and not put((True, chunk)):
+                return
+            put((True, done))
         except BaseException as e:  # handed to the consumer
-            q.put((False, e))
+            if not chunk or put((True, chunk)):
+                put((False, e))
         finally:
             close = getattr(it, "close", None)
             if close is not None:
@@ -254,7 +311,7 @@ def prefetch(iterable, depth: int = 16):
                 raise item
             if item is done:
                 return
-            yield item
+            yield from item
     finally:
         stop.set()
         thread.join(timeout=5)
@@ -288,36 +345,44 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     buf = []
     if bands is None:
         n_buf = int(min(info.n_frames, max(16, round(BAND_FRAMES_S * info.fps_hz))))
+        images = _BandImages(n_buf)
         for j, t_s, img in frames:
             buf.append(img)
+            images.add(img)
             times[j] = t_s
             if len(buf) == n_buf:
                 break
-        bands = find_bands(np.stack(buf), path=video)
+        bands = images.bands(path=video)
         rows = {b.name: (b.fy0, b.fy1) for b in bands}
     else:
         rows = {b.name: (b.y0, b.y1) for b in bands}
     pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
     work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
-    touched = dict.fromkeys(pos, 0)
-    locate = POSITIONS[position]
+    if position == "centroid":  # the per-band constants computed once
+        consts = {b.name: ((b.bg - b.thr)[None, :].astype(np.float32), _moment_rows(rows[b.name][1] - rows[b.name][0]))
+                  for b in bands}
+        locators = {b.name: (lambda crop, b, w, p, c=consts[b.name]: _centroids(crop, *c, w, p)) for b in bands}
+    else:
+        locators = {b.name: (lambda crop, b, w, p: np.copyto(p, POSITIONS[position](crop, b, w))) for b in bands}
+    jobs = [(b, k, *rows[b.name], pos[b.name], work[b.name], locators[b.name]) for k, b in enumerate(bands)]
+    edges = np.zeros(len(bands), np.int64)  # weights > 0 in the crops' first and last rows, per band
 
     def measure(j, img):
-        for b in bands:
-            (r0, r1), w = rows[b.name], work[b.name]
-            pos[b.name][j] = locate(img[r0:r1, b.x0:b.x1], b, w)
-            touched[b.name] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
+        for b, k, r0, r1, p, w, locate in jobs:
+            locate(img[r0:r1, b.x0:b.x1], b, w, p[j])
+            edges[k] += np.count_nonzero(w[0]) + np.count_nonzero(w[-1])
 
-    for j, img in enumerate(buf):
-        measure(j, img)
-    del buf
-    n_seen = int(np.count_nonzero(np.isfinite(times)))
-    for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
-        measure(j, img)
-        times[j] = t_s
-        n_seen = j + 1
-    for b in bands:
-        b.edge_fraction = float(touched[b.name] / max(1, n_seen * (b.x1 - b.x0)))
+    with np.errstate(invalid="ignore", divide="ignore"):  # a column with nothing dark: 0 / 0, NaN
+        for j, img in enumerate(buf):
+            measure(j, img)
+        del buf
+        n_seen = int(np.count_nonzero(np.isfinite(times)))
+        for j, t_s, img in frames:  # the same decoder goes on: one pass over the video
+            measure(j, img)
+            times[j] = t_s
+            n_seen = j + 1
+    for b, touched in zip(bands, edges):
+        b.edge_fraction = float(touched / max(1, n_seen * (b.x1 - b.x0)))
     return pos, times, bands, n_seen, max(b.edge_fraction for b in bands)
 
 
@@ -344,10 +409,10 @@ def read_views(video: Path, progress=None, position: str = "centroid",
         raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
-    with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+    with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
         pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, position=position)
     if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
-        with contextlib.closing(prefetch(io.iter_frames(video, gray=True))) as decoder:
+        with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
             pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands, position)
         for b in bands:
             b.passes = 2
