@@ -20,7 +20,7 @@ from pathlib import Path
 
 from harness import progress
 from harness.commands.synth import print_summary
-from harness.synth.contest import synthesize
+from harness.synth.contest import PRESETS, synthesize
 
 HELP = "generate the embedded synthetic contest (if needed), compute its references, run and score the solvers"
 
@@ -29,7 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", nargs="?", default="demo", metavar="DIR", help="working folder (default: demo/)")
     parser.add_argument("--scale", type=float, default=0.5, help="image scale of the contest (default 0.5)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--preset", default="survishno2019", choices=("survishno2019", "tiny"))
+    parser.add_argument("--preset", default="survishno2019", choices=PRESETS,
+                        help="contest preset (default survishno2019; docs/variants.md for the others)")
     parser.add_argument("--submissions", default="submissions", help="team folders to score (default submissions/)")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="solver runs in parallel (default 2)")
     parser.add_argument("--no-sandbox", action="store_true", help="UNSAFE: run the solvers without bubblewrap")
