@@ -22,18 +22,29 @@ from harness import progress
 from harness.commands.synth import print_summary
 from harness.synth.contest import PRESETS, synthesize
 
+#: The scale of the default demo contest: 540x960, the paper's 1080x1920 halved.
+DEMO_SCALE = 0.5
+
 HELP = "generate the embedded synthetic contest (if needed), compute its references, run and score the solvers"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", nargs="?", default="demo", metavar="DIR", help="working folder (default: demo/)")
-    parser.add_argument("--scale", type=float, default=0.5, help="image scale of the contest (default 0.5)")
+    parser.add_argument("--scale", type=float, default=None,
+                        help="image scale of the contest (default 0.5 for survishno2019, else the preset's own)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--preset", default="survishno2019", choices=PRESETS,
                         help="contest preset (default survishno2019; docs/variants.md for the others)")
-    parser.add_argument("--submissions", default="submissions", help="team folders to score (default submissions/)")
+    parser.add_argument("--submissions", default=None,
+                        help="team folders to score (default: the repository's submissions/, with its demo teams)")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="solver runs in parallel (default 2)")
     parser.add_argument("--no-sandbox", action="store_true", help="UNSAFE: run the solvers without bubblewrap")
+
+
+def default_submissions() -> Path:
+    """The repository's ``submissions/`` (demo teams) when the harness runs from its checkout, else ``./submissions``."""
+    repo = Path(__file__).resolve().parents[2] / "submissions"
+    return repo if repo.is_dir() else Path("submissions")
 
 
 def _step(title: str, argv: list[str]) -> int:
@@ -45,20 +56,22 @@ def _step(title: str, argv: list[str]) -> int:
 
 def run(args: argparse.Namespace) -> int:
     root = Path(args.dir)
+    scale = args.scale if args.scale is not None else (DEMO_SCALE if args.preset == "survishno2019" else None)
     contest_dir = root / "contest"
     start = time.perf_counter()
     if (contest_dir / "contest.toml").is_file():
         print(f"using the existing contest in {contest_dir} (delete it to regenerate)")
         elapsed = None
     else:
-        print(f"generating the {args.preset} synthetic contest at scale {args.scale:g} into {contest_dir} ...")
-        synthesize(contest_dir, args.preset, seed=args.seed, scale=args.scale, progress=progress.bar)
+        at = f" at scale {scale:g}" if scale is not None else ""
+        print(f"generating the {args.preset} synthetic contest{at} into {contest_dir} ...")
+        synthesize(contest_dir, args.preset, seed=args.seed, scale=scale, progress=progress.bar)
         elapsed = time.perf_counter() - start
     print_summary(contest_dir, elapsed)
     code = _step("references from the soundtracks", ["references", str(contest_dir)])
     if code:
         return code
-    score = ["score", args.submissions, "--contest", str(contest_dir), "--runs", str(root / "runs"),
+    score = ["score", str(args.submissions or default_submissions()), "--contest", str(contest_dir), "--runs", str(root / "runs"),
              "--out", str(root / "results"), "-j", str(args.jobs)] + (["--no-sandbox"] if args.no_sandbox else [])
     code = _step("run the baselines and the submissions in the sandbox, then score", score)
     # 1 means some team was rejected: the demo's own broken teams are there on purpose
