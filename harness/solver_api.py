@@ -162,6 +162,28 @@ def load_module(spec: str):
     return importlib.import_module(spec)
 
 
+def standalone_main(argv: list[str] | None, solve, prog: str, description: str = "") -> int:
+    """``--video V --out DIR`` for one solve function: how a solver module runs on its own.
+
+    Used by ``python -m solvers.<name>`` (outside the sandbox, for development).
+    A user error (:class:`harness.errors.HarnessError`: no rotor found, video
+    too short...) is one line on stderr and exit code 2.
+    """
+    from harness.errors import EXIT_USER_ERROR, HarnessError
+
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--video", required=True, type=Path)
+    p.add_argument("--out", required=True, type=Path)
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        solve(args.video, args.out)
+    except HarnessError as exc:
+        print(f"error: {exc.one_line()}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m harness.solver_api MODULE --challenge c1|c2 --video PATH --out DIR``."""
     p = argparse.ArgumentParser(prog="python -m harness.solver_api",

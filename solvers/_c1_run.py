@@ -11,17 +11,15 @@ rotation-centre track) and ``C1.json`` atomically. :func:`main` is the
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from harness import atomic
-from harness.errors import EXIT_USER_ERROR, HarnessError
-
+from harness.errors import HarnessError
+from harness.solver_api import standalone_main
 from solvers._c1_lib import LatticeFits, LatticeTracker
 from solvers._c1_post import estimate_direction, estimate_f_sh
 from solvers._c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
@@ -102,14 +100,5 @@ def _jsonable(x):
 
 
 def main(argv, solve, name: str) -> int:
-    """``--video V --out DIR``: run ``solve(video, out_dir)``; user errors exit with code 2."""
-    p = argparse.ArgumentParser(prog=f"python -m solvers.{name}", description=f"C1 solver {name}")
-    p.add_argument("--video", required=True, type=Path)
-    p.add_argument("--out", required=True, type=Path)
-    args = p.parse_args(argv)
-    try:
-        solve(args.video, args.out)
-    except HarnessError as exc:
-        print(f"error: {exc.one_line()}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    return 0
+    """``python -m solvers.<name> --video V --out DIR`` (:func:`harness.solver_api.standalone_main`)."""
+    return standalone_main(argv, solve, f"python -m solvers.{name}", f"C1 solver {name}")

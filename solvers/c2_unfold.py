@@ -50,7 +50,6 @@ read or estimated.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import queue
 import sys
@@ -65,6 +64,7 @@ from scipy.ndimage import uniform_filter1d
 
 from harness import atomic, io
 from harness.errors import HarnessError
+from harness.solver_api import standalone_main
 from solvers import _c2_lib as lib
 
 NAME = "c2_unfold"
@@ -547,18 +547,17 @@ def solve_c2(video: Path, out_dir: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m solvers.c2_unfold --video V --out DIR``."""
-    ap = argparse.ArgumentParser(prog="python -m solvers.c2_unfold", description=__doc__.splitlines()[0])
-    ap.add_argument("--video", required=True, type=Path)
-    ap.add_argument("--out", required=True, type=Path)
-    args = ap.parse_args(argv)
-    try:
-        solve_c2(args.video, args.out)
-    except HarnessError as e:
-        print(f"error: {e.one_line()}", file=sys.stderr)
-        return 2
-    print((args.out / "C2.json").read_text(), end="")
-    return 0
+    """``python -m solvers.c2_unfold --video V --out DIR``; prints the C2.json it writes."""
+    out: list[Path] = []
+
+    def solve_and_keep(video: Path, out_dir: Path) -> None:
+        solve_c2(video, out_dir)
+        out.append(out_dir / "C2.json")
+
+    code = standalone_main(argv, solve_and_keep, "python -m solvers.c2_unfold", __doc__.splitlines()[0])
+    if out:
+        print(out[0].read_text(), end="")
+    return code
 
 
 if __name__ == "__main__":
