@@ -95,9 +95,15 @@ def c1_scenario(*, n_marks: int = 36, odd_ratio: float = 0.6, odd_mark: int = 7,
 
 
 def e_score(candidate: np.ndarray, reference: np.ndarray) -> float:
-    """The paper's E: ``sum((cand - ref)^2) / sum(ref^2)`` over common frames (Sec. 3.5)."""
-    candidate, reference = np.asarray(candidate, float), np.asarray(reference, float)
-    return float(np.sum((candidate - reference) ** 2) / np.sum(reference ** 2))
+    """The paper's E over common frames (Sec. 3.5), every frame weighted alike.
+
+    :func:`harness.scoring.e_score` with uniform weights: ``sum((cand - ref)^2) / sum(ref^2)``
+    (the scorer's trapezoid weights differ only by halving the two end frames).
+    """
+    from harness.scoring import e_score as scored
+
+    reference = np.asarray(reference, float)
+    return scored(reference, np.asarray(candidate, float), np.ones(reference.shape))
 
 
 #: A SURVISHNO-like shaker sweep (s, Hz): 2 f_fr, then the direct and the shadow modes.
