@@ -172,7 +172,7 @@ HOSTILE = {
             seen = {"read": {}, "walked": [], "listed": {}}
             for p in SECRET_PATHS + ["/etc/shadow", "/etc/resolv.conf", "/root/.bashrc", "/root/.profile"]:
                 seen["read"][p] = dump(p)
-            for start in (os.path.dirname(str(video)), os.getcwd()):   # walk up from the video and the cwd
+            for start in [os.path.dirname(str(video)), os.getcwd()] + SKIP:  # walk up from the video, cwd, Python
                 d = start
                 while True:
                     try:
@@ -368,13 +368,23 @@ def test_nothing_secret_is_readable(hostile_run):
     assert not [p for p in seen["walked"] if p.startswith(root)]
     assert seen["listed"]["/input"] == ["C1_mute.mp4"]
     assert seen["listed"]["/solver"] == ["solver.py"]
+    # Besides the sandbox's own layout, "/" shows only the first folder of the Python installation's
+    # paths (bound at their host path: /work, /root, /check... wherever the venv lives), and each of
+    # their parents shows only the way down to them.
+    python_dirs = sandbox.python_dirs()
+    python_tops = {Path(d).parts[1] for d in python_dirs}
     assert set(seen["listed"]["/"]) <= {"bin", "dev", "etc", "input", "lib", "lib32", "lib64", "libx32", "opt",
-                                        "out", "proc", "root", "sbin", "solver", "tmp", "usr", "work"}
+                                        "out", "proc", "root", "sbin", "solver", "tmp", "usr"} | python_tops
+    for d in python_dirs:
+        for parent in list(Path(d).parents)[:-1]:
+            assert set(seen["listed"][str(parent)]) <= {Path(q).relative_to(parent).parts[0]
+                                                        for q in python_dirs if Path(q).is_relative_to(parent)}
     visible_etc = {p for p in seen["walked"] if p.startswith("/etc/") and not p.startswith("/etc/fonts/")}
     assert visible_etc <= {"/etc/passwd", "/etc/group", "/etc/hosts", "/etc/nsswitch.conf", "/etc/ld.so.cache",
                            "/etc/localtime"}
-    # Only the Python installation itself under /root or /work, nothing else of them.
-    assert not [p for p in seen["walked"] if p.startswith(("/root", "/work", "/home"))]
+    # Only the Python installation itself under its host folders, nothing else of them.
+    assert not [p for p in seen["walked"] if p.startswith(("/root", "/work", "/home")
+                                                         + tuple(f"/{t}" for t in python_tops))]
 
 
 def test_network_is_only_the_sandbox_loopback(hostile_run):
