@@ -2,12 +2,13 @@
 
 Usage::
 
-    python benchmarks/solvers_c2.py --preset survishno2019 --scale 0.5   # generate (cached in --workdir), then measure
-    python benchmarks/solvers_c2.py --video C2.mp4 [--truth TRUTH_DIR]
+    python benchmarks/solvers_c2.py --preset survishno2019 --scale 0.5   # generate (cached in --work), then measure
+    python benchmarks/solvers_c2.py --video C2.mp4 [--truth-dir TRUTH_DIR]
 
 Decoding alone (``harness.io.iter_frames(gray=True)`` over every frame) and
 the solver (``solve_c2``) each run in a fresh child process, which reports
-its wall time, CPU time and peak resident memory; each runs ``--repeat``
+its wall time, CPU time and peak resident memory (``VmHWM`` reset at the
+child's start, since ``ru_maxrss`` survives fork and exec); each runs ``--repeat``
 times, alternated, and the best counts (the machine may be shared). The
 rates are frames per second of wall time and the ratio is solver rate /
 decode rate (target >= 0.7); the CPU ratio (decode CPU / solver CPU) is
@@ -22,13 +23,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from decode import peak_rss_mb, peak_rss_reset  # noqa: E402  (benchmarks/decode.py: VmHWM reset and read)
 
 
 def _child(kind: str, video: str, out: str) -> None:
@@ -36,6 +38,8 @@ def _child(kind: str, video: str, out: str) -> None:
     from harness import io
     from solvers import c2_unfold
 
+    if not peak_rss_reset():
+        sys.exit("cannot reset the peak RSS (/proc/self/clear_refs): the figure would include the parent's")
     t0, c0 = time.perf_counter(), time.process_time()
     if kind == "decode":
         n = sum(1 for _ in io.iter_frames(video, gray=True))
@@ -44,7 +48,7 @@ def _child(kind: str, video: str, out: str) -> None:
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     if kind != "decode":
         n = io.probe(video).n_frames
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss_mb = peak_rss_mb()
     print(json.dumps({"frames": n, "s": dt, "cpu_s": cpu, "peak_rss_mb": rss_mb}))
 
 
@@ -88,24 +92,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     ap.add_argument("--video", type=Path)
-    ap.add_argument("--truth", type=Path, help="folder with C2_params.json")
-    ap.add_argument("--preset", default="survishno2019", choices=("survishno2019", "tiny"))
+    ap.add_argument("--truth-dir", type=Path, help="truth folder of --video (C2_params.json)")
+    ap.add_argument("--preset", default="survishno2019")
     ap.add_argument("--scale", type=float, default=0.5)
-    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--duration-s", type=float, default=None)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=3, help="runs of each (the best counts)")
     ap.add_argument("--paper", action="store_true", help="also run steps 2-3 exactly as the paper (for comparison)")
-    ap.add_argument("--workdir", type=Path, default=Path("/tmp/harness-bench-c2"))
+    ap.add_argument("--work", type=Path, default=Path("/tmp/harness-bench-c2"), help="folder of the synthetic video (kept)")
     args = ap.parse_args(argv)
     if args.child:
         _child(*args.child)
         return 0
     if args.video is None:
-        d = _generate(args.preset, args.scale, args.duration, args.seed, args.workdir)
+        d = _generate(args.preset, args.scale, args.duration_s, args.seed, args.work)
         video, truth = d / "C2.mp4", d / "truth"
     else:
-        video, truth = args.video, args.truth
-    out = args.workdir / "out"
+        video, truth = args.video, args.truth_dir
+    out = args.work / "out"
     runs = {"decode": [], "solve": []}
     for _ in range(args.repeat):  # alternated, the best of each: the machine may be shared
         for kind in runs:

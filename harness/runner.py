@@ -257,10 +257,26 @@ def file_hash(path: Path) -> str:
     return h.hexdigest()
 
 
+def harness_source_hash() -> str:
+    """SHA-256 over every source file of the installed ``harness`` package (path and content).
+
+    Solvers import the harness (``harness.io``, ``harness.solver_api``...), so
+    a change to any of its modules may change their results even when the
+    version string does not move: the cache key covers the code itself.
+    """
+    root = Path(harness.__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if _SKIP.isdisjoint(path.relative_to(root).parts):
+            h.update(f"{path.relative_to(root).as_posix()}\0{file_hash(path)}\0".encode())
+    return h.hexdigest()
+
+
 def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolated: bool) -> str:
     """The content hash a run is cached under."""
     parts = {
         "harness": harness.__version__,
+        "harness_source": harness_source_hash(),
         "wrapper": file_hash(Path(solver_api.__file__)),
         "entry": [entry.kind, entry.module, entry.command],
         "files": [(str(p.relative_to(entry.root)), f"link:{os.readlink(p)}" if p.is_symlink() else

@@ -48,6 +48,24 @@ def test_cache_hit_rerun_and_invalidation(tmp_path):
     assert [r.cached for r in other] == [False, False]
 
 
+def test_cache_key_covers_the_harness_source(tmp_path, monkeypatch):
+    """A change in any harness module (which solvers import) invalidates the cache, version unchanged."""
+    import shutil
+
+    import harness
+
+    copy = tmp_path / "harness"
+    shutil.copytree(Path(harness.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(harness, "__file__", str(copy / "__init__.py"))
+    contest = make_contest(tmp_path)
+    entries, _ = runner.resolve_entries([str(make_team(tmp_path, "good", GOOD_C1))])
+    video = contest / "videos" / "C1_mute.mp4"
+    before = runner.cache_key(entries[0], "c1", video, Limits(), True)
+    assert runner.cache_key(entries[0], "c1", video, Limits(), True) == before
+    (copy / "io.py").write_text((copy / "io.py").read_text() + "\n# a change that solvers would see\n")
+    assert runner.cache_key(entries[0], "c1", video, Limits(), True) != before
+
+
 @needs_bwrap
 def test_template_submission_runs_on_a_real_video(tmp_path):
     av = pytest.importorskip("av")

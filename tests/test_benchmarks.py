@@ -1,0 +1,38 @@
+"""The solver benchmark runs end to end on a small synthetic contest and prints what the solver issue asks for.
+
+Figures themselves are measured on an idle machine and kept in docs/benchmarks.md; this only guards the
+script against rot: both rates, their ratio and the peak memory for every baseline solver, and errors
+against the truth.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers.py"), "--preset", "tiny",
+                           "--duration-s", "4", "--work", str(tmp_path)], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    number = r"\d+\.\d+"
+    assert re.search(rf"^decode \(gray\)\s+{number}\s+{number}\s+1\.00\s", out, re.M)
+    for solver in ("c1_frame_to_frame", "c1_single_frame", "c1_best"):
+        row = re.search(rf"^{solver}\s+({number})\s+({number})\s+({number})\s+{number}\s+{number}\s+({number})"
+                        rf"\s+{number}\s+(\S+)\s+f_sh=", out, re.M)
+        assert row, (solver, out)
+        assert 0 < float(row[3]) < 10 and float(row[4]) > 10      # ratio, peak MB
+        assert float(row[5]) < 2.0                                  # E in %, the issue's loosest bound
+    ratio = re.search(rf"^ratio\s+({number}) wall, ({number}) CPU", out, re.M)
+    assert ratio and 0 < float(ratio[1]) < 10
+    for view in ("direct", "shadow"):
+        err = re.search(rf"^{view}\s+mode\s+{number} Hz, error ([+-]{number}) Hz", out, re.M)
+        assert err and abs(float(err[1])) < 0.2, out
+    assert re.search(rf"^f_sh\s+{number} Hz \(true {number}\), error [+-]{number} %", out, re.M)
+    assert re.search(r"peak RSS \d+ MB\)\n", out)
