@@ -262,8 +262,43 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
             res = w_mid - g * u
             mad = np.median(np.abs(res[ok])) + 1e-12
             ok = ok & (np.abs(res) < 5 * mad)
-    return g, {"f_sh_estimated": True, "f_sh_ratio_fr_nc_over_fsh": round(f_sh0 / g, 5),
-               "f_sh_frames_used": int(ok.sum())}
+    return checked_f_sh(g, f_sh0, int(ok.sum()))
+
+
+#: Readout time over frame period that a rolling-shutter camera can have: the readout cannot last
+#: longer than the frame period (a little slack for the estimate's noise); phones read out in
+#: 60-95 % of it (the paper's phone: 92.3 %). Beyond the paper: it does not check its f_sh.
+READOUT_FRACTION_RANGE = (0.25, 1.05)
+
+
+def checked_f_sh(f_sh_hz: float, f_sh_full_hz: float, frames_used: int) -> tuple[float, dict]:
+    """The estimated column rate if it is physical, else ``f_fr * N_C`` with a note saying why.
+
+    Parameters
+    ----------
+    f_sh_hz : float
+        The estimate (Hz); negative when the fitted slopes contradict the scan direction.
+    f_sh_full_hz : float
+        ``f_fr * N_C``: the column rate of a readout lasting the whole frame period.
+    frames_used : int
+        Frames the estimate rests on, reported.
+
+    Returns
+    -------
+    f_sh_hz : float
+    info : dict
+        ``f_sh_estimated`` (False when the fallback is used), the readout fraction
+        ``f_fr * N_C / f_sh`` of the estimate, ``f_sh_frames_used`` and, on fallback, ``f_sh_note``.
+    """
+    lo, hi = READOUT_FRACTION_RANGE
+    fraction = f_sh_full_hz / f_sh_hz if f_sh_hz else float("inf")
+    info = {"f_sh_ratio_fr_nc_over_fsh": round(fraction, 5), "f_sh_frames_used": frames_used}
+    if np.isfinite(fraction) and lo <= fraction <= hi:
+        return f_sh_hz, {"f_sh_estimated": True, **info}
+    why = ("negative: the single-frame slopes run against the scan direction found" if f_sh_hz < 0 else
+           f"a readout of {fraction:.2f} frame periods, outside [{lo}, {hi}]")
+    return f_sh_full_hz, {"f_sh_estimated": False, **info,
+                          "f_sh_note": f"estimate {f_sh_hz:.0f} Hz is not physical ({why}): f_sh = f_fr * N_C"}
 
 
 def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float) -> np.ndarray:

@@ -144,3 +144,15 @@ def test_layout_edges_of_several_rings_at_once():
     assert list(ring) == [0, 0, 1, 1]
     assert list(rising) == [True, False, False, True]
     assert np.allclose(th, [9.5 / 100, 29.5 / 100, 4.5 / 60, 49.5 / 60])
+
+
+def test_f_sh_estimate_is_kept_only_when_physical():
+    from solvers._c1_post import checked_f_sh
+
+    full = 30.0 * 960
+    f_sh, info = checked_f_sh(full / 0.923, full, 900)
+    assert f_sh == full / 0.923 and info["f_sh_estimated"] and info["f_sh_ratio_fr_nc_over_fsh"] == 0.923
+    for bad in (-full / 0.923, full / 1.3, full / 0.1, 0.0):
+        f_sh, info = checked_f_sh(bad, full, 900)
+        assert f_sh == full and not info["f_sh_estimated"], bad
+        assert ("negative" in info["f_sh_note"]) == (bad < 0)
