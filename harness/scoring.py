@@ -217,6 +217,23 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
              max_lag_s: float = 0.3, step_s: float = 0.001, period_s: float | None = None) -> tuple[float, float]:
     """The lag within ``+/- max_lag_s`` that minimises E, and that E.
 
+    E is computed on the grid frames covered for every lag of the range, so
+    that all lags are compared on the same frames (this E may differ slightly
+    from the headline E, which uses every frame). Sign as in :func:`lag_scorer`;
+    the search is :func:`minimise_over_lag`.
+
+    Returns
+    -------
+    (lag_s, e_at_lag) : (float, float)
+    """
+    period_s = frame_period_s(t_grid) if period_s is None else period_s
+    return minimise_over_lag(lag_scorer(t_cand, v_cand, t_grid, ref, max_lag_s, period_s),
+                             max_lag_s, step_s, period_s)
+
+
+def minimise_over_lag(e_at, max_lag_s: float, step_s: float, period_s: float) -> tuple[float, float]:
+    """The lag within ``+/- max_lag_s`` that minimises ``e_at``, and its value.
+
     1. Lags half a frame period apart over the whole range; a parabola through
        the best three gives a first estimate.
     2. Lags ``step_s`` apart around it (7 of them); if their best is at an end,
@@ -227,18 +244,17 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
        Brent's bounded method (parabolic interpolation safeguarded by golden
        sections, to 1 us), which also copes with a kink.
 
-    E is computed on the grid frames covered for every lag of the range, so
-    that all lags are compared on the same frames (this E may differ slightly
-    from the headline E, which uses every frame). Sign as in :func:`lag_scorer`.
+    Parameters
+    ----------
+    e_at : callable
+        ``e_at(lags_s)`` -> E at each lag of the 1-d array ``lags_s`` (``inf`` where undefined).
+    max_lag_s, step_s, period_s : float
+        Half-range, fine step and frame period, s.
 
     Returns
     -------
     (lag_s, e_at_lag) : (float, float)
     """
-    period_s = frame_period_s(t_grid) if period_s is None else period_s
-
-    e_at = lag_scorer(t_cand, v_cand, t_grid, ref, max_lag_s, period_s)
-
     def fine_around(centre, k):
         return np.unique(np.clip(centre + np.arange(-k, k + 1) * step_s, -max_lag_s, max_lag_s))
 
@@ -259,7 +275,7 @@ def best_lag(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, ref: np
     if ec[i] < best:  # E has kinks at whole frame shifts, which the coarse grid holds
         lag, best = float(coarse[i]), float(ec[i])
     lo, hi = max(lag - step_s, -max_lag_s), min(lag + step_s, max_lag_s)
-    refined = minimize_scalar(lambda x: float(e_at(x)[0]), bounds=(lo, hi), method="bounded",
+    refined = minimize_scalar(lambda x: float(e_at(np.array([x]))[0]), bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-6})
     if refined.fun < best:
         lag, best = float(refined.x), float(refined.fun)
