@@ -15,6 +15,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
+from harness.errors import HarnessError
+
 
 def _umask() -> int:
     mask = os.umask(0o022)
@@ -102,6 +104,8 @@ def staged_dir(final_dir: str | os.PathLike) -> Iterator[Path]:
         The staging folder.
     """
     final_dir = Path(final_dir)
+    if final_dir.exists() and not final_dir.is_dir():
+        raise HarnessError("is a file, not a folder", path=final_dir, hint="give a folder path (new or existing)")
     final_dir.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".staging-", dir=final_dir))
     try:

@@ -67,6 +67,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:
+        # the file system refused (a folder that is a file, no permission, disk full): name the file, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"harness {args.command}: error: {where}{exc.strerror or exc}; check the path, its permissions "
+              f"and the free space", file=sys.stderr)
+        return EXIT_USER_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -38,6 +38,32 @@ import numpy as np
 
 SCAN_DIRECTIONS = ("rtl", "ltr")
 
+#: How a video file may store its frames (``harness synth --storage``): ``upright``, the frames as
+#: shown (the paper's 1080x1920 video); ``sensor``, as a phone filming upright writes them: its
+#: sensor's landscape frames, whose rows are read top to bottom, and a display rotation.
+STORAGES = ("upright", "sensor")
+
+
+def sensor_rotation_deg(direction: str) -> int:
+    """The display rotation of a phone's file whose upright image is scanned in ``direction``.
+
+    The sensor reads its rows top to bottom. Stored with a display rotation of
+    270 degrees counter-clockwise (a quarter turn clockwise), row 0 lands on the
+    upright image's right-hand column: the columns are read right to left
+    (``rtl``, the SURVISHNO phone); with 90 degrees, left to right (``ltr``).
+    ``harness.io`` applies the rotation when it reads frames.
+    """
+    if direction not in SCAN_DIRECTIONS:
+        raise ValueError(f"direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
+    return 270 if direction == "rtl" else 90
+
+
+def check_stored_rotation(rotation_deg: int, direction: str) -> None:
+    """Raise ValueError unless ``rotation_deg`` is 0 (upright file) or the sensor's, :func:`sensor_rotation_deg`."""
+    if rotation_deg not in (0, sensor_rotation_deg(direction)):
+        raise ValueError(f"a {direction} scan is stored upright (0) or by the sensor "
+                         f"({sensor_rotation_deg(direction)} deg), not with {rotation_deg} deg")
+
 #: The SURVISHNO 2019 audio lag (paper, Sec. 3.5).
 SURVISHNO_AUDIO_LAG_S = 0.127
 

@@ -7,7 +7,9 @@ rest of the harness sees plain numpy arrays on one clock:
   codecs, audio streams) as a :class:`VideoInfo`;
 - :func:`frame_times_s` and :func:`iter_frames` give the frames and their
   times on the **video clock** (first frame at 0 s, ``docs/conventions.md``),
-  one decoded frame at a time, never the whole video in memory;
+  one decoded frame at a time, never the whole video in memory, upright as a
+  player shows them (the file's display rotation applied: a phone filming
+  upright stores its sensor's landscape frames and a rotation);
 - :func:`read_audio` reads a soundtrack as float samples with ``t0_s``, the
   time of its first sample on the same video clock (container start times,
   edit lists and AAC encoder priming are accounted for);
@@ -60,6 +62,7 @@ from pathlib import Path
 
 import av
 import av.error
+import cv2
 import numpy as np
 
 from harness import atomic
@@ -130,7 +133,8 @@ class VideoInfo:
     fps : Fraction
         Exact frame rate (``30/1``, ``30000/1001``).
     width, height : int
-        Frame size in pixels, as decoded (no rotation applied).
+        Frame size in pixels as displayed (the display rotation applied), the
+        size of the images :func:`iter_frames` gives by default.
     duration_s : float
         Duration of the video stream: from the first frame's time to the end of the last frame.
     codec : str
@@ -138,10 +142,14 @@ class VideoInfo:
     audio : tuple of AudioInfo
         The audio streams, in order; empty for a mute video.
     rotation_deg : int
-        Display rotation, degrees counter-clockwise, that a player applies (a
-        phone filming upright usually stores landscape frames and 90 or
-        270). :func:`iter_frames` gives the frames as stored, unrotated: the
-        sensor's orientation, in which its rolling shutter scans.
+        Display rotation, degrees counter-clockwise (0, 90, 180 or 270), that a
+        player applies to the stored frames: displayed = ``np.rot90(stored,
+        rotation_deg // 90)``. A phone filming upright stores its sensor's
+        landscape frames, whose rows its rolling shutter reads top to bottom,
+        with 270 (or 90): displayed upright, those rows are the columns, read
+        right to left (left to right), the paper's case.
+    coded_width, coded_height : int
+        Frame size as stored in the file (before the display rotation).
     """
 
     path: str
@@ -154,6 +162,8 @@ class VideoInfo:
     codec: str
     audio: tuple[AudioInfo, ...]
     rotation_deg: int = 0
+    coded_width: int = 0
+    coded_height: int = 0
 
 
 @dataclass(frozen=True)
@@ -315,8 +325,41 @@ def _display_rotation_deg(path) -> int:
     """The display rotation of the first frame (0 when the file states none), decoding only that frame."""
     with _open_video(path) as (container, vs):
         for frame in container.decode(vs):
-            return round(frame.rotation or 0) % 360
+            return _quarter_turns(frame) * 90
     return 0
+
+
+def _quarter_turns(frame) -> int:
+    """Counter-clockwise quarter turns (0-3) of a decoded frame's display rotation.
+
+    The display matrix's rotation (PyAV's ``frame.rotation``: ``np.rot90(stored, k)``
+    is displayed, as OpenCV's and FFmpeg's players show it), to the nearest
+    quarter turn; a mirror flip in the matrix is not applied (phones do not
+    store one for their back cameras).
+    """
+    return round((frame.rotation or 0) / 90) % 4
+
+
+_ROTATE = {1: cv2.ROTATE_90_COUNTERCLOCKWISE, 2: cv2.ROTATE_180, 3: cv2.ROTATE_90_CLOCKWISE}
+
+
+def _upright(image: np.ndarray, turns: int) -> np.ndarray:
+    """``np.rot90(image, turns)`` as a fresh C-contiguous array the caller owns (OpenCV's SIMD rotation)."""
+    if turns:
+        return cv2.rotate(image, _ROTATE[turns])
+    return image if image.base is None and image.flags.c_contiguous else np.array(image, order="C")
+
+
+def _stored_box(box: tuple[int, int, int, int], turns: int, coded_w: int, coded_h: int) -> tuple[int, int, int, int]:
+    """The stored-frame box that ``turns`` counter-clockwise quarter turns bring onto the displayed ``box``."""
+    x, y, w, h = box
+    if turns == 0:
+        return box
+    if turns == 1:    # displayed (row i, col j) = stored (row j, col coded_w - 1 - i)
+        return coded_w - y - h, x, h, w
+    if turns == 2:
+        return coded_w - x - w, coded_h - y - h, w, h
+    return y, coded_h - x - w, h, w   # turns == 3: displayed (i, j) = stored (coded_h - 1 - j, i)
 
 
 def probe(path: str | os.PathLike) -> VideoInfo:
@@ -342,10 +385,13 @@ def probe(path: str | os.PathLike) -> VideoInfo:
     """
     with _open_video(path) as (container, vs):
         cc = vs.codec_context
-        info = dict(path=os.fspath(path), fps=_frame_rate(vs, path), width=int(cc.width), height=int(cc.height),
-                    codec=cc.name, audio=_audio_infos(container))
+        info = dict(path=os.fspath(path), fps=_frame_rate(vs, path), coded_width=int(cc.width),
+                    coded_height=int(cc.height), codec=cc.name, audio=_audio_infos(container))
         scan = _scan(container, vs, path)
     info["rotation_deg"] = _display_rotation_deg(path)
+    turned = info["rotation_deg"] in (90, 270)
+    info["width"], info["height"] = ((info["coded_height"], info["coded_width"]) if turned
+                                     else (info["coded_width"], info["coded_height"]))
     pts = scan.sorted_pts
     end = int(pts[-1]) + scan.last_duration if scan.last_duration > 0 else None
     if end is None:
@@ -398,22 +444,24 @@ def _crop_box(crop, width: int, height: int, path) -> tuple[int, int, int, int]:
 
 
 def _gray_image(frame, box) -> np.ndarray:
-    """The luma of ``frame`` inside ``box``: a slice of the decoder's Y plane when it is 8-bit, else swscale."""
+    """The luma of ``frame`` inside ``box``: a slice of the decoder's Y plane when it is 8-bit, else swscale.
+
+    Possibly a view of the decoder's buffer: :func:`_upright` makes the copy.
+    """
     x, y, w, h = box
     if frame.format.name in _LUMA_PLANE_FORMATS:
         plane = frame.planes[0]
         rows = np.frombuffer(plane, np.uint8, count=plane.line_size * plane.height).reshape(plane.height,
                                                                                               plane.line_size)
-        return rows[y:y + h, x:x + w].copy()
-    return np.ascontiguousarray(frame.to_ndarray(format="gray")[y:y + h, x:x + w])
+        return rows[y:y + h, x:x + w]
+    return frame.to_ndarray(format="gray")[y:y + h, x:x + w]
 
 
 def _rgb_image(frame, box) -> np.ndarray:
+    """RGB of ``frame`` inside ``box`` (swscale's BT.601 conversion of the whole frame, then sliced)."""
     x, y, w, h = box
     rgb = frame.to_ndarray(format="rgb24")
-    if (w, h) == (rgb.shape[1], rgb.shape[0]):
-        return rgb
-    return np.ascontiguousarray(rgb[y:y + h, x:x + w])
+    return rgb[y:y + h, x:x + w]
 
 
 def _seek_target(scan: _Scan, start: int) -> int | None:
@@ -439,7 +487,8 @@ def _seek_target(scan: _Scan, start: int) -> int | None:
 
 
 def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int, int, int, int] | None = None,
-                start: int = 0, stop: int | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
+                start: int = 0, stop: int | None = None,
+                orientation: str = "display") -> Iterator[tuple[int, float, np.ndarray]]:
     """Decode a video one frame at a time, as ``(j, t_s, image)``.
 
     The video is streamed: one decoded frame is held at a time (plus the
@@ -460,17 +509,24 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
         more than 8 bits) are converted to 8-bit gray by swscale (for an
         RGB-coded video: full range, ``0.299 R + 0.587 G + 0.114 B``).
     crop : (x, y, w, h), optional
-        Region in pixels (``x`` column, ``y`` row of its top-left corner).
-        For gray images it is sliced from the luma plane before anything is
-        copied; RGB images are converted whole then sliced, so that a crop
-        is exactly the slice of the full image (chroma interpolation
-        reaches across the crop's border).
+        Region in pixels (``x`` column, ``y`` row of its top-left corner), in
+        the images' orientation. For gray images it is sliced from the luma
+        plane before anything is copied (and only the slice is rotated);
+        RGB images are converted whole then sliced, so that a crop is exactly
+        the slice of the full image (chroma interpolation reaches across the
+        crop's border).
     start, stop : int
         Frame range ``start <= j < stop`` (as a Python slice; ``stop`` None
         is the end). Frames before ``start`` are never converted; when the
         video has a suitable keyframe the decoder seeks to it, and the seek
         is verified (exact frame indices), falling back to decoding from
         the start and dropping frames.
+    orientation : {"display", "stored"}
+        ``"display"``: upright as a player shows them, the file's display
+        rotation applied (:attr:`VideoInfo.rotation_deg`; sizes
+        :attr:`VideoInfo.width` x :attr:`VideoInfo.height`), the frame the
+        paper's rolling-shutter model describes for a phone filming upright.
+        ``"stored"``: as coded in the file, unrotated.
 
     Yields
     ------
@@ -493,21 +549,37 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
         raise ValueError(f"start and stop must be >= 0, not start={start}, stop={stop}")
     if crop is not None and len(crop) != 4:
         raise ValueError(f"crop must be (x, y, w, h), not {crop!r}")
-    return _iter_frames(path, gray, crop, start, stop)
+    if orientation not in ("display", "stored"):
+        raise ValueError(f"orientation must be 'display' or 'stored', not {orientation!r}")
+    return _iter_frames(path, gray, crop, start, stop, orientation == "display")
 
 
-def _frames_from(path, crop, seek_pts: int | None) -> Iterator[tuple[object, tuple[int, int, int, int]]]:
-    """Decoded PyAV frames (with the crop box), from the start or from the keyframe presented at ``seek_pts``."""
+def _frames_from(path, crop, seek_pts: int | None,
+                 upright: bool) -> Iterator[tuple[object, tuple[int, int, int, int], int]]:
+    """Decoded PyAV frames with the stored crop box and the quarter turns to apply.
+
+    From the start, or from the keyframe presented at ``seek_pts``. ``crop`` is
+    in the output orientation: displayed when ``upright`` (the first frame's
+    display rotation, kept for the whole video), else stored.
+    """
     with _open_video(path) as (container, vs):
-        box = _crop_box(crop, vs.codec_context.width, vs.codec_context.height, path)
+        coded_w, coded_h = vs.codec_context.width, vs.codec_context.height
         vs.thread_type = "AUTO"  # frame and slice threads
+        turns = box = None
+        if upright and seek_pts is not None:
+            turns = _display_rotation_deg(path) // 90
         if seek_pts is not None:
             container.seek(seek_pts, stream=vs, backward=True)
         for frame in container.decode(vs):
             if frame.pts is None:
                 raise HarnessError("has video frames without timestamps", path=path,
                                    hint="remux it into an mp4 or mov container (e.g. ffmpeg -i IN -c copy OUT.mp4)")
-            yield frame, box
+            if box is None:
+                if turns is None:
+                    turns = _quarter_turns(frame) if upright else 0
+                shown_w, shown_h = (coded_h, coded_w) if turns % 2 else (coded_w, coded_h)
+                box = _stored_box(_crop_box(crop, shown_w, shown_h, path), turns, coded_w, coded_h)
+            yield frame, box, turns
 
 
 def _stated_frames(path) -> int:
@@ -516,7 +588,7 @@ def _stated_frames(path) -> int:
         return int(vs.frames or 0)
 
 
-def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np.ndarray]]:
+def _iter_frames(path, gray, crop, start, stop, upright) -> Iterator[tuple[int, float, np.ndarray]]:
     if stop is not None and stop <= start:
         return
     convert = _gray_image if gray else _rgb_image
@@ -530,18 +602,18 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
         index_of = {int(p): j for j, p in enumerate(pts)}
         pts0 = int(pts[0])
         seek_pts = _seek_target(scan, start)
-    decoder = _frames_from(path, crop, seek_pts)
+    decoder = _frames_from(path, crop, seek_pts, upright)
     source = decoder
     if seek_pts is not None:
         first = next(decoder, None)
         if first is None or first[0].pts != seek_pts:  # the seek did not land as planned: decode and drop
             decoder.close()
-            decoder = source = _frames_from(path, crop, None)
+            decoder = source = _frames_from(path, crop, None, upright)
         else:
             source = itertools.chain([first], decoder)
     with contextlib.closing(decoder):
         j, n_decoded = -1, 0
-        for frame, box in source:
+        for frame, box, turns in source:
             n_decoded += 1
             if index_of is None:
                 j += 1
@@ -553,7 +625,7 @@ def _iter_frames(path, gray, crop, start, stop) -> Iterator[tuple[int, float, np
                 continue
             if stop is not None and j >= stop:
                 break
-            yield j, float((frame.pts - pts0) * frame.time_base), convert(frame, box)
+            yield j, float((frame.pts - pts0) * frame.time_base), _upright(convert(frame, box), turns)
         else:
             if index_of is None and n_decoded < _stated_frames(path):
                 frame_times_s(path)  # fewer frames than the index says: raises if the file is truncated
@@ -821,7 +893,7 @@ class _AudioFeed:
 
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: float | Fraction, *,
                 audio: np.ndarray | None = None, audio_rate_hz: int = 48000, audio_bitrate: int = 128000,
-                crf: int = 18, preset: str = "medium", threads: int | None = None,
+                crf: int = 18, preset: str = "medium", threads: int | None = None, rotation_deg: int = 0,
                 progress: Callable[[Iterable], Iterable] | None = None) -> Path:
     """Encode frames (and a soundtrack) into an H.264/AAC video, the way a phone records one.
 
@@ -869,6 +941,13 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         x264 preset (``ultrafast`` ... ``veryslow``).
     threads : int, optional
         x264 threads; None is :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
+    rotation_deg : {0, 90, 180, 270}
+        Store the frames as a phone does when filming upright: ``frames`` are
+        the upright (displayed) images; the file holds ``np.rot90(image,
+        -rotation_deg // 90)`` and a display matrix rotating them back
+        (:attr:`VideoInfo.rotation_deg`). A phone whose sensor rows are read
+        top to bottom stores 270 for a right-to-left column scan of the
+        upright image, 90 for left to right.
     progress : callable, optional
         Wraps the frames iterable (e.g. :func:`harness.progress.bar`).
 
@@ -892,6 +971,9 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         raise ValueError(f"preset must be one of {X264_PRESETS}, not {preset!r}")
     if not 0 <= crf <= 51:
         raise ValueError(f"crf must be within 0..51, not {crf}")
+    if rotation_deg not in (0, 90, 180, 270):
+        raise ValueError(f"rotation_deg must be 0, 90, 180 or 270, not {rotation_deg}")
+    turns = rotation_deg // 90
     planes = None if audio is None else _audio_planes(audio)
     items = progress(frames) if progress is not None else frames
     path = Path(path)
@@ -904,9 +986,12 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
             image = np.asarray(image)
             if size is None:
                 size = _check_first_frame(image)
+                stored_h, stored_w = (size[1], size[0]) if turns % 2 else size
                 video = container.add_stream("libx264", rate=rate)
-                video.width, video.height = size[1], size[0]
+                video.width, video.height = stored_w, stored_h
                 video.pix_fmt = "yuv420p"
+                if turns:
+                    video.set_display_rotation(rotation_deg)
                 video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 video.options = {"crf": str(crf), "preset": preset, **_x264_determinism_options()}
@@ -914,7 +999,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:
                 raise ValueError(f"frame {j} is {image.dtype} {image.shape}, the first was uint8 {size + (3,)}")
-            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+            stored = _upright(image, (4 - turns) % 4) if turns else image
+            frame = av.VideoFrame.from_ndarray(stored, format="rgb24")
             frame.pts = j
             container.mux(video.encode(frame))
             if feed is not None:

@@ -24,3 +24,14 @@ def test_harness_error_is_one_line():
     err = HarnessError("no audio\nstream", path="a.mp4", hint="use the original video")
     assert err.one_line() == "a.mp4: no audio stream; use the original video"
     assert "\n" not in str(err)
+
+
+@pytest.mark.parametrize("out", ["file", "file/sub"])
+def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
+    (tmp_path / "file").write_text("not a folder\n")
+    proc = subprocess.run([sys.executable, "-m", "harness", "synth", str(tmp_path / out), "--preset", "tiny"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"harness synth: error: {tmp_path / out}: "), lines
+    assert (tmp_path / "file").read_text() == "not a folder\n"

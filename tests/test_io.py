@@ -109,7 +109,7 @@ def test_probe_fields(media):
                                        duration_s=pytest.approx(64000 / 48000)),)
 
 
-def test_display_rotation_is_reported_kept_by_the_mute_copy_and_not_applied(media):
+def test_display_rotation_is_reported_kept_by_the_mute_copy_and_applied(media):
     rotated = media["dir"] / "rotated.mp4"
     with av.open(str(media["mono"])) as inp, av.open(str(rotated), "w") as out:
         stream = out.add_stream_from_template(inp.streams.video[0])
@@ -119,9 +119,39 @@ def test_display_rotation_is_reported_kept_by_the_mute_copy_and_not_applied(medi
                 p.stream = stream
                 out.mux(p)
     assert io.probe(media["mono"]).rotation_deg == 0
-    assert io.probe(rotated).rotation_deg == 90
+    info = io.probe(rotated)
+    assert (info.rotation_deg, info.width, info.height, info.coded_width, info.coded_height) == (90, H, W, W, H)
     assert io.probe(io.write_mute_copy(rotated, media["dir"] / "rotated_mute.mp4")).rotation_deg == 90
-    assert next(io.iter_frames(rotated))[2].shape == (H, W, 3)
+    stored = [img for _, _, img in io.iter_frames(rotated, orientation="stored")]
+    shown = [img for _, _, img in io.iter_frames(rotated)]
+    assert stored[0].shape == (H, W, 3) and shown[0].shape == (W, H, 3)
+    assert all(np.array_equal(b, np.rot90(a, 1)) for a, b in zip(stored, shown))
+    gray = [img for _, _, img in io.iter_frames(rotated, gray=True, crop=(3, 5, 11, 20), start=1)]
+    full = [img for _, _, img in io.iter_frames(rotated, gray=True)]
+    assert all(g.flags.c_contiguous and g.flags.writeable for g in gray)
+    assert all(np.array_equal(g, f[5:25, 3:14]) for g, f in zip(gray, full[1:]))
+    with pytest.raises(HarnessError, match="not inside"):
+        next(io.iter_frames(rotated, crop=(0, 0, W, H)))   # the stored size is not the displayed one
+
+
+@pytest.mark.parametrize("rotation_deg", [90, 180, 270])
+def test_phone_stored_video_displays_as_opencv_shows_it(tmp_path, rotation_deg):
+    """write_video(rotation_deg) stores the sensor's frames; read back upright, as OpenCV's player rotates them."""
+    import cv2
+
+    upright = np.zeros((48, 80, 3), np.uint8)
+    upright[2:12, 4:20] = 255                     # a white mark near the top-left corner of the upright image
+    upright[30:44, 60:74, 2] = 255                # a blue one near the bottom right
+    path = io.write_video(tmp_path / "phone.mp4", [upright] * 4, 30, crf=0, rotation_deg=rotation_deg)
+    info = io.probe(path)
+    assert (info.rotation_deg, info.width, info.height) == (rotation_deg, 80, 48)
+    assert (info.coded_width, info.coded_height) == ((48, 80) if rotation_deg != 180 else (80, 48))
+    stored = next(io.iter_frames(path, orientation="stored"))[2]
+    assert np.abs(np.rot90(stored, rotation_deg // 90).astype(int) - upright).mean() < 2
+    shown = next(io.iter_frames(path))[2]
+    assert np.abs(shown.astype(int) - upright).mean() < 2
+    ok, bgr = cv2.VideoCapture(str(path)).read()   # OpenCV applies the display matrix itself
+    assert ok and bgr.shape == upright.shape and np.abs(bgr[..., ::-1].astype(int) - shown).mean() < 2
 
 
 def test_probe_ntsc_rate_is_an_exact_fraction(media):

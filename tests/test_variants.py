@@ -219,6 +219,23 @@ def test_c2_baseline_on_variant(rows, preset):
     assert row["pass"]
 
 
+@pytest.mark.parametrize("preset", ["tiny", "ltr60-tiny"])
+def test_baselines_read_a_video_stored_as_the_phone_writes_it(tmp_path, preset):
+    """--storage sensor: landscape sensor frames plus a display rotation (270 for rtl, 90 for ltr), the same bounds."""
+    folder = contest.synthesize(tmp_path / preset, preset, seed=SEED, storage="sensor")
+    spec = load_contest(folder)
+    params = json.loads((folder / "truth" / "C1_params.json").read_text())
+    info = io.probe(spec.challenge("c1").mute_video)
+    assert info.rotation_deg == params["stored_rotation_deg"] == (270 if params["scan_direction"] == "rtl" else 90)
+    assert (info.coded_width, info.coded_height) == (params["height_px"], params["width_px"])
+    assert (info.width, info.height) == (params["width_px"], params["height_px"])
+    rows = run_rows(folder, matrix.DEFAULT_SOLVERS, tmp_path / "runs")
+    for solver in C1_SOLVERS:
+        row = dict(rows[solver], solver=solver)
+        assert c1_failures(row) == [], solver
+    assert c2_failures(rows["c2_unfold"]) == []
+
+
 # ------------------------------------------------------------------------------------------ broken solvers
 
 

@@ -34,8 +34,8 @@ def as_table(info: VideoInfo) -> str:
         ("resolution", f"{info.width}x{info.height}"),
         ("duration", f"{info.duration_s:.3f} s"),
         ("video codec", info.codec),
-        ("rotation", f"{info.rotation_deg} deg" + (" (for display; frames are read as stored)"
-                                                    if info.rotation_deg else "")),
+        ("rotation", f"{info.rotation_deg} deg" + (f" (stored {info.coded_width}x{info.coded_height}; frames are read "
+                                                    f"upright, as displayed)" if info.rotation_deg else "")),
     ]
     for a in info.audio:
         duration = "" if a.duration_s is None else f", {a.duration_s:.3f} s"

@@ -7,6 +7,7 @@ import time
 
 from harness import progress
 from harness.contest import load_contest
+from harness.conventions import STORAGES
 from harness.synth.contest import PRESETS, synthesize
 
 HELP = "write a synthetic SURVISHNO-like contest (videos with soundtracks, mute copies, exact truth)"
@@ -21,12 +22,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration-s", type=float, default=None, help="override each video's duration")
     parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
                         help="make only this challenge's video (repeatable; default both)")
+    parser.add_argument("--storage", choices=STORAGES, default="upright",
+                        help="upright: the frames as shown (the paper's 1080x1920 file); sensor: as a phone writes "
+                             "them, landscape sensor frames with a display rotation (the same scene, read upright)")
 
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     out = synthesize(args.out_dir, args.preset, seed=args.seed, scale=args.scale, duration_s=args.duration_s,
-                     challenges=tuple(args.challenge or ("c1", "c2")), progress=progress.bar)
+                     challenges=tuple(args.challenge or ("c1", "c2")), storage=args.storage,
+                     progress=progress.bar)
     print_summary(out, time.perf_counter() - start)
     return 0
 
@@ -43,4 +48,5 @@ def print_summary(out_dir, elapsed_s: float | None = None) -> None:
         audio = ", ".join(f"{a.codec} {a.rate_hz} Hz x{a.channels}" for a in info.audio) or "no audio"
         known = f"zebra marks {spec.zebra_marks}" if spec.zebra_marks else f"modes {spec.modes_hz}"
         print(f"  {name}: {spec.video.relative_to(contest.root)}  {info.n_frames} frames  {info.fps_hz:g} fps  "
-              f"{info.width}x{info.height}  {info.duration_s:.1f} s  {audio}  lag {spec.audio_lag_s * 1e3:g} ms  {known}")
+              f"{info.width}x{info.height}{f' (stored rotated {info.rotation_deg} deg)' if info.rotation_deg else ''}"
+              f"  {info.duration_s:.1f} s  {audio}  lag {spec.audio_lag_s * 1e3:g} ms  {known}")

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from harness import atomic
-from harness.conventions import SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, frame_times_s, mean_speed_over_frames_hz
+from harness.conventions import (SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, check_stored_rotation, frame_times_s,
+                                 mean_speed_over_frames_hz)
 from harness.synth import phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
 from harness.synth.speed_profile import AngleLaw, drill_knots
@@ -126,10 +127,13 @@ class C1Params:
     audio_clip: float = 0.9
     audio_snr_db: float = 40.0
     audio_polarity: int = 1
+    # file
+    stored_rotation_deg: int = 0
 
     def __post_init__(self):
         if self.scan_direction not in SCAN_DIRECTIONS:
             raise ValueError(f"scan_direction must be one of {SCAN_DIRECTIONS}, not {self.scan_direction!r}")
+        check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
         if self.width_px % 2 or self.height_px % 2 or self.width_px < 2 or self.height_px < 2:
             raise ValueError(f"frame size must be even (H.264 4:2:0), not {self.width_px}x{self.height_px}")
         if self.n_blades < 1 or self.n_holes < 0 or self.zebra_marks < 2:
@@ -440,7 +444,8 @@ def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
 
     audio, edge_times, widths = soundtrack(params, seed)
     io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
-                   audio_rate_hz=params.audio_rate_hz, crf=params.video_crf, preset=params.video_preset)
+                   audio_rate_hz=params.audio_rate_hz, crf=params.video_crf, preset=params.video_preset,
+                   rotation_deg=params.stored_rotation_deg)
     write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
     return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
             "zebra_marks": int(params.zebra_marks)}

@@ -41,7 +41,7 @@ import numpy as np
 from scipy import special
 
 from harness import atomic
-from harness.conventions import SURVISHNO_AUDIO_LAG_S, column_times_s
+from harness.conventions import SURVISHNO_AUDIO_LAG_S, check_stored_rotation, column_times_s
 from harness.synth import beam
 from harness.synth.phone import phone_input
 
@@ -126,6 +126,11 @@ class C2Params:
     audio_clip: float
     audio_snr_db: float
     audio_polarity: int
+    # file
+    stored_rotation_deg: int = 0
+
+    def __post_init__(self):
+        check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
 
     @property
     def n_frames(self) -> int:
@@ -704,7 +709,7 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
         frames = progress(frames, total=params.n_frames, desc="C2")
     io.write_video(video_path, frames, params.f_fr_hz, audio=soundtrack(params, seed=seed),
                    audio_rate_hz=params.audio_rate_hz, audio_bitrate=params.audio_bitrate, crf=params.video_crf,
-                   preset=params.video_preset)
+                   preset=params.video_preset, rotation_deg=params.stored_rotation_deg)
     write_truth(params, truth_dir, model)
     return {"f_fr_hz": params.f_fr_hz, "audio_lag_s": params.audio_lag_s,
             "modes_hz": {"direct": params.mode_direct_hz, "shadow": params.mode_shadow_hz}}

@@ -16,6 +16,7 @@ This module stages everything in a hidden folder, writes the mute copies and
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import os
 from collections.abc import Callable, Sequence
@@ -24,6 +25,7 @@ from typing import Any
 
 from harness import __version__, atomic
 from harness.contest import toml_dumps
+from harness.conventions import STORAGES, sensor_rotation_deg
 
 #: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
 #: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
@@ -39,7 +41,8 @@ def challenge_module(name: str):
 
 def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, seed: int = 0,
                scale: float | None = None, duration_s: float | None = None,
-               challenges: Sequence[str] = ("c1", "c2"), progress: Callable | None = None) -> Path:
+               challenges: Sequence[str] = ("c1", "c2"), storage: str = "upright",
+               progress: Callable | None = None) -> Path:
     """Write a synthetic contest folder.
 
     Parameters
@@ -57,6 +60,12 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
         Override the preset's duration of each video.
     challenges : sequence of {"c1", "c2"}
         Which videos to make.
+    storage : {"upright", "sensor"}
+        ``upright``: the videos store the frames as shown (the paper's 1080x1920
+        portrait video). ``sensor``: as a phone filming upright writes them, its
+        sensor's landscape frames (rows read top to bottom) with a display
+        rotation (:func:`harness.conventions.sensor_rotation_deg`); decoded
+        upright, the same scene. Recorded in the truth (``stored_rotation_deg``).
     progress : callable, optional
         ``progress(iterable, total=..., desc=...)`` wrapper, e.g. :func:`harness.progress.bar`.
 
@@ -69,6 +78,8 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
 
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
+    if storage not in STORAGES:
+        raise ValueError(f"unknown storage {storage!r}; choose one of {STORAGES}")
     out_dir = Path(out_dir)
     toml: dict[str, Any] = {"contest": {"name": f"{preset}-synthetic", "synthetic": True, "preset": preset,
                                         "seed": int(seed), "harness_version": __version__}}
@@ -78,6 +89,8 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
         for name in challenges:
             module = challenge_module(name)
             params = module.params_for(preset, scale=scale, duration_s=duration_s)
+            if storage == "sensor":
+                params = dataclasses.replace(params, stored_rotation_deg=sensor_rotation_deg(params.scan_direction))
             video = stage / "videos" / f"{VIDEO_NAMES[name]}.mp4"
             mute = stage / "videos" / f"{VIDEO_NAMES[name]}_mute.mp4"
             table = module.generate(params, seed=seed, video_path=video, truth_dir=stage / "truth", progress=progress)
