@@ -35,3 +35,19 @@ def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"harness synth: error: {tmp_path / out}: "), lines
     assert (tmp_path / "file").read_text() == "not a folder\n"
+
+
+@pytest.mark.parametrize("command", ["synth", "demo"])
+@pytest.mark.parametrize("bad", [["--scale", "-1"], ["--scale", "0.001"], ["--seed", "-5"]])
+def test_synthesis_arguments_it_cannot_honour_are_one_line(tmp_path, command, bad):
+    proc = subprocess.run([sys.executable, "-m", "harness", command, str(tmp_path / "out"), *bad],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and bad[0] in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_synthesis_duration_must_be_positive(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "harness", "synth", str(tmp_path / "out"), "--duration-s", "0"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--duration-s" in proc.stderr

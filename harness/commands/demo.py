@@ -20,6 +20,7 @@ from pathlib import Path
 
 from harness import progress
 from harness.commands.synth import print_summary
+from harness.commands.synth import check_arguments
 from harness.synth.contest import PRESETS, synthesize
 
 #: The scale of the default demo contest: 540x960, the paper's 1080x1920 halved.
@@ -55,6 +56,7 @@ def _step(title: str, argv: list[str]) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_arguments(argparse.Namespace(scale=args.scale, duration_s=None, seed=args.seed))
     root = Path(args.dir)
     scale = args.scale if args.scale is not None else (DEMO_SCALE if args.preset == "survishno2019" else None)
     contest_dir = root / "contest"

@@ -8,6 +8,7 @@ import time
 from harness import progress
 from harness.contest import load_contest
 from harness.conventions import STORAGES
+from harness.errors import HarnessError
 from harness.synth.contest import PRESETS, synthesize
 
 HELP = "write a synthetic SURVISHNO-like contest (videos with soundtracks, mute copies, exact truth)"
@@ -27,7 +28,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "them, landscape sensor frames with a display rotation (the same scene, read upright)")
 
 
+#: Image scales the synthesis accepts: below, the rotor and the beam are a few pixels (a 0.001 scale would
+#: write a 2x2 video); above, the frames exceed any phone's (scale 1 is the paper's 1080x1920).
+SCALE_RANGE = (0.05, 2.0)
+#: Longest video, s (the paper's are 40.5 s and 50 s).
+MAX_DURATION_S = 600.0
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """Raise HarnessError for a scale, duration or seed the synthesis cannot honour."""
+    lo, hi = SCALE_RANGE
+    if args.scale is not None and not lo <= args.scale <= hi:
+        raise HarnessError(f"--scale {args.scale:g} is outside [{lo:g}, {hi:g}]",
+                           hint="1 is the paper's 1080x1920, 0.5 the demo's 540x960, the tiny presets use 0.12")
+    if args.duration_s is not None and not 0 < args.duration_s <= MAX_DURATION_S:
+        raise HarnessError(f"--duration-s {args.duration_s:g} is outside (0, {MAX_DURATION_S:g}] s",
+                           hint="give a positive duration in seconds (the paper's videos last 40.5 s and 50 s)")
+    if args.seed < 0:
+        raise HarnessError(f"--seed {args.seed} is negative", hint="give a seed >= 0")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_arguments(args)
     start = time.perf_counter()
     out = synthesize(args.out_dir, args.preset, seed=args.seed, scale=args.scale, duration_s=args.duration_s,
                      challenges=tuple(args.challenge or ("c1", "c2")), storage=args.storage,
