@@ -4,11 +4,16 @@ Usage::
 
     python benchmarks/synth.py                  # scales 0.5 and 1, survishno2019 preset (~40 s of video)
     python benchmarks/synth.py --scale 0.5 --duration-s 10
+    python benchmarks/synth.py --command --scale 1     # the whole `harness synth` (both videos, mute copies)
 
 Each generation runs in its own process, which reports its wall time, its CPU
 time (all threads: rendering and x264), its peak resident memory
 (``ru_maxrss``) and the 1-minute load average at its end (the machine may be
 shared: wall time then overstates the cost, CPU time does not).
+
+``--command`` measures what a user runs instead: ``harness synth`` as a
+subprocess (both challenges, mute copies, truth), its wall time, and the
+peak RSS of that process (``RUSAGE_CHILDREN``: the largest child).
 """
 
 from __future__ import annotations
@@ -43,15 +48,45 @@ def measure(preset: str, scale: float, duration_s: float | None, seed: int) -> d
             "peak_rss_mb": peak_kib / 1024, "video_mb": size / 1e6}
 
 
+def measure_command(preset: str, scale: float, duration_s: float | None, seed: int) -> dict:
+    """Run ``harness synth`` into a temporary folder; wall time, CPU time and the peak RSS of the command."""
+    with tempfile.TemporaryDirectory(prefix="synthcmd-") as tmp:
+        cmd = [sys.executable, "-m", "harness", "synth", str(Path(tmp) / "contest"), "--preset", preset,
+               "--scale", str(scale), "--seed", str(seed)] + ([] if duration_s is None else
+                                                              ["--duration-s", str(duration_s)])
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        elapsed = time.perf_counter() - start
+        size = sum(f.stat().st_size for f in (Path(tmp) / "contest" / "videos").iterdir())
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"time_s": elapsed, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_rss_mb": usage.ru_maxrss / 1024,
+            "videos_mb": size / 1e6, "load_1min": os.getloadavg()[0]}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="survishno2019")
     parser.add_argument("--scale", type=float, action="append", help="repeatable (default 0.5 and 1)")
     parser.add_argument("--duration-s", type=float, default=None)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--command", action="store_true", help="measure the whole `harness synth` command")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     scales = args.scale or [0.5, 1.0]
+    if args.child and args.command:
+        print(json.dumps(measure_command(args.preset, scales[0], args.duration_s, args.seed)))
+        return 0
+    if args.command:
+        for scale in scales:  # one child per scale: RUSAGE_CHILDREN keeps the largest child it ever had
+            cmd = [sys.executable, __file__, "--child", "--command", "--preset", args.preset, "--scale", str(scale),
+                   "--seed", str(args.seed)] + ([] if args.duration_s is None else
+                                               ["--duration-s", str(args.duration_s)])
+            r = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+            print(f"harness synth --preset {args.preset} --scale {scale:g}"
+                  f"{'' if args.duration_s is None else f' --duration-s {args.duration_s:g}'}: "
+                  f"{r['time_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU, peak RSS {r['peak_rss_mb']:.0f} MB, "
+                  f"videos {r['videos_mb']:.1f} MB, load {r['load_1min']:.1f}", flush=True)
+        return 0
     if args.child:
         print(json.dumps(measure(args.preset, scales[0], args.duration_s, args.seed)))
         return 0
