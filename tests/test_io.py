@@ -465,3 +465,70 @@ def test_cli_probe_bad_file_is_one_line_and_exit_2(media, name):
     out = harness("probe", media["dir"] / name)
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr.count("\n") == 1 and name in out.stderr and "Traceback" not in out.stderr
+
+
+def _iphone_like(path, *, n=40, w=96, h=64, rotation_deg=270, jitter_ticks=None):
+    """HEVC in QuickTime at 30000/1001 with a display rotation and a stereo 44.1 kHz AAC track, as an iPhone writes.
+
+    ``jitter_ticks``: per-frame offsets of the timestamps, in ticks of 1/600 s (QuickTime's usual timescale),
+    for a variable-rate file.
+    """
+    rate = Fraction(30000, 1001)
+    stored = []
+    with av.open(str(path), "w", format="mov") as c:
+        v = c.add_stream("libx265", rate=rate)
+        v.width, v.height, v.pix_fmt = w, h, "yuv420p"
+        v.options = {"x265-params": "log-level=error:bframes=0"}
+        v.codec_context.time_base = Fraction(1, 600)
+        v.set_display_rotation(rotation_deg)
+        a = c.add_stream("aac", rate=44100)
+        a.layout = "stereo"
+        y, x = np.mgrid[0:h, 0:w]
+        for j in range(n):
+            img = np.zeros((h, w, 3), np.uint8)
+            img[..., 0] = (x * 2 + j * 3) % 256
+            img[:8, :8] = 255
+            stored.append(img)
+            frame = av.VideoFrame.from_ndarray(img, format="rgb24")
+            frame.time_base = v.codec_context.time_base
+            frame.pts = round(j * 1001 / 30000 * 600) + (0 if jitter_ticks is None else int(jitter_ticks[j]))
+            c.mux(v.encode(frame))
+        c.mux(v.encode(None))
+        k = np.arange(int(44100 * n / float(rate)))
+        tone = (0.3 * np.sin(2 * np.pi * 440 * k / 44100)).astype(np.float32)
+        for i in range(0, k.size, 1024):
+            chunk = np.ascontiguousarray(np.stack([tone[i:i + 1024], -tone[i:i + 1024]]))
+            af = av.AudioFrame.from_ndarray(chunk, format="fltp", layout="stereo")
+            af.sample_rate, af.pts = 44100, i
+            c.mux(a.encode(af))
+        c.mux(a.encode(None))
+    return path
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_a_phone_file_is_read_as_it_is_hevc_mov_rotated_ntsc_rate_stereo(tmp_path, jitter):
+    """An iPhone-like file (HEVC, .mov, 29.97 fps, rotation 270, stereo 44.1 kHz, timestamps that jitter)."""
+    ticks = np.random.default_rng(3).integers(-4, 5, 40) if jitter else None
+    if ticks is not None:
+        ticks[0] = 0
+    path = _iphone_like(tmp_path / "IMG_0001.MOV", jitter_ticks=ticks)
+    info = io.probe(path)
+    assert (info.codec, info.n_frames) == ("hevc", 40)
+    if ticks is None:
+        assert info.fps == Fraction(30000, 1001)
+    else:   # a variable rate: its mean, (n - 1) frames over first to last timestamp (+-4 ticks each)
+        assert abs(info.fps_hz / (30000 / 1001) - 1) < 0.01
+    assert (info.rotation_deg, info.width, info.height, info.coded_width, info.coded_height) == (270, 64, 96, 96, 64)
+    assert info.audio[0].codec == "aac" and (info.audio[0].rate_hz, info.audio[0].channels) == (44100, 2)
+    want_t = (np.round(np.arange(40) * 1001 / 30000 * 600) + (0 if ticks is None else ticks)) / 600
+    assert np.allclose(io.frame_times_s(path), want_t - want_t[0], atol=1e-9)
+    frames = list(io.iter_frames(path, gray=True))
+    assert np.allclose([t for _, t, _ in frames], want_t - want_t[0], atol=1e-9)
+    stored = [img for _, _, img in io.iter_frames(path, gray=True, orientation="stored")]
+    assert all(np.array_equal(f, np.rot90(s, -1)) for (_, _, f), s in zip(frames, stored))
+    assert frames[0][2].shape == (96, 64) and frames[0][2][:8, -8:].mean() > 200   # the stored top-left, turned
+    mute = io.write_mute_copy(path, tmp_path / "IMG_0001_mute.MOV")
+    assert packets(mute) == packets(path) and io.probe(mute).audio == () and io.probe(mute).rotation_deg == 270
+    track = io.read_audio(path)
+    assert track.rate_hz == 44100 and track.samples.shape[1] == 2 and abs(track.t0_s) < 1e-3
+    assert np.corrcoef(track.samples[5000:20000, 0], -track.samples[5000:20000, 1])[0, 1] > 0.99
