@@ -83,6 +83,9 @@ _LUMA_PLANE_FORMATS = frozenset({
 })
 
 #: Sample rates of AAC (ISO/IEC 14496-3 sampling frequency index).
+#: Timescale of the video timestamps :func:`write_video` writes when given irregular frame times (MPEG's 90 kHz).
+VIDEO_TIMESCALE_HZ = 90000
+
 AAC_RATES_HZ = frozenset({96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000, 7350})
 
 #: The x264 presets, fastest first.
@@ -894,7 +897,7 @@ class _AudioFeed:
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: float | Fraction, *,
                 audio: np.ndarray | None = None, audio_rate_hz: int = 48000, audio_bitrate: int = 128000,
                 crf: int = 18, preset: str = "medium", threads: int | None = None, rotation_deg: int = 0,
-                progress: Callable[[Iterable], Iterable] | None = None) -> Path:
+                times_s: np.ndarray | None = None, progress: Callable[[Iterable], Iterable] | None = None) -> Path:
     """Encode frames (and a soundtrack) into an H.264/AAC video, the way a phone records one.
 
     Frames are consumed one at a time (a generator never has to hold the
@@ -941,6 +944,11 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         x264 preset (``ultrafast`` ... ``veryslow``).
     threads : int, optional
         x264 threads; None is :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
+    times_s : ndarray, optional
+        Each frame's timestamp, s (first 0, increasing; multiples of
+        1/:data:`VIDEO_TIMESCALE_HZ`, else rounded to them), for a phone's
+        irregular frame times; None: ``j / fps``. :func:`frame_times_s`
+        reads them back exactly.
     rotation_deg : {0, 90, 180, 270}
         Store the frames as a phone does when filming upright: ``frames`` are
         the upright (displayed) images; the file holds ``np.rot90(image,
@@ -974,6 +982,11 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     if rotation_deg not in (0, 90, 180, 270):
         raise ValueError(f"rotation_deg must be 0, 90, 180 or 270, not {rotation_deg}")
     turns = rotation_deg // 90
+    pts = None
+    if times_s is not None:
+        pts = np.rint(np.asarray(times_s, dtype=float) * VIDEO_TIMESCALE_HZ).astype(np.int64)
+        if pts.ndim != 1 or pts.size == 0 or pts[0] != 0 or np.any(np.diff(pts) <= 0):
+            raise ValueError(f"times_s must start at 0 and increase by at least 1/{VIDEO_TIMESCALE_HZ} s")
     planes = None if audio is None else _audio_planes(audio)
     items = progress(frames) if progress is not None else frames
     path = Path(path)
@@ -994,6 +1007,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                     video.set_display_rotation(rotation_deg)
                 video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
+                if pts is not None:
+                    video.codec_context.time_base = Fraction(1, VIDEO_TIMESCALE_HZ)
                 video.options = {"crf": str(crf), "preset": preset, **_x264_determinism_options()}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
@@ -1001,10 +1016,16 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 raise ValueError(f"frame {j} is {image.dtype} {image.shape}, the first was uint8 {size + (3,)}")
             stored = _upright(image, (4 - turns) % 4) if turns else image
             frame = av.VideoFrame.from_ndarray(stored, format="rgb24")
-            frame.pts = j
+            if pts is None:
+                frame.pts = j
+            elif j < pts.size:
+                frame.time_base, frame.pts = video.codec_context.time_base, int(pts[j])
+            else:
+                raise ValueError(f"times_s has {pts.size} times, and frame {j} came")
             container.mux(video.encode(frame))
             if feed is not None:
-                feed.until(int((j + 1) * audio_rate_hz / rate))
+                feed.until(int((j + 1) * audio_rate_hz / rate if pts is None
+                               else (pts[j] / VIDEO_TIMESCALE_HZ + 1 / rate) * audio_rate_hz))
         if video is None:
             raise ValueError("write_video got no frames")
         container.mux(video.encode(None))

@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration-s", type=float, default=None, help="override each video's duration")
     parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
                         help="make only this challenge's video (repeatable; default both)")
+    parser.add_argument("--frame-jitter-ms", type=float, default=None,
+                        help="RMS wander of the frame timestamps around j / f_fr, ms, as a phone's (default 0)")
     parser.add_argument("--storage", choices=STORAGES, default="upright",
                         help="upright: the frames as shown (the paper's 1080x1920 file); sensor: as a phone writes "
                              "them, landscape sensor frames with a display rotation (the same scene, read upright)")
@@ -33,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 SCALE_RANGE = (0.05, 2.0)
 #: Longest video, s (the paper's are 40.5 s and 50 s).
 MAX_DURATION_S = 600.0
+#: Largest RMS wander of the frame times, ms (the times are clipped at a quarter of a frame period).
+MAX_FRAME_JITTER_MS = 5.0
 
 
 def check_arguments(args: argparse.Namespace) -> None:
@@ -46,6 +50,10 @@ def check_arguments(args: argparse.Namespace) -> None:
                            hint="give a positive duration in seconds (the paper's videos last 40.5 s and 50 s)")
     if args.seed < 0:
         raise HarnessError(f"--seed {args.seed} is negative", hint="give a seed >= 0")
+    jitter_ms = getattr(args, "frame_jitter_ms", None)
+    if jitter_ms is not None and not 0 <= jitter_ms <= MAX_FRAME_JITTER_MS:
+        raise HarnessError(f"--frame-jitter-ms {jitter_ms:g} is outside [0, {MAX_FRAME_JITTER_MS:g}]",
+                           hint="phones' frame times wander by a fraction of a millisecond; 0.5 is typical")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     out = synthesize(args.out_dir, args.preset, seed=args.seed, scale=args.scale, duration_s=args.duration_s,
                      challenges=tuple(args.challenge or ("c1", "c2")), storage=args.storage,
+                     frame_jitter_s=None if args.frame_jitter_ms is None else args.frame_jitter_ms / 1e3,
                      progress=progress.bar)
     print_summary(out, time.perf_counter() - start)
     return 0

@@ -28,8 +28,7 @@ from typing import Any
 import numpy as np
 
 from harness import atomic
-from harness.conventions import (SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, check_stored_rotation, frame_times_s,
-                                 mean_speed_over_frames_hz)
+from harness.conventions import SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, check_stored_rotation, mean_speed_over_frames_hz
 from harness.synth import phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
 from harness.synth.speed_profile import AngleLaw, drill_knots
@@ -129,6 +128,7 @@ class C1Params:
     audio_polarity: int = 1
     # file
     stored_rotation_deg: int = 0
+    frame_jitter_s: float = 0.0
 
     def __post_init__(self):
         if self.scan_direction not in SCAN_DIRECTIONS:
@@ -343,7 +343,8 @@ def centre_law(params: C1Params) -> Callable[[np.ndarray], tuple[np.ndarray, np.
 def renderer(params: C1Params, seed: int) -> FanRenderer:
     """The frame renderer of ``params`` (``.frame(j)`` gives frame ``j`` as uint8 RGB)."""
     law = angle_law(params)
-    return FanRenderer(params, law, law.speed_hz, centre_law(params), seed)
+    return FanRenderer(params, law, law.speed_hz, centre_law(params), seed,
+                       phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed))
 
 
 def tape_widths_rev(params: C1Params, seed: int) -> np.ndarray:
@@ -389,7 +390,7 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
     truth_dir = Path(truth_dir)
     law = angle_law(params)
     j = np.arange(params.n_frames)
-    t = frame_times_s(params.n_frames, params.f_fr_hz)
+    t = phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed)
     omega = mean_speed_over_frames_hz(law, t, params.f_fr_hz)
     _csv(truth_dir / "C1_frames.csv", "j,t,theta_rev,omega_hz,ias_hz", [j, t, law(t), omega, np.abs(omega)],
          ["%d", "%.9f", "%.12f", "%.9f", "%.9f"])
@@ -411,8 +412,9 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
         "angle_law": "theta = theta0 + ripple_rel/(2 pi) sin(2 pi (theta0 + ripple_phase_rev)), "
                      "theta0 = integral of the piecewise-linear speed_knots",
         "centre_track": "truth/C1_centre.csv (centre at the frame time t_j, image px, y down)",
-        "column_time": "t_ij = j / f_fr_hz + i / f_sh_hz, i counted in scan_direction; t_ij is the middle "
-                       "of the column's exposure",
+        "column_time": "t_ij = t_j + i / f_sh_hz, i counted in scan_direction, t_j the frame time of "
+                       "C1_frames.csv (j / f_fr_hz unless frame_jitter_s > 0); t_ij is the middle of the column's "
+                       "exposure",
     })
     atomic.write_json(truth_dir / "C1_params.json", info)
 
@@ -443,9 +445,10 @@ def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
     from harness import io
 
     audio, edge_times, widths = soundtrack(params, seed)
+    times = phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed)
     io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
                    audio_rate_hz=params.audio_rate_hz, crf=params.video_crf, preset=params.video_preset,
-                   rotation_deg=params.stored_rotation_deg)
+                   rotation_deg=params.stored_rotation_deg, times_s=times if params.frame_jitter_s > 0 else None)
     write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
     return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
             "zebra_marks": int(params.zebra_marks)}

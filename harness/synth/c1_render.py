@@ -150,8 +150,11 @@ class FanRenderer:
         Noise seed; frame ``j`` draws from ``default_rng([seed, 0xC1, j])``.
     """
 
-    def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int):
+    def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int, frame_times_s: np.ndarray | None = None):
         self.p = p
+        #: frame times t_j (s): j / f_fr unless the phone's are irregular
+        self.t_frames = (np.arange(p.n_frames) / p.f_fr_hz if frame_times_s is None
+                         else np.asarray(frame_times_s, dtype=float))
         self.theta_rev = theta_rev
         self.speed_hz = speed_hz
         self.centre_px = centre_px
@@ -183,7 +186,7 @@ class FanRenderer:
 
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure times of the box's columns in frame ``j``."""
-        return j / self.p.f_fr_hz + self.scan / self.p.f_sh_hz
+        return self.t_frames[j] + self.scan / self.p.f_sh_hz
 
     def _texture_for(self, speed_hz: float) -> np.ndarray:
         """The 8-bit texture over two turns, smeared along the angle by the exposure (odd box, cached)."""
@@ -242,7 +245,7 @@ class FanRenderer:
         box -= black
         box *= self.light[..., None]
         box += black
-        sigma = self.autofocus_sigma_px(j / p.f_fr_hz)
+        sigma = self.autofocus_sigma_px(self.t_frames[j])
         if sigma > 0.05:
             box = cv2.GaussianBlur(box, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
         box_slice = (slice(self.y0, self.y1), slice(self.x0, self.x1))

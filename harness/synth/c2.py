@@ -43,7 +43,7 @@ from scipy import special
 from harness import atomic
 from harness.conventions import SURVISHNO_AUDIO_LAG_S, check_stored_rotation, column_times_s
 from harness.synth import beam
-from harness.synth.phone import phone_input
+from harness.synth.phone import frame_times_s, phone_input
 
 #: The scan of the SURVISHNO phone lasts 0.923 of a frame period (paper, Sec. 3.4): f_sh = f_fr N_C / 0.923.
 SURVISHNO_SHUTTER_RATIO = 0.923
@@ -128,6 +128,7 @@ class C2Params:
     audio_polarity: int
     # file
     stored_rotation_deg: int = 0
+    frame_jitter_s: float = 0.0
 
     def __post_init__(self):
         check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
@@ -374,10 +375,15 @@ class C2Model:
         The scene.
     t_start_s, t_stop_s : float, optional
         Span of the modal integration; by default the whole video with a margin.
+    frame_times_s : ndarray, optional
+        The frame times ``t_j`` (:func:`harness.synth.phone.frame_times_s`); default ``j / f_fr``.
     """
 
-    def __init__(self, params: C2Params, t_start_s: float | None = None, t_stop_s: float | None = None):
+    def __init__(self, params: C2Params, t_start_s: float | None = None, t_stop_s: float | None = None,
+                 frame_times_s: np.ndarray | None = None):
         self.params = p = params
+        self.t_frames = (np.arange(p.n_frames) / p.f_fr_hz if frame_times_s is None
+                         else np.asarray(frame_times_s, dtype=float))
         self.phase = shaker_phase(params)
         margin = 0.05 + p.exposure_s
         t0 = -margin if t_start_s is None else t_start_s
@@ -433,7 +439,7 @@ class C2Model:
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure time (centre) of each image column of frame ``j``."""
         p = self.params
-        return column_times_s(j, p.width_px, p.f_fr_hz, p.f_sh_hz, p.scan_direction)
+        return self.t_frames[j] + column_times_s(0, p.width_px, p.f_fr_hz, p.f_sh_hz, p.scan_direction)
 
     def max_abs_px(self, view: str) -> tuple[float, float]:
         """Upper bounds of ``|d|`` (px) and ``|d'|`` (px/s) of a view over the integrated span."""
@@ -663,7 +669,7 @@ def truth_table(params: C2Params, model: C2Model | None = None) -> dict[str, np.
     """Per-frame truth: ``j, t, f_hz, amp_direct_px, amp_shadow_px``."""
     model = model or C2Model(params)
     j = np.arange(params.n_frames)
-    t = j / params.f_fr_hz
+    t = model.t_frames
     return {"j": j, "t": t, "f_hz": frame_frequencies_hz(params, t),
             "amp_direct_px": model.envelope_px("direct", t), "amp_shadow_px": model.envelope_px("shadow", t)}
 
@@ -703,13 +709,15 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
     """
     from harness import io
 
-    model = C2Model(params)
+    times = frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed)
+    model = C2Model(params, frame_times_s=times)
     frames = render_frames(params, seed=seed, model=model)
     if progress is not None:
         frames = progress(frames, total=params.n_frames, desc="C2")
     io.write_video(video_path, frames, params.f_fr_hz, audio=soundtrack(params, seed=seed),
                    audio_rate_hz=params.audio_rate_hz, audio_bitrate=params.audio_bitrate, crf=params.video_crf,
-                   preset=params.video_preset, rotation_deg=params.stored_rotation_deg)
+                   preset=params.video_preset, rotation_deg=params.stored_rotation_deg,
+                   times_s=times if params.frame_jitter_s > 0 else None)
     write_truth(params, truth_dir, model)
     return {"f_fr_hz": params.f_fr_hz, "audio_lag_s": params.audio_lag_s,
             "modes_hz": {"direct": params.mode_direct_hz, "shadow": params.mode_shadow_hz}}

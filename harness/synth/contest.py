@@ -42,7 +42,7 @@ def challenge_module(name: str):
 def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, seed: int = 0,
                scale: float | None = None, duration_s: float | None = None,
                challenges: Sequence[str] = ("c1", "c2"), storage: str = "upright",
-               progress: Callable | None = None) -> Path:
+               frame_jitter_s: float | None = None, progress: Callable | None = None) -> Path:
     """Write a synthetic contest folder.
 
     Parameters
@@ -66,6 +66,10 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
         sensor's landscape frames (rows read top to bottom) with a display
         rotation (:func:`harness.conventions.sensor_rotation_deg`); decoded
         upright, the same scene. Recorded in the truth (``stored_rotation_deg``).
+    frame_jitter_s : float, optional
+        RMS wander of the frame times around ``j / f_fr`` (s), as a phone's
+        timestamps have (:func:`harness.synth.phone.frame_times_s`); the
+        preset's (0) if None. The truth's ``t`` are the frames' timestamps.
     progress : callable, optional
         ``progress(iterable, total=..., desc=...)`` wrapper, e.g. :func:`harness.progress.bar`.
 
@@ -89,6 +93,8 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
         for name in challenges:
             module = challenge_module(name)
             params = module.params_for(preset, scale=scale, duration_s=duration_s)
+            if frame_jitter_s is not None:
+                params = dataclasses.replace(params, frame_jitter_s=float(frame_jitter_s))
             if storage == "sensor":
                 params = dataclasses.replace(params, stored_rotation_deg=sensor_rotation_deg(params.scan_direction))
             video = stage / "videos" / f"{VIDEO_NAMES[name]}.mp4"

@@ -86,3 +86,44 @@ def phone_input(x: np.ndarray, rate_hz: float, *, rng: np.random.Generator, high
     y = soft_clip(y, clip)
     y = add_noise(y, snr_db, rng)
     return np.clip(y, -1.0, 1.0).astype(np.float32)
+
+
+#: Timescale the frame times are rounded to: that of the timestamps the video stores
+#: (``harness.io.VIDEO_TIMESCALE_HZ``, MPEG's 90 kHz).
+TIMESTAMP_HZ = 90000
+
+
+def frame_times_s(n_frames: int, f_fr_hz: float, jitter_rms_s: float, seed: int) -> np.ndarray:
+    """Frame times of a phone whose frames do not come exactly every ``1 / f_fr_hz``.
+
+    A phone stamps each frame with its sensor's start-of-exposure clock, and the
+    frame interval wanders by a fraction of a millisecond around its nominal
+    value. Here ``t_j = j / f_fr + e_j`` with ``e_j`` Gaussian of RMS
+    ``jitter_rms_s``, clipped at a quarter of a frame period, ``e_0 = 0``, and
+    every time rounded to a video timestamp (1/90 000 s) so that the decoded
+    file gives them back exactly.
+
+    Parameters
+    ----------
+    n_frames : int
+    f_fr_hz : float
+        Nominal frame rate.
+    jitter_rms_s : float
+        RMS of ``e_j``, s; 0 gives ``j / f_fr`` exactly.
+    seed : int
+        The contest's seed (the draw is its own stream of it).
+
+    Returns
+    -------
+    ndarray, shape (n_frames,)
+        Increasing times in s, the first 0.
+    """
+    t = np.arange(n_frames, dtype=float) / float(f_fr_hz)
+    if jitter_rms_s <= 0 or n_frames < 2:
+        return t
+    rng = np.random.default_rng([int(seed), 0xF4A3E])
+    limit = 0.25 / float(f_fr_hz)
+    e = np.clip(rng.normal(0.0, jitter_rms_s, n_frames), -limit, limit)
+    e[0] = 0.0
+    return np.rint((t + e) * TIMESTAMP_HZ) / TIMESTAMP_HZ
+
