@@ -532,3 +532,21 @@ def test_a_phone_file_is_read_as_it_is_hevc_mov_rotated_ntsc_rate_stereo(tmp_pat
     track = io.read_audio(path)
     assert track.rate_hz == 44100 and track.samples.shape[1] == 2 and abs(track.t0_s) < 1e-3
     assert np.corrcoef(track.samples[5000:20000, 0], -track.samples[5000:20000, 1])[0, 1] > 0.99
+
+
+def test_irregular_frame_times_are_written_and_read_back_exactly(tmp_path):
+    rng = np.random.default_rng(5)
+    times = np.arange(N_FRAMES) / 30 + np.r_[0.0, rng.normal(0, 8e-4, N_FRAMES - 1)]
+    times = np.rint(times * io.VIDEO_TIMESCALE_HZ) / io.VIDEO_TIMESCALE_HZ
+    frames = list(scene())
+    path = io.write_video(tmp_path / "vfr.mp4", frames, 30, times_s=times, audio=clicks(64000, 1, MONO_CLICKS))
+    assert np.array_equal(io.frame_times_s(path), times)
+    decoded = list(io.iter_frames(path))
+    assert [t for _, t, _ in decoded] == pytest.approx(times, abs=1e-12)
+    assert np.abs(decoded[7][2].astype(int) - frames[7]).mean() < 3
+    assert io.probe(path).fps == Fraction(30)                 # the nominal rate stays
+    assert io.read_audio(path).samples.shape[0] == 64000     # the soundtrack is whole
+    for bad in (times[::-1], times + 0.01, np.r_[times[:5], times[4:]]):
+        with pytest.raises(ValueError, match="times_s"):
+            io.write_video(tmp_path / "bad.mp4", frames, 30, times_s=bad)
+    assert not (tmp_path / "bad.mp4").exists()

@@ -32,13 +32,13 @@ def decoded_frame(path, j: int) -> np.ndarray:
 
 
 def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, direction: str,
-                             r_rel: float = 0.8) -> np.ndarray:
+                             r_rel: float = 0.8, t_j: float | None = None) -> np.ndarray:
     """Blade edges found along a circle of the rotor plane, minus where the angle law puts them.
 
     The circle (radius ``r_rel`` R, through the perspective ellipse, about the truth centre) is
     sampled densely; each threshold crossing's image angle, at its column's time under the
-    assumed ``f_sh_hz`` and ``direction``, is turned into a rotor-frame angle and compared with
-    the nearest blade edge of the same kind.
+    assumed ``f_sh_hz`` and ``direction`` (from the frame time ``t_j``, default ``j / f_fr``), is
+    turned into a rotor-frame angle and compared with the nearest blade edge of the same kind.
     """
     law = c1.angle_law(p)
     centre = c1.centre_law(p)
@@ -46,7 +46,7 @@ def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, dir
     n = 4096
     phi = np.arange(n) / n
     offs = ellipse_matrix(p) @ np.vstack([radius * np.cos(2 * np.pi * phi), radius * np.sin(2 * np.pi * phi)])
-    t_j = j / p.f_fr_hz
+    t_j = j / p.f_fr_hz if t_j is None else t_j
     scan = scan_index(p.width_px, direction)
     t_col = np.full(n, t_j)
     for _ in range(3):  # the centre moves during the scan: take it at each point's column time
@@ -88,6 +88,25 @@ def test_skewed_frame_blade_edges_follow_the_angle_law_at_column_times(tiny):
     slow = blade_edge_residuals_rev(p, gray, j, f_sh_hz=p.f_sh_hz * 1.1, direction=p.scan_direction)
     assert np.sqrt(np.mean(flipped ** 2)) > 5 * tol
     assert np.sqrt(np.mean(slow ** 2)) > 3 * tol
+
+
+def test_frames_are_rendered_at_their_wandering_timestamps(tmp_path):
+    """--frame-jitter-ms: frame j shows the rotor at its stored timestamp, not at j / f_fr."""
+    params = dataclasses.replace(c1.params_for("tiny"), frame_jitter_s=1e-3)
+    c1.generate(params, seed=3, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
+    t_truth = np.genfromtxt(tmp_path / "C1_frames.csv", delimiter=",", names=True)["t"]
+    t_file = io.frame_times_s(tmp_path / "C1.mp4")
+    assert np.allclose(t_file, t_truth, atol=1e-8) and t_file[0] == 0
+    wander = t_file - np.arange(t_file.size) / params.f_fr_hz
+    assert 0.5e-3 < np.std(wander) < 1.5e-3 and np.all(np.diff(t_file) > 0)
+    speed = np.abs(c1.angle_law(params).speed_hz(t_file))
+    j = int(np.argmax(np.where(speed > 8, np.abs(wander), 0)))   # a fast frame that wanders far
+    assert abs(wander[j]) > 1e-3
+    gray = cv2.cvtColor(decoded_frame(tmp_path / "C1.mp4", j), cv2.COLOR_RGB2GRAY)
+    kw = dict(f_sh_hz=params.f_sh_hz, direction=params.scan_direction)
+    tol = 0.4 / (2 * np.pi * 0.8 * params.rotor_radius_px)
+    assert np.sqrt(np.mean(blade_edge_residuals_rev(params, gray, j, t_j=t_file[j], **kw) ** 2)) < tol
+    assert np.sqrt(np.mean(blade_edge_residuals_rev(params, gray, j, **kw) ** 2)) > 3 * tol
 
 
 def test_still_start_shows_no_motion(tiny):
