@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
 from harness.errors import HarnessError
 
@@ -301,12 +302,39 @@ def checked_f_sh(f_sh_hz: float, f_sh_full_hz: float, frames_used: int) -> tuple
                           "f_sh_note": f"estimate {f_sh_hz:.0f} Hz is not physical ({why}): f_sh = f_fr * N_C"}
 
 
-def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float) -> np.ndarray:
+def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float,
+                    t_s: np.ndarray | None = None) -> np.ndarray:
     """Mean speed over each frame period from the angles at its end ``m_end[j] = theta(t_j + T/2)``.
 
-    ``m_start0`` is ``theta(t_0 - T/2)``; frame ``j``'s window starts where frame ``j-1``'s ends.
+    Parameters
+    ----------
+    m_end : ndarray, shape (n,)
+        ``theta(t_j + T/2)``, rev.
+    m_start0 : float
+        ``theta(t_0 - T/2)``, rev.
+    f_fr_hz : float
+        Nominal frame rate, ``T = 1 / f_fr_hz``.
+    t_s : ndarray, optional
+        The frame times. With frames exactly ``T`` apart (None, or regular
+        times), frame ``j``'s window starts where frame ``j-1``'s ends. Beyond
+        the paper, for a phone's wandering timestamps: ``theta(t_j - T/2)`` is
+        read on the angle law through the points ``(t_k + T/2, m_end[k])``
+        (monotone cubic, PCHIP), so that each IAS is the mean speed over its
+        own window ``[t_j - T/2, t_j + T/2]``, the scored one.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Signed IAS, rev/s.
     """
-    return np.diff(np.concatenate([[m_start0], m_end])) * f_fr_hz
+    T = 1.0 / f_fr_hz
+    if t_s is None or len(t_s) < 3 or np.allclose(np.diff(t_s), T, rtol=0, atol=1e-7):
+        return np.diff(np.concatenate([[m_start0], m_end])) * f_fr_hz
+    t = np.asarray(t_s, dtype=float)
+    knots_t = np.concatenate([[t[0] - T / 2], t + T / 2])
+    knots_theta = np.concatenate([[m_start0], m_end])
+    theta_start = PchipInterpolator(knots_t, knots_theta, extrapolate=True)(t - T / 2)
+    return (m_end - theta_start) * f_fr_hz
 
 
 def smooth_zero_phase(y: np.ndarray, half_width: int) -> np.ndarray:

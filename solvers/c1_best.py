@@ -72,7 +72,7 @@ def best_ias(a: Analysis, *, smooth_frames: int = 0) -> tuple[np.ndarray, dict]:
     d_end, d_start = x_end - geo.cx, x_start - geo.cx
     m_end = ang + fits.slope * d_end + curv * d_end ** 2
     m_start0 = ang[0] + fits.slope[0] * d_start  # outside frame 0's scan: no curvature extrapolated
-    ias = ias_from_angles(m_end, m_start0, geo.fps_hz)
+    ias = ias_from_angles(m_end, m_start0, geo.fps_hz, a.track.t_s)
     ias = smooth_zero_phase(ias, smooth_frames)
     info = {"unfold_steps_mark_vs_single_frame_disagree": steps_disagree, "mark_good_steps": int(good.sum()),
             "x_column_of_t_plus_half_T": round(float(x_end), 2),
