@@ -5,8 +5,8 @@ The **command contract**, for any language (``docs/adding-a-solver.md``)::
     <solver> --challenge c1|c2 --video PATH --out DIR
 
 writes ``DIR/C1.csv`` (``t,ias_hz``; optionally ``DIR/C1.json``) for C1, or
-``DIR/C2.json`` (``{"modes_hz": {"direct": f, "shadow": f}, "shutter_hz": f}``;
-optionally ``DIR/C2.csv``) for C2, and exits 0.
+``DIR/C2.json`` (``{"modes_hz": {"direct": f, "shadow": f}}``, optionally with
+``"shutter_hz": f``; optionally ``DIR/C2.csv``) for C2, and exits 0.
 
 The **module form** (baselines in ``solvers/``, and a submission's ``solver.py``)
 is a Python module with ``NAME``, ``METHOD``, ``PAPER_SECTION`` (strings) and
@@ -25,8 +25,6 @@ import argparse
 import ast
 import importlib
 import importlib.util
-import json
-import math
 import sys
 import traceback
 from dataclasses import dataclass
@@ -84,66 +82,17 @@ def inspect_module(path: Path) -> ModuleInfo:
 # ------------------------------------------------------------------------------------------- output checks
 
 
-def _finite(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def _load_json(path: Path):
-    def refuse(name):
-        raise ValueError(f"{name} is not a number")
-    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
-
-
-def check_c1_csv(path: Path) -> str | None:
-    """Why ``C1.csv`` is invalid, or None: header ``t,ias_hz``, rows of two finite numbers, t increasing."""
-    lines = [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
-    if not lines or [h.strip() for h in lines[0].split(",")] != ["t", "ias_hz"]:
-        return "C1.csv must start with the header line `t,ias_hz`"
-    if len(lines) < 2:
-        return "C1.csv has no data row"
-    last_t = -math.inf
-    for n, line in enumerate(lines[1:], start=2):
-        cells = line.split(",")
-        try:
-            t, ias = (float(c) for c in cells) if len(cells) == 2 else (None, None)
-        except ValueError:
-            t = ias = None
-        if t is None or not (math.isfinite(t) and math.isfinite(ias)):
-            return f"C1.csv line {n}: expected two finite numbers `t,ias_hz`, got {line[:60]!r}"
-        if t <= last_t:
-            return f"C1.csv line {n}: times must increase"
-        last_t = t
-    return None
-
-
-def check_c2_json(path: Path) -> str | None:
-    """Why ``C2.json`` is invalid, or None: ``modes_hz.direct``, ``modes_hz.shadow``, ``shutter_hz`` finite and > 0."""
-    data = _load_json(path)
-    modes = data.get("modes_hz") if isinstance(data, dict) else None
-    if not isinstance(modes, dict):
-        return 'C2.json must be an object with "modes_hz": {"direct": f, "shadow": f} and "shutter_hz": f'
-    for where, value in (("modes_hz.direct", modes.get("direct")), ("modes_hz.shadow", modes.get("shadow")),
-                         ("shutter_hz", data.get("shutter_hz"))):
-        if not (_finite(value) and value > 0):
-            return f"C2.json: {where} must be a finite positive number, not {value!r}"
-    return None
-
-
 def check_results(folder: Path, challenge: str) -> str | None:
-    """Why the results of ``challenge`` in ``folder`` are invalid, or None (regular files only)."""
-    required, optional = RESULT_FILES[challenge]
-    if not (folder / required).is_file():
-        return f"no {required} written"
-    try:
-        for name in (required, *optional):
-            p = folder / name
-            if name.endswith(".json") and p.is_file():
-                _load_json(p)
-        return check_c1_csv(folder / required) if challenge == "c1" else check_c2_json(folder / required)
-    except UnicodeDecodeError:
-        return "a result file is not UTF-8 text"
-    except ValueError as exc:
-        return f"a JSON result file is not valid JSON ({' '.join(str(exc).split())[:120]})"
+    """Why the results of ``challenge`` in ``folder`` are invalid, or None: the scorer's rules.
+
+    One validator for the runner and the scorer: :func:`harness.submissions.check_results`.
+    It is imported here, when called: this module also runs inside the sandbox,
+    as the wrapper of every module solver, and there imports the standard
+    library only. The check itself runs on the host, on the copied files.
+    """
+    from harness.submissions import check_results as scorer_check
+
+    return scorer_check(folder, challenge)
 
 
 # ------------------------------------------------------------------------------------------------- wrapper

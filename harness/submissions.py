@@ -4,7 +4,14 @@ Nothing a team sends is trusted: every file is size-checked before it is
 read, decoded as strict UTF-8, and parsed by rules that name the row and the
 column that break them. A broken file never raises out of :func:`load_team`;
 it becomes a rejection reason for that team (and that challenge), so that one
-broken team never stops the others.
+broken team never stops the others. A reason names the file, says what is
+wrong and what to do: ``C1.csv: row 10, column ias_hz: nan is not a finite
+number; write a number for every frame...``.
+
+The same rules judge what a solver writes in the sandbox
+(:func:`check_results`, called by the runner through
+:func:`harness.solver_api.check_results`), so a run is ``invalid_output``
+for exactly the files the scorer would reject, with the same reason.
 """
 
 from __future__ import annotations
@@ -36,11 +43,34 @@ VIEWS = MODES
 CODE_FILES = ("solver.py", "solver.toml")
 RESULT_FILES = (C1_FILE, C2_FILE, C2_TRACK_FILE)
 CHALLENGE_DIRS = ("c1", "c2")
-CODE_SUBMISSION_REASON = "code submission: needs `harness run` (sandbox)"
+CODE_SUBMISSION_REASON = ("code submission: needs `harness run` (sandbox); pass --contest CONTEST_DIR to "
+                          "`harness score` to run it first (docs/sandbox.md)")
+#: Where the rules are written down, for the hints.
+FORMAT_DOC = "docs/submission-format.md"
 
 
 class Rejected(Exception):
-    """A team's file breaks the submission format; ``str(exc)`` is the reason, one line."""
+    """A team's file breaks the submission format; ``str(exc)`` is the reason, one line.
+
+    Parameters
+    ----------
+    message : str
+        The file and what is wrong with it: ``"C1.csv: no data rows"``.
+    hint : str, optional
+        What to do about it; the reason is then ``"message; hint"``.
+    """
+
+    def __init__(self, message: str, hint: str | None = None):
+        super().__init__(f"{message}; {hint}" if hint else message)
+
+
+def clip(text: str, width: int) -> str:
+    """``text`` on one line, at most ``width`` characters, keeping its start and its end (the cause is often last)."""
+    text = " ".join(str(text).split())
+    if len(text) <= width:
+        return text
+    head = (width - 5) // 2
+    return f"{text[:head]} ... {text[len(text) - (width - 5 - head):]}"
 
 
 @dataclass
@@ -105,19 +135,21 @@ def read_text(path: Path, max_bytes: int) -> str:
     try:
         size = path.stat().st_size
     except OSError as exc:
-        raise Rejected(f"{path.name}: cannot read ({exc.strerror})") from None
+        raise Rejected(f"{path.name}: cannot read ({exc.strerror})", "send it as a readable file") from None
     if not path.is_file():
-        raise Rejected(f"{path.name}: not a regular file")
+        raise Rejected(f"{path.name}: not a regular file", "send it as a plain file, not a folder or a device")
     if size > max_bytes:
-        raise Rejected(f"{path.name}: {size / 1e6:.1f} MB is over the {max_bytes / 1e6:.0f} MB limit")
+        raise Rejected(f"{path.name}: {size / 2**20:.1f} MiB is over the {max_bytes / 2**20:.0f} MiB limit",
+                       "write one row per video frame, with fewer digits")
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise Rejected(f"{path.name}: cannot read ({exc.strerror})") from None
+        raise Rejected(f"{path.name}: cannot read ({exc.strerror})", "send it as a readable file") from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise Rejected(f"{path.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") from None
+        raise Rejected(f"{path.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+                       "save it as UTF-8 (plain ASCII digits and commas are UTF-8)") from None
     return text.removeprefix("\ufeff")
 
 
@@ -143,22 +175,25 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
     ------
     Rejected
     """
+    expected = ",".join(columns)
     lines = text.rstrip().splitlines()
     if not lines or not lines[0].strip():
-        raise Rejected(f"{name}: empty file")
+        raise Rejected(f"{name}: empty file", f"write the header {expected} and one row per video frame")
     header = tuple(h.strip() for h in lines[0].split(","))
     if header != columns:
-        raise Rejected(f"{name}: header is {','.join(header)!r}, expected {','.join(columns)!r}")
+        raise Rejected(f"{name}: header is {','.join(header)[:60]!r}, expected {expected!r}",
+                       f"make the first line exactly {expected} ({FORMAT_DOC})")
     body = lines[1:]
     if not body:
-        raise Rejected(f"{name}: no data rows")
+        raise Rejected(f"{name}: no data rows", f"write one row per video frame under the header {expected}")
     if len(body) > MAX_ROWS:
-        raise Rejected(f"{name}: {len(body)} rows, over the {MAX_ROWS} row limit")
+        raise Rejected(f"{name}: {len(body)} rows, over the {MAX_ROWS} row limit", "write one row per video frame")
     ncol = len(columns)
     rows = [line.split(",") for line in body]
     if set(map(len, rows)) != {ncol}:
         i, r = next((i, r) for i, r in enumerate(rows) if len(r) != ncol)
-        raise Rejected(f"{name}: row {i + 2} has {len(r)} fields, expected {ncol}")
+        raise Rejected(f"{name}: row {i + 2} has {len(r)} fields, expected {ncol}",
+                       f"write {ncol} comma-separated fields per row, {expected}")
     cols = list(zip(*rows))
     out = {}
     for j, col in enumerate(columns):
@@ -174,14 +209,17 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
                 try:
                     x = float(v)
                 except ValueError:
-                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]!r} is not a number") from None
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]!r} is not a number",
+                                   "write plain decimal numbers, with a dot (e.g. 12.5)") from None
                 if not math.isfinite(x):
-                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number")
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number",
+                                   "write a number in every row (fill a frame you could not measure, "
+                                   "e.g. from its neighbours)")
         big = np.flatnonzero(np.abs(values) > MAX_ABS_VALUE)
         if big.size:
             i = int(big[0])
             raise Rejected(f"{name}: row {i + 2}, column {col}: {values[i]:g} is out of range "
-                           f"(|x| <= {MAX_ABS_VALUE:g})")
+                           f"(|x| <= {MAX_ABS_VALUE:g})", "give times in s and speeds and frequencies in Hz")
         out[col] = values
     return out
 
@@ -193,37 +231,49 @@ def check_times(t_s: np.ndarray, name: str) -> None:
     if bad.size:
         i = int(bad[0])
         what = "duplicated time" if dt[i] == 0 else "times not increasing"
-        raise Rejected(f"{name}: {what} at row {i + 3} (t={t_s[i + 1]:g} s after t={t_s[i]:g} s)")
+        raise Rejected(f"{name}: {what} at row {i + 3} (t={t_s[i + 1]:g} s after t={t_s[i]:g} s)",
+                       "sort the rows by time, one row per time")
 
 
 def read_json_object(path: Path) -> dict:
     """A small JSON file holding an object."""
     text = read_text(path, MAX_SMALL_FILE_BYTES)
     try:
-        obj = json.loads(text, parse_constant=lambda c: float("nan"))
+        obj = json.loads(text, parse_constant=float)  # NaN, Infinity: rejected where a number is read
     except json.JSONDecodeError as exc:
-        raise Rejected(f"{path.name}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        raise Rejected(f"{path.name}: not valid JSON ({exc.msg} at line {exc.lineno})",
+                       "write it with a JSON library (json.dump)") from None
     if not isinstance(obj, dict):
-        raise Rejected(f"{path.name}: JSON must be an object, not {type(obj).__name__}")
+        raise Rejected(f"{path.name}: JSON must be an object, not {type(obj).__name__}",
+                       f"write an object, e.g. {C2_EXAMPLE} ({FORMAT_DOC})")
     return obj
 
 
+#: The shape of ``C2.json``, for the hints.
+C2_EXAMPLE = '{"modes_hz": {"direct": 58.6, "shadow": 55.0}}'
+
+
 def _frequency(value: Any, where: str) -> float:
+    hint = "give the frequency in Hz as a positive JSON number"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise Rejected(f"{where} must be a number, not {json.dumps(value)[:30]}")
+        raise Rejected(f"{where} must be a number, not {json.dumps(value)[:30]}", hint)
     value = float(value)
     if not (math.isfinite(value) and 0 < value <= MAX_ABS_VALUE):
-        raise Rejected(f"{where} must be a positive finite number up to {MAX_ABS_VALUE:g}, not {value:g}")
+        raise Rejected(f"{where} must be a positive finite number up to {MAX_ABS_VALUE:g}, not {value:g}", hint)
     return value
 
 
 # --- the result files ----------------------------------------------------------------------------------------
 
-def load_c1(path: Path) -> dict[str, np.ndarray]:
-    """``C1.csv`` -> ``{"t_s", "ias_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude)."""
+def load_c1(path: Path, min_rows: int = 2) -> dict[str, np.ndarray]:
+    """``C1.csv`` -> ``{"t_s", "ias_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude).
+
+    ``min_rows``: the scorer needs two rows to resample; the runner's check asks
+    for one (the format), leaving how much of the video is covered to the scorer.
+    """
     cols = parse_csv(read_text(path, MAX_CSV_BYTES), C1_COLUMNS, path.name)
-    if cols["t"].size < 2:
-        raise Rejected(f"{path.name}: one row; one row per video frame is expected")
+    if cols["t"].size < min_rows:
+        raise Rejected(f"{path.name}: one row", "write one row per video frame")
     check_times(cols["t"], path.name)
     return {"t_s": cols["t"], "ias_hz": cols["ias_hz"]}
 
@@ -233,10 +283,11 @@ def load_c2(path: Path, track_path: Path | None) -> C2Result:
     obj = read_json_object(path)
     modes = obj.get("modes_hz")
     if not isinstance(modes, dict):
-        raise Rejected(f"{path.name}: needs \"modes_hz\": {{\"direct\": f, \"shadow\": f}}")
+        raise Rejected(f"{path.name}: no \"modes_hz\" object", f"write {C2_EXAMPLE} ({FORMAT_DOC})")
     missing = [m for m in MODES if m not in modes]
     if missing:
-        raise Rejected(f"{path.name}: modes_hz lacks {', '.join(missing)}")
+        raise Rejected(f"{path.name}: modes_hz lacks {', '.join(missing)}",
+                       "give both modes in Hz: \"direct\" (seen in the direct view) and \"shadow\"")
     result = C2Result({m: _frequency(modes[m], f"{path.name}: modes_hz.{m}") for m in MODES})
     if obj.get("shutter_hz") is not None:
         result.shutter_hz = _frequency(obj["shutter_hz"], f"{path.name}: shutter_hz")
@@ -247,7 +298,8 @@ def load_c2(path: Path, track_path: Path | None) -> C2Result:
         bad = ~np.isin(cols["view"], VIEWS)
         if bad.any():
             i = int(np.argmax(bad))
-            raise Rejected(f"{track_path.name}: row {i + 2}: view {cols['view'][i][:20]!r} is not direct or shadow")
+            raise Rejected(f"{track_path.name}: row {i + 2}: view {cols['view'][i][:20]!r} is not direct or shadow",
+                           "write direct or shadow in the view column")
         result.track = {"t_s": cols["t"], "f_hz": cols["f_hz"], "view": cols["view"]}
     return result
 
@@ -256,7 +308,7 @@ def _load_team_toml(path: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(read_text(path, MAX_SMALL_FILE_BYTES))
     except tomllib.TOMLDecodeError as exc:
-        raise Rejected(f"{path.name}: not valid TOML ({exc})") from None
+        raise Rejected(f"{path.name}: not valid TOML ({exc})", f"fix it ({FORMAT_DOC}), or remove it") from None
 
 
 def _json_safe(value: Any) -> Any:
@@ -282,10 +334,15 @@ def _run_record(path: Path) -> tuple[str | None, str | None, dict]:
     if status == "ok":
         return challenge, None, rec
     reason = rec.get("reason")
-    text = f"run {status}" if isinstance(status, str) else "run.json has no status"
+    text = f"run {clip(status, 40)}" if isinstance(status, str) else \
+        "run.json: no status; write it with `harness run`, or remove it"
     if isinstance(reason, str) and reason.strip():
-        text += f": {' '.join(reason.split())[:300]}"
+        text += f": {clip(reason, MAX_REASON_CHARS)}"
     return challenge, text, rec
+
+
+#: Longest run reason kept from a ``run.json`` (its start and its end are kept).
+MAX_REASON_CHARS = 600
 
 
 def _note_run(entry: TeamEntry, challenge: str | None, rec: dict) -> None:
@@ -318,8 +375,7 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
         if any(c in present for c in CODE_FILES):
             entry.rejected[only] = CODE_SUBMISSION_REASON
         else:
-            wanted = {None: f"{C1_FILE} or {C2_FILE}", "c1": C1_FILE, "c2": C2_FILE}[only]
-            entry.rejected[only] = f"no result files ({wanted})" + (f" in {only}/" if only else "")
+            entry.rejected[only] = _no_results_reason(folder, present, only)
         return
     if "c1" in entered:
         try:
@@ -329,10 +385,48 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
     if "c2" in entered:
         try:
             if C2_FILE not in present:
-                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}")
+                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}",
+                               f"add {C2_FILE} with the two mode frequencies, or remove {C2_TRACK_FILE}")
             entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
         except Rejected as exc:
             entry.rejected["c2"] = str(exc)
+
+
+def _no_results_reason(folder: Path, present: set[str], only: str | None) -> str:
+    """Why a folder holds no result: what was expected, and what was found instead."""
+    wanted = {None: f"{C1_FILE} or {C2_FILE}", "c1": C1_FILE, "c2": C2_FILE}[only]
+    found = sorted(n for n in present if not n.startswith(".") and n != TEAM_FILE)
+    seen = f" (found {', '.join(clip(n, 40) for n in found[:5])}{', ...' if len(found) > 5 else ''})" if found else ""
+    where = f" in {only}/" if only else ""
+    return (f"no result files ({wanted}){where}{seen}; put {wanted} in the folder (names are case-sensitive; "
+            f"{FORMAT_DOC})")
+
+
+def check_results(folder: Path, challenge: str) -> str | None:
+    """Why the result files a solver wrote for ``challenge`` into ``folder`` would be rejected, or None.
+
+    The scorer's own rules (:func:`load_c1`, :func:`load_c2` with ``C2.csv``
+    when written; ``C1.json``, optional, must be a JSON object), but for how
+    much of the video the rows cover, judged when scoring. The runner
+    calls it (through :func:`harness.solver_api.check_results`) to decide
+    ``invalid_output``, so a run's reason reads as the scorer's.
+    """
+    folder = Path(folder)
+    required = C1_FILE if challenge == "c1" else C2_FILE
+    if not (folder / required).exists():
+        return (f"{required}: not written; the solver must write it into its --out folder "
+                f"(docs/adding-a-solver.md)")
+    try:
+        if challenge == "c1":
+            load_c1(folder / C1_FILE, min_rows=1)
+            if (folder / "C1.json").exists():
+                read_json_object(folder / "C1.json")
+        else:
+            track = folder / C2_TRACK_FILE
+            load_c2(folder / C2_FILE, track if track.exists() else None)
+    except Rejected as exc:
+        return str(exc)
+    return None
 
 
 def load_team(folder: str | os.PathLike) -> TeamEntry:

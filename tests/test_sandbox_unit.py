@@ -131,47 +131,53 @@ def test_sandbox_setup_failure_is_not_a_crash(tmp_path):
 
 
 def test_check_c1_csv(tmp_path):
+    """The runner's check is the scorer's (harness.submissions): same rules, same reasons."""
     p = tmp_path / "C1.csv"
     cases = {
         "t,ias_hz\n0,1\n0.5,2\n": None,
-        " t , ias_hz \n0,-1\n": None,
-        "time,ias\n0,1\n": "header",
-        "t,ias_hz\n": "no data row",
-        "t,ias_hz\n0,inf\n": "finite",
-        "t,ias_hz\n0,1,2\n": "two finite numbers",
-        "t,ias_hz\n1,1\n0,1\n": "increase",
-        "t,ias_hz\n0,abc\n": "two finite",
+        " t , ias_hz \n0,-1\n1,-1\n": None,
+        "time,ias\n0,1\n": "header is 'time,ias', expected 't,ias_hz'",
+        "t,ias_hz\n": "no data rows",
+        "t,ias_hz\n0,1\n": None,  # the format; how much of the video it covers is the scorer's to judge
+        "t,ias_hz\n0,inf\n1,1\n": "row 2, column ias_hz: inf is not a finite number",
+        "t,ias_hz\n0,1,2\n1,1\n": "row 2 has 3 fields, expected 2",
+        "t,ias_hz\n1,1\n0,1\n": "times not increasing at row 3",
+        "t,ias_hz\n0,abc\n1,1\n": "row 2, column ias_hz: 'abc' is not a number",
     }
     for text, why in cases.items():
         p.write_text(text)
-        got = solver_api.check_c1_csv(p)
-        assert (got is None) if why is None else (why in got), (text, got)
+        got = solver_api.check_results(tmp_path, "c1")
+        assert (got is None) if why is None else (got.startswith("C1.csv: ") and why in got and "; " in got), \
+            (text, got)
 
 
 def test_check_c2_json(tmp_path):
     good = {"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": 35100.0}
-    (tmp_path / "C2.json").write_text(json.dumps(good))
-    assert solver_api.check_results(tmp_path, "c2") is None
+    for ok in (good, {"modes_hz": good["modes_hz"]}, {**good, "shutter_hz": None}):  # shutter_hz is optional
+        (tmp_path / "C2.json").write_text(json.dumps(ok))
+        assert solver_api.check_results(tmp_path, "c2") is None, ok
     for bad in ({"modes_hz": {"direct": 58.6}}, {"modes_hz": [1, 2], "shutter_hz": 1}, [1],
-                {**good, "shutter_hz": -1}, {**good, "shutter_hz": True}):
+                {**good, "shutter_hz": -1}, {**good, "shutter_hz": True}, {**good, "shutter_hz": "fast"}):
         (tmp_path / "C2.json").write_text(json.dumps(bad))
-        assert solver_api.check_results(tmp_path, "c2"), bad
+        assert solver_api.check_results(tmp_path, "c2").startswith("C2.json: "), bad
     (tmp_path / "C2.json").write_text('{"modes_hz": {"direct": Infinity, "shadow": 1}, "shutter_hz": 1}')
-    assert "not valid JSON" in solver_api.check_results(tmp_path, "c2")
+    assert "modes_hz.direct must be a positive finite number" in solver_api.check_results(tmp_path, "c2")
+    (tmp_path / "C2.json").write_text('{"modes_hz": ')
+    assert "C2.json: not valid JSON" in solver_api.check_results(tmp_path, "c2")
     (tmp_path / "C2.json").write_bytes(b"\xff\xfe")
-    assert "UTF-8" in solver_api.check_results(tmp_path, "c2")
-    assert solver_api.check_results(tmp_path, "c1") == "no C1.csv written"
+    assert "C2.json: not UTF-8 text" in solver_api.check_results(tmp_path, "c2")
+    assert solver_api.check_results(tmp_path, "c1").startswith("C1.csv: not written; ")
 
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(allow_nan=True)), max_size=6))
 def test_check_c1_accepts_exactly_finite_increasing_rows(tmp_path_factory, rows):
-    p = tmp_path_factory.mktemp("c1") / "C1.csv"
-    p.write_text("t,ias_hz\n" + "".join(f"{t!r},{v!r}\n" for t, v in rows))
+    folder = tmp_path_factory.mktemp("c1")
+    (folder / "C1.csv").write_text("t,ias_hz\n" + "".join(f"{t!r},{v!r}\n" for t, v in rows))
     ts = [t for t, _ in rows]
-    valid = bool(rows) and all(math.isfinite(t) and math.isfinite(v) for t, v in rows) and \
+    valid = len(rows) >= 1 and all(math.isfinite(x) and abs(x) <= 1e9 for row in rows for x in row) and \
         all(a < b for a, b in zip(ts, ts[1:]))
-    assert (solver_api.check_c1_csv(p) is None) == valid
+    assert (solver_api.check_results(folder, "c1") is None) == valid
 
 
 def test_inspect_module_reads_without_running(tmp_path):

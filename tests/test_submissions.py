@@ -91,7 +91,7 @@ def test_each_broken_c1_file_rejects_that_team_with_its_reason(world, team):
 
 @pytest.mark.parametrize("team, reason", [
     ("non_utf8", "not UTF-8 text (byte 0xff at offset 50)"),
-    ("huge", "2147.5 MB is over the 52 MB limit"),
+    ("huge", "2048.0 MiB is over the 50 MiB limit"),
 ])
 def test_bytes_and_size(world, team, reason):
     rec = world[1][(team, "c1")]
@@ -114,7 +114,7 @@ def test_each_broken_c2_file_rejects_that_team(world, team, reason):
 
 def test_folders_without_results_and_failed_runs(world):
     recs = world[1]
-    assert recs[("empty_folder", None)].reason == "no result files (C1.csv or C2.json)"
+    assert recs[("empty_folder", None)].reason.startswith("no result files (C1.csv or C2.json); put ")
     assert recs[("code_only", None)].reason == CODE_SUBMISSION_REASON
     assert recs[("timed_out", "c1")].reason == "run timeout: over 600 s"
     assert recs[("ran_ok", "c1")].ok
@@ -247,7 +247,7 @@ def test_one_result_folder_per_challenge_as_harness_run_lays_them_out(tmp_path):
     recs = {(r.team, r.challenge): r for r in score_submissions([runs], refs)}
     assert recs[("team_a", "c1")].ok and recs[("team_a", "c1")].metric("e") == 0.0
     assert recs[("team_a", "c2")].reason == "run crashed: exit code 1"
-    assert recs[("team_b", "c2")].reason == "no result files (C2.json) in c2/"
+    assert recs[("team_b", "c2")].reason.startswith("no result files (C2.json) in c2/; put C2.json in ")
 
 
 def test_team_folders_are_found_below_groups(tmp_path):
@@ -275,3 +275,34 @@ def test_the_modes_file_that_harness_references_writes(tmp_path):
     c2_team(tmp_path / "s", "tracked", track=True, track_bias_hz=0.5)
     (rec,) = score_submissions([tmp_path / "s"], basis)
     assert rec.ok and rec.metric("mean_rel_mode_err") is None and rec.metric("track_e") > 0
+
+
+@pytest.mark.parametrize("text, reason", [
+    (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}}), None),
+    (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": None}), None),
+    (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": 35100}), None),
+    (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": -1}), "C2.json: shutter_hz must be"),
+    ('{"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": Infinity}', "finite number up to 1e+09, not inf"),
+])
+def test_shutter_hz_is_optional_but_checked_when_given(tmp_path, text, reason):
+    from harness.submissions import check_results
+    (tmp_path / "C2.json").write_text(text)
+    entry = load_team(tmp_path)
+    assert check_results(tmp_path, "c2") == entry.rejected.get("c2")  # the runner's check is the scorer's
+    if reason is None:
+        assert entry.c2 is not None and not entry.rejected
+    else:
+        assert reason in entry.rejected["c2"] and "; give the frequency in Hz" in entry.rejected["c2"]
+
+
+_COVERAGE = ("wrong_row_count", "missing_rows_inside")  # judged when scoring (harness.evaluate), not on reading
+
+
+@pytest.mark.parametrize("team", sorted(set(BROKEN_C1) - set(_COVERAGE)) + [
+    "non_utf8", "huge", "json_list", "json_broken", "json_no_shadow", "json_text_mode", "json_nan", "track_only",
+    "bad_view", "empty_folder", "code_only", "bad_toml"])
+def test_each_reason_names_the_file_what_is_wrong_and_what_to_do(world, team):
+    (rec,) = [r for (t, _), r in world[1].items() if t == team]
+    what, _, hint = rec.reason.partition("; ")
+    assert what.startswith(("C1.csv:", "C2.json:", "C2.csv", "team.toml:", "no result files (", "code submission:"))
+    assert len(hint) > 10, rec.reason
