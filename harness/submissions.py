@@ -47,6 +47,8 @@ CODE_SUBMISSION_REASON = ("code submission: needs `harness run` (sandbox); pass 
                           "`harness score` to run it first (docs/sandbox.md)")
 #: Where the rules are written down, for the hints.
 FORMAT_DOC = "docs/submission-format.md"
+#: Folder names that are not teams: hidden ones, and ``_template`` and the like.
+SKIPPED_PREFIXES = ("_", ".")
 
 
 class Rejected(Exception):
@@ -478,7 +480,23 @@ def is_team_folder(folder: Path) -> bool:
 
 
 def _subfolders(folder: Path) -> list[Path]:
-    return sorted(q for q in folder.iterdir() if q.is_dir() and not q.name.startswith("."))
+    return sorted(q for q in folder.iterdir() if q.is_dir() and not q.name.startswith(SKIPPED_PREFIXES))
+
+
+@dataclass(frozen=True)
+class TeamFolder:
+    """A path known to be one team's folder, even one holding nothing the scorer recognises.
+
+    :func:`team_folders` takes it as it is, never as a group of teams: so a
+    team folder picked from a group by someone else (``harness score
+    --contest`` picks the teams with nothing to run) is rejected for what it
+    lacks instead of vanishing.
+    """
+
+    path: Path
+
+    def __fspath__(self) -> str:
+        return os.fspath(self.path)
 
 
 def team_folders(paths: list[str | os.PathLike], depth: int = 3) -> list[Path]:
@@ -488,10 +506,16 @@ def team_folders(paths: list[str | os.PathLike], depth: int = 3) -> list[Path]:
     ``runs/<contest>/submissions/``) is a group: its subfolders are listed in
     turn, ``depth`` levels down at most. Any other subfolder is a team folder
     (an empty one is then rejected for having no results). Hidden folders
-    (starting with ``.``) and files are skipped; order is by name.
+    (starting with ``.``), folders starting with ``_`` (``_template``: not a
+    team), and files are skipped; order is by name. A :class:`TeamFolder` is
+    a team folder whatever it holds.
     """
     found: list[Path] = []
-    for p in map(Path, paths):
+    for p in paths:
+        if isinstance(p, TeamFolder):
+            found.append(Path(p.path))
+            continue
+        p = Path(p)
         if is_team_folder(p):
             found.append(p)
         elif p.is_dir():

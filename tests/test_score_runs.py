@@ -37,6 +37,9 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     rows = ["t,ias_hz"] + [f"{line.split(',')[1]},{line.split(',')[4]}" for line in frames]
     (subs / "oracle").mkdir()
     (subs / "oracle" / "C1.csv").write_text("\n".join(rows) + "\n")
+    shutil.copytree(ROOT / "submissions" / "_template", subs / "_template")   # the folder to copy: not a team
+    (subs / "notes_only").mkdir()
+    (subs / "notes_only" / "notes.txt").write_text("no results, sorry\n")
     out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
                           "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-baselines",
                           "--no-report"], capture_output=True, text=True, cwd=tmp_path)
@@ -49,6 +52,9 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     team_toml = (ROOT / "submissions" / "_template" / "team.toml").read_text()
     assert records["good"]["name"] != "good" and records["good"]["name"] in team_toml  # team.toml's name is kept
     assert records["crash"]["status"] == "rejected" and "crashed" in records["crash"]["reason"]
+    assert records["notes_only"]["status"] == "rejected"
+    assert records["notes_only"]["reason"].startswith("no result files (C1.csv or C2.json) (found notes.txt); put ")
+    assert "_template" not in records
     # the runs are kept and cached: a second score does not re-run them
     run_json = tmp_path / "runs" / "submissions" / "good" / "c1" / "run.json"
     before = (run_json.stat().st_mtime_ns, run_json.read_bytes())

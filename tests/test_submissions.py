@@ -277,6 +277,42 @@ def test_the_modes_file_that_harness_references_writes(tmp_path):
     assert rec.ok and rec.metric("mean_rel_mode_err") is None and rec.metric("track_e") > 0
 
 
+def test_a_team_with_no_result_file_is_rejected_with_or_without_contest(tmp_path, capsys):
+    """Only notes.txt, or c1.csv in lower case: a rejected row and exit 1, whether --contest is given or not."""
+    refs = make_references(tmp_path / "references")
+    contest = make_contest(tmp_path / "contest")
+    subs = tmp_path / "subs"
+    c1_team(subs, "good")
+    (subs / "notes_only").mkdir()
+    (subs / "notes_only" / "notes.txt").write_text("we ran out of time\n")
+    (subs / "lower_case").mkdir()
+    (subs / "lower_case" / "c1.csv").write_text(GOOD_CSV)
+    (subs / "empty").mkdir()
+    found = {}
+    for how, extra in (("plain", ()), ("contest", ("--contest", contest, "--no-baselines"))):
+        run = _score(subs, "--references", refs, *extra, "--out", tmp_path / how, "--no-report", cwd=tmp_path,
+                     capsys=capsys)
+        assert run.returncode == 1, (how, run.stderr)
+        records = json.loads((tmp_path / how / "scores.json").read_text())["records"]
+        found[how] = {r["team"]: (r["status"], r["reason"]) for r in records}
+    assert found["contest"] == found["plain"]
+    assert found["plain"]["good"][0] == "ok"
+    assert found["plain"]["notes_only"] == ("rejected", found["plain"]["notes_only"][1])
+    assert "no result files (C1.csv or C2.json) (found notes.txt); put C1.csv or C2.json" in \
+        found["plain"]["notes_only"][1]
+    assert "(found c1.csv)" in found["plain"]["lower_case"][1] and "case-sensitive" in found["plain"]["lower_case"][1]
+    assert found["plain"]["empty"][0] == "rejected"
+
+
+def test_the_template_is_not_a_team(tmp_path):
+    from harness.submissions import team_folders
+    c1_team(tmp_path / "subs", "a")
+    (tmp_path / "subs" / "_template").mkdir()
+    (tmp_path / "subs" / "_template" / "solver.py").write_text("def solve_c1(video, out_dir):\n    pass\n")
+    assert [p.name for p in team_folders([tmp_path / "subs"])] == ["a"]
+    assert [p.name for p in team_folders([tmp_path / "subs" / "_template"])] == ["_template"]  # named: it is read
+
+
 @pytest.mark.parametrize("text, reason", [
     (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}}), None),
     (json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}, "shutter_hz": None}), None),
@@ -306,3 +342,12 @@ def test_each_reason_names_the_file_what_is_wrong_and_what_to_do(world, team):
     what, _, hint = rec.reason.partition("; ")
     assert what.startswith(("C1.csv:", "C2.json:", "C2.csv", "team.toml:", "no result files (", "code submission:"))
     assert len(hint) > 10, rec.reason
+
+
+def test_a_broken_reference_file_is_a_user_error_with_a_hint(tmp_path, capsys):
+    refs = make_references(tmp_path / "badrefs")
+    (refs / "C1_ias.csv").write_text("garbage\n1\n")
+    c1_team(tmp_path / "subs", "a")
+    run = _score(tmp_path / "subs", "--references", refs, "--out", tmp_path / "r", cwd=tmp_path, capsys=capsys)
+    assert run.returncode == 2 and run.stderr.count("\n") == 1
+    assert "C1_ias.csv: no column 't' (columns: garbage); rebuild them with `harness references" in run.stderr

@@ -99,7 +99,8 @@ def resolve_bases(args: argparse.Namespace):
     found = next((c for c in candidates if has_references(c)), None)
     truth = None
     if contest is not None and contest.synthetic and contest.truth_dir is not None and contest.truth_dir.is_dir():
-        truth = load_truth(contest.truth_dir)
+        truth = _with_hint(load_truth, contest.truth_dir,
+                           hint="regenerate the contest with `harness synth` (docs/contest-format.md)")
     if found is None:
         if args.references is not None or contest is None or truth is None:
             raise HarnessError(f"no reference files in {candidates[0]}", hint=f"run `harness references "
@@ -107,27 +108,48 @@ def resolve_bases(args: argparse.Namespace):
         print(f"harness score: no references in {' or '.join(map(str, candidates))}: scoring against the truth only; "
               f"run `harness references {args.contest}` for the references", file=sys.stderr)
         return None, truth, contest
-    return load_references(found, contest), truth, contest
+    hint = (f"rebuild them with `harness references {args.contest or 'CONTEST_DIR'} -o {found}` "
+            "(docs/references.md), or pass --references DIR")
+    return _with_hint(load_references, found, contest, hint=hint), truth, contest
+
+
+def _with_hint(load, *args, hint: str):
+    """``load(*args)``; a :class:`HarnessError` without a hint (a broken reference file...) gets ``hint``."""
+    try:
+        return load(*args)
+    except HarnessError as exc:
+        if exc.hint:
+            raise
+        raise HarnessError(exc.message, path=exc.path, hint=hint) from None
 
 
 def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str]:
     """Run the code submissions among ``args.submissions`` (and the baselines) in the sandbox; the folders to score.
 
     Without a contest nothing can run: the folders are returned as they are (code
-    submissions are then rejected by the scorer, saying they need a run). A run
-    that could not start at all (``sandbox_unavailable``) leaves no run folder:
-    its record is written under ``scratch`` so that the team gets a row saying why.
+    submissions are then rejected by the scorer, saying they need a run). With
+    one, the teams are the scorer's (:func:`harness.submissions.team_folders`),
+    each passed on as a :class:`harness.submissions.TeamFolder`: those holding
+    code are replaced by their run folders, the others are scored as they are
+    (a folder with nothing recognisable is rejected for it, as without a
+    contest). A run that could not start at all (``sandbox_unavailable``)
+    leaves no run folder: its record is written under ``scratch`` so that the
+    team gets a row saying why.
     """
     from harness import runner
     from harness.progress import bar
+    from harness.submissions import TeamFolder, team_folders
 
     if contest is None:
         return list(args.submissions)
-    entries, results_only = runner.resolve_entries(list(args.submissions))
+    entries, _ = runner.resolve_entries(list(args.submissions))
+    code = {e.root for e in entries if e.kind == "submission"}
+    team_paths = [p for p in args.submissions if Path(p).resolve() != runner.solvers_dir()]
+    results_only = [TeamFolder(p) for p in team_folders(team_paths) if p.resolve() not in code]
     if not args.no_baselines:
         entries += runner.baseline_entries()
     if not entries:
-        return [str(p) for p in results_only]
+        return results_only
     runs_dir = Path(args.runs) if args.runs else Path("runs") / contest.name
     missing = {c: spec.mute_video for c, spec in contest.challenges.items() if not spec.mute_video.is_file()}
     if missing and any(e.kind == "baseline" for e in entries):
@@ -139,7 +161,7 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
         with runner.sigterm_as_interrupt():
             records = runner.run_all(entries, contest, runs_dir, challenges=available, jobs=args.jobs,
                                      rerun=args.rerun, no_sandbox=args.no_sandbox, progress=bar)
-    folders = [str(p) for p in results_only]
+    folders: list = list(results_only)
     for entry in entries:
         folder = runs_dir / f"{entry.kind}s" / entry.name
         if folder.is_dir():
