@@ -17,6 +17,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import re
 import shlex
 import shutil
 import signal
@@ -38,6 +39,7 @@ from harness import atomic, sandbox, solver_api
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
+from harness.submissions import clip
 
 #: Every status a run can end with.
 STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",
@@ -335,26 +337,48 @@ def _copy_results(src: Path, dst: Path, challenge: str, cap: int) -> tuple[list[
             continue
         if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
             kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
-            return copied, f"{name} is {kind}"
+            return copied, f"{name}: {kind}; write the result itself as a plain file into the --out folder"
         try:
             fd = os.open(p, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
             with os.fdopen(fd, "rb") as f:
                 data = f.read(cap + 1)
         except OSError as exc:
-            return copied, f"{name} cannot be read ({exc.strerror})"
+            return copied, f"{name}: cannot be read ({exc.strerror}); write it as a plain readable file"
         if len(data) > cap:
-            return copied, f"{name} exceeds the output limit"
+            return copied, (f"{name}: over the {cap / 2**20:.0f} MiB output limit; "
+                            "write one row per video frame, with fewer digits")
         (dst / name).write_bytes(data)
         copied.append(name)
     return copied, None
+
+
+#: Longest stderr line quoted in a crash's reason (its start and end are kept).
+STDERR_TAIL_CHARS = 400
 
 
 def _stderr_tail(path: Path) -> str:
     with contextlib.suppress(OSError):
         lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
         if lines:
-            return " ".join(lines[-1].split())[:200]
+            return clip(lines[-1], STDERR_TAIL_CHARS)
     return ""
+
+
+def host_paths(text: str, mounts: list[tuple[str, str]]) -> str:
+    """``text`` with the paths inside the sandbox (``/input/C1_mute.mp4``, ``/out/...``) as the host's.
+
+    Parameters
+    ----------
+    text : str
+        A reason built from what the solver printed.
+    mounts : list of (host, inside)
+        Each folder or file the run saw, as in :class:`harness.sandbox.View`.
+    """
+    hosts = {inside: host for host, inside in mounts}
+    if not hosts:
+        return text
+    inside = "|".join(re.escape(i) for i in sorted(hosts, key=len, reverse=True))
+    return re.sub(rf"(?<![\w./-])({inside})(?=[/\s:;,'\")\]]|$)", lambda m: hosts[m.group(1)], text)
 
 
 def _status(outcome: sandbox.Outcome, stage: Path, challenge: str, cap: int) -> tuple[str, str, list[str]]:
@@ -365,7 +389,8 @@ def _status(outcome: sandbox.Outcome, stage: Path, challenge: str, cap: int) -> 
         return outcome.verdict, outcome.reason, []
     if outcome.exit_code != 0:
         tail = _stderr_tail(stage / "stderr.log")
-        return "crashed", f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else ""), []
+        return "crashed", (f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else "")
+                           + "; the whole error is in stderr.log beside run.json"), []
     copied, why = _copy_results(stage / "out", stage, challenge, cap)
     why = why or solver_api.check_results(stage, challenge)
     if why:
@@ -423,6 +448,8 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
                                   stderr_path=stage / "stderr.log", watch_dir=stage / "out", sandbox=isolated,
                                   cancel=cancel)
         status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
+        if isolated:  # the solver saw /input/..., /out: say which files those are here
+            reason = host_paths(reason, [*view.ro, (str(final_dir), view.rw[0][1])])
         if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == "crashed" and entry.module:
             reason = f"the module has no solve_{challenge}: {reason}"
         record = RunRecord(**base, status=status, reason=reason, exit_code=outcome.exit_code, wall_s=outcome.wall_s,
@@ -536,6 +563,7 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
                 with contextlib.suppress(FileNotFoundError):
                     (out_dir / name).unlink()
         record.out_dir = str(out_dir)
+        record.reason = record.reason.replace(str(Path(tmp) / "run"), str(out_dir))
         atomic.write_json(out_dir / "run.json", record.to_dict())
     return record
 
@@ -557,12 +585,17 @@ def sigterm_as_interrupt():
 
 
 def _size(n: int | None) -> str:
-    return "" if n is None else f"{n / 2**20:.0f} MB"
+    return "" if n is None else f"{n / 2**20:.0f} MiB"
+
+
+#: Width of the reason column of :func:`format_records`: longer reasons are wrapped, never cut.
+REASON_WIDTH = 70
 
 
 def format_records(records: list[RunRecord]) -> str:
-    """A table of run records for the terminal."""
+    """A table of run records for the terminal; the reason is wrapped whole (``run.json`` holds it too)."""
     rows = [[r.team + (" (baseline)" if r.kind == "baseline" else ""), r.challenge, r.status,
              "" if r.wall_s is None else f"{r.wall_s:.2f}", "" if r.cpu_s is None else f"{r.cpu_s:.2f}",
-             _size(r.peak_mem_bytes), "yes" if r.cached else "", r.reason[:80]] for r in records]
-    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "cached", "reason"])
+             _size(r.peak_mem_bytes), "yes" if r.cached else "", " ".join(r.reason.split())] for r in records]
+    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "cached", "reason"],
+                    maxcolwidths=[None] * 7 + [REASON_WIDTH])

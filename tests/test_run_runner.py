@@ -270,3 +270,46 @@ def test_run_with_a_missing_contest_video_is_a_one_line_error(tmp_path):
                         "--out", str(tmp_path / "runs")], capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "C1_mute.mp4" in p.stderr
     assert not (tmp_path / "runs").exists()
+
+
+@needs_bwrap
+def test_a_c2_json_without_shutter_hz_is_valid_output(tmp_path):
+    contest = make_contest(tmp_path)
+    write = "def solve_c2(video, out_dir):\n    (out_dir / 'C2.json').write_text({!r})\n"
+    modes = '"modes_hz": {"direct": 58.6, "shadow": 55.0}'
+    teams = {"absent": f"{{{modes}}}", "null": f'{{{modes}, "shutter_hz": null}}',
+             "negative": f'{{{modes}, "shutter_hz": -1}}'}
+    entries = [e for name, text in teams.items()
+               for e in runner.resolve_entries([str(make_team(tmp_path, name, write.format(text)))])[0]]
+    records = {r.team: r for r in runner.run_all(entries, contest, tmp_path / "runs")}
+    assert records["absent"].status == records["null"].status == "ok", records
+    assert records["negative"].status == "invalid_output"
+    assert records["negative"].reason.startswith("C2.json: shutter_hz must be a positive finite number")
+
+
+def test_sandbox_paths_in_a_reason_are_given_as_the_host_paths():
+    mounts = [("/data/contest/videos/C2_mute.mp4", "/input/C2_mute.mp4"), ("/data/subs/team", "/solver"),
+              ("/data/runs/submissions/team/c2", "/out")]
+    text = ("exit code 1; last stderr line: harness.errors.HarnessError: /input/C2_mute.mp4: no beam found; "
+            'File "/solver/solver.py", line 3; wrote /out/C2.json; /outside and /solvers stay')
+    assert runner.host_paths(text, mounts) == (
+        "exit code 1; last stderr line: harness.errors.HarnessError: /data/contest/videos/C2_mute.mp4: no beam found; "
+        'File "/data/subs/team/solver.py", line 3; wrote /data/runs/submissions/team/c2/C2.json; /outside and '
+        "/solvers stay")
+
+
+@needs_bwrap
+def test_a_crash_reason_is_kept_whole_with_host_paths(tmp_path):
+    contest = make_contest(tmp_path)
+    make_team(tmp_path, "verbose", "def solve_c2(video, out_dir):\n    raise RuntimeError(f'{video}: '"
+              " + 'the beam could not be found in any frame, ' * 3 + 'ENDOFCAUSE')\n")
+    p = harness_cli("run", str(tmp_path / "subs" / "verbose"), "--contest", str(contest),
+                    "--out", str(tmp_path / "runs"))
+    assert p.returncode == 0, p.stderr
+    video = str(contest / "videos" / "C2_mute.mp4")
+    record = json.loads((tmp_path / "runs/submissions/verbose/c2/run.json").read_text())
+    assert record["status"] == "crashed" and "/input/" not in record["reason"]
+    assert f"RuntimeError: {video}: the beam" in record["reason"] and "ENDOFCAUSE" in record["reason"]
+    table = p.stdout.split("reason", 1)[1]
+    assert "ENDOFCAUSE" in table and "stderr.log" in table         # wrapped, not cut
+    assert max(map(len, p.stdout.splitlines())) < 160
