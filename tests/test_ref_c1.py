@@ -108,8 +108,49 @@ def test_rotor_that_stops_and_restarts_the_other_way(jitter):
 
 def test_marks_count_that_does_not_fit():
     sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=0.6)
-    with pytest.raises(TapeMismatch, match="does not repeat"):
+    with pytest.raises(TapeMismatch, match="does not repeat every 70 edges but every 72.*suggest 36 marks"):
         _run(_with_marks(sc, 35))
+
+
+@pytest.mark.parametrize("n_true, n_given, ratio, snr, ripple", [
+    (36, 12, 0.6, 40, 0.0), (36, 24, 1.4, 10, 0.005), (36, 72, 0.7, 10, 0.005), (36, 72, 1.25, 40, 0.0),
+    (24, 36, 0.6, 10, 0.005), (60, 36, 1.25, 10, 0.005)])
+def test_a_wrong_marks_count_is_refused_with_the_count_the_data_suggest(n_true, n_given, ratio, snr, ripple):
+    """A count off by a factor fits the edges as well (the IAS would be off by n_true / n_given): the odd mark
+    repeats every 2 n_true edges, and only the right count has that period."""
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, n_marks=n_true, odd_ratio=ratio, odd_mark=5,
+                               snr_db=snr, ripple=ripple, seed=n_given)
+    with pytest.raises(TapeMismatch, match=f"suggest {n_true} marks"):
+        _run(_with_marks(sc, n_given))
+    _, e = _run(sc)  # the right count, same track
+    assert e < 1e-5
+
+
+def test_a_wrong_marks_count_through_the_command(tmp_path, capsys):
+    import soundfile as sf
+
+    from harness import cli
+
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=0.7)
+    sf.write(tmp_path / "c1.wav", sc.samples, int(sc.rate_hz))
+    out = tmp_path / "out"
+    rc = cli.main(["references", "c1", str(tmp_path / "c1.wav"), "--marks", "24", "--audio-lag-ms", "127",
+                   "--fps", "30", "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and not out.exists()
+    assert "\n" not in err and "c1.wav" in err and "suggest 36 marks" in err
+
+
+def test_a_regular_tape_cannot_tell_its_count():
+    """No odd mark, no mark errors, no ripple: every count fits (docs/references.md, Limits); the right one works."""
+    from harness.references import edges, tape
+
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=1.0, snr_db=20)
+    et = edges.detect_edges(sc.samples, sc.rate_hz)
+    run = max(tape.split_runs(et.t_s, et.rising, 0.25), key=lambda r: r.n_edges)
+    assert tape.pattern_period(run.t_s, 36) is None and tape.pattern_period(run.t_s, 24) is None
+    _, e = _run(sc)
+    assert e < 1e-6
 
 
 def test_under_two_revolutions():

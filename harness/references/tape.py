@@ -53,6 +53,14 @@ GLITCH_LONG = 2.5
 #: Largest RMS residual of the geometry fit (in edge spacings) for the marks count to be taken as fitting the data.
 MAX_RESIDUAL_SPACINGS = 0.1
 
+#: The edge pattern tells the marks count when its period explains it this many standard deviations above noise.
+PATTERN_Z = 10.0
+#: A divisor of the pattern's period is the period when it explains this share of the pattern and not
+#: significantly less (this many standard deviations); a multiple is when it explains significantly more.
+EQUIVALENT_SHARE = 0.9
+EQUIVALENT_Z = 3.0
+MORE_Z = 6.0
+
 #: An odd mark is declared when its width deviation exceeds this many robust standard deviations of the others'.
 ODD_MARK_SIGMAS = 6.0
 
@@ -319,8 +327,9 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs:
     Raises
     ------
     TapeMismatch
-        If the run is under two revolutions, or if the edge pattern does not repeat every
-        ``2 n_marks`` edges (RMS residual above ``max_residual`` of an edge spacing).
+        If the run is under two revolutions, if the edge pattern's period is not ``2 n_marks`` edges
+        (:func:`pattern_period`; the message gives the count the data suggest), or if the pattern does not
+        fit ``n_marks`` (RMS residual above ``max_residual`` of an edge spacing).
     """
     m2 = 2 * n_marks
     if run.n_edges < 2 * m2 + 1:
@@ -328,39 +337,108 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs:
     psi_full, resid, _ = fit_positions(run, n_marks, knot_revs=knot_revs)
     max_residual = MAX_RESIDUAL_SPACINGS if max_residual is None else max_residual
     own, better = check_marks_count(run, n_marks)
+    if better is not None:
+        p = 2 * better
+        how = (f"repeats every {p} edges, not only every {m2}" if m2 % p == 0 else
+               f"does not repeat every {m2} edges but every {p}")
+        raise TapeMismatch(f"the edge pattern {how} ({n_marks} marks given): the data suggest {better} marks")
     if own > max_residual or np.any(np.diff(psi_full) <= 0) or psi_full[-1] >= 1:
         raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges "
                            f"(residual {own:.2f} edge spacings)")
-    if better is not None:
-        raise TapeMismatch(f"the edge pattern does not repeat every {m2} edges: {better} marks fit it far better")
     geo = decompose(psi_full, n_marks, model)
     geo.residual_rev = resid
     return geo
 
 
-def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_revs: int = 40,
-                      factor: float = 3.0) -> tuple[float, int | None]:
-    """The fit residual (edge spacings) and another marks count that explains the pattern ``factor`` times better.
+def check_marks_count(run: Run, n_marks: int, *, knot_revs: float = 0.5, max_revs: int = 40
+                      ) -> tuple[float, int | None]:
+    """The fit residual (edge spacings) and the marks count the edge pattern suggests instead, if any.
 
     A supple spline (a knot every half revolution) follows sudden speed changes, so the residual measures
     the pattern, not the speed profile; the geometry itself is estimated with a stiffer one (one revolution,
-    measured best).
-
-    The fit is repeated on (at most) the first ``max_revs`` revolutions for ``n_marks - 1``, ``n_marks + 1``
-    and ``2 n_marks`` (a tape counted by half): with an odd mark, a wrong count leaves the odd mark's signature
-    in the residual. A tape with no mark standing out cannot be checked this way (every count fits).
+    measured best). The residual is computed on (at most) the first ``max_revs`` revolutions. The other
+    count comes from :func:`pattern_period` (None: the pattern fits ``n_marks``, or is too weak to tell).
     """
     n = min(run.n_edges, 2 * n_marks * max_revs + 1)
     sub = Run(run.t_s[:n], run.rising[:n])
     own = fit_positions(sub, n_marks, knot_revs=knot_revs)[1] * 2 * n_marks
-    floor = 0.01  # edge spacings: below this, timing noise, not pattern
-    for other in (n_marks - 1, n_marks + 1, 2 * n_marks):
-        if other < 2 or n < 2 * (2 * other) + 1:
-            continue
-        r = fit_positions(sub, other, knot_revs=knot_revs)[1] * 2 * other
-        if own > factor * max(r, floor / factor):
-            return own, other
-    return own, None
+    period = pattern_period(run.t_s, n_marks)
+    return own, (period // 2 if period is not None and period != 2 * n_marks else None)
+
+
+def interval_pattern(t_s: np.ndarray, window_edges: int) -> np.ndarray:
+    """Log edge intervals minus their local quadratic trend over ``window_edges`` (the speed), ends trimmed.
+
+    What is left is the tape's pattern (it repeats every revolution, whatever the speed) and timing noise.
+    """
+    from scipy import signal
+
+    log_dt = np.log(np.diff(t_s))
+    w = window_edges | 1
+    if log_dt.size < 3 * w:
+        return np.zeros(0)
+    half = w // 2
+    return (log_dt - signal.savgol_filter(log_dt, w, 2))[half:-half]
+
+
+def _folded_ess(q: np.ndarray, period: int) -> float:
+    """Sum of squares of ``q`` explained by a pattern of ``period`` (even) beyond the two parities' means."""
+    k = np.arange(q.size)
+    s, c = np.bincount(k % period, q, period), np.bincount(k % period, None, period)
+    s2, c2 = np.bincount(k % 2, q, 2), np.bincount(k % 2, None, 2)
+    return float(np.sum(s * s / c) - np.sum(s2 * s2 / c2))
+
+
+def pattern_period(t_s: np.ndarray, n_marks: int) -> int | None:
+    """The number of edges after which the edge pattern of a run repeats (``2 x`` the marks), or None.
+
+    The normalised edge intervals (:func:`interval_pattern`) are folded over every even period ``P`` up to
+    a third of the run; the sum of squares a period explains, over the ``P - 2`` degrees of freedom it adds
+    to the duty, is a chi-square in the noise's units. The period found:
+
+    1. the one that explains the pattern most significantly; None if that is under
+       ``PATTERN_Z`` standard deviations above noise (a tape too regular to tell its count);
+    2. replaced by its smallest divisor that explains at least ``EQUIVALENT_SHARE`` of it and not
+       significantly less (``EQUIVALENT_Z``): a pattern that repeats every ``P / 2`` repeats every ``P``;
+    3. replaced by its smallest multiple that explains significantly more (``MORE_Z``), and back to 2
+       (a strong twice-per-revolution ripple can make half the period look best).
+
+    With an odd mark the true period explains about twice what any other does; a once-per-revolution
+    ripple or random mark errors also repeat every revolution. ``n_marks`` sets the detrending window.
+    """
+    m2 = 2 * n_marks
+    q = interval_pattern(np.asarray(t_s, float), m2)
+    n = q.size
+    top = min(n // 3, max(3 * m2, 200)) // 2 * 2
+    if top < max(m2, 4):
+        return None
+    periods = np.arange(4, top + 1, 2)
+    ess = {int(p): _folded_ess(q, int(p)) for p in periods}
+    par = np.arange(n) % 2
+    total = float(np.sum(q * q) - np.sum(np.bincount(par, q, 2) ** 2 / np.bincount(par, None, 2)))
+    sigma2 = min((total - ess[p]) / (n - p) for p in ess)
+    if not sigma2 > 0:
+        return None
+
+    def z(p, base=None):  # significance of what p explains (beyond what base explains)
+        extra = ess[p] - (ess[base] if base else 0.0)
+        dof = p - (base if base else 2)
+        return (extra / sigma2 - dof) / np.sqrt(2.0 * dof)
+
+    best = max(ess, key=z)
+    if z(best) < PATTERN_Z:
+        return None
+    for _ in range(8):
+        down = [d for d in ess if best % d == 0 and d < best
+                and ess[d] - (d - 2) * sigma2 >= EQUIVALENT_SHARE * (ess[best] - (best - 2) * sigma2)
+                and z(best, d) < EQUIVALENT_Z]
+        if down:
+            best = min(down)
+        up = [m for m in ess if m % best == 0 and m > best and z(m, best) > MORE_Z]
+        if not up:
+            return best
+        best = min(up)
+    return best
 
 
 def _smooth_residual(t: np.ndarray, u: np.ndarray, m2: int) -> float:
