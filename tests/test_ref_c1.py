@@ -181,3 +181,23 @@ def test_clicks_and_a_dropout_on_the_line():
     assert r.geometry.extra["spurious_edges_removed"] >= 2
     assert any(run["cut_at_dropout"][1] for run in r.runs)
     assert e < 1e-7  # the angle across the dropout is known from the tape: as good as a clean track
+
+
+def _width_error_marks(est, truth):
+    """Largest width error (in marks) after the best circular alignment, either way round (rev / marks)."""
+    return min(np.max(np.abs(np.roll(t, s) - est)) * truth.size
+               for t in (truth, truth[::-1]) for s in range(truth.size))
+
+
+@pytest.mark.parametrize("ratio, jitter, ripple, snr, sign", [
+    (0.6, 0.0, 0.0, 40, -1), (0.7, 0.003, 0.007, 40, -1), (1.4, 0.003, 0.0, 10, 1), (0.8, 0.0, 0.01, 20, 1)])
+def test_mark_widths_keep_the_odd_mark_whole(ratio, jitter, ripple, snr, sign):
+    """The widths pair stripes from the odd mark's first edge (whatever its parity) and match the tape's."""
+    knots = tuple((t, sign * w) for t, w in KNOTS)
+    sc = scenarios.c1_scenario(knots=knots, odd_ratio=ratio, jitter_std=jitter, ripple=ripple, snr_db=snr, seed=11)
+    geo = _run(sc)[0].geometry
+    w = geo.mark_widths_rev()
+    assert w.size == 36 and w.sum() == pytest.approx(1.0)
+    assert _width_error_marks(w, sc.widths_rev) < 0.005  # measured 0.0003 to 0.0036
+    assert w[geo.odd_stripe // 2] == pytest.approx(sc.widths_rev.min() if ratio < 1 else sc.widths_rev.max(),
+                                                    rel=0.01)

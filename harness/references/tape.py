@@ -108,6 +108,9 @@ class Geometry:
         Amplitude (rev) of the first-harmonic component of ``psi_full`` (ripple or geometry: not separable).
     residual_rev : float
         RMS residual of the least-squares fit (rev).
+    mark_start : int
+        Parity (0 or 1) of the edges that start a mark (a mark is two stripes): the odd mark's first stripe's;
+        with no odd mark, the parity of the run's rising edges (the probe's polarity is unknown: a convention).
     """
 
     n_marks: int
@@ -119,12 +122,14 @@ class Geometry:
     duty: float
     ripple_rev: float
     residual_rev: float
+    mark_start: int = 0
     extra: dict = field(default_factory=dict)
 
     def mark_widths_rev(self, which: str = "psi") -> np.ndarray:
-        """Widths of the ``n_marks`` marks (rev, summing to 1), marks starting at even edges."""
+        """Widths of the ``n_marks`` marks (rev, summing to 1) in the observed order, from the mark at edge
+        ``mark_start``: the odd mark whole (at ``odd_stripe // 2``), not split between two marks."""
         p = getattr(self, which)
-        starts = np.concatenate((p[0::2], [1.0 + p[0]]))
+        starts = np.concatenate((p[self.mark_start::2], [1.0 + p[self.mark_start]]))
         return np.diff(starts)
 
 
@@ -294,8 +299,8 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     psi = psi - psi[0]
     return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
                     odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
-                    residual_rev=0.0, extra={"model_used": model_used, "ripple_chi2": float(q),
-                                             "ripple_found": ripple_found})
+                    residual_rev=0.0, mark_start=j % 2 if odd else 0,
+                    extra={"model_used": model_used, "ripple_chi2": float(q), "ripple_found": ripple_found})
 
 
 def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int, first: int) -> float:
@@ -347,6 +352,8 @@ def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs:
                            f"(residual {own:.2f} edge spacings)")
     geo = decompose(psi_full, n_marks, model)
     geo.residual_rev = resid
+    if geo.odd_stripe < 0:
+        geo.mark_start = 0 if run.rising[0] else 1
     return geo
 
 
