@@ -159,6 +159,14 @@ def test_under_two_revolutions():
         _run(sc)
 
 
+def test_a_run_that_starts_in_the_odd_marks_wide_stripe():
+    """Before its first edge the rotor crossed less than that stripe: the odd mark's, 1.4 nominal spacings."""
+    sc = scenarios.c1_scenario(knots=SHORT, n_marks=24, odd_ratio=1.4, odd_mark=429 % 24, polarity=-1, stereo=True,
+                               snr_db=34.26, audio_lag_s=-0.27617, ripple=0.005, duration_s=5.0, seed=429)
+    _, e = _run(sc)
+    assert e < 2e-7  # measured 2.8e-8; 2.7e-6 with the nominal spacing as the limit
+
+
 def _with_marks(sc, n):
     import dataclasses
 

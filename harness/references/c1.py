@@ -61,7 +61,6 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
         removed += n
     longest = int(np.argmax([r.n_edges for r in runs]))
     geo = _tape.estimate_geometry(runs[longest], n_marks, marks_model, knot_revs=knot_revs)
-    spacing = 1.0 / (2 * n_marks)
     lo, hi = audio_span_s if audio_span_s is not None else (-np.inf, np.inf)
     laws, info, joins = [], [], []
     aligned = {longest: (0, False)}
@@ -78,7 +77,7 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
         # a run is cut by the recording (not ended by a halt) when its next edge is not yet overdue there
         first_dt = run.t_s[1] - run.t_s[0] if run.n_edges > 1 else still_gap_s
         last_dt = run.t_s[-1] - run.t_s[-2] if run.n_edges > 1 else still_gap_s
-        laws.append(_ias.RunLaw(run.t_s, u, spacing,
+        laws.append(_ias.RunLaw(run.t_s, u, _tape.end_stripes_rev(run.n_edges, geo, offset, reverse),
                                 open_start=run.cut_start or run.t_s[0] - lo < min(OVERDUE * first_dt, still_gap_s),
                                 open_end=run.cut_end or hi - run.t_s[-1] < min(OVERDUE * last_dt, still_gap_s),
                                 interp=interp))

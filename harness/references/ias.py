@@ -9,8 +9,9 @@ The angle law ``u(t)`` (unsigned, rev, increasing) is built run by run:
   stopping: a quadratic through the last four edges gives the speed ``v`` at
   the last edge and the deceleration ``a``; the law goes on at that constant
   deceleration until it halts, ``v^2 / (2 a)`` later. The rotor cannot travel
-  a whole edge spacing ``s`` more (it would have made an edge), so the halt
-  distance is kept within ``[0.05 s, 0.95 s]``. The start is the same in reverse;
+  the whole stripe ``s`` beyond the edge (it would have made an edge; ``s`` from
+  the tape geometry, the odd mark's stripes included), so the halt distance is
+  kept within ``[0.05 s, 0.95 s]``. The start is the same in reverse;
   where a run is cut by the end of the recording instead (the next edge is not yet
   overdue: less than 1.5 last intervals have passed), the law goes on at the end speed;
 - between runs the rotor is still: ``u`` is constant, the IAS is 0; except across a dropout (a run cut
@@ -32,11 +33,14 @@ INTERPOLATIONS = ("pchip", "cubic", "linear")
 
 @dataclass
 class RunLaw:
-    """The angle law of one run."""
+    """The angle law of one run.
+
+    ``spacing_rev``: the stripe before the first edge and the one after the last (rev), or one value for both.
+    """
 
     t_s: np.ndarray
     u_rev: np.ndarray
-    spacing_rev: float
+    spacing_rev: float | tuple[float, float]
     open_start: bool   # the run is cut by the start of the recording (no halt before it)
     open_end: bool
     interp: str
@@ -49,8 +53,9 @@ class RunLaw:
             self._f = interpolate.CubicSpline(t, u, extrapolate=False)
         else:
             self._f = lambda x: np.interp(x, t, u)
-        self.v_start, self.a_start = _end_kinematics(t[:4] - t[0], u[:4] - u[0], self.spacing_rev, start=True)
-        self.v_end, self.a_end = _end_kinematics(t[-4:] - t[-1], u[-4:] - u[-1], self.spacing_rev, start=False)
+        s_start, s_end = np.broadcast_to(np.asarray(self.spacing_rev, dtype=float), (2,))
+        self.v_start, self.a_start = _end_kinematics(t[:4] - t[0], u[:4] - u[0], s_start, start=True)
+        self.v_end, self.a_end = _end_kinematics(t[-4:] - t[-1], u[-4:] - u[-1], s_end, start=False)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)

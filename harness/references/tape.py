@@ -537,3 +537,13 @@ def edge_angles(run: Run, geo: Geometry, offset: int = 0, reverse: bool = False)
     # going backwards over the tape, positions decrease: the unsigned angle is their negative
     ang = -tape_angle(offset - k, geo) if reverse else tape_angle(offset + k, geo)
     return ang - ang[0]
+
+
+def end_stripes_rev(n_edges: int, geo: Geometry, offset: int = 0, reverse: bool = False) -> tuple[float, float]:
+    """Widths (rev) of the stripes just before a run's first edge and just after its last, under the geometry.
+
+    A rotor that starts (stops) there crossed less than that stripe before the first (after the last) edge.
+    """
+    k = np.array([-1, 0, n_edges - 1, n_edges])
+    ang = -tape_angle(offset - k, geo) if reverse else tape_angle(offset + k, geo)
+    return float(ang[1] - ang[0]), float(ang[3] - ang[2])
