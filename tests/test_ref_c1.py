@@ -32,7 +32,7 @@ def four():
 def test_odd_mark_is_corrected_and_correction_matters(four):
     sc = four["odd"]
     r, e = _run(sc)
-    assert e < 1e-6
+    assert e < 3e-8  # measured 4.6e-9
     _, e_none = _run(sc, marks_model="none")
     assert e_none > 100 * e and e_none > 1e-5
     assert abs(r.geometry.odd_ratio - 0.6) < 0.02
@@ -44,7 +44,7 @@ def test_ripple_is_kept_by_the_default_and_erased_by_the_full_model(four):
     r, e = _run(sc)
     assert r.geometry.extra["model_used"] == "hybrid"
     _, e_full = _run(sc, marks_model="full")
-    assert e < 1e-6
+    assert e < 2e-7  # measured 2.2e-8
     assert e_full > 1e-5  # a once-per-revolution ripple is absorbed as mark widths
     assert e_full > 50 * e
 
@@ -55,14 +55,16 @@ def test_random_mark_errors(four):
     _, e_none = _run(four["random"], marks_model="none")
     # no first harmonic beyond what the marks' own errors give: every width is corrected
     assert r.geometry.extra["model_used"] == "full"
-    assert e < 1e-7 and e_hybrid < 1e-5 and e < e_hybrid < e_none
+    assert e < 3e-8 and e_hybrid < 1e-5 and e < e_hybrid < e_none  # measured 4.8e-9, 3.0e-6, 4.9e-6
 
 
 def test_random_mark_errors_with_ripple(four):
     r, e = _run(four["random+ripple"])
     _, e_full = _run(four["random+ripple"], marks_model="full")
+    _, e_none = _run(four["random+ripple"], marks_model="none")
     assert r.geometry.extra["model_used"] == "hybrid"  # the ripple stands out of the marks' errors: kept
-    assert e < 1e-5 and e < e_full
+    # measured 3.0e-6 (the tape's own first harmonic is kept as speed with the ripple), 2.9e-5, 4.9e-6
+    assert e < 1e-5 and e < e_full and e < e_none
 
 
 def test_still_spans_are_zero_not_nan(four):
@@ -87,9 +89,12 @@ def test_unseen_signals(n_marks, ratio, rate, polarity, stereo, snr, lag, sign, 
                                duration_s=5.0, seed=seed)
     r, e = _run(sc)
     assert np.all(np.isfinite(r.ias_hz)) and np.all(r.ias_hz >= 0)
-    # timing noise at 10 dB SNR, sparse edges at low speed: still well inside the contest's E scale
-    assert e < (1e-5 if snr > 30 else 2e-4)
-    assert abs(r.geometry.odd_ratio - ratio) < 0.05
+    # 200 examples measured: E up to 1.6e-7 above 30 dB, 5.5e-7 from 10 to 30 dB (timing noise); the odd ratio
+    # within 0.0093. The mark correction switched off (none) gave E >= 2.8e-5, the ripple erased (full) 9.2e-6.
+    bound = 1e-6 if snr > 30 else 3e-6
+    assert e < bound
+    assert abs(r.geometry.odd_ratio - ratio) < 0.04
+    assert _run(sc, marks_model="none")[1] > bound and _run(sc, marks_model="full")[1] > bound
 
 
 @pytest.mark.parametrize("jitter", [0.0, 0.01])
