@@ -32,7 +32,7 @@ def four():
 def test_odd_mark_is_corrected_and_correction_matters(four):
     sc = four["odd"]
     r, e = _run(sc)
-    assert e < 1e-6
+    assert e < 3e-8  # measured 4.6e-9
     _, e_none = _run(sc, marks_model="none")
     assert e_none > 100 * e and e_none > 1e-5
     assert abs(r.geometry.odd_ratio - 0.6) < 0.02
@@ -44,7 +44,7 @@ def test_ripple_is_kept_by_the_default_and_erased_by_the_full_model(four):
     r, e = _run(sc)
     assert r.geometry.extra["model_used"] == "hybrid"
     _, e_full = _run(sc, marks_model="full")
-    assert e < 1e-6
+    assert e < 2e-7  # measured 2.2e-8
     assert e_full > 1e-5  # a once-per-revolution ripple is absorbed as mark widths
     assert e_full > 50 * e
 
@@ -55,14 +55,16 @@ def test_random_mark_errors(four):
     _, e_none = _run(four["random"], marks_model="none")
     # no first harmonic beyond what the marks' own errors give: every width is corrected
     assert r.geometry.extra["model_used"] == "full"
-    assert e < 1e-7 and e_hybrid < 1e-5 and e < e_hybrid < e_none
+    assert e < 3e-8 and e_hybrid < 1e-5 and e < e_hybrid < e_none  # measured 4.8e-9, 3.0e-6, 4.9e-6
 
 
 def test_random_mark_errors_with_ripple(four):
     r, e = _run(four["random+ripple"])
     _, e_full = _run(four["random+ripple"], marks_model="full")
+    _, e_none = _run(four["random+ripple"], marks_model="none")
     assert r.geometry.extra["model_used"] == "hybrid"  # the ripple stands out of the marks' errors: kept
-    assert e < 1e-5 and e < e_full
+    # measured 3.0e-6 (the tape's own first harmonic is kept as speed with the ripple), 2.9e-5, 4.9e-6
+    assert e < 1e-5 and e < e_full and e < e_none
 
 
 def test_still_spans_are_zero_not_nan(four):
@@ -87,9 +89,12 @@ def test_unseen_signals(n_marks, ratio, rate, polarity, stereo, snr, lag, sign, 
                                duration_s=5.0, seed=seed)
     r, e = _run(sc)
     assert np.all(np.isfinite(r.ias_hz)) and np.all(r.ias_hz >= 0)
-    # timing noise at 10 dB SNR, sparse edges at low speed: still well inside the contest's E scale
-    assert e < (1e-5 if snr > 30 else 2e-4)
-    assert abs(r.geometry.odd_ratio - ratio) < 0.05
+    # 200 examples measured: E up to 1.6e-7 above 30 dB, 5.5e-7 from 10 to 30 dB (timing noise); the odd ratio
+    # within 0.0093. The mark correction switched off (none) gave E >= 2.8e-5, the ripple erased (full) 9.2e-6.
+    bound = 1e-6 if snr > 30 else 3e-6
+    assert e < bound
+    assert abs(r.geometry.odd_ratio - ratio) < 0.04
+    assert _run(sc, marks_model="none")[1] > bound and _run(sc, marks_model="full")[1] > bound
 
 
 @pytest.mark.parametrize("jitter", [0.0, 0.01])
@@ -108,14 +113,63 @@ def test_rotor_that_stops_and_restarts_the_other_way(jitter):
 
 def test_marks_count_that_does_not_fit():
     sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=0.6)
-    with pytest.raises(TapeMismatch, match="does not repeat"):
+    with pytest.raises(TapeMismatch, match="does not repeat every 70 edges but every 72.*suggest 36 marks"):
         _run(_with_marks(sc, 35))
+
+
+@pytest.mark.parametrize("n_true, n_given, ratio, snr, ripple", [
+    (36, 12, 0.6, 40, 0.0), (36, 24, 1.4, 10, 0.005), (36, 72, 0.7, 10, 0.005), (36, 72, 1.25, 40, 0.0),
+    (24, 36, 0.6, 10, 0.005), (60, 36, 1.25, 10, 0.005)])
+def test_a_wrong_marks_count_is_refused_with_the_count_the_data_suggest(n_true, n_given, ratio, snr, ripple):
+    """A count off by a factor fits the edges as well (the IAS would be off by n_true / n_given): the odd mark
+    repeats every 2 n_true edges, and only the right count has that period."""
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, n_marks=n_true, odd_ratio=ratio, odd_mark=5,
+                               snr_db=snr, ripple=ripple, seed=n_given)
+    with pytest.raises(TapeMismatch, match=f"suggest {n_true} marks"):
+        _run(_with_marks(sc, n_given))
+    _, e = _run(sc)  # the right count, same track
+    assert e < 1e-5
+
+
+def test_a_wrong_marks_count_through_the_command(tmp_path, capsys):
+    import soundfile as sf
+
+    from harness import cli
+
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=0.7)
+    sf.write(tmp_path / "c1.wav", sc.samples, int(sc.rate_hz))
+    out = tmp_path / "out"
+    rc = cli.main(["references", "c1", str(tmp_path / "c1.wav"), "--marks", "24", "--audio-lag-ms", "127",
+                   "--fps", "30", "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and not out.exists()
+    assert "\n" not in err and "c1.wav" in err and "suggest 36 marks" in err
+
+
+def test_a_regular_tape_cannot_tell_its_count():
+    """No odd mark, no mark errors, no ripple: every count fits (docs/references.md, Limits); the right one works."""
+    from harness.references import edges, tape
+
+    sc = scenarios.c1_scenario(knots=SHORT, duration_s=5.0, odd_ratio=1.0, snr_db=20)
+    et = edges.detect_edges(sc.samples, sc.rate_hz)
+    run = max(tape.split_runs(et.t_s, et.rising, 0.25), key=lambda r: r.n_edges)
+    assert tape.pattern_period(run.t_s, 36) is None and tape.pattern_period(run.t_s, 24) is None
+    _, e = _run(sc)
+    assert e < 1e-6
 
 
 def test_under_two_revolutions():
     sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.2, 0.0), (0.7, 2.0), (1.2, 0.0), (2.0, 0.0)), odd_ratio=0.6)
     with pytest.raises(TapeMismatch, match="under two revolutions"):
         _run(sc)
+
+
+def test_a_run_that_starts_in_the_odd_marks_wide_stripe():
+    """Before its first edge the rotor crossed less than that stripe: the odd mark's, 1.4 nominal spacings."""
+    sc = scenarios.c1_scenario(knots=SHORT, n_marks=24, odd_ratio=1.4, odd_mark=429 % 24, polarity=-1, stereo=True,
+                               snr_db=34.26, audio_lag_s=-0.27617, ripple=0.005, duration_s=5.0, seed=429)
+    _, e = _run(sc)
+    assert e < 2e-7  # measured 2.8e-8; 2.7e-6 with the nominal spacing as the limit
 
 
 def _with_marks(sc, n):
@@ -140,3 +194,23 @@ def test_clicks_and_a_dropout_on_the_line():
     assert r.geometry.extra["spurious_edges_removed"] >= 2
     assert any(run["cut_at_dropout"][1] for run in r.runs)
     assert e < 1e-7  # the angle across the dropout is known from the tape: as good as a clean track
+
+
+def _width_error_marks(est, truth):
+    """Largest width error (in marks) after the best circular alignment, either way round (rev / marks)."""
+    return min(np.max(np.abs(np.roll(t, s) - est)) * truth.size
+               for t in (truth, truth[::-1]) for s in range(truth.size))
+
+
+@pytest.mark.parametrize("ratio, jitter, ripple, snr, sign", [
+    (0.6, 0.0, 0.0, 40, -1), (0.7, 0.003, 0.007, 40, -1), (1.4, 0.003, 0.0, 10, 1), (0.8, 0.0, 0.01, 20, 1)])
+def test_mark_widths_keep_the_odd_mark_whole(ratio, jitter, ripple, snr, sign):
+    """The widths pair stripes from the odd mark's first edge (whatever its parity) and match the tape's."""
+    knots = tuple((t, sign * w) for t, w in KNOTS)
+    sc = scenarios.c1_scenario(knots=knots, odd_ratio=ratio, jitter_std=jitter, ripple=ripple, snr_db=snr, seed=11)
+    geo = _run(sc)[0].geometry
+    w = geo.mark_widths_rev()
+    assert w.size == 36 and w.sum() == pytest.approx(1.0)
+    assert _width_error_marks(w, sc.widths_rev) < 0.005  # measured 0.0003 to 0.0036
+    assert w[geo.odd_stripe // 2] == pytest.approx(sc.widths_rev.min() if ratio < 1 else sc.widths_rev.max(),
+                                                    rel=0.01)
