@@ -66,3 +66,65 @@ def test_auto_lag_finds_the_lag_of_solver_outputs():
     assert abs(est.lag_s - 0.127) < 0.003
     assert 0 < est.sigma_s < 0.01
     assert not est.at_search_edge
+
+
+def _refused(samples, rate_hz=48000.0):
+    with pytest.raises(shaker.NoTone) as info:
+        shaker.c2_reference(samples, rate_hz, np.arange(60) / 30, 30.0, 0.127)
+    return str(info.value)
+
+
+@pytest.mark.parametrize("knots", [
+    ((0.0, 0.0), (0.5, 0.0), (2.0, -6.0), (4.0, -6.0), (6.0, -12.0), (8.0, -12.0), (9.5, 0.0), (10.0, 0.0)),
+    ((0.0, -3.0), (3.0, -6.0), (6.0, -12.0), (8.0, -4.0)),  # turning throughout: no still gap to give it away
+])
+def test_a_ttl_square_wave_at_varying_speed_is_not_a_sine(knots):
+    sc = scenarios.c1_scenario(knots=knots)
+    assert "harmonics" in _refused(sc.samples)
+
+
+def test_white_noise_is_not_a_sine():
+    for seed in range(3):
+        assert "irregular" in _refused(np.random.default_rng(seed).standard_normal(48000 * 3))
+
+
+def test_a_chirp_leaving_the_band_pass_is_refused():
+    from scipy.signal import chirp
+
+    t = np.arange(3 * 48000) / 48000
+    x = chirp(t, 20.0, 3.0, 2000.0, method="logarithmic") + 1e-3 * np.random.default_rng(0).standard_normal(t.size)
+    assert "outside the band-pass" in _refused(x)
+
+
+def test_a_tone_that_drops_out_is_refused():
+    sc = scenarios.c2_scenario(knots=KNOTS)
+    x = sc.samples.copy()
+    x[4 * 48000:4 * 48000 + 1440] = 0.0  # 30 ms of silence: cycles lost (10 ms, the band-pass rings through)
+    assert "no zero crossing" in _refused(x)
+
+
+def test_a_slightly_faster_sweep_is_still_a_sine():
+    from scipy.signal import chirp
+
+    t = np.arange(3 * 48000) / 48000
+    r = shaker.c2_reference(chirp(t, 50.0, 3.0, 70.0), 48000.0, np.arange(80) / 30, 30.0, 0.0)
+    assert np.all(np.abs(r.f_hz - (50.0 + 20.0 / 3.0 * r.t_s)) < 0.05)
+
+
+def test_the_legit_sine_passes_the_checks_and_stays_clean():
+    for kw in (dict(snr_db=10), dict(rate_hz=44100.0), dict(polarity=-1), dict(stereo=True),
+               dict(clip=0.5, gain=1.0)):  # soft-clipped twice as hard as the phone input: harmonics 16 %
+        sc = scenarios.c2_scenario(knots=KNOTS, **kw)
+        x, _ = shaker._pick_channel(sc.samples)
+        r = shaker.c2_reference(sc.samples, sc.rate_hz, sc.t_frames_s, sc.f_fr_hz, sc.audio_lag_s)
+        assert shaker.harmonic_ratio(x, sc.rate_hz, *_crossings_and_phase(x, sc.rate_hz)) < 0.2, kw
+        assert r.f_hz.size > 250
+
+
+def _crossings_and_phase(x, rate_hz):
+    from scipy import signal
+
+    band = shaker.frequency_band(x, rate_hz)
+    y = signal.sosfiltfilt(signal.butter(2, band, btype="bandpass", fs=rate_hz, output="sos"), x - np.mean(x))
+    tz = shaker.zero_crossings(y, rate_hz)
+    return tz, shaker.phase_law(tz, knot_s=0.05)

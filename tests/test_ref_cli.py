@@ -111,6 +111,7 @@ def _bad_inputs(tmp_path):
     (["c1", "missing.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "no such file"),
     (["c2", "silent.wav", "--audio-lag-ms", "127", "--fps", "30"], "silent"),
     (["c2", "noise.wav", "--audio-lag-ms", "127", "--fps", "30"], "no function-generator sine"),
+    (["c2", "ok.wav", "--audio-lag-ms", "127", "--fps", "30"], "a TTL or square wave, not a sine"),  # a C1 track
     (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "auto", "--fps", "30"], "--candidates"),
 ])
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, monkeypatch, args, words):

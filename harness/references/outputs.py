@@ -227,28 +227,20 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
         from harness import io as hio
         f_fr = float(hio.probe(path).fps_hz)
 
-    def run(t_frames, lag):
-        try:
-            return _shaker.c2_reference(audio.samples, audio.rate_hz, t_frames, f_fr, lag, t0_s=audio.t0_s)
-        except _shaker.NoTone as exc:
-            raise HarnessError(f"no function-generator sine in the soundtrack: {exc}", path=path,
-                               hint="use the C2 video with its soundtrack (not the mute one)") from None
-
     if audio.samples.size == 0:
         raise HarnessError("the soundtrack is empty", path=path, hint="use the C2 video with its soundtrack")
-    probe_res = run(np.zeros(0), 0.0)
-    phase = probe_res.phase_law
-    span = probe_res.audio_span_s
+    try:
+        tone = _shaker.find_tone(audio.samples, audio.rate_hz, f_fr, t0_s=audio.t0_s)
+    except _shaker.NoTone as exc:
+        raise HarnessError(f"no function-generator sine in the soundtrack: {exc}", path=path,
+                           hint="use the C2 video with its soundtrack (not the mute one; a zebra tape's TTL "
+                                "is for 'harness references c1')") from None
+    span = tone.audio_span_s
 
-    def reference(t, lag):
-        tau = np.asarray(t, float) + lag
-        out = (phase(tau + 0.5 / f_fr) - phase(tau - 0.5 / f_fr)) * f_fr
-        return np.where((tau >= span[0]) & (tau <= span[1]), out, np.nan)
-
-    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "f_hz", reference, path)
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "f_hz", tone.frame_f_hz, path)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
-    res = run(t_frames, lag_s)
+    res = tone.reference(t_frames, lag_s)
     if res.t_s.size == 0:
         raise HarnessError(f"the audio lag {lag_s * 1e3:.0f} ms puts every frame outside the recording", path=path,
                            hint="check --audio-lag-ms (SURVISHNO: 127)")

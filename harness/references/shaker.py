@@ -13,6 +13,14 @@
    periods (the generator's phase is smooth; the codec's noise is averaged).
 4. The frequency of frame ``j`` is ``(phi(t_j + lag + T/2) - phi(t_j + lag - T/2)) / T``:
    the cycles counted over the frame period, read on the audio clock.
+
+A track is refused (:class:`NoTone`) unless it is a sine: half periods that
+are ragged (noise) or that stop for more than two of their neighbours (the tone
+drops out, or a still zebra-tape rotor), harmonics over
+:data:`MAX_HARMONIC_RATIO` of the fundamental (:func:`harmonic_ratio`: a square
+wave, such as a C1 video's TTL, has 41 %), too few crossings for the phase law,
+or a frequency law that leaves the band-pass or goes backwards
+(:func:`check_frequency_law`).
 """
 
 from __future__ import annotations
@@ -27,6 +35,14 @@ class NoTone(ValueError):
     """The track holds no usable sine."""
 
 
+#: A sine's harmonics 2 to 7, RMS over its fundamental, stay under this fraction. Measured (docs/references.md):
+#: the phone-input sine 0.03 to 0.05, soft-clipped twice as hard 0.16; a TTL square wave 0.34 to 0.36 (ideal 0.41).
+MAX_HARMONIC_RATIO = 0.25
+
+#: A half period longer than this many times the median of its neighbours is a gap in the tone.
+MAX_HALF_PERIOD_JUMP = 2.0
+
+
 @dataclass
 class C2Result:
     """The shaker reference: frame times (video clock), mean frequency per frame, and the phase law."""
@@ -38,6 +54,45 @@ class C2Result:
     n_crossings: int
     channel: int
     audio_span_s: tuple
+
+
+@dataclass(frozen=True)
+class Tone:
+    """The generator's sine found in a track: its phase law (cycles, audio clock) and what it rests on."""
+
+    phase_law: object
+    band_hz: tuple
+    t_cross_s: np.ndarray
+    channel: int
+    audio_span_s: tuple
+    f_fr_hz: float
+
+    def usable(self, t_frames_s: np.ndarray, audio_lag_s: float) -> np.ndarray:
+        """Frames whose window lies between the first and last crossings, 4 slowest periods from the track's ends.
+
+        The band-pass settles within a few cycles of the ends; past the crossings the phase would be extrapolated.
+        """
+        tau = np.asarray(t_frames_s, dtype=float) + audio_lag_s
+        half, margin = 0.5 / self.f_fr_hz, 4.0 / self.band_hz[0]
+        span, tz = self.audio_span_s, self.t_cross_s
+        return (tau >= max(span[0] + margin, tz[0] + half)) & (tau <= min(span[1] - margin, tz[-1] - half))
+
+    def frame_f_hz(self, t_frames_s: np.ndarray, audio_lag_s: float) -> np.ndarray:
+        """``(phi(t + lag + T/2) - phi(t + lag - T/2)) / T`` for each frame, NaN where not :meth:`usable`."""
+        t = np.asarray(t_frames_s, dtype=float)
+        ok = self.usable(t, audio_lag_s)
+        tau, half = t[ok] + audio_lag_s, 0.5 / self.f_fr_hz
+        out = np.full(t.shape, np.nan)
+        out[ok] = (self.phase_law(tau + half) - self.phase_law(tau - half)) * self.f_fr_hz
+        return out
+
+    def reference(self, t_frames_s: np.ndarray, audio_lag_s: float) -> C2Result:
+        """The usable frames and their frequencies."""
+        t = np.asarray(t_frames_s, dtype=float)
+        ok = self.usable(t, audio_lag_s)
+        return C2Result(t_s=t[ok], f_hz=self.frame_f_hz(t, audio_lag_s)[ok], phase_law=self.phase_law,
+                        band_hz=self.band_hz, n_crossings=int(self.t_cross_s.size), channel=self.channel,
+                        audio_span_s=self.audio_span_s)
 
 
 def _pick_channel(samples: np.ndarray) -> tuple[np.ndarray, int]:
@@ -99,14 +154,87 @@ def phase_law(t_cross_s: np.ndarray, knot_s: float):
     return interpolate.make_lsq_spline(t_cross_s, ph, knots, k=3)
 
 
-def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_fr_hz: float, audio_lag_s: float,
-                 *, t0_s: float = 0.0, phase_knot_frames: float = 1.5) -> C2Result:
-    """The C2 reference: the generator's mean frequency over each usable frame.
+def harmonic_ratio(x: np.ndarray, rate_hz: float, t_cross_s: np.ndarray, phase, *, t0_s: float = 0.0,
+                   n_harmonics: int = 7, cycles_per_window: int = 8, max_windows: int = 64) -> float:
+    """RMS of harmonics 2 to ``n_harmonics`` over the fundamental, demodulated along the phase law.
+
+    Harmonic ``k`` of window ``w`` (``cycles_per_window`` whole cycles between two crossings) is
+    ``z_kw = sum_n x[n] exp(-2 pi i k phi(t_n))``; whole cycles keep the fundamental out of the
+    harmonics, and each harmonic's power is summed over ``max_windows`` windows spread evenly over
+    the track (all of them if fewer). Noise enters each ``z`` over a bandwidth of about
+    ``1 / window``: at 10 dB SNR the ratio reads 0.05 (a clean phone-input sine's 0.03 to 0.05).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        The track (not band-passed: the band-pass would remove the harmonics).
+    rate_hz, t0_s : float
+        Sample rate and time of sample 0.
+    t_cross_s : ndarray
+        Half-cycle zero crossings (:func:`zero_crossings`).
+    phase : callable
+        The phase law, cycles (:func:`phase_law`).
+
+    Returns
+    -------
+    float
+        ``sqrt(sum_{k >= 2} P_k / P_1)``: about 0.41 for a square wave, 0 for a pure sine.
+    """
+    bounds = t_cross_s[::2 * cycles_per_window]
+    if bounds.size < 2:
+        bounds = t_cross_s[[0, -1]]
+    pick = np.unique(np.linspace(0, bounds.size - 2, min(max_windows, bounds.size - 1)).round().astype(int))
+    first = np.ceil((bounds[pick] - t0_s) * rate_hz).astype(int)
+    last = np.floor((bounds[pick + 1] - t0_s) * rate_hz).astype(int)
+    n = np.maximum(last - first, 0)
+    idx = np.repeat(first - np.cumsum(n) + n, n) + np.arange(n.sum())  # the samples of every picked window
+    window = np.repeat(np.arange(pick.size), n)
+    xi = x[idx] - np.mean(x)
+    e1 = np.exp(-2j * np.pi * phase(t0_s + idx / rate_hz))
+    ek = np.ones_like(e1)
+    power = []
+    for _ in range(n_harmonics):
+        ek = ek * e1
+        re, im = np.bincount(window, xi * ek.real), np.bincount(window, xi * ek.imag)
+        power.append(float(np.sum(re * re + im * im)))
+    return float(np.sqrt(sum(power[1:]) / power[0])) if power[0] > 0 else float("inf")
+
+
+def check_frequency_law(phase, t_cross_s: np.ndarray, band_hz: tuple, f_fr_hz: float) -> None:
+    """Refuse a phase law whose frame-window frequency is not finite, not positive, or outside the band-pass.
+
+    The frequency over one frame period, ``(phi(tau + T/2) - phi(tau - T/2)) / T``, is read every half
+    frame period between the first and last crossings, whatever the lag. A generator's sine stays
+    inside the band by construction (:func:`frequency_band` keeps 20 % and 1 Hz on either side); a
+    phase that goes backwards, or a frequency beyond the band (which the band-pass removed), is not
+    the tone the band was set for.
 
     Raises
     ------
     NoTone
-        If the track is silent or holds no sine.
+        With the range found and the band.
+    """
+    half = 0.5 / f_fr_hz
+    tau = np.arange(t_cross_s[0] + half, t_cross_s[-1] - half, half)
+    if tau.size == 0:
+        raise NoTone(f"the tone lasts {t_cross_s[-1] - t_cross_s[0]:.3f} s, under one frame period")
+    f = (phase(tau + half) - phase(tau - half)) * f_fr_hz
+    if not np.all(np.isfinite(f)):
+        raise NoTone("its phase law is undefined over part of the track (the tone drops out)")
+    lo, hi = float(np.min(f)), float(np.max(f))
+    if lo <= 0 or lo < band_hz[0] or hi > band_hz[1]:
+        raise NoTone(f"its frame frequencies run from {lo:.2f} to {hi:.2f} Hz, outside the band-pass "
+                     f"{band_hz[0]:.1f}-{band_hz[1]:.1f} Hz set from its spectrogram (a sine stays inside, above 0)")
+
+
+def find_tone(samples: np.ndarray, rate_hz: float, f_fr_hz: float, *, t0_s: float = 0.0,
+              phase_knot_frames: float = 1.5) -> Tone:
+    """The generator's sine in a track: its channel, band, zero crossings and phase law (steps 1 to 3).
+
+    Raises
+    ------
+    NoTone
+        If the track is silent or is not a sine (see the module's notes).
     """
     x, channel = _pick_channel(samples)
     if len(x) < rate_hz * 0.5 or np.ptp(x) < 1e-5:
@@ -122,15 +250,53 @@ def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_
     hp = np.diff(tz)
     if np.median(np.abs(np.diff(hp))) > 0.2 * np.median(hp):
         raise NoTone("the zero crossings are irregular (noise, not a sine)")
-    phase = phase_law(tz, knot_s=phase_knot_frames / f_fr_hz)
-    tau = np.asarray(t_frames_s, dtype=float) + audio_lag_s
-    # the band-pass settles within a few cycles of the ends: usable frames keep a margin of 4 slowest periods
-    margin = 4.0 / band[0]
-    keep = (tau >= max(span[0] + margin, tz[0])) & (tau <= min(span[1] - margin, tz[-1]))
-    half = 0.5 / f_fr_hz
-    f = (phase(tau[keep] + half) - phase(tau[keep] - half)) * f_fr_hz
-    return C2Result(t_s=np.asarray(t_frames_s, float)[keep], f_hz=f, phase_law=phase, band_hz=band,
-                    n_crossings=int(tz.size), channel=channel, audio_span_s=span)
+    knot_s = phase_knot_frames / f_fr_hz
+    try:
+        phase = phase_law(tz, knot_s=knot_s)
+    except ValueError:  # fewer crossings than knots
+        raise NoTone(f"{tz.size} zero crossings over {tz[-1] - tz[0]:.1f} s are too few for a phase law with a "
+                     f"knot every {knot_s * 1e3:.0f} ms (a tone under {0.5 / knot_s:.0f} Hz)") from None
+    if np.all(np.isfinite(phase(tz))):  # else a gap, which _check_gaps names
+        ratio = harmonic_ratio(x, rate_hz, tz, phase, t0_s=t0_s)
+        if not ratio <= MAX_HARMONIC_RATIO:
+            raise NoTone(f"its harmonics are {ratio:.0%} of the fundamental (a sine's stay under "
+                         f"{MAX_HARMONIC_RATIO:.0%}, a square wave's reach 41%): a TTL or square wave, not a sine")
+    _check_gaps(tz)
+    check_frequency_law(phase, tz, band, f_fr_hz)
+    return Tone(phase_law=phase, band_hz=band, t_cross_s=tz, channel=channel, audio_span_s=span, f_fr_hz=f_fr_hz)
+
+
+def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_fr_hz: float, audio_lag_s: float,
+                 *, t0_s: float = 0.0, phase_knot_frames: float = 1.5) -> C2Result:
+    """The C2 reference: the generator's mean frequency over each usable frame (:func:`find_tone`, then step 4).
+
+    Raises
+    ------
+    NoTone
+        If the track is silent or is not a sine (see the module's notes).
+    """
+    tone = find_tone(samples, rate_hz, f_fr_hz, t0_s=t0_s, phase_knot_frames=phase_knot_frames)
+    return tone.reference(t_frames_s, audio_lag_s)
+
+
+def _check_gaps(t_cross_s: np.ndarray, neighbours: int = 15) -> None:
+    """Refuse a half period longer than :data:`MAX_HALF_PERIOD_JUMP` times the median of its neighbours.
+
+    Each crossing is half a cycle: a missing one (the tone dropping out, a still rotor between
+    runs of a TTL) would put every later cycle count, and every frequency across it, wrong.
+    """
+    hp = np.diff(t_cross_s)
+    if hp.size < 2 * neighbours + 1:
+        local = np.full(hp.shape, np.median(hp))
+    else:
+        from scipy.ndimage import median_filter
+
+        local = median_filter(hp, size=2 * neighbours + 1, mode="mirror")
+    jump = hp / local
+    i = int(np.argmax(jump))
+    if jump[i] > MAX_HALF_PERIOD_JUMP:
+        raise NoTone(f"no zero crossing for {hp[i] * 1e3:.2f} ms from {t_cross_s[i]:.3f} s ({jump[i]:.1f} times "
+                     "the half periods around it): the tone drops out or stops")
 
 
 def aliased_hz(f_hz: np.ndarray, f_fr_hz: float) -> np.ndarray:
