@@ -128,3 +128,43 @@ def _crossings_and_phase(x, rate_hz):
     y = signal.sosfiltfilt(signal.butter(2, band, btype="bandpass", fs=rate_hz, output="sos"), x - np.mean(x))
     tz = shaker.zero_crossings(y, rate_hz)
     return tz, shaker.phase_law(tz, knot_s=0.05)
+
+
+def _c2_tone_and_truth():
+    sc = scenarios.c2_scenario(knots=KNOTS, seed=1)
+    return shaker.find_tone(sc.samples, sc.rate_hz, sc.f_fr_hz), sc
+
+
+def test_the_exact_truth_is_not_a_zero_uncertainty():
+    tone, sc = _c2_tone_and_truth()
+    est = lag.estimate_lag(tone.frame_f_hz, [(sc.t_frames_s, sc.truth_f_hz)])
+    p = est.per_candidate[0]
+    assert p["sigma_gauss_newton_s"] < 0.5e-3  # the statistic alone: the reference's error is all it sees
+    assert est.sigma_s == pytest.approx(0.5e-3) == est.floor_s  # half the 1-ms fine step
+    assert abs(est.lag_s - 0.127) < 2e-3 and est.usable  # 0.85 ms: the phone input's AC coupling delays the sweep
+
+
+def test_combining_outputs_does_not_go_below_the_floor():
+    tone, sc = _c2_tone_and_truth()
+    est = lag.estimate_lag(tone.frame_f_hz, [(sc.t_frames_s, sc.truth_f_hz)] * 4)
+    assert est.sigma_s == pytest.approx(est.floor_s)
+
+
+def test_a_minimum_on_the_search_edge_is_not_usable():
+    tone, sc = _c2_tone_and_truth()
+    est = lag.estimate_lag(tone.frame_f_hz, [(sc.t_frames_s, sc.truth_f_hz)], search_s=0.05)  # the lag is 127 ms
+    assert est.at_search_edge and not est.usable
+
+
+def test_an_uncertain_lag_is_not_usable():
+    tone, sc = _c2_tone_and_truth()
+    rng = np.random.default_rng(0)
+    noisy = sc.truth_f_hz * (1 + 0.05 * rng.standard_normal(sc.truth_f_hz.size))  # 3 Hz of noise on a 5-Hz sweep
+    est = lag.estimate_lag(tone.frame_f_hz, [(sc.t_frames_s, noisy)])
+    assert est.sigma_s > lag.MAX_SIGMA_S and not est.usable
+
+
+def test_an_output_without_frames_in_common_gives_no_lag():
+    tone, sc = _c2_tone_and_truth()
+    est = lag.estimate_lag(tone.frame_f_hz, [(sc.t_frames_s + 100.0, sc.truth_f_hz)])
+    assert not np.isfinite(est.sigma_s) and not est.usable
