@@ -63,20 +63,27 @@ def test_c1_and_c2_direct_forms(wavs, tmp_path):
     assert not [f for f in out.iterdir() if f.name.startswith(".")]  # no staging left behind
 
 
-def test_contest_form_with_auto_lag(wavs, tmp_path):
-    d, sc1, sc2 = wavs
-    root = tmp_path / "contest"
+def _contest(d, root, c1_lag_s=0.1):
     (root / "videos").mkdir(parents=True)
     for n in ("c1", "c2"):
         (root / "videos" / f"{n}.wav").write_bytes((d / f"{n}.wav").read_bytes())
     (root / "contest.toml").write_text(
-        '[contest]\nname = "t"\n\n[c1]\nvideo = "videos/c1.wav"\nf_fr_hz = 30.0\naudio_lag_s = 0.1\n'
-        'zebra_marks = 36\n\n[c2]\nvideo = "videos/c2.wav"\nf_fr_hz = 30.0\naudio_lag_s = 0.127\n'
+        f'[contest]\nname = "t"\n\n[c1]\nvideo = "videos/c1.wav"\nf_fr_hz = 30.0\naudio_lag_s = {c1_lag_s}\n'
+        'zebra_marks = 36\n\n[c2]\nvideo = "videos/c2.wav"\nf_fr_hz = 30.0\naudio_lag_s = 0.1\n'
         'modes_hz = { direct = 58.6, shadow = 55.0 }\n')
-    rng = np.random.default_rng(0)
-    cand = tmp_path / "solver.csv"
-    noisy = sc1.truth_ias_hz * (1 + 0.005 * rng.standard_normal(sc1.truth_ias_hz.size))
-    cand.write_text("t,ias_hz\n" + "".join(f"{t:.6f},{v:.6f}\n" for t, v in zip(sc1.t_frames_s, noisy)))
+    return root
+
+
+def _candidate(path, column, t, values, noise=0.0, seed=0):
+    v = values * (1 + noise * np.random.default_rng(seed).standard_normal(values.size))
+    path.write_text(f"t,{column}\n" + "".join(f"{a:.6f},{b:.6f}\n" for a, b in zip(t, v)))
+    return path
+
+
+def test_contest_form_with_auto_lag(wavs, tmp_path):
+    d, sc1, sc2 = wavs
+    root = _contest(d, tmp_path / "contest")
+    cand = _candidate(tmp_path / "solver.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
     p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand)
     assert p.returncode == 0, p.stderr
     meta = json.loads((root / "references" / "meta.json").read_text())["c1"]
@@ -88,6 +95,67 @@ def test_contest_form_with_auto_lag(wavs, tmp_path):
     assert p.returncode == 0, p.stderr
     modes = json.loads((root / "references" / "C2_modes.json").read_text())
     assert modes["declared"] and modes["modes_hz"] == {"direct": 58.6, "shadow": 55.0}
+    assert json.loads((root / "references" / "meta.json").read_text())["c2"]["lag"]["source"] == "configured"
+
+
+def test_contest_auto_lag_routes_each_output_to_its_challenge(wavs, tmp_path):
+    d, sc1, sc2 = wavs
+    root = _contest(d, tmp_path / "contest")
+    c1 = _candidate(tmp_path / "cand0.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
+    c2 = _candidate(tmp_path / "cand1.csv", "f_hz", sc2.t_frames_s, sc2.truth_f_hz)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1, c2)
+    assert p.returncode == 0, p.stderr
+    meta = json.loads((root / "references" / "meta.json").read_text())
+    for name in ("c1", "c2"):
+        assert meta[name]["lag"]["source"] == "auto"
+        assert [q["file"] for q in meta[name]["lag"]["per_candidate"]] == [str(c1 if name == "c1" else c2)]
+        assert abs(meta[name]["audio_lag_s"] - 0.127) < 0.002
+    assert "C2: " in p.stdout and "+/- 0.50 ms (auto" in p.stdout  # the exact truth: the floor, two digits
+
+
+def test_contest_auto_lag_without_an_output_for_a_challenge_keeps_its_configured_lag(wavs, tmp_path):
+    d, sc1, _ = wavs
+    root = _contest(d, tmp_path / "contest")
+    c1 = _candidate(tmp_path / "cand0.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1)
+    assert p.returncode == 0, p.stderr
+    c2_line = [x for x in p.stdout.splitlines() if x.startswith("C2:")][0]
+    assert "lag 100.0 ms (configured; auto needs a t,f_hz output among --candidates)" in c2_line
+    meta = json.loads((root / "references" / "meta.json").read_text())
+    assert meta["c2"]["audio_lag_s"] == pytest.approx(0.1) and meta["c2"]["lag"]["source"] == "configured"
+    assert meta["c1"]["lag"]["source"] == "auto"
+
+
+@pytest.mark.parametrize("noise, extra, words", [
+    (0.0, ["--lag-search-ms", "50"], "is on the search edge (+/-50 ms)"),  # the lag is 127 ms
+    (0.05, [], "an uncertainty over 50 ms"),  # 3 Hz of noise on a sweep of 5 Hz
+])
+def test_an_unusable_automatic_lag_stops_with_nothing_written(wavs, tmp_path, noise, extra, words):
+    d, _, sc2 = wavs
+    root = _contest(d, tmp_path / "contest")
+    cand = _candidate(tmp_path / "cand.csv", "f_hz", sc2.t_frames_s, sc2.truth_f_hz, noise=noise)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", cand, *extra)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert words in p.stderr and "c2.wav" in p.stderr and "--candidates" in p.stderr
+    assert not (root / "references").exists()
+
+
+@pytest.mark.parametrize("form, header, words", [
+    ("c2", "t,ias_hz", "no columns t and f_hz in this solver output (its columns: t,ias_hz); this is a C1 output"),
+    ("contest", "t,x_hz", "either ias_hz (C1) or f_hz (C2), this one has columns t,x_hz"),
+    ("contest", "", "columns (none)"),
+])
+def test_a_candidate_without_its_column_is_refused(wavs, tmp_path, form, header, words):
+    d, _, sc2 = wavs
+    root = _contest(d, tmp_path / "contest")
+    cand = tmp_path / "cand.csv"
+    cand.write_text(header + "\n" + "".join(f"{t:.6f},{f:.6f}\n" for t, f in zip(sc2.t_frames_s, sc2.truth_f_hz)))
+    target = ["c2", d / "c2.wav", "--fps", 30] if form == "c2" else [root]
+    out = tmp_path / "out"
+    p = _harness(*target, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert words in p.stderr and "cand.csv" in p.stderr
+    assert not out.exists()
 
 
 def _bad_inputs(tmp_path):

@@ -7,12 +7,17 @@ Forms::
     harness references c2 VIDEO_OR_WAV --audio-lag-ms 127 [--fps 30] -o DIR
 
 ``--audio-lag-ms auto --candidates A.csv [B.csv ...]`` estimates the lag that
-minimises those solver outputs' E over +/-500 ms. Method: ``docs/references.md``.
+minimises those solver outputs' E over +/-500 ms (``--lag-search-ms``). In the
+contest form each output goes to the challenge its header names (``t,ias_hz``:
+C1, ``t,f_hz``: C2); a challenge without one keeps its configured lag. An
+estimate on the search edge, or less certain than 50 ms, stops the command.
+Method: ``docs/references.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -42,7 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="audio lag in ms (reference at video time t read at audio time t + lag), or 'auto'")
     parser.add_argument("--fps", type=float, help="frame rate; required for an audio file")
     parser.add_argument("--candidates", nargs="+", default=[], metavar="CSV",
-                        help="solver outputs (t,ias_hz or t,f_hz) for --audio-lag-ms auto")
+                        help="solver outputs (t,ias_hz for C1, t,f_hz for C2) for --audio-lag-ms auto")
+    parser.add_argument("--lag-search-ms", type=float, default=500.0,
+                        help="--audio-lag-ms auto searches +/- this (default 500 ms)")
     parser.add_argument("--marks-model", choices=MARKS_MODELS, default="auto",
                         help="which tape-geometry errors are corrected (default auto; docs/references.md)")
     parser.add_argument("--interp", choices=INTERPOLATIONS, default="pchip",
@@ -52,15 +59,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--only", choices=("c1", "c2"), help="contest form: compute one challenge only")
 
 
+def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
+    """``"128.47 +/- 0.50"`` (ms): the uncertainty to two significant digits, the value to the same decimals."""
+    sigma_ms = sigma_s * 1e3
+    decimals = max(0, 1 - int(math.floor(math.log10(sigma_ms)))) if sigma_ms > 0 else 1
+    return f"{value_s * 1e3:.{decimals}f} ms +/- {sigma_ms:.{decimals}f} ms", decimals
+
+
 def _summary(result) -> str:
     m = result.meta
     lag = m["lag"]
     lag_txt = f"lag {m['audio_lag_s'] * 1e3:.1f} ms"
     if lag.get("source") == "auto":
-        lag_txt += f" +/- {lag['sigma_s'] * 1e3:.1f} ms (auto"
+        text, decimals = _with_uncertainty_ms(m["audio_lag_s"], lag["sigma_s"])
+        lag_txt = f"lag {text} (auto"
         if "configured_lag_s" in lag:
-            lag_txt += f"; configured {lag['configured_lag_s'] * 1e3:.1f} ms, difference {lag['difference_s'] * 1e3:+.1f} ms"
+            lag_txt += (f"; configured {lag['configured_lag_s'] * 1e3:.1f} ms, "
+                        f"difference {lag['difference_s'] * 1e3:+.{decimals}f} ms")
         lag_txt += ")"
+    elif lag.get("note"):
+        lag_txt += f" ({lag['note']})"
     if result.name == "c1":
         g = m["geometry"]
         return (f"C1: {m['frames']['written']} frames, {m['edges']['count']} edges, {len(m['runs'])} run(s), "
@@ -69,11 +87,34 @@ def _summary(result) -> str:
             f"{m['modes']['f_range_hz'][1]:.2f} Hz, {lag_txt}")
 
 
+def _lags_of_contest(lag_ms, candidates: list, spec, name: str) -> tuple[object, list, dict]:
+    """One challenge's lag (ms or 'auto'), its candidates and the record of a lag not estimated.
+
+    For ``auto``, the candidates whose header names this challenge; none: the configured lag, with a note.
+    """
+    from harness.references import outputs
+
+    configured_ms = spec.audio_lag_s * 1e3
+    if lag_ms is None:
+        return configured_ms, [], {"source": "configured"}
+    if lag_ms != "auto":
+        return lag_ms, [], {"source": "given"}
+    mine = [c for c in candidates if outputs.candidate_challenge(c) == name]
+    if mine:
+        return "auto", mine, {}
+    column = outputs.CANDIDATE_COLUMNS[name]
+    return configured_ms, [], {"source": "configured",
+                               "note": f"configured; auto needs a t,{column} output among --candidates"}
+
+
 def run(args: argparse.Namespace) -> int:
     from harness.references import outputs
 
-    common = {"candidates": args.candidates or None}
     lag_ms = args.audio_lag_ms
+    if not args.lag_search_ms > 0:
+        raise HarnessError(f"--lag-search-ms must be positive, not {args.lag_search_ms:g}",
+                           hint="give the search half-range in ms, e.g. --lag-search-ms 500")
+    common = {"lag_search_s": args.lag_search_ms / 1e3}
     if args.target in ("c1", "c2"):
         if not args.source:
             raise HarnessError(f"'references {args.target}' needs a video or audio file", hint="e.g. "
@@ -82,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
             raise HarnessError("no audio lag given", path=args.source,
                                hint="give --audio-lag-ms 127 (SURVISHNO), 0, or auto with --candidates")
         out = Path(args.out or "references")
+        common["candidates"] = args.candidates or None
         if args.target == "c1":
             if args.marks is None:
                 raise HarnessError("no marks count given", path=args.source, hint="give --marks 36")
@@ -95,11 +137,15 @@ def run(args: argparse.Namespace) -> int:
 
         contest = load_contest(args.target)
         out = Path(args.out) if args.out else contest.root / "references"
+        if lag_ms == "auto" and not args.candidates:
+            raise HarnessError("--audio-lag-ms auto needs solver outputs", path=contest.root,
+                               hint="add --candidates SOLVER_OUTPUT.csv (t,ias_hz for C1, t,f_hz for C2)")
         results = []
         for name, spec in contest.challenges.items():
             if args.only and name != args.only:
                 continue
-            lag = lag_ms if lag_ms is not None else spec.audio_lag_s * 1e3
+            lag, candidates, record = _lags_of_contest(lag_ms, args.candidates, spec, name)
+            mine = dict(common, candidates=candidates or None, lag_record=record, configured_lag_s=spec.audio_lag_s)
             fps = args.fps or spec.f_fr_hz
             if name == "c1":
                 marks = args.marks or spec.zebra_marks
@@ -108,11 +154,10 @@ def run(args: argparse.Namespace) -> int:
                                        hint="add zebra_marks = 36 or give --marks")
                 results.append(outputs.compute_c1(spec.video, n_marks=marks, audio_lag_ms=lag, fps=fps,
                                                   marks_model=args.marks_model, interp=args.interp,
-                                                  still_gap_s=args.still_gap_s, configured_lag_s=spec.audio_lag_s,
-                                                  **common))
+                                                  still_gap_s=args.still_gap_s, **mine))
             else:
                 results.append(outputs.compute_c2(spec.video, audio_lag_ms=lag, fps=fps, modes_hz=spec.modes_hz,
-                                                  configured_lag_s=spec.audio_lag_s, **common))
+                                                  **mine))
     outputs.write_outputs(out, results)
     for r in results:
         print(_summary(r))

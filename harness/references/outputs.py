@@ -94,20 +94,50 @@ def _check_lag(lag_s: float, audio: Audio, path: Path) -> None:
                            hint="give the lag in milliseconds, e.g. --audio-lag-ms 127")
 
 
-def read_candidate(path: str | os.PathLike, column: str) -> tuple[np.ndarray, np.ndarray]:
-    """A solver output CSV with a header holding ``t`` and ``column`` (else its first two columns)."""
-    path = Path(path)
+#: The value column of each challenge's solver output: a candidate's header says which challenge it is for.
+CANDIDATE_COLUMNS = {"c1": "ias_hz", "c2": "f_hz"}
+
+
+def _candidate_header(path: Path) -> list[str]:
     try:
         with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
-        head = [h.strip() for h in rows[0]]
-        body = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
-        it = head.index("t") if "t" in head else 0
-        iv = head.index(column) if column in head else 1
-        return body[:, it], body[:, iv]
-    except (OSError, ValueError, IndexError) as exc:
-        raise HarnessError(f"not a solver output CSV with columns t,{column} ({exc})", path=path,
+            first = next(csv.reader(f), [])
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise HarnessError(f"cannot read this solver output ({type(exc).__name__}: {exc})", path=path,
+                           hint="pass the CSV a solver wrote (header t,ias_hz for C1, t,f_hz for C2)") from None
+    return [h.strip() for h in first]
+
+
+def candidate_challenge(path: str | os.PathLike) -> str:
+    """``"c1"`` or ``"c2"``: the challenge a solver output is for, from its header (``ias_hz`` or ``f_hz``)."""
+    path = Path(path)
+    head = _candidate_header(path)
+    found = [c for c, col in CANDIDATE_COLUMNS.items() if col in head and "t" in head]
+    if len(found) != 1:
+        raise HarnessError(f"a solver output's header names t and either ias_hz (C1) or f_hz (C2), this one has "
+                           f"columns {','.join(head) or '(none)'}", path=path,
+                           hint="pass the CSVs solvers wrote (t,ias_hz for C1, t,f_hz for C2)")
+    return found[0]
+
+
+def read_candidate(path: str | os.PathLike, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """A solver output CSV whose header holds ``t`` and ``column``: its times (s) and values."""
+    path = Path(path)
+    head = _candidate_header(path)
+    if "t" not in head or column not in head:
+        other = [c for c, col in CANDIDATE_COLUMNS.items() if col != column and col in head]
+        hint = (f"this is a {other[0].upper()} output: pass a t,{column} one" if other
+                else f"pass a solver output with a header t,{column}")
+        raise HarnessError(f"no columns t and {column} in this solver output (its columns: "
+                           f"{','.join(head) or '(none)'})", path=path, hint=hint)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))[1:]
+        body = np.array([[float(x) for x in r] for r in rows if r], dtype=float).reshape(-1, len(head))
+    except (OSError, ValueError) as exc:
+        raise HarnessError(f"not a table of numbers under its header t,{column} ({exc})", path=path,
                            hint="pass the CSV a solver wrote for this challenge") from None
+    return body[:, head.index("t")], body[:, head.index(column)]
 
 
 # ---------------------------------------------------------------------------------------------------------- C1
@@ -121,20 +151,43 @@ class Computed:
     figure: object   # callable(path) writing the PNG
 
 
-def _lag_or_auto(lag_ms, candidates, column, reference, path) -> tuple[float, dict]:
+def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float = 0.5,
+                 record: dict | None = None) -> tuple[float, dict]:
+    """The lag (s) and its record: given (``record``, default ``{"source": "given"}``) or estimated from solver outputs.
+
+    An estimate that is not usable (:attr:`harness.references.lag.LagEstimate.usable`) is a HarnessError.
+    """
     if lag_ms != "auto":
-        return float(lag_ms) / 1e3, {"source": "given"}
+        return float(lag_ms) / 1e3, dict(record or {"source": "given"})
     if not candidates:
         raise HarnessError("--audio-lag-ms auto needs solver outputs", path=path,
                            hint="add --candidates SOLVER_OUTPUT.csv (one or more)")
-    est = _lag.estimate_lag(reference, [read_candidate(c, column) for c in candidates])
-    return est.lag_s, {"source": "auto", "sigma_s": est.sigma_s, "at_search_edge": est.at_search_edge,
-                       "per_candidate": [dict(p, file=str(c)) for p, c in zip(est.per_candidate, candidates)]}
+    est = _lag.estimate_lag(reference, [read_candidate(c, column) for c in candidates], search_s=search_s)
+    files = [Path(c).name for c in candidates]
+    hint = ("give more or other solver outputs (--candidates), a {} search (--lag-search-ms {:.0f}), "
+            "or the lag itself (--audio-lag-ms 127)")
+    if est.at_search_edge:
+        edge = [f for f, p in zip(files, est.per_candidate) if p["at_search_edge"]]
+        raise HarnessError(f"the automatic lag is not used: the E minimum of {', '.join(edge)} is on the search "
+                           f"edge (+/-{search_s * 1e3:.0f} ms), the lag may lie beyond it", path=path,
+                           hint=hint.format("wider", 2 * search_s * 1e3))
+    if not est.usable:
+        got = (f"{est.lag_s * 1e3:.0f} ms +/- {est.sigma_s * 1e3:.0f} ms" if np.isfinite(est.sigma_s)
+               else "undetermined (no frame of " + ", ".join(files) + " has the reference at every lag)")
+        raise HarnessError(f"the automatic lag is not used: it is {got}, an uncertainty over "
+                           f"{_lag.MAX_SIGMA_S * 1e3:.0f} ms", path=path,
+                           hint=hint.format("narrower", search_s * 1e3 / 2))
+    return est.lag_s, {"source": "auto", "sigma_s": est.sigma_s, "floor_s": est.floor_s, "search_s": search_s,
+                       "at_search_edge": est.at_search_edge,
+                       "per_candidate": [{**{k: v if not isinstance(v, float) or np.isfinite(v) else None
+                                             for k, v in p.items()}, "file": str(c)}
+                                         for p, c in zip(est.per_candidate, candidates)]}
 
 
 def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float | str, fps: float | None = None,
                marks_model: str = "auto", interp: str = "pchip", still_gap_s: float = 0.25,
-               candidates: list | None = None, configured_lag_s: float | None = None) -> Computed:
+               candidates: list | None = None, configured_lag_s: float | None = None, lag_search_s: float = 0.5,
+               lag_record: dict | None = None) -> Computed:
     """The C1 reference of a video (with its soundtrack) or a TTL audio file, as files to write."""
     path = Path(source)
     audio = _load_audio(path)
@@ -170,7 +223,8 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     if f_fr is None:
         from harness import io as hio
         f_fr = float(hio.probe(path).fps_hz)
-    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "ias_hz", reference, path)
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, CANDIDATE_COLUMNS["c1"], reference, path,
+                                   search_s=lag_search_s, record=lag_record)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
     keep = _c1.usable_frames(t_frames, lag_s, span)
@@ -216,7 +270,8 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
 # ---------------------------------------------------------------------------------------------------------- C2
 def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: float | None = None,
                modes_hz: dict | None = None, candidates: list | None = None,
-               configured_lag_s: float | None = None) -> Computed:
+               configured_lag_s: float | None = None, lag_search_s: float = 0.5,
+               lag_record: dict | None = None) -> Computed:
     """The C2 reference of a video (with its soundtrack) or a generator audio file, as files to write."""
     path = Path(source)
     audio = _load_audio(path)
@@ -237,7 +292,8 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
                                 "is for 'harness references c1')") from None
     span = tone.audio_span_s
 
-    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "f_hz", tone.frame_f_hz, path)
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, CANDIDATE_COLUMNS["c2"], tone.frame_f_hz, path,
+                                   search_s=lag_search_s, record=lag_record)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
     res = tone.reference(t_frames, lag_s)
