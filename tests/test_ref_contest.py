@@ -38,3 +38,35 @@ def test_references_of_the_tiny_synthetic_contest(tmp_path):
     assert meta["c1"]["edges"]["count"] == params["zebra_edge_count"]
     assert abs(meta["c1"]["geometry"]["odd_ratio"] - params["odd_ratio"]) < 0.02
     assert json.loads((refs / "C2_modes.json").read_text())["declared"]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    pytest.importorskip("harness.io")
+    pytest.importorskip("harness.commands.synth")
+    root = tmp_path_factory.mktemp("tiny") / "contest"
+    p = _harness("synth", root, "--preset", "tiny")
+    assert p.returncode == 0, p.stderr
+    return root
+
+
+def test_c2_of_the_c1_video_is_refused(tiny, tmp_path):
+    out = tmp_path / "out"
+    p = _harness("references", "c2", tiny / "videos" / "C1.mp4", "--audio-lag-ms", 127, "-o", out)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "C1.mp4" in p.stderr and "a TTL or square wave, not a sine" in p.stderr and "references c1" in p.stderr
+    assert not out.exists()
+
+
+def test_auto_lag_with_a_c1_output_only_leaves_c2_at_its_configured_lag(tiny, tmp_path):
+    frames = np.genfromtxt(tiny / "truth" / "C1_frames.csv", delimiter=",", names=True)
+    cand = tmp_path / "cand0.csv"
+    cand.write_text("t,ias_hz\n" + "".join(f"{t:.9f},{v:.9f}\n" for t, v in zip(frames["t"], frames["ias_hz"])))
+    out = tmp_path / "refs"
+    p = _harness("references", tiny, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out)
+    assert p.returncode == 0, p.stderr
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["c1"]["lag"]["source"] == "auto" and abs(meta["c1"]["audio_lag_s"] - 0.127) < 0.003
+    assert meta["c1"]["lag"]["sigma_s"] >= 0.5e-3  # the exact truth as the only output: the floor, not 0
+    assert meta["c2"]["lag"]["source"] == "configured" and meta["c2"]["audio_lag_s"] == pytest.approx(0.127)
+    assert "C2: " in p.stdout and "lag 127.0 ms (configured; auto needs a t,f_hz output" in p.stdout
