@@ -36,7 +36,7 @@ class NoTone(ValueError):
 
 
 #: A sine's harmonics 2 to 7, RMS over its fundamental, stay under this fraction. Measured (docs/references.md):
-#: the phone-input sine 0.03 to 0.05, soft-clipped twice as hard 0.16; a TTL square wave 0.34 to 0.36 (ideal 0.41).
+#: the phone-input sine 0.03 to 0.05, soft-clipped twice as hard 0.16; a C1 video's TTL 0.34 to 0.41 (a square wave's).
 MAX_HARMONIC_RATIO = 0.25
 
 #: A half period longer than this many times the median of its neighbours is a gap in the tone.
