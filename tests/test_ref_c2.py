@@ -111,23 +111,14 @@ def test_a_slightly_faster_sweep_is_still_a_sine():
     assert np.all(np.abs(r.f_hz - (50.0 + 20.0 / 3.0 * r.t_s)) < 0.05)
 
 
-def test_the_legit_sine_passes_the_checks_and_stays_clean():
-    for kw in (dict(snr_db=10), dict(rate_hz=44100.0), dict(polarity=-1), dict(stereo=True),
-               dict(clip=0.5, gain=1.0)):  # soft-clipped twice as hard as the phone input: harmonics 16 %
+def test_the_legit_sine_passes_the_checks_with_room():
+    for kw in ({"snr_db": 10}, {"rate_hz": 44100.0}, {"polarity": -1}, {"stereo": True},
+               {"clip": 0.5, "gain": 1.0}):  # soft-clipped twice as hard as the phone input: harmonics 16 %
         sc = scenarios.c2_scenario(knots=KNOTS, **kw)
+        tone = shaker.find_tone(sc.samples, sc.rate_hz, sc.f_fr_hz)
         x, _ = shaker._pick_channel(sc.samples)
-        r = shaker.c2_reference(sc.samples, sc.rate_hz, sc.t_frames_s, sc.f_fr_hz, sc.audio_lag_s)
-        assert shaker.harmonic_ratio(x, sc.rate_hz, *_crossings_and_phase(x, sc.rate_hz)) < 0.2, kw
-        assert r.f_hz.size > 250
-
-
-def _crossings_and_phase(x, rate_hz):
-    from scipy import signal
-
-    band = shaker.frequency_band(x, rate_hz)
-    y = signal.sosfiltfilt(signal.butter(2, band, btype="bandpass", fs=rate_hz, output="sos"), x - np.mean(x))
-    tz = shaker.zero_crossings(y, rate_hz)
-    return tz, shaker.phase_law(tz, knot_s=0.05)
+        assert shaker.harmonic_ratio(x, sc.rate_hz, tone.t_cross_s, tone.phase_law) < 0.2, kw
+        assert tone.reference(sc.t_frames_s, sc.audio_lag_s).f_hz.size > 250
 
 
 def _c2_tone_and_truth():

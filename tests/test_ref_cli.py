@@ -81,7 +81,7 @@ def _candidate(path, column, t, values, noise=0.0, seed=0):
 
 
 def test_contest_form_with_auto_lag(wavs, tmp_path):
-    d, sc1, sc2 = wavs
+    d, sc1, _ = wavs
     root = _contest(d, tmp_path / "contest")
     cand = _candidate(tmp_path / "solver.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
     p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand)
@@ -119,7 +119,7 @@ def test_contest_auto_lag_without_an_output_for_a_challenge_keeps_its_configured
     c1 = _candidate(tmp_path / "cand0.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
     p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1)
     assert p.returncode == 0, p.stderr
-    c2_line = [x for x in p.stdout.splitlines() if x.startswith("C2:")][0]
+    c2_line = next(x for x in p.stdout.splitlines() if x.startswith("C2:"))
     assert "lag 100.0 ms (configured; auto needs a t,f_hz output among --candidates)" in c2_line
     meta = json.loads((root / "references" / "meta.json").read_text())
     assert meta["c2"]["audio_lag_s"] == pytest.approx(0.1) and meta["c2"]["lag"]["source"] == "configured"

@@ -62,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
     """``"128.47 +/- 0.50"`` (ms): the uncertainty to two significant digits, the value to the same decimals."""
     sigma_ms = sigma_s * 1e3
-    decimals = max(0, 1 - int(math.floor(math.log10(sigma_ms)))) if sigma_ms > 0 else 1
+    decimals = max(0, 1 - math.floor(math.log10(sigma_ms))) if sigma_ms > 0 else 1
     return f"{value_s * 1e3:.{decimals}f} ms +/- {sigma_ms:.{decimals}f} ms", decimals
 
 
