@@ -60,6 +60,7 @@ def test_c1_and_c2_direct_forms(wavs, tmp_path):
     assert m["audio_lag_s"] == pytest.approx(0.127) and m["marks"] == 36 and len(m["source_sha256"]) == 64
     assert len(m["geometry"]["mark_widths_rev"]) == 36
     assert sum(m["geometry"]["mark_widths_rev"]) == pytest.approx(1.0)
+    assert m["geometry"]["spurious_edges_removed"] == 0    # a clean track: docs/references.md names this field
     assert not [f for f in out.iterdir() if f.name.startswith(".")]  # no staging left behind
 
 

@@ -252,6 +252,7 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
         "runs": runs,
         "geometry": {"model": geo.model, "model_used": geo.extra.get("model_used", geo.model),
                      "ripple_chi2": geo.extra.get("ripple_chi2"), "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
+                     "spurious_edges_removed": int(geo.extra.get("spurious_edges_removed", 0)),
                      "duty": geo.duty, "first_harmonic_rev": geo.ripple_rev, "fit_residual_rev": geo.residual_rev,
                      "mark_widths_rev": widths.tolist(),
                      "mark_widths_full_rev": geo.mark_widths_rev("psi_full").tolist()},
