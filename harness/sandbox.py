@@ -7,7 +7,7 @@ returns an :class:`Outcome`. ``docs/sandbox.md`` explains the design; in short:
 - **isolation**: ``bwrap`` with new user (uid 65534, no capabilities, no
   nested user namespaces), PID, IPC, UTS, cgroup and network namespaces (only
   the sandbox's own loopback), a read-only ``/usr`` and Python installation, a
-  synthetic ``/etc`` of four files, a private size-capped ``/tmp`` and
+  synthetic ``/etc`` of four files (and the host's ``/etc/alternatives`` links), a private size-capped ``/tmp`` and
   ``/dev/shm``, the bound read-only inputs and one writable output folder;
 - **limits for the whole tree**: a cgroup per run (v2 when its memory and pids
   controllers are available, else v1's memory, pids, cpuacct and freezer
@@ -252,8 +252,11 @@ def system_binds(tmp_bytes: int) -> list[str]:
     The private ``/tmp`` and ``/dev/shm`` (``tmp_bytes`` each) come first, so
     that a Python installation under the host's ``/tmp`` is bound over them.
     ``/etc`` holds four synthetic files (a ``nobody`` user and group, ``localhost``,
-    files-only name service); ``/etc/ld.so.cache``, ``/etc/localtime`` and
-    ``/etc/fonts`` (fontconfig, for figures) are the only host files of ``/etc`` shown.
+    files-only name service); ``/etc/ld.so.cache``, ``/etc/localtime``,
+    ``/etc/fonts`` (fontconfig, for figures) and ``/etc/alternatives`` (Debian's
+    symbolic links behind ``/usr/bin/awk``, ``editor``..., which would dangle
+    without it; it holds links and a README only) are the only host files of
+    ``/etc`` shown, read-only.
     """
     args = ["--proc", "/proc", "--dev", "/dev"]
     args += ["--size", str(tmp_bytes), "--tmpfs", "/tmp", "--size", str(tmp_bytes), "--tmpfs", "/dev/shm"]
@@ -263,7 +266,7 @@ def system_binds(tmp_bytes: int) -> list[str]:
     etc = _etc_dir()
     for name in _ETC_FILES:
         args += ["--ro-bind", str(etc / name), f"/etc/{name}"]
-    for name in ("ld.so.cache", "localtime", "fonts"):
+    for name in ("ld.so.cache", "localtime", "fonts", "alternatives"):
         args += ["--ro-bind-try", f"/etc/{name}", f"/etc/{name}"]
     return args
 

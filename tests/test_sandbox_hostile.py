@@ -380,8 +380,12 @@ def test_nothing_secret_is_readable(hostile_run):
             assert set(seen["listed"][str(parent)]) <= {Path(q).relative_to(parent).parts[0]
                                                         for q in python_dirs if Path(q).is_relative_to(parent)}
     visible_etc = {p for p in seen["walked"] if p.startswith("/etc/") and not p.startswith("/etc/fonts/")}
-    assert visible_etc <= {"/etc/passwd", "/etc/group", "/etc/hosts", "/etc/nsswitch.conf", "/etc/ld.so.cache",
-                           "/etc/localtime"}
+    alternatives = {p for p in visible_etc if p.startswith("/etc/alternatives/")}
+    assert visible_etc - alternatives <= {"/etc/passwd", "/etc/group", "/etc/hosts", "/etc/nsswitch.conf",
+                                          "/etc/ld.so.cache", "/etc/localtime"}
+    # /etc/alternatives: the host's links (each one into /usr, which is visible anyway) and its README only.
+    for p in alternatives:
+        assert p == "/etc/alternatives/README" or (os.path.islink(p) and os.readlink(p).startswith("/usr/")), p
     # Only the Python installation itself under its host folders, nothing else of them.
     assert not [p for p in seen["walked"] if p.startswith(("/root", "/work", "/home")
                                                          + tuple(f"/{t}" for t in python_tops))]

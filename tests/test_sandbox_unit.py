@@ -122,6 +122,36 @@ def test_rlimit_fallback_when_no_cgroup(tmp_path, monkeypatch):
     assert outcome.verdict == "timeout" and outcome.cpu_s is not None
 
 
+def _alternatives_tool() -> str | None:
+    """A command of /usr/bin that is a link into /etc/alternatives on this machine (awk on Debian), if any."""
+    for name in ("awk", "editor", "pager", "which", "nawk"):
+        p = Path("/usr/bin") / name
+        if p.is_symlink() and os.readlink(p).startswith("/etc/alternatives/") and p.resolve().is_file():
+            return name
+    return None
+
+
+@needs_bwrap
+def test_alternatives_tools_run_inside(tmp_path):
+    tool = _alternatives_tool()
+    if tool != "awk":
+        pytest.skip("awk is not an /etc/alternatives link here")
+    out = tmp_path / "out"
+    out.mkdir()
+    view = View(rw=((str(out), "/out"),), cwd="/tmp", env={"PATH": "/usr/bin:/bin"})
+    outcome = sandbox.execute(["/bin/sh", "-c", "echo 3 4 | awk '{print $1 * $2}'"], view, Limits(wall_s=10),
+                              stdout_path=tmp_path / "o.log", stderr_path=tmp_path / "e.log")
+    assert (outcome.verdict, outcome.exit_code) == ("exited", 0), (tmp_path / "e.log").read_text()
+    assert (tmp_path / "o.log").read_text() == "12\n"
+
+
+def test_alternatives_are_bound_read_only():
+    argv = sandbox.system_binds(1 << 20)
+    i = argv.index("/etc/alternatives")
+    assert argv[i - 1] == "--ro-bind-try" and argv[i + 1] == "/etc/alternatives"
+    assert ("--bind", "/etc/alternatives") not in zip(argv, argv[1:])
+
+
 @needs_bwrap
 def test_sandbox_setup_failure_is_not_a_crash(tmp_path):
     view = View(ro=(("/nonexistent-harness-path", "/x"),), cwd="/", env={})
