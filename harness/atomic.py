@@ -2,7 +2,9 @@
 
 Every output of the harness (references, scores, reports, run records) goes
 through these helpers, so that an interrupted command leaves nothing
-half-written behind.
+half-written behind. A set of files goes through :func:`staged_dir` (files
+renamed in one by one, other files of the folder kept: contests, references)
+or :func:`replaced_dir` (the whole folder swapped: ``harness score``'s results).
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from harness.errors import HarnessError
 
@@ -117,3 +120,111 @@ def staged_dir(final_dir: str | os.PathLike) -> Iterator[Path]:
                 os.replace(src, dst)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one step (Linux ``renameat2(RENAME_EXCHANGE)``); False where that is not available."""
+    import ctypes
+    import errno
+
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):  # the file system cannot: two renames instead
+        return False
+    raise OSError(err, os.strerror(err), str(a), None, str(b))
+
+
+def _remove_stale_stages(final_dir: Path) -> None:
+    """Remove hidden sibling folders left by :func:`replaced_dir` in processes that no longer exist."""
+    for old in final_dir.parent.glob(f".{final_dir.name}.staging-*-*"):
+        pid = old.name.removeprefix(f".{final_dir.name}.staging-").split("-")[0]
+        if pid.isdigit() and not Path(f"/proc/{pid}").exists() and old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _check_replaceable(final_dir: Path, owned: Collection[str]) -> None:
+    if final_dir.is_symlink() or (final_dir.exists() and not final_dir.is_dir()):
+        raise HarnessError("is a file or a link, not a folder", path=final_dir,
+                           hint="give a folder path (new, or one this command wrote)")
+    if not final_dir.exists():
+        return
+    cwd = Path.cwd().resolve()
+    if cwd == final_dir.resolve() or cwd.is_relative_to(final_dir.resolve()):
+        raise HarnessError("is the current folder (or holds it): it is replaced as a whole", path=final_dir,
+                           hint="give a folder of its own, e.g. results/")
+    foreign = sorted(p.name for p in final_dir.iterdir() if p.name not in owned)
+    if foreign:
+        raise HarnessError(f"holds files this command did not write ({', '.join(foreign[:5])}"
+                           f"{', ...' if len(foreign) > 5 else ''}); the folder is replaced as a whole",
+                           path=final_dir, hint="give a new or empty folder, or one this command wrote")
+
+
+@contextlib.contextmanager
+def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterator[Path]:
+    """Stage a complete folder, then put it in the place of ``final_dir`` as one set.
+
+    Unlike :func:`staged_dir` (which renames files into a folder one by one and
+    keeps the others), the old folder is replaced as a whole: no file of an
+    earlier set survives beside the new one, and a reader sees the old set or
+    the new one, never a mix. The staging folder is a hidden sibling of
+    ``final_dir`` (same file system); when the block succeeds it is exchanged
+    with ``final_dir`` in one ``renameat2(RENAME_EXCHANGE)`` (or, where the
+    file system cannot, two renames: the old folder is put back if the second
+    fails) and the old set is removed after. On an exception or an
+    interruption in the block, ``final_dir`` is left as it was.
+
+    Parameters
+    ----------
+    final_dir : path-like
+        The folder to replace (new, or one holding only names in ``owned``).
+    owned : collection of str
+        The names this set may hold: a ``final_dir`` holding anything else is
+        refused (it would be deleted), as is the current folder.
+
+    Yields
+    ------
+    Path
+        The staging folder, empty.
+
+    Raises
+    ------
+    HarnessError
+        ``final_dir`` is a file, the current folder, or holds other files.
+    """
+    final_dir = Path(final_dir)
+    _check_replaceable(final_dir, owned)
+    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_stages(final_dir)
+    stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.staging-{os.getpid()}-", dir=final_dir.parent))
+    try:
+        yield stage
+        os.chmod(stage, 0o777 & ~_umask())  # mkdtemp's 0700 would become the results folder's mode
+        _check_replaceable(final_dir, owned)
+        if not final_dir.exists():
+            os.rename(stage, final_dir)
+        elif not _exchange(stage, final_dir):
+            old = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.staging-{os.getpid()}-", dir=final_dir.parent))
+            try:
+                os.rename(final_dir, old / "old")
+                try:
+                    os.rename(stage, final_dir)
+                except BaseException:
+                    os.rename(old / "old", final_dir)
+                    raise
+            finally:
+                if final_dir.is_dir():  # never the old set while it is not back in place
+                    shutil.rmtree(old, ignore_errors=True)
+        with contextlib.suppress(OSError):  # the renames on disk, where the file system allows it
+            fd = os.open(final_dir.parent, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)  # after an exchange, the old set

@@ -7,6 +7,11 @@
     results/scores.json       the records (docs/scoring.md)
     results/table2.md         the paper's Table 2
     results/report.html       the self-contained report
+
+The folder is replaced as a whole (:func:`harness.atomic.replaced_dir`): a file
+of an earlier scoring that this one does not write (``report.html`` after
+``--no-report``) does not survive, and an interrupted write leaves the earlier
+set complete.
 """
 
 from __future__ import annotations
@@ -18,23 +23,31 @@ from harness import atomic, leaderboard, table2
 from harness.basis import Basis
 from harness.evaluate import TeamScore
 
+#: Every file ``harness score`` may write in its results folder (a folder holding others is not replaced).
+OUTPUT_NAMES = ("leaderboard.md", "leaderboard.csv", "scores.json", "table2.md", "report.html")
+
 
 def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | os.PathLike,
                   edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, with_report: bool = True,
                   team_plots: int | None = None, best: int = 8, meta: dict | None = None,
                   title: str = "harness report") -> dict[str, Path]:
-    """Write every output of a scoring into ``out_dir`` (all or nothing: :func:`harness.atomic.staged_dir`).
+    """Write every output of a scoring as ``out_dir``, replacing the earlier set whole (:func:`harness.atomic.replaced_dir`).
 
     Returns
     -------
     dict
         Output name (``leaderboard.md``...) -> final path.
+
+    Raises
+    ------
+    HarnessError
+        ``out_dir`` holds files that are not outputs of ``harness score`` (they would be deleted).
     """
     out_dir = Path(out_dir)
     doc = leaderboard.scores_document(records, meta)
     tables = table2.from_records(doc["records"], edges_pct)
     names = ["leaderboard.md", "leaderboard.csv", "scores.json", "table2.md"] + (["report.html"] if with_report else [])
-    with atomic.staged_dir(out_dir) as stage:
+    with atomic.replaced_dir(out_dir, OUTPUT_NAMES) as stage:
         atomic.write_text(stage / "leaderboard.md", leaderboard.to_markdown(records))
         atomic.write_text(stage / "leaderboard.csv", leaderboard.to_csv(records))
         atomic.write_json(stage / "scores.json", doc)
