@@ -30,8 +30,10 @@ OUTPUT_NAMES = ("leaderboard.md", "leaderboard.csv", "scores.json", "table2.md",
 def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | os.PathLike,
                   edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, with_report: bool = True,
                   team_plots: int | None = None, best: int = 8, meta: dict | None = None,
-                  title: str = "harness report") -> dict[str, Path]:
-    """Write every output of a scoring as ``out_dir``, replacing the earlier set whole (:func:`harness.atomic.replaced_dir`).
+                  title: str = "harness report", include_baselines: bool = False) -> dict[str, Path]:
+    """Write every output of a scoring as ``out_dir``, replacing the earlier set whole (:func:`atomic.replaced_dir`).
+
+    Table 2 counts the contestants only, unless ``include_baselines``.
 
     Returns
     -------
@@ -45,27 +47,26 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
     """
     out_dir = Path(out_dir)
     doc = leaderboard.scores_document(records, meta)
-    tables = table2.from_records(doc["records"], edges_pct)
     names = ["leaderboard.md", "leaderboard.csv", "scores.json", "table2.md"] + (["report.html"] if with_report else [])
     with atomic.replaced_dir(out_dir, OUTPUT_NAMES) as stage:
         atomic.write_text(stage / "leaderboard.md", leaderboard.to_markdown(records))
         atomic.write_text(stage / "leaderboard.csv", leaderboard.to_csv(records))
         atomic.write_json(stage / "scores.json", doc)
-        atomic.write_text(stage / "table2.md", table2.render(tables, "github"))
+        atomic.write_text(stage / "table2.md", table2.of_records(doc["records"], "github", edges_pct, include_baselines))
         if with_report:
             from harness import report  # matplotlib: only when a report is wanted
 
-            atomic.write_text(stage / "report.html",
-                              report.build_html(records, bases, table2.render(tables, "html"), title=title,
-                                                team_plots=team_plots, best=best))
+            table2_html = table2.of_records(doc["records"], "html", edges_pct, include_baselines)
+            atomic.write_text(stage / "report.html", report.build_html(records, bases, table2_html, title=title,
+                                                                       team_plots=team_plots, best=best))
     return {n: out_dir / n for n in names}
 
 
 def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = None,
-                    edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT) -> str:
+                    edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, include_baselines: bool = False) -> str:
     """What ``harness score`` prints: both leaderboards, Table 2, and where the results (and report) are."""
-    text = leaderboard.render(records) + "\n" + table2.render(table2.from_records([r.to_json() for r in records],
-                                                                                 edges_pct))
+    text = leaderboard.render(records) + "\n" + table2.of_records([r.to_json() for r in records], "plain", edges_pct,
+                                                                  include_baselines)
     if paths:
         first = next(iter(paths.values()))
         text += f"\nresults: {first.parent}/ ({', '.join(paths)})\n"

@@ -3,10 +3,13 @@
 Bands are half-open, ``[lo, hi)`` in %: an E exactly on an edge counts in the
 band above it. Rejected contributions count in the total and on a line of
 their own (so the bands still add up to the total); the paper had none.
+The organisers' baselines (records whose ``info.kind`` is ``baseline``) are not
+contestants: they are left out unless asked for, and the table says which were.
 """
 
 from __future__ import annotations
 
+import html
 import json
 import os
 from pathlib import Path
@@ -59,9 +62,30 @@ def distribution(e_values: list[float], n_rejected: int = 0,
     return rows
 
 
-def from_records(records: list[dict], edges_pct: tuple[float, ...] = PAPER_EDGES_PCT) -> dict[str, list]:
-    """Table 2 against each basis found in ``scores.json`` records: ``{basis: rows}``."""
-    c1 = [r for r in records if r.get("challenge") == "c1"]
+def is_baseline(record: dict) -> bool:
+    """Whether a ``scores.json`` record is one of the organisers' baselines (not a contestant)."""
+    info = record.get("info")
+    return isinstance(info, dict) and info.get("kind") == "baseline"
+
+
+def baselines_note(records: list[dict], include_baselines: bool = False) -> str:
+    """The line saying which C1 baselines :func:`from_records` left out (or counted); empty without baselines."""
+    names = [str(r.get("name") or r.get("team")) for r in records if r.get("challenge") == "c1" and is_baseline(r)]
+    if not names:
+        return ""
+    if include_baselines:
+        return f"baselines counted: {', '.join(names)}"
+    return f"baselines not counted: {', '.join(names)} (--include-baselines counts them)"
+
+
+def from_records(records: list[dict], edges_pct: tuple[float, ...] = PAPER_EDGES_PCT,
+                 include_baselines: bool = False) -> dict[str, list]:
+    """Table 2 against each basis found in ``scores.json`` records: ``{basis: rows}``.
+
+    The paper's Table 2 counts the contestants: baselines are left out unless
+    ``include_baselines`` (:func:`baselines_note` says which).
+    """
+    c1 = [r for r in records if r.get("challenge") == "c1" and (include_baselines or not is_baseline(r))]
     bases = [b for b in ("reference", "truth") if any(isinstance(r.get(b), dict) for r in c1)] or ["reference"]
     out = {}
     for b in bases:
@@ -69,6 +93,13 @@ def from_records(records: list[dict], edges_pct: tuple[float, ...] = PAPER_EDGES
              and r[b].get("e") is not None]
         out[b] = distribution(e, sum(r.get("status") != "ok" for r in c1), edges_pct)
     return out
+
+
+def of_records(records: list[dict], tablefmt: str = "plain", edges_pct: tuple[float, ...] = PAPER_EDGES_PCT,
+               include_baselines: bool = False) -> str:
+    """Table 2 of ``scores.json`` records, rendered, with the line on baselines: what the commands print."""
+    return render(from_records(records, edges_pct, include_baselines), tablefmt,
+                  baselines_note(records, include_baselines))
 
 
 def load_scores(path: str | os.PathLike) -> list[dict]:
@@ -85,8 +116,11 @@ def load_scores(path: str | os.PathLike) -> list[dict]:
     return doc["records"]
 
 
-def render(tables: dict[str, list], tablefmt: str = "plain") -> str:
-    """Table 2 in the paper's layout; one column of counts per basis (labelled when there are several)."""
+def render(tables: dict[str, list], tablefmt: str = "plain", note: str = "") -> str:
+    """Table 2 in the paper's layout; one column of counts per basis (labelled when there are several).
+
+    ``note``: a line under the caption (:func:`baselines_note`).
+    """
     names = list(tables)
     labels = [label for label, _ in tables[names[0]]]
     rows = [[label] + [dict(tables[b]).get(label, 0) for b in names] for label in labels]
@@ -96,6 +130,8 @@ def render(tables: dict[str, list], tablefmt: str = "plain") -> str:
         headers = [""] + [f"against {b}" for b in names]
     body = tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True)
     if tablefmt == "html":
-        return f"{body}\n<p><i>{TITLE}</i></p>\n"
+        return f"{body}\n<p><i>{TITLE}</i></p>\n" + (f"<p>{html.escape(note)}</p>\n" if note else "")
     caption = f"*{TITLE}*" if tablefmt in ("github", "pipe") else TITLE
-    return f"{body}\n\n{caption}\n"
+    if note and tablefmt in ("github", "pipe"):
+        note = note.replace("|", "\\|")
+    return f"{body}\n\n{caption}\n" + (f"\n{note}\n" if note else "")

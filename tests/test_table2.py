@@ -6,7 +6,7 @@ import pytest
 from scoring_world import c1_team, frame_times, ias_profile, make_references, run_harness
 
 from harness.errors import HarnessError
-from harness.table2 import distribution, from_records, render
+from harness.table2 import baselines_note, distribution, from_records, of_records, render
 
 # the paper's 13 contributions: 4 above 50 %, 3 in 10-50 %, 2 in 2-10 %, 4 below 2 % (best 1.2-1.4 %)
 PAPER_E = [0.9, 0.7, 0.6, 0.55, 0.4, 0.2, 0.12, 0.08, 0.03, 0.014, 0.013, 0.012, 0.012]
@@ -53,6 +53,40 @@ def test_from_records_side_by_side():
     assert "against truth" in render(tables)
 
 
+def _rec(name, e, kind="team", status="ok"):
+    return {"team": name, "name": name, "challenge": "c1", "status": status, "reference": {"e": e},
+            "info": {"kind": kind}}
+
+
+# the demo: five contributions below 2 %, three of them the organisers' baselines
+DEMO = [_rec("c1_best", 0.00003, "baseline"), _rec("c1_frame_to_frame", 0.0000045, "baseline"),
+        _rec("c1_single_frame", 0.000014, "baseline"), _rec("alpha", 0.0034), _rec("bravo", 0.0002),
+        _rec("charlie", 0.06), _rec("c1_broken", None, "baseline", status="rejected")]
+
+
+def test_baselines_are_not_contestants():
+    rows = dict(from_records(DEMO)["reference"])
+    assert rows["contributions with E < 2%"] == 2 and rows["total number of contributions"] == 3
+    assert "contributions rejected" not in rows  # the rejected one is a baseline too
+    rows = dict(from_records(DEMO, include_baselines=True)["reference"])
+    assert rows["contributions with E < 2%"] == 5 and rows["total number of contributions"] == 7
+    assert baselines_note(DEMO) == ("baselines not counted: c1_best, c1_frame_to_frame, c1_single_frame, "
+                                    "c1_broken (--include-baselines counts them)")
+    assert baselines_note(DEMO, True).startswith("baselines counted: c1_best,")
+    assert baselines_note(DEMO[3:6]) == ""
+    text = of_records(DEMO)
+    assert text.rstrip().endswith("(--include-baselines counts them)") and "baselines not counted" in text
+    assert "baselines not counted" in of_records(DEMO, "html") and "baselines" not in of_records(DEMO[3:6], "github")
+
+
+def test_the_command_leaves_baselines_out_unless_asked(tmp_path, capsys):
+    (tmp_path / "scores.json").write_text(json.dumps({"records": DEMO}))
+    out = " ".join(_table2(tmp_path / "scores.json", cwd=tmp_path, capsys=capsys).stdout.split())
+    assert "contributions with E < 2% 2" in out and "baselines not counted: c1_best" in out
+    out = " ".join(_table2(tmp_path, "--include-baselines", cwd=tmp_path, capsys=capsys).stdout.split())
+    assert "contributions with E < 2% 5" in out and "baselines counted: c1_best" in out
+
+
 def _table2(*args, cwd, capsys=None):
     return run_harness("table2", *args, cwd=cwd, capsys=capsys)
 
@@ -81,3 +115,19 @@ def test_the_command_default_edges_are_the_papers():
     from harness.commands.score import DEFAULT_EDGES_PCT
     from harness.table2 import PAPER_EDGES_PCT
     assert DEFAULT_EDGES_PCT == PAPER_EDGES_PCT
+
+
+def test_score_outputs_leave_baselines_out_unless_asked(tmp_path):
+    from harness.evaluate import TeamScore
+    from harness.results import console_summary, write_results
+
+    records = [TeamScore(r["name"], r["name"], "c1", r["status"], info=r["info"],
+                         against={"reference": {"e": r["reference"]["e"]}} if r["status"] == "ok" else {})
+               for r in DEMO]
+    write_results(records, [], tmp_path / "res", with_report=False)
+    md = (tmp_path / "res" / "table2.md").read_text()
+    assert "| contributions with E < 2%" in md and "baselines not counted: c1_frame_to_frame" in md
+    assert "| total number of contributions    | 3" in md
+    write_results(records, [], tmp_path / "res", with_report=False, include_baselines=True)
+    assert "| total number of contributions    | 7" in (tmp_path / "res" / "table2.md").read_text()
+    assert "baselines not counted" in console_summary(records)

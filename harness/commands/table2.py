@@ -19,6 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="band edges in %% (default 2,10,50, the paper's)")
     parser.add_argument("--format", choices=("text", "markdown", "both"), default="text",
                         help="text (the paper's layout), markdown, or both (default text)")
+    parser.add_argument("--include-baselines", action="store_true",
+                        help="count the organisers' baselines too (default: contestants only, as the paper)")
     add_basis_arguments(parser)
 
 
@@ -34,9 +36,6 @@ def run(args: argparse.Namespace) -> int:
         records = [r.to_json() for r in score_submissions([source], references, truth, options_from(args))]
     else:
         raise HarnessError("no such file or folder", path=source, hint="run `harness score SUBMISSIONS` first")
-    tables = table2.from_records(records, args.edges)
-    if args.format in ("text", "both"):
-        print(table2.render(tables, "plain"))
-    if args.format in ("markdown", "both"):
-        print(table2.render(tables, "github"))
+    for fmt in {"text": ["plain"], "markdown": ["github"], "both": ["plain", "github"]}[args.format]:
+        print(table2.of_records(records, fmt, args.edges, args.include_baselines))
     return 0
