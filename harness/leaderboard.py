@@ -1,7 +1,9 @@
 """Leaderboards from score records: text (tabulate), markdown, CSV and the ``scores.json`` document.
 
 C1 is sorted by E, C2 by the mean relative mode error (:func:`harness.evaluate.ranked`);
-rejected teams come last with their reason. When records were scored against
+rejected teams come last with their reason. The side estimates (C1's f_sh, scan
+direction, blade and hole counts, centre track; C2's f_sh relative error) get
+columns when some record has them. When records were scored against
 several bases (reference and truth), each metric shows both values side by
 side in one cell, ``reference / truth``; the CSV has one column per basis.
 """
@@ -14,7 +16,7 @@ from collections.abc import Callable
 
 from tabulate import tabulate
 
-from harness.evaluate import C1_METRICS, C2_METRICS, TeamScore, ranked
+from harness.evaluate import C1_CLAIMS, C1_ESTIMATE_METRICS, C1_METRICS, C2_METRICS, TeamScore, ranked
 
 SCORES_SCHEMA = "harness.scores/1"
 SHORT = {"reference": "ref", "truth": "truth"}
@@ -22,6 +24,10 @@ SHORT = {"reference": "ref", "truth": "truth"}
 
 def _pct(x: float | None) -> str:
     return "" if x is None else f"{100 * x:.3g}"
+
+
+def _signed_pct(x: float | None) -> str:
+    return "" if x is None else f"{100 * x:+.3g}"
 
 
 def _num(fmt: str) -> Callable[[float | None], str]:
@@ -32,6 +38,10 @@ def _ms(x: float | None) -> str:
     return "" if x is None else f"{1000 * x:+.1f}"
 
 
+def _right(x: bool | None) -> str:
+    return "" if x is None else ("right" if x else "wrong")
+
+
 #: (metric, column title, formatter) of each challenge's leaderboard.
 COLUMNS = {
     "c1": [("e", "E %", _pct), ("rms_hz", "RMS rev/s", _num(".3g")), ("e_closeup", "E 1 s %", _pct),
@@ -39,6 +49,13 @@ COLUMNS = {
     "c2": [("direct_err_hz", "direct err Hz", _num("+.3g")), ("shadow_err_hz", "shadow err Hz", _num("+.3g")),
            ("mean_rel_mode_err", "mean mode err %", _pct), ("shutter_err_hz", "f_sh err Hz", _num("+.4g")),
            ("track_e", "track E %", _pct)],
+}
+#: Columns shown only when some record has a value: the side estimates, scored against a truth that gives them.
+ESTIMATE_COLUMNS = {
+    "c1": [("f_sh_rel_err", "f_sh err %", _signed_pct), ("direction_ok", "direction", _right),
+           ("n_blades_ok", "blades", _right), ("n_holes_ok", "holes", _right),
+           ("centre_rms_px", "centre RMS px", _num(".3g"))],
+    "c2": [("shutter_rel_err", "f_sh err %", _signed_pct)],
 }
 TITLES = {"c1": "C1 (hypnotic fan): IAS error score E", "c2": "C2 (shake the snake): mode frequency errors"}
 
@@ -60,7 +77,9 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
     if challenge == "c2":
         headers += ["direct Hz", "shadow Hz"]
     pair = " / ".join(SHORT.get(b, b) for b in bases)
-    headers += [f"{title} ({pair})" if side else title for _, title, _ in COLUMNS[challenge]]
+    columns = COLUMNS[challenge] + [c for c in ESTIMATE_COLUMNS[challenge]
+                                    if any(r.metric(c[0], b) is not None for r in rows_in for b in bases)]
+    headers += [f"{title} ({pair})" if side else title for _, title, _ in columns]
     with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
     headers += ["run"] if with_runs else []
     headers.append("status")
@@ -71,7 +90,7 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
         if challenge == "c2":
             row += [_num(".4g")(r.submitted.get("direct_hz")), _num(".4g")(r.submitted.get("shadow_hz"))]
         row += [" / ".join(fmt(r.metric(metric, b)) or "-" for b in bases) if r.ok else ""
-                for metric, _, fmt in COLUMNS[challenge]]
+                for metric, _, fmt in columns]
         row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
@@ -132,14 +151,17 @@ def csv_columns(records: list[TeamScore]) -> list[str]:
     """The columns of ``leaderboard.csv``: identity, then ``<basis>.<metric>`` for each basis, then claims."""
     cols = ["team", "name", "challenge", "status", "reason", "kind"]
     for b in bases_of(records):
-        cols += [f"{b}.{m}" for m in C1_METRICS] + [f"{b}.{m}" for m in C2_METRICS]
-    return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"]
+        cols += [f"{b}.{m}" for m in (*C1_METRICS, *C1_ESTIMATE_METRICS, *C2_METRICS)]
+    return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"] \
+        + [f"submitted.{k}" for k in C1_CLAIMS]
 
 
 def _cell(value) -> str:
-    """A CSV cell: empty for None, full precision for floats."""
+    """A CSV cell: empty for None, full precision for floats, ``true``/``false`` for a claim right or wrong."""
     if value is None:
         return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 

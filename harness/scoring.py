@@ -377,3 +377,65 @@ def mode_metrics(cand_modes: dict[str, float], ref_modes: dict[str, float]) -> d
             rel.append(abs(out[f"{mode}_rel_err"]))
     out["mean_rel_mode_err"] = float(np.mean(rel)) if rel else None
     return out
+
+
+def c1_estimate_metrics(claims: dict, truth: dict) -> dict[str, float | bool | None]:
+    """Scores of a team's C1 side estimates (``C1.json``) against the truth's parameters.
+
+    Parameters
+    ----------
+    claims : dict
+        What the team says, any subset of ``f_sh_hz`` (float, Hz), ``scan_direction``
+        (``"rtl"`` or ``"ltr"``, :data:`harness.conventions.SCAN_DIRECTIONS`),
+        ``n_blades``, ``n_holes`` (int).
+    truth : dict
+        The same keys, from the truth (``truth/C1_params.json``).
+
+    Returns
+    -------
+    dict
+        ``f_sh_rel_err``: ``(f_sh_cand - f_sh) / f_sh`` (signed fraction);
+        ``direction_ok``, ``n_blades_ok``, ``n_holes_ok``: whether the claim is
+        right (bool). Each is None when either side does not give it.
+    """
+    def both(key):
+        return claims.get(key) is not None and truth.get(key) is not None
+
+    return {"f_sh_rel_err": relative_error(claims["f_sh_hz"], truth["f_sh_hz"]) if both("f_sh_hz") else None,
+            "direction_ok": claims["scan_direction"] == truth["scan_direction"] if both("scan_direction") else None,
+            "n_blades_ok": int(claims["n_blades"]) == int(truth["n_blades"]) if both("n_blades") else None,
+            "n_holes_ok": int(claims["n_holes"]) == int(truth["n_holes"]) if both("n_holes") else None}
+
+
+def centre_rms_px(t_cand: np.ndarray, xy_cand: np.ndarray, t_grid: np.ndarray, xy_ref: np.ndarray) -> float:
+    """Time-weighted RMS distance between a rotation-centre track and the true one, px.
+
+    The candidate's ``x`` and ``y`` are brought to the grid frames by
+    :func:`resample_to_grid` (the C1 rules: it must cover the grid's span to
+    one frame, without gaps), then
+
+        RMS = sqrt( sum(w * |c_cand - c_ref|^2) / sum(w) )
+
+    with the trapezoid weights ``w`` of the grid (:func:`trapezoid_weights`).
+
+    Parameters
+    ----------
+    t_cand : ndarray, shape (m,)
+        Candidate times, strictly increasing, s.
+    xy_cand : ndarray, shape (m, 2)
+        Candidate centre ``(x, y)`` per time, px (image coordinates).
+    t_grid : ndarray, shape (n,)
+        The truth's frame times, s.
+    xy_ref : ndarray, shape (n, 2)
+        The true centre per frame, px.
+
+    Raises
+    ------
+    CoverageError
+        The candidate does not cover the grid.
+    """
+    period = frame_period_s(t_grid)
+    cand = np.column_stack([resample_to_grid(t_cand, xy_cand[:, k], t_grid, period) for k in range(2)])
+    d2 = np.sum((cand - np.asarray(xy_ref, dtype=float)) ** 2, axis=1)
+    w = trapezoid_weights(t_grid, period)
+    return float(np.sqrt(np.dot(w, d2) / np.sum(w)))

@@ -166,3 +166,24 @@ def test_a_close_up_window_where_the_reference_is_zero_gives_no_close_up_e():
     ref = np.where(t < 2, 0.0, REF)  # the fan at rest for 2 s
     m = scoring.series_metrics(t, ref, t, ref, scoring.SeriesOptions(closeup_start_s=0.0))
     assert m["e"] == 0.0 and m["e_closeup"] is None
+
+
+def test_c1_estimates_against_known_truth():
+    truth = {"f_sh_hz": 4000.0, "scan_direction": "rtl", "n_blades": 10, "n_holes": 6}
+    m = scoring.c1_estimate_metrics({"f_sh_hz": 4100.0, "scan_direction": "ltr", "n_blades": 10, "n_holes": 5}, truth)
+    assert m == {"f_sh_rel_err": pytest.approx(0.025), "direction_ok": False, "n_blades_ok": True,
+                 "n_holes_ok": False}
+    assert scoring.c1_estimate_metrics({}, truth) == dict.fromkeys(m)         # nothing claimed: blank
+    assert scoring.c1_estimate_metrics({"n_blades": 10}, {})["n_blades_ok"] is None  # nothing known: blank
+
+
+def test_centre_rms_of_a_constant_offset_and_of_a_circle():
+    xy = np.column_stack([64 + 0.1 * np.sin(t), 107 + 0 * t])
+    assert scoring.centre_rms_px(t, xy + [3.0, 4.0], t, xy) == pytest.approx(5.0)  # a 3-4-5 offset
+    phi = 2 * np.pi * t
+    circle = xy + 2.0 * np.column_stack([np.cos(phi), np.sin(phi)])
+    assert scoring.centre_rms_px(t, circle, t, xy) == pytest.approx(2.0)
+    half = t + T / 2  # mid-frame times, shifted half a frame: interpolated, within the edge tolerance
+    assert scoring.centre_rms_px(half, xy + [0.0, 1.0], t, xy) == pytest.approx(1.0, abs=1e-3)
+    with pytest.raises(scoring.CoverageError):
+        scoring.centre_rms_px(t[:100], xy[:100], t, xy)
