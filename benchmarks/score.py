@@ -1,17 +1,24 @@
-"""Benchmark: score 200 teams on both challenges (a 60 s C1 video and a 50 s C2 video at 30 fps).
+"""Benchmark: the whole work of ``harness score`` for 200 teams on both challenges (60 s C1, 50 s C2 at 30 fps).
 
-Prints the time of each stage; the target is under 5 s for the scoring (loading
-and validating every file, all metrics against reference and truth, the lag
-diagnostic, leaderboards, scores.json and Table 2). The report is timed apart,
-with and without the per-team plots.
+Times each stage: loading and validating every file and all metrics against a
+reference and a truth (with the lag diagnostic), then the outputs as the
+command writes them: leaderboards, scores.json, Table 2 and the report (Fig. 8,
+Fig. 13, the overview of every team, per-team plots for the best
+``harness.report.DEFAULT_TEAM_PLOTS`` of each challenge), and what it prints.
+The target is under 5 s for all of it. Then the command itself, end to end in a
+fresh process (imports included), on the same files. ``--all-plots`` also times
+a report with one plot per team, for comparison.
 
-    python benchmarks/score.py [--teams 200] [--keep DIR]
+    python benchmarks/score.py [--teams 200] [--all-plots] [--keep DIR]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -19,11 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import leaderboard, report, table2
+from harness import report
 from harness.basis import Basis
 from harness.evaluate import score_submissions
-from harness.results import write_results
+from harness.results import console_summary, write_results
 
+TARGET_S = 5.0
 F_FR = 30.0
 
 
@@ -53,35 +61,79 @@ def make(root: Path, n_teams: int, seed: int = 0) -> tuple[Basis, Basis]:
     return ref, truth
 
 
+def write_bases(root: Path, ref: Basis, truth: Basis) -> tuple[Path, Path]:
+    """The same bases as files: ``root/references/`` and a synthetic contest ``root/contest/`` with its truth."""
+    def csv(path: Path, cols: dict) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(cols)
+        path.write_text(",".join(names) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in row)
+                                                         for row in zip(*cols.values())) + "\n")
+
+    refs, contest = root / "references", root / "contest"
+    csv(refs / "C1_ias.csv", {"t": ref.c1["t_s"], "ias_hz": ref.c1["ias_hz"]})
+    csv(refs / "C2_shaker.csv", {"t": ref.c2_track["t_s"], "f_hz": ref.c2_track["f_hz"]})
+    (refs / "C2_modes.json").write_text(json.dumps(ref.c2_modes))
+    csv(contest / "truth" / "C1_frames.csv", {"t": truth.c1["t_s"], "ias_hz": truth.c1["ias_hz"]})
+    csv(contest / "truth" / "C2_frames.csv", {"t": truth.c2_track["t_s"], "f_hz": truth.c2_track["f_hz"]})
+    (contest / "truth" / "C2_params.json").write_text(json.dumps(
+        {"f_sh_hz": truth.shutter_hz, "modes": {m: {"f_hz": f} for m, f in truth.c2_modes.items()}}))
+    (contest / "contest.toml").write_text(
+        '[contest]\nname = "bench"\nsynthetic = true\n\n[c1]\nvideo = "videos/C1.mp4"\nf_fr_hz = 30.0\n\n'
+        '[c2]\nvideo = "videos/C2.mp4"\nf_fr_hz = 30.0\n\n[truth]\ndir = "truth"\n')
+    return refs, contest
+
+
+def _stage(name: str, t0: float, c0: float) -> tuple[float, float]:
+    t, c = time.perf_counter(), time.process_time()
+    print(f"{name}: {t - t0:.2f} s wall, {c - c0:.2f} s CPU")
+    return t, c
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--teams", type=int, default=200)
+    p.add_argument("--all-plots", action="store_true", help="also time a report with one plot per team")
     p.add_argument("--keep", type=Path, default=None, help="write the team folders and results here")
     args = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
-        subs, out = root / "submissions", root / "results"
+        subs = root / "submissions"
         ref, truth = make(subs, args.teams)
-        c0, t0 = time.process_time(), time.perf_counter()
+        refs_dir, contest_dir = write_bases(root, ref, truth)
+        print(f"teams: {args.teams}, C1 1800 frames, C2 1500 frames + track, per-team plots for the "
+              f"{report.DEFAULT_TEAM_PLOTS} best of each challenge; load average {os.getloadavg()[0]:.1f} "
+              f"on {os.cpu_count()} cores")
+        t0, c0 = time.perf_counter(), time.process_time()
         records = score_submissions([subs], ref, truth)
-        t1 = time.perf_counter()
-        write_results(records, [ref, truth], out, with_report=False)
-        text = leaderboard.render(records) + table2.render(table2.from_records([r.to_json() for r in records]))
-        t2, c2 = time.perf_counter(), time.process_time()
-        html_figs = report.build_html(records, [ref, truth], team_plots=0)
-        t3 = time.perf_counter()
-        html_all = report.build_html(records, [ref, truth])
+        t1, c1 = _stage(f"load + score ({len(records)} records, reference and truth, lag diagnostic)", t0, c0)
+        paths = write_results(records, [ref, truth], root / "results", with_report=False)
+        t2, c2 = _stage("leaderboards, scores.json, Table 2 written", t1, c1)
+        paths = write_results(records, [ref, truth], root / "results")
+        text = console_summary(records, paths)
+        t3, c3 = _stage(f"the same with report.html ({paths['report.html'].stat().st_size / 1e6:.1f} MB) "
+                        f"and the printed summary ({len(text)} chars)", t2, c2)
+        total, cpu = (t1 - t0) + (t3 - t2), (c1 - c0) + (c3 - c2)
+        ok = total < TARGET_S
+        print(f"harness score work total (score + leaderboards + Table 2 + report): {total:.2f} s wall, {cpu:.2f} s "
+              f"CPU (target < {TARGET_S:g} s): {'OK' if ok else 'TOO SLOW'}")
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t4 = time.perf_counter()
-    n_ok = sum(r.ok for r in records)
-    scoring_s = t2 - t0
-    print(f"teams: {args.teams}, records: {len(records)} ({n_ok} ok), C1 1800 frames, C2 1500 frames + track")
-    print(f"load + score (reference and truth, lag diagnostic): {t1 - t0:.2f} s")
-    print(f"leaderboards, scores.json, Table 2 written and rendered: {t2 - t1:.2f} s ({len(text)} chars)")
-    print(f"scoring total: {scoring_s:.2f} s wall, {c2 - c0:.2f} s CPU (target < 5 s): "
-          f"{'OK' if scoring_s < 5 else 'TOO SLOW'}")
-    print(f"report, leaderboards + Fig. 8 + Fig. 13 only: {t3 - t2:.2f} s ({len(html_figs) / 1e6:.1f} MB)")
-    print(f"report with {len(records)} per-team plots: {t4 - t3:.2f} s ({len(html_all) / 1e6:.1f} MB)")
-    return 0 if scoring_s < 5 else 1
+        run = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--references", str(refs_dir),
+                              "--contest", str(contest_dir), "--no-baselines", "--runs", str(root / "runs"),
+                              "--out", str(root / "results-cli")], capture_output=True, text=True, check=False)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        child_cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        if run.returncode != 0:
+            print(run.stderr, file=sys.stderr)
+            return 1
+        print(f"`harness score` end to end in a new process (imports included): {time.perf_counter() - t4:.2f} s "
+              f"wall, {child_cpu:.2f} s CPU")
+        if args.all_plots:
+            t5, c5 = time.perf_counter(), time.process_time()
+            html_all = report.build_html(records, [ref, truth], team_plots=len(records))
+            _stage(f"for comparison, report.html alone with one plot per team ({len(records)}, "
+                   f"{len(html_all) / 1e6:.1f} MB)", t5, c5)
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
 """The HTML report: one self-contained page (figures embedded as base64 PNG) with the leaderboards,
 figures like the paper's Fig. 8 (best C1 teams' IAS over the reference, whole video and 1 s close-up)
-and Fig. 13 right (instantaneous frequency per view against the shaker), a small plot per team, and
-each rejected team with its reason.
+and Fig. 13 right (instantaneous frequency per view against the shaker), an overview of every team's
+score, a small plot for each of the best teams (:data:`DEFAULT_TEAM_PLOTS` per challenge), and each
+rejected team with its reason.
 
-Figures use matplotlib's Agg backend. Per-team plots reuse one figure (about 10 ms each).
+Figures use matplotlib's Agg backend. Per-team plots reuse one figure and draw only the team's curve
+over pixels kept from the first (:class:`TeamPlotter`, a few ms each).
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from harness import leaderboard  # noqa: E402
 from harness.basis import Basis  # noqa: E402
 from harness.evaluate import TeamScore, ranked  # noqa: E402
 
+#: Per-team plots drawn for this many best teams of each challenge unless told (the overview shows them all).
+DEFAULT_TEAM_PLOTS = 20
 VIEW_COLOURS = {"direct": "tab:blue", "shadow": "tab:orange"}
 MODE_NAMES = ("direct", "shadow")
 CSS = """
@@ -122,12 +126,60 @@ def figure_c2(records: list[TeamScore], bases: list[Basis], best: int = 3) -> st
     return uri
 
 
+def figure_overview(records: list[TeamScore], edges_pct: tuple[float, ...] = (2.0, 10.0, 50.0)) -> str | None:
+    """Every scored team at a glance: C1 E and C2 mean mode error (%, log scale) by rank; a data URI.
+
+    Baselines are drawn as open squares, contestants as dots; the C1 panel shows
+    Table 2's band edges.
+    """
+    panels = []
+    for challenge, metric, title in (("c1", "e", "C1: E"), ("c2", "mean_rel_mode_err", "C2: mean mode error")):
+        rows = [r for r in ranked(records, challenge) if r.ok and r.metric(metric) is not None]
+        if rows:
+            panels.append((challenge, metric, title, rows))
+    if not panels:
+        return None
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 3.2), squeeze=False)
+    for a, (challenge, metric, title, rows) in zip(axes[0], panels):
+        rank = np.arange(1, len(rows) + 1)
+        value = np.array([100 * r.metric(metric) for r in rows])
+        base = np.array([r.info.get("kind") == "baseline" for r in rows])
+        floor = max(value[value > 0].min() if np.any(value > 0) else 1e-6, 1e-6) / 2
+        value = np.maximum(value, floor)  # a perfect score still shows, at the bottom
+        a.semilogy(rank[~base], value[~base], ".", color="tab:blue", ms=4, label="teams")
+        if base.any():
+            a.semilogy(rank[base], value[base], "s", mfc="none", color="tab:red", ms=5, label="baselines")
+        if challenge == "c1":
+            for edge in edges_pct:
+                a.axhline(edge, color="0.6", ls=":", lw=1)
+        n_rej = sum(not r.ok for r in ranked(records, challenge))
+        a.set_title(f"{title} of {len(rows)} teams by rank" + (f" ({n_rej} rejected, not shown)" if n_rej else ""),
+                    fontsize=10)
+        a.set_xlabel("rank")
+        a.set_ylabel("%")
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7, loc="upper left")
+    fig.subplots_adjust(left=0.07 * 2 / len(panels), right=0.98, bottom=0.15, top=0.9, wspace=0.18)  # no tight_layout
+    uri = png_data_uri(fig, dpi=72)
+    plt.close(fig)
+    return uri
+
+
 class TeamPlotter:
-    """Small per-team plots on one reused figure whose lines get new data (about 25 ms a plot)."""
+    """Small per-team plots on one reused figure (a few ms a plot).
+
+    A curve plot (C1 IAS, C2 track) is drawn on the reference's scale, the same
+    for every team of a challenge: the axes, ticks and reference curve are drawn
+    once and kept as pixels, and each team's plot only draws its own curve over
+    them (blitting; a curve far off the reference leaves the frame). A C2 team
+    without a track gets its two modes beside the reference's, drawn whole.
+    """
+
+    DPI = 72
 
     def __init__(self, bases: list[Basis]):
         self.bases = bases
-        self.fig, self.ax = plt.subplots(figsize=(3.6, 1.8))
+        self.fig, self.ax = plt.subplots(figsize=(3.6, 1.8), dpi=self.DPI)
         self.fig.subplots_adjust(left=0.14, right=0.98, top=0.96, bottom=0.16)
         ax = self.ax
         ax.tick_params(labelsize=6)
@@ -138,38 +190,67 @@ class TeamPlotter:
         self.ref_modes, = ax.plot([], [], "ks", label="reference")
         self.team_modes, = ax.plot([], [], "r^", label="team")
         self.modes = next((b.c2_modes for b in bases if b.c2_modes), {})
+        self._backgrounds: dict[str, tuple] = {}
 
     def close(self) -> None:
         plt.close(self.fig)
 
-    def _show(self, curve: dict | None, values: str, team_t=None, team_v=None, views=None, modes=None) -> None:
+    def _clear(self) -> None:
         for line in (self.ref_line, self.team_line, self.ref_modes, self.team_modes, *self.views.values()):
             line.set_data([], [])
-        ax = self.ax
-        if modes is not None:
-            x = np.arange(len(MODE_NAMES))
-            self.ref_modes.set_data(x, [self.modes.get(m, np.nan) for m in MODE_NAMES])
-            self.team_modes.set_data(x, modes)
-            ax.set_xticks(x, MODE_NAMES)
-            ax.set_ylabel("Hz", fontsize=7)
-            ax.legend(fontsize=6, loc="best")
-        else:
+
+    def _background(self, key: str, curve: dict, values: str) -> None:
+        """The axes and the reference curve of ``key`` (``c1``, ``c2``) on screen, drawn the first time only."""
+        ax, canvas = self.ax, self.fig.canvas
+        if key not in self._backgrounds:
+            self._clear()
             if ax.get_legend():
                 ax.get_legend().remove()
             ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
             ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
-            self.ref_line.set_data(curve["t_s"], curve[values])
-            if views is None:
-                self.team_line.set_data(team_t, team_v)
+            t, v = curve["t_s"], curve[values]
+            self.ref_line.set_data(t, v)
+            if values == "ias_hz":
+                ylim = (0.0, 1.4 * float(v.max()))
             else:
-                for view, line in self.views.items():
-                    m = views == view
-                    line.set_data(team_t[m], team_v[m])
+                pad = 0.2 * float(v.max() - v.min()) + 0.5
+                ylim = (float(v.min()) - pad, float(v.max()) + pad)
+            ax.set_xlim(float(t[0]), float(t[-1]))
+            ax.set_ylim(*ylim)
             ax.set_ylabel("rev/s" if values == "ias_hz" else "Hz", fontsize=7)
+            canvas.draw()
+            self._backgrounds[key] = (canvas.copy_from_bbox(self.fig.bbox), ax.get_xlim(), ax.get_ylim())
+        pixels, xlim, ylim = self._backgrounds[key]
+        ax.set_xlim(xlim)  # the scale the pixels were drawn at (a modes plot may have changed it)
+        ax.set_ylim(ylim)
+        canvas.restore_region(pixels)
+
+    def _blit(self, artists) -> str:
+        """Draw ``artists`` over the restored background; the figure's pixels as a PNG data URI."""
+        from PIL import Image  # matplotlib's own dependency
+
+        for artist in artists:
+            self.ax.draw_artist(artist)
+        rgba = np.asarray(self.fig.canvas.buffer_rgba())
+        buf = io.BytesIO()
+        Image.fromarray(rgba[..., :3]).save(buf, format="png")
+        return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+    def _modes_plot(self, modes: list[float]) -> str:
+        ax = self.ax
+        self._clear()
+        x = np.arange(len(MODE_NAMES))
+        self.ref_modes.set_data(x, [self.modes.get(m, np.nan) for m in MODE_NAMES])
+        self.team_modes.set_data(x, modes)
+        ax.set_xticks(x, MODE_NAMES)
+        ax.set_ylabel("Hz", fontsize=7)
+        ax.legend(fontsize=6, loc="best")
         ax.relim()
-        ax.autoscale_view()
-        if modes is not None:
-            ax.set_xlim(-0.5, len(MODE_NAMES) - 0.5)
+        ax.autoscale(True)  # the curve plots fixed the limits
+        ax.set_xlim(-0.5, len(MODE_NAMES) - 0.5)
+        uri = png_data_uri(self.fig, dpi=self.DPI)
+        self._backgrounds.clear()  # the axes changed: curve plots draw theirs again
+        return uri
 
     def plot(self, r: TeamScore) -> str | None:
         """A data URI of the team's plot, or None when there is nothing to draw."""
@@ -179,14 +260,19 @@ class TeamPlotter:
             ref = next((b.c1 for b in self.bases if b.c1 is not None), None)
             if ref is None:
                 return None
-            self._show(ref, "ias_hz", r.series["t_s"], r.series["ias_hz"])
-        else:
-            ref = next((b.c2_track for b in self.bases if b.c2_track is not None), None)
-            if r.series is not None and ref is not None:
-                self._show(ref, "f_hz", r.series["t_s"], r.series["f_hz"], views=r.series["view"])
-            else:
-                self._show(None, "f_hz", modes=[r.submitted[f"{m}_hz"] for m in MODE_NAMES])
-        return png_data_uri(self.fig, dpi=72)
+            self._background("c1", ref, "ias_hz")
+            self._clear()
+            self.team_line.set_data(r.series["t_s"], r.series["ias_hz"])
+            return self._blit([self.team_line])
+        ref = next((b.c2_track for b in self.bases if b.c2_track is not None), None)
+        if r.series is None or ref is None:
+            return self._modes_plot([r.submitted[f"{m}_hz"] for m in MODE_NAMES])
+        self._background("c2", ref, "f_hz")
+        self._clear()
+        for view, line in self.views.items():
+            m = r.series["view"] == view
+            line.set_data(r.series["t_s"][m], r.series["f_hz"][m])
+        return self._blit(self.views.values())
 
 
 def _html_table(records: list[TeamScore], challenge: str) -> str:
@@ -217,10 +303,13 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
     table2_html : str
         Table 2, as an HTML fragment.
     team_plots : int, optional
-        Draw per-team plots for at most this many teams of each challenge (None: all; 0: none).
+        Draw per-team plots for this many best teams of each challenge (None:
+        :data:`DEFAULT_TEAM_PLOTS`; 0: none; ``len(records)`` or more: all). The
+        other teams are listed without a plot; the overview figure shows every one.
     best : int
         Teams in the Fig. 8 figure.
     """
+    n_plots = DEFAULT_TEAM_PLOTS if team_plots is None else max(team_plots, 0)
     sources = ", ".join(f"{b.name} ({b.source})" for b in bases)
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
              f"<style>{CSS}</style></head><body>",
@@ -236,17 +325,21 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
                  + _img(figure_c1(records, bases, best), "fig8", "C1 IAS curves"))
     parts.append("<h2>C2: instantaneous frequency per view (as the paper's Fig. 13, right)</h2>"
                  + _img(figure_c2(records, bases), "fig13", "C2 instantaneous frequency"))
+    parts.append("<h2>Every team</h2>" + _img(figure_overview(records), "overview", "scores of every team"))
     rejected = [r for r in records if not r.ok]
     parts.append("<h2>Rejected</h2>")
     parts.append("<ul class=\"rejected\" id=\"rejected\">" + "".join(
         f"<li><b>{html.escape(r.name)}</b> ({html.escape(r.challenge or 'folder')}): {html.escape(r.reason or '')}</li>"
         for r in rejected) + "</ul>" if rejected else "<p id=\"rejected\">None.</p>")
-    parts.append("<h2>Teams</h2><div class=\"teams\" id=\"teams\">")
+    n_teams = max((len(ranked(records, c)) for c in ("c1", "c2")), default=0)
+    parts.append("<h2>Teams</h2>" + (f"<p class=\"meta\">A plot for the {n_plots} best of each challenge; the others "
+                                     "are in the overview above.</p>" if n_plots < n_teams else "")
+                 + "<div class=\"teams\" id=\"teams\">")
     plotter = TeamPlotter(bases)
     try:
         for challenge in ("c1", "c2"):
             for k, r in enumerate(ranked(records, challenge)):
-                uri = plotter.plot(r) if team_plots is None or k < team_plots else None
+                uri = plotter.plot(r) if k < n_plots else None
                 summary = (f"E={100 * r.metric('e'):.3g} %" if challenge == "c1" and r.metric("e") is not None else
                            f"mean mode error {100 * r.metric('mean_rel_mode_err'):.3g} %"
                            if r.metric("mean_rel_mode_err") is not None else "")

@@ -66,14 +66,14 @@ def _run_chromium(url: str, *extra: str) -> subprocess.CompletedProcess:
 def test_the_report_in_headless_chromium(report, tmp_path):
     url = report.resolve().as_uri()
     dom = _run_chromium(url, "--dump-dom").stdout
-    for ident in ("c1-leaderboard", "c2-leaderboard", "table2", "fig8", "fig13", "rejected", "teams"):
+    for ident in ("c1-leaderboard", "c2-leaderboard", "table2", "fig8", "fig13", "overview", "rejected", "teams"):
         assert f'id="{ident}"' in dom, ident
     c1_rows = re.search(r'id="c1-leaderboard">(.*?)</table>', dom, re.S).group(1)
     assert c1_rows.count("<tr") == 1 + 4  # header + 3 scored + foxtrot rejected
     assert c1_rows.index("alpha") < c1_rows.index("bravo") < c1_rows.index("charlie") < c1_rows.index("foxtrot")
     assert "total number of contributions" in dom
     assert "foxtrot" in re.search(r'id="rejected">(.*?)</ul>', dom, re.S).group(1)
-    assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', dom)) == 2 + 5  # two figures, five team plots
+    assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', dom)) == 3 + 5  # three figures, five team plots
 
     shot = tmp_path / "report.png"
     _run_chromium(url, f"--screenshot={shot}", f"--window-size={WIDTH},{HEIGHT}")
@@ -87,3 +87,21 @@ def test_the_report_in_headless_chromium(report, tmp_path):
     keep = os.environ.get("HARNESS_KEEP_SCREENSHOT")
     if keep:
         shutil.copy(shot, keep)
+
+
+def test_per_team_plots_for_the_best_only_and_every_team_in_the_overview(tmp_path):
+    from harness import report
+
+    refs = load_references(make_references(tmp_path / "references"))
+    t = frame_times(300)
+    n = report.DEFAULT_TEAM_PLOTS + 5
+    for k in range(n):
+        c1_team(tmp_path / "subs", f"team{k:02d}", ias_profile(t) * (1 + 0.001 * (k + 1)))
+    records = score_submissions([tmp_path / "subs"], refs)
+    text = report.build_html(records, [refs])
+    assert text.count('class="team-plot"') == report.DEFAULT_TEAM_PLOTS and text.count('class="team"') == n
+    best = re.findall(r'class="team-plot" alt="(team\d+)"', text)
+    assert best == [f"team{k:02d}" for k in range(report.DEFAULT_TEAM_PLOTS)]  # the best ones, in rank order
+    assert 'id="overview"' in text and f"A plot for the {report.DEFAULT_TEAM_PLOTS} best" in text
+    assert report.build_html(records, [refs], team_plots=n).count('class="team-plot"') == n
+    assert report.build_html(records, [refs], team_plots=0).count('class="team-plot"') == 0
