@@ -148,9 +148,16 @@ def _remove_stale_stages(final_dir: Path) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _check_replaceable(final_dir: Path, owned: Collection[str]) -> None:
-    if final_dir.is_symlink() or (final_dir.exists() and not final_dir.is_dir()):
-        raise HarnessError("is a file or a link, not a folder", path=final_dir,
+def check_replaceable(final_dir: str | os.PathLike, owned: Collection[str]) -> None:
+    """Refuse, before any work, a ``final_dir`` that :func:`replaced_dir` would refuse (see there).
+
+    Raises
+    ------
+    HarnessError
+    """
+    final_dir = Path(final_dir)
+    if final_dir.exists() and not final_dir.is_dir():
+        raise HarnessError("is a file, not a folder", path=final_dir,
                            hint="give a folder path (new, or one this command wrote)")
     if not final_dir.exists():
         return
@@ -197,15 +204,15 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
     HarnessError
         ``final_dir`` is a file, the current folder, or holds other files.
     """
-    final_dir = Path(final_dir)
-    _check_replaceable(final_dir, owned)
+    final_dir = Path(os.path.realpath(final_dir))  # a link to a folder: the folder is replaced, the link kept
+    check_replaceable(final_dir, owned)
     final_dir.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_stages(final_dir)
     stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.staging-{os.getpid()}-", dir=final_dir.parent))
     try:
         yield stage
         os.chmod(stage, 0o777 & ~_umask())  # mkdtemp's 0700 would become the results folder's mode
-        _check_replaceable(final_dir, owned)
+        check_replaceable(final_dir, owned)
         if not final_dir.exists():
             os.rename(stage, final_dir)
         elif not _exchange(stage, final_dir):

@@ -27,6 +27,16 @@ from harness.evaluate import TeamScore
 OUTPUT_NAMES = ("leaderboard.md", "leaderboard.csv", "scores.json", "table2.md", "report.html")
 
 
+def check_out_dir(out_dir: str | os.PathLike) -> None:
+    """Refuse early an ``out_dir`` that :func:`write_results` would refuse (a file, the current folder, other files).
+
+    Raises
+    ------
+    HarnessError
+    """
+    atomic.check_replaceable(os.path.realpath(out_dir), OUTPUT_NAMES)
+
+
 def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | os.PathLike,
                   edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, with_report: bool = True,
                   team_plots: int | None = None, best: int = 8, meta: dict | None = None,

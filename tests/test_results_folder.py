@@ -109,6 +109,23 @@ def test_a_folder_with_other_files_is_refused_untouched(tmp_path):
     assert _names(out) == ["notes.txt"]
 
 
+def test_early_check_and_a_link_to_a_results_folder(tmp_path):
+    from harness.results import check_out_dir
+
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(HarnessError, match="is a file"):
+        check_out_dir(tmp_path / "file")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x")
+    with pytest.raises(HarnessError, match="notes.txt"):
+        check_out_dir(tmp_path / "mine")
+    check_out_dir(tmp_path / "new")
+    write_results(*_records(tmp_path, ["a"]), tmp_path / "real")
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    write_results(*_records(tmp_path, ["b"]), tmp_path / "link", with_report=False)
+    assert (tmp_path / "link").is_symlink() and "report.html" not in _names(tmp_path / "real")
+
+
 def test_replaced_dir_keeps_the_umask_mode(tmp_path):
     import os
     old = os.umask(0o022)
