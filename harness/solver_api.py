@@ -32,7 +32,7 @@ from pathlib import Path
 
 #: Per challenge: the result file a solver must write, and the optional ones.
 RESULT_FILES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "c1": ("C1.csv", ("C1.json",)),
+    "c1": ("C1.csv", ("C1.json", "C1_centre.csv")),
     "c2": ("C2.json", ("C2.csv",)),
 }
 

@@ -54,7 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Table 2 band edges in %% (default 2,10,50)")
     parser.add_argument("--best", type=int, default=8, metavar="N", help="teams drawn in the C1 figure (default 8)")
     parser.add_argument("--team-plots", type=int, default=None, metavar="N",
-                        help="draw per-team plots for the N best teams of each challenge only (default: all)")
+                        help="draw per-team plots for the N best teams of each challenge (default: 20; every team "
+                             "is listed)")
+    parser.add_argument("--include-baselines", action="store_true",
+                        help="count the organisers' baselines in Table 2 (the paper counts contestants only)")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html")
     runs = parser.add_argument_group("running code submissions and baselines (needs --contest; docs/sandbox.md)")
     runs.add_argument("--runs", metavar="DIR", default=None,
@@ -212,11 +215,12 @@ def run(args: argparse.Namespace) -> int:
 
     from harness.evaluate import score_submissions
     from harness.progress import bar
-    from harness.results import console_summary, write_results
+    from harness.results import check_out_dir, console_summary, write_results
 
     for p in args.submissions:
         if not Path(p).is_dir():
             raise HarnessError("no such folder", path=p, hint="pass the folder of team folders, e.g. submissions/")
+    check_out_dir(args.out)  # before any run: a folder that cannot receive the results fails now, not after
     references, truth, contest = resolve_bases(args)
     bases = [b for b in (references, truth) if b is not None]
     with tempfile.TemporaryDirectory(prefix="harness-score-") as scratch:
@@ -228,8 +232,9 @@ def run(args: argparse.Namespace) -> int:
             "closeup_s": args.closeup_s, "max_lag_s": args.max_lag_s}
     title = f"harness report: {contest.name}" if contest else "harness report"
     paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
-                          team_plots=args.team_plots, best=args.best, meta=meta, title=title)
-    print(console_summary(records, paths, args.edges), end="")
+                          team_plots=args.team_plots, best=args.best, meta=meta, title=title,
+                          include_baselines=args.include_baselines)
+    print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines), end="")
     n_rejected = sum(not r.ok for r in records)
     if n_rejected:
         print(f"harness score: {n_rejected} of {len(records)} entries rejected (see the status column)",
