@@ -86,3 +86,27 @@ def test_a_missing_contest_video_rejects_the_code_team_only(contest, tmp_path):
     assert records["oracle"]["status"] == "ok"
     assert records["good"]["status"] == "rejected" and "video for c1 is missing" in records["good"]["reason"]
     assert "baselines not run on c1" in out.stdout
+
+
+def test_a_code_submissions_estimates_and_centre_track_are_kept_and_scored(contest, tmp_path):
+    subs = tmp_path / "submissions"
+    team = subs / "estimator"
+    team.mkdir(parents=True)
+    (team / "solver.py").write_text(
+        'import json\nfrom harness import io\nNAME = "estimator"\nMETHOD = "constant"\nPAPER_SECTION = "-"\n'
+        "def solve_c1(video, out_dir):\n"
+        "    t = io.frame_times_s(video)\n"
+        '    (out_dir / "C1.csv").write_text("t,ias_hz\\n" + "".join(f"{x:.6f},5\\n" for x in t))\n'
+        '    (out_dir / "C1_centre.csv").write_text("t,x_px,y_px\\n" + "".join(f"{x:.6f},60,110\\n" for x in t))\n'
+        '    (out_dir / "C1.json").write_text(json.dumps({"f_sh_hz": 4000.0, "scan_direction": "ltr", '
+        '"n_blades": 10, "n_holes": 6}))\n')
+    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
+                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-baselines",
+                          "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "runs" / "submissions" / "estimator" / "c1" / "C1_centre.csv").is_file()
+    truth = json.loads((tmp_path / "results" / "scores.json").read_text())["records"][0]["truth"]
+    params = json.loads((contest / "truth" / "C1_params.json").read_text())
+    assert truth["f_sh_rel_err"] == pytest.approx(4000.0 / params["f_sh_hz"] - 1)
+    assert truth["direction_ok"] is (params["scan_direction"] == "ltr") and truth["n_blades_ok"] is True
+    assert truth["centre_rms_px"] is not None and truth["centre_rms_px"] > 0
