@@ -7,7 +7,7 @@ Usage::
     python benchmarks/solvers.py --challenge c2 --scale 1 --duration-s 20 --repeat 3
 
 The single entry point of the solver benchmarks: for each scale it runs
-``benchmarks/solvers_c1.py`` (``c1_frame_to_frame``, ``c1_single_frame``,
+``benchmarks/solvers_c1.py`` (``c1_frame_to_frame``, ``c1_recursive``, ``c1_single_frame``,
 ``c1_best``) and ``benchmarks/solvers_c2.py`` (``c2_unfold``) with the same
 preset, duration, seed and repeat count, and prints their tables one after
 the other. Each of them decodes the same synthetic video alone

@@ -35,7 +35,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from decode import peak_rss_mb, peak_rss_reset  # noqa: E402  (benchmarks/decode.py: VmHWM reset and read)
 
-SOLVERS = ("c1_frame_to_frame", "c1_single_frame", "c1_best")
+SOLVERS = ("c1_frame_to_frame", "c1_recursive", "c1_single_frame", "c1_best")
 
 
 def _peak_rss_mb(reset: bool) -> float:

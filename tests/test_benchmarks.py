@@ -23,7 +23,7 @@ def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
     out = proc.stdout
     number = r"\d+\.\d+"
     assert re.search(rf"^decode \(gray\)\s+{number}\s+{number}\s+1\.00\s", out, re.M)
-    for solver in ("c1_frame_to_frame", "c1_single_frame", "c1_best"):
+    for solver in ("c1_frame_to_frame", "c1_recursive", "c1_single_frame", "c1_best"):
         row = re.search(rf"^{solver}\s+({number})\s+({number})\s+({number})\s+{number}\s+{number}\s+({number})"
                         rf"\s+{number}\s+(\S+)\s+f_sh=", out, re.M)
         assert row, (solver, out)

@@ -20,7 +20,7 @@ def test_demo_runs_the_whole_pipeline(tmp_path):
     records = json.loads((tmp_path / "d" / "results" / "scores.json").read_text())["records"]
     by_team = {(r["team"], r["challenge"]): r for r in records}
     # the baselines beat the paper's best teams (E < 1.2 %) against the exact truth; the demo teams are there too
-    for name in ("c1_best", "c1_single_frame", "c1_frame_to_frame"):
+    for name in ("c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive"):
         assert by_team[(name, "c1")]["truth"]["e"] < 0.012
     assert by_team[("demo_no_unfold", "c1")]["truth"]["e"] > 0.5
     assert abs(by_team[("c2_unfold", "c2")]["truth"]["direct_err_hz"]) < 0.2

@@ -15,14 +15,14 @@ import pytest
 from harness import io
 from harness.errors import HarnessError
 from harness.synth import c1 as synth_c1
-from solvers import c1_best, c1_frame_to_frame, c1_single_frame
+from solvers import c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
 from solvers._c1_model import FanModel, truth, write_model_video
 from solvers._c1_post import lattice_fits, mark_speed_rough
 from solvers._c1_run import analyse, main
 
-SOLVERS = (c1_frame_to_frame, c1_single_frame, c1_best)
+SOLVERS = (c1_frame_to_frame, c1_recursive, c1_single_frame, c1_best)
 #: E bounds (%) on the tiny video, where the solvers reach ~4e-4 % (f2f), ~1e-3 % (single frame), ~1e-4 % (best).
-BOUNDS = {"c1_frame_to_frame": 0.01, "c1_single_frame": 0.05, "c1_best": 0.002}
+BOUNDS = {"c1_frame_to_frame": 0.01, "c1_recursive": 0.01, "c1_single_frame": 0.05, "c1_best": 0.002}
 
 
 def truth_ias(m: FanModel, t) -> np.ndarray:
@@ -99,10 +99,10 @@ def test_single_frame_needs_the_right_f_sh_and_direction(analyses, contest):
     assert np.sum((c1_single_frame.single_frame_ias(a) - signed_ref) ** 2) / np.sum(signed_ref ** 2) < 0.01
 
 
-def test_frame_to_frame_must_unfold_the_wagon_wheel(analyses, contest):
+def test_recursive_must_unfold_the_wagon_wheel(analyses, contest):
     _, frames, _ = contest
     ref = np.abs(frames["ias_hz"])
-    naive = error_pct(c1_frame_to_frame.frame_to_frame_ias(analyses[1], unfold=False), ref)
+    naive = error_pct(c1_recursive.recursive_ias(analyses[1], unfold=False), ref)
     assert naive > 20
 
 
@@ -111,7 +111,7 @@ def test_best_beats_the_paper_single_frame(analyses, contest):
     ref = np.abs(frames["ias_hz"])
     best, info = c1_best.best_ias(analyses[c1_best.N_RINGS])
     assert error_pct(best, ref) < 0.3 * error_pct(c1_single_frame.single_frame_ias(analyses[1]), ref)
-    assert error_pct(best, ref) < 0.6 * error_pct(c1_frame_to_frame.frame_to_frame_ias(analyses[1]), ref)
+    assert error_pct(best, ref) < 0.6 * error_pct(c1_recursive.recursive_ias(analyses[1]), ref)
     assert info["t_plus_half_T_inside_rotor_scan"]
 
 
@@ -135,7 +135,7 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     assert a.geo.fps_hz == params.f_fr_hz
     assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
     assert error_pct(c1_best.best_ias(a)[0], ref) < BOUNDS["c1_best"]
-    assert error_pct(c1_frame_to_frame.frame_to_frame_ias(a), ref) < BOUNDS["c1_frame_to_frame"]
+    assert error_pct(c1_recursive.recursive_ias(a), ref) < BOUNDS["c1_recursive"]
 
 
 def test_strong_ellipse_keeps_the_singular_mark(tmp_path):

@@ -47,7 +47,7 @@ matrix = _matrix()
 
 VARIANTS = matrix.VARIANTS
 TINY = tuple(f"{v}-tiny" for v in VARIANTS)
-C1_SOLVERS = ("c1_best", "c1_single_frame", "c1_frame_to_frame")
+C1_SOLVERS = ("c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive")
 SEED = 0
 
 #: What each variant asks for (issue 5): camera, fan, C2 modes and the {S, N} that unfolds them.
@@ -59,7 +59,7 @@ EXPECT = {
 
 #: Test bounds on the -tiny contests (seed 0), 6 to 10 times the largest measured figure (docs/variants.md):
 #: E (a fraction) per C1 baseline; the C1 solvers' f_sh within 1 %; C2 modes within 0.12 Hz, f_sh within 1 %.
-C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 5e-5}
+C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 5e-5, "c1_recursive": 5e-5}
 C1_BOUND_F_SH_REL = 0.01
 C2_BOUND_MODE_HZ, C2_BOUND_F_SH_REL = 0.12, 0.01
 
