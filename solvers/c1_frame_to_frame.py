@@ -1,93 +1,232 @@
-"""C1 baseline: frame-to-frame blade tracking with the rolling shutter transported away (Sec. 3.2.3, 3.3).
+"""C1 baseline: frame-to-frame tracking of a singular feature that no wagon wheel affects (Sec. 3.2.3, 3.3.1).
 
-Centring by the largest inscribed white circle on the still start, then a
-circle fit of the hub rim per frame (Sec. 3.2.3). On one circle in the middle of the
-blades, every blade edge is moved to the middle of its frame period by
-eq. 1 (``theta_0 = theta_i - Omega (t_i - t_0)``, Sec. 3.3.2); the blade
-angle of the frame is the circular mean of the moved edges, known modulo
-``1/B``. The wagon wheel is unfolded by the recursion of Sec. 3.3.1:
-starting from the still start, each frame's angle is predicted from the
-previous ones (position and speed) and the closest blade is taken; through
-the start-up, the singular mark's increment is the prediction (it never
-aliases), which also serves a video that does not start still. The IAS
-of frame ``j`` is the angle swept between the middles of frames ``j-1`` and
-``j`` times ``f_fr`` (the scored window ``[t_j - T/2, t_j + T/2]``); eq. 1
-is then applied again with that speed. Scan direction and ``f_sh`` are
-estimated (Sec. 3.3.2 and 3.4).
+Centring (Sec. 3.2.3): the largest inscribed white circle on the still
+start, then re-found in every frame (circle fit of the hub rim, which the
+rolling shutter does not move). Polar sampling around that centre: rings
+inside the white disc, circles on the rotor's plane, with the mean, the first
+harmonic and every multiple of the blade and hole counts removed; what is
+left is the singular feature (the screw mark ``M_1`` or the stain ``M_2`` of
+Fig. 4), found on the still start and tracked in every frame by circular
+cross-correlation (:mod:`solvers._c1_track`).
+
+The feature is small and close to the pole, but it is seen once a turn, not
+once a blade: since the fan turns slower than ``f_fr / 2``, "the angle
+actually swept by one of these points between two consecutive frames
+corresponds to the measured angle on the video" (Sec. 3.3.1). Each frame
+gives one sample of the angle law: the feature's angle at its own
+acquisition time ``t = t_j + i / f_sh`` (Sec. 3.4, ``i`` the scan index of
+the feature's column, ``f_sh`` and the scan direction estimated as for the
+other baselines), unwrapped modulo one turn. The IAS of frame ``j`` is the
+mean speed over the scored window, ``(theta(t_j + T/2) - theta(t_j - T/2))
+/ T``, read on a smoothing spline through the samples (zero phase, its
+smoothing chosen by generalised cross-validation: nothing preset).
+
+Beyond the paper: frames whose feature is lost (autofocus blur, noise) are
+found as outliers of the neighbours' local motion and left out; the
+others are put on the branch of that local motion (a lost frame cannot make
+the count of turns slip).
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import make_smoothing_spline
 
-from solvers._c1_lib import circular_mean, unwrap_lattice
-from solvers._c1_post import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
-                              start_up_seeds)
+from solvers._c1_post import scan_index
 from solvers._c1_run import Analysis, analyse, main, write_outputs
+from solvers._c1_track import Geometry, Track
 
 NAME = "c1_frame_to_frame"
-METHOD = "blade edges on one circle moved to mid-frame by eq. 1, wagon wheel unfolded by recursion from the still start"
-PAPER_SECTION = "3.3"
+METHOD = ("singular feature (screw mark / stain) tracked in every frame around the per-frame centre, its angle at "
+          "its own rolling-shutter time unwrapped modulo one turn, IAS from the angle law over each scored window")
+PAPER_SECTION = "3.2.3 + 3.3.1 (M1/M2)"
+
+#: Lowest normalised correlation of the feature with the still frames for a frame to be used at all.
+MIN_QUALITY = 0.5
+#: Speed samples (frame steps) in the centred running median that gives the local speed.
+SPEED_WINDOW = 7
+#: A step below this (rev per frame) is the still start: its noise is not the moving feature's.
+STILL_REV = 0.01
+#: Outlier threshold on the residual from the neighbours' motion, in robust standard deviations.
+OUTLIER_SIGMAS = 5.0
 
 
-def _median_few(values: list[float]) -> float:
-    """``np.median`` of a few Python floats (same value, without numpy's per-call cost)."""
-    v = sorted(values)
-    n = len(v)
-    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+def unwrap_period_rev(geo: Geometry) -> float:
+    """Period (rev) modulo which the singular feature's angle is known: one turn (it has no clones)."""
+    return 1.0
 
 
-def frame_to_frame_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
-    """Signed IAS per frame (rev/s) from the frame-to-frame blade angles.
+def feature_time_s(track: Track, geo: Geometry, direction: str, f_sh_hz: float) -> np.ndarray:
+    """Acquisition time of the feature in each frame: ``t_j + i / f_sh``, ``i`` the scan index of its column."""
+    return track.t_s + scan_index(track.mark_x, geo.width, direction) / f_sh_hz
+
+
+def _wrap(x: np.ndarray, period: float) -> np.ndarray:
+    return x - period * np.floor(x / period + 0.5)
+
+
+def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous angle of the feature (rev) at its times ``t_s``, and the frames kept.
+
+    1. The angle swept between consecutive frames is the measured one, modulo ``period``
+       (one turn: the feature turns by less than half a turn between frames, Sec. 3.3.1);
+       divided by the time between the two acquisitions, a speed sample.
+    2. The local speed is the centred running median of those samples (:data:`SPEED_WINDOW`);
+       samples further than :data:`OUTLIER_SIGMAS` robust deviations from it are dropped and
+       the local speed is interpolated over them.
+    3. Each usable frame is put on the branch nearest the last kept frame's angle moved by the
+       local speed (so that a frame lost to blur, or a run of them, cannot make the count of
+       turns slip), and dropped if further than :data:`OUTLIER_SIGMAS` deviations from it.
 
     Parameters
     ----------
-    a : Analysis
-        The read video.
-    unfold : bool
-        False keeps the apparent (aliased) blade motion, the nearest blade each frame:
-        the naive tracker, for tests.
+    t_s : (n,) array
+        Acquisition times of the feature (s), increasing.
+    wrapped : (n,) array
+        Its angles (rev), known modulo ``period``.
+    ok : (n,) bool array
+        Frames whose feature was found.
+    period : float
+        The period of the angle (rev).
+
+    Returns
+    -------
+    theta_rev : (n,) array
+        Unwrapped angles, NaN where not kept.
+    kept : (n,) bool array
     """
-    tr, geo = a.track, a.geo
-    T = 1.0 / geo.fps_hz
-    period = 1.0 / geo.n_blades
-    groups = frame_groups(tr)
-    t_e = tr.t_s[tr.edge_frame] + scan_index(tr.edge_x, geo.width, a.direction) / a.f_sh_hz
-    dt_e = t_e - (tr.t_s[tr.edge_frame] + 0.5 * T)
-    n = len(groups)
-    ang = np.zeros(n)
-    incs: list[float] = []
-    seed = start_up_seeds(mark_increments(tr, geo, a.direction)) if unfold else np.full(n - 1, np.nan)
-    for j, g in enumerate(groups):
-        inc = _median_few(incs[-3:]) if (incs and unfold) else 0.0
-        if j and np.isfinite(seed[j - 1]):
-            inc = float(seed[j - 1])  # the singular mark, where tracked, seeds the recursion
-        moved = tr.edge_theta[g] - (inc / T) * dt_e[g]  # eq. 1 with the predicted speed
-        m = circular_mean(moved, period) if g.size else ang[j - 1] + inc
-        if j == 0:
-            ang[0] = m
+    n = t_s.size
+    theta = np.full(n, np.nan)
+    kept = np.zeros(n, bool)
+    ok = ok & np.isfinite(wrapped)
+    pair = ok[1:] & ok[:-1]
+    if pair.sum() < 3:
+        return theta, kept
+    dt = np.diff(t_s)
+    v = np.where(pair, _wrap(np.diff(np.where(ok, wrapped, 0.0)), period) / dt, np.nan)
+    v_loc = _running_nanmedian(v, SPEED_WINDOW)
+    dev = v - v_loc
+    # the noise of the moving frames (the still start's is far smaller and would set the scale)
+    moving = np.isfinite(dev) & (np.abs(v_loc * dt) > STILL_REV)
+    sigma_v = 1.4826 * np.median(np.abs(dev[moving] if moving.sum() >= 10 else dev[np.isfinite(dev)])) + 1e-9
+    good = _in_runs(pair & (np.abs(dev) < OUTLIER_SIGMAS * sigma_v), 3)  # a chance match is alone
+    if good.sum() < 3:
+        return theta, kept
+    mid = 0.5 * (t_s[1:] + t_s[:-1])
+    v_loc = np.interp(mid, mid[good], _running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
+    inc = np.concatenate([[0.0], np.cumsum(v_loc * dt)])  # the local motion, integrated
+    tol = min(0.25 * period, OUTLIER_SIGMAS * sigma_v * float(np.median(dt)))
+    # a frame is a candidate if one of its steps is a good speed sample: a chance match inside a
+    # run of blurred frames has no consistent neighbour
+    cand = (np.concatenate([[False], good]) | np.concatenate([good, [False]])).tolist()
+    w, inc_l = wrapped.tolist(), inc.tolist()
+    th, kp = theta.tolist(), kept.tolist()
+    last, rejected = -1, 0
+    for j in range(n):
+        if not cand[j]:
             continue
-        pred = ang[j - 1] + inc
-        ang[j] = a_j = pred + (m - pred - period * math.floor((m - pred) / period + 0.5))  # wrap_half
-        incs.append(float(a_j - ang[j - 1]))
-    ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz)  # frame 0: the speed of frame 1
-    if not unfold:
-        return ias
-    # Second pass: eq. 1 with the speed of each frame, unfolded along the first pass.
-    moved = tr.edge_theta - ias[tr.edge_frame] * dt_e
-    ang2 = unwrap_lattice(circ_mean_per_frame(moved, groups, period), period, np.diff(ang))
-    return ias_from_angles(ang2, ang2[0] - ias[0] * T, geo.fps_hz)
+        if last < 0:
+            th[j], kp[j], last = w[j], True, j
+            continue
+        pred = th[last] + inc_l[j] - inc_l[last]
+        res = float(_wrap(w[j] - pred, period))
+        if abs(res) < tol or rejected >= SPEED_WINDOW:  # consistent frames all rejected: the prediction is off
+            th[j], kp[j], last, rejected = pred + res, True, j, 0
+        else:
+            rejected += 1
+    return np.array(th), np.array(kp)
+
+
+def _in_runs(mask: np.ndarray, length: int) -> np.ndarray:
+    """``mask`` where it is True over at least ``length`` consecutive samples."""
+    pad = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(np.diff(pad.astype(np.int8)))
+    out = np.zeros_like(mask)
+    for lo, hi in zip(edges[::2], edges[1::2]):
+        if hi - lo >= length:
+            out[lo:hi] = True
+    return out
+
+
+def _running_nanmedian(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred running median over ``width`` samples, NaNs ignored (NaN where the window has none)."""
+    h = width // 2
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(x, h, constant_values=np.nan), width)
+    with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
+        __import__("warnings").simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(win, axis=1)
+
+
+def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, float]:
+    """Mean speed over each scored window ``[t_j - T/2, t_j + T/2]`` from samples of the angle law.
+
+    A cubic smoothing spline through the samples (zero phase), differenced at the window's
+    ends. Its smoothing is chosen by generalised cross-validation (:func:`gcv_lambda`).
+
+    Returns
+    -------
+    ias_hz : (n_frames,) array
+    cutoff_hz : float
+        The half-power frequency of the chosen smoothing.
+    """
+    half = 0.5 / f_fr_hz
+    lam, cutoff_hz = gcv_lambda(t_obs, theta)
+    spline = make_smoothing_spline(t_obs, theta, lam=lam)
+    lo, hi = t_obs[0], t_obs[-1]
+    ias = (spline(np.clip(t_frames + half, lo, hi)) - spline(np.clip(t_frames - half, lo, hi))) * f_fr_hz
+    return ias, cutoff_hz
+
+
+def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 12) -> tuple[float, float]:
+    """Smoothing parameter of :func:`scipy.interpolate.make_smoothing_spline` by generalised cross-validation.
+
+    ``GCV(lam) = n RSS(lam) / (n - tr H(lam))^2`` (Craven and Wahba), minimised over half-power
+    frequencies from ``f_s / 2`` down (``f_s`` the mean sampling rate), two per octave,
+    ``n_grid`` of them (down to ``f_s / 90``). The residuals are those of the spline itself; the trace of its hat matrix is
+    that of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h`` apart
+    (exact for equally spaced samples far from the ends), summed over the ``n`` DFT
+    frequencies: scipy's exact GCV is a Python loop, 20 times slower here.
+    """
+    n = t.size
+    h = (t[-1] - t[0]) / (n - 1)
+    f_k = np.fft.fftfreq(n, h)
+    best = None
+    grid = (0.5 / h) * 2.0 ** (-0.5 * np.arange(n_grid))
+    for f_c in grid:
+        lam = 1.0 / (h * (2 * np.pi * f_c) ** 4)
+        rss = float(np.sum((make_smoothing_spline(t, y, lam=lam)(t) - y) ** 2))
+        tr = float(np.sum(1.0 / (1.0 + lam * h * (2 * np.pi * f_k) ** 4)))
+        score = n * rss / max(n - tr, 1.0) ** 2
+        if best is None or score < best[0]:
+            best = (score, lam, float(f_c))
+    return best[1], best[2]
+
+
+def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
+    """Signed IAS per frame (rev/s) from the singular feature, and diagnostics."""
+    tr, geo = a.track, a.geo
+    t_obs = feature_time_s(tr, geo, a.direction, a.f_sh_hz)
+    ok = tr.mark_quality > MIN_QUALITY
+    theta, kept = unwrap_feature(t_obs, tr.mark_shift, ok, unwrap_period_rev(geo))
+    if kept.sum() < 4:
+        from harness.errors import HarnessError
+        raise HarnessError("the singular feature (screw mark, stain) is not tracked: no speed", path=a.video)
+    order = np.argsort(t_obs[kept])
+    ias, cutoff_hz = angle_law_ias(t_obs[kept][order], theta[kept][order], tr.t_s, geo.fps_hz)
+    info = {"feature_frames_used": int(kept.sum()), "feature_frames_dropped": int(tr.t_s.size - kept.sum()),
+            "feature_radius_px": round(float(geo.mark_rho), 2),
+            "angle_law_cutoff_hz": round(cutoff_hz, 3)}
+    return ias, info
 
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
-    a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
-    ias = frame_to_frame_ias(a)
-    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION)
+    a = analyse(video, n_rings=1, mark_all_frames=True)  # the blade ring: scan direction and f_sh only
+    ias, info = frame_to_frame_ias(a)
+    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info)
 
 
 if __name__ == "__main__":
