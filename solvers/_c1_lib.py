@@ -549,3 +549,38 @@ def rectify_angles(theta_rev: np.ndarray, eps: float, tilt_rev: float) -> np.nda
 def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: float) -> np.ndarray:
     """Second-harmonic radius term ``eps R / 2 cos(2 (phi - tilt))`` of the ellipse."""
     return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))
+
+
+def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndarray:
+    """Values at the knots of the cubic smoothing spline of ``(t, y)`` (Reinsch's algorithm).
+
+    The natural cubic spline ``g`` minimising ``sum (y_i - g(t_i))^2 + lam * int g''(t)^2 dt``
+    (:func:`scipy.interpolate.make_smoothing_spline` with ``lam``, without its per-sample
+    Python loop): ``gamma = (R + lam Q^T Q)^-1 Q^T y``, ``g = y - lam Q gamma`` (Green and
+    Silverman, 1994, Sec. 2.3), ``R`` tridiagonal, ``Q^T Q`` pentadiagonal: one banded solve.
+    ``CubicSpline(t, g, bc_type="natural")`` is then the smoothing spline itself.
+
+    Parameters
+    ----------
+    t : (n,) array, strictly increasing, n >= 3
+    y : (n,) array
+    lam : float
+        Smoothing (units of ``y^2 / (y/t^2)^2 / t``); 0 interpolates.
+    """
+    from scipy.linalg import solveh_banded
+
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    h = np.diff(t)
+    a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j of Q (interior knot j + 1): rows j, j + 1, j + 2
+    b = -a - c
+    m = t.size - 2
+    bands = np.zeros((3, m))  # upper form: bands[2] the diagonal, bands[1] the first super-diagonal
+    bands[2] = (h[:-1] + h[1:]) / 3 + lam * (a * a + b * b + c * c)
+    bands[1, 1:] = h[1:-1] / 6 + lam * (b[:-1] * a[1:] + c[:-1] * b[1:])
+    bands[0, 2:] = lam * c[:-2] * a[2:]
+    gamma = solveh_banded(bands, a * y[:-2] + b * y[1:-1] + c * y[2:])
+    q_gamma = np.zeros(t.size)
+    q_gamma[:-2] += a * gamma
+    q_gamma[1:-1] += b * gamma
+    q_gamma[2:] += c * gamma
+    return y - lam * q_gamma

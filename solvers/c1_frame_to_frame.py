@@ -33,8 +33,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
+from scipy.interpolate import CubicSpline
 
+from harness.errors import HarnessError
+from solvers._c1_lib import smoothing_spline_values, wrap_half
 from solvers._c1_post import scan_index
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 from solvers._c1_track import Geometry, Track
@@ -62,10 +64,6 @@ def unwrap_period_rev(geo: Geometry) -> float:
 def feature_time_s(track: Track, geo: Geometry, direction: str, f_sh_hz: float) -> np.ndarray:
     """Acquisition time of the feature in each frame: ``t_j + i / f_sh``, ``i`` the scan index of its column."""
     return track.t_s + scan_index(track.mark_x, geo.width, direction) / f_sh_hz
-
-
-def _wrap(x: np.ndarray, period: float) -> np.ndarray:
-    return x - period * np.floor(x / period + 0.5)
 
 
 def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +104,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period:
     if pair.sum() < 3:
         return theta, kept
     dt = np.diff(t_s)
-    v = np.where(pair, _wrap(np.diff(np.where(ok, wrapped, 0.0)), period) / dt, np.nan)
+    v = np.where(pair, wrap_half(np.diff(np.where(ok, wrapped, 0.0)), period) / dt, np.nan)
     v_loc = _running_nanmedian(v, SPEED_WINDOW)
     dev = v - v_loc
     # the noise of the moving frames (the still start's is far smaller and would set the scale)
@@ -132,7 +130,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period:
             th[j], kp[j], last = w[j], True, j
             continue
         pred = th[last] + inc_l[j] - inc_l[last]
-        res = float(_wrap(w[j] - pred, period))
+        res = float(wrap_half(w[j] - pred, period))
         if abs(res) < tol or rejected >= SPEED_WINDOW:  # consistent frames all rejected: the prediction is off
             th[j], kp[j], last, rejected = pred + res, True, j, 0
         else:
@@ -174,30 +172,31 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
     """
     half = 0.5 / f_fr_hz
     lam, cutoff_hz = gcv_lambda(t_obs, theta)
-    spline = make_smoothing_spline(t_obs, theta, lam=lam)
+    spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
     lo, hi = t_obs[0], t_obs[-1]
     ias = (spline(np.clip(t_frames + half, lo, hi)) - spline(np.clip(t_frames - half, lo, hi))) * f_fr_hz
     return ias, cutoff_hz
 
 
-def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 12) -> tuple[float, float]:
-    """Smoothing parameter of :func:`scipy.interpolate.make_smoothing_spline` by generalised cross-validation.
+def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float]:
+    """Smoothing parameter of the cubic smoothing spline by generalised cross-validation.
 
-    ``GCV(lam) = n RSS(lam) / (n - tr H(lam))^2`` (Craven and Wahba), minimised over half-power
-    frequencies from ``f_s / 2`` down (``f_s`` the mean sampling rate), two per octave,
-    ``n_grid`` of them (down to ``f_s / 90``). The residuals are those of the spline itself; the trace of its hat matrix is
-    that of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h`` apart
-    (exact for equally spaced samples far from the ends), summed over the ``n`` DFT
-    frequencies: scipy's exact GCV is a Python loop, 20 times slower here.
+    ``GCV(lam) = n RSS(lam) / (n - tr H(lam))^2`` (Craven and Wahba), minimised over the
+    half-power frequencies ``f_c`` from ``f_s / 2`` down (``f_s`` the mean sampling rate),
+    three per octave, ``n_grid`` of them (down to ``f_s / 128``); ``lam = 1 / (h (2 pi f_c)^4)``.
+    The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`);
+    the trace of its hat matrix is that of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)``
+    of samples ``h`` apart (exact for equally spaced samples far from the ends), summed over the
+    ``n`` DFT frequencies. Returns ``lam`` and ``f_c`` (Hz).
     """
     n = t.size
     h = (t[-1] - t[0]) / (n - 1)
     f_k = np.fft.fftfreq(n, h)
     best = None
-    grid = (0.5 / h) * 2.0 ** (-0.5 * np.arange(n_grid))
+    grid = (0.5 / h) * 2.0 ** (-np.arange(n_grid) / 3)
     for f_c in grid:
         lam = 1.0 / (h * (2 * np.pi * f_c) ** 4)
-        rss = float(np.sum((make_smoothing_spline(t, y, lam=lam)(t) - y) ** 2))
+        rss = float(np.sum((smoothing_spline_values(t, y, lam) - y) ** 2))
         tr = float(np.sum(1.0 / (1.0 + lam * h * (2 * np.pi * f_k) ** 4)))
         score = n * rss / max(n - tr, 1.0) ** 2
         if best is None or score < best[0]:
@@ -212,7 +211,6 @@ def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
     ok = tr.mark_quality > MIN_QUALITY
     theta, kept = unwrap_feature(t_obs, tr.mark_shift, ok, unwrap_period_rev(geo))
     if kept.sum() < 4:
-        from harness.errors import HarnessError
         raise HarnessError("the singular feature (screw mark, stain) is not tracked: no speed", path=a.video)
     order = np.argsort(t_obs[kept])
     ias, cutoff_hz = angle_law_ias(t_obs[kept][order], theta[kept][order], tr.t_s, geo.fps_hz)

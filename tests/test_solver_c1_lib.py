@@ -156,3 +156,14 @@ def test_f_sh_estimate_is_kept_only_when_physical():
         f_sh, info = checked_f_sh(bad, full, 900)
         assert f_sh == full and not info["f_sh_estimated"], bad
         assert ("negative" in info["f_sh_note"]) == (bad < 0)
+
+
+def test_smoothing_spline_values_equal_scipy():
+    from scipy.interpolate import make_smoothing_spline
+
+    rng = np.random.default_rng(0)
+    t = np.arange(300) / 30 + rng.uniform(0, 0.004, 300)
+    y = np.sin(3 * t) * t + rng.normal(0, 0.01, 300)
+    for lam in (1e-7, 1e-4, 1e-1):
+        assert np.allclose(lib.smoothing_spline_values(t, y, lam), make_smoothing_spline(t, y, lam=lam)(t),
+                           rtol=0, atol=1e-9)
