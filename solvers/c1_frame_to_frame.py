@@ -173,8 +173,8 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
     half = 0.5 / f_fr_hz
     lam, cutoff_hz = gcv_lambda(t_obs, theta)
     spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
-    lo, hi = t_obs[0], t_obs[-1]
-    ias = (spline(np.clip(t_frames + half, lo, hi)) - spline(np.clip(t_frames - half, lo, hi))) * f_fr_hz
+    # beyond the first and last samples (by less than a frame period) the natural spline goes on straight
+    ias = (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
     return ias, cutoff_hz
 
 

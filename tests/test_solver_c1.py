@@ -1,7 +1,9 @@
 """End-to-end tests of the C1 solvers on a tiny synthetic contest video (harness.synth.c1, preset "tiny").
 
 Bounds are set to fail broken solvers: a flipped scan direction, ``f_sh``
-off by 10 %, a tracker that does not unfold the wagon wheel.
+off by 10 %, a tracker that does not unfold the wagon wheel, a singular-feature
+tracker that unwraps its angle modulo one blade or puts it at the frame time
+instead of its own column's.
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ from solvers._c1_post import lattice_fits, mark_speed_rough
 from solvers._c1_run import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_recursive, c1_single_frame, c1_best)
-#: E bounds (%) on the tiny video, where the solvers reach ~4e-4 % (f2f), ~1e-3 % (single frame), ~1e-4 % (best).
-BOUNDS = {"c1_frame_to_frame": 0.01, "c1_recursive": 0.01, "c1_single_frame": 0.05, "c1_best": 0.002}
+#: E bounds (%) on the tiny video, where the solvers reach ~1.5e-2 % (frame to frame: the singular feature, a
+#: screw mark of 2.4 px radius; 6e-2 % on the 25 fps variant below, whose feature is lost for 14 frames),
+#: ~4e-4 % (recursive), ~1e-3 % (single frame), ~1e-4 % (best).
+BOUNDS = {"c1_frame_to_frame": 0.15, "c1_recursive": 0.01, "c1_single_frame": 0.05, "c1_best": 0.002}
 
 
 def truth_ias(m: FanModel, t) -> np.ndarray:
@@ -106,6 +110,35 @@ def test_recursive_must_unfold_the_wagon_wheel(analyses, contest):
     assert naive > 20
 
 
+def test_frame_to_frame_samples_the_angle_law_at_the_feature_s_own_time(analyses, contest, monkeypatch):
+    """Each frame's feature angle lies on the true angle law at ``t_j + i / f_sh`` (rms 0.0055 rev measured),
+    not at the frame time ``t_j`` (rms 0.056 rev: half a frame at the fan's speed). The IAS, a difference
+    of the law, hardly sees a constant delay (E 0.020 % instead of 0.015 %: as the paper says of the screw,
+    Sec. 3.3.1), the angle law does."""
+    video = contest[0]
+    law = np.genfromtxt(video.parent / "truth" / "C1_angle.csv", delimiter=",", names=True)
+
+    def rms_off_the_law(a):
+        t = c1_frame_to_frame.feature_time_s(a.track, a.geo, a.direction, a.f_sh_hz)
+        theta, kept = c1_frame_to_frame.unwrap_feature(t, a.track.mark_shift,
+                                                       a.track.mark_quality > c1_frame_to_frame.MIN_QUALITY)
+        r = (theta - np.interp(t, law["t"], law["theta_rev"]))[kept]
+        return float(np.sqrt(np.mean((r - np.median(r)) ** 2)))
+
+    bound = 0.03
+    assert rms_off_the_law(analyses[1]) < bound
+    monkeypatch.setattr(c1_frame_to_frame, "feature_time_s", lambda track, geo, direction, f_sh_hz: track.t_s)
+    assert rms_off_the_law(analyses[1]) > bound
+
+
+def test_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(analyses, contest, monkeypatch):
+    """The feature's angle unwrapped modulo ``1/B`` as if it were a blade: the wagon wheel aliases it (E 92 %)."""
+    _, frames, _ = contest
+    monkeypatch.setattr(c1_frame_to_frame, "unwrap_period_rev", lambda geo: 1.0 / geo.n_blades)
+    e = error_pct(c1_frame_to_frame.frame_to_frame_ias(analyses[1])[0], np.abs(frames["ias_hz"]))
+    assert e > 10 * BOUNDS["c1_frame_to_frame"], e
+
+
 def test_best_beats_the_paper_single_frame(analyses, contest):
     _, frames, _ = contest
     ref = np.abs(frames["ias_hz"])
@@ -136,6 +169,8 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     assert a.f_sh_hz == pytest.approx(params.f_sh_hz, rel=0.01)
     assert error_pct(c1_best.best_ias(a)[0], ref) < BOUNDS["c1_best"]
     assert error_pct(c1_recursive.recursive_ias(a), ref) < BOUNDS["c1_recursive"]
+    f2f = analyse(tmp_path / "C1.mp4", n_rings=1)
+    assert error_pct(c1_frame_to_frame.frame_to_frame_ias(f2f)[0], ref) < BOUNDS["c1_frame_to_frame"]
 
 
 def test_strong_ellipse_keeps_the_singular_mark(tmp_path):

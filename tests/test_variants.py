@@ -59,7 +59,7 @@ EXPECT = {
 
 #: Test bounds on the -tiny contests (seed 0), 6 to 10 times the largest measured figure (docs/variants.md):
 #: E (a fraction) per C1 baseline; the C1 solvers' f_sh within 1 %; C2 modes within 0.12 Hz, f_sh within 1 %.
-C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 5e-5, "c1_recursive": 5e-5}
+C1_BOUND_E = {"c1_best": 1e-5, "c1_single_frame": 2e-4, "c1_frame_to_frame": 1e-3, "c1_recursive": 5e-5}
 C1_BOUND_F_SH_REL = 0.01
 C2_BOUND_MODE_HZ, C2_BOUND_F_SH_REL = 0.12, 0.01
 
@@ -255,6 +255,16 @@ def test_c1_bounds_fail_a_solver_assuming_the_survishno_camera(contests, tmp_pat
     broken = run_rows(contests[preset], C1_SOLVERS, tmp_path)
     for solver in C1_SOLVERS:
         assert c1_failures(broken[solver]), solver
+
+
+@pytest.mark.parametrize("preset", TINY)
+def test_c1_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(contests, tmp_path, monkeypatch, preset):
+    """The singular feature unwrapped modulo ``1/B`` (as a blade): aliased by the wagon wheel, E 0.8-0.9."""
+    from solvers import c1_frame_to_frame
+
+    monkeypatch.setattr(c1_frame_to_frame, "unwrap_period_rev", lambda geo: 1.0 / geo.n_blades)
+    row = run_rows(contests[preset], ["c1_frame_to_frame"], tmp_path)["c1_frame_to_frame"]
+    assert c1_failures(row)
 
 
 @pytest.mark.parametrize("preset", ["ltr60-tiny", "pal25-tiny"])
