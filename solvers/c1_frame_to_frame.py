@@ -14,22 +14,24 @@ once a blade: since the fan turns slower than ``f_fr / 2``, "the angle
 actually swept by one of these points between two consecutive frames
 corresponds to the measured angle on the video" (Sec. 3.3.1). Each frame
 gives one sample of the angle law: the feature's angle at its own
-acquisition time ``t = t_j + i / f_sh`` (Sec. 3.4, ``i`` the scan index of
-the feature's column, ``f_sh`` and the scan direction estimated as for the
-other baselines), unwrapped modulo one turn. The IAS of frame ``j`` is the
-mean speed over the scored window, ``(theta(t_j + T/2) - theta(t_j - T/2))
-/ T``, read on a smoothing spline through the samples (zero phase, its
-smoothing chosen by generalised cross-validation: nothing preset).
+acquisition time ``t = t_j + i / f_sh`` (``docs/conventions.md``; ``i`` the
+scan index of the feature's column, ``f_sh`` and the scan direction
+estimated as for the other baselines, Sec. 3.3.2 and 3.4), unwrapped modulo
+one turn. The IAS of frame ``j`` is the mean speed over the scored window,
+``(theta(t_j + T/2) - theta(t_j - T/2)) / T``, read on a cubic smoothing
+spline through the samples (zero phase; its smoothing chosen by generalised
+cross-validation, nothing preset).
 
 Beyond the paper: frames whose feature is lost (autofocus blur, noise) are
-found as outliers of the neighbours' local motion and left out; the
-others are put on the branch of that local motion (a lost frame cannot make
-the count of turns slip).
+found as outliers of the local motion of their neighbours and left out (a
+run of them is bridged by the spline); the others are put on the branch of
+that local motion, so a lost frame cannot make the count of turns slip.
 """
 
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -153,8 +155,8 @@ def _running_nanmedian(x: np.ndarray, width: int) -> np.ndarray:
     """Centred running median over ``width`` samples, NaNs ignored (NaN where the window has none)."""
     h = width // 2
     win = np.lib.stride_tricks.sliding_window_view(np.pad(x, h, constant_values=np.nan), width)
-    with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
-        __import__("warnings").simplefilter("ignore", RuntimeWarning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows
         return np.nanmedian(win, axis=1)
 
 
