@@ -16,7 +16,8 @@ Small pure functions:
 - :func:`singular_filter`, :func:`circular_shift` - tracking a singular feature
   (the screw mark, the stain: Sec. 3.3.1, M1/M2) by circular cross-correlation;
 - :func:`unwrap_lattice` - unfolding the wagon wheel of a ``1/K``-periodic angle
-  with a rough speed (Sec. 3.3.1).
+  with a rough speed (Sec. 3.3.1);
+- :func:`smoothing_spline_values` - the cubic smoothing spline of an angle law (Reinsch).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import math
 
 import cv2
 import numpy as np
+from scipy.linalg import solveh_banded
 
 TWO_PI = 2.0 * np.pi
 
@@ -567,8 +569,6 @@ def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndar
     lam : float
         Smoothing (units of ``y^2 / (y/t^2)^2 / t``); 0 interpolates.
     """
-    from scipy.linalg import solveh_banded
-
     t, y = np.asarray(t, float), np.asarray(y, float)
     h = np.diff(t)
     a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j of Q (interior knot j + 1): rows j, j + 1, j + 2
