@@ -56,6 +56,8 @@ SPEED_WINDOW = 7
 STILL_REV = 0.01
 #: Outlier threshold on the residual from the neighbours' motion, in robust standard deviations.
 OUTLIER_SIGMAS = 5.0
+#: ... but never below this (rev): the speed's own ripple is no outlier when the feature is precise.
+OUTLIER_FLOOR_REV = 0.02
 
 
 def unwrap_period_rev(geo: Geometry) -> float:
@@ -112,13 +114,14 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period:
     # the noise of the moving frames (the still start's is far smaller and would set the scale)
     moving = np.isfinite(dev) & (np.abs(v_loc * dt) > STILL_REV)
     sigma_v = 1.4826 * np.median(np.abs(dev[moving] if moving.sum() >= 10 else dev[np.isfinite(dev)])) + 1e-9
-    good = _in_runs(pair & (np.abs(dev) < OUTLIER_SIGMAS * sigma_v), 3)  # a chance match is alone
+    # a lost feature is off by a good part of a turn: a precise one is not an outlier of its own ripple
+    tol = min(0.25 * period, max(OUTLIER_SIGMAS * sigma_v * float(np.median(dt)), OUTLIER_FLOOR_REV))
+    good = _in_runs(pair & (np.abs(dev) * dt < tol), 3)  # a chance match is alone
     if good.sum() < 3:
         return theta, kept
     mid = 0.5 * (t_s[1:] + t_s[:-1])
     v_loc = np.interp(mid, mid[good], _running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
     inc = np.concatenate([[0.0], np.cumsum(v_loc * dt)])  # the local motion, integrated
-    tol = min(0.25 * period, OUTLIER_SIGMAS * sigma_v * float(np.median(dt)))
     # a frame is a candidate if one of its steps is a good speed sample: a chance match inside a
     # run of blurred frames has no consistent neighbour
     cand = (np.concatenate([[False], good]) | np.concatenate([good, [False]])).tolist()
