@@ -70,18 +70,23 @@ def feature_time_s(track: Track, geo: Geometry, direction: str, f_sh_hz: float) 
     return track.t_s + scan_index(track.mark_x, geo.width, direction) / f_sh_hz
 
 
-def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray, period: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
+                   period: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Continuous angle of the feature (rev) at its times ``t_s``, and the frames kept.
 
     1. The angle swept between consecutive frames is the measured one, modulo ``period``
        (one turn: the feature turns by less than half a turn between frames, Sec. 3.3.1);
        divided by the time between the two acquisitions, a speed sample.
     2. The local speed is the centred running median of those samples (:data:`SPEED_WINDOW`);
-       samples further than :data:`OUTLIER_SIGMAS` robust deviations from it are dropped and
-       the local speed is interpolated over them.
-    3. Each usable frame is put on the branch nearest the last kept frame's angle moved by the
-       local speed (so that a frame lost to blur, or a run of them, cannot make the count of
-       turns slip), and dropped if further than :data:`OUTLIER_SIGMAS` deviations from it.
+       samples whose step is further from it than the tolerance (:data:`OUTLIER_SIGMAS` robust
+       deviations of the moving frames, at least :data:`OUTLIER_FLOOR_REV`, at most a quarter
+       period) or that are not in a run of 3 good ones are dropped, and the local speed is
+       interpolated over them.
+    3. Each frame next to a good sample is put on the branch nearest the last kept frame's
+       angle moved by the local speed (so that a frame lost to blur, or a run of them, cannot
+       make the count of turns slip), and dropped if further than the tolerance from it; after
+       :data:`SPEED_WINDOW` such frames in a row the prediction is taken to be off and the
+       next one is kept.
 
     Parameters
     ----------
