@@ -78,13 +78,13 @@ def recursive_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
         pred = ang[j - 1] + inc
         ang[j] = a_j = pred + (m - pred - period * math.floor((m - pred) / period + 0.5))  # wrap_half
         incs.append(float(a_j - ang[j - 1]))
-    ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz)  # frame 0: the speed of frame 1
+    ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz, tr.t_s)  # frame 0: the speed of frame 1
     if not unfold:
         return ias
     # Second pass: eq. 1 with the speed of each frame, unfolded along the first pass.
     moved = tr.edge_theta - ias[tr.edge_frame] * dt_e
     ang2 = unwrap_lattice(circ_mean_per_frame(moved, groups, period), period, np.diff(ang))
-    return ias_from_angles(ang2, ang2[0] - ias[0] * T, geo.fps_hz)
+    return ias_from_angles(ang2, ang2[0] - ias[0] * T, geo.fps_hz, tr.t_s)
 
 
 def solve_c1(video: Path, out_dir: Path) -> None:
