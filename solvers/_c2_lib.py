@@ -64,6 +64,7 @@ Method (paper Sec. 4.2, with what is added here)
 
 from __future__ import annotations
 
+import copy
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -81,6 +82,12 @@ TABLE_FRAMES = 300
 
 #: Readout fractions ``c = f_fr N_C / f_sh`` searched: ``f_sh`` from ``f_fr N_C`` (its lower bound) to ``f_fr N_C / 0.85``.
 C_MIN, C_MAX = 0.85, 1.0
+
+#: Frame-time offsets (s) from the regular grid below which the frame times count as regular (nothing corrected).
+REGULAR_S = 1e-7
+
+#: Passes of the jitter correction of the analytic signal (:meth:`View.corrected`; each shrinks the error by ~|beta|).
+JITTER_ITERATIONS = 3
 
 
 def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -143,8 +150,9 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
         Sign of the aliased frequency in ``f = S f_alias + N f_fr``.
     N : int
         Number of frame rates folded.
-    delay : ndarray, shape (n_columns,)
-        Each column's delay after the frame time, in frames (:func:`delays_frames`), in [0, 1).
+    delay : ndarray, shape (n_columns,) or (n_columns, n_frames - 1)
+        Each column's delay after the frame time, in frames (:func:`delays_frames`), in [0, 1); per frame
+        interval on irregular frame times: ``tau_i / (t_j - t_{j-1})`` (:attr:`View.gain`).
 
     Returns
     -------
@@ -152,7 +160,8 @@ def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) ->
         ``A~`` and ``phi~_SN`` at ``t_1j`` for ``j = 1 .. n_frames - 1``
         (column ``k`` at ``t_1j`` lies between its samples ``j - 1`` and ``j``).
     """
-    d = np.asarray(delay, dtype=float)[:, None]
+    d = np.asarray(delay, dtype=float)
+    d = d[:, None] if d.ndim == 1 else d
     p = S * phi + (TWO_PI * N) * np.arange(phi.shape[1])
     pt = p[:, 1:] - d * (p[:, 1:] - p[:, :-1])
     At = A[:, 1:] - d * (A[:, 1:] - A[:, :-1])
@@ -220,7 +229,7 @@ def score(rho: np.ndarray, energy: np.ndarray) -> float:
 
 @dataclass
 class View:
-    """One view of the beam (direct or shadow): its position matrix and where its columns are.
+    """One view of the beam (direct or shadow): its position matrix, where its columns are, when its frames are.
 
     Attributes
     ----------
@@ -232,12 +241,19 @@ class View:
     n_image_columns : int
         Width ``N_C`` of the image.
     f_fr_hz : float
-        Frame rate.
+        Frame rate (nominal: the readout fraction ``c = f_fr N_C / f_sh`` is counted with it).
     min_alias_hz : float
         Frames whose aliased frequency (column-averaged) is within this of 0 or of ``f_fr / 2`` carry
         no weight in the scores (beyond the paper): there the Hilbert phase is that of a still
         (or Nyquist-folded) snake, not of the motion -- at the SURVISHNO start (``f = 2 f_fr``) it
         biased ``f_sh`` by +0.6 %.
+    t_s : ndarray, shape (n_frames,), optional
+        Frame times ``t_j`` (s, increasing); default ``j / f_fr``. A phone's wander around a regular
+        grid (:func:`frame_grid`): column ``i`` of frame ``j`` is exposed at ``t_j + i / f_sh``.
+
+    Derived: ``period_s`` (the grid's period), ``offset_s`` (``t_j`` minus the grid), ``gain``
+    (``1 / (f_fr (t_j - t_{j-1}))``, ``j >= 1``: a column's delay in frames is ``i f_fr / f_sh`` times it),
+    ``regular`` (offsets below 0.1 us: nothing to correct).
     """
 
     name: str
@@ -246,31 +262,84 @@ class View:
     n_image_columns: int
     f_fr_hz: float = 30.0
     min_alias_hz: float = 0.4
+    t_s: np.ndarray | None = None
     A: np.ndarray = field(init=False, repr=False)
     phi: np.ndarray = field(init=False, repr=False)
     gate: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        self.A, self.phi = analytic(self.w)
+        n = self.w.shape[1]
+        self.t_s = (np.arange(n) / self.f_fr_hz if self.t_s is None else np.asarray(self.t_s, dtype=float))
+        if self.t_s.shape != (n,) or not np.all(np.diff(self.t_s) > 0):
+            raise ValueError(f"t_s must be {n} increasing frame times")
+        self.period_s, self.offset_s = frame_grid(self.t_s)
+        self.regular = bool(np.abs(self.offset_s).max(initial=0.0) < REGULAR_S)
+        if self.regular:
+            self.period_s = 1.0 / self.f_fr_hz
+        self.gain = 1.0 / (self.f_fr_hz * np.diff(self.t_s))
+        if np.abs(self.gain - 1.0).max(initial=0.0) < 1e-9:
+            self.gain = np.ones(n - 1)
+        self._set_analytic(*analytic(self.w))
+
+    def _set_analytic(self, A: np.ndarray, phi: np.ndarray, phi_seq: np.ndarray | None = None) -> None:
+        """Envelope and phase; the gate from ``phi_seq`` (the phase of the frame sequence, default ``phi``)."""
+        self.A, self.phi = A, phi
+        phi_seq = phi if phi_seq is None else phi_seq
         a2 = self.A[:, 1:] ** 2
         tot = a2.sum(axis=0)
-        f_alias = self.f_fr_hz * np.abs((a2 * np.diff(self.phi, axis=1)).sum(axis=0)) / np.where(tot > 0, tot, 1) / TWO_PI
-        self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= self.f_fr_hz / 2 - self.min_alias_hz))
+        # column-averaged phase step per frame (rad): the aliased frequency is its rate on the frame grid
+        self._step = (a2 * np.diff(phi_seq, axis=1)).sum(axis=0) / np.where(tot > 0, tot, 1)
+        f_alias = np.abs(self._step) / (TWO_PI * self.period_s)
+        f_half = 0.5 / self.period_s
+        self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= f_half - self.min_alias_hz))
         if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
             self.gate[:] = True
         # the search's fast path keeps only the frames that count (in the gate, energy above 1e-4 of the peak)
         self._frames = np.flatnonzero(self.gate & (tot >= 1e-4 * tot.max())) + 1
         self._fast_cache: dict = {}
+        self._corrected: dict = {}
+
+    def corrected(self, S: int, N: int, *, iterations: int = JITTER_ITERATIONS, smooth_s: float = 0.5) -> "View":
+        """This view with the analytic signal of irregularly timed frames made consistent with their times (beyond the paper).
+
+        A sinusoid of frequency ``f`` sampled at ``t_j = t0 + j T + e_j`` has, in the sequence, the phase
+        ``2 pi f (t0 + j T) + 2 pi f e_j``; ``f = S f_alias + N / T`` folds the first term, not the second
+        (white, broadband), of which the Hilbert transform along the frames keeps only about half. With
+        ``beta_j = S 2 pi f_j e_j`` (``f_j`` the unfolded frequency of candidate ``{S, N}``, column-averaged,
+        smoothed over ``smooth_s``), the sequence the regular grid would have given, ``u_j = Re q_j``, solves
+        ``Re(q_j e^{i beta_j}) = w_j`` with ``q`` the analytic signal of ``u``: the fixed point of
+        ``u <- w + Re(H(u) (1 - e^{i beta}))`` (each pass shrinks the error by about ``|beta|``). The view
+        returned has ``A = |q|``, ``phi = arg q + beta``: unfolded with ``{S, N}``, the phase of each column
+        at its real exposure times ``t_j + i / f_sh``. Only meaningful for that ``{S, N}``; ``self`` on a
+        regular video.
+        """
+        if self.regular:
+            return self
+        key = (int(S), int(N), iterations, smooth_s)
+        if key not in self._corrected:
+            f = (S * self._step / TWO_PI + N) / self.period_s  # unfolded frequency (Hz) per frame interval
+            f = smooth(np.concatenate([f[:1], f]), int(round(smooth_s / self.period_s)))
+            rot = np.exp(1j * (S * TWO_PI) * f * self.offset_s)  # e^{i beta_j}
+            w = np.asarray(self.w, dtype=float)
+            u = w
+            for _ in range(iterations):
+                u = w + (_hilbert_rows(u) * (1.0 - rot)).real
+            A, phi = analytic(u)
+            v = copy.copy(self)
+            v._set_analytic(A, phi + np.angle(rot), phi_seq=phi)
+            self._corrected[key] = v
+        return self._corrected[key]
 
     def _fast(self, rows, frame_step: int = 1) -> tuple[np.ndarray, ...]:
-        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``A_j - A_{j-1}``, ``phi_j mod 2 pi``, ``phi_j - phi_{j-1}``
-        (every ``frame_step``-th frame that counts)."""
+        """Float32 arrays of the fast path for ``rows``: ``A_j``, ``g_j (A_j - A_{j-1})``, ``phi_j mod 2 pi``,
+        ``g_j (phi_j - phi_{j-1})``, ``g_j`` (every ``frame_step``-th frame that counts; ``g`` = :attr:`gain`)."""
         key = ("all" if isinstance(rows, slice) else np.asarray(rows).tobytes(), frame_step)
         if key not in self._fast_cache:
             A, phi, j = self.A[rows], self.phi[rows], self._frames[::frame_step]
-            self._fast_cache[key] = (A[:, j].astype(np.float32), (A[:, j] - A[:, j - 1]).astype(np.float32),
+            g = self.gain[j - 1]
+            self._fast_cache[key] = (A[:, j].astype(np.float32), (g * (A[:, j] - A[:, j - 1])).astype(np.float32),
                                      _mod_2pi(phi[:, j]).astype(np.float32),
-                                     (phi[:, j] - phi[:, j - 1]).astype(np.float32))
+                                     (g * (phi[:, j] - phi[:, j - 1])).astype(np.float32), g.astype(np.float32))
         return self._fast_cache[key]
 
     def rho(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
@@ -278,25 +347,31 @@ class View:
         """``(rho_j, energy_j, At, pt)`` of candidate ``{S, N}`` at ``(direction, readout)``; ``rows`` selects columns.
 
         ``energy_j`` is ``sum_i |z_i|^2`` of the ODS :func:`coherence` scores (rigid motion removed if
-        ``rigid``), 0 on the frames out of ``gate``.
+        ``rigid``), 0 on the frames out of ``gate``. Each column is interpolated to ``t_1j = t_j`` between
+        its samples at ``t_{j-1} + tau_i`` and ``t_j + tau_i`` (``tau_i = i / f_sh``): the real frame spacing.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout)
-        At, pt = unfold(self.A[rows], self.phi[rows], S, N, d)
+        At, pt = unfold(self.A[rows], self.phi[rows], S, N, d[:, None] * self.gain)
         rho, _, energy = coherence(At, pt, rigid, energy=True)
         return rho, energy * self.gate, At, pt
+
+    @property
+    def common_dt_s(self) -> np.ndarray:
+        """Intervals between the common times ``t_1j`` of :meth:`rho`'s output (``j = 1 .. n_frames - 1``), s."""
+        return np.diff(self.t_s[1:])
 
     def score(self, S: int, N: int, direction: str, readout: float, rows: slice | np.ndarray = slice(None),
               rigid: bool = True, frame_step: int = 1) -> float:
         """:func:`score` of ``rho`` for a candidate, fast: ``(1 + sum_j |sum_i z_ij^2| / sum_ij |z_ij|^2) / 2``.
 
-        Float32 on small angles only: ``phi~ = S phi_j - d (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
+        Float32 on small angles only: ``phi~ = S phi_j - d g_j (S dphi_j + 2 pi N)`` modulo 2 pi (``2 pi N j``
         vanishes), ``phi_j`` stored modulo 2 pi. The score only depends on ``|sum z^2|`` and ``sum |z|^2``, which
-        conjugating every ``z`` leaves alone: ``S phi~ = phi_j - d (dphi_j + 2 pi S N)`` is used instead.
+        conjugating every ``z`` leaves alone: ``S phi~ = phi_j - d g_j (dphi_j + 2 pi S N)`` is used instead.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
-        a1, da, p, dp = self._fast(rows, frame_step)
+        a1, da, p, dp, g = self._fast(rows, frame_step)
         At = a1 - d * da
-        ang = p - d * (dp + np.float32(TWO_PI * S * N))
+        ang = p - d * (dp + np.float32(TWO_PI * S * N) * g)
         zr, zi = np.cos(ang), np.sin(ang)
         zr *= At
         zi *= At
@@ -307,6 +382,16 @@ class View:
         re, im = rr - ii, 2 * np.einsum("kj,kj->j", zr, zi)
         e = float(rr.sum(dtype=np.float64) + ii.sum(dtype=np.float64))
         return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
+
+
+def frame_grid(t_s: np.ndarray) -> tuple[float, np.ndarray]:
+    """The regular grid ``t0 + j T`` nearest (least squares) to frame times ``t_j``: ``(T, t_j - t0 - j T)``."""
+    t = np.asarray(t_s, dtype=float)
+    if len(t) < 2:
+        return 1.0, np.zeros(len(t))
+    j = np.arange(len(t), dtype=float)
+    T, t0 = np.polyfit(j, t, 1)
+    return float(T), t - (t0 + T * j)
 
 
 @dataclass
@@ -320,6 +405,8 @@ class Candidate:
     table: dict = field(repr=False)  # (view, direction, S, N) -> score at the middle readout
     #: per direction tried: its best ``readout`` on the grid, the ``SN`` per view and their ``scores``
     by_direction: dict = field(default_factory=dict, repr=False)
+    #: the views as scored: corrected for the frame times with their ``SN`` (:meth:`View.corrected`), by name
+    views: dict = field(default_factory=dict, repr=False)
 
 
 def _strong_rows(view: View, max_rows: int) -> np.ndarray:
@@ -337,7 +424,8 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
     every view and direction is scored at the middle readout of the grid, on about ``TABLE_FRAMES`` of the
     frames that count (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off or the subsampling costs)
-    and each view keeps its best ``{S, N}`` per direction; those are scored on the grid (every other point,
+    and each view keeps its best ``{S, N}`` per direction; on irregular frame times each view is then corrected
+    for them with that ``{S, N}`` (:meth:`View.corrected`); those are scored on the grid (every other point,
     then the best one's neighbours: :func:`_grid_max`), the direction and
     readout maximising the sum over views win, and the readout is refined
     (:func:`refine_readout`) on all the frames.
@@ -374,12 +462,14 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
                                         for d in directions for S, N in sn_list}, views):
             table.update(part)
         by_direction = {}
+        by_direction, scored = {}, {}
         for d in directions:
             chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
+            cviews = scored[d] = list(pool.map(lambda v: v.corrected(*chosen[v.name]), views))
 
             def at(ks):  # (k, [score per view]) for the grid indices ks
                 per_view = pool.map(lambda v: [v.score(*chosen[v.name], d, readouts[k], rows[v.name], rigid)
-                                               for k in ks], views)
+                                               for k in ks], cviews)
                 return dict(zip(ks, (list(sc) for sc in zip(*per_view))))
 
             per_c = _grid_max(at, len(readouts))
@@ -391,9 +481,9 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
     if refine:
         step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
-        c, total = refine_readout(views, direction, chosen, c, step=step, rows=rows, rigid=rigid)
+        c, total = refine_readout(scored[direction], direction, chosen, c, step=step, rows=rows, rigid=rigid)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
-                     by_direction=by_direction)
+                     by_direction=by_direction, views={v.name: v for v in scored[direction]})
 
 
 def _grid_max(at, n: int) -> dict:
@@ -427,26 +517,32 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
     return (c, val) if val >= base else (c0, base)
 
 
-def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> np.ndarray:
+def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float,
+                            dt_s: np.ndarray | None = None) -> np.ndarray:
     """The paper's ``f_j = f_fr <phi~(t_1j) - phi~(t_1,j-1)> / 2 pi``, averaged over columns with ``A~^2`` weights.
 
+    ``dt_s`` (shape ``(n_frames - 1,)``): the real intervals ``t_1j - t_1,j-1`` (:attr:`View.common_dt_s`),
+    ``f_j = <dphi~> / (2 pi dt_j)``; default ``1 / f_fr``.
     Returns an array of the same length as the frames of ``At`` (the first value repeats the second).
     """
     dphi = np.diff(pt, axis=1)
     wgt = At[:, 1:] * At[:, :-1]
     tot = wgt.sum(axis=0)
-    f = f_fr_hz * (wgt * dphi).sum(axis=0) / np.where(tot > 0, tot, 1.0) / TWO_PI
+    d = (wgt * dphi).sum(axis=0) / np.where(tot > 0, tot, 1.0)
+    f = f_fr_hz * d / TWO_PI if dt_s is None else d / (TWO_PI * np.asarray(dt_s, dtype=float))
     return np.concatenate([f[:1], f])
 
 
-def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, np.ndarray]:
+def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float,
+                             dt_s: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Space-averaged envelope and instantaneous frequency of the ODS with the rigid motion removed (beyond the paper).
 
     With ``z = A~ e^{i phi~}`` and ``zc = z - mean_i z`` (each frame's column mean removed, as in
     :func:`coherence`), the envelope is ``mean_i |zc|`` and the frequency the ``|zc_j zc_{j-1}|``-weighted
     mean of the phase step of ``zc``, unwrapped around the step of ``phi~``. The shaker's base motion (in
     phase with the drive) would otherwise add to the modal envelope and bias the resonance fit
-    (simulation, base motion 2 % of the resonant tip amplitude: 0.046 -> 0.019 Hz).
+    (simulation, base motion 2 % of the resonant tip amplitude: 0.046 -> 0.019 Hz). ``dt_s`` as in
+    :func:`instantaneous_frequency`.
 
     Returns
     -------
@@ -462,7 +558,7 @@ def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float) -> 
     tot = wgt.sum(axis=0)
     step = np.diff(pt, axis=1)
     d = ((step + np.angle(prod)) * wgt).sum(axis=0) / np.where(tot > 0, tot, 1.0)
-    f = f_fr_hz * d / TWO_PI
+    f = f_fr_hz * d / TWO_PI if dt_s is None else d / (TWO_PI * np.asarray(dt_s, dtype=float))
     return np.abs(zc).mean(axis=0, dtype=np.float64), np.concatenate([f[:1], f])
 
 
@@ -516,7 +612,7 @@ class Resonance:
 
 
 def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init_hz: float, *,
-                  smooth_s: float = 0.5, level: float = 0.3) -> Resonance:
+                  smooth_s: float = 0.5, level: float = 0.3, t_s: np.ndarray | None = None) -> Resonance:
     """Natural frequency and damping from the swept response's envelope and unfolded frequency (constant-drive fit).
 
     Parameters
@@ -533,6 +629,10 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
         Savitzky-Golay window (cubic) for the derivatives.
     level : float
         Frames used: the run around the envelope maximum where the smoothed envelope exceeds ``level`` times it.
+    t_s : ndarray, shape (n_frames,), optional
+        The frames' times (default ``j / f_fr``). Irregular ones: ``envelope`` and ``f_hz`` are first
+        interpolated (linearly) to the regular grid nearest them (:func:`frame_grid`), on which the
+        Savitzky-Golay derivatives are taken; ``frames`` are then indices of that grid.
 
     Returns
     -------
@@ -545,6 +645,13 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
     if n < 2 * win:
         return Resonance(f_init_hz, float("nan"), False, (0, n))
     dt = 1.0 / f_fr_hz
+    if t_s is not None:
+        dt, off = frame_grid(t_s)
+        if np.abs(off).max() >= REGULAR_S:
+            grid = np.asarray(t_s, dtype=float) - off
+            envelope, f_hz = np.interp(grid, t_s, envelope), np.interp(grid, t_s, f_hz)
+        else:
+            dt = 1.0 / f_fr_hz
     r, r1, r2 = (savgol_filter(envelope, win, 3, deriv=k, delta=dt) for k in range(3))
     w, w1 = (TWO_PI * savgol_filter(f_hz, win, 3, deriv=k, delta=dt) for k in range(2))
     jm = int(np.argmax(r))

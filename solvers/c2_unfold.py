@@ -417,15 +417,19 @@ def read_views(video: Path, progress=None, position: str = "centroid",
         for b in bands:
             b.passes = 2
 
+    t_s = times[:n_seen]
+    if not (np.isfinite(t_s).all() and np.all(np.diff(t_s) > 0)):  # not expected from harness.io: fall back
+        t_s = np.arange(n_seen) / info.fps_hz
+
     def view(b: Band) -> lib.View:
         w, x = bin_columns(pos[b.name][:n_seen].T, np.arange(b.x0, b.x1, dtype=float), MAX_COLUMNS)
         mean = np.nanmean(w, axis=1, keepdims=True) if np.isfinite(w).any() else 0
         w = np.nan_to_num(w - mean, nan=0.0)
-        return lib.View(b.name, w, x, info.width, info.fps_hz)
+        return lib.View(b.name, w, x, info.width, info.fps_hz, t_s=t_s)
 
     with ThreadPoolExecutor(len(bands)) as pool:  # numpy and the FFT release the GIL: one core per view
         views = list(pool.map(view, bands))
-    return views, info, bands, times[:n_seen]
+    return views, info, bands, t_s
 
 
 def bin_columns(w: np.ndarray, x: np.ndarray, max_columns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -464,7 +468,7 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         ``N``, ``rho`` (weighted mean), ``peak_frame``), ``direction_scores`` (best total per direction and the
         ``{S, N}`` each gives), and the arrays ``f_hz`` (per view) and ``envelope`` (per view) per frame.
     """
-    if paper:
+    if paper:  # the paper's frame times j / f_fr too
         views = [lib.View(v.name, v.w, v.x, v.n_image_columns, v.f_fr_hz, min_alias_hz=0.0) for v in views]
     cand = lib.search(views, n_max=n_max, rigid=not paper)
     n_c = views[0].n_image_columns
@@ -473,14 +477,15 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
 
     def final(v: lib.View):
         S, N = cand.SN[v.name]
+        v = cand.views.get(v.name, v)  # corrected for the frame times with its {S, N}
         rho, energy, At, pt = v.rho(S, N, cand.direction, cand.readout, rigid=not paper)
         if paper:
             f, env = lib.instantaneous_frequency(At, pt, f_fr_hz), At.mean(axis=0)
         else:
-            env, f = lib.rigid_envelope_frequency(At, pt, f_fr_hz)
+            env, f = lib.rigid_envelope_frequency(At, pt, f_fr_hz, v.common_dt_s)
         f_peak, jp = lib.mode_frequency(env, f, f_fr_hz, smooth_s=0.0 if paper else 0.5)
         fit = (lib.Resonance(f_peak, float("nan"), False, (jp, jp + 1)) if paper
-               else lib.fit_resonance(env, f, f_fr_hz, f_peak))
+               else lib.fit_resonance(env, f, f_fr_hz, f_peak, t_s=v.t_s[1:]))
         return v, S, N, rho, energy, f, env, f_peak, jp, fit
 
     with ThreadPoolExecutor(len(views)) as pool:
