@@ -89,6 +89,9 @@ REGULAR_S = 1e-7
 #: Passes of the jitter correction of the analytic signal (:meth:`View.corrected`; each shrinks the error by ~|beta|).
 JITTER_ITERATIONS = 3
 
+#: On irregular frame times, the aliased frequency of the gate (:class:`View`) is a moving average over this (s).
+GATE_SMOOTH_S = 0.5
+
 
 def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Envelope and unwrapped phase of each column's aliased motion (Hilbert transform along frames).
@@ -289,7 +292,10 @@ class View:
         tot = a2.sum(axis=0)
         # column-averaged phase step per frame (rad): the aliased frequency is its rate on the frame grid
         self._step = (a2 * np.diff(phi_seq, axis=1)).sum(axis=0) / np.where(tot > 0, tot, 1)
-        f_alias = np.abs(self._step) / (TWO_PI * self.period_s)
+        step = self._step
+        if not self.regular:  # jittered frames: a noisy step per frame, and the aliased frequency changes slowly
+            step = smooth(step, int(round(GATE_SMOOTH_S / self.period_s)))
+        f_alias = np.abs(step) / (TWO_PI * self.period_s)
         f_half = 0.5 / self.period_s
         self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= f_half - self.min_alias_hz))
         if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
