@@ -217,3 +217,24 @@ def test_find_bands_darker_band_is_direct_wherever_it_lies(direct_row, shadow_ro
     assert max(direct.y0, shadow.y0) >= min(direct.y1, shadow.y1)  # the crops do not overlap
     pos = c2_unfold.column_positions(img[0, direct.y0:direct.y1, direct.x0:direct.x1], direct)
     np.testing.assert_allclose(pos + direct.y0, direct_row - 0.5)
+
+
+def test_jittered_frames_phase_consistent_with_their_real_times():
+    # a 58.6 Hz column motion sampled at 30 fps with 0.5 ms RMS timestamp jitter: the Hilbert phase along the
+    # frames keeps about half of 2 pi f e_j; corrected for {S, N} = (-1, 2) it follows the real times
+    rng = np.random.default_rng(5)
+    n, f = 1200, 58.6
+    t = np.arange(n) / 30.0 + np.concatenate([[0.0], rng.normal(0, 5e-4, n - 1)])
+    w = np.cos(2 * np.pi * f * t[None, :] + np.array([[0.3], [0.3 + np.pi]]))
+    v = lib.View("direct", w, np.array([10.0, 20.0]), 64, 30.0, t_s=t)
+    assert not v.regular and v.corrected(-1, 2) is not v
+    inner = slice(100, -100)
+
+    def phase_error(view):
+        p = -view.phi[0] + 2 * np.pi * 2 * np.arange(n)  # unfolded: S = -1, N = 2
+        r = (p - 2 * np.pi * f * t)[inner]
+        return np.std(r - np.median(r))
+
+    assert phase_error(v) > 0.1 > 0.01 > phase_error(v.corrected(-1, 2))
+    regular = lib.View("direct", w, np.array([10.0, 20.0]), 64, 30.0)
+    assert regular.regular and regular.corrected(-1, 2) is regular and np.all(regular.gain == 1.0)

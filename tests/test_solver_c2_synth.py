@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from solvers import _c2_lib as lib
@@ -61,3 +62,53 @@ def test_darkness_centroid_beats_the_papers_row_of_the_minimum(tiny, solved):
     err = {v: abs(res["modes_hz"][v] - truth["modes"][v]["f_hz"]) for v in ("direct", "shadow")}
     err_centroid = {v: abs(doc["modes_hz"][v] - truth["modes"][v]["f_hz"]) for v in ("direct", "shadow")}
     assert max(err.values()) > 0.3 > 0.1 > max(err_centroid.values())
+
+
+@pytest.fixture(scope="module")
+def jittered(tmp_path_factory):
+    """The same tiny scene (seed 7) filmed by a phone whose frame timestamps wander by 0.5 ms RMS."""
+    from harness.synth.contest import synthesize
+
+    d = synthesize(tmp_path_factory.mktemp("c2jitter"), "tiny", seed=7, challenges=("c2",), frame_jitter_s=5e-4)
+    return d / "videos" / "C2_mute.mp4", json.loads((d / "truth" / "C2_params.json").read_text())
+
+
+def _jitter_costs(doc, regular_doc):
+    """Largest change of a mode (Hz) and of ``rho`` (drop) from the same scene filmed at regular frame times."""
+    d_mode = max(abs(doc["modes_hz"][v] - regular_doc["modes_hz"][v]) for v in ("direct", "shadow"))
+    d_rho = max(regular_doc["views"][v]["rho"] - doc["views"][v]["rho"] for v in ("direct", "shadow"))
+    return d_mode, d_rho
+
+
+#: Bounds on what 0.5 ms of frame-time jitter may cost on the tiny scene (measured: 0.007 Hz, 0.0014; with
+#: the frame times taken as j / f_fr: 0.080 Hz, 0.0068).
+JITTER_MODE_HZ, JITTER_RHO = 0.025, 0.004
+
+
+def test_jittered_frame_times_cost_little(jittered, solved, monkeypatch):
+    from harness import io
+
+    video, truth = jittered
+    t = io.frame_times_s(video)
+    assert np.std(np.diff(t)) > 3e-4  # the timestamps do wander
+    doc, _ = c2_unfold.solve(video)
+    regular_doc, _ = solved
+    assert doc["scan_direction"] == truth["scan_direction"]
+    assert doc["shutter_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.01)
+    for view in ("direct", "shadow"):
+        assert (doc["views"][view]["S"], doc["views"][view]["N"]) == (-1, 2)
+        assert doc["modes_hz"][view] == pytest.approx(truth["modes"][view]["f_hz"], abs=0.1)
+    d_mode, d_rho = _jitter_costs(doc, regular_doc)
+    assert d_mode < JITTER_MODE_HZ and d_rho < JITTER_RHO
+
+    # the same video with its real times ignored (j / f_fr, as a solver assuming regular frames): out of bounds
+    iter_frames = io.iter_frames
+
+    def regular_times(path, **kw):
+        fps = io.probe(path).fps_hz
+        for j, _t, img in iter_frames(path, **kw):
+            yield j, j / fps, img
+
+    monkeypatch.setattr(io, "iter_frames", regular_times)
+    d_mode, d_rho = _jitter_costs(c2_unfold.solve(video)[0], regular_doc)
+    assert d_mode > JITTER_MODE_HZ and d_rho > JITTER_RHO
