@@ -5,8 +5,9 @@ column ``k`` (image column ``x[k]``), frame ``j``, DC removed. Nothing here
 reads a video; :mod:`solvers.c2_unfold` builds the matrices from one.
 
 Notation (``docs/conventions.md``)
-    Column ``x`` of frame ``j`` is exposed at ``t_ij = j/f_fr + i/f_sh`` with
-    ``i`` its scan index. In frames, column ``x`` lags the frame time by
+    Column ``x`` of frame ``j`` is exposed at ``t_ij = t_j + i/f_sh`` with
+    ``i`` its scan index and ``t_j`` the frame's time (``j/f_fr`` on a
+    regular video; a phone's wander, :class:`View` ``t_s``). In frames, column ``x`` lags the frame time by
     the *delay* ``d(x) = i(x) * f_fr / f_sh`` (0 <= d < 1 since
     ``f_sh >= f_fr * N_C``). The *readout fraction* ``c = f_fr * N_C / f_sh``
     (0.923 on the SURVISHNO phone) parameterises ``f_sh``.
@@ -60,6 +61,9 @@ Method (paper Sec. 4.2, with what is added here)
        frequency (derivatives by Savitzky-Golay filters): ``omega0``,
        ``zeta`` and ``F`` are fitted by least squares over the frames around
        the envelope peak.
+    9. Irregular frame times (beyond the paper): the interpolation, ``f_j`` and the resonance fit use the
+       real ``t_j``, and the analytic signal is corrected for them once ``{S, N}`` is chosen
+       (:meth:`View.corrected`).
 """
 
 from __future__ import annotations
