@@ -120,14 +120,17 @@ def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _hilbert_rows(x: np.ndarray) -> np.ndarray:
-    """``scipy.signal.hilbert(x, axis=1)`` from a real FFT (half the forward transform's work)."""
+    """``scipy.signal.hilbert(x, axis=1)`` from a real FFT (half the forward transform's work).
+
+    Float32 ``x`` gives complex64 (twice as fast), anything else complex128.
+    """
     n = x.shape[1]
     X = sp_fft.rfft(x, axis=1)
-    h = np.full(X.shape[1], 2.0)
+    h = np.full(X.shape[1], 2.0, dtype=X.real.dtype)
     h[0] = 1.0
     if n % 2 == 0:
         h[-1] = 1.0
-    Z = np.zeros(x.shape, complex)
+    Z = np.zeros(x.shape, X.dtype)
     np.multiply(X, h, out=Z[:, :X.shape[1]])
     return sp_fft.ifft(Z, axis=1, overwrite_x=True)
 
@@ -331,10 +334,11 @@ class View:
             f = smooth(np.concatenate([f[:1], f]), int(round(smooth_s / self.period_s)))
             rot = np.exp(1j * (S * TWO_PI) * f * self.offset_s)  # e^{i beta_j}
             w = np.asarray(self.w, dtype=float)
-            u = w
-            for _ in range(iterations):
-                u = w + (_hilbert_rows(u) * (1.0 - rot)).real
-            A, phi = analytic(u)
+            w32, one_rot = w.astype(np.float32), (1.0 - rot).astype(np.complex64)
+            u = w32  # all passes but the last in float32: they compute a correction of about |beta| w
+            for _ in range(iterations - 1):
+                u = w32 + (_hilbert_rows(u) * one_rot).real
+            A, phi = analytic(w + (_hilbert_rows(u) * (1.0 - rot)).real if iterations > 0 else w)
             v = copy.copy(self)
             v._set_analytic(A, phi + np.angle(rot), phi_seq=phi)
             self._corrected[key] = v
