@@ -93,7 +93,7 @@ REGULAR_S = 1e-7
 #: Passes of the jitter correction of the analytic signal (:meth:`View.corrected`; each shrinks the error by ~|beta|).
 JITTER_ITERATIONS = 3
 
-#: On irregular frame times, the aliased frequency of the gate (:class:`View`) is a moving average over this (s).
+#: On irregular frame times, the gate (:class:`View`) reads the aliased frequency's mean and spread over this (s).
 GATE_SMOOTH_S = 0.5
 
 
@@ -299,12 +299,15 @@ class View:
         tot = a2.sum(axis=0)
         # column-averaged phase step per frame (rad): the aliased frequency is its rate on the frame grid
         self._step = (a2 * np.diff(phi_seq, axis=1)).sum(axis=0) / np.where(tot > 0, tot, 1)
-        step = self._step
-        if not self.regular:  # jittered frames: a noisy step per frame, and the aliased frequency changes slowly
-            step = smooth(step, int(round(GATE_SMOOTH_S / self.period_s)))
-        f_alias = np.abs(step) / (TWO_PI * self.period_s)
+        f_alias = lo = hi = np.abs(self._step) / (TWO_PI * self.period_s)
+        if not self.regular:  # jittered frames: a noisy step per frame, and the aliased frequency changes slowly:
+            # its mean over GATE_SMOOTH_S, +- its spread there, must clear 0 and f_fr / 2
+            n = int(round(GATE_SMOOTH_S / self.period_s))
+            mean = smooth(self._step, n)
+            spread = np.sqrt(np.clip(smooth(self._step ** 2, n) - mean ** 2, 0, None))
+            lo, hi = ((np.abs(mean) + k * spread) / (TWO_PI * self.period_s) for k in (-1, 1))
         f_half = 0.5 / self.period_s
-        self.gate = ((f_alias >= self.min_alias_hz) & (f_alias <= f_half - self.min_alias_hz))
+        self.gate = ((lo >= self.min_alias_hz) & (hi <= f_half - self.min_alias_hz))
         if not self.gate.any():  # nothing moves clearly: let every frame count rather than none
             self.gate[:] = True
         # the search's fast path keeps only the frames that count (in the gate, energy above 1e-4 of the peak)
