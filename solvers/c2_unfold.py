@@ -37,7 +37,7 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   (``direction_scores`` in ``C2.json``);
 - the real frame times (a phone's wander around ``j / f_fr``) wherever time enters, and the analytic
   signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`): on the tiny video with
-  0.5 ms RMS jitter ``f_sh`` error +0.97 % -> +0.53 %, modes back to their no-jitter accuracy;
+  0.5 ms RMS jitter ``f_sh`` error +0.97 % -> +0.43 %, modes back to their no-jitter accuracy;
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
