@@ -299,10 +299,10 @@ class View:
         tot = a2.sum(axis=0)
         # column-averaged phase step per frame (rad): the aliased frequency is its rate on the frame grid
         self._step = (a2 * np.diff(phi_seq, axis=1)).sum(axis=0) / np.where(tot > 0, tot, 1)
-        f_alias = lo = hi = np.abs(self._step) / (TWO_PI * self.period_s)
+        lo = hi = np.abs(self._step) / (TWO_PI * self.period_s)
         if not self.regular:  # jittered frames: a noisy step per frame, and the aliased frequency changes slowly:
             # its mean over GATE_SMOOTH_S, +- its spread there, must clear 0 and f_fr / 2
-            n = int(round(GATE_SMOOTH_S / self.period_s))
+            n = round(GATE_SMOOTH_S / self.period_s)
             mean = smooth(self._step, n)
             spread = np.sqrt(np.clip(smooth(self._step ** 2, n) - mean ** 2, 0, None))
             lo, hi = ((np.abs(mean) + k * spread) / (TWO_PI * self.period_s) for k in (-1, 1))
@@ -315,7 +315,7 @@ class View:
         self._fast_cache: dict = {}
         self._corrected: dict = {}
 
-    def corrected(self, S: int, N: int, *, iterations: int = JITTER_ITERATIONS, smooth_s: float = 0.5) -> "View":
+    def corrected(self, S: int, N: int, *, iterations: int = JITTER_ITERATIONS, smooth_s: float = 0.5) -> View:
         """This view with the analytic signal of irregularly timed frames made consistent with their times (beyond the paper).
 
         A sinusoid of frequency ``f`` sampled at ``t_j = t0 + j T + e_j`` has, in the sequence, the phase
@@ -334,7 +334,7 @@ class View:
         key = (int(S), int(N), iterations, smooth_s)
         if key not in self._corrected:
             f = (S * self._step / TWO_PI + N) / self.period_s  # unfolded frequency (Hz) per frame interval
-            f = smooth(np.concatenate([f[:1], f]), int(round(smooth_s / self.period_s)))
+            f = smooth(np.concatenate([f[:1], f]), round(smooth_s / self.period_s))
             rot = np.exp(1j * (S * TWO_PI) * f * self.offset_s)  # e^{i beta_j}
             w = np.asarray(self.w, dtype=float)
             w32, one_rot = w.astype(np.float32), (1.0 - rot).astype(np.complex64)
@@ -484,7 +484,7 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
             chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
             cviews = scored[d] = list(pool.map(lambda v: v.corrected(*chosen[v.name]), views))
 
-            def at(ks):  # (k, [score per view]) for the grid indices ks
+            def at(ks, cviews=cviews):  # (k, [score per view]) for the grid indices ks
                 per_view = pool.map(lambda v: [v.score(*chosen[v.name], d, readouts[k], rows[v.name], rigid)
                                                for k in ks], cviews)
                 return dict(zip(ks, (list(sc) for sc in zip(*per_view))))

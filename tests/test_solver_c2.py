@@ -235,6 +235,7 @@ def test_jittered_frames_phase_consistent_with_their_real_times():
         r = (p - 2 * np.pi * f * t)[inner]
         return np.std(r - np.median(r))
 
-    assert phase_error(v) > 0.1 > 0.01 > phase_error(v.corrected(-1, 2))
+    assert phase_error(v) > 0.1
+    assert phase_error(v.corrected(-1, 2)) < 0.01
     regular = lib.View("direct", w, np.array([10.0, 20.0]), 64, 30.0)
     assert regular.regular and regular.corrected(-1, 2) is regular and np.all(regular.gain == 1.0)

@@ -27,13 +27,19 @@ def solved(tiny):
     return json.loads((d / "out" / "C2.json").read_text()), truth
 
 
-def test_modes_shutter_and_unfolding(solved):
-    doc, truth = solved
+def assert_right_answer(doc, truth):
+    """Scan direction, f_sh within 1 %, {S, N} = (-1, 2) and both modes within 0.1 Hz of the truth."""
     assert doc["scan_direction"] == truth["scan_direction"]
     assert doc["shutter_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.01)
     for view in ("direct", "shadow"):
         assert (doc["views"][view]["S"], doc["views"][view]["N"]) == (-1, 2)
         assert doc["modes_hz"][view] == pytest.approx(truth["modes"][view]["f_hz"], abs=0.1)
+
+
+def test_modes_shutter_and_unfolding(solved):
+    doc, truth = solved
+    assert_right_answer(doc, truth)
+    for view in ("direct", "shadow"):
         assert doc["views"][view]["fit_ok"]
         # the paper's estimate (envelope peak) is worse under the sweep than the constant-drive fit
         err_fit = abs(doc["modes_hz"][view] - truth["modes"][view]["f_hz"])
@@ -93,11 +99,7 @@ def test_jittered_frame_times_cost_little(jittered, solved, monkeypatch):
     assert np.std(np.diff(t)) > 3e-4  # the timestamps do wander
     doc, _ = c2_unfold.solve(video)
     regular_doc, _ = solved
-    assert doc["scan_direction"] == truth["scan_direction"]
-    assert doc["shutter_hz"] == pytest.approx(truth["f_sh_hz"], rel=0.01)
-    for view in ("direct", "shadow"):
-        assert (doc["views"][view]["S"], doc["views"][view]["N"]) == (-1, 2)
-        assert doc["modes_hz"][view] == pytest.approx(truth["modes"][view]["f_hz"], abs=0.1)
+    assert_right_answer(doc, truth)
     d_mode, d_rho = _jitter_costs(doc, regular_doc)
     assert d_mode < JITTER_MODE_HZ and d_rho < JITTER_RHO
 
