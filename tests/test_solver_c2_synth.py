@@ -86,8 +86,8 @@ def _jitter_costs(doc, regular_doc):
     return d_mode, d_rho
 
 
-#: Bounds on what 0.5 ms of frame-time jitter may cost on the tiny scene (measured: 0.007 Hz, 0.0014; with
-#: the frame times taken as j / f_fr: 0.080 Hz, 0.0068).
+#: Bounds on what 0.5 ms of frame-time jitter may cost on the tiny scene (measured: 0.007 Hz, rho no lower;
+#: with the frame times taken as j / f_fr: 0.080 Hz, 0.0068).
 JITTER_MODE_HZ, JITTER_RHO = 0.025, 0.004
 
 
