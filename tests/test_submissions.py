@@ -290,10 +290,10 @@ def test_a_team_with_no_result_file_is_rejected_with_or_without_contest(tmp_path
     (subs / "empty").mkdir()
     found = {}
     for how, extra in (("plain", ()), ("contest", ("--contest", contest, "--no-baselines"))):
-        run = _score(subs, "--references", refs, *extra, "--out", tmp_path / how, "--no-report", cwd=tmp_path,
-                     capsys=capsys)
+        out = tmp_path / f"results_{how}"
+        run = _score(subs, "--references", refs, *extra, "--out", out, "--no-report", cwd=tmp_path, capsys=capsys)
         assert run.returncode == 1, (how, run.stderr)
-        records = json.loads((tmp_path / how / "scores.json").read_text())["records"]
+        records = json.loads((out / "scores.json").read_text())["records"]
         found[how] = {r["team"]: (r["status"], r["reason"]) for r in records}
     assert found["contest"] == found["plain"]
     assert found["plain"]["good"][0] == "ok"
