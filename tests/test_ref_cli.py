@@ -84,7 +84,8 @@ def _candidate(path, column, t, values, noise=0.0, seed=0):
 def test_contest_form_with_auto_lag(wavs, tmp_path):
     d, sc1, _ = wavs
     root = _contest(d, tmp_path / "contest")
-    cand = _candidate(tmp_path / "solver.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
+    # signed, as the baselines write it (the fan turns at negative speed): compared on its magnitude
+    cand = _candidate(tmp_path / "solver.csv", "ias_hz", sc1.t_frames_s, -sc1.truth_ias_hz, noise=0.005)
     p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand)
     assert p.returncode == 0, p.stderr
     meta = json.loads((root / "references" / "meta.json").read_text())["c1"]

@@ -162,7 +162,10 @@ def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float
     if not candidates:
         raise HarnessError("--audio-lag-ms auto needs solver outputs", path=path,
                            hint="add --candidates SOLVER_OUTPUT.csv (one or more)")
-    est = _lag.estimate_lag(reference, [read_candidate(c, column) for c in candidates], search_s=search_s)
+    outputs = [read_candidate(c, column) for c in candidates]
+    if column == "ias_hz":  # a C1 output is signed (docs/conventions.md) and scored on its magnitude, as here
+        outputs = [(t, np.abs(v)) for t, v in outputs]
+    est = _lag.estimate_lag(reference, outputs, search_s=search_s)
     files = [Path(c).name for c in candidates]
     hint = ("give more or other solver outputs (--candidates), a {} search (--lag-search-ms {:.0f}), "
             "or the lag itself (--audio-lag-ms 127)")
