@@ -148,14 +148,28 @@ def _remove_stale_stages(final_dir: Path) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
+#: The file :func:`replaced_dir` leaves in every folder it writes: its proof that the folder is its own to
+#: replace. A non-empty folder without it is never replaced (its files might be the user's).
+OWNED_MARKER = ".harness-owned"
+
+
 def check_replaceable(final_dir: str | os.PathLike, owned: Collection[str]) -> None:
     """Refuse, before any work, a ``final_dir`` that :func:`replaced_dir` would refuse (see there).
+
+    Replaceable: a path whose parents are folders (or do not exist yet), and
+    that is new, an empty folder, or a folder this function's
+    :func:`replaced_dir` wrote (it holds :data:`OWNED_MARKER`) holding only
+    regular files named in ``owned``; never the current folder or one holding it.
 
     Raises
     ------
     HarnessError
     """
     final_dir = Path(final_dir)
+    for parent in final_dir.absolute().parents:
+        if parent.exists() and not parent.is_dir():
+            raise HarnessError("is a file, not a folder", path=parent,
+                               hint=f"give a path for {final_dir.name} whose parents are folders")
     if final_dir.exists() and not final_dir.is_dir():
         raise HarnessError("is a file, not a folder", path=final_dir,
                            hint="give a folder path (new, or one this command wrote)")
@@ -165,11 +179,18 @@ def check_replaceable(final_dir: str | os.PathLike, owned: Collection[str]) -> N
     if cwd == final_dir.resolve() or cwd.is_relative_to(final_dir.resolve()):
         raise HarnessError("is the current folder (or holds it): it is replaced as a whole", path=final_dir,
                            hint="give a folder of its own, e.g. results/")
-    foreign = sorted(p.name for p in final_dir.iterdir() if p.name not in owned)
+    entries = [p for p in final_dir.iterdir() if p.name != OWNED_MARKER]
+    if not entries:
+        return
+    foreign = sorted(p.name for p in entries if p.name not in owned or p.is_symlink() or not p.is_file())
     if foreign:
         raise HarnessError(f"holds files this command did not write ({', '.join(foreign[:5])}"
                            f"{', ...' if len(foreign) > 5 else ''}); the folder is replaced as a whole",
                            path=final_dir, hint="give a new or empty folder, or one this command wrote")
+    if not (final_dir / OWNED_MARKER).is_file():
+        raise HarnessError(f"was not written by this command (no {OWNED_MARKER}: {', '.join(sorted(e.name for e in entries)[:3])}"
+                           f" may be yours); the folder is replaced as a whole", path=final_dir,
+                           hint="give a new or empty folder, or remove those files yourself")
 
 
 @contextlib.contextmanager
@@ -189,7 +210,8 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
     Parameters
     ----------
     final_dir : path-like
-        The folder to replace (new, or one holding only names in ``owned``).
+        The folder to replace (new, empty, or written by an earlier call: holding
+        :data:`OWNED_MARKER` and only regular files named in ``owned``).
     owned : collection of str
         The names this set may hold: a ``final_dir`` holding anything else is
         refused (it would be deleted), as is the current folder.
@@ -202,7 +224,8 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
     Raises
     ------
     HarnessError
-        ``final_dir`` is a file, the current folder, or holds other files.
+        ``final_dir`` or a parent is a file; ``final_dir`` is the current folder, holds other files, or
+        was not written by this function.
     """
     final_dir = Path(os.path.realpath(final_dir))  # a link to a folder: the folder is replaced, the link kept
     check_replaceable(final_dir, owned)
@@ -211,6 +234,7 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
     stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.staging-{os.getpid()}-", dir=final_dir.parent))
     try:
         yield stage
+        write_text(stage / OWNED_MARKER, "written by harness; replaced as a whole by the next run that writes here\n")
         os.chmod(stage, 0o777 & ~_umask())  # mkdtemp's 0700 would become the results folder's mode
         check_replaceable(final_dir, owned)
         if not final_dir.exists():

@@ -9,7 +9,7 @@ from harness import atomic
 from harness.basis import load_references
 from harness.errors import HarnessError
 from harness.evaluate import score_submissions
-from harness.results import OUTPUT_NAMES, write_results
+from harness.results import OUTPUT_NAMES, check_out_dir, write_results
 
 
 def _records(root, teams):
@@ -30,7 +30,7 @@ def test_stale_report_does_not_survive_no_report(tmp_path):
     write_results(*_records(tmp_path, ["old-team"]), out)
     assert "old-team" in (out / "report.html").read_text()
     write_results(*_records(tmp_path, ["new-team"]), out, with_report=False)
-    assert _names(out) == sorted(set(OUTPUT_NAMES) - {"report.html"})
+    assert _names(out) == sorted(set(OUTPUT_NAMES) - {"report.html"} | {atomic.OWNED_MARKER})
     assert [r["team"] for r in json.loads((out / "scores.json").read_text())["records"]] == ["new-team"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".res.")]  # no staging folder left
 
@@ -135,4 +135,36 @@ def test_replaced_dir_keeps_the_umask_mode(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "o").stat().st_mode & 0o777 == 0o755
-    assert _names(tmp_path / "o") == ["a"]
+    assert _names(tmp_path / "o") == [atomic.OWNED_MARKER, "a"]
+
+
+@pytest.mark.parametrize("make", ["a folder named like an output", "a user's own file named like an output",
+                                  "a link named like an output"])
+def test_a_folder_this_command_did_not_write_is_never_replaced(tmp_path, make):
+    """The names alone do not make a folder the harness's: without its marker, nothing is deleted."""
+    records = _records(tmp_path, ["new-team"])
+    out = tmp_path / "mine"
+    out.mkdir()
+    if make == "a folder named like an output":
+        (out / "report.html").mkdir()
+        (out / "report.html" / "thesis.tex").write_text("precious\n")
+    elif make == "a user's own file named like an output":
+        (out / "leaderboard.md").write_text("my own notes\n")
+    else:
+        (tmp_path / "elsewhere.txt").write_text("precious\n")
+        (out / "scores.json").symlink_to(tmp_path / "elsewhere.txt")
+
+    def tree():
+        return {str(p.relative_to(out)): (p.read_text() if p.is_file() else None) for p in out.rglob("*")}
+
+    before = tree()
+    with pytest.raises(HarnessError, match="replaced as a whole"):
+        write_results(*records, out)
+    assert tree() == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".mine.")]  # no staging folder left
+
+
+def test_an_out_path_under_a_file_is_refused_before_any_work(tmp_path):
+    (tmp_path / "afile").write_text("x\n")
+    with pytest.raises(HarnessError, match="is a file, not a folder"):
+        check_out_dir(tmp_path / "afile" / "sub")

@@ -351,3 +351,12 @@ def test_a_broken_reference_file_is_a_user_error_with_a_hint(tmp_path, capsys):
     run = _score(tmp_path / "subs", "--references", refs, "--out", tmp_path / "r", cwd=tmp_path, capsys=capsys)
     assert run.returncode == 2 and run.stderr.count("\n") == 1
     assert "C1_ias.csv: no column 't' (columns: garbage); rebuild them with `harness references" in run.stderr
+
+
+def test_results_inside_the_submissions_folder_are_refused(tmp_path, capsys):
+    refs = make_references(tmp_path / "references")
+    subs = tmp_path / "subs"
+    c1_team(subs, "good")
+    run = _score(subs, "--references", refs, "--out", subs / "results", "--no-report", cwd=tmp_path, capsys=capsys)
+    assert run.returncode == 2 and "inside the submissions folder" in run.stderr
+    assert not (subs / "results").exists()

@@ -216,14 +216,20 @@ def run(args: argparse.Namespace) -> int:
     from harness.evaluate import score_submissions
     from harness.progress import bar
     from harness.results import check_out_dir, console_summary, write_results
+    from harness.runner import sigterm_as_interrupt
 
     for p in args.submissions:
         if not Path(p).is_dir():
             raise HarnessError("no such folder", path=p, hint="pass the folder of team folders, e.g. submissions/")
     check_out_dir(args.out)  # before any run: a folder that cannot receive the results fails now, not after
+    out = Path(args.out).resolve()
+    for p in args.submissions:
+        if out.is_relative_to(Path(p).resolve()):
+            raise HarnessError(f"is inside the submissions folder {p}: the next score would take it for a team",
+                               path=args.out, hint="write the results beside the submissions, e.g. --out results/")
     references, truth, contest = resolve_bases(args)
     bases = [b for b in (references, truth) if b is not None]
-    with tempfile.TemporaryDirectory(prefix="harness-score-") as scratch:
+    with sigterm_as_interrupt(), tempfile.TemporaryDirectory(prefix="harness-score-") as scratch:
         folders = run_code_first(args, contest, Path(scratch))
         records = score_submissions(folders, references, truth, options_from(args), progress=bar)
     if not records:
@@ -231,9 +237,10 @@ def run(args: argparse.Namespace) -> int:
     meta = {"bases": {b.name: b.source for b in bases}, "contest": str(contest.root) if contest else None,
             "closeup_s": args.closeup_s, "max_lag_s": args.max_lag_s}
     title = f"harness report: {contest.name}" if contest else "harness report"
-    paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
-                          team_plots=args.team_plots, best=args.best, meta=meta, title=title,
-                          include_baselines=args.include_baselines)
+    with sigterm_as_interrupt():  # `kill` during the writing: the old results stay whole, exit 130
+        paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
+                              team_plots=args.team_plots, best=args.best, meta=meta, title=title,
+                              include_baselines=args.include_baselines)
     print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines), end="")
     n_rejected = sum(not r.ok for r in records)
     if n_rejected:
