@@ -65,23 +65,32 @@ def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None, *,
     return fitter.result()
 
 
+def _steps(n: int, t_s: np.ndarray | None) -> list[float]:
+    """Time steps between consecutive frames (s), all 1.0 without ``t_s`` (increments per frame)."""
+    return [1.0] * max(n - 1, 0) if t_s is None else np.diff(np.asarray(t_s, float)).tolist()
+
+
 def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray | None = None,
-                     max_step: float | None = None) -> np.ndarray:
-    """Unwrap angles known modulo ``period`` assuming a slowly changing increment (Sec. 3.3.1, recursion).
+                     max_step: float | None = None, t_s: np.ndarray | None = None) -> np.ndarray:
+    """Unwrap angles known modulo ``period`` assuming a slowly changing speed (Sec. 3.3.1, recursion).
 
     ``max_step`` bounds the increment (a singular feature below ``f_fr / 2`` moves less than
     half a turn per frame, a little more with the rolling shutter): a wrong branch taken on a
-    bad frame cannot persist.
+    bad frame cannot persist. ``t_s`` (the frame times): the previous step's *speed* times the
+    frame's own time step predicts it (a phone's timestamps wander around ``j / f_fr``: the
+    increments then differ by the speed times the wander); without it, the previous increment.
     """
     w = np.asarray(wrapped, float).tolist()  # Python floats: the same IEEE arithmetic, no numpy scalars
     ok = [True] * len(w) if valid is None else np.asarray(valid, bool).tolist()
     out = [0.0] * len(w)
     if not w:
         return np.empty(0)
+    dt = _steps(len(w), t_s)
     out[0] = prev = w[0]
-    inc = 0.0
+    speed = 0.0
     p = float(period)
     for j in range(1, len(w)):
+        inc = speed * dt[j - 1]
         if not ok[j]:
             prev = out[j] = prev + inc
             continue
@@ -90,15 +99,18 @@ def unwrap_recursive(wrapped: np.ndarray, period: float = 1.0, valid: np.ndarray
         if max_step is not None and abs(step) > max_step:
             step -= p if step > 0 else -p
         prev = out[j] = prev + step
-        inc = step
+        speed = step / dt[j - 1]
     return np.array(out)
 
 
-def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, valid: np.ndarray | None = None,
+                  t_s: np.ndarray | None = None) -> np.ndarray:
     """The recursion of :func:`unwrap_recursive`, predicting with ``seed_inc`` where it is finite.
 
     ``seed_inc`` (n - 1): increments known from a singular feature (which never aliases), NaN
     elsewhere; without a still start, they keep the recursion off the wagon wheel's branch.
+    ``t_s``: the frame times; elsewhere the previous step's speed times the frame's own time
+    step is the prediction (as :func:`unwrap_recursive`).
     """
     seed_inc = start_up_seeds(seed_inc)
     w = np.asarray(wrapped, float).tolist()
@@ -106,19 +118,20 @@ def unwrap_seeded(wrapped: np.ndarray, period: float, seed_inc: np.ndarray, vali
     ok = [True] * len(w) if valid is None else np.asarray(valid, bool).tolist()
     if not w:
         return np.empty(0)
+    dt = _steps(len(w), t_s)
     out = [0.0] * len(w)
     out[0] = w[0]
-    inc = 0.0
+    speed = 0.0
     p = float(period)
     for j in range(1, len(w)):
         sj = seeds[j - 1]
-        pred = sj if math.isfinite(sj) else inc
+        pred = sj if math.isfinite(sj) else speed * dt[j - 1]
         if not ok[j]:
             out[j] = out[j - 1] + pred
         else:
             x = w[j] - out[j - 1] - pred
             out[j] = out[j - 1] + pred + (x - p * math.floor(x / p + 0.5))
-        inc = out[j] - out[j - 1]
+        speed = (out[j] - out[j - 1]) / dt[j - 1]
     return np.array(out)
 
 
@@ -138,7 +151,8 @@ def start_up_seeds(seed_inc: np.ndarray, n_moving: int = 15, still_rev: float = 
 def mark_increments(track: Track, geo: Geometry, direction: str, quality: float = 0.5) -> np.ndarray:
     """Rotation of the singular feature between consecutive frames at column ``x_ref`` (rev; NaN if unsure).
 
-    Each is the median of 5 consecutive increments (3 known at least).
+    Each is the median of 5 consecutive speeds (3 known at least; increment over the time step)
+    times the step's own time (the frame times wander on a phone).
 
     Rolling shutter corrected with the rule-of-thumb ``f_sh = f_fr N_C`` (a small correction: the
     feature lies near the centre).
@@ -147,23 +161,23 @@ def mark_increments(track: Track, geo: Geometry, direction: str, quality: float 
     if not good.any():
         return np.full(track.t_s.size - 1, np.nan)
     ang = mark_angle_at_ref(track, geo, geo.fps_hz * geo.width, direction)
-    inc = np.diff(ang)
-    inc[~(good[1:] & good[:-1])] = np.nan
+    dt = np.diff(track.t_s)
+    speed = np.diff(ang) / dt
+    speed[~(good[1:] & good[:-1])] = np.nan
     # centred running median of 5: the speed is smooth, the feature's angle is noisy (few pixels)
-    win = np.lib.stride_tricks.sliding_window_view(np.pad(inc, 2, constant_values=np.nan), 5)
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(speed, 2, constant_values=np.nan), 5)
     enough = np.sum(np.isfinite(win), axis=1) >= 3
     with np.errstate(all="ignore"):
         med = np.nanmedian(np.where(enough[:, None], win, 0.0), axis=1)
-    return np.where(enough, med, np.nan)
+    return np.where(enough, med * dt, np.nan)
 
 
 def mark_speed_rough(track: Track) -> np.ndarray:
     """Signed speed of the singular feature from frame to frame, rolling shutter ignored (rev/s, per frame)."""
-    if not np.isfinite(track.mark_shift).any():
+    if not np.isfinite(track.mark_shift).any() or track.t_s.size < 2:
         return np.full(track.t_s.size, np.nan)
-    f_fr = 1.0 / np.median(np.diff(track.t_s))
-    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
-    return np.gradient(ang) * f_fr
+    ang = unwrap_recursive(track.mark_shift, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV, track.t_s)
+    return np.gradient(ang, track.t_s)
 
 
 def estimate_direction(track: Track, fits: LatticeFits) -> tuple[str, dict]:
@@ -210,7 +224,7 @@ def mark_angle_at_ref(track: Track, geo: Geometry, f_sh_hz: float, direction: st
     w = mark_speed_rough(track)
     dt = (scan_index(geo.cx, geo.width, direction) - scan_index(track.mark_x, geo.width, direction)) / f_sh_hz
     corrected = np.mod(track.mark_shift + np.nan_to_num(w) * dt, 1.0)
-    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV)
+    return unwrap_recursive(corrected, 1.0, track.mark_quality > 0.3, MARK_MAX_STEP_REV, track.t_s)
 
 
 def single_frame_speed_hz(fits: LatticeFits, direction: str, f_sh_hz: float) -> np.ndarray:
@@ -237,11 +251,13 @@ def unwrap_blades(track: Track, geo: Geometry, fits: LatticeFits, direction: str
 def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str) -> tuple[float, dict]:
     """Column rate by matching the single-frame slopes to the frame-to-frame speed (end of Sec. 3.4).
 
-    The frame-to-frame speed of the lattice angle at a fixed column (frames exactly
-    ``1/f_fr`` apart, whatever ``f_sh``) is regressed on ``s * slope``: the gain is ``f_sh``.
-    The first unfolding is the recursion (no ``f_sh`` needed), seeded by the singular
-    feature where it is tracked (for a video without a still start), the next two use the
-    single-frame speed with the current ``f_sh``; outlier frames are dropped at 5 MAD.
+    The frame-to-frame speed of the lattice angle at a fixed column (its increment over the
+    time between the two frames' timestamps, the same for every column whatever ``f_sh``) is
+    regressed on ``s * slope``: the gain is ``f_sh``. The first unfolding is the recursion (no
+    ``f_sh`` needed; the previous speed times the frame's own time step predicts each step),
+    seeded by the singular feature where it is tracked (for a video without a still start), the
+    next two use the single-frame speed with the current ``f_sh`` over the real time steps;
+    outlier frames are dropped at 5 MAD. Nothing assumes frames ``1/f_fr`` apart.
     """
     f_sh0 = geo.fps_hz * geo.width
     g = f_sh0
@@ -249,11 +265,15 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
     ok = np.zeros(u.size, bool)
     for it in range(3):
         # First pass: the recursion of Sec. 3.3.1, which needs no f_sh; then the single-frame prior.
-        ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0)
+        ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0,
+                             track.t_s)
                if it == 0 else unwrap_blades(track, geo, fits, direction, g))
-        w_f2f = np.diff(ang) / np.diff(track.t_s)
+        dt = np.diff(track.t_s)
+        w_f2f = np.diff(ang) / dt
         w_mid = np.full(ang.size, np.nan)
-        w_mid[1:-1] = 0.5 * (w_f2f[1:] + w_f2f[:-1])
+        # the speed at frame j of the parabola through frames j-1, j, j+1 (the mean of the two
+        # frame-to-frame speeds when the frames are evenly spaced)
+        w_mid[1:-1] = (w_f2f[1:] * dt[:-1] + w_f2f[:-1] * dt[1:]) / (dt[1:] + dt[:-1])
         ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
         ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
         if ok.sum() < 5:

@@ -64,20 +64,24 @@ def recursive_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
     dt_e = t_e - (tr.t_s[tr.edge_frame] + 0.5 * T)
     n = len(groups)
     ang = np.zeros(n)
-    incs: list[float] = []
+    # the frames' own time steps: a phone's timestamps wander around j / f_fr, so the recursion
+    # predicts a speed (rev/s) and moves it over each step's real duration
+    steps = np.diff(tr.t_s).tolist()
+    speeds: list[float] = []
     seed = start_up_seeds(mark_increments(tr, geo, a.direction)) if unfold else np.full(n - 1, np.nan)
     for j, g in enumerate(groups):
-        inc = _median_few(incs[-3:]) if (incs and unfold) else 0.0
+        step = steps[j - 1] if j else T
+        speed = _median_few(speeds[-3:]) if (speeds and unfold) else 0.0
         if j and np.isfinite(seed[j - 1]):
-            inc = float(seed[j - 1])  # the singular mark, where tracked, seeds the recursion
-        moved = tr.edge_theta[g] - (inc / T) * dt_e[g]  # eq. 1 with the predicted speed
-        m = circular_mean(moved, period) if g.size else ang[j - 1] + inc
+            speed = float(seed[j - 1]) / step  # the singular mark, where tracked, seeds the recursion
+        moved = tr.edge_theta[g] - speed * dt_e[g]  # eq. 1 with the predicted speed
+        m = circular_mean(moved, period) if g.size else ang[j - 1] + speed * step
         if j == 0:
             ang[0] = m
             continue
-        pred = ang[j - 1] + inc
+        pred = ang[j - 1] + speed * step
         ang[j] = a_j = pred + (m - pred - period * math.floor((m - pred) / period + 0.5))  # wrap_half
-        incs.append(float(a_j - ang[j - 1]))
+        speeds.append(float(a_j - ang[j - 1]) / step)
     ias = ias_from_angles(ang, 2 * ang[0] - ang[1], geo.fps_hz, tr.t_s)  # frame 0: the speed of frame 1
     if not unfold:
         return ias
