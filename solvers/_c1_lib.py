@@ -27,7 +27,7 @@ import math
 
 import cv2
 import numpy as np
-from scipy.linalg import solveh_banded
+from scipy.linalg import cholesky_banded, solveh_banded
 
 TWO_PI = 2.0 * np.pi
 
@@ -584,3 +584,58 @@ def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndar
     q_gamma[1:-1] += b * gamma
     q_gamma[2:] += c * gamma
     return y - lam * q_gamma
+
+
+def smoothing_spline_trace(t: np.ndarray, lams) -> np.ndarray:
+    """Trace of the hat matrix of :func:`smoothing_spline_values` for each smoothing in ``lams``.
+
+    ``H = I - lam Q A^-1 Q^T``, ``A = R + lam Q^T Q``, so ``tr H = n - lam tr(A^-1 Q^T Q)``;
+    ``Q^T Q`` is pentadiagonal, so only the five central diagonals of ``A^-1`` are needed,
+    which the recursion of Hutchinson and de Hoog (1985) gives from ``A = L D L^T`` in O(n)
+    (exact for any spacing of ``t``, unlike the equivalent filter of equally spaced samples).
+    The recursion runs once for all ``lams`` at a time.
+
+    Parameters
+    ----------
+    t : (n,) array, strictly increasing, n >= 5
+    lams : sequence of float
+
+    Returns
+    -------
+    (len(lams),) array
+    """
+    t = np.asarray(t, float)
+    lams = np.atleast_1d(np.asarray(lams, float))
+    h = np.diff(t)
+    a, c = 1.0 / h[:-1], 1.0 / h[1:]
+    b = -a - c
+    m = t.size - 2
+    b0 = a * a + b * b + c * c                       # (Q^T Q)[j, j]
+    b1 = b[:-1] * a[1:] + c[:-1] * b[1:]             # (Q^T Q)[j, j + 1]
+    b2 = c[:-2] * a[2:]                              # (Q^T Q)[j, j + 2]
+    k = lams.size
+    d = np.empty((m, k))
+    l1 = np.zeros((m, k))  # L[j + 1, j]
+    l2 = np.zeros((m, k))  # L[j + 2, j]
+    for i, lam in enumerate(lams):
+        bands = np.zeros((3, m))
+        bands[2] = (h[:-1] + h[1:]) / 3 + lam * b0
+        bands[1, 1:] = h[1:-1] / 6 + lam * b1
+        bands[0, 2:] = lam * b2
+        u = cholesky_banded(bands)  # A = U^T U, U upper: u[2] diagonal, u[1, j + 1] = U[j, j + 1], u[0, j + 2] = U[j, j + 2]
+        diag = u[2]
+        d[:, i] = diag * diag
+        l1[:-1, i] = u[1, 1:] / diag[:-1]
+        l2[:-2, i] = u[0, 2:] / diag[:-2]
+    # band of S = A^-1 from the bottom: S = D^-1 L^-1 + (I - L^T) S
+    s00 = np.zeros((m + 2, k))  # S[j, j]
+    s01 = np.zeros((m + 2, k))  # S[j, j + 1]
+    s02 = np.zeros((m + 2, k))  # S[j, j + 2]
+    inv_d = 1.0 / d
+    for j in range(m - 1, -1, -1):
+        p, q = l1[j], l2[j]
+        s01[j] = -(p * s00[j + 1] + q * s01[j + 1])
+        s02[j] = -(p * s01[j + 1] + q * s00[j + 2])
+        s00[j] = inv_d[j] - p * s01[j] - q * s02[j]
+    tr_sb = (s00[:m] * b0[:, None]).sum(0) + 2 * (s01[:m - 1] * b1[:, None]).sum(0) + 2 * (s02[:m - 2] * b2[:, None]).sum(0)
+    return t.size - lams * tr_sb

@@ -38,8 +38,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from harness.errors import HarnessError
-from solvers._c1_lib import smoothing_spline_values, wrap_half
-from solvers._c1_post import scan_index
+from solvers._c1_lib import smoothing_spline_trace, smoothing_spline_values, wrap_half
+from solvers._c1_post import scan_index, unwrap_blades
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 from solvers._c1_track import Geometry, Track
 
@@ -58,6 +58,14 @@ STILL_REV = 0.01
 OUTLIER_SIGMAS = 5.0
 #: ... but never below this (rev): the speed's own ripple is no outlier when the feature is precise.
 OUTLIER_FLOOR_REV = 0.02
+#: Weight of the trace in GCV's denominator: 1 is Craven and Wahba's GCV, 1.4 the modified GCV
+#: of Kim and Gu (2004), which does not undersmooth when the minimum of GCV is flat.
+GCV_GAMMA = 1.4
+#: Cross-check with the blade lattice: a kept frame further than this (rev, at least) from the
+#: lattice's motion, once the whole turns are set, is dropped.
+LATTICE_FLOOR_REV = 0.05
+#: ... or than this many robust deviations of the feature-minus-lattice angle.
+LATTICE_SIGMAS = 6.0
 
 
 def unwrap_period_rev(geo: Geometry) -> float:
@@ -148,6 +156,61 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
     return np.array(th), np.array(kp)
 
 
+def lattice_check(theta: np.ndarray, kept: np.ndarray, lattice: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The feature's count of turns checked against the blade lattice's unfolded angle.
+
+    The feature is unwrapped on its own (:func:`unwrap_feature`); across a run of lost frames
+    (autofocus blur) a run of chance matches moving consistently can carry it off by whole
+    turns, which no test on the feature alone excludes. The blade lattice, unfolded with the
+    single-frame speed (:func:`solvers._c1_post.unwrap_blades`, the angle law of the other
+    three solvers), gives the true increments between any two frames to a small fraction of
+    a turn: between consecutive kept frames, the feature's increment is given the lattice's
+    count of whole turns (the feature's own fraction kept), and a frame still further from the
+    lattice's motion than :data:`LATTICE_FLOOR_REV` (or :data:`LATTICE_SIGMAS` robust
+    deviations, a running median of 9 as the reference) is dropped. The lattice never
+    changes the feature's angle by less than a turn. If more than half the frames would be
+    moved or dropped, the lattice is taken to be wrong and nothing is changed.
+
+    Parameters
+    ----------
+    theta : (n,) array
+        The feature's unwrapped angles (rev), NaN where not kept.
+    kept : (n,) bool array
+    lattice : (n,) array
+        The blade lattice's unfolded angle at the feature's column and time, NaN where unknown.
+
+    Returns
+    -------
+    theta, kept, info
+        ``info``: ``feature_turn_slips_fixed`` (steps given another count of turns) and
+        ``feature_frames_off_lattice`` (frames dropped), or ``feature_lattice_check`` when
+        the check was not applied.
+    """
+    idx = np.flatnonzero(kept & np.isfinite(lattice))
+    if idx.size < 10:
+        return theta, kept, {"feature_lattice_check": "not applied: too few frames with a lattice fit"}
+    d = theta[idx] - lattice[idx]
+    turns = np.round(np.diff(d))
+    fix = np.concatenate([[0.0], np.cumsum(turns)])
+    d = d - fix
+    ref = _running_nanmedian(d, 9)
+    dev = d - ref
+    tol = max(LATTICE_FLOOR_REV, LATTICE_SIGMAS * 1.4826 * float(np.median(np.abs(dev))))
+    off = np.abs(dev) > tol
+    changed = int(np.count_nonzero(turns) + off.sum())
+    if changed > idx.size // 2:
+        return theta, kept, {"feature_lattice_check": f"not applied: {changed} frames against the lattice"}
+    theta, kept = theta.copy(), kept.copy()
+    # kept frames without a lattice fit follow the fix of the last checked frame before them
+    all_kept = np.flatnonzero(kept)
+    pos = np.searchsorted(idx, all_kept, side="right") - 1
+    theta[all_kept] -= np.where(pos >= 0, fix[np.maximum(pos, 0)], 0.0)
+    theta[idx[off]] = np.nan
+    kept[idx[off]] = False
+    return theta, kept, {"feature_turn_slips_fixed": int(np.count_nonzero(turns)),
+                         "feature_frames_off_lattice": int(off.sum())}
+
+
 def _in_runs(mask: np.ndarray, length: int) -> np.ndarray:
     """``mask`` where it is True over at least ``length`` consecutive samples."""
     pad = np.concatenate([[False], mask, [False]])
@@ -191,26 +254,32 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
 def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float]:
     """Smoothing parameter of the cubic smoothing spline by generalised cross-validation.
 
-    ``GCV(lam) = n RSS(lam) / (n - tr H(lam))^2`` (Craven and Wahba), minimised over the
+    ``GCV(lam) = n RSS(lam) / (n - gamma tr H(lam))^2`` (Craven and Wahba's with ``gamma = 1``;
+    :data:`GCV_GAMMA`, the modified GCV of Kim and Gu, 2004), minimised over the
     half-power frequencies ``f_c`` from ``f_s / 2`` down (``f_s`` the mean sampling rate),
     three per octave, ``n_grid`` of them (down to ``f_s / 128``); ``lam = 1 / (h (2 pi f_c)^4)``.
-    The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`);
-    the trace of its hat matrix is that of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)``
-    of samples ``h`` apart (exact for equally spaced samples far from the ends), summed over the
-    ``n`` DFT frequencies. Returns ``lam`` and ``f_c`` (Hz).
+    The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`),
+    the trace of its hat matrix the exact one at the samples' own times
+    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam`` and ``f_c`` (Hz).
+
+    The trace of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h``
+    apart (a first version) is exact only for equally spaced samples (a phone's timestamps
+    wander; the feature's column moves). The exact trace alone did not help: on the tiny preset with 0.7 ms of wander GCV's
+    minimum is flat and its end, the least smoothing (14.3 Hz, not 3.4 Hz as without the
+    wander), won by a hair (E 1.5e-3 instead of 8e-5); ``gamma = 1.4`` takes 3-4 Hz there and
+    changes E elsewhere within noise (``docs/solvers-c1.md``).
     """
     n = t.size
     h = (t[-1] - t[0]) / (n - 1)
-    f_k = np.fft.fftfreq(n, h)
-    best = None
     grid = (0.5 / h) * 2.0 ** (-np.arange(n_grid) / 3)
-    for f_c in grid:
-        lam = 1.0 / (h * (2 * np.pi * f_c) ** 4)
+    lams = 1.0 / (h * (2 * np.pi * grid) ** 4)
+    traces = smoothing_spline_trace(t, lams)
+    best = None
+    for f_c, lam, tr in zip(grid, lams, traces):
         rss = float(np.sum((smoothing_spline_values(t, y, lam) - y) ** 2))
-        tr = float(np.sum(1.0 / (1.0 + lam * h * (2 * np.pi * f_k) ** 4)))
-        score = n * rss / max(n - tr, 1.0) ** 2
+        score = n * rss / max(n - GCV_GAMMA * float(tr), 1.0) ** 2
         if best is None or score < best[0]:
-            best = (score, lam, float(f_c))
+            best = (score, float(lam), float(f_c))
     return best[1], best[2]
 
 
@@ -220,13 +289,18 @@ def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
     t_obs = feature_time_s(tr, geo, a.direction, a.f_sh_hz)
     ok = tr.mark_quality > MIN_QUALITY
     theta, kept = unwrap_feature(t_obs, tr.mark_shift, ok, unwrap_period_rev(geo))
+    # the lattice angle at the feature's own column (each frame's fit is a line in column units)
+    lattice = (unwrap_blades(tr, geo, a.fits, a.direction, a.f_sh_hz)
+               + a.fits.slope * (np.nan_to_num(tr.mark_x, nan=geo.cx) - geo.cx))
+    lattice[a.fits.n_used < 2] = np.nan
+    theta, kept, check = lattice_check(theta, kept, lattice)
     if kept.sum() < 4:
         raise HarnessError("the singular feature (screw mark, stain) is not tracked: no speed", path=a.video)
     order = np.argsort(t_obs[kept])
     ias, cutoff_hz = angle_law_ias(t_obs[kept][order], theta[kept][order], tr.t_s, geo.fps_hz)
     info = {"feature_frames_used": int(kept.sum()), "feature_frames_dropped": int(tr.t_s.size - kept.sum()),
             "feature_radius_px": round(float(geo.mark_rho), 2),
-            "angle_law_cutoff_hz": round(cutoff_hz, 3)}
+            "angle_law_cutoff_hz": round(cutoff_hz, 3), **check}
     return ias, info
 
 
