@@ -167,3 +167,27 @@ def test_smoothing_spline_values_equal_scipy():
     for lam in (1e-7, 1e-4, 1e-1):
         assert np.allclose(lib.smoothing_spline_values(t, y, lam), make_smoothing_spline(t, y, lam=lam)(t),
                            rtol=0, atol=1e-9)
+
+
+def test_smoothing_spline_trace_is_the_hat_matrix_trace_at_irregular_times():
+    rng = np.random.default_rng(2)
+    t = np.arange(40) / 30 + rng.normal(0, 7e-4, 40)  # a phone's wandering timestamps
+    lams = [1e-9, 1e-6, 1e-4]
+    hat_traces = [np.trace(np.array([lib.smoothing_spline_values(t, e, lam) for e in np.eye(t.size)]))
+                  for lam in lams]
+    assert np.allclose(lib.smoothing_spline_trace(t, lams), hat_traces, rtol=1e-9)
+
+
+def test_the_recursion_predicts_with_the_real_time_steps():
+    from solvers._c1_post import unwrap_recursive, unwrap_seeded
+
+    rng = np.random.default_rng(0)
+    t = np.arange(200) / 60 + rng.normal(0, 1.5e-3, 200)  # wander large next to a blade's period
+    theta = 4.0 * np.clip(t - 0.3, 0, None) ** 2  # still, then up to 24 rev/s: 0.4 rev a frame
+    period = 1 / 7
+    wrapped = np.mod(theta, period)
+    no_seeds = np.full(199, np.nan)
+    for unwrapped in (unwrap_recursive(wrapped, period, t_s=t), unwrap_seeded(wrapped, period, no_seeds, t_s=t)):
+        assert np.allclose(unwrapped - unwrapped[0], theta - theta[0], atol=1e-9)
+    # predicted by the previous increment (frames taken 1/f_fr apart), the recursion slips
+    assert not np.allclose(unwrap_seeded(wrapped, period, no_seeds) - wrapped[0], theta - theta[0], atol=1e-3)
