@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 from scipy import fft as sp_fft
+from scipy.ndimage import uniform_filter1d
 from scipy.signal import savgol_filter
 
 from harness.conventions import SCAN_DIRECTIONS
@@ -90,8 +91,12 @@ C_MIN, C_MAX = 0.85, 1.0
 #: Frame-time offsets (s) from the regular grid below which the frame times count as regular (nothing corrected).
 REGULAR_S = 1e-7
 
-#: Passes of the jitter correction of the analytic signal (:meth:`View.corrected`; each shrinks the error by ~|beta|).
-JITTER_ITERATIONS = 3
+#: Frames of the local least-squares phase fit of the jitter correction (:meth:`View.corrected`; odd, centred:
+#: 0.23 s at 30 fps, 0.12 s at 60 fps).
+JITTER_FIT_FRAMES = 7
+
+#: Passes of that fit: the first on the raw frames' phase step (noisy), the next on the corrected one's.
+JITTER_PASSES = 2
 
 #: On irregular frame times, the gate (:class:`View`) reads the aliased frequency's mean and spread over this (s).
 GATE_SMOOTH_S = 0.5
@@ -315,35 +320,32 @@ class View:
         self._fast_cache: dict = {}
         self._corrected: dict = {}
 
-    def corrected(self, S: int, N: int, *, iterations: int = JITTER_ITERATIONS, smooth_s: float = 0.5) -> View:
+    def corrected(self, S: int, N: int, *, smooth_s: float = 0.5, fit_frames: int = JITTER_FIT_FRAMES) -> View:
         """This view with the analytic signal of irregularly timed frames made consistent with their times (beyond the paper).
 
         A sinusoid of frequency ``f`` sampled at ``t_j = t0 + j T + e_j`` has, in the sequence, the phase
         ``2 pi f (t0 + j T) + 2 pi f e_j``; ``f = S f_alias + N / T`` folds the first term, not the second
         (white, broadband), of which the Hilbert transform along the frames keeps only about half. With
         ``beta_j = S 2 pi f_j e_j`` (``f_j`` the unfolded frequency of candidate ``{S, N}``, column-averaged,
-        smoothed over ``smooth_s``), the sequence the regular grid would have given, ``u_j = Re q_j``, solves
-        ``Re(q_j e^{i beta_j}) = w_j`` with ``q`` the analytic signal of ``u``: the fixed point of
-        ``u <- w + Re(H(u) (1 - e^{i beta}))`` (each pass shrinks the error by about ``|beta|``). The view
-        returned has ``A = |q|``, ``phi = arg q + beta``: unfolded with ``{S, N}``, the phase of each column
-        at its real exposure times ``t_j + i / f_sh``. Only meaningful for that ``{S, N}``; ``self`` on a
-        regular video.
+        smoothed over ``smooth_s``) and ``Psi_j`` the grid phase (the cumulative aliased step of ``f_j``), each
+        column's ``w_j = Re(c_j e^{i (Psi_j + beta_j)})`` is fitted for a slowly varying complex ``c`` by least
+        squares over ``fit_frames`` frames (:func:`_local_phase_fit`: exact in ``beta``, whatever its size). The
+        view returned has ``A = |c|``, ``phi = arg(c e^{i Psi}) + beta``: unfolded with ``{S, N}``, the phase of
+        each column at its real exposure times ``t_j + i / f_sh``; its ``jitter_phase_rms_rad`` is the RMS of
+        ``beta``. Only meaningful for that ``{S, N}``; ``self`` on a regular video.
         """
         if self.regular:
             return self
-        key = (int(S), int(N), iterations, smooth_s)
+        key = (int(S), int(N), smooth_s, int(fit_frames))
         if key not in self._corrected:
-            f = (S * self._step / TWO_PI + N) / self.period_s  # unfolded frequency (Hz) per frame interval
-            f = smooth(np.concatenate([f[:1], f]), round(smooth_s / self.period_s))
-            rot = np.exp(1j * (S * TWO_PI) * f * self.offset_s)  # e^{i beta_j}
-            w = np.asarray(self.w, dtype=float)
-            w32, one_rot = w.astype(np.float32), (1.0 - rot).astype(np.complex64)
-            u = w32  # all passes but the last in float32: they compute a correction of about |beta| w
-            for _ in range(iterations - 1):
-                u = w32 + (_hilbert_rows(u) * one_rot).real
-            A, phi = analytic(w + (_hilbert_rows(u) * (1.0 - rot)).real if iterations > 0 else w)
-            v = copy.copy(self)
-            v._set_analytic(A, phi + np.angle(rot), phi_seq=phi)
+            v, w = copy.copy(self), np.asarray(self.w, dtype=float)
+            for _ in range(JITTER_PASSES):  # the step of the frames as they are, then the corrected one's
+                f = (S * v._step / TWO_PI + N) / self.period_s  # unfolded frequency (Hz) per frame interval
+                f = smooth(np.concatenate([f[:1], f]), round(smooth_s / self.period_s))
+                beta = (S * TWO_PI) * f * self.offset_s
+                A, phi_seq = _local_phase_fit(w, S * TWO_PI * (f * self.period_s - N), beta, fit_frames)
+                v._set_analytic(A, phi_seq + beta, phi_seq=phi_seq)
+            v.jitter_phase_rms_rad = float(np.sqrt(np.mean(beta ** 2)))
             self._corrected[key] = v
         return self._corrected[key]
 
@@ -399,6 +401,33 @@ class View:
         re, im = rr - ii, 2 * np.einsum("kj,kj->j", zr, zi)
         e = float(rr.sum(dtype=np.float64) + ii.sum(dtype=np.float64))
         return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
+
+
+def _local_phase_fit(w: np.ndarray, step: np.ndarray, beta: np.ndarray, n_win: int) -> tuple[np.ndarray, np.ndarray]:
+    """Envelope and grid phase of each row of ``w`` from a local fit at the real frame times (jitter correction).
+
+    ``w_j = Re(c_j e^{i Theta_j})`` with ``Theta_j = Psi_j + beta_j``, ``Psi`` the grid phase (cumulative sum of
+    ``step``, the aliased phase step per frame, rad) and ``beta`` the jitter phase: ``c``, a complex amplitude
+    per row, is fitted by least squares over ``n_win`` frames centred on each (a 2 x 2 system per row and frame,
+    every sum a moving one). Exact in ``beta`` (no linearisation), so it holds for any jitter; it assumes ``c``
+    nearly constant over the window. Returns ``|c|`` and the unwrapped phase of ``c e^{i Psi}``.
+    """
+    n_win = max(3, int(n_win) | 1)
+    psi = np.concatenate([[0.0], np.cumsum(step[1:])])
+    ct, st = np.cos(psi + beta), np.sin(psi + beta)
+
+    def moving(y):
+        return uniform_filter1d(y, n_win, axis=-1, mode="constant")
+
+    scc, sss, scs = moving(ct * ct), moving(st * st), moving(ct * st)
+    swc, sws = moving(w * ct), moving(w * st)
+    # w ~ a cos Theta - b sin Theta: the normal equations [[scc, -scs], [-scs, sss]] (a, b) = (swc, -sws)
+    det = np.maximum(scc * sss - scs * scs, 1e-6 * (scc + sss) ** 2 + 1e-300)
+    q = ((sss * swc - scs * sws) + 1j * (scs * swc - scc * sws)) / det * np.exp(1j * psi)
+    phi = np.empty(q.shape)
+    phi[:, 0] = np.angle(q[:, 0])
+    phi[:, 1:] = np.angle(q[:, 1:] * np.conj(q[:, :-1]))
+    return np.abs(q), np.cumsum(phi, axis=1, out=phi)
 
 
 def frame_grid(t_s: np.ndarray) -> tuple[float, np.ndarray]:

@@ -36,8 +36,9 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   ``f_sh`` must however serve both modes, which breaks the tie
   (``direction_scores`` in ``C2.json``);
 - the real frame times (a phone's wander around ``j / f_fr``) wherever time enters, and the analytic
-  signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`): on the tiny video with
-  0.5 ms RMS jitter ``f_sh`` error +0.97 % -> +0.43 %, modes back to their no-jitter accuracy;
+  signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`, a local least-squares
+  fit of each column's phase at the real times): on the tiny video with 0.5 ms RMS jitter ``f_sh`` error
+  +0.97 % -> +0.32 %; modes at their no-jitter accuracy at 30 and 60 fps (ltr60-tiny, 0.7 ms: within 0.04 Hz);
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
