@@ -95,6 +95,10 @@ REGULAR_S = 1e-7
 #: 0.23 s at 30 fps, 0.12 s at 60 fps).
 JITTER_FIT_FRAMES = 7
 
+#: On irregular frame times the search's ``{S, N}`` table is scored again, on the corrected views, for this many
+#: of its best ``{S, N}`` per view and direction (the raw frames' phase misleads it beyond ~1 ms at 60 fps).
+JITTER_RESCORE = 3
+
 #: Passes of that fit: the first on the raw frames' phase step (noisy), the next on the corrected one's.
 JITTER_PASSES = 2
 
@@ -507,7 +511,15 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid, step[v.name])
                                         for d in directions for S, N in sn_list}, views):
             table.update(part)
-        by_direction = {}
+
+        def rescore(v):  # jittered frames: the raw table's best few {S, N} again, each on its own corrected view
+            best = {sn for d in directions
+                    for sn in sorted(sn_list, key=lambda sn: -table[(v.name, d, *sn)])[:JITTER_RESCORE]}
+            return {(v.name, d, S, N): v.corrected(S, N).score(S, N, d, mid, rows[v.name], rigid, step[v.name])
+                    for d in directions for S, N in best}
+
+        for part in pool.map(rescore, [v for v in views if not v.regular]):
+            table.update(part)
         by_direction, scored = {}, {}
         for d in directions:
             chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}

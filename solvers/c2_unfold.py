@@ -101,6 +101,11 @@ MIN_RHO = 0.8
 #: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
 MIN_ENVELOPE_PX = 0.1
 
+#: RMS jitter phase ``beta = 2 pi f e_j`` (rad) above which C2.json carries a ``jitter_warning``: the
+#: correction was measured right up to 1.25 rad (ltr60-tiny, 1.5 ms: modes within 0.06 Hz), off by 0.35-1.2 Hz
+#: at 1.6-1.9 rad (2-2.5 ms) and on the wrong {S, N} and direction at 1.8 rad (3 ms requested, 2.6 ms once clipped).
+JITTER_WARN_RAD = 1.3
+
 
 @dataclass
 class Band:
@@ -501,6 +506,8 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         out["modes_hz"][v.name] = fit.f0_hz
         out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
                                 "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
+        if hasattr(v, "jitter_phase_rms_rad"):  # irregular frame times only: regular results stay as they were
+            out["views"][v.name]["jitter_phase_rms_rad"] = v.jitter_phase_rms_rad
     out["direction_scores"] = {
         d: {n: {"S": b["SN"][n][0], "N": b["SN"][n][1], "rho": b["scores"][n]} for n in b["SN"]}
         | {"readout_fraction": b["readout"]} for d, b in sorted(cand.by_direction.items())}
@@ -544,6 +551,15 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
                              for d, per in res["direction_scores"].items()},
         "solver": NAME,
     }
+    if all("jitter_phase_rms_rad" in res["views"][n] for n in VIEWS):  # irregular frame times (corrected)
+        doc["jitter_phase_rms_rad"] = round(max(res["views"][n]["jitter_phase_rms_rad"] for n in VIEWS), 4)
+        doc["jitter_warning"] = None
+    if doc.get("jitter_phase_rms_rad", 0.0) > JITTER_WARN_RAD:
+        e_ms = 1e3 * float(np.std(lib.frame_grid(t)[1]))
+        doc["jitter_warning"] = (
+            f"frame times wander by {e_ms:.2f} ms RMS, a jitter phase 2 pi f e_j of "
+            f"{doc['jitter_phase_rms_rad']:.2f} rad RMS at these modes (above {JITTER_WARN_RAD} rad): the jitter "
+            f"correction is not trusted there; the modes may be off by 1 Hz or more, or {{S, N}} wrong")
     return doc, rows
 
 
