@@ -99,8 +99,9 @@ JITTER_FIT_FRAMES = 7
 #: of its best ``{S, N}`` per view and direction (the raw frames' phase misleads it beyond ~1 ms at 60 fps).
 JITTER_RESCORE = 3
 
-#: Passes of that fit: the first on the raw frames' phase step (noisy), the next on the corrected one's.
-JITTER_PASSES = 2
+#: Passes of that fit: the first on the raw frames' phase step (noisy), each next on the previous one's (the
+#: phase error shrinks ~10-20x a pass: 125 Hz at 60 fps, 1 ms: 0.53, 0.024, 0.001 rad RMS).
+JITTER_PASSES = 3
 
 #: On irregular frame times, the gate (:class:`View`) reads the aliased frequency's mean and spread over this (s).
 GATE_SMOOTH_S = 0.5

@@ -101,9 +101,9 @@ MIN_RHO = 0.8
 #: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
 MIN_ENVELOPE_PX = 0.1
 
-#: RMS jitter phase ``beta = 2 pi f e_j`` (rad) above which C2.json carries a ``jitter_warning``: the
-#: correction was measured right up to 1.25 rad (ltr60-tiny, 1.5 ms: modes within 0.06 Hz), off by 0.35-1.2 Hz
-#: at 1.6-1.9 rad (2-2.5 ms) and on the wrong {S, N} and direction at 1.8 rad (3 ms requested, 2.6 ms once clipped).
+#: RMS jitter phase ``beta = 2 pi f e_j`` (rad) above which C2.json carries a ``jitter_warning`` (ltr60-tiny,
+#: 2 seeds each: modes within 0.035 Hz up to 1.24 rad (1.5 ms); at 1.6 rad (2 ms) one seed's direct mode 0.69 Hz
+#: off; 1.9 rad (2.5 ms) up to 0.22 Hz and f_sh +1.8 %; 2.1 rad (3 ms requested) a wrong {S, N}, 59 Hz off).
 JITTER_WARN_RAD = 1.3
 
 

@@ -239,3 +239,18 @@ def test_jittered_frames_phase_consistent_with_their_real_times():
     assert phase_error(v.corrected(-1, 2)) < 0.01
     regular = lib.View("direct", w, np.array([10.0, 20.0]), 64, 30.0)
     assert regular.regular and regular.corrected(-1, 2) is regular and np.all(regular.gain == 1.0)
+
+
+def test_jitter_correction_holds_for_a_large_jitter_phase():
+    # 125.3 Hz at 60 fps with 1 ms RMS jitter: beta = 2 pi f e_j ~0.8 rad RMS, peaks past 2 rad (where the
+    # linearised fixed point it replaced diverged); the local fit at the real times is exact in beta
+    rng = np.random.default_rng(6)
+    n, f = 1200, 125.3
+    t = np.arange(n) / 60.0 + np.clip(rng.normal(0, 1e-3, n), -1 / 240, 1 / 240)
+    w = np.cos(2 * np.pi * f * t[None, :] + np.array([[0.3], [0.3 + np.pi]]))
+    v = lib.View("direct", w, np.array([10.0, 20.0]), 64, 60.0, t_s=t)
+    c = v.corrected(1, 2)
+    assert 0.6 < c.jitter_phase_rms_rad < 1.0
+    p = c.phi[0] + 2 * np.pi * 2 * np.arange(n)  # unfolded: S = +1, N = 2
+    r = (p - 2 * np.pi * f * t)[100:-100]
+    assert np.std(r - np.median(r)) < 0.01

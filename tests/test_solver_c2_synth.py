@@ -114,3 +114,40 @@ def test_jittered_frame_times_cost_little(jittered, solved, monkeypatch):
     monkeypatch.setattr(io, "iter_frames", regular_times)
     d_mode, d_rho = _jitter_costs(c2_unfold.solve(video)[0], regular_doc)
     assert d_mode > JITTER_MODE_HZ and d_rho > JITTER_RHO
+
+
+@pytest.fixture(scope="module")
+def ltr60(tmp_path_factory):
+    """The 60 fps scene (modes 123.4 / 126.9 Hz, S = +1, N = 2) with its frame times jittered by 0.5 and 2.5 ms RMS."""
+    from harness.synth.contest import synthesize
+
+    def make(jitter_s):
+        d = synthesize(tmp_path_factory.mktemp("c2ltr60"), "ltr60-tiny", seed=3, challenges=("c2",),
+                       frame_jitter_s=jitter_s)
+        return d / "videos" / "C2_mute.mp4", json.loads((d / "truth" / "C2_params.json").read_text())
+    return make
+
+
+#: ltr60-tiny with 0.5 / 1 ms RMS jitter (seed 3; measured: modes -0.039 / +0.010 and -0.036 / +0.008 Hz, f_sh
+#: +0.36 / +0.37 %, beta 0.37 / 0.75 rad RMS; the linearised fixed point this replaced: fine at 0.5 ms on this seed,
+#: +2.74 / +0.16 Hz and f_sh +3.5 % at 1 ms).
+LTR60_MODE_HZ, LTR60_F_SH = 0.2, 0.015
+
+
+@pytest.mark.parametrize("jitter_s", [5e-4, 1e-3])
+def test_jittered_60fps_modes_at_their_no_jitter_accuracy(ltr60, jitter_s):
+    video, truth = ltr60(jitter_s)
+    doc, _ = c2_unfold.solve(video)
+    assert doc["scan_direction"] == truth["scan_direction"] == "ltr"
+    assert doc["shutter_hz"] == pytest.approx(truth["f_sh_hz"], rel=LTR60_F_SH)
+    for view in ("direct", "shadow"):
+        assert (doc["views"][view]["S"], doc["views"][view]["N"]) == (1, 2)
+        assert doc["modes_hz"][view] == pytest.approx(truth["modes"][view]["f_hz"], abs=LTR60_MODE_HZ)
+    assert 0.2 < doc["jitter_phase_rms_rad"] < c2_unfold.JITTER_WARN_RAD and doc["jitter_warning"] is None
+
+
+def test_too_much_jitter_is_flagged_not_refused(ltr60):
+    video, _ = ltr60(2.5e-3)  # beta ~1.9 rad RMS: the correction is no longer trusted
+    doc, _ = c2_unfold.solve(video)
+    assert doc["jitter_phase_rms_rad"] > c2_unfold.JITTER_WARN_RAD
+    assert "not trusted" in doc["jitter_warning"] and np.isfinite(doc["modes_hz"]["shadow"])
