@@ -520,7 +520,10 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
     res = analyse(views, info.fps_hz)
     n_smooth = max(1, int(round(0.5 * info.fps_hz)))
     peak_px = {n: float(lib.smooth(res["envelope"][n], n_smooth).max()) for n in VIEWS}
-    weak = [n for n in VIEWS if res["views"][n]["rho"] < MIN_RHO or peak_px[n] < MIN_ENVELOPE_PX]
+    jitter = max(res["views"][n].get("jitter_phase_rms_rad", 0.0) for n in VIEWS)
+    # beyond the jitter limit a low rho may be the jitter's: warn (below), refuse only a beam that does not move
+    min_rho = MIN_RHO if jitter <= JITTER_WARN_RAD else 0.5
+    weak = [n for n in VIEWS if res["views"][n]["rho"] < min_rho or peak_px[n] < MIN_ENVELOPE_PX]
     if weak:
         found = ", ".join(f"{n}: rho {res['views'][n]['rho']:.2f}, peak envelope {peak_px[n]:.3f} px" for n in weak)
         raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
@@ -552,9 +555,9 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         "solver": NAME,
     }
     if all("jitter_phase_rms_rad" in res["views"][n] for n in VIEWS):  # irregular frame times (corrected)
-        doc["jitter_phase_rms_rad"] = round(max(res["views"][n]["jitter_phase_rms_rad"] for n in VIEWS), 4)
+        doc["jitter_phase_rms_rad"] = round(jitter, 4)
         doc["jitter_warning"] = None
-    if doc.get("jitter_phase_rms_rad", 0.0) > JITTER_WARN_RAD:
+    if jitter > JITTER_WARN_RAD:
         e_ms = 1e3 * float(np.std(lib.frame_grid(t)[1]))
         doc["jitter_warning"] = (
             f"frame times wander by {e_ms:.2f} ms RMS, a jitter phase 2 pi f e_j of "
