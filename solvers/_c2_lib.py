@@ -418,21 +418,24 @@ def _local_phase_fit(w: np.ndarray, step: np.ndarray, beta: np.ndarray, n_win: i
     nearly constant over the window. Returns ``|c|`` and the unwrapped phase of ``c e^{i Psi}``.
     """
     n_win = max(3, int(n_win) | 1)
-    psi = np.concatenate([[0.0], np.cumsum(step[1:])])
+    psi = np.concatenate([[0.0], np.cumsum(step[1:])])  # angles in float64, the per-row work in float32
     ct, st = np.cos(psi + beta), np.sin(psi + beta)
 
     def moving(y):
         return uniform_filter1d(y, n_win, axis=-1, mode="constant")
 
     scc, sss, scs = moving(ct * ct), moving(st * st), moving(ct * st)
-    swc, sws = moving(w * ct), moving(w * st)
     # w ~ a cos Theta - b sin Theta: the normal equations [[scc, -scs], [-scs, sss]] (a, b) = (swc, -sws)
     det = np.maximum(scc * sss - scs * scs, 1e-6 * (scc + sss) ** 2 + 1e-300)
-    q = ((sss * swc - scs * sws) + 1j * (scs * swc - scc * sws)) / det * np.exp(1j * psi)
+    w32 = np.asarray(w, dtype=np.float32)
+    swc, sws = moving(w32 * ct.astype(np.float32)), moving(w32 * st.astype(np.float32))
+    rot = np.exp(1j * psi) / det  # q = (a + i b) e^{i Psi}, the 1 / det folded in
+    q = (swc * (sss * rot).astype(np.complex64) - sws * (scs * rot).astype(np.complex64)
+         + 1j * (swc * (scs * rot).astype(np.complex64) - sws * (scc * rot).astype(np.complex64)))
     phi = np.empty(q.shape)
     phi[:, 0] = np.angle(q[:, 0])
     phi[:, 1:] = np.angle(q[:, 1:] * np.conj(q[:, :-1]))
-    return np.abs(q), np.cumsum(phi, axis=1, out=phi)
+    return np.abs(q).astype(float), np.cumsum(phi, axis=1, out=phi)
 
 
 def frame_grid(t_s: np.ndarray) -> tuple[float, np.ndarray]:
@@ -513,10 +516,17 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
                                         for d in directions for S, N in sn_list}, views):
             table.update(part)
 
+        # jittered frames: the search's rows as views of their own, corrected per {S, N} (a correction costs ~rows);
+        # the full views are corrected only for the {S, N} chosen in the end
+        subs = {v.name: v if v.regular else View(v.name, v.w[rows[v.name]], v.x[rows[v.name]], v.n_image_columns,
+                                                 v.f_fr_hz, v.min_alias_hz, v.t_s) for v in views}
+        srows = {v.name: rows[v.name] if v.regular else slice(None) for v in views}
+
         def rescore(v):  # jittered frames: the raw table's best few {S, N} again, each on its own corrected view
             best = {sn for d in directions
                     for sn in sorted(sn_list, key=lambda sn: -table[(v.name, d, *sn)])[:JITTER_RESCORE]}
-            return {(v.name, d, S, N): v.corrected(S, N).score(S, N, d, mid, rows[v.name], rigid, step[v.name])
+            sub = subs[v.name]
+            return {(v.name, d, S, N): sub.corrected(S, N).score(S, N, d, mid, slice(None), rigid, step[v.name])
                     for d in directions for S, N in best}
 
         for part in pool.map(rescore, [v for v in views if not v.regular]):
@@ -524,10 +534,10 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         by_direction, scored = {}, {}
         for d in directions:
             chosen = {v.name: max(sn_list, key=lambda sn: table[(v.name, d, *sn)]) for v in views}
-            cviews = scored[d] = list(pool.map(lambda v: v.corrected(*chosen[v.name]), views))
+            cviews = scored[d] = list(pool.map(lambda v: subs[v.name].corrected(*chosen[v.name]), views))
 
             def at(ks, cviews=cviews):  # (k, [score per view]) for the grid indices ks
-                per_view = pool.map(lambda v: [v.score(*chosen[v.name], d, readouts[k], rows[v.name], rigid)
+                per_view = pool.map(lambda v: [v.score(*chosen[v.name], d, readouts[k], srows[v.name], rigid)
                                                for k in ks], cviews)
                 return dict(zip(ks, (list(sc) for sc in zip(*per_view))))
 
@@ -540,9 +550,9 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
     if refine:
         step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
-        c, total = refine_readout(scored[direction], direction, chosen, c, step=step, rows=rows, rigid=rigid)
+        c, total = refine_readout(scored[direction], direction, chosen, c, step=step, rows=srows, rigid=rigid)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
-                     by_direction=by_direction, views={v.name: v for v in scored[direction]})
+                     by_direction=by_direction, views={v.name: v.corrected(*chosen[v.name]) for v in views})
 
 
 def _grid_max(at, n: int) -> dict:
