@@ -38,7 +38,7 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
 - the real frame times (a phone's wander around ``j / f_fr``) wherever time enters, and the analytic
   signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`, a local least-squares
   fit of each column's phase at the real times): on the tiny video with 0.5 ms RMS jitter ``f_sh`` error
-  +0.97 % -> +0.32 %; modes at their no-jitter accuracy at 30 and 60 fps (ltr60-tiny, 0.7 ms: within 0.04 Hz);
+  +0.97 % -> +0.31 %; modes at their no-jitter accuracy at 30 and 60 fps (ltr60-tiny, 0.7 ms: within 0.04 Hz);
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
@@ -103,7 +103,7 @@ MIN_ENVELOPE_PX = 0.1
 
 #: RMS jitter phase ``beta = 2 pi f e_j`` (rad) above which C2.json carries a ``jitter_warning`` (ltr60-tiny,
 #: 2 seeds each: modes within 0.035 Hz up to 1.24 rad (1.5 ms); at 1.6 rad (2 ms) one seed's direct mode 0.69 Hz
-#: off; 1.9 rad (2.5 ms) up to 0.22 Hz and f_sh +1.8 %; 2.1 rad (3 ms requested) a wrong {S, N}, 59 Hz off).
+#: off; 1.9 rad (2.5 ms) up to 0.22 Hz and f_sh +1.7 %; 2.1 rad (3 ms requested) a wrong {S, N}, 59 Hz off).
 JITTER_WARN_RAD = 1.3
 
 
