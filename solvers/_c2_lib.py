@@ -478,8 +478,10 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
     every view and direction is scored at the middle readout of the grid, on about ``TABLE_FRAMES`` of the
     frames that count (a wrong ``{S, N}`` loses by far more than an ``f_sh`` 8 % off or the subsampling costs)
-    and each view keeps its best ``{S, N}`` per direction; on irregular frame times each view is then corrected
-    for them with that ``{S, N}`` (:meth:`View.corrected`); those are scored on the grid (every other point,
+    and each view keeps its best ``{S, N}`` per direction; on irregular frame times the table's best
+    ``JITTER_RESCORE`` per view and direction are first scored again, each on the search's rows corrected for
+    the frame times with it (:meth:`View.corrected`), and each view's rows are corrected with the ``{S, N}``
+    kept (the full view only for the one chosen in the end); those are scored on the grid (every other point,
     then the best one's neighbours: :func:`_grid_max`), the direction and
     readout maximising the sum over views win, and the readout is refined
     (:func:`refine_readout`) on all the frames.
