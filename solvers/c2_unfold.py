@@ -36,8 +36,9 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   ``f_sh`` must however serve both modes, which breaks the tie
   (``direction_scores`` in ``C2.json``);
 - the real frame times (a phone's wander around ``j / f_fr``) wherever time enters, and the analytic
-  signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`): on the tiny video with
-  0.5 ms RMS jitter ``f_sh`` error +0.97 % -> +0.43 %, modes back to their no-jitter accuracy;
+  signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`, a local least-squares
+  fit of each column's phase at the real times): on the tiny video with 0.5 ms RMS jitter ``f_sh`` error
+  +0.97 % -> +0.31 %; modes at their no-jitter accuracy at 30 and 60 fps (ltr60-tiny, 0.7 ms: within 0.04 Hz);
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
@@ -99,6 +100,11 @@ MAX_COLUMNS = 240
 MIN_RHO = 0.8
 #: Smallest peak of a view's space-averaged envelope (px, smoothed over 0.5 s).
 MIN_ENVELOPE_PX = 0.1
+
+#: RMS jitter phase ``beta = 2 pi f e_j`` (rad) above which C2.json carries a ``jitter_warning`` (ltr60-tiny,
+#: 2 seeds each: modes within 0.035 Hz up to 1.24 rad (1.5 ms); at 1.6 rad (2 ms) one seed's direct mode 0.69 Hz
+#: off; 1.9 rad (2.5 ms) up to 0.22 Hz and f_sh +1.7 %; 2.1 rad (3 ms requested) a wrong {S, N}, 59 Hz off).
+JITTER_WARN_RAD = 1.3
 
 
 @dataclass
@@ -500,6 +506,8 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         out["modes_hz"][v.name] = fit.f0_hz
         out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
                                 "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
+        if hasattr(v, "jitter_phase_rms_rad"):  # irregular frame times only: regular results stay as they were
+            out["views"][v.name]["jitter_phase_rms_rad"] = v.jitter_phase_rms_rad
     out["direction_scores"] = {
         d: {n: {"S": b["SN"][n][0], "N": b["SN"][n][1], "rho": b["scores"][n]} for n in b["SN"]}
         | {"readout_fraction": b["readout"]} for d, b in sorted(cand.by_direction.items())}
@@ -512,7 +520,10 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
     res = analyse(views, info.fps_hz)
     n_smooth = max(1, int(round(0.5 * info.fps_hz)))
     peak_px = {n: float(lib.smooth(res["envelope"][n], n_smooth).max()) for n in VIEWS}
-    weak = [n for n in VIEWS if res["views"][n]["rho"] < MIN_RHO or peak_px[n] < MIN_ENVELOPE_PX]
+    jitter = max(res["views"][n].get("jitter_phase_rms_rad", 0.0) for n in VIEWS)
+    # beyond the jitter limit a low rho may be the jitter's: warn (below), refuse only a beam that does not move
+    min_rho = MIN_RHO if jitter <= JITTER_WARN_RAD else 0.5
+    weak = [n for n in VIEWS if res["views"][n]["rho"] < min_rho or peak_px[n] < MIN_ENVELOPE_PX]
     if weak:
         found = ", ".join(f"{n}: rho {res['views'][n]['rho']:.2f}, peak envelope {peak_px[n]:.3f} px" for n in weak)
         raise HarnessError(f"no beam vibration found: the dark bands do not move as a bending mode ({found}; "
@@ -543,6 +554,15 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
                              for d, per in res["direction_scores"].items()},
         "solver": NAME,
     }
+    if all("jitter_phase_rms_rad" in res["views"][n] for n in VIEWS):  # irregular frame times (corrected)
+        doc["jitter_phase_rms_rad"] = round(jitter, 4)
+        doc["jitter_warning"] = None
+    if jitter > JITTER_WARN_RAD:
+        e_ms = 1e3 * float(np.std(lib.frame_grid(t)[1]))
+        doc["jitter_warning"] = (
+            f"frame times wander by {e_ms:.2f} ms RMS, a jitter phase 2 pi f e_j of "
+            f"{doc['jitter_phase_rms_rad']:.2f} rad RMS at these modes (above {JITTER_WARN_RAD} rad): the jitter "
+            f"correction is not trusted there; the modes may be off by 1 Hz or more, or {{S, N}} wrong")
     return doc, rows
 
 
