@@ -82,10 +82,10 @@ _LUMA_PLANE_FORMATS = frozenset({
     "yuv411p", "yuv410p", "yuva420p", "nv12", "nv21", "nv16", "gray",
 })
 
-#: Sample rates of AAC (ISO/IEC 14496-3 sampling frequency index).
 #: Timescale of the video timestamps :func:`write_video` writes when given irregular frame times (MPEG's 90 kHz).
 VIDEO_TIMESCALE_HZ = 90000
 
+#: Sample rates of AAC (ISO/IEC 14496-3 sampling frequency index).
 AAC_RATES_HZ = frozenset({96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000, 7350})
 
 #: The x264 presets, fastest first.
@@ -562,15 +562,14 @@ def _frames_from(path, crop, seek_pts: int | None,
     """Decoded PyAV frames with the stored crop box and the quarter turns to apply.
 
     From the start, or from the keyframe presented at ``seek_pts``. ``crop`` is
-    in the output orientation: displayed when ``upright`` (the first frame's
-    display rotation, kept for the whole video), else stored.
+    in the output orientation: displayed when ``upright`` (the first decoded
+    frame's display rotation, kept for the whole video: FFmpeg attaches the
+    stream's display matrix to every frame, after a seek too), else stored.
     """
     with _open_video(path) as (container, vs):
         coded_w, coded_h = vs.codec_context.width, vs.codec_context.height
         vs.thread_type = "AUTO"  # frame and slice threads
         turns = box = None
-        if upright and seek_pts is not None:
-            turns = _display_rotation_deg(path) // 90
         if seek_pts is not None:
             container.seek(seek_pts, stream=vs, backward=True)
         for frame in container.decode(vs):

@@ -550,3 +550,14 @@ def test_irregular_frame_times_are_written_and_read_back_exactly(tmp_path):
         with pytest.raises(ValueError, match="times_s"):
             io.write_video(tmp_path / "bad.mp4", frames, 30, times_s=bad)
     assert not (tmp_path / "bad.mp4").exists()
+
+
+def test_a_seek_into_a_rotated_video_keeps_the_rotation(tmp_path):
+    """Frames reached by seeking to a later keyframe are turned upright as the first ones are."""
+    path = io.write_video(tmp_path / "rot.mp4", scene(75), 30, rotation_deg=270)   # keyframes at 0, 1, 2 s
+    whole = [img for _, _, img in io.iter_frames(path, gray=True)]
+    stored = [img for _, _, img in io.iter_frames(path, gray=True, orientation="stored")]
+    late = list(io.iter_frames(path, gray=True, start=65, crop=(3, 5, 20, 30)))
+    assert [j for j, _, _ in late] == list(range(65, 75))
+    assert all(np.array_equal(img, whole[j][5:35, 3:23]) for j, _, img in late)
+    assert all(np.array_equal(w, np.rot90(s, -1)) for w, s in zip(whole, stored))

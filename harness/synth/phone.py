@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
+from harness import conventions
+
 
 def ac_couple(x: np.ndarray, rate_hz: float, highpass_hz: float) -> np.ndarray:
     """First-order analog high-pass (a coupling capacitor), discretised by the bilinear transform.
@@ -118,7 +120,7 @@ def frame_times_s(n_frames: int, f_fr_hz: float, jitter_rms_s: float, seed: int)
     ndarray, shape (n_frames,)
         Increasing times in s, the first 0.
     """
-    t = np.arange(n_frames, dtype=float) / float(f_fr_hz)
+    t = conventions.frame_times_s(n_frames, f_fr_hz)
     if jitter_rms_s <= 0 or n_frames < 2:
         return t
     rng = np.random.default_rng([int(seed), 0xF4A3E])
