@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from harness.contest import Contest
 from harness.errors import HarnessError
+from harness.submissions import C1_SIDE_KEYS
 
 REFERENCE_FILES = ("C1_ias.csv", "C2_shaker.csv", "C2_modes.json")
 
@@ -44,6 +45,11 @@ class Basis:
     c2_modes : dict or None
         ``{"direct": f_hz, "shadow": f_hz}``.
     shutter_hz : float or None
+    c1_known : dict
+        What the basis knows of C1 besides the IAS, for scoring the solvers' side
+        estimates: any of :data:`C1_SIDE_KEYS` and ``centre`` (``{"t_s", "xy_px"}``,
+        the rotation centre per frame). A truth's (``C1_params.json``,
+        ``C1_centre.csv``); empty for a reference.
     source : str
         Where it was read from, for messages.
     """
@@ -53,6 +59,7 @@ class Basis:
     c2_track: dict[str, np.ndarray] | None = None
     c2_modes: dict[str, float] | None = None
     shutter_hz: float | None = None
+    c1_known: dict = field(default_factory=dict)
     source: str = ""
 
     def has(self, challenge: str) -> bool:
@@ -140,10 +147,34 @@ def load_references(folder: str | os.PathLike, contest: Contest | None = None) -
     return basis
 
 
+def _c1_known(folder: Path) -> dict:
+    """The truth's C1 side parameters (``C1_params.json``) and centre track (``C1_centre.csv``), where present."""
+    out: dict = {}
+    path = folder / "C1_params.json"
+    if path.is_file():
+        try:
+            params = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise HarnessError(f"cannot read JSON ({exc})", path=path) from None
+        if isinstance(params, dict):
+            out.update({k: params[k] for k in C1_SIDE_KEYS if params.get(k) is not None})
+    path = folder / "C1_centre.csv"
+    if path.is_file():
+        import pandas as pd
+
+        try:
+            df = pd.read_csv(path)
+            out["centre"] = {"t_s": df["t"].to_numpy(float), "xy_px": df[["x_px", "y_px"]].to_numpy(float)}
+        except (OSError, ValueError, KeyError) as exc:
+            raise HarnessError(f"cannot read the centre track ({exc})", path=path) from None
+    return out
+
+
 def load_truth(folder: str | os.PathLike) -> Basis:
     """The exact truth of a synthetic contest (``truth/``, ``docs/contest-format.md``)."""
     folder = Path(folder)
     basis = _with_series("truth", folder, "C1_frames.csv", "C2_frames.csv")
+    basis.c1_known = _c1_known(folder)
     if (folder / "C2_params.json").is_file():
         params = _json(folder / "C2_params.json")
         if "modes" in params:

@@ -6,8 +6,6 @@ The record fields and metric names are documented in ``docs/scoring.md``.
 
 from __future__ import annotations
 
-import json
-import math
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -19,17 +17,13 @@ import numpy as np
 from harness import scoring
 from harness.basis import Basis
 from harness.progress import silent
-from harness.conventions import SCAN_DIRECTIONS
-from harness.errors import HarnessError
-from harness.submissions import (MAX_CSV_BYTES, Rejected, TeamEntry, check_times, load_team, parse_csv,
-                                 read_json_object, read_text, team_folders)
+from harness.submissions import (TeamEntry, load_team, team_folders)
 
 #: Name of each C1 metric in a record -> key in :func:`harness.scoring.series_metrics`'s result.
 C1_METRICS = {"e": "e", "rms_hz": "rms", "e_closeup": "e_closeup", "lag_s": "lag_s", "e_at_lag": "e_at_lag"}
 #: Scores of the C1 side estimates of ``C1.json`` and ``C1_centre.csv`` (against a truth that gives them).
 C1_ESTIMATE_METRICS = ("f_sh_rel_err", "direction_ok", "n_blades_ok", "n_holes_ok", "centre_rms_px")
 #: The claims of ``C1.json`` that are scored (in ``submitted`` when given).
-C1_CLAIMS = ("f_sh_hz", "scan_direction", "n_blades", "n_holes")
 #: The C2 metrics, in display order.
 C2_METRICS = ("direct_err_hz", "direct_rel_err", "shadow_err_hz", "shadow_rel_err", "mean_rel_mode_err",
               "shutter_err_hz", "shutter_rel_err", "track_e", "track_rms_hz")
@@ -136,112 +130,13 @@ def _score_c1(entry: TeamEntry, bases: list[Basis], options: ScoreOptions) -> Te
     return rec
 
 
-def _c1_folder(entry: TeamEntry) -> Path:
-    """Where the team's C1 result files are: the folder itself, or its ``c1/`` (a run's layout)."""
-    return entry.path if (entry.path / "C1.csv").is_file() else entry.path / "c1"
-
-
-def _claim(obj: dict, key: str):
-    """A C1.json claim, checked: f_sh_hz a positive number, scan_direction rtl/ltr, counts whole numbers >= 0."""
-    value = obj.get(key)
-    if value is None:
-        return None
-    if key == "scan_direction":
-        if value not in SCAN_DIRECTIONS:
-            raise Rejected(f"C1.json: scan_direction must be one of {', '.join(SCAN_DIRECTIONS)}, not "
-                           f"{json.dumps(value)[:30]}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 \
-            or (key == "f_sh_hz" and value == 0) or (key != "f_sh_hz" and value != int(value)):
-        what = "a positive number" if key == "f_sh_hz" else "a whole number >= 0"
-        raise Rejected(f"C1.json: {key} must be {what}, not {json.dumps(value)[:30]}")
-    return float(value) if key == "f_sh_hz" else int(value)
-
-
-def read_c1_estimates(folder: Path) -> tuple[dict, dict | None, list[str]]:
-    """A team's C1 side estimates: (claims of ``C1.json``, ``C1_centre.csv`` as ``{"t_s", "xy_px"}`` or None, notes).
-
-    Both files are optional; a malformed claim or track is a note (it is not
-    scored), never a rejection: the IAS is the challenge's answer. The centre
-    track's header is ``t,x_px,y_px`` (what the baselines write) or ``t,x,y``.
-    """
-    claims: dict = {}
-    centre = None
-    notes: list[str] = []
-    if (folder / "C1.json").is_file():
-        try:
-            obj = read_json_object(folder / "C1.json")
-        except Rejected as exc:
-            notes.append(f"{exc}: estimates not scored")
-            obj = {}
-        for key in C1_CLAIMS:
-            try:
-                value = _claim(obj, key)
-            except Rejected as exc:
-                notes.append(f"{exc}: not scored")
-                continue
-            if value is not None:
-                claims[key] = value
-    path = folder / "C1_centre.csv"
-    if path.is_file():
-        try:
-            text = read_text(path, MAX_CSV_BYTES)
-            header = tuple(h.strip() for h in text.lstrip().split("\n", 1)[0].split(","))
-            columns = ("t", "x", "y") if header == ("t", "x", "y") else ("t", "x_px", "y_px")
-            cols = parse_csv(text, columns, path.name)
-            check_times(cols["t"], path.name)
-            if cols["t"].size < 2:
-                raise Rejected(f"{path.name}: one row; one row per video frame is expected")
-            centre = {"t_s": cols["t"], "xy_px": np.column_stack([cols[columns[1]], cols[columns[2]]])}
-        except Rejected as exc:
-            notes.append(f"{exc}: centre track not scored")
-    return claims, centre, notes
-
-
-#: Truth folder -> (modification times of its C1 files, the C1 parameters read from them).
-_C1_TRUTH_CACHE: dict[str, tuple[tuple, dict]] = {}
-
-
-def c1_truth(basis: Basis) -> dict:
-    """What a truth basis knows of C1 besides the IAS: ``f_sh_hz``, ``scan_direction``, ``n_blades``, ``n_holes``
-    (``truth/C1_params.json``) and ``centre`` (``truth/C1_centre.csv``: ``{"t_s", "xy_px"}``); empty for a reference.
-
-    Read from the basis' folder (``basis.source``) once per content.
-    """
-    if basis.name != "truth" or not basis.source:
-        return {}
-    folder = Path(basis.source)
-    files = [folder / "C1_params.json", folder / "C1_centre.csv"]
-    stamp = tuple(f.stat().st_mtime_ns if f.is_file() else None for f in files)
-    cached = _C1_TRUTH_CACHE.get(str(folder))
-    if cached and cached[0] == stamp:
-        return cached[1]
-    out: dict = {}
-    if files[0].is_file():
-        try:
-            params = json.loads(files[0].read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise HarnessError(f"cannot read JSON ({exc})", path=files[0]) from None
-        out.update({k: params[k] for k in C1_CLAIMS if isinstance(params, dict) and params.get(k) is not None})
-    if files[1].is_file():
-        import pandas as pd
-
-        try:
-            df = pd.read_csv(files[1])
-            out["centre"] = {"t_s": df["t"].to_numpy(float), "xy_px": df[["x_px", "y_px"]].to_numpy(float)}
-        except (OSError, ValueError, KeyError) as exc:
-            raise HarnessError(f"cannot read the centre track ({exc})", path=files[1]) from None
-    _C1_TRUTH_CACHE[str(folder)] = (stamp, out)
-    return out
-
-
 def _score_c1_estimates(rec: TeamScore, entry: TeamEntry, bases: list[Basis]) -> None:
     """Add the C1 estimate metrics (:data:`C1_ESTIMATE_METRICS`, null where not known) and the claims to ``rec``."""
-    claims, centre, notes = read_c1_estimates(_c1_folder(entry))
+    claims, centre, notes = entry.c1_estimates or ({}, None, [])
     rec.submitted.update(claims)
     rec.notes.extend(notes)
     for basis in bases:
-        truth = c1_truth(basis)
+        truth = basis.c1_known
         m = dict.fromkeys(C1_ESTIMATE_METRICS)
         m.update(scoring.c1_estimate_metrics(claims, truth))
         if centre is not None and truth.get("centre") is not None:

@@ -16,7 +16,8 @@ from collections.abc import Callable
 
 from tabulate import tabulate
 
-from harness.evaluate import C1_CLAIMS, C1_ESTIMATE_METRICS, C1_METRICS, C2_METRICS, TeamScore, ranked
+from harness.evaluate import C1_ESTIMATE_METRICS, C1_METRICS, C2_METRICS, TeamScore, ranked
+from harness.submissions import C1_SIDE_KEYS
 
 SCORES_SCHEMA = "harness.scores/1"
 SHORT = {"reference": "ref", "truth": "truth"}
@@ -153,7 +154,7 @@ def csv_columns(records: list[TeamScore]) -> list[str]:
     for b in bases_of(records):
         cols += [f"{b}.{m}" for m in (*C1_METRICS, *C1_ESTIMATE_METRICS, *C2_METRICS)]
     return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"] \
-        + [f"submitted.{k}" for k in C1_CLAIMS]
+        + [f"submitted.{k}" for k in C1_SIDE_KEYS]
 
 
 def _cell(value) -> str:

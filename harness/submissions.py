@@ -26,6 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from harness.conventions import SCAN_DIRECTIONS
+
+#: The C1 parameters a solver may report beside its IAS in ``C1.json``, scored where a truth knows them.
+C1_SIDE_KEYS = ("f_sh_hz", "scan_direction", "n_blades", "n_holes")
 #: Largest result CSV read (bytes): a 1 h video at 240 fps is ~2 MB of CSV.
 MAX_CSV_BYTES = 50 * 1024 * 1024
 #: Largest JSON or TOML file read (bytes).
@@ -110,6 +114,8 @@ class TeamEntry:
     c1 : dict or None
         ``{"t_s": ..., "ias_hz": ...}`` when ``C1.csv`` is valid.
     c2 : C2Result or None
+    c1_estimates : tuple or None
+        With a valid ``C1.csv``: the side estimates beside it (:func:`read_c1_estimates`).
     rejected : dict
         Challenge (``"c1"``, ``"c2"``, or None for the whole folder) -> reason.
     """
@@ -120,6 +126,7 @@ class TeamEntry:
     info: dict[str, Any] = field(default_factory=dict)
     c1: dict[str, np.ndarray] | None = None
     c2: C2Result | None = None
+    c1_estimates: tuple[dict, dict | None, list[str]] | None = None
     rejected: dict[str | None, str] = field(default_factory=dict)
 
     @property
@@ -382,6 +389,7 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
     if "c1" in entered:
         try:
             entry.c1 = load_c1(folder / C1_FILE)
+            entry.c1_estimates = read_c1_estimates(folder)
         except Rejected as exc:
             entry.rejected["c1"] = str(exc)
     if "c2" in entered:
@@ -392,6 +400,63 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
             entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
         except Rejected as exc:
             entry.rejected["c2"] = str(exc)
+
+
+def _claim(obj: dict, key: str):
+    """A C1.json claim, checked: f_sh_hz a positive number, scan_direction rtl/ltr, counts whole numbers >= 0."""
+    value = obj.get(key)
+    if value is None:
+        return None
+    if key == "scan_direction":
+        if value not in SCAN_DIRECTIONS:
+            raise Rejected(f"C1.json: scan_direction must be one of {', '.join(SCAN_DIRECTIONS)}, not "
+                           f"{json.dumps(value)[:30]}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 \
+            or (key == "f_sh_hz" and value == 0) or (key != "f_sh_hz" and value != int(value)):
+        what = "a positive number" if key == "f_sh_hz" else "a whole number >= 0"
+        raise Rejected(f"C1.json: {key} must be {what}, not {json.dumps(value)[:30]}")
+    return float(value) if key == "f_sh_hz" else int(value)
+
+
+def read_c1_estimates(folder: Path) -> tuple[dict, dict | None, list[str]]:
+    """A team's C1 side estimates: (claims of ``C1.json``, ``C1_centre.csv`` as ``{"t_s", "xy_px"}`` or None, notes).
+
+    Both files are optional; a malformed claim or track is a note (it is not
+    scored), never a rejection: the IAS is the challenge's answer. The centre
+    track's header is ``t,x_px,y_px`` (what the baselines write) or ``t,x,y``.
+    """
+    claims: dict = {}
+    centre = None
+    notes: list[str] = []
+    if (folder / "C1.json").is_file():
+        try:
+            obj = read_json_object(folder / "C1.json")
+        except Rejected as exc:
+            notes.append(f"{exc}: estimates not scored")
+            obj = {}
+        for key in C1_SIDE_KEYS:
+            try:
+                value = _claim(obj, key)
+            except Rejected as exc:
+                notes.append(f"{exc}: not scored")
+                continue
+            if value is not None:
+                claims[key] = value
+    path = folder / "C1_centre.csv"
+    if path.is_file():
+        try:
+            text = read_text(path, MAX_CSV_BYTES)
+            header = tuple(h.strip() for h in text.lstrip().split("\n", 1)[0].split(","))
+            columns = ("t", "x", "y") if header == ("t", "x", "y") else ("t", "x_px", "y_px")
+            cols = parse_csv(text, columns, path.name)
+            check_times(cols["t"], path.name)
+            if cols["t"].size < 2:
+                raise Rejected(f"{path.name}: one row; one row per video frame is expected")
+            centre = {"t_s": cols["t"], "xy_px": np.column_stack([cols[columns[1]], cols[columns[2]]])}
+        except Rejected as exc:
+            notes.append(f"{exc}: centre track not scored")
+    return claims, centre, notes
 
 
 def _no_results_reason(folder: Path, present: set[str], only: str | None) -> str:
