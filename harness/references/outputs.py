@@ -152,8 +152,10 @@ class Computed:
 
 
 def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float = 0.5,
-                 record: dict | None = None) -> tuple[float, dict]:
+                 record: dict | None = None, magnitude: bool = False) -> tuple[float, dict]:
     """The lag (s) and its record: given (``record``, default ``{"source": "given"}``) or estimated from solver outputs.
+
+    ``magnitude``: compare the outputs' absolute values (a C1 output is signed and scored on its magnitude).
 
     An estimate that is not usable (:attr:`harness.references.lag.LagEstimate.usable`) is a HarnessError.
     """
@@ -163,7 +165,7 @@ def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float
         raise HarnessError("--audio-lag-ms auto needs solver outputs", path=path,
                            hint="add --candidates SOLVER_OUTPUT.csv (one or more)")
     outputs = [read_candidate(c, column) for c in candidates]
-    if column == "ias_hz":  # a C1 output is signed (docs/conventions.md) and scored on its magnitude, as here
+    if magnitude:
         outputs = [(t, np.abs(v)) for t, v in outputs]
     est = _lag.estimate_lag(reference, outputs, search_s=search_s)
     files = [Path(c).name for c in candidates]
@@ -226,8 +228,9 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     if f_fr is None:
         from harness import io as hio
         f_fr = float(hio.probe(path).fps_hz)
+    # a C1 output is signed (docs/conventions.md) and scored on its magnitude: compared so here too
     lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, CANDIDATE_COLUMNS["c1"], reference, path,
-                                   search_s=lag_search_s, record=lag_record)
+                                   search_s=lag_search_s, record=lag_record, magnitude=True)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
     keep = _c1.usable_frames(t_frames, lag_s, span)
