@@ -388,12 +388,18 @@ def interval_pattern(t_s: np.ndarray, window_edges: int) -> np.ndarray:
     return (log_dt - signal.savgol_filter(log_dt, w, 2))[half:-half]
 
 
-def _folded_ess(q: np.ndarray, period: int) -> float:
+def _parity_ss(q: np.ndarray) -> float:
+    """Sum of squares of ``q`` explained by the two parities' means (the duty)."""
+    k = np.arange(q.size) % 2
+    s2, c2 = np.bincount(k, q, 2), np.bincount(k, None, 2)
+    return float(np.sum(s2 * s2 / c2))
+
+
+def _folded_ess(q: np.ndarray, period: int, parity_ss: float) -> float:
     """Sum of squares of ``q`` explained by a pattern of ``period`` (even) beyond the two parities' means."""
-    k = np.arange(q.size)
-    s, c = np.bincount(k % period, q, period), np.bincount(k % period, None, period)
-    s2, c2 = np.bincount(k % 2, q, 2), np.bincount(k % 2, None, 2)
-    return float(np.sum(s * s / c) - np.sum(s2 * s2 / c2))
+    k = np.arange(q.size) % period
+    s, c = np.bincount(k, q, period), np.bincount(k, None, period)
+    return float(np.sum(s * s / c) - parity_ss)
 
 
 def pattern_period(t_s: np.ndarray, n_marks: int) -> int | None:
@@ -420,9 +426,9 @@ def pattern_period(t_s: np.ndarray, n_marks: int) -> int | None:
     if top < max(m2, 4):
         return None
     periods = np.arange(4, top + 1, 2)
-    ess = {int(p): _folded_ess(q, int(p)) for p in periods}
-    par = np.arange(n) % 2
-    total = float(np.sum(q * q) - np.sum(np.bincount(par, q, 2) ** 2 / np.bincount(par, None, 2)))
+    parity_ss = _parity_ss(q)
+    ess = {int(p): _folded_ess(q, int(p), parity_ss) for p in periods}
+    total = float(np.sum(q * q) - parity_ss)
     sigma2 = min((total - ess[p]) / (n - p) for p in ess)
     if not sigma2 > 0:
         return None
