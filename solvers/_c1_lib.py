@@ -553,6 +553,22 @@ def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: fl
     return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))
 
 
+def _reinsch_bands(t: np.ndarray) -> tuple:
+    """The band terms of Reinsch's system ``A = R + lam Q^T Q`` at the knots ``t`` (Green and Silverman, Sec. 2.3).
+
+    Returns ``a, b, c`` (column ``j`` of ``Q``, interior knot ``j + 1``: its rows ``j, j + 1, j + 2``),
+    ``(r0, r1)`` the diagonal and first super-diagonal of ``R`` (tridiagonal) and ``(q0, q1, q2)``
+    the diagonal and first two super-diagonals of ``Q^T Q`` (pentadiagonal): ``q0[j] = (Q^T Q)[j, j]``,
+    ``q1[j] = (Q^T Q)[j, j + 1]``, ``q2[j] = (Q^T Q)[j, j + 2]``.
+    """
+    h = np.diff(t)
+    a, c = 1.0 / h[:-1], 1.0 / h[1:]
+    b = -a - c
+    r = ((h[:-1] + h[1:]) / 3, h[1:-1] / 6)
+    q = (a * a + b * b + c * c, b[:-1] * a[1:] + c[:-1] * b[1:], c[:-2] * a[2:])
+    return a, b, c, r, q
+
+
 def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndarray:
     """Values at the knots of the cubic smoothing spline of ``(t, y)`` (Reinsch's algorithm).
 
@@ -570,14 +586,11 @@ def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndar
         Smoothing (units of ``y^2 / (y/t^2)^2 / t``); 0 interpolates.
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
-    h = np.diff(t)
-    a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j of Q (interior knot j + 1): rows j, j + 1, j + 2
-    b = -a - c
-    m = t.size - 2
-    bands = np.zeros((3, m))  # upper form: bands[2] the diagonal, bands[1] the first super-diagonal
-    bands[2] = (h[:-1] + h[1:]) / 3 + lam * (a * a + b * b + c * c)
-    bands[1, 1:] = h[1:-1] / 6 + lam * (b[:-1] * a[1:] + c[:-1] * b[1:])
-    bands[0, 2:] = lam * c[:-2] * a[2:]
+    a, b, c, (r0, r1), (q0, q1, _) = _reinsch_bands(t)
+    bands = np.zeros((3, t.size - 2))  # upper form: bands[2] the diagonal, bands[1] the first super-diagonal
+    bands[2] = r0 + lam * q0
+    bands[1, 1:] = r1 + lam * q1
+    bands[0, 2:] = lam * c[:-2] * a[2:]  # lam * q2, in the order this function always took
     gamma = solveh_banded(bands, a * y[:-2] + b * y[1:-1] + c * y[2:])
     q_gamma = np.zeros(t.size)
     q_gamma[:-2] += a * gamma
@@ -606,21 +619,16 @@ def smoothing_spline_trace(t: np.ndarray, lams) -> np.ndarray:
     """
     t = np.asarray(t, float)
     lams = np.atleast_1d(np.asarray(lams, float))
-    h = np.diff(t)
-    a, c = 1.0 / h[:-1], 1.0 / h[1:]
-    b = -a - c
+    _, _, _, (r0, r1), (b0, b1, b2) = _reinsch_bands(t)
     m = t.size - 2
-    b0 = a * a + b * b + c * c                       # (Q^T Q)[j, j]
-    b1 = b[:-1] * a[1:] + c[:-1] * b[1:]             # (Q^T Q)[j, j + 1]
-    b2 = c[:-2] * a[2:]                              # (Q^T Q)[j, j + 2]
     k = lams.size
     d = np.empty((m, k))
     l1 = np.zeros((m, k))  # L[j + 1, j]
     l2 = np.zeros((m, k))  # L[j + 2, j]
     for i, lam in enumerate(lams):
         bands = np.zeros((3, m))
-        bands[2] = (h[:-1] + h[1:]) / 3 + lam * b0
-        bands[1, 1:] = h[1:-1] / 6 + lam * b1
+        bands[2] = r0 + lam * b0
+        bands[1, 1:] = r1 + lam * b1
         bands[0, 2:] = lam * b2
         u = cholesky_banded(bands)  # A = U^T U, U upper: u[2] diagonal, u[1, j + 1] = U[j, j + 1], u[0, j + 2] = U[j, j + 2]
         diag = u[2]

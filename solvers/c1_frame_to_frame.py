@@ -244,14 +244,14 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
         The half-power frequency of the chosen smoothing.
     """
     half = 0.5 / f_fr_hz
-    lam, cutoff_hz = gcv_lambda(t_obs, theta)
-    spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
+    _, cutoff_hz, fitted = gcv_lambda(t_obs, theta)
+    spline = CubicSpline(t_obs, fitted, bc_type="natural")
     # beyond the first and last samples (by less than a frame period) the natural spline goes on straight
     ias = (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
     return ias, cutoff_hz
 
 
-def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float]:
+def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float, np.ndarray]:
     """Smoothing parameter of the cubic smoothing spline by generalised cross-validation.
 
     ``GCV(lam) = n RSS(lam) / (n - gamma tr H(lam))^2`` (Craven and Wahba's with ``gamma = 1``;
@@ -260,7 +260,8 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     three per octave, ``n_grid`` of them (down to ``f_s / 128``); ``lam = 1 / (h (2 pi f_c)^4)``.
     The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`),
     the trace of its hat matrix the exact one at the samples' own times
-    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam`` and ``f_c`` (Hz).
+    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam``, ``f_c`` (Hz) and the
+    spline's values at ``t`` for that ``lam``.
 
     The trace of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h``
     apart (a first version) is exact only for equally spaced samples (a phone's timestamps
@@ -276,11 +277,12 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     traces = smoothing_spline_trace(t, lams)
     best = None
     for f_c, lam, tr in zip(grid, lams, traces):
-        rss = float(np.sum((smoothing_spline_values(t, y, lam) - y) ** 2))
+        fitted = smoothing_spline_values(t, y, lam)
+        rss = float(np.sum((fitted - y) ** 2))
         score = n * rss / max(n - GCV_GAMMA * float(tr), 1.0) ** 2
         if best is None or score < best[0]:
-            best = (score, float(lam), float(f_c))
-    return best[1], best[2]
+            best = (score, float(lam), float(f_c), fitted)
+    return best[1], best[2], best[3]
 
 
 def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
