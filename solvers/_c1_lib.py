@@ -17,7 +17,8 @@ Small pure functions:
   (the screw mark, the stain: Sec. 3.3.1, M1/M2) by circular cross-correlation;
 - :func:`unwrap_lattice` - unfolding the wagon wheel of a ``1/K``-periodic angle
   with a rough speed (Sec. 3.3.1);
-- :func:`smoothing_spline_values` - the cubic smoothing spline of an angle law (Reinsch).
+- :func:`smoothing_spline_values` - the cubic smoothing spline of an angle law (Reinsch);
+- :func:`running_nanmedian` - a centred running median that ignores NaNs.
 """
 
 from __future__ import annotations
@@ -551,6 +552,19 @@ def rectify_angles(theta_rev: np.ndarray, eps: float, tilt_rev: float) -> np.nda
 def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: float) -> np.ndarray:
     """Second-harmonic radius term ``eps R / 2 cos(2 (phi - tilt))`` of the ellipse."""
     return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))
+
+
+def running_nanmedian(x: np.ndarray, width: int, min_count: int = 1) -> np.ndarray:
+    """Centred running median over ``width`` samples, NaNs ignored.
+
+    NaN where the window holds fewer than ``min_count`` (at least 1) values that are not NaN.
+    """
+    h = width // 2
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(x, h, constant_values=np.nan), width)
+    enough = np.sum(~np.isnan(win), axis=1) >= min_count
+    with np.errstate(all="ignore"):
+        med = np.nanmedian(np.where(enough[:, None], win, 0.0), axis=1)  # no all-NaN window left to warn about
+    return np.where(enough, med, np.nan)
 
 
 def _reinsch_bands(t: np.ndarray) -> tuple:

@@ -19,7 +19,7 @@ from scipy.interpolate import PchipInterpolator
 
 from harness.errors import HarnessError
 
-from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, unwrap_lattice
+from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, running_nanmedian, unwrap_lattice
 from solvers._c1_track import Geometry, Track
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
@@ -165,11 +165,7 @@ def mark_increments(track: Track, geo: Geometry, direction: str, quality: float 
     speed = np.diff(ang) / dt
     speed[~(good[1:] & good[:-1])] = np.nan
     # centred running median of 5: the speed is smooth, the feature's angle is noisy (few pixels)
-    win = np.lib.stride_tricks.sliding_window_view(np.pad(speed, 2, constant_values=np.nan), 5)
-    enough = np.sum(np.isfinite(win), axis=1) >= 3
-    with np.errstate(all="ignore"):
-        med = np.nanmedian(np.where(enough[:, None], win, 0.0), axis=1)
-    return np.where(enough, med * dt, np.nan)
+    return running_nanmedian(speed, 5, min_count=3) * dt
 
 
 def mark_speed_rough(track: Track) -> np.ndarray:

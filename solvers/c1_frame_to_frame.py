@@ -31,14 +31,13 @@ that local motion, so a lost frame cannot make the count of turns slip.
 from __future__ import annotations
 
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from harness.errors import HarnessError
-from solvers._c1_lib import smoothing_spline_trace, smoothing_spline_values, wrap_half
+from solvers._c1_lib import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
 from solvers._c1_post import scan_index, unwrap_blades
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 from solvers._c1_track import Geometry, Track
@@ -122,7 +121,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
         return theta, kept
     dt = np.diff(t_s)
     v = np.where(pair, wrap_half(np.diff(np.where(ok, wrapped, 0.0)), period) / dt, np.nan)
-    v_loc = _running_nanmedian(v, SPEED_WINDOW)
+    v_loc = running_nanmedian(v, SPEED_WINDOW)
     dev = v - v_loc
     # the noise of the moving frames (the still start's is far smaller and would set the scale)
     moving = np.isfinite(dev) & (np.abs(v_loc * dt) > STILL_REV)
@@ -133,7 +132,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
     if good.sum() < 3:
         return theta, kept
     mid = 0.5 * (t_s[1:] + t_s[:-1])
-    v_loc = np.interp(mid, mid[good], _running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
+    v_loc = np.interp(mid, mid[good], running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
     inc = np.concatenate([[0.0], np.cumsum(v_loc * dt)])  # the local motion, integrated
     # a frame is a candidate if one of its steps is a good speed sample: a chance match inside a
     # run of blurred frames has no consistent neighbour
@@ -193,7 +192,7 @@ def lattice_check(theta: np.ndarray, kept: np.ndarray, lattice: np.ndarray) -> t
     turns = np.round(np.diff(d))
     fix = np.concatenate([[0.0], np.cumsum(turns)])
     d = d - fix
-    ref = _running_nanmedian(d, 9)
+    ref = running_nanmedian(d, 9)
     dev = d - ref
     tol = max(LATTICE_FLOOR_REV, LATTICE_SIGMAS * 1.4826 * float(np.median(np.abs(dev))))
     off = np.abs(dev) > tol
@@ -220,15 +219,6 @@ def _in_runs(mask: np.ndarray, length: int) -> np.ndarray:
         if hi - lo >= length:
             out[lo:hi] = True
     return out
-
-
-def _running_nanmedian(x: np.ndarray, width: int) -> np.ndarray:
-    """Centred running median over ``width`` samples, NaNs ignored (NaN where the window has none)."""
-    h = width // 2
-    win = np.lib.stride_tricks.sliding_window_view(np.pad(x, h, constant_values=np.nan), width)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows
-        return np.nanmedian(win, axis=1)
 
 
 def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, float]:
