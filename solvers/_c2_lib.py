@@ -95,6 +95,9 @@ REGULAR_S = 1e-7
 #: 0.23 s at 30 fps, 0.12 s at 60 fps).
 JITTER_FIT_FRAMES = 7
 
+#: The jitter correction's unfolded frequency per frame is smoothed over this (s) (:meth:`View.corrected`).
+JITTER_SMOOTH_S = 0.5
+
 #: On irregular frame times the search's ``{S, N}`` table is scored again, on the corrected views, for this many
 #: of its best ``{S, N}`` per view and direction (the raw frames' phase misleads it beyond ~1 ms at 60 fps).
 JITTER_RESCORE = 3
@@ -273,7 +276,8 @@ class View:
 
     Derived: ``period_s`` (the grid's period), ``offset_s`` (``t_j`` minus the grid), ``gain``
     (``1 / (f_fr (t_j - t_{j-1}))``, ``j >= 1``: a column's delay in frames is ``i f_fr / f_sh`` times it),
-    ``regular`` (offsets below 0.1 us: nothing to correct).
+    ``regular`` (offsets below 0.1 us: nothing to correct); ``jitter_phase_rms_rad`` (None but on a view
+    returned by :meth:`corrected` for irregular frame times).
     """
 
     name: str
@@ -286,6 +290,7 @@ class View:
     A: np.ndarray = field(init=False, repr=False)
     phi: np.ndarray = field(init=False, repr=False)
     gate: np.ndarray = field(init=False, repr=False)
+    jitter_phase_rms_rad: float | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
         n = self.w.shape[1]
@@ -325,30 +330,30 @@ class View:
         self._fast_cache: dict = {}
         self._corrected: dict = {}
 
-    def corrected(self, S: int, N: int, *, smooth_s: float = 0.5, fit_frames: int = JITTER_FIT_FRAMES) -> View:
+    def corrected(self, S: int, N: int) -> View:
         """This view with the analytic signal of irregularly timed frames made consistent with their times (beyond the paper).
 
         A sinusoid of frequency ``f`` sampled at ``t_j = t0 + j T + e_j`` has, in the sequence, the phase
         ``2 pi f (t0 + j T) + 2 pi f e_j``; ``f = S f_alias + N / T`` folds the first term, not the second
         (white, broadband), of which the Hilbert transform along the frames keeps only about half. With
         ``beta_j = S 2 pi f_j e_j`` (``f_j`` the unfolded frequency of candidate ``{S, N}``, column-averaged,
-        smoothed over ``smooth_s``) and ``Psi_j`` the grid phase (the cumulative aliased step of ``f_j``), each
-        column's ``w_j = Re(c_j e^{i (Psi_j + beta_j)})`` is fitted for a slowly varying complex ``c`` by least
-        squares over ``fit_frames`` frames (:func:`_local_phase_fit`: exact in ``beta``, whatever its size). The
-        view returned has ``A = |c|``, ``phi = arg(c e^{i Psi}) + beta``: unfolded with ``{S, N}``, the phase of
-        each column at its real exposure times ``t_j + i / f_sh``; its ``jitter_phase_rms_rad`` is the RMS of
-        ``beta``. Only meaningful for that ``{S, N}``; ``self`` on a regular video.
+        smoothed over :data:`JITTER_SMOOTH_S`) and ``Psi_j`` the grid phase (the cumulative aliased step of
+        ``f_j``), each column's ``w_j = Re(c_j e^{i (Psi_j + beta_j)})`` is fitted for a slowly varying complex
+        ``c`` by least squares over :data:`JITTER_FIT_FRAMES` frames (:func:`_local_phase_fit`: exact in
+        ``beta``, whatever its size). The view returned has ``A = |c|``, ``phi = arg(c e^{i Psi}) + beta``:
+        unfolded with ``{S, N}``, the phase of each column at its real exposure times ``t_j + i / f_sh``; its
+        ``jitter_phase_rms_rad`` is the RMS of ``beta``. Only meaningful for that ``{S, N}``; ``self`` on a regular video.
         """
         if self.regular:
             return self
-        key = (int(S), int(N), smooth_s, int(fit_frames))
+        key = (int(S), int(N))
         if key not in self._corrected:
             v, w = copy.copy(self), np.asarray(self.w, dtype=float)
             for _ in range(JITTER_PASSES):  # the step of the frames as they are, then the corrected one's
                 f = (S * v._step / TWO_PI + N) / self.period_s  # unfolded frequency (Hz) per frame interval
-                f = smooth(np.concatenate([f[:1], f]), round(smooth_s / self.period_s))
+                f = smooth(np.concatenate([f[:1], f]), round(JITTER_SMOOTH_S / self.period_s))
                 beta = (S * TWO_PI) * f * self.offset_s
-                A, phi_seq = _local_phase_fit(w, S * TWO_PI * (f * self.period_s - N), beta, fit_frames)
+                A, phi_seq = _local_phase_fit(w, S * TWO_PI * (f * self.period_s - N), beta, JITTER_FIT_FRAMES)
                 v._set_analytic(A, phi_seq + beta, phi_seq=phi_seq)
             v.jitter_phase_rms_rad = float(np.sqrt(np.mean(beta ** 2)))
             self._corrected[key] = v

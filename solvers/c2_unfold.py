@@ -506,7 +506,7 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
         out["modes_hz"][v.name] = fit.f0_hz
         out["views"][v.name] = {"S": S, "N": N, "rho": lib.score(rho, energy), "peak_frame": jp + 1,
                                 "peak_hz": f_peak, "fit_ok": fit.ok, "zeta": fit.zeta if fit.ok else None}
-        if hasattr(v, "jitter_phase_rms_rad"):  # irregular frame times only: regular results stay as they were
+        if v.jitter_phase_rms_rad is not None:  # irregular frame times only: regular results stay as they were
             out["views"][v.name]["jitter_phase_rms_rad"] = v.jitter_phase_rms_rad
     out["direction_scores"] = {
         d: {n: {"S": b["SN"][n][0], "N": b["SN"][n][1], "rho": b["scores"][n]} for n in b["SN"]}
@@ -558,7 +558,7 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         doc["jitter_phase_rms_rad"] = round(jitter, 4)
         doc["jitter_warning"] = None
     if jitter > JITTER_WARN_RAD:
-        e_ms = 1e3 * float(np.std(lib.frame_grid(t)[1]))
+        e_ms = 1e3 * float(np.std(views[0].offset_s))  # the frame times' offsets from their grid (lib.frame_grid)
         doc["jitter_warning"] = (
             f"frame times wander by {e_ms:.2f} ms RMS, a jitter phase 2 pi f e_j of "
             f"{doc['jitter_phase_rms_rad']:.2f} rad RMS at these modes (above {JITTER_WARN_RAD} rad): the jitter "
