@@ -31,14 +31,13 @@ that local motion, so a lost frame cannot make the count of turns slip.
 from __future__ import annotations
 
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from harness.errors import HarnessError
-from solvers._c1_lib import smoothing_spline_trace, smoothing_spline_values, wrap_half
+from solvers._c1_lib import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
 from solvers._c1_post import scan_index, unwrap_blades
 from solvers._c1_run import Analysis, analyse, main, write_outputs
 from solvers._c1_track import Geometry, Track
@@ -122,7 +121,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
         return theta, kept
     dt = np.diff(t_s)
     v = np.where(pair, wrap_half(np.diff(np.where(ok, wrapped, 0.0)), period) / dt, np.nan)
-    v_loc = _running_nanmedian(v, SPEED_WINDOW)
+    v_loc = running_nanmedian(v, SPEED_WINDOW)
     dev = v - v_loc
     # the noise of the moving frames (the still start's is far smaller and would set the scale)
     moving = np.isfinite(dev) & (np.abs(v_loc * dt) > STILL_REV)
@@ -133,7 +132,7 @@ def unwrap_feature(t_s: np.ndarray, wrapped: np.ndarray, ok: np.ndarray,
     if good.sum() < 3:
         return theta, kept
     mid = 0.5 * (t_s[1:] + t_s[:-1])
-    v_loc = np.interp(mid, mid[good], _running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
+    v_loc = np.interp(mid, mid[good], running_nanmedian(np.where(good, v, np.nan), SPEED_WINDOW)[good])
     inc = np.concatenate([[0.0], np.cumsum(v_loc * dt)])  # the local motion, integrated
     # a frame is a candidate if one of its steps is a good speed sample: a chance match inside a
     # run of blurred frames has no consistent neighbour
@@ -193,7 +192,7 @@ def lattice_check(theta: np.ndarray, kept: np.ndarray, lattice: np.ndarray) -> t
     turns = np.round(np.diff(d))
     fix = np.concatenate([[0.0], np.cumsum(turns)])
     d = d - fix
-    ref = _running_nanmedian(d, 9)
+    ref = running_nanmedian(d, 9)
     dev = d - ref
     tol = max(LATTICE_FLOOR_REV, LATTICE_SIGMAS * 1.4826 * float(np.median(np.abs(dev))))
     off = np.abs(dev) > tol
@@ -222,15 +221,6 @@ def _in_runs(mask: np.ndarray, length: int) -> np.ndarray:
     return out
 
 
-def _running_nanmedian(x: np.ndarray, width: int) -> np.ndarray:
-    """Centred running median over ``width`` samples, NaNs ignored (NaN where the window has none)."""
-    h = width // 2
-    win = np.lib.stride_tricks.sliding_window_view(np.pad(x, h, constant_values=np.nan), width)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows
-        return np.nanmedian(win, axis=1)
-
-
 def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float) -> tuple[np.ndarray, float]:
     """Mean speed over each scored window ``[t_j - T/2, t_j + T/2]`` from samples of the angle law.
 
@@ -244,14 +234,14 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
         The half-power frequency of the chosen smoothing.
     """
     half = 0.5 / f_fr_hz
-    lam, cutoff_hz = gcv_lambda(t_obs, theta)
-    spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
+    _, cutoff_hz, fitted = gcv_lambda(t_obs, theta)
+    spline = CubicSpline(t_obs, fitted, bc_type="natural")
     # beyond the first and last samples (by less than a frame period) the natural spline goes on straight
     ias = (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
     return ias, cutoff_hz
 
 
-def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float]:
+def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, float, np.ndarray]:
     """Smoothing parameter of the cubic smoothing spline by generalised cross-validation.
 
     ``GCV(lam) = n RSS(lam) / (n - gamma tr H(lam))^2`` (Craven and Wahba's with ``gamma = 1``;
@@ -260,7 +250,8 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     three per octave, ``n_grid`` of them (down to ``f_s / 128``); ``lam = 1 / (h (2 pi f_c)^4)``.
     The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`),
     the trace of its hat matrix the exact one at the samples' own times
-    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam`` and ``f_c`` (Hz).
+    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam``, ``f_c`` (Hz) and the
+    spline's values at ``t`` for that ``lam``.
 
     The trace of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h``
     apart (a first version) is exact only for equally spaced samples (a phone's timestamps
@@ -276,11 +267,12 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     traces = smoothing_spline_trace(t, lams)
     best = None
     for f_c, lam, tr in zip(grid, lams, traces):
-        rss = float(np.sum((smoothing_spline_values(t, y, lam) - y) ** 2))
+        fitted = smoothing_spline_values(t, y, lam)
+        rss = float(np.sum((fitted - y) ** 2))
         score = n * rss / max(n - GCV_GAMMA * float(tr), 1.0) ** 2
         if best is None or score < best[0]:
-            best = (score, float(lam), float(f_c))
-    return best[1], best[2]
+            best = (score, float(lam), float(f_c), fitted)
+    return best[1], best[2], best[3]
 
 
 def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
