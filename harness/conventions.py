@@ -67,10 +67,41 @@ def check_stored_rotation(rotation_deg: int, direction: str) -> None:
 #: The SURVISHNO 2019 audio lag (paper, Sec. 3.5).
 SURVISHNO_AUDIO_LAG_S = 0.127
 
+#: The SURVISHNO phone's readout fraction ``f_fr N_C / f_sh``: its scan of the ``N_C`` columns lasts
+#: 0.923 of a frame period (paper Sec. 3.4: ``f_sh = f_fr N_C / 0.923``, about 35 100 Hz for 1080 columns).
+SURVISHNO_READOUT_FRACTION = 0.923
+
 
 def frame_times_s(n_frames: int, f_fr_hz: float) -> np.ndarray:
     """Frame times ``t_j = j / f_fr_hz`` for ``j = 0 .. n_frames - 1``, in s."""
     return np.arange(n_frames, dtype=float) / float(f_fr_hz)
+
+
+def scan_index_of(x, n_columns: int, direction: str) -> np.ndarray:
+    """Scan index ``i`` of image column(s) ``x``, which may be fractional (sub-pixel).
+
+    ``i = x`` for a left-to-right scan, ``i = n_columns - 1 - x`` for right to
+    left. The map is its own inverse: the column of scan index ``i`` is
+    ``scan_index_of(i, n_columns, direction)``.
+
+    Parameters
+    ----------
+    x : int, float or array_like
+        Image column(s), 0 at the left edge of the upright frame.
+    n_columns : int
+        Number of image columns ``N_C``.
+    direction : {"rtl", "ltr"}
+        Scan direction in the image.
+
+    Returns
+    -------
+    ndarray
+        ``i(x)``, 0 for the first exposed column; the dtype of ``x``.
+    """
+    if direction not in SCAN_DIRECTIONS:
+        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
+    x = np.asarray(x)
+    return x if direction == "ltr" else (n_columns - 1) - x
 
 
 def scan_index(n_columns: int, direction: str) -> np.ndarray:
@@ -86,12 +117,9 @@ def scan_index(n_columns: int, direction: str) -> np.ndarray:
     Returns
     -------
     ndarray of int, shape (n_columns,)
-        ``i[x]``: 0 for the first exposed column.
+        ``i[x]``: 0 for the first exposed column (:func:`scan_index_of` of every column).
     """
-    if direction not in SCAN_DIRECTIONS:
-        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
-    x = np.arange(n_columns)
-    return x if direction == "ltr" else n_columns - 1 - x
+    return scan_index_of(np.arange(n_columns), n_columns, direction)
 
 
 def column_times_s(frame_index: int | np.ndarray, n_columns: int, f_fr_hz: float, f_sh_hz: float,

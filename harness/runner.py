@@ -151,6 +151,11 @@ def solvers_dir() -> Path:
     return Path(list(spec.submodule_search_locations)[0]).resolve()
 
 
+def solver_library_dir() -> Path:
+    """The folder of :mod:`solvers.lib`, the solver library every run may import (read-only)."""
+    return solvers_dir() / "lib"
+
+
 def baseline_names() -> list[str]:
     """The baseline modules of ``solvers/`` (files not starting with ``_``)."""
     return sorted(p.stem for p in solvers_dir().glob("*.py") if not p.name.startswith("_"))
@@ -260,17 +265,17 @@ def file_hash(path: Path) -> str:
 
 
 def harness_source_hash() -> str:
-    """SHA-256 over every source file of the installed ``harness`` package (path and content).
+    """SHA-256 over every source file of the ``harness`` package and of ``solvers/lib`` (path and content).
 
-    Solvers import the harness (``harness.io``, ``harness.solver_api``...), so
-    a change to any of its modules may change their results even when the
-    version string does not move: the cache key covers the code itself.
+    Solvers import both (``harness.io``, ``harness.solver_api``, the solver
+    library...), so a change to any of their modules may change their results
+    even when the version string does not move: the cache key covers the code itself.
     """
-    root = Path(harness.__file__).resolve().parent
     h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        if _SKIP.isdisjoint(path.relative_to(root).parts):
-            h.update(f"{path.relative_to(root).as_posix()}\0{file_hash(path)}\0".encode())
+    for root in (Path(harness.__file__).resolve().parent, solver_library_dir()):
+        for path in sorted(root.rglob("*.py")):
+            if _SKIP.isdisjoint(path.relative_to(root).parts):
+                h.update(f"{root.name}/{path.relative_to(root).as_posix()}\0{file_hash(path)}\0".encode())
     return h.hexdigest()
 
 
@@ -305,7 +310,7 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
             ro.append((str(entry.root), "/opt/harness/solvers"))
             code_in = "/opt/harness/solvers"
         else:
-            ro.append((str(entry.root), code_in))
+            ro += [(str(entry.root), code_in), (str(solver_library_dir()), "/opt/harness/solvers/lib")]
         pythonpath = "/opt/harness"
     else:
         video_in, out_in, code_in, ro = str(video.resolve()), str(out), str(entry.root), []

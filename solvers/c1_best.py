@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers._c1_post import column_of_index, ias_from_angles, smooth_zero_phase, unwrap_blades
-from solvers._c1_run import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_speed import column_of_index, ias_from_angles, smooth_zero_phase, unwrap_blades
+from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
 
 NAME = "c1_best"
 METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit (with curvature) of all blade edges on 4 radii "

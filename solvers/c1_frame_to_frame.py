@@ -7,7 +7,7 @@ inside the white disc, circles on the rotor's plane, with the mean, the first
 harmonic and every multiple of the blade and hole counts removed; what is
 left is the singular feature (the screw mark ``M_1`` or the stain ``M_2`` of
 Fig. 4), found on the still start and tracked in every frame by circular
-cross-correlation (:mod:`solvers._c1_track`).
+cross-correlation (:mod:`solvers.lib.c1_track`).
 
 The feature is small and close to the pole, but it is seen once a turn, not
 once a blade: since the fan turns slower than ``f_fr / 2``, "the angle
@@ -37,10 +37,10 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from harness.errors import HarnessError
-from solvers._c1_lib import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
-from solvers._c1_post import scan_index, unwrap_blades
-from solvers._c1_run import Analysis, analyse, main, write_outputs
-from solvers._c1_track import Geometry, Track
+from solvers.lib.c1_core import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
+from solvers.lib.c1_speed import scan_index, unwrap_blades
+from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_track import Geometry, Track
 
 NAME = "c1_frame_to_frame"
 METHOD = ("singular feature (screw mark / stain) tracked in every frame around the per-frame centre, its angle at "
@@ -161,7 +161,7 @@ def lattice_check(theta: np.ndarray, kept: np.ndarray, lattice: np.ndarray) -> t
     The feature is unwrapped on its own (:func:`unwrap_feature`); across a run of lost frames
     (autofocus blur) a run of chance matches moving consistently can carry it off by whole
     turns, which no test on the feature alone excludes. The blade lattice, unfolded with the
-    single-frame speed (:func:`solvers._c1_post.unwrap_blades`, the angle law of the other
+    single-frame speed (:func:`solvers.lib.c1_speed.unwrap_blades`, the angle law of the other
     three solvers), gives the true increments between any two frames to a small fraction of
     a turn: between consecutive kept frames, the feature's increment is given the lattice's
     count of whole turns (the feature's own fraction kept), and a frame still further from the
@@ -248,9 +248,9 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     :data:`GCV_GAMMA`, the modified GCV of Kim and Gu, 2004), minimised over the
     half-power frequencies ``f_c`` from ``f_s / 2`` down (``f_s`` the mean sampling rate),
     three per octave, ``n_grid`` of them (down to ``f_s / 128``); ``lam = 1 / (h (2 pi f_c)^4)``.
-    The residuals are those of the spline itself (:func:`solvers._c1_lib.smoothing_spline_values`),
+    The residuals are those of the spline itself (:func:`solvers.lib.c1_core.smoothing_spline_values`),
     the trace of its hat matrix the exact one at the samples' own times
-    (:func:`solvers._c1_lib.smoothing_spline_trace`). Returns ``lam``, ``f_c`` (Hz) and the
+    (:func:`solvers.lib.c1_core.smoothing_spline_trace`). Returns ``lam``, ``f_c`` (Hz) and the
     spline's values at ``t`` for that ``lam``.
 
     The trace of the equivalent filter ``H(f) = 1 / (1 + lam h (2 pi f)^4)`` of samples ``h``

@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers._c1_lib import circular_mean, unwrap_lattice
-from solvers._c1_post import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
+from solvers.lib.c1_core import circular_mean, unwrap_lattice
+from solvers.lib.c1_speed import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
                               start_up_seeds)
-from solvers._c1_run import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
 
 NAME = "c1_recursive"
 METHOD = "blade edges on one circle moved to mid-frame by eq. 1, wagon wheel unfolded by recursion from the still start"

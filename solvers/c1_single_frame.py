@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers._c1_post import column_time_s, scan_sign
-from solvers._c1_run import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_speed import column_time_s, scan_sign
+from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
 
 NAME = "c1_single_frame"
 METHOD = "least-squares blade-edge angle vs rolling-shutter time within each frame, on one circle"

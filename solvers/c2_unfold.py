@@ -10,7 +10,7 @@ Pipeline
        takes the row of the minimum) -- :func:`column_positions`; a second
        pass with wider crops follows if the beam outgrew them. Columns are
        binned to at most 240 per view and their mean over the frames removed.
-    2. *Unfold* (paper step 2): :mod:`solvers._c2_lib` -- Hilbert transform,
+    2. *Unfold* (paper step 2): :mod:`solvers.lib.c2_core` -- Hilbert transform,
        ``phi_SN = S phi + 2 pi N j``, interpolation to ``t_1j``, the power
        ratio ``rho_j``; ``{S, N}`` per view, the scan direction and ``f_sh``
        (from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85``) shared,
@@ -24,7 +24,7 @@ Beyond the paper (each measured on simulated data in ``tests/test_solver_c2*.py`
 and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
 
 - the modes come from a constant-drive resonance fit
-  (:func:`solvers._c2_lib.fit_resonance`) instead of the envelope peak, which
+  (:func:`solvers.lib.c2_core.fit_resonance`) instead of the envelope peak, which
   lags the resonance during a sweep (tiny synthetic video: errors +0.03 /
   -0.02 Hz instead of -0.14 / -0.09 Hz);
 - ``rho`` is made blind to a rigid translation of the beam (the shaker's base
@@ -36,7 +36,7 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
   ``f_sh`` must however serve both modes, which breaks the tie
   (``direction_scores`` in ``C2.json``);
 - the real frame times (a phone's wander around ``j / f_fr``) wherever time enters, and the analytic
-  signal corrected for them per ``{S, N}`` (:meth:`solvers._c2_lib.View.corrected`, a local least-squares
+  signal corrected for them per ``{S, N}`` (:meth:`solvers.lib.c2_core.View.corrected`, a local least-squares
   fit of each column's phase at the real times): on the tiny video with 0.5 ms RMS jitter ``f_sh`` error
   +0.97 % -> +0.31 %; modes at their no-jitter accuracy at 30 and 60 fps (ltr60-tiny, 0.7 ms: within 0.04 Hz);
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
@@ -69,7 +69,7 @@ from scipy.ndimage import uniform_filter1d
 from harness import atomic, io
 from harness.errors import HarnessError
 from harness.solver_api import standalone_main
-from solvers import _c2_lib as lib
+from solvers.lib import c2_core as lib
 
 NAME = "c2_unfold"
 METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
@@ -468,7 +468,7 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
     ``paper=True`` runs the paper's steps 2 and 3 as written (for comparison): the paper's ``rho``
     (no rigid-motion removal), every frame counted (no aliased-frequency gate), and each mode read at
     the frame of maximal (unsmoothed) envelope, without the resonance fit; envelope and instantaneous
-    frequency of the ODS as it is (not :func:`solvers._c2_lib.rigid_envelope_frequency`).
+    frequency of the ODS as it is (not :func:`solvers.lib.c2_core.rigid_envelope_frequency`).
 
     Returns
     -------

@@ -18,9 +18,9 @@ from harness import io
 from harness.errors import HarnessError
 from harness.synth import c1 as synth_c1
 from solvers import c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
-from solvers._c1_model import FanModel, truth, write_model_video
-from solvers._c1_post import lattice_fits, mark_speed_rough
-from solvers._c1_run import analyse, main
+from models.fan import FanModel, truth, write_model_video
+from solvers.lib.c1_speed import lattice_fits, mark_speed_rough
+from solvers.lib.c1_pipeline import analyse, main
 
 SOLVERS = (c1_frame_to_frame, c1_recursive, c1_single_frame, c1_best)
 #: E bounds (%) on the tiny video, where the solvers reach ~1.5e-2 % (frame to frame: the singular feature, a

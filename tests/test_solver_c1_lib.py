@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers import _c1_lib as lib
-from solvers._c1_model import FanModel, angle_law, render_frame
+from solvers.lib import c1_core as lib
+from models.fan import FanModel, angle_law, render_frame
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +147,7 @@ def test_layout_edges_of_several_rings_at_once():
 
 
 def test_f_sh_estimate_is_kept_only_when_physical():
-    from solvers._c1_post import checked_f_sh
+    from solvers.lib.c1_speed import checked_f_sh
 
     full = 30.0 * 960
     f_sh, info = checked_f_sh(full / 0.923, full, 900)
@@ -179,7 +179,7 @@ def test_smoothing_spline_trace_is_the_hat_matrix_trace_at_irregular_times():
 
 
 def test_the_recursion_predicts_with_the_real_time_steps():
-    from solvers._c1_post import unwrap_recursive, unwrap_seeded
+    from solvers.lib.c1_speed import unwrap_recursive, unwrap_seeded
 
     rng = np.random.default_rng(0)
     t = np.arange(200) / 60 + rng.normal(0, 1.5e-3, 200)  # wander large next to a blade's period

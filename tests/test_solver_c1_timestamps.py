@@ -5,7 +5,7 @@ fraction of a millisecond around ``j / f_fr``. The scored IAS of frame ``j``
 is the mean speed over ``[t_j - T/2, t_j + T/2]`` at its real ``t_j``:
 ``c1_best`` and ``c1_recursive`` read the window's start on their angle law
 instead of taking the previous frame's window end
-(``solvers._c1_post.ias_from_angles``); ``c1_frame_to_frame`` reads both ends
+(``solvers.lib.c1_speed.ias_from_angles``); ``c1_frame_to_frame`` reads both ends
 on its spline of the feature's angles at their own times. Measured on the
 tiny preset, seed 0, 0.5 ms RMS, E (a fraction): c1_best 7.3e-7 (7.8e-7
 without the wander; 6.0e-4 with the real times ignored), c1_recursive 3.5e-6
@@ -13,7 +13,7 @@ without the wander; 6.0e-4 with the real times ignored), c1_recursive 3.5e-6
 
 0.7 ms RMS on other presets (seed 3): every solver's ``f_sh`` and every step of the
 wagon-wheel recursions predicted with speeds over the frames' real time steps
-(``solvers._c1_post``; with the nominal ``1/f_fr`` the recursion slipped and ``f_sh``
+(``solvers.lib.c1_speed``; with the nominal ``1/f_fr`` the recursion slipped and ``f_sh``
 came out 17 % high on noisy-tiny, or failed its check on ltr60-tiny), and the
 feature's count of turns checked against the blade lattice (``c1_frame_to_frame``,
 which lost two turns across the autofocus blur of pal25-tiny stored as the sensor reads
@@ -31,7 +31,8 @@ import pytest
 from harness.synth.contest import synthesize
 import json
 
-from solvers import _c1_post, c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
+from solvers import c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
+from solvers.lib import c1_speed
 
 #: E bounds (a fraction) on the wandering tiny contest: ~7-10x the measured figures.
 BOUND_E = {"c1_best": 1e-5, "c1_recursive": 3e-5, "c1_frame_to_frame": 5e-4}
@@ -64,7 +65,7 @@ def test_each_frame_is_scored_on_its_own_window(wandering, tmp_path, name):
 @pytest.mark.parametrize("name", ["c1_best", "c1_recursive"])
 def test_the_bound_fails_a_solver_that_ignores_the_real_times(wandering, tmp_path, monkeypatch, name):
     video, truth = wandering
-    regular = _c1_post.ias_from_angles
+    regular = c1_speed.ias_from_angles
 
     def as_if_regular(m_end, m_start0, f_fr_hz, t_s=None):
         return regular(m_end, m_start0, f_fr_hz)

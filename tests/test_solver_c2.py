@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from harness.errors import HarnessError
-from solvers import _c2_lib as lib
+from solvers.lib import c2_core as lib
 from solvers import c2_unfold
-from solvers._c2_sim import render_video, simulate_views
+from models.beam import render_video, simulate_views
 
 
 def make_views(**kw):
@@ -40,7 +40,7 @@ def test_coherence_closed_form_matches_a_grid_over_alpha():
 
 
 def test_phi2_is_the_second_cantilever_mode():
-    from solvers._c2_sim import phi2
+    from models.beam import phi2
     xi = np.linspace(0, 1, 2001)
     y = phi2(xi)
     assert y[0] == pytest.approx(0, abs=1e-12) and y[-1] == pytest.approx(1)

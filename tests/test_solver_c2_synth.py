@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from solvers import _c2_lib as lib
+from solvers.lib import c2_core as lib
 from solvers import c2_unfold
 
 c2 = pytest.importorskip("harness.synth.c2")

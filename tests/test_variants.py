@@ -30,7 +30,7 @@ import pytest
 from harness import io
 from harness.contest import load_contest
 from harness.synth import c1, c2, contest
-from harness.synth.c1 import SURVISHNO_SHUTTER_RATIO
+from harness.conventions import SURVISHNO_READOUT_FRACTION
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -240,18 +240,18 @@ def test_baselines_read_a_video_stored_as_the_phone_writes_it(tmp_path, preset):
 
 
 def _survishno_f_sh(track, geo, fits, direction):
-    return 30.0 * geo.width / SURVISHNO_SHUTTER_RATIO, {}
+    return 30.0 * geo.width / SURVISHNO_READOUT_FRACTION, {}
 
 
 @pytest.mark.parametrize("assume", ["rtl", "f_sh"])
 @pytest.mark.parametrize("preset", ["ltr60-tiny", "pal25-tiny"])
 def test_c1_bounds_fail_a_solver_assuming_the_survishno_camera(contests, tmp_path, monkeypatch, preset, assume):
-    from solvers import _c1_run
+    from solvers.lib import c1_pipeline
 
     if assume == "rtl":
-        monkeypatch.setattr(_c1_run, "estimate_direction", lambda track, fits: ("rtl", {}))
+        monkeypatch.setattr(c1_pipeline, "estimate_direction", lambda track, fits: ("rtl", {}))
     else:
-        monkeypatch.setattr(_c1_run, "estimate_f_sh", _survishno_f_sh)
+        monkeypatch.setattr(c1_pipeline, "estimate_f_sh", _survishno_f_sh)
     broken = run_rows(contests[preset], C1_SOLVERS, tmp_path)
     for solver in C1_SOLVERS:
         assert c1_failures(broken[solver]), solver
@@ -269,9 +269,9 @@ def test_c1_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(contes
 
 @pytest.mark.parametrize("preset", ["ltr60-tiny", "pal25-tiny"])
 def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, preset):
-    from solvers import _c2_lib
+    from solvers.lib import c2_core
 
-    monkeypatch.setattr(_c2_lib, "search", functools.partial(_c2_lib.search, directions=("rtl",)))
+    monkeypatch.setattr(c2_core, "search", functools.partial(c2_core.search, directions=("rtl",)))
     row = run_rows(contests[preset], ["c2_unfold"], tmp_path)["c2_unfold"]
     assert c2_failures(row) and not row["pass"]
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.conventions import frame_times_s, mean_speed_over_frames_hz
+from harness.conventions import SURVISHNO_AUDIO_LAG_S, frame_times_s, mean_speed_over_frames_hz
 from harness.synth import phone, zebra
 
 #: A SURVISHNO-like speed profile (s, rev/s): still, negative set points and ramps up to 14 rev/s, then a stop.
@@ -68,7 +68,7 @@ class C1Scenario:
 
 def c1_scenario(*, n_marks: int = 36, odd_ratio: float = 0.6, odd_mark: int = 7, jitter_std: float = 0.0,
                 ripple: float = 0.0, knots=SURVISHNO_LIKE_KNOTS, duration_s: float | None = None,
-                rate_hz: float = 48000.0, f_fr_hz: float = 30.0, audio_lag_s: float = 0.127, snr_db: float = 40.0,
+                rate_hz: float = 48000.0, f_fr_hz: float = 30.0, audio_lag_s: float = SURVISHNO_AUDIO_LAG_S, snr_db: float = 40.0,
                 highpass_hz: float = 20.0, clip: float = 0.9, polarity: int = 1, stereo: bool = False,
                 duty: float = 0.5, phase_rev: float = 0.137, seed: int = 0) -> C1Scenario:
     """A TTL soundtrack of a zebra tape for a speed profile, recorded by a phone, with the exact frame truth."""
@@ -123,7 +123,7 @@ class C2Scenario:
     truth_f_hz: np.ndarray
 
 
-def c2_scenario(*, knots=SHAKER_KNOTS, rate_hz: float = 48000.0, f_fr_hz: float = 30.0, audio_lag_s: float = 0.127,
+def c2_scenario(*, knots=SHAKER_KNOTS, rate_hz: float = 48000.0, f_fr_hz: float = 30.0, audio_lag_s: float = SURVISHNO_AUDIO_LAG_S,
                 snr_db: float = 40.0, highpass_hz: float = 20.0, clip: float = 0.9, gain: float = 0.8,
                 polarity: int = 1, stereo: bool = False, seed: int = 0) -> C2Scenario:
     """The generator's sine for a frequency profile, recorded by a phone, with the exact frame truth."""

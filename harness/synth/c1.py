@@ -28,15 +28,14 @@ from typing import Any
 import numpy as np
 
 from harness import atomic
-from harness.conventions import SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, check_stored_rotation, mean_speed_over_frames_hz
+from harness.conventions import (SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION,
+                                 check_stored_rotation, mean_speed_over_frames_hz)
 from harness.synth import phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
 from harness.synth.speed_profile import AngleLaw, drill_knots
 
 #: The paper's frame: 1080 columns (scanned) by 1920 rows, portrait.
 FULL_WIDTH_PX, FULL_HEIGHT_PX = 1080, 1920
-#: Scan duration as a fraction of the frame period (paper Sec. 3.4: f_sh = f_fr N_C / 0.923).
-SURVISHNO_SHUTTER_RATIO = 0.923
 
 
 @dataclass(frozen=True)
@@ -52,8 +51,8 @@ class C1Params:
     f_fr_hz: float = 30.0
     width_px: int = FULL_WIDTH_PX
     height_px: int = FULL_HEIGHT_PX
-    shutter_ratio: float = SURVISHNO_SHUTTER_RATIO
-    f_sh_hz: float = 30.0 * FULL_WIDTH_PX / SURVISHNO_SHUTTER_RATIO
+    shutter_ratio: float = SURVISHNO_READOUT_FRACTION
+    f_sh_hz: float = 30.0 * FULL_WIDTH_PX / SURVISHNO_READOUT_FRACTION
     scan_direction: str = "rtl"
     duration_s: float = 40.5
     exposure_s: float = 0.00025

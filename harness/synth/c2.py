@@ -41,12 +41,9 @@ import numpy as np
 from scipy import special
 
 from harness import atomic
-from harness.conventions import SURVISHNO_AUDIO_LAG_S, check_stored_rotation, column_times_s
+from harness.conventions import SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION, check_stored_rotation, column_times_s
 from harness.synth import beam
 from harness.synth.phone import frame_times_s, phone_input
-
-#: The scan of the SURVISHNO phone lasts 0.923 of a frame period (paper, Sec. 3.4): f_sh = f_fr N_C / 0.923.
-SURVISHNO_SHUTTER_RATIO = 0.923
 
 #: The paper's image: 1080 x 1920 portrait, the 1080 columns scanned (f_sh = 30 * 1080 = 32 400 Hz at least, Sec. 4.2).
 FULL_WIDTH_PX, FULL_HEIGHT_PX = 1080, 1920
@@ -280,7 +277,7 @@ def params_for(preset: str, *, scale: float | None = None, duration_s: float | N
     w, h = _even(FULL_WIDTH_PX * s), _even(FULL_HEIGHT_PX * s)
     knobs = dict(spec.knobs)
     f_fr = knobs.pop("f_fr_hz", 30.0)
-    shutter_ratio = knobs.pop("shutter_ratio", SURVISHNO_SHUTTER_RATIO)
+    shutter_ratio = knobs.pop("shutter_ratio", SURVISHNO_READOUT_FRACTION)
     base = C2Params(
         preset=preset, scale=s, f_fr_hz=f_fr, width_px=w, height_px=h,
         f_sh_hz=f_fr * w / shutter_ratio, scan_direction="rtl", duration_s=dur,

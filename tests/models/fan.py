@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.conventions import column_times_s, mean_speed_over_frames_hz
+from harness.conventions import SURVISHNO_READOUT_FRACTION, column_times_s, mean_speed_over_frames_hz
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +45,7 @@ class FanModel:
     ellipse: float = 1.0          # y scale of the rotor image
     orbit_px: float = 0.8         # once-per-rev centre orbit
     fps_hz: float = 30.0
-    shutter_ratio: float = 0.923  # f_sh = fps * width / ratio
+    shutter_ratio: float = SURVISHNO_READOUT_FRACTION  # f_sh = fps * width / ratio
     direction: str = "rtl"
     duration_s: float = 4.0
     t_still_s: float = 0.6

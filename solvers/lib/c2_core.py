@@ -78,7 +78,7 @@ from scipy import fft as sp_fft
 from scipy.ndimage import uniform_filter1d
 from scipy.signal import savgol_filter
 
-from harness.conventions import SCAN_DIRECTIONS
+from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 
 TWO_PI = 2.0 * np.pi
 
@@ -152,14 +152,9 @@ def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float)
     """Delay of image columns ``x`` after the frame time, in frames: ``i(x) * readout / n_columns``.
 
     ``readout = f_fr * n_columns / f_sh``, so this is ``i(x) * f_fr / f_sh``. ``x`` may be fractional
-    (the centre of a bin of columns); ``i(x)`` is the scan index of ``harness.conventions.scan_index``
-    (``x`` for ``ltr``, ``n_columns - 1 - x`` for ``rtl``), extended linearly.
+    (the centre of a bin of columns); ``i(x)`` is :func:`harness.conventions.scan_index_of`.
     """
-    if direction not in SCAN_DIRECTIONS:
-        raise ValueError(f"scan direction must be one of {SCAN_DIRECTIONS}, not {direction!r}")
-    x = np.asarray(x, dtype=float)
-    i = x if direction == "ltr" else (n_columns - 1) - x
-    return i * (readout / n_columns)
+    return scan_index_of(np.asarray(x, dtype=float), n_columns, direction) * (readout / n_columns)
 
 
 def unfold(A: np.ndarray, phi: np.ndarray, S: int, N: int, delay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

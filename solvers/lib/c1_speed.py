@@ -1,7 +1,7 @@
 """From per-frame measurements to speeds: scan direction, f_sh, wagon-wheel unfolding, IAS (Sec. 3.3-3.4).
 
-Everything here works on a :class:`solvers._c1_track.Track` and its
-:class:`solvers._c1_track.Geometry`, after the video has been read once.
+Everything here works on a :class:`solvers.lib.c1_track.Track` and its
+:class:`solvers.lib.c1_track.Geometry`, after the video has been read once.
 
 Time of a column: ``t = t_j + i(x) / f_sh`` (``harness.conventions``).
 Per-frame lattice fits are made in *column* units (``theta_e = Theta +
@@ -17,10 +17,11 @@ import math
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from harness.conventions import scan_index_of
 from harness.errors import HarnessError
 
-from solvers._c1_lib import LatticeFits, LatticeTracker, circular_mean, running_nanmedian, unwrap_lattice
-from solvers._c1_track import Geometry, Track
+from solvers.lib.c1_core import LatticeFits, LatticeTracker, circular_mean, running_nanmedian, unwrap_lattice
+from solvers.lib.c1_track import Geometry, Track
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
 MARK_MAX_STEP_REV = 0.6
@@ -34,13 +35,15 @@ def scan_sign(direction: str) -> int:
 
 
 def scan_index(x, width: int, direction: str):
-    """Scan index ``i`` of (sub-pixel) column ``x``."""
-    return np.asarray(x, float) if direction == "ltr" else (width - 1) - np.asarray(x, float)
+    """Scan index ``i`` of (sub-pixel) column ``x``, as floats (:func:`harness.conventions.scan_index_of`).
+
+    The map is its own inverse: it also gives the column of a scan index.
+    """
+    return scan_index_of(np.asarray(x, float), width, direction)
 
 
-def column_of_index(i, width: int, direction: str):
-    """Column ``x`` of (sub-pixel) scan index ``i``."""
-    return np.asarray(i, float) if direction == "ltr" else (width - 1) - np.asarray(i, float)
+#: Column ``x`` of (sub-pixel) scan index ``i``: the same map, which is its own inverse.
+column_of_index = scan_index
 
 
 def frame_groups(track: Track, rings: list[int] | None = None) -> list[np.ndarray]:
@@ -57,7 +60,7 @@ def lattice_fits(track: Track, geo: Geometry, rings: list[int] | None = None, *,
     """Least-squares fit of every frame's blade edges (Sec. 3.4), slope prior from the previous frame.
 
     ``quadratic`` adds a curvature (speed change within the frame) once the labels are known.
-    The same fits are made while streaming when :func:`solvers._c1_track.track_video` is asked to.
+    The same fits are made while streaming when :func:`solvers.lib.c1_track.track_video` is asked to.
     """
     fitter = LatticeTracker(geo.n_blades, geo.cx, quadratic)
     for g in frame_groups(track, rings):

@@ -12,7 +12,7 @@ Two passes over the video's luma (:func:`harness.io.iter_frames`), which a
 2. :func:`track_video` measures the crop around the rotor only and, per
    frame, re-centres (circle fit of the hub rim), samples every ring in one ``remap``,
    detects the sub-pixel blade edges and the rotation of the singular
-   features. Per-frame fits are left to the solvers (:mod:`solvers._c1_post`).
+   features. Per-frame fits are left to the solvers (:mod:`solvers.lib.c1_speed`).
 
 Decoding runs in a background thread (PyAV releases the GIL), so the
 numpy work of frame ``j`` overlaps the decoding of the next frames, and the
@@ -34,7 +34,7 @@ import numpy as np
 from harness import io
 from harness.errors import HarnessError
 
-from solvers._c1_lib import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
+from solvers.lib.c1_core import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
                              otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
                              solve_normal, LatticeFits, LatticeTracker, RingLayout, sample_bilinear, singular_filter)
@@ -397,7 +397,7 @@ class RimTracker:
 
 
 class MarkTracker:
-    """The singular feature's rotation per frame: :func:`solvers._c1_lib.circular_shift` with the filter made once."""
+    """The singular feature's rotation per frame: :func:`solvers.lib.c1_core.circular_shift` with the filter made once."""
 
     def __init__(self, ref_spec: np.ndarray, n: int, counts: tuple[int, ...]):
         self.ref, self.n = ref_spec, n
@@ -552,7 +552,7 @@ def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True
 
     ``mark_all_frames`` False tracks the singular feature only through the start-up
     (:data:`MARK_AFTER_START_S` after it first moves), which is all the scan-direction vote needs.
-    ``fitter`` (a :class:`solvers._c1_lib.LatticeTracker`) is fed each frame's edges as they come,
+    ``fitter`` (a :class:`solvers.lib.c1_core.LatticeTracker`) is fed each frame's edges as they come,
     so the per-frame fits overlap the decoding; ``Track.fits`` then holds them.
     ``stream`` (the :class:`FrameStream` given to :func:`locate_rotor`) supplies the full frames,
     which are measured on their crop without copying; without it the crop is decoded anew.

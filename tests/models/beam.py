@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import bilinear, lfilter
 
-from harness.conventions import scan_index
+from harness.conventions import SURVISHNO_READOUT_FRACTION, scan_index
 
 #: ``beta L`` of a cantilever's second bending mode.
 BETA2 = 4.694091132974175
@@ -59,7 +59,7 @@ class SimTruth:
     f_frames_hz: np.ndarray
 
 
-def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout: float = 0.923,
+def simulate_views(*, n_image_columns: int = 160, f_fr_hz: float = 30.0, readout: float = SURVISHNO_READOUT_FRACTION,
                    direction: str = "rtl", duration_s: float = 24.0, modes_hz=(58.6, 55.0), zeta: float = 0.004,
                    sweep=((0.0, 60.0), (2.0, 60.0), (22.0, 53.5)), x_span=(0.08, 0.92), clamp_right: bool = True,
                    amp_px: float = 0.15, leak: float = 0.08, noise_px: float = 0.05, base_px: float = 0.0,

@@ -1,7 +1,7 @@
 """What the three C1 solvers share: reading the video once, the estimated camera parameters, the outputs.
 
-:func:`analyse` runs the two passes of :mod:`solvers._c1_track` and the
-parameter estimations of :mod:`solvers._c1_post` (scan direction from the
+:func:`analyse` runs the two passes of :mod:`solvers.lib.c1_track` and the
+parameter estimations of :mod:`solvers.lib.c1_speed` (scan direction from the
 start-up, ``f_sh`` from the single-frame / frame-to-frame ratio); each
 solver then turns the result into a speed. :func:`write_outputs` writes
 ``C1.csv`` (``t,ias_hz``, one row per video frame), ``C1_centre.csv`` (the
@@ -20,9 +20,9 @@ import numpy as np
 from harness import atomic
 from harness.errors import HarnessError
 from harness.solver_api import standalone_main
-from solvers._c1_lib import LatticeFits, LatticeTracker
-from solvers._c1_post import estimate_direction, estimate_f_sh
-from solvers._c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
+from solvers.lib.c1_core import LatticeFits, LatticeTracker
+from solvers.lib.c1_speed import estimate_direction, estimate_f_sh
+from solvers.lib.c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
 
 
 @dataclasses.dataclass
