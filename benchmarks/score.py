@@ -28,6 +28,8 @@ import numpy as np
 
 from harness import report
 from harness.basis import Basis
+from harness.challenges.c1 import C1Known
+from harness.challenges.c2 import C2Known
 from harness.evaluate import score_submissions
 from harness.results import console_summary, write_results
 
@@ -42,10 +44,11 @@ def make(root: Path, n_teams: int, seed: int = 0) -> tuple[Basis, Basis]:
     ias = 10 + 5 * np.sin(np.pi * t1 / 60) ** 2 + 0.5 * np.sin(2 * np.pi * 1.3 * t1)
     f = 53 + 7 * t2 / 50
     modes = {"direct": 58.6, "shadow": 55.0}
-    truth = Basis("truth", c1={"t_s": t1, "ias_hz": ias}, c2_track={"t_s": t2, "f_hz": f}, c2_modes=modes,
-                  shutter_hz=35100.0, source="synthetic")
-    ref = Basis("reference", c1={"t_s": t1, "ias_hz": ias + rng.normal(0, 0.05, t1.size)},
-                c2_track={"t_s": t2, "f_hz": f + rng.normal(0, 0.02, t2.size)}, c2_modes=modes, source="synthetic")
+    truth = Basis("truth", {"c1": C1Known(t1, ias), "c2": C2Known({"t_s": t2, "f_hz": f}, modes, 35100.0)},
+                  source="synthetic")
+    ref = Basis("reference", {"c1": C1Known(t1, ias + rng.normal(0, 0.05, t1.size)),
+                              "c2": C2Known({"t_s": t2, "f_hz": f + rng.normal(0, 0.02, t2.size)}, modes)},
+                source="synthetic")
     view = np.where(t2 < 25, "direct", "shadow")
     for k in range(n_teams):
         d = root / f"team{k:03d}"
@@ -70,13 +73,14 @@ def write_bases(root: Path, ref: Basis, truth: Basis) -> tuple[Path, Path]:
                                                          for row in zip(*cols.values())) + "\n")
 
     refs, contest = root / "references", root / "contest"
-    csv(refs / "C1_ias.csv", {"t": ref.c1["t_s"], "ias_hz": ref.c1["ias_hz"]})
-    csv(refs / "C2_shaker.csv", {"t": ref.c2_track["t_s"], "f_hz": ref.c2_track["f_hz"]})
-    (refs / "C2_modes.json").write_text(json.dumps(ref.c2_modes))
-    csv(contest / "truth" / "C1_frames.csv", {"t": truth.c1["t_s"], "ias_hz": truth.c1["ias_hz"]})
-    csv(contest / "truth" / "C2_frames.csv", {"t": truth.c2_track["t_s"], "f_hz": truth.c2_track["f_hz"]})
+    r1, r2, t1, t2 = ref.get("c1"), ref.get("c2"), truth.get("c1"), truth.get("c2")
+    csv(refs / "C1_ias.csv", {"t": r1.t_s, "ias_hz": r1.ias_hz})
+    csv(refs / "C2_shaker.csv", {"t": r2.track["t_s"], "f_hz": r2.track["f_hz"]})
+    (refs / "C2_modes.json").write_text(json.dumps(r2.modes))
+    csv(contest / "truth" / "C1_frames.csv", {"t": t1.t_s, "ias_hz": t1.ias_hz})
+    csv(contest / "truth" / "C2_frames.csv", {"t": t2.track["t_s"], "f_hz": t2.track["f_hz"]})
     (contest / "truth" / "C2_params.json").write_text(json.dumps(
-        {"f_sh_hz": truth.shutter_hz, "modes": {m: {"f_hz": f} for m, f in truth.c2_modes.items()}}))
+        {"f_sh_hz": t2.shutter_hz, "modes": {m: {"f_hz": f} for m, f in t2.modes.items()}}))
     (contest / "contest.toml").write_text(
         '[contest]\nname = "bench"\nsynthetic = true\n\n[c1]\nvideo = "videos/C1.mp4"\nf_fr_hz = 30.0\n\n'
         '[c2]\nvideo = "videos/C2.mp4"\nf_fr_hz = 30.0\n\n[truth]\ndir = "truth"\n')

@@ -19,9 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness import challenges as registry
 from harness.errors import HarnessError
-
-CHALLENGES = ("c1", "c2")
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,8 @@ class ChallengeSpec:
 
     Attributes
     ----------
-    name : {"c1", "c2"}
+    name : str
+        The challenge's name (:mod:`harness.challenges`), its table in ``contest.toml``.
     video : Path
         The video with its soundtrack (organisers only), absolute.
     mute_video : Path
@@ -104,7 +104,7 @@ def load_contest(root: str | os.PathLike) -> Contest:
         raise HarnessError(f"not valid TOML ({exc})", path=toml_path, hint="see docs/contest-format.md") from None
     meta = raw.get("contest", {})
     challenges = {}
-    for name in CHALLENGES:
+    for name in registry.names():
         if name not in raw:
             continue
         t = dict(raw[name])
@@ -124,7 +124,8 @@ def load_contest(root: str | os.PathLike) -> Contest:
                    if k not in ("video", "mute_video", "f_fr_hz", "audio_lag_s", "zebra_marks")},
         )
     if not challenges:
-        raise HarnessError("no [c1] or [c2] table", path=toml_path, hint="see docs/contest-format.md")
+        tables = " or ".join(f"[{name}]" for name in registry.names())
+        raise HarnessError(f"no {tables} table", path=toml_path, hint="see docs/contest-format.md")
     truth = raw.get("truth", {}).get("dir")
     return Contest(
         root=root,

@@ -1,7 +1,9 @@
 """Leaderboards from score records: text (tabulate), markdown, CSV and the ``scores.json`` document.
 
-C1 is sorted by E, C2 by the mean relative mode error (:func:`harness.evaluate.ranked`);
-rejected teams come last with their reason. The side estimates (C1's f_sh, scan
+One leaderboard per challenge of :mod:`harness.challenges`, in registry order,
+each ranked by its challenge's metric (:func:`harness.evaluate.ranked`: C1 by E,
+C2 by the mean relative mode error) with the columns it declares; rejected
+teams come last with their reason. The side estimates (C1's f_sh, scan
 direction, blade and hole counts, centre track; C2's f_sh relative error) get
 columns when some record has them. When records were scored against
 several bases (reference and truth), each metric shows both values side by
@@ -16,49 +18,11 @@ from collections.abc import Callable
 
 from tabulate import tabulate
 
-from harness.evaluate import C1_ESTIMATE_METRICS, C1_METRICS, C2_METRICS, TeamScore, ranked
-from harness.submissions import C1_SIDE_KEYS
+from harness import challenges
+from harness.evaluate import TeamScore, ranked
 
 SCORES_SCHEMA = "harness.scores/1"
 SHORT = {"reference": "ref", "truth": "truth"}
-
-
-def _pct(x: float | None) -> str:
-    return "" if x is None else f"{100 * x:.3g}"
-
-
-def _signed_pct(x: float | None) -> str:
-    return "" if x is None else f"{100 * x:+.3g}"
-
-
-def _num(fmt: str) -> Callable[[float | None], str]:
-    return lambda x: "" if x is None else format(x, fmt)
-
-
-def _ms(x: float | None) -> str:
-    return "" if x is None else f"{1000 * x:+.1f}"
-
-
-def _right(x: bool | None) -> str:
-    return "" if x is None else ("right" if x else "wrong")
-
-
-#: (metric, column title, formatter) of each challenge's leaderboard.
-COLUMNS = {
-    "c1": [("e", "E %", _pct), ("rms_hz", "RMS rev/s", _num(".3g")), ("e_closeup", "E 1 s %", _pct),
-           ("lag_s", "lag ms", _ms), ("e_at_lag", "E at lag %", _pct)],
-    "c2": [("direct_err_hz", "direct err Hz", _num("+.3g")), ("shadow_err_hz", "shadow err Hz", _num("+.3g")),
-           ("mean_rel_mode_err", "mean mode err %", _pct), ("shutter_err_hz", "f_sh err Hz", _num("+.4g")),
-           ("track_e", "track E %", _pct)],
-}
-#: Columns shown only when some record has a value: the side estimates, scored against a truth that gives them.
-ESTIMATE_COLUMNS = {
-    "c1": [("f_sh_rel_err", "f_sh err %", _signed_pct), ("direction_ok", "direction", _right),
-           ("n_blades_ok", "blades", _right), ("n_holes_ok", "holes", _right),
-           ("centre_rms_px", "centre RMS px", _num(".3g"))],
-    "c2": [("shutter_rel_err", "f_sh err %", _signed_pct)],
-}
-TITLES = {"c1": "C1 (hypnotic fan): IAS error score E", "c2": "C2 (shake the snake): mode frequency errors"}
 
 
 def bases_of(records: list[TeamScore]) -> list[str]:
@@ -74,13 +38,12 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
     rows_in = ranked(records, challenge)
     bases = bases_of(rows_in) or ["reference"]
     side = len(bases) > 1
-    headers = ["rank", "team"]
-    if challenge == "c2":
-        headers += ["direct Hz", "shadow Hz"]
+    spec = challenges.get(challenge)
+    headers = ["rank", "team", *(c.title for c in spec.submitted_columns)]
     pair = " / ".join(SHORT.get(b, b) for b in bases)
-    columns = COLUMNS[challenge] + [c for c in ESTIMATE_COLUMNS[challenge]
-                                    if any(r.metric(c[0], b) is not None for r in rows_in for b in bases)]
-    headers += [f"{title} ({pair})" if side else title for _, title, _ in columns]
+    columns = list(spec.columns) + [c for c in spec.estimate_columns
+                                    if any(r.metric(c.key, b) is not None for r in rows_in for b in bases)]
+    headers += [f"{c.title} ({pair})" if side else c.title for c in columns]
     with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
     headers += ["run"] if with_runs else []
     headers.append("status")
@@ -88,10 +51,8 @@ def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[lis
     rank = 0
     for r in rows_in:
         row = [str(rank := rank + 1) if r.ok else "-", display_name(r)]
-        if challenge == "c2":
-            row += [_num(".4g")(r.submitted.get("direct_hz")), _num(".4g")(r.submitted.get("shadow_hz"))]
-        row += [" / ".join(fmt(r.metric(metric, b)) or "-" for b in bases) if r.ok else ""
-                for metric, _, fmt in columns]
+        row += [c.fmt(r.submitted.get(c.key)) for c in spec.submitted_columns]
+        row += [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
         row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
@@ -120,6 +81,11 @@ def rejected_folders(records: list[TeamScore]) -> list[TeamScore]:
     return sorted((r for r in records if r.challenge is None), key=lambda r: r.team)
 
 
+def in_order(records: list[TeamScore]) -> list[TeamScore]:
+    """Every record in the leaderboards' order: each challenge's ranked, in registry order, then folders rejected whole."""
+    return [r for c in challenges.names() for r in ranked(records, c)] + rejected_folders(records)
+
+
 def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
     """Both leaderboards (and the folders rejected whole) in one tabulate format."""
     markdown = tablefmt in ("github", "pipe")
@@ -131,10 +97,10 @@ def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
         return tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True)
 
     parts = []
-    for challenge in ("c1", "c2"):
-        headers, rows = table(records, challenge)
+    for spec in challenges.registry().values():
+        headers, rows = table(records, spec.name)
         body = grid(rows, headers) if rows else "(no entries)"
-        parts.append(f"{heading(TITLES[challenge])}\n\n{body}")
+        parts.append(f"{heading(spec.title)}\n\n{body}")
     whole = rejected_folders(records)
     if whole:
         rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
@@ -150,11 +116,11 @@ def to_markdown(records: list[TeamScore], title: str = "Leaderboards") -> str:
 
 def csv_columns(records: list[TeamScore]) -> list[str]:
     """The columns of ``leaderboard.csv``: identity, then ``<basis>.<metric>`` for each basis, then claims."""
+    specs = list(challenges.registry().values())
     cols = ["team", "name", "challenge", "status", "reason", "kind"]
     for b in bases_of(records):
-        cols += [f"{b}.{m}" for m in (*C1_METRICS, *C1_ESTIMATE_METRICS, *C2_METRICS)]
-    return cols + ["submitted.direct_hz", "submitted.shadow_hz", "submitted.shutter_hz"] \
-        + [f"submitted.{k}" for k in C1_SIDE_KEYS]
+        cols += [f"{b}.{m}" for c in specs for m in c.metrics]
+    return cols + [f"submitted.{k}" for c in specs for k in c.submitted_keys]
 
 
 def _cell(value) -> str:
@@ -167,7 +133,7 @@ def _cell(value) -> str:
 
 
 def to_csv(records: list[TeamScore]) -> str:
-    """``leaderboard.csv``: one row per record, C1 rows ranked then C2 rows then folders rejected whole.
+    """``leaderboard.csv``: one row per record, each challenge's rows ranked, then folders rejected whole.
 
     Metrics are raw values (E and relative errors as fractions); empty where not applicable.
     """
@@ -175,7 +141,7 @@ def to_csv(records: list[TeamScore]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(cols)
-    for r in ranked(records, "c1") + ranked(records, "c2") + rejected_folders(records):
+    for r in in_order(records):
         flat = {"team": r.team, "name": r.name, "kind": r.info.get("kind", "team"), "challenge": r.challenge or "",
                 "status": r.status,
                 "reason": r.reason or ""}
@@ -188,5 +154,4 @@ def to_csv(records: list[TeamScore]) -> str:
 
 def scores_document(records: list[TeamScore], meta: dict | None = None) -> dict:
     """The content of ``scores.json``: ``{"schema", "meta", "records": [...]}``, records in leaderboard order."""
-    ordered = ranked(records, "c1") + ranked(records, "c2") + rejected_folders(records)
-    return {"schema": SCORES_SCHEMA, "meta": meta or {}, "records": [r.to_json() for r in ordered]}
+    return {"schema": SCORES_SCHEMA, "meta": meta or {}, "records": [r.to_json() for r in in_order(records)]}

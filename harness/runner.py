@@ -35,11 +35,11 @@ from pathlib import Path
 from tabulate import tabulate
 
 import harness
-from harness import atomic, sandbox, solver_api
+from harness import atomic, challenges, sandbox, solver_api
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
-from harness.submissions import clip
+from harness.submissions import clip, is_team_folder
 
 #: Every status a run can end with.
 STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",
@@ -197,10 +197,12 @@ def submission_entry(folder: str | os.PathLike) -> Entry | None:
         if not (isinstance(command, list) and command and all(isinstance(c, str) for c in command)):
             raise HarnessError("solver.toml needs `command`: a list of strings (or one string)", path=toml_path,
                                hint='e.g. command = ["./solve", "--fast"]; see docs/adding-a-solver.md')
-        challenges = tuple(meta.get("challenges", solver_api.RESULT_FILES))
-        if not set(challenges) <= set(solver_api.RESULT_FILES):
-            raise HarnessError(f"solver.toml: challenges must be among c1, c2, not {challenges}", path=toml_path)
-        return Entry(folder.name, "submission", folder, None, tuple(command), challenges,
+        known = challenges.names()
+        solved = tuple(meta.get("challenges", known))
+        if not set(solved) <= set(known):
+            raise HarnessError(f"solver.toml: challenges must be among {', '.join(known)}, not {solved}",
+                               path=toml_path)
+        return Entry(folder.name, "submission", folder, None, tuple(command), solved,
                      str(meta.get("name", folder.name)), str(meta.get("method", "")), "")
     if (folder / "solver.py").is_file():
         info = solver_api.inspect_module(folder / "solver.py")
@@ -225,8 +227,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
         elif path.is_file() and path.suffix == ".py" and path.resolve().parent == solvers_dir():
             entries.append(baseline_entry(path.stem))
         elif path.is_dir():
-            is_team = is_code(path) or any(path.glob("C[12].*")) or (path / "c1").is_dir() or (path / "c2").is_dir()
-            teams = [path] if is_team else sorted(
+            teams = [path] if is_code(path) or is_team_folder(path) else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
                 entry = submission_entry(team)
@@ -332,9 +333,9 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
 
 def _copy_results(src: Path, dst: Path, challenge: str, cap: int) -> tuple[list[str], str | None]:
     """Copy the result files from the solver's folder; only regular files, never followed links."""
-    required, optional = solver_api.RESULT_FILES[challenge]
+    spec = challenges.get(challenge)
     copied = []
-    for name in (required, *optional):
+    for name in (spec.result_file, *spec.optional_files):
         p = src / name
         try:
             st = os.lstat(p)
@@ -559,12 +560,13 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
             return record
         with contextlib.suppress(FileNotFoundError):
             (out_dir / "run.json").unlink()
-        required, optional = solver_api.RESULT_FILES[challenge]
-        for name in (required, *optional, "stdout.log", "stderr.log"):
+        spec = challenges.get(challenge)
+        results = (spec.result_file, *spec.optional_files)
+        for name in (*results, "stdout.log", "stderr.log"):
             src = Path(tmp) / "run" / name
             if src.exists():
                 os.replace(src, out_dir / name)
-            elif name in (required, *optional):
+            elif name in results:
                 with contextlib.suppress(FileNotFoundError):
                     (out_dir / name).unlink()
         record.out_dir = str(out_dir)

@@ -2,18 +2,20 @@
 
 The **command contract**, for any language (``docs/adding-a-solver.md``)::
 
-    <solver> --challenge c1|c2 --video PATH --out DIR
+    <solver> --challenge NAME --video PATH --out DIR
 
-writes ``DIR/C1.csv`` (``t,ias_hz``; optionally ``DIR/C1.json``) for C1, or
-``DIR/C2.json`` (``{"modes_hz": {"direct": f, "shadow": f}}``, optionally with
-``"shutter_hz": f``; optionally ``DIR/C2.csv``) for C2, and exits 0.
+writes the challenge's result file into ``DIR`` (each challenge of
+:mod:`harness.challenges` declares its own: ``C1.csv`` for C1, ``C2.json`` for
+C2, with optional ones beside) and exits 0.
 
 The **module form** (baselines in ``solvers/``, and a submission's ``solver.py``)
 is a Python module with ``NAME``, ``METHOD``, ``PAPER_SECTION`` (strings) and
-``solve_c1(video, out_dir)`` and/or ``solve_c2(video, out_dir)``. This module,
-run as ``python -m harness.solver_api MODULE --challenge c1 --video PATH --out DIR``
+one ``solve_<challenge>(video, out_dir)`` per challenge it solves
+(``solve_c1``, ``solve_c2``). This module, run as
+``python -m harness.solver_api MODULE --challenge c1 --video PATH --out DIR``
 (MODULE a dotted name or a ``.py`` file), wraps it into the command contract;
-the runner does that inside the sandbox.
+the runner does that inside the sandbox, where this module imports the
+standard library only (the registry of challenges is the host's).
 
 The host never imports a solver: :func:`inspect_module` reads its metadata and
 which challenges it solves from its syntax tree.
@@ -25,16 +27,11 @@ import argparse
 import ast
 import importlib
 import importlib.util
+import re
 import sys
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
-
-#: Per challenge: the result file a solver must write, and the optional ones.
-RESULT_FILES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "c1": ("C1.csv", ("C1.json", "C1_centre.csv")),
-    "c2": ("C2.json", ("C2.csv",)),
-}
 
 #: Exit code of the wrapper when the module does not solve the challenge asked.
 EXIT_NOT_SOLVED = 3
@@ -55,15 +52,18 @@ class ModuleInfo:
 def inspect_module(path: Path) -> ModuleInfo:
     """Metadata and solved challenges of the solver module at ``path``, from its syntax tree.
 
-    ``NAME`` defaults to the file's stem; a module with neither ``solve_c1``
-    nor ``solve_c2`` solves nothing (``challenges == ()``). Nothing is executed.
+    ``NAME`` defaults to the file's stem; a module with no ``solve_<challenge>``
+    of a known challenge solves nothing (``challenges == ()``). Nothing is executed.
     """
+    from harness import challenges  # the host's registry: never imported inside the sandbox
+
+    known = challenges.names()
     try:
         if path.is_symlink():  # its target is not read on the host
             raise ValueError("a symbolic link")
         tree = ast.parse(path.read_bytes(), filename=str(path))
     except (SyntaxError, ValueError, RecursionError, MemoryError, UnicodeDecodeError):
-        return ModuleInfo(path.stem, "", "", ("c1", "c2"))  # let it run and fail visibly
+        return ModuleInfo(path.stem, "", "", known)  # let it run and fail visibly
     meta: dict[str, str] = {}
     funcs: set[str] = set()
     for node in tree.body:
@@ -76,7 +76,7 @@ def inspect_module(path: Path) -> ModuleInfo:
         elif isinstance(node, ast.ImportFrom):  # `from x import solve_c1` counts too
             funcs |= {a.asname or a.name for a in node.names}
     return ModuleInfo(meta.get("NAME", path.stem), meta.get("METHOD", ""), meta.get("PAPER_SECTION", ""),
-                      tuple(c for c in RESULT_FILES if f"solve_{c}" in funcs))
+                      tuple(c for c in known if f"solve_{c}" in funcs))
 
 
 # ------------------------------------------------------------------------------------------- output checks
@@ -133,12 +133,18 @@ def standalone_main(argv: list[str] | None, solve, prog: str, description: str =
     return 0
 
 
+def _challenge_name(text: str) -> str:
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", text):
+        raise argparse.ArgumentTypeError(f"not a challenge name: {text!r}")
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m harness.solver_api MODULE --challenge c1|c2 --video PATH --out DIR``."""
+    """``python -m harness.solver_api MODULE --challenge NAME --video PATH --out DIR``."""
     p = argparse.ArgumentParser(prog="python -m harness.solver_api",
                                 description="Run a solver module under the command contract.")
     p.add_argument("module", help="dotted module name or path of a .py file")
-    p.add_argument("--challenge", required=True, choices=sorted(RESULT_FILES))
+    p.add_argument("--challenge", required=True, type=_challenge_name, help="the challenge's name, e.g. c1")
     p.add_argument("--video", required=True, type=Path)
     p.add_argument("--out", required=True, type=Path)
     args = p.parse_args(argv)

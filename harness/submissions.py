@@ -26,10 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.conventions import SCAN_DIRECTIONS
+from harness import challenges
 
-#: The C1 parameters a solver may report beside its IAS in ``C1.json``, scored where a truth knows them.
-C1_SIDE_KEYS = ("f_sh_hz", "scan_direction", "n_blades", "n_holes")
 #: Largest result CSV read (bytes): a 1 h video at 240 fps is ~2 MB of CSV.
 MAX_CSV_BYTES = 50 * 1024 * 1024
 #: Largest JSON or TOML file read (bytes).
@@ -39,14 +37,8 @@ MAX_ROWS = 1_000_000
 #: Largest magnitude of any number a team sends (s, rev/s, Hz): beyond it, squares could overflow.
 MAX_ABS_VALUE = 1e9
 
-C1_FILE, C2_FILE, C2_TRACK_FILE, TEAM_FILE, RUN_FILE = "C1.csv", "C2.json", "C2.csv", "team.toml", "run.json"
-C1_COLUMNS = ("t", "ias_hz")
-C2_TRACK_COLUMNS = ("t", "f_hz", "view")
-MODES = ("direct", "shadow")
-VIEWS = MODES
+TEAM_FILE, RUN_FILE = "team.toml", "run.json"
 CODE_FILES = ("solver.py", "solver.toml")
-RESULT_FILES = (C1_FILE, C2_FILE, C2_TRACK_FILE)
-CHALLENGE_DIRS = ("c1", "c2")
 CODE_SUBMISSION_REASON = ("code submission: needs `harness run` (sandbox); pass --contest CONTEST_DIR to "
                           "`harness score` to run it first (docs/sandbox.md)")
 #: Where the rules are written down, for the hints.
@@ -80,25 +72,6 @@ def clip(text: str, width: int) -> str:
 
 
 @dataclass
-class C2Result:
-    """What a team sends for C2.
-
-    Attributes
-    ----------
-    modes_hz : dict
-        ``{"direct": f, "shadow": f}``, Hz.
-    shutter_hz : float or None
-        The rolling-shutter column rate the team found, if it says.
-    track : dict or None
-        ``C2.csv`` as arrays ``t_s``, ``f_hz``, ``view`` (array of str), when given.
-    """
-
-    modes_hz: dict[str, float]
-    shutter_hz: float | None = None
-    track: dict[str, np.ndarray] | None = None
-
-
-@dataclass
 class TeamEntry:
     """One team's folder, loaded.
 
@@ -111,30 +84,24 @@ class TeamEntry:
         Display name (``team.toml``'s ``name``, else the folder name).
     info : dict
         The rest of ``team.toml`` (members, method, section...).
-    c1 : dict or None
-        ``{"t_s": ..., "ias_hz": ...}`` when ``C1.csv`` is valid.
-    c2 : C2Result or None
-    c1_estimates : tuple or None
-        With a valid ``C1.csv``: the side estimates beside it (:func:`read_c1_estimates`).
+    results : dict
+        Challenge name -> its valid result (the challenge's ``load_result``).
     rejected : dict
-        Challenge (``"c1"``, ``"c2"``, or None for the whole folder) -> reason.
+        Challenge name (or None for the whole folder) -> reason.
     """
 
     team: str
     path: Path
     name: str
     info: dict[str, Any] = field(default_factory=dict)
-    c1: dict[str, np.ndarray] | None = None
-    c2: C2Result | None = None
-    c1_estimates: tuple[dict, dict | None, list[str]] | None = None
+    results: dict[str, Any] = field(default_factory=dict)
     rejected: dict[str | None, str] = field(default_factory=dict)
 
     @property
     def challenges(self) -> list[str]:
-        """The challenges the team entered (scored or rejected)."""
-        found = {c for c in self.rejected if c} | ({"c1"} if self.c1 is not None else set()) \
-            | ({"c2"} if self.c2 is not None else set())
-        return sorted(found)
+        """The challenges the team entered (scored or rejected), in registry order."""
+        found = {c for c in self.rejected if c} | set(self.results)
+        return [c for c in challenges.names() if c in found]
 
 
 # --- reading untrusted files ---------------------------------------------------------------------------------
@@ -254,63 +221,8 @@ def read_json_object(path: Path) -> dict:
                        "write it with a JSON library (json.dump)") from None
     if not isinstance(obj, dict):
         raise Rejected(f"{path.name}: JSON must be an object, not {type(obj).__name__}",
-                       f"write an object, e.g. {C2_EXAMPLE} ({FORMAT_DOC})")
+                       f"write a JSON object, as {FORMAT_DOC} shows")
     return obj
-
-
-#: The shape of ``C2.json``, for the hints.
-C2_EXAMPLE = '{"modes_hz": {"direct": 58.6, "shadow": 55.0}}'
-
-
-def _frequency(value: Any, where: str) -> float:
-    hint = "give the frequency in Hz as a positive JSON number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise Rejected(f"{where} must be a number, not {json.dumps(value)[:30]}", hint)
-    value = float(value)
-    if not (math.isfinite(value) and 0 < value <= MAX_ABS_VALUE):
-        raise Rejected(f"{where} must be a positive finite number up to {MAX_ABS_VALUE:g}, not {value:g}", hint)
-    return value
-
-
-# --- the result files ----------------------------------------------------------------------------------------
-
-def load_c1(path: Path, min_rows: int = 2) -> dict[str, np.ndarray]:
-    """``C1.csv`` -> ``{"t_s", "ias_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude).
-
-    ``min_rows``: the scorer needs two rows to resample; the runner's check asks
-    for one (the format), leaving how much of the video is covered to the scorer.
-    """
-    cols = parse_csv(read_text(path, MAX_CSV_BYTES), C1_COLUMNS, path.name)
-    if cols["t"].size < min_rows:
-        raise Rejected(f"{path.name}: one row", "write one row per video frame")
-    check_times(cols["t"], path.name)
-    return {"t_s": cols["t"], "ias_hz": cols["ias_hz"]}
-
-
-def load_c2(path: Path, track_path: Path | None) -> C2Result:
-    """``C2.json`` (and ``C2.csv`` if given) -> :class:`C2Result`."""
-    obj = read_json_object(path)
-    modes = obj.get("modes_hz")
-    if not isinstance(modes, dict):
-        raise Rejected(f"{path.name}: no \"modes_hz\" object", f"write {C2_EXAMPLE} ({FORMAT_DOC})")
-    missing = [m for m in MODES if m not in modes]
-    if missing:
-        raise Rejected(f"{path.name}: modes_hz lacks {', '.join(missing)}",
-                       "give both modes in Hz: \"direct\" (seen in the direct view) and \"shadow\"")
-    result = C2Result({m: _frequency(modes[m], f"{path.name}: modes_hz.{m}") for m in MODES})
-    if obj.get("shutter_hz") is not None:
-        result.shutter_hz = _frequency(obj["shutter_hz"], f"{path.name}: shutter_hz")
-    if track_path is not None:
-        cols = parse_csv(read_text(track_path, MAX_CSV_BYTES), C2_TRACK_COLUMNS, track_path.name,
-                         text_columns=("view",))
-        check_times(cols["t"], track_path.name)
-        bad = ~np.isin(cols["view"], VIEWS)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise Rejected(f"{track_path.name}: row {i + 2}: view {cols['view'][i][:20]!r} is not direct or shadow",
-                           "write direct or shadow in the view column")
-        result.track = {"t_s": cols["t"], "f_hz": cols["f_hz"], "view": cols["view"]}
-    return result
 
 
 def _load_team_toml(path: Path) -> dict[str, Any]:
@@ -339,7 +251,7 @@ def _run_record(path: Path) -> tuple[str | None, str | None, dict]:
     """(challenge named by run.json or None, rejection reason or None, the record) from a run record."""
     rec = read_json_object(path)
     status = rec.get("status")
-    challenge = rec.get("challenge") if rec.get("challenge") in ("c1", "c2") else None
+    challenge = rec.get("challenge") if rec.get("challenge") in challenges.names() else None
     if status == "ok":
         return challenge, None, rec
     reason = rec.get("reason")
@@ -386,82 +298,17 @@ def _load_results(entry: TeamEntry, folder: Path, only: str | None = None) -> No
         else:
             entry.rejected[only] = _no_results_reason(folder, present, only)
         return
-    if "c1" in entered:
+    for name in entered:
         try:
-            entry.c1 = load_c1(folder / C1_FILE)
-            entry.c1_estimates = read_c1_estimates(folder)
+            entry.results[name] = challenges.get(name).load_result(folder, present)
         except Rejected as exc:
-            entry.rejected["c1"] = str(exc)
-    if "c2" in entered:
-        try:
-            if C2_FILE not in present:
-                raise Rejected(f"{C2_TRACK_FILE} without {C2_FILE}",
-                               f"add {C2_FILE} with the two mode frequencies, or remove {C2_TRACK_FILE}")
-            entry.c2 = load_c2(folder / C2_FILE, folder / C2_TRACK_FILE if C2_TRACK_FILE in present else None)
-        except Rejected as exc:
-            entry.rejected["c2"] = str(exc)
-
-
-def _claim(obj: dict, key: str):
-    """A C1.json claim, checked: f_sh_hz a positive number, scan_direction rtl/ltr, counts whole numbers >= 0."""
-    value = obj.get(key)
-    if value is None:
-        return None
-    if key == "scan_direction":
-        if value not in SCAN_DIRECTIONS:
-            raise Rejected(f"C1.json: scan_direction must be one of {', '.join(SCAN_DIRECTIONS)}, not "
-                           f"{json.dumps(value)[:30]}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 \
-            or (key == "f_sh_hz" and value == 0) or (key != "f_sh_hz" and value != int(value)):
-        what = "a positive number" if key == "f_sh_hz" else "a whole number >= 0"
-        raise Rejected(f"C1.json: {key} must be {what}, not {json.dumps(value)[:30]}")
-    return float(value) if key == "f_sh_hz" else int(value)
-
-
-def read_c1_estimates(folder: Path) -> tuple[dict, dict | None, list[str]]:
-    """A team's C1 side estimates: (claims of ``C1.json``, ``C1_centre.csv`` as ``{"t_s", "xy_px"}`` or None, notes).
-
-    Both files are optional; a malformed claim or track is a note (it is not
-    scored), never a rejection: the IAS is the challenge's answer. The centre
-    track's header is ``t,x_px,y_px`` (what the baselines write) or ``t,x,y``.
-    """
-    claims: dict = {}
-    centre = None
-    notes: list[str] = []
-    if (folder / "C1.json").is_file():
-        try:
-            obj = read_json_object(folder / "C1.json")
-        except Rejected as exc:
-            notes.append(f"{exc}: estimates not scored")
-            obj = {}
-        for key in C1_SIDE_KEYS:
-            try:
-                value = _claim(obj, key)
-            except Rejected as exc:
-                notes.append(f"{exc}: not scored")
-                continue
-            if value is not None:
-                claims[key] = value
-    path = folder / "C1_centre.csv"
-    if path.is_file():
-        try:
-            text = read_text(path, MAX_CSV_BYTES)
-            header = tuple(h.strip() for h in text.lstrip().split("\n", 1)[0].split(","))
-            columns = ("t", "x", "y") if header == ("t", "x", "y") else ("t", "x_px", "y_px")
-            cols = parse_csv(text, columns, path.name)
-            check_times(cols["t"], path.name)
-            if cols["t"].size < 2:
-                raise Rejected(f"{path.name}: one row; one row per video frame is expected")
-            centre = {"t_s": cols["t"], "xy_px": np.column_stack([cols[columns[1]], cols[columns[2]]])}
-        except Rejected as exc:
-            notes.append(f"{exc}: centre track not scored")
-    return claims, centre, notes
+            entry.rejected[name] = str(exc)
 
 
 def _no_results_reason(folder: Path, present: set[str], only: str | None) -> str:
     """Why a folder holds no result: what was expected, and what was found instead."""
-    wanted = {None: f"{C1_FILE} or {C2_FILE}", "c1": C1_FILE, "c2": C2_FILE}[only]
+    wanted = challenges.get(only).result_file if only else " or ".join(
+        c.result_file for c in challenges.registry().values())
     found = sorted(n for n in present if not n.startswith(".") and n != TEAM_FILE)
     seen = f" (found {', '.join(clip(n, 40) for n in found[:5])}{', ...' if len(found) > 5 else ''})" if found else ""
     where = f" in {only}/" if only else ""
@@ -472,25 +319,18 @@ def _no_results_reason(folder: Path, present: set[str], only: str | None) -> str
 def check_results(folder: Path, challenge: str) -> str | None:
     """Why the result files a solver wrote for ``challenge`` into ``folder`` would be rejected, or None.
 
-    The scorer's own rules (:func:`load_c1`, :func:`load_c2` with ``C2.csv``
-    when written; ``C1.json``, optional, must be a JSON object), but for how
+    The scorer's own rules (the challenge's ``check_result``), but for how
     much of the video the rows cover, judged when scoring. The runner
     calls it (through :func:`harness.solver_api.check_results`) to decide
     ``invalid_output``, so a run's reason reads as the scorer's.
     """
     folder = Path(folder)
-    required = C1_FILE if challenge == "c1" else C2_FILE
-    if not (folder / required).exists():
-        return (f"{required}: not written; the solver must write it into its --out folder "
+    spec = challenges.get(challenge)
+    if not (folder / spec.result_file).exists():
+        return (f"{spec.result_file}: not written; the solver must write it into its --out folder "
                 f"(docs/adding-a-solver.md)")
     try:
-        if challenge == "c1":
-            load_c1(folder / C1_FILE, min_rows=1)
-            if (folder / "C1.json").exists():
-                read_json_object(folder / "C1.json")
-        else:
-            track = folder / C2_TRACK_FILE
-            load_c2(folder / C2_FILE, track if track.exists() else None)
+        spec.check_result(folder)
     except Rejected as exc:
         return str(exc)
     return None
@@ -500,19 +340,19 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     """Load a team's folder; never raises for what is in it.
 
     The folder holds the result files itself, or one result folder per
-    challenge, ``c1/`` and ``c2/`` (the layout of ``harness run``'s runs), each
-    with its own optional ``run.json``.
+    challenge named after it, ``c1/`` and ``c2/`` (the layout of ``harness run``'s
+    runs), each with its own optional ``run.json``.
 
     Returns
     -------
     TeamEntry
-        With ``c1``/``c2`` set for each valid result and ``rejected`` holding a
-        reason for each broken challenge (key None: the whole folder).
+        With ``results`` holding each valid result and ``rejected`` a reason for
+        each broken challenge (key None: the whole folder).
     """
     folder = Path(folder)
     entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
     present = _listing(folder)
-    split = [c for c in CHALLENGE_DIRS if (folder / c).is_dir()] if not _entered(present) else []
+    split = [c for c in challenges.names() if (folder / c).is_dir()] if not _entered(present) else []
     if TEAM_FILE in present:
         try:
             meta = _load_team_toml(folder / TEAM_FILE)
@@ -533,14 +373,15 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
 
 
 def _entered(present: set[str]) -> list[str]:
-    return [c for c, files in (("c1", (C1_FILE,)), ("c2", (C2_FILE, C2_TRACK_FILE)))
-            if any(f in present for f in files)]
+    return [c.name for c in challenges.registry().values() if any(f in present for f in c.entry_files)]
 
 
 def is_team_folder(folder: Path) -> bool:
-    """Whether ``folder`` itself is a team's folder (holds a result, code or run record, or c1/ or c2/ holding one)."""
-    marks = RESULT_FILES + CODE_FILES + (RUN_FILE,)
-    return folder.is_dir() and any((d / f).exists() for d in (folder, *(folder / c for c in CHALLENGE_DIRS))
+    """Whether ``folder`` itself is a team's folder: it holds a result, code or run record, or a
+    challenge's subfolder (``c1/``, ``c2/``) holding one. The one rule, for the runner and the scorer."""
+    marks = {f for c in challenges.registry().values() for f in (c.result_file, *c.entry_files)}
+    marks |= {*CODE_FILES, RUN_FILE}
+    return folder.is_dir() and any((d / f).exists() for d in (folder, *(folder / c for c in challenges.names()))
                                    for f in marks)
 
 

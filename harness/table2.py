@@ -1,5 +1,7 @@
 """The paper's Table 2: how many C1 contributions fall in each band of error score E.
 
+The challenge binned is the one declaring a ``table2_metric`` (:mod:`harness.challenges`: C1's E).
+
 Bands are half-open, ``[lo, hi)`` in %: an E exactly on an edge counts in the
 band above it. Rejected contributions count in the total and on a line of
 their own (so the bands still add up to the total); the paper had none.
@@ -17,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from tabulate import tabulate
 
+from harness import challenges
 from harness.errors import HarnessError
 
 #: The paper's band edges, in %.
@@ -70,7 +73,8 @@ def is_baseline(record: dict) -> bool:
 
 def baselines_note(records: list[dict], include_baselines: bool = False) -> str:
     """The line saying which C1 baselines :func:`from_records` left out (or counted); empty without baselines."""
-    names = [str(r.get("name") or r.get("team")) for r in records if r.get("challenge") == "c1" and is_baseline(r)]
+    binned, _ = _binned()
+    names = [str(r.get("name") or r.get("team")) for r in records if r.get("challenge") == binned and is_baseline(r)]
     if not names:
         return ""
     if include_baselines:
@@ -85,14 +89,21 @@ def from_records(records: list[dict], edges_pct: tuple[float, ...] = PAPER_EDGES
     The paper's Table 2 counts the contestants: baselines are left out unless
     ``include_baselines`` (:func:`baselines_note` says which).
     """
-    c1 = [r for r in records if r.get("challenge") == "c1" and (include_baselines or not is_baseline(r))]
-    bases = [b for b in ("reference", "truth") if any(isinstance(r.get(b), dict) for r in c1)] or ["reference"]
+    binned, metric = _binned()
+    mine = [r for r in records if r.get("challenge") == binned and (include_baselines or not is_baseline(r))]
+    bases = [b for b in ("reference", "truth") if any(isinstance(r.get(b), dict) for r in mine)] or ["reference"]
     out = {}
     for b in bases:
-        e = [r[b]["e"] for r in c1 if r.get("status") == "ok" and isinstance(r.get(b), dict)
-             and r[b].get("e") is not None]
-        out[b] = distribution(e, sum(r.get("status") != "ok" for r in c1), edges_pct)
+        e = [r[b][metric] for r in mine if r.get("status") == "ok" and isinstance(r.get(b), dict)
+             and r[b].get(metric) is not None]
+        out[b] = distribution(e, sum(r.get("status") != "ok" for r in mine), edges_pct)
     return out
+
+
+def _binned() -> tuple[str | None, str | None]:
+    """(challenge, metric) that Table 2 bins: the first challenge declaring a ``table2_metric``."""
+    spec = next((c for c in challenges.registry().values() if c.table2_metric), None)
+    return (spec.name, spec.table2_metric) if spec else (None, None)
 
 
 def of_records(records: list[dict], tablefmt: str = "plain", edges_pct: tuple[float, ...] = PAPER_EDGES_PCT,

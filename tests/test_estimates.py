@@ -9,7 +9,8 @@ from scoring_world import F_SH, c1_team, c2_team, frame_times, make_contest, mak
 
 from harness import leaderboard
 from harness.basis import load_references, load_truth
-from harness.evaluate import C1_ESTIMATE_METRICS, score_submissions
+from harness.challenges.c1 import C1_ESTIMATE_METRICS
+from harness.evaluate import score_submissions
 
 C1_TRUTH = {"f_sh_hz": 4000.0, "scan_direction": "rtl", "n_blades": 10, "n_holes": 6}
 

@@ -267,11 +267,11 @@ def test_the_modes_file_that_harness_references_writes(tmp_path):
     contest = load_contest(make_contest(tmp_path / "contest"))
     (refs / "C2_modes.json").write_text(json.dumps({"declared": True, "modes_hz": {"direct": 58.0, "shadow": 55.5},
                                                     "source": "contest.toml", "f_range_hz": [53, 60]}))
-    assert load_references(refs).c2_modes == {"direct": 58.0, "shadow": 55.5}
+    assert load_references(refs).get("c2").modes == {"direct": 58.0, "shadow": 55.5}
     (refs / "C2_modes.json").write_text(json.dumps({"declared": False, "modes_hz": {}, "source": None}))
-    assert load_references(refs, contest).c2_modes == {"direct": 58.6, "shadow": 55.0}  # the contest's
+    assert load_references(refs, contest).get("c2").modes == {"direct": 58.6, "shadow": 55.0}  # the contest's
     basis = load_references(refs)
-    assert basis.c2_modes is None
+    assert basis.get("c2").modes is None
     c2_team(tmp_path / "s", "tracked", track=True, track_bias_hz=0.5)
     (rec,) = score_submissions([tmp_path / "s"], basis)
     assert rec.ok and rec.metric("mean_rel_mode_err") is None and rec.metric("track_e") > 0
@@ -326,7 +326,7 @@ def test_shutter_hz_is_optional_but_checked_when_given(tmp_path, text, reason):
     entry = load_team(tmp_path)
     assert check_results(tmp_path, "c2") == entry.rejected.get("c2")  # the runner's check is the scorer's
     if reason is None:
-        assert entry.c2 is not None and not entry.rejected
+        assert entry.results.get("c2") is not None and not entry.rejected
     else:
         assert reason in entry.rejected["c2"] and "; give the frequency in Hz" in entry.rejected["c2"]
 

@@ -21,6 +21,7 @@ import math
 import sys
 from pathlib import Path
 
+from harness import challenges
 from harness.errors import HarnessError
 
 HELP = "compute the C1 (zebra-tape IAS) and C2 (shaker frequency) references from a soundtrack"
@@ -39,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from harness.references.ias import INTERPOLATIONS
     from harness.references.tape import MARKS_MODELS
 
-    parser.add_argument("target", help="a contest folder, or 'c1' / 'c2' followed by a video or audio file")
+    parser.add_argument("target", help="a contest folder, or a challenge ('c1' / 'c2') followed by a video or audio file")
     parser.add_argument("source", nargs="?", help="video (with its soundtrack) or WAV/FLAC file, for c1 / c2")
     parser.add_argument("-o", "--out", help="output folder (default: CONTEST_DIR/references, or ./references)")
     parser.add_argument("--marks", type=int, help="c1: marks on the zebra tape (contest: zebra_marks)")
@@ -56,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="angle interpolation between edges (default pchip)")
     parser.add_argument("--still-gap-s", type=float, default=0.25,
                         help="an edge gap longer than this is a still rotor (default 0.25 s)")
-    parser.add_argument("--only", choices=("c1", "c2"), help="contest form: compute one challenge only")
+    parser.add_argument("--only", choices=_with_references(), help="contest form: compute one challenge only")
 
 
 def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
@@ -64,6 +65,11 @@ def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
     sigma_ms = sigma_s * 1e3
     decimals = max(0, 1 - math.floor(math.log10(sigma_ms))) if sigma_ms > 0 else 1
     return f"{value_s * 1e3:.{decimals}f} ms +/- {sigma_ms:.{decimals}f} ms", decimals
+
+
+def _with_references() -> tuple[str, ...]:
+    """The challenges whose reference is computed from a soundtrack."""
+    return tuple(c.name for c in challenges.registry().values() if c.reference_column)
 
 
 def _summary(result) -> str:
@@ -79,12 +85,7 @@ def _summary(result) -> str:
         lag_txt += ")"
     elif lag.get("note"):
         lag_txt += f" ({lag['note']})"
-    if result.name == "c1":
-        g = m["geometry"]
-        return (f"C1: {m['frames']['written']} frames, {m['edges']['count']} edges, {len(m['runs'])} run(s), "
-                f"odd mark ratio {g['odd_ratio']:.3f}, duty {g['duty']:.3f}, marks model {g['model']} ({g['model_used']}), {lag_txt}")
-    return (f"C2: {m['frames']['written']} frames, f {m['modes']['f_range_hz'][0]:.2f}-"
-            f"{m['modes']['f_range_hz'][1]:.2f} Hz, {lag_txt}")
+    return f"{challenges.get(result.name).reference_summary(m)}, {lag_txt}"
 
 
 def _lags_of_contest(lag_ms, candidates: list, spec, name: str) -> tuple[object, list, dict]:
@@ -102,7 +103,7 @@ def _lags_of_contest(lag_ms, candidates: list, spec, name: str) -> tuple[object,
     mine = [c for c in candidates if outputs.candidate_challenge(c) == name]
     if mine:
         return "auto", mine, {}
-    column = outputs.CANDIDATE_COLUMNS[name]
+    column = outputs.candidate_columns()[name]
     return configured_ms, [], {"source": "configured",
                                "note": f"configured; auto needs a t,{column} output among --candidates"}
 
@@ -115,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         raise HarnessError(f"--lag-search-ms must be positive, not {args.lag_search_ms:g}",
                            hint="give the search half-range in ms, e.g. --lag-search-ms 500")
     common = {"lag_search_s": args.lag_search_ms / 1e3}
-    if args.target in ("c1", "c2"):
+    if args.target in _with_references():
         if not args.source:
             raise HarnessError(f"'references {args.target}' needs a video or audio file", hint="e.g. "
                                f"harness references {args.target} videos/{args.target.upper()}.mp4 --audio-lag-ms 127")
@@ -124,14 +125,8 @@ def run(args: argparse.Namespace) -> int:
                                hint="give --audio-lag-ms 127 (SURVISHNO), 0, or auto with --candidates")
         out = Path(args.out or "references")
         common["candidates"] = args.candidates or None
-        if args.target == "c1":
-            if args.marks is None:
-                raise HarnessError("no marks count given", path=args.source, hint="give --marks 36")
-            results = [outputs.compute_c1(args.source, n_marks=args.marks, audio_lag_ms=lag_ms, fps=args.fps,
-                                          marks_model=args.marks_model, interp=args.interp,
-                                          still_gap_s=args.still_gap_s, **common)]
-        else:
-            results = [outputs.compute_c2(args.source, audio_lag_ms=lag_ms, fps=args.fps, **common)]
+        results = [challenges.get(args.target).compute_reference(args.source, args, lag_ms=lag_ms, fps=args.fps,
+                                                                  **common)]
     else:
         from harness.contest import load_contest
 
@@ -142,22 +137,13 @@ def run(args: argparse.Namespace) -> int:
                                hint="add --candidates SOLVER_OUTPUT.csv (t,ias_hz for C1, t,f_hz for C2)")
         results = []
         for name, spec in contest.challenges.items():
-            if args.only and name != args.only:
+            if (args.only and name != args.only) or name not in _with_references():
                 continue
             lag, candidates, record = _lags_of_contest(lag_ms, args.candidates, spec, name)
             mine = dict(common, candidates=candidates or None, lag_record=record, configured_lag_s=spec.audio_lag_s)
             fps = args.fps or spec.f_fr_hz
-            if name == "c1":
-                marks = args.marks or spec.zebra_marks
-                if marks is None:
-                    raise HarnessError("[c1] has no zebra_marks", path=contest.root / "contest.toml",
-                                       hint="add zebra_marks = 36 or give --marks")
-                results.append(outputs.compute_c1(spec.video, n_marks=marks, audio_lag_ms=lag, fps=fps,
-                                                  marks_model=args.marks_model, interp=args.interp,
-                                                  still_gap_s=args.still_gap_s, **mine))
-            else:
-                results.append(outputs.compute_c2(spec.video, audio_lag_ms=lag, fps=fps, modes_hz=spec.modes_hz,
-                                                  **mine))
+            results.append(challenges.get(name).compute_reference(spec.video, args, lag_ms=lag, fps=fps, spec=spec,
+                                                                  contest_toml=contest.root / "contest.toml", **mine))
     outputs.write_outputs(out, results)
     for r in results:
         print(_summary(r))

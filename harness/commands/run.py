@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from harness import progress, runner, sandbox
+from harness import challenges, progress, runner, sandbox
 from harness.contest import load_contest
 
 HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
@@ -16,7 +16,7 @@ def add_arguments(parser) -> None:
                         help="a team folder, a folder of team folders (e.g. submissions/), solvers/, "
                              "or a baseline's name")
     parser.add_argument("--contest", required=True, type=Path, help="the contest folder")
-    parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
+    parser.add_argument("--challenge", choices=challenges.names(), action="append",
                         help="only this challenge (repeatable; default: every challenge of the contest)")
     parser.add_argument("-j", "--jobs", type=int, default=1, help="runs in parallel (default 1)")
     parser.add_argument("--out", type=Path, help="runs folder (default: runs/<contest name>)")

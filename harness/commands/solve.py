@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness import runner
+from harness import challenges, runner
 from harness.commands.run import add_sandbox_arguments, check_sandbox
 from harness.contest import load_contest
 from harness.sandbox import Limits
@@ -14,7 +14,7 @@ HELP = "run one baseline solver of solvers/ on one video, sandboxed; writes its 
 
 def add_arguments(parser) -> None:
     parser.add_argument("name", help="the baseline's module name in solvers/")
-    parser.add_argument("--challenge", required=True, choices=("c1", "c2"))
+    parser.add_argument("--challenge", required=True, choices=challenges.names())
     parser.add_argument("--video", required=True, type=Path, help="the (mute) video")
     parser.add_argument("--out", required=True, type=Path, help="folder receiving the results")
     parser.add_argument("--contest", type=Path, help="take the limits from this contest's [limits] table")

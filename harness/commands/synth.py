@@ -9,7 +9,7 @@ from harness import progress
 from harness.contest import load_contest
 from harness.conventions import STORAGES
 from harness.errors import HarnessError
-from harness.synth.contest import PRESETS, synthesize
+from harness.synth.contest import PRESETS, synthesizable, synthesize
 
 HELP = "write a synthetic SURVISHNO-like contest (videos with soundtracks, mute copies, exact truth)"
 
@@ -21,8 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scale", type=float, default=None,
                         help="image scale relative to 1080x1920 (default: the preset's; survishno2019 uses 1)")
     parser.add_argument("--duration-s", type=float, default=None, help="override each video's duration")
-    parser.add_argument("--challenge", choices=("c1", "c2"), action="append",
-                        help="make only this challenge's video (repeatable; default both)")
+    parser.add_argument("--challenge", choices=synthesizable(), action="append",
+                        help="make only this challenge's video (repeatable; default all)")
     parser.add_argument("--frame-jitter-ms", type=float, default=None,
                         help="RMS wander of the frame timestamps around j / f_fr, ms, as a phone's (default 0)")
     parser.add_argument("--storage", choices=STORAGES, default="upright",
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     check_arguments(args)
     start = time.perf_counter()
     out = synthesize(args.out_dir, args.preset, seed=args.seed, scale=args.scale, duration_s=args.duration_s,
-                     challenges=tuple(args.challenge or ("c1", "c2")), storage=args.storage,
+                     challenges=tuple(args.challenge or synthesizable()), storage=args.storage,
                      frame_jitter_s=None if args.frame_jitter_ms is None else args.frame_jitter_ms / 1e3,
                      progress=progress.bar)
     print_summary(out, time.perf_counter() - start)

@@ -12,7 +12,7 @@ import csv
 import hashlib
 import io as _stdio
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -94,8 +94,12 @@ def _check_lag(lag_s: float, audio: Audio, path: Path) -> None:
                            hint="give the lag in milliseconds, e.g. --audio-lag-ms 127")
 
 
-#: The value column of each challenge's solver output: a candidate's header says which challenge it is for.
-CANDIDATE_COLUMNS = {"c1": "ias_hz", "c2": "f_hz"}
+def candidate_columns() -> dict[str, str]:
+    """The value column of each challenge's solver output (``ias_hz``, ``f_hz``): a candidate's header says which
+    challenge it is for (:attr:`harness.challenges.Challenge.reference_column`)."""
+    from harness import challenges
+
+    return {c.name: c.reference_column for c in challenges.registry().values() if c.reference_column}
 
 
 def _candidate_header(path: Path) -> list[str]:
@@ -112,7 +116,7 @@ def candidate_challenge(path: str | os.PathLike) -> str:
     """``"c1"`` or ``"c2"``: the challenge a solver output is for, from its header (``ias_hz`` or ``f_hz``)."""
     path = Path(path)
     head = _candidate_header(path)
-    found = [c for c, col in CANDIDATE_COLUMNS.items() if col in head and "t" in head]
+    found = [c for c, col in candidate_columns().items() if col in head and "t" in head]
     if len(found) != 1:
         raise HarnessError(f"a solver output's header names t and either ias_hz (C1) or f_hz (C2), this one has "
                            f"columns {','.join(head) or '(none)'}", path=path,
@@ -125,7 +129,7 @@ def read_candidate(path: str | os.PathLike, column: str) -> tuple[np.ndarray, np
     path = Path(path)
     head = _candidate_header(path)
     if "t" not in head or column not in head:
-        other = [c for c, col in CANDIDATE_COLUMNS.items() if col != column and col in head]
+        other = [c for c, col in candidate_columns().items() if col != column and col in head]
         hint = (f"this is a {other[0].upper()} output: pass a t,{column} one" if other
                 else f"pass a solver output with a header t,{column}")
         raise HarnessError(f"no columns t and {column} in this solver output (its columns: "
@@ -143,12 +147,15 @@ def read_candidate(path: str | os.PathLike, column: str) -> tuple[np.ndarray, np
 # ---------------------------------------------------------------------------------------------------------- C1
 @dataclass
 class Computed:
-    """One challenge's result, ready to write."""
+    """One challenge's reference, ready to write: its table (CSV text), its figure, and any JSON files beside."""
 
     name: str
     table: str
     meta: dict
     figure: object   # callable(path) writing the PNG
+    table_name: str
+    figure_name: str
+    extras: dict = field(default_factory=dict)  # file name -> JSON-ready object
 
 
 def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float = 0.5,
@@ -229,7 +236,7 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
         from harness import io as hio
         f_fr = float(hio.probe(path).fps_hz)
     # a C1 output is signed (docs/conventions.md) and scored on its magnitude: compared so here too
-    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, CANDIDATE_COLUMNS["c1"], reference, path,
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "ias_hz", reference, path,
                                    search_s=lag_search_s, record=lag_record, magnitude=True)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
@@ -271,7 +278,7 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
         from harness.references import figures
         figures.c1_figure(png, t, ias_hz, widths, geo.mark_widths_rev("psi_full"), n_marks, lag_s)
 
-    return Computed("c1", buf.getvalue(), meta, figure)
+    return Computed("c1", buf.getvalue(), meta, figure, "C1_ias.csv", "C1_ias.png")
 
 
 # ---------------------------------------------------------------------------------------------------------- C2
@@ -299,7 +306,7 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
                                 "is for 'harness references c1')") from None
     span = tone.audio_span_s
 
-    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, CANDIDATE_COLUMNS["c2"], tone.frame_f_hz, path,
+    lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "f_hz", tone.frame_f_hz, path,
                                    search_s=lag_search_s, record=lag_record)
     _check_lag(lag_s, audio, path)
     t_frames, f_fr = _frame_times(path, audio, f_fr, lag_s)
@@ -334,31 +341,30 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
         from harness.references import figures
         figures.c2_figure(png, res.t_s, res.f_hz, f_fr, modes_hz)
 
-    return Computed("c2", buf.getvalue(), meta, figure)
+    return Computed("c2", buf.getvalue(), meta, figure, "C2_shaker.csv", "C2_shaker.png",
+                    {"C2_modes.json": meta["modes"]})
 
 
 def write_outputs(out_dir: str | os.PathLike, results: list[Computed]) -> Path:
     """Write every result into ``out_dir`` atomically (staged, moved in only when all succeeded)."""
     from harness.atomic import staged_dir, write_json, write_text
 
-    names = {"c1": ("C1_ias.csv", "C1_ias.png"), "c2": ("C2_shaker.csv", "C2_shaker.png")}
     meta = {}
     old = Path(out_dir) / "meta.json"
     if old.is_file():  # keep the other challenge's record when one challenge is recomputed
         import json
 
         try:
-            meta = {k: v for k, v in json.loads(old.read_text(encoding="utf-8")).items() if k in ("c1", "c2")}
+            meta = {k: v for k, v in json.loads(old.read_text(encoding="utf-8")).items() if k != "harness_version"}
         except (ValueError, OSError):
             meta = {}
     meta = {"harness_version": __version__, **meta}
     with staged_dir(out_dir) as stage:
         for r in results:
-            csv_name, png_name = names[r.name]
-            write_text(stage / csv_name, r.table)
-            r.figure(stage / png_name)
+            write_text(stage / r.table_name, r.table)
+            r.figure(stage / r.figure_name)
             meta[r.name] = r.meta
-            if r.name == "c2":
-                write_json(stage / "C2_modes.json", r.meta["modes"])
+            for name, obj in r.extras.items():
+                write_json(stage / name, obj)
         write_json(stage / "meta.json", meta)
     return Path(out_dir)

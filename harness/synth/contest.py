@@ -1,6 +1,8 @@
 """Writing a whole synthetic contest folder (``harness synth``); format in ``docs/contest-format.md``.
 
-Each challenge is one module of :mod:`harness.synth` (``c1``, ``c2``) that provides
+Each challenge (:mod:`harness.challenges`) names its synthesis module
+(:meth:`~harness.challenges.Challenge.synthesis`: :mod:`harness.synth.c1`,
+:mod:`harness.synth.c2`), which provides
 
 - ``params_for(preset, *, scale=None, duration_s=None) -> Params``: the preset's
   parameters (a frozen dataclass, every physical knob named with its unit);
@@ -17,31 +19,33 @@ This module stages everything in a hidden folder, writes the mute copies and
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from harness import __version__, atomic
+from harness import __version__, atomic, challenges as registry
 from harness.contest import toml_dumps
 from harness.conventions import STORAGES, sensor_rotation_deg
 
 #: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
 #: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
 PRESETS = ("survishno2019", "tiny", "ltr60", "ltr60-tiny", "noisy", "noisy-tiny", "pal25", "pal25-tiny")
-CHALLENGE_MODULES = {"c1": "harness.synth.c1", "c2": "harness.synth.c2"}
-VIDEO_NAMES = {"c1": "C1", "c2": "C2"}
 
 
 def challenge_module(name: str):
-    """The synthesis module of challenge ``name`` (``"c1"`` or ``"c2"``)."""
-    return importlib.import_module(CHALLENGE_MODULES[name])
+    """The synthesis module of challenge ``name``."""
+    return registry.get(name).synthesis()
+
+
+def synthesizable() -> tuple[str, ...]:
+    """The challenges that can be synthesised, in registry order."""
+    return tuple(c.name for c in registry.registry().values() if c.synthesizable)
 
 
 def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, seed: int = 0,
                scale: float | None = None, duration_s: float | None = None,
-               challenges: Sequence[str] = ("c1", "c2"), storage: str = "upright",
+               challenges: Sequence[str] | None = None, storage: str = "upright",
                frame_jitter_s: float | None = None, progress: Callable | None = None) -> Path:
     """Write a synthetic contest folder.
 
@@ -58,8 +62,8 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
         Image scale relative to the paper's 1080x1920 (preset default if None).
     duration_s : float, optional
         Override the preset's duration of each video.
-    challenges : sequence of {"c1", "c2"}
-        Which videos to make.
+    challenges : sequence of str, optional
+        Which videos to make (default: every challenge that can be synthesised, :func:`synthesizable`).
     storage : {"upright", "sensor"}
         ``upright``: the videos store the frames as shown (the paper's 1080x1920
         portrait video). ``sensor``: as a phone filming upright writes them, its
@@ -90,15 +94,16 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
     with atomic.staged_dir(out_dir) as stage:
         (stage / "videos").mkdir()
         (stage / "truth").mkdir()
-        for name in challenges:
+        for name in challenges or synthesizable():
             module = challenge_module(name)
             params = module.params_for(preset, scale=scale, duration_s=duration_s)
             if frame_jitter_s is not None:
                 params = dataclasses.replace(params, frame_jitter_s=float(frame_jitter_s))
             if storage == "sensor":
                 params = dataclasses.replace(params, stored_rotation_deg=sensor_rotation_deg(params.scan_direction))
-            video = stage / "videos" / f"{VIDEO_NAMES[name]}.mp4"
-            mute = stage / "videos" / f"{VIDEO_NAMES[name]}_mute.mp4"
+            stem = registry.get(name).video_stem
+            video = stage / "videos" / f"{stem}.mp4"
+            mute = stage / "videos" / f"{stem}_mute.mp4"
             table = module.generate(params, seed=seed, video_path=video, truth_dir=stage / "truth", progress=progress)
             io.write_mute_copy(video, mute)
             toml[name] = {"video": f"videos/{video.name}", "mute_video": f"videos/{mute.name}", **table}
