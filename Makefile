@@ -1,12 +1,15 @@
-# make demo : install into .venv if needed, then run the main job on the embedded default contest.
-# make test : install into .venv if needed, then run the test suite.
+# make demo : check (and install) what the system must provide, install into .venv if needed, then run the main
+#             job on the embedded default contest.
+# make test : the same checks (and chromium), install into .venv if needed, then run the test suite.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEMO   ?= demo
 
-.PHONY: demo test install clean
+.PHONY: demo test install clean system-demo system-test
+# Prerequisites are made in the order written, even under -j: the system check comes before anything else.
+.NOTPARALLEL:
 
 install: $(STAMP)
 
@@ -17,11 +20,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]' --config-settings editable_mode=compat
 	touch $(STAMP)
 
-demo: $(STAMP)
+demo: system-demo $(STAMP)
 	$(BIN)/harness demo $(DEMO)
 
-test: $(STAMP)
+test: system-test $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# bubblewrap (and chromium for the tests) from the system package manager when root or passwordless sudo allows it;
+# else one line saying what to run, and make stops.
+system-demo system-test:
+	@PYTHON='$(PYTHON)' VENV='$(VENV)' $(SHELL) tools/system-deps.sh $(@:system-%=%)
 
 clean:
 	rm -rf $(VENV) $(DEMO) .pytest_cache
