@@ -2,16 +2,13 @@
 runs of the baselines and the demo teams, scores, Table 2 and the report."""
 
 import json
-import os
 import subprocess
 import sys
 
 import pytest
 
-from harness.sandbox import bwrap_status
 
-
-@pytest.mark.skipif(not bwrap_status()[0] and not os.environ.get("CI"), reason=bwrap_status()[1])
+@pytest.mark.needs_sandbox
 def test_demo_runs_the_whole_pipeline(tmp_path):
     out = subprocess.run([sys.executable, "-m", "harness", "demo", str(tmp_path / "d"), "--preset", "tiny"],
                          capture_output=True, text=True, cwd=tmp_path, timeout=600)

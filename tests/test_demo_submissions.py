@@ -9,7 +9,6 @@ one would fail if the team's failure mode went away.
 
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -19,13 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.sandbox import bwrap_status
 from harness.synth.contest import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMOS = sorted(p for p in (ROOT / "submissions").glob("demo_*") if p.is_dir())
-# CI installs bubblewrap (.ci/run): there a missing sandbox fails instead of skipping
-needs_sandbox = pytest.mark.skipif(not bwrap_status()[0] and not os.environ.get("CI"), reason=bwrap_status()[1])
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +62,7 @@ def _c1(scored, team):
     return record
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_no_unfold_is_aliased(scored):
     record = _c1(scored, "demo_no_unfold")
     for basis in ("reference", "truth"):
@@ -74,7 +70,7 @@ def test_no_unfold_is_aliased(scored):
         assert record[basis]["e_at_lag"] > 0.5       # no lag explains it
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_causal_lowpass_is_late(scored):
     record = _c1(scored, "demo_causal_lowpass")
     for basis in ("reference", "truth"):
@@ -83,7 +79,7 @@ def test_causal_lowpass_is_late(scored):
         assert record[basis]["e"] < 0.02
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_no_rolling_shutter_fluctuates(scored):
     record = _c1(scored, "demo_no_rolling_shutter")
     causal = _c1(scored, "demo_causal_lowpass")
@@ -92,7 +88,7 @@ def test_no_rolling_shutter_fluctuates(scored):
         assert record[basis]["e"] > 10 * causal[basis]["e_at_lag"]
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_stain_smallest_step(scored):
     """At the tiny contest's 9 rev/s the read step stays under half a turn: only flutter and the autofocus blur.
 
@@ -126,7 +122,7 @@ def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     assert as_read > 0.02 and corrected < 0.6 * as_read
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     records, printed = scored
     for challenge, what in (("c1", "C1.csv"), ("c2", "C2.json")):
@@ -138,7 +134,7 @@ def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     assert "contributions rejected            1" in printed
 
 
-@needs_sandbox
+@pytest.mark.needs_sandbox
 def test_c2_reports_the_aliased_frequencies(scored):
     record = scored[0][("demo_c2_aliased", "c2")]
     assert record["status"] == "ok", record["reason"]

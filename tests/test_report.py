@@ -44,28 +44,19 @@ def test_the_report_is_self_contained_and_escapes_team_text(report):
     assert "&lt;script&gt;" in text  # foxtrot's reason, escaped
 
 
-def _chromium() -> str:
-    found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not found:
-        # .ci/run installs it: in CI a missing browser is a failure, elsewhere a skip saying what to install
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed; .ci/run should have installed Debian's chromium")
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    return found
-
-
-def _run_chromium(url: str, *extra: str) -> subprocess.CompletedProcess:
+def _run_chromium(chromium: str, url: str, *extra: str) -> subprocess.CompletedProcess:
     with tempfile.TemporaryDirectory() as profile:
         return subprocess.run(
-            [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
              "--disable-background-networking", "--disable-component-update", "--disable-sync",
              f"--user-data-dir={profile}", "--hide-scrollbars", *extra, url],
             capture_output=True, text=True, timeout=120)
 
 
-def test_the_report_in_headless_chromium(report, tmp_path):
+@pytest.mark.needs_browser
+def test_the_report_in_headless_chromium(report, chromium, tmp_path):
     url = report.resolve().as_uri()
-    dom = _run_chromium(url, "--dump-dom").stdout
+    dom = _run_chromium(chromium, url, "--dump-dom").stdout
     for ident in ("c1-leaderboard", "c2-leaderboard", "table2", "fig8", "fig13", "overview", "rejected", "teams"):
         assert f'id="{ident}"' in dom, ident
     c1_rows = re.search(r'id="c1-leaderboard">(.*?)</table>', dom, re.S).group(1)
@@ -76,7 +67,7 @@ def test_the_report_in_headless_chromium(report, tmp_path):
     assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', dom)) == 3 + 5  # three figures, five team plots
 
     shot = tmp_path / "report.png"
-    _run_chromium(url, f"--screenshot={shot}", f"--window-size={WIDTH},{HEIGHT}")
+    _run_chromium(chromium, url, f"--screenshot={shot}", f"--window-size={WIDTH},{HEIGHT}")
     image = cv2.imread(str(shot))
     assert image is not None and image.shape[:2] == (HEIGHT, WIDTH)
     hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)

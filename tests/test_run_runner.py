@@ -18,8 +18,7 @@ from harness import runner, sandbox
 from harness.sandbox import Limits
 from test_sandbox_kit import GOOD_C1, GOOD_C2, host_processes_with, leftover_cgroups, make_contest, make_team
 
-needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
-                              reason="bubblewrap cannot run here (in CI, where .ci/run installs it, this fails instead)")
+needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewrap cannot run
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -22,8 +22,7 @@ from harness import runner, sandbox
 from test_sandbox_kit import GOOD_C1, GOOD_C2, SECRETS, host_processes_with, leftover_cgroups, make_contest, \
     make_team, tree
 
-pytestmark = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
-                              reason="bubblewrap cannot run here (in CI, where .ci/run installs it, this fails instead)")
+pytestmark = pytest.mark.needs_sandbox
 
 DAEMON_TOKEN = "harness-test-daemon-7c1d"
 

@@ -16,8 +16,7 @@ from harness import sandbox, solver_api
 from harness.errors import HarnessError
 from harness.sandbox import MB, Limits, View
 
-needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
-                              reason="bubblewrap cannot run here (in CI, where .ci/run installs it, this fails instead)")
+needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewrap cannot run
 
 
 def test_limits_from_contest_table():
@@ -32,9 +31,8 @@ def test_limits_from_contest_table():
             Limits.from_table({"wall_s": bad})
 
 
+@needs_bwrap
 def test_bwrap_command_hides_the_host(tmp_path):
-    if sandbox.bwrap_path() is None:
-        pytest.skip("no bwrap")
     view = View(ro=(("/some/video.mp4", "/input/video.mp4"),), rw=((str(tmp_path), "/out"),), cwd="/solver",
                 env={"A": "1"})
     argv = sandbox.bwrap_argv(["prog"], view, Limits())

@@ -5,7 +5,6 @@ real sandbox, a crashing one and a result-only team, through a real subprocess.
 """
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -13,12 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.sandbox import bwrap_status
 from harness.synth.contest import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
-# CI installs bubblewrap (.ci/run): there a missing sandbox fails instead of skipping
-pytestmark = pytest.mark.skipif(not bwrap_status()[0] and not os.environ.get("CI"), reason=bwrap_status()[1])
+pytestmark = pytest.mark.needs_sandbox
 
 
 @pytest.fixture(scope="module")

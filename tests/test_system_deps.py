@@ -16,8 +16,9 @@ REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "tools" / "system-deps.sh"
 #: An install command between backticks that names bubblewrap, e.g. `apt-get update && apt-get install -y bubblewrap`.
 INSTALL_BWRAP = re.compile(r"`[^`]*install[^`]*bubblewrap[^`]*`")
-#: Variables of an enclosing make (`make test`) or of the caller that would change what the script or make does.
-CALLER_VARS = ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "PYTHON", "VENV")
+#: Variables of an enclosing make (`make test`) or of the caller that would change what the script, make or pytest do.
+CALLER_VARS = ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "PYTHON", "VENV", "HARNESS_SKIP_SANDBOX_TESTS",
+               "HARNESS_SKIP_BROWSER_TESTS")
 
 
 @pytest.fixture
@@ -72,3 +73,23 @@ def test_a_bubblewrap_older_than_0_8_is_refused(tmp_path, bare_path):
     done, _ = _run(["/bin/sh", str(SCRIPT), "demo"], tmp_path, bare_path)
     assert done.returncode == 2 and done.stderr.count("\n") == 1
     assert "bubblewrap 0.6.1" in done.stderr and "older than 0.8" in done.stderr and "--disable-userns" in done.stderr
+
+
+@pytest.mark.needs_sandbox
+def test_silent_when_everything_is_there(tmp_path):
+    # --check: never installs, so the test cannot change the machine whatever it finds
+    done, _ = _run(["/bin/sh", str(SCRIPT), "--check", "demo"], tmp_path, os.environ["PATH"])
+    assert (done.returncode, done.stdout, done.stderr) == (0, "", "")
+
+
+def test_sandbox_tests_fail_without_bubblewrap_unless_skipped_by_name(bare_path):
+    """tests/conftest.py: a ``needs_sandbox`` test fails with the script's line; HARNESS_SKIP_SANDBOX_TESTS=1 skips."""
+    pytest_argv = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q",
+                   "tests/test_sandbox_unit.py::test_bwrap_command_hides_the_host"]
+    failed, _ = _run(pytest_argv, REPO, bare_path)
+    assert failed.returncode == 1, failed.stdout
+    assert re.search(r"tools/system-deps.sh: bubblewrap \(bwrap\) is not installed; install with `[^`]+`; "
+                     r"or set HARNESS_SKIP_SANDBOX_TESTS=1 to skip the sandbox tests", failed.stdout), failed.stdout
+    skipped, _ = _run(pytest_argv, REPO, bare_path, HARNESS_SKIP_SANDBOX_TESTS="1")
+    assert skipped.returncode == 0, skipped.stdout
+    assert "1 sandbox test skipped: HARNESS_SKIP_SANDBOX_TESTS=1" in skipped.stdout

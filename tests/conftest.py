@@ -1,0 +1,82 @@
+"""What the tests need from the system: bubblewrap (tests marked ``needs_sandbox``) and chromium (``needs_browser``).
+
+``make test`` installs both first (``tools/system-deps.sh test``), so a marked test whose tool is unavailable
+FAILS, with the line that script prints: what is missing and the command that installs it. Setting
+``HARNESS_SKIP_SANDBOX_TESTS=1`` or ``HARNESS_SKIP_BROWSER_TESTS=1`` skips those tests instead, and the terminal
+summary says how many were skipped and by which variable.
+"""
+
+from __future__ import annotations
+
+import collections
+import functools
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness import sandbox
+
+SYSTEM_DEPS = Path(__file__).resolve().parents[1] / "tools" / "system-deps.sh"
+
+#: marker -> (what its tests are called in messages, the variable that skips them, the system-deps.sh target)
+NEEDS = {
+    "needs_sandbox": ("sandbox", "HARNESS_SKIP_SANDBOX_TESTS", "demo"),
+    "needs_browser": ("browser", "HARNESS_SKIP_BROWSER_TESTS", "test"),
+}
+
+_skipped: collections.Counter[str] = collections.Counter()
+
+
+def chromium_path() -> str | None:
+    """The browser of the report tests (Debian's ``chromium``, elsewhere often ``chromium-browser``), or None."""
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="session")
+def chromium() -> str | None:
+    """The browser's path, for the tests marked ``needs_browser`` (set up only when it is there)."""
+    return chromium_path()
+
+
+@functools.cache
+def unavailable(marker: str) -> str | None:
+    """None when what ``marker`` needs is here; else one line: what is missing and the command that installs it.
+
+    The line is the one ``tools/system-deps.sh --check`` prints (it never installs anything); the harness' own
+    reason when the script finds nothing wrong.
+    """
+    if marker == "needs_sandbox":
+        ok, why = sandbox.bwrap_status()
+        if ok:
+            return None
+    elif chromium_path():
+        return None
+    else:
+        why = "chromium is not installed"
+    check = subprocess.run(["/bin/sh", str(SYSTEM_DEPS), "--check", NEEDS[marker][2]], capture_output=True,
+                           text=True, cwd=SYSTEM_DEPS.parents[1], env=dict(os.environ, VENV=sys.prefix), timeout=60)
+    line = check.stderr.strip()
+    return line if check.returncode and line and "\n" not in line else why
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    for marker, (what, opt_out, _) in NEEDS.items():
+        if item.get_closest_marker(marker) is None:
+            continue
+        if os.environ.get(opt_out) == "1":
+            _skipped[marker] += 1
+            pytest.skip(f"{opt_out}=1")
+        line = unavailable(marker)
+        if line is not None:
+            pytest.fail(f"{line}; or set {opt_out}=1 to skip the {what} tests", pytrace=False)
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for marker, n in _skipped.items():
+        what, opt_out, _ = NEEDS[marker]
+        terminalreporter.write_line(f"{n} {what} test{'s' * (n != 1)} skipped: {opt_out}=1")
