@@ -1,17 +1,25 @@
 """`harness demo` end to end on the tiny preset, from another working folder: synth, references, sandboxed
-runs of the baselines and the demo teams, scores, Table 2 and the report."""
+runs of the baselines and the demo teams, scores, Table 2 and the report; and how it fails: at once without
+bubblewrap (exit 2), and with exit 1 when a baseline does not score ok."""
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 
+from harness.runner import baseline_entries
+
+
+def _demo(tmp_path, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness", "demo", *args], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=600)
+
 
 @pytest.mark.needs_sandbox
 def test_demo_runs_the_whole_pipeline(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "harness", "demo", str(tmp_path / "d"), "--preset", "tiny"],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Table 2" in out.stdout and "report: " in out.stdout
     records = json.loads((tmp_path / "d" / "results" / "scores.json").read_text())["records"]
@@ -23,6 +31,34 @@ def test_demo_runs_the_whole_pipeline(tmp_path):
     assert abs(by_team[("c2_unfold", "c2")]["truth"]["direct_err_hz"]) < 0.2
     assert (tmp_path / "d" / "results" / "report.html").stat().st_size > 10_000
     # a second demo reuses the contest and the cached runs
-    again = subprocess.run([sys.executable, "-m", "harness", "demo", str(tmp_path / "d"), "--preset", "tiny"],
-                           capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    again = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
     assert again.returncode == 0 and "using the existing contest" in again.stdout
+
+
+def test_demo_without_bubblewrap_stops_before_generating_anything(tmp_path):
+    empty = tmp_path / "bin"               # a PATH without bwrap
+    empty.mkdir()
+    out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny", env=dict(os.environ, PATH=str(empty)))
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.count("\n") == 1 and "bubblewrap (bwrap) is not installed" in out.stderr, out.stderr
+    assert "apt-get install bubblewrap" in out.stderr
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.needs_sandbox
+def test_demo_fails_when_a_baseline_does_not_score_ok(tmp_path):
+    """A contest whose wall-time limit no run can meet: every baseline times out, and the demo exits 1 naming each."""
+    contest = tmp_path / "d" / "contest"
+    synth = subprocess.run([sys.executable, "-m", "harness", "synth", str(contest), "--preset", "tiny"],
+                           capture_output=True, text=True, timeout=600)
+    assert synth.returncode == 0, synth.stderr
+    with open(contest / "contest.toml", "a", encoding="utf-8") as toml:
+        toml.write("\n[limits]\nwall_s = 0.05\n")
+    (tmp_path / "no_teams").mkdir()
+    out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny", "--submissions", str(tmp_path / "no_teams"))
+    assert out.returncode == 1, out.stderr[-2000:]
+    prefix = "harness demo: baseline "
+    named = [line.removeprefix(prefix) for line in out.stderr.splitlines() if line.startswith(prefix)]
+    expected = sorted(f"{e.name} ({c})" for e in baseline_entries() for c in e.challenges)
+    assert sorted(line.split(": ")[0] for line in named) == expected
+    assert all("timeout" in line for line in named), named

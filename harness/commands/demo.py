@@ -9,22 +9,28 @@
    path of ``report.html``.
 
 Each step is the command of the same name, so ``make demo`` shows exactly what
-a user would type.
+a user would type. Without bubblewrap it stops before step 1 (exit 2), unless
+``--no-sandbox``; it exits 1 when a baseline does not score ``ok`` (the demo
+teams' rejections are on purpose and do not count).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 from pathlib import Path
 
-from harness import progress
+from harness import progress, sandbox
 from harness.commands.synth import print_summary
 from harness.commands.synth import check_arguments
 from harness.synth.contest import PRESETS, synthesize
 
 #: The scale of the default demo contest: 540x960, the paper's 1080x1920 halved.
 DEMO_SCALE = 0.5
+#: Exit code of a demo in which a baseline did not score ``ok``.
+EXIT_BASELINE_NOT_OK = 1
 
 HELP = "generate the embedded synthetic contest (if needed), compute its references, run and score the solvers"
 
@@ -48,6 +54,25 @@ def default_submissions() -> Path:
     return repo if repo.is_dir() else Path("submissions")
 
 
+def baselines_not_ok(scores_json: Path) -> list[str]:
+    """``"name (challenge): reason"`` for each challenge of each baseline of ``solvers/`` not scored ``ok``.
+
+    Parameters
+    ----------
+    scores_json : Path
+        The ``scores.json`` of ``harness score`` (``docs/scoring.md``); baselines are its records whose
+        ``info.kind`` is ``baseline``.
+    """
+    from harness import runner  # here: the command line imports every command to build its parser
+
+    records = json.loads(scores_json.read_text(encoding="utf-8"))["records"]
+    baseline = [r for r in records if (r.get("info") or {}).get("kind") == "baseline"]
+    ok = {(r["team"], r["challenge"]) for r in baseline if r["status"] == "ok"}
+    reasons = {(r["team"], r["challenge"]): r.get("reason") for r in baseline}
+    return [f"{e.name} ({c}): {reasons.get((e.name, c)) or reasons.get((e.name, None)) or 'not scored'}"
+            for e in runner.baseline_entries() for c in e.challenges if (e.name, c) not in ok]
+
+
 def _step(title: str, argv: list[str]) -> int:
     from harness.cli import main
 
@@ -57,6 +82,8 @@ def _step(title: str, argv: list[str]) -> int:
 
 def run(args: argparse.Namespace) -> int:
     check_arguments(argparse.Namespace(scale=args.scale, duration_s=None, seed=args.seed))
+    if not args.no_sandbox:
+        sandbox.require_bwrap()  # now, not after the synthesis: without it every run would be rejected
     root = Path(args.dir)
     scale = args.scale if args.scale is not None else (DEMO_SCALE if args.preset == "survishno2019" else None)
     contest_dir = root / "contest"
@@ -76,5 +103,10 @@ def run(args: argparse.Namespace) -> int:
     score = ["score", str(args.submissions or default_submissions()), "--contest", str(contest_dir), "--runs", str(root / "runs"),
              "--out", str(root / "results"), "-j", str(args.jobs)] + (["--no-sandbox"] if args.no_sandbox else [])
     code = _step("run the baselines and the submissions in the sandbox, then score", score)
-    # 1 means some team was rejected: the demo's own broken teams are there on purpose
-    return 0 if code in (0, 1) else code
+    if code not in (0, 1):
+        return code
+    # 1 means some team was rejected: the demo's own broken teams are there on purpose, the baselines are not
+    failed = baselines_not_ok(root / "results" / "scores.json")
+    for line in failed:
+        print(f"harness demo: baseline {line}", file=sys.stderr)
+    return EXIT_BASELINE_NOT_OK if failed else 0
