@@ -600,6 +600,15 @@ def _death_verdict(code: int | None, limits: Limits) -> tuple[str, str] | None:
     return None
 
 
+def poll_interval_s(polls: int) -> float:
+    """The wait before poll number ``polls`` of a run: 1 ms growing by half each time, up to ``_POLL_S``.
+
+    Quick at first, so a short run is seen to end soon after it exits; the
+    growth is capped before it is computed, so a run of any length polls every ``_POLL_S``.
+    """
+    return min(_POLL_S, 0.001 * 1.5 ** min(polls, 16))
+
+
 def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
             stderr_path: Path, watch_dir: Path | None = None, sandbox: bool = True,
             cancel: threading.Event | None = None) -> Outcome:
@@ -691,7 +700,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
                 verdict, reason = _limit_verdict(cg, drains, limits, watch_dir if check_output else None)
             if verdict:
                 break
-            time.sleep(min(_POLL_S, 0.001 * 1.5 ** polls))  # quick at first: short runs end soon after exit
+            time.sleep(poll_interval_s(polls))
             polls += 1
     finally:
         # The whole tree dies: the cgroup, the session, and bwrap's PID namespace with its pid 1.
