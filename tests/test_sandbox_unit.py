@@ -252,4 +252,4 @@ def test_no_cgroup_v2_controllers_falls_back(tmp_path, monkeypatch):
 def test_the_poll_interval_grows_to_its_cap_and_stays_there_however_long_the_run():
     waits = [sandbox.poll_interval_s(k) for k in (0, 1, 5, 20, 2000, 10**6)]
     assert waits[0] == 0.001 and waits[1] == 0.0015 and waits[:3] == sorted(waits[:3])
-    assert waits[3:] == [sandbox._POLL_S] * 3  # 1.5 ** 2000 would overflow a float: a run of ~35 s crashed
+    assert waits[3:] == [sandbox._POLL_S] * 3  # uncapped, 1.5 ** 2000 would overflow a float
