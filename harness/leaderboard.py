@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 from tabulate import tabulate
 
+from harness.cgroups import WEAK
 from harness.evaluate import C1_ESTIMATE_METRICS, C1_METRICS, C2_METRICS, TeamScore, ranked
 from harness.submissions import C1_SIDE_KEYS
 
@@ -104,7 +105,8 @@ def display_name(r: TeamScore) -> str:
 
 
 def run_cell(run: dict | None) -> str:
-    """How a sandboxed run went, in a few characters: wall time and peak memory of the run that made the results."""
+    """How a sandboxed run went, in a few characters: wall time and peak memory of the run that made the results,
+    and ``rlimit (weak)`` when no cgroup limited it (``--allow-weak-limits``)."""
     if not run:
         return ""
     parts = []
@@ -112,6 +114,8 @@ def run_cell(run: dict | None) -> str:
         parts.append(f"{run['wall_s']:.1f} s")
     if isinstance(run.get("peak_mem_bytes"), (int, float)):
         parts.append(f"{run['peak_mem_bytes'] / 2**20:.0f} MiB")
+    if run.get("enforcement") == WEAK:
+        parts.append(WEAK)
     return ", ".join(parts)
 
 

@@ -36,6 +36,7 @@ from tabulate import tabulate
 
 import harness
 from harness import atomic, sandbox, solver_api
+from harness.cgroups import WEAK, CgroupHost
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
@@ -417,12 +418,17 @@ def _install(stage: Path, final: Path) -> None:
 
 
 def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: Limits, *, rerun: bool = False,
-            no_sandbox: bool = False, cancel: threading.Event | None = None) -> RunRecord:
+            no_sandbox: bool = False, cancel: threading.Event | None = None, allow_weak_limits: bool = False,
+            cgroups: CgroupHost | None = None) -> RunRecord:
     """Run ``entry`` on ``challenge`` with ``video``; results, logs and ``run.json`` end in ``final_dir``.
 
     Returns the cached record instead when ``final_dir/run.json`` has the same
-    cache key (unless ``rerun``). Raises KeyboardInterrupt if ``cancel`` is set
-    meanwhile, leaving ``final_dir`` as it was.
+    cache key (unless ``rerun``), and, for a record of a run limited by rlimits
+    only (:data:`harness.cgroups.WEAK`), ``allow_weak_limits``. Without a cgroup
+    for the run, it is refused (``sandbox_unavailable``) unless
+    ``allow_weak_limits``; ``cgroups`` says where cgroups are made (default: this
+    machine's). Raises KeyboardInterrupt if ``cancel`` is set meanwhile, leaving
+    ``final_dir`` as it was.
     """
     isolated = not no_sandbox
     video, final_dir = Path(video).resolve(), Path(final_dir).resolve()
@@ -433,7 +439,8 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     if not rerun:
         with contextlib.suppress(OSError, ValueError, TypeError):
             old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
-            if old.cache_key == key and old.status not in _NOT_CACHED:
+            weak_refused = old.enforcement == WEAK and not allow_weak_limits
+            if old.cache_key == key and old.status not in _NOT_CACHED and not weak_refused:
                 old.cached, old.out_dir = True, str(final_dir)
                 return old
     if isolated:
@@ -451,7 +458,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
         argv, view = _plan(entry, challenge, video, stage / "out", limits, isolated)
         outcome = sandbox.execute(argv, view, limits, stdout_path=stage / "stdout.log",
                                   stderr_path=stage / "stderr.log", watch_dir=stage / "out", sandbox=isolated,
-                                  cancel=cancel)
+                                  cancel=cancel, allow_weak=allow_weak_limits, cgroups=cgroups)
         status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
         if isolated:  # the solver saw /input/..., /out: say which files those are here
             reason = host_paths(reason, [*view.ro, (str(final_dir), view.rw[0][1])])
@@ -483,7 +490,8 @@ def run_dir(runs_dir: Path, entry: Entry, challenge: str) -> Path:
 
 def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir: str | os.PathLike, *,
             challenges: tuple[str, ...] | list[str] | None = None, jobs: int = 1, rerun: bool = False,
-            no_sandbox: bool = False, progress=None, limits: Limits | None = None) -> list[RunRecord]:
+            no_sandbox: bool = False, progress=None, limits: Limits | None = None, allow_weak_limits: bool = False,
+            cgroups: CgroupHost | None = None) -> list[RunRecord]:
     """Run every entry on every challenge it solves (among ``challenges``) of ``contest``.
 
     Parameters
@@ -506,6 +514,11 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
         :func:`harness.progress.bar`-like wrapper of an iterable.
     limits : Limits, optional
         Overrides the contest's limits.
+    allow_weak_limits : bool
+        Where no cgroup can limit a run, run it with per-process rlimits only
+        (``enforcement`` :data:`harness.cgroups.WEAK`) instead of refusing it (``sandbox_unavailable``).
+    cgroups : CgroupHost, optional
+        Where the runs' cgroups are made (default: this machine's, :meth:`harness.cgroups.CgroupHost.detect`).
 
     Returns
     -------
@@ -526,7 +539,8 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
     records: list[RunRecord | None] = [None] * len(tasks)
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = {pool.submit(run_one, e, c, contest.challenge(c).mute_video, run_dir(runs_dir, e, c), limits,
-                               rerun=rerun, no_sandbox=no_sandbox, cancel=cancel): i
+                               rerun=rerun, no_sandbox=no_sandbox, cancel=cancel,
+                               allow_weak_limits=allow_weak_limits, cgroups=cgroups): i
                    for i, (e, c) in enumerate(tasks)}
         done = as_completed(futures)
         if progress is not None:
@@ -543,9 +557,11 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
 
 
 def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: Limits, *,
-             no_sandbox: bool = False) -> RunRecord:
+             no_sandbox: bool = False, allow_weak_limits: bool = False,
+             cgroups: CgroupHost | None = None) -> RunRecord:
     """Run one entry on one video and put its results, logs and ``run.json`` into ``out_dir``.
 
+    ``allow_weak_limits`` and ``cgroups`` are those of :func:`run_one`.
     Files are moved in one by one, ``run.json`` last (removed first), so a
     reader that requires ``run.json`` never sees a half result.
     """
@@ -554,7 +570,8 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
         raise HarnessError("no such video", path=video)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".solve-", dir=out_dir) as tmp:
-        record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox)
+        record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox,
+                         allow_weak_limits=allow_weak_limits, cgroups=cgroups)
         if record.status in _NOT_CACHED:
             return record
         with contextlib.suppress(FileNotFoundError):
@@ -601,6 +618,7 @@ def format_records(records: list[RunRecord]) -> str:
     """A table of run records for the terminal; the reason is wrapped whole (``run.json`` holds it too)."""
     rows = [[r.team + (" (baseline)" if r.kind == "baseline" else ""), r.challenge, r.status,
              "" if r.wall_s is None else f"{r.wall_s:.2f}", "" if r.cpu_s is None else f"{r.cpu_s:.2f}",
-             _size(r.peak_mem_bytes), "yes" if r.cached else "", " ".join(r.reason.split())] for r in records]
-    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "cached", "reason"],
-                    maxcolwidths=[None] * 7 + [REASON_WIDTH])
+             _size(r.peak_mem_bytes), r.enforcement, "yes" if r.cached else "", " ".join(r.reason.split())]
+            for r in records]
+    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "enforcement", "cached",
+                                   "reason"], maxcolwidths=[None] * 8 + [REASON_WIDTH])

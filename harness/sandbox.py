@@ -9,21 +9,23 @@ returns an :class:`Outcome`. ``docs/sandbox.md`` explains the design; in short:
   the sandbox's own loopback), a read-only ``/usr`` and Python installation, a
   synthetic ``/etc`` of four files (and the host's ``/etc/alternatives`` links), a private size-capped ``/tmp`` and
   ``/dev/shm``, the bound read-only inputs and one writable output folder;
-- **limits for the whole tree**: a cgroup per run (v2 when its memory and pids
-  controllers are available, else v1's memory, pids, cpuacct and freezer
-  controllers, created under the harness' own cgroup), polled by the parent
-  for CPU time, OOM kills and fork refusals; rlimits (file size, per-process
-  CPU) as a backstop; wall time, log size and output size checked by the
-  parent. At any limit every process of the run is killed.
+- **limits for the whole tree**: a cgroup per run (v2: a sibling of the leaf
+  the harness moves itself into, under its own cgroup; else v1's memory, pids,
+  cpuacct and freezer controllers, under the harness' own cgroups; else a
+  delegated systemd scope), polled by the parent for CPU time, OOM kills and
+  fork refusals; rlimits (file size, per-process CPU) as a backstop; wall
+  time, log size and output size checked by the parent. At any limit every
+  process of the run is killed. Without a cgroup a run is refused, unless
+  rlimits alone are allowed (:data:`WEAK`).
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
-import itertools
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -34,6 +36,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from harness.cgroups import WEAK, Cgroup, CgroupHost
 from harness.errors import HarnessError
 
 MB = 1 << 20
@@ -120,7 +123,8 @@ class Outcome:
     ``timeout``, ``out_of_memory``, ``process_limit``, ``output_limit`` or
     ``sandbox_error`` (the sandbox could not start the command).
     ``exit_code`` is the exit status, ``128 + N`` for a death by signal N, None if unknown.
-    ``enforcement_note`` says why no cgroup could be used, under ``rlimit`` enforcement.
+    ``enforcement`` is that of :class:`Cgroup` (``none`` when the run was refused);
+    ``enforcement_note`` says why no cgroup could be used, under :data:`WEAK` enforcement.
     """
 
     verdict: str
@@ -287,226 +291,6 @@ def bwrap_argv(argv: list[str], view: View, limits: Limits) -> list[str]:
     return args + ["--chdir", view.cwd, "--", *argv]
 
 
-# -------------------------------------------------------------------------------------------------- cgroups
-
-
-def _read(path: Path) -> str:
-    return path.read_text()
-
-
-def _write(path: Path, text: str) -> None:
-    with open(path, "w") as f:
-        f.write(text)
-
-
-def _kv(path: Path) -> dict[str, int]:
-    """A cgroup ``key value`` file as a dict."""
-    out = {}
-    with contextlib.suppress(OSError):
-        for line in _read(path).splitlines():
-            parts = line.split()
-            if len(parts) == 2 and parts[1].lstrip("-").isdigit():
-                out[parts[0]] = int(parts[1])
-    return out
-
-
-def _mounts() -> dict[str, str]:
-    """cgroup mount points: ``{"v2": path}`` and, for v1, ``{controller: path}``."""
-    found = {}
-    with contextlib.suppress(OSError):
-        for line in _read(Path("/proc/self/mounts")).splitlines():
-            dev, mnt, fstype, opts = line.split()[:4]
-            if fstype == "cgroup2":
-                found.setdefault("v2", mnt)
-            elif fstype == "cgroup":
-                for opt in opts.split(","):
-                    if opt in ("memory", "pids", "cpuacct", "freezer"):
-                        found.setdefault(opt, mnt)
-    return found
-
-
-def _own_cgroup(controller: str) -> str:
-    """This process' cgroup path for a v1 controller, or for v2 (``controller=""``)."""
-    with contextlib.suppress(OSError):
-        for line in _read(Path("/proc/self/cgroup")).splitlines():
-            _, ctrls, path = line.split(":", 2)
-            if (controller == "" and ctrls == "") or controller in ctrls.split(","):
-                return path
-    return "/"
-
-
-_counter = itertools.count()
-
-
-def _sweep_stale(parent: Path, min_age_s: float = 60.0) -> None:
-    """Remove empty run cgroups left by a harness process that died (named ``harness-<pid>-<n>``).
-
-    Only those older than ``min_age_s``: a young one may belong to a harness of
-    another PID namespace that is about to join it. A busy one cannot be removed.
-    """
-    with contextlib.suppress(OSError):
-        for d in parent.glob("harness-*-*"):
-            pid = d.name.split("-")[1]
-            with contextlib.suppress(OSError):
-                if pid.isdigit() and not Path(f"/proc/{pid}").exists() and time.time() - d.stat().st_mtime > min_age_s:
-                    d.rmdir()
-
-
-class Cgroup:
-    """The cgroup(s) of one run: limits, accounting, killing, removal.
-
-    Use :meth:`create`; ``enforcement`` is ``cgroup-v2``, ``cgroup-v1`` or, when
-    neither can be made, ``rlimit`` (``why`` says why; the object then does nothing).
-    """
-
-    def __init__(self):
-        self.dirs: dict[str, Path] = {}
-        self.enforcement = "rlimit"
-        self.why = ""
-
-    @classmethod
-    def create(cls, limits: Limits) -> "Cgroup":
-        cg = cls()
-        name = f"harness-{os.getpid()}-{next(_counter)}"
-        mounts = _mounts()
-        why = []
-        try:
-            if "v2" in mounts and cg._create_v2(Path(mounts["v2"]), name, limits):
-                return cg
-            why.append("cgroup v2: no memory and pids controllers" if "v2" in mounts else "no cgroup v2")
-        except OSError as exc:
-            why.append(f"cgroup v2: {exc}")
-        cg.destroy()
-        cg.dirs = {}
-        try:
-            if "memory" in mounts and "pids" in mounts:
-                cg._create_v1(mounts, name, limits)
-                return cg
-            why.append("no cgroup v1 memory and pids controllers")
-        except OSError as exc:
-            why.append(f"cgroup v1: {exc}")
-        cg.destroy()
-        cg.dirs, cg.enforcement, cg.why = {}, "rlimit", "; ".join(why)
-        return cg
-
-    def _create_v2(self, root: Path, name: str, limits: Limits) -> bool:
-        if not {"memory", "pids"} <= set(_read(root / "cgroup.controllers").split()):
-            return False
-        base = root / "harness"  # a child of the root: the root is exempt from the no-internal-process rule
-        base.mkdir(exist_ok=True)
-        _sweep_stale(base)
-        _write(root / "cgroup.subtree_control", "+memory +pids")  # cpu.stat needs no controller in v2
-        _write(base / "cgroup.subtree_control", "+memory +pids")
-        d = base / name
-        d.mkdir()
-        self.dirs["v2"] = d
-        _write(d / "memory.max", str(limits.memory_bytes))
-        with contextlib.suppress(OSError):
-            _write(d / "memory.swap.max", "0")
-        _write(d / "pids.max", str(limits.processes))
-        self.enforcement = "cgroup-v2"
-        return True
-
-    def _create_v1(self, mounts: dict[str, str], name: str, limits: Limits) -> None:
-        for ctrl in ("memory", "pids", "cpuacct", "freezer"):
-            if ctrl not in mounts:
-                continue
-            parent = Path(mounts[ctrl]) / _own_cgroup(ctrl).lstrip("/")  # nested: the harness' own limits still hold
-            _sweep_stale(parent)
-            d = parent / name
-            d.mkdir()
-            self.dirs[ctrl] = d
-        _write(self.dirs["memory"] / "memory.limit_in_bytes", str(limits.memory_bytes))
-        with contextlib.suppress(OSError):  # no swap accounting: nothing to cap
-            _write(self.dirs["memory"] / "memory.memsw.limit_in_bytes", str(limits.memory_bytes))
-        _write(self.dirs["pids"] / "pids.max", str(limits.processes))
-        self.enforcement = "cgroup-v1"
-
-    def procs_files(self) -> list[str]:
-        """The ``cgroup.procs`` files the first process of the run writes its pid into."""
-        return [str(d / "cgroup.procs") for d in self.dirs.values()]
-
-    def pids(self) -> set[int]:
-        """The processes now in the run's cgroup."""
-        found: set[int] = set()
-        for d in self.dirs.values():
-            with contextlib.suppress(OSError):
-                found |= {int(x) for x in _read(d / "cgroup.procs").split()}
-        return found
-
-    def cpu_s(self) -> float | None:
-        """CPU seconds used by every process of the run so far."""
-        if "v2" in self.dirs:
-            usec = _kv(self.dirs["v2"] / "cpu.stat").get("usage_usec")
-            return None if usec is None else usec / 1e6
-        if "cpuacct" in self.dirs:
-            with contextlib.suppress(OSError, ValueError):
-                return int(_read(self.dirs["cpuacct"] / "cpuacct.usage")) / 1e9
-        return None
-
-    def peak_mem_bytes(self) -> int | None:
-        """Peak memory of the run as a whole (resident memory, page cache and tmpfs)."""
-        name = {"v2": "memory.peak", "memory": "memory.max_usage_in_bytes"}
-        for ctrl, fname in name.items():
-            if ctrl in self.dirs:
-                with contextlib.suppress(OSError, ValueError):
-                    return int(_read(self.dirs[ctrl] / fname))
-        return None
-
-    def oom_kills(self) -> int:
-        """How many processes the kernel killed for exceeding the memory limit."""
-        if "v2" in self.dirs:
-            return _kv(self.dirs["v2"] / "memory.events").get("oom_kill", 0)
-        if "memory" in self.dirs:
-            return _kv(self.dirs["memory"] / "memory.oom_control").get("oom_kill", 0)
-        return 0
-
-    def fork_refusals(self) -> int:
-        """How many forks the process limit refused."""
-        d = self.dirs.get("v2") or self.dirs.get("pids")
-        return 0 if d is None else _kv(d / "pids.events").get("max", 0)
-
-    def kill_all(self, timeout_s: float = 5.0) -> int:
-        """SIGKILL every process of the run, frozen first so none forks meanwhile; the number left."""
-        if not self.dirs:
-            return 0
-        deadline = time.monotonic() + timeout_s
-        v2 = self.dirs.get("v2")
-        if v2 is not None and (v2 / "cgroup.kill").exists():
-            with contextlib.suppress(OSError):
-                _write(v2 / "cgroup.kill", "1")
-        freezer = self.dirs.get("freezer")
-        while True:
-            pids = self.pids()
-            if not pids or time.monotonic() > deadline:
-                return len(pids)
-            if freezer is not None:
-                with contextlib.suppress(OSError):
-                    _write(freezer / "freezer.state", "FROZEN")
-            for pid in pids:
-                with contextlib.suppress(OSError):
-                    os.kill(pid, signal.SIGKILL)
-            if freezer is not None:
-                with contextlib.suppress(OSError):
-                    _write(freezer / "freezer.state", "THAWED")
-            time.sleep(0.005)
-
-    def destroy(self, timeout_s: float = 5.0) -> None:
-        """Remove the run's cgroups; killed processes may keep one busy for a moment after they leave its list."""
-        deadline = time.monotonic() + timeout_s
-        for d in self.dirs.values():
-            while True:
-                try:
-                    d.rmdir()
-                    break
-                except FileNotFoundError:
-                    break
-                except OSError:
-                    if time.monotonic() > deadline:
-                        break
-                    time.sleep(0.01)
-
-
 # ------------------------------------------------------------------------------------------------ execution
 
 
@@ -569,7 +353,7 @@ def _output_verdict(watch_dir: Path, limits: Limits) -> tuple[str | None, str]:
 def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
     """``prlimit`` options: per-file size and per-process CPU always, memory and processes without cgroups."""
     args = [f"--fsize={limits.output_bytes}", f"--cpu={int(limits.cpu_s) + 1}", "--core=0"]
-    if enforcement == "rlimit":
+    if enforcement == WEAK:
         args.append(f"--as={limits.memory_bytes}")
         if os.geteuid() != 0:
             args.append(f"--nproc={limits.processes}")
@@ -579,6 +363,7 @@ def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
 def _limit_verdict(cg: Cgroup, drains: list[_Drain], limits: Limits, watch_dir: Path | None
                    ) -> tuple[str | None, str]:
     """The limit the run has reached (verdict, reason), or ``(None, "")``; the output folder is checked if given."""
+    cg.locate()
     cpu = cg.cpu_s()
     if cpu is not None and cpu > limits.cpu_s:
         return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
@@ -602,7 +387,8 @@ def _death_verdict(code: int | None, limits: Limits) -> tuple[str, str] | None:
 
 def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
             stderr_path: Path, watch_dir: Path | None = None, sandbox: bool = True,
-            cancel: threading.Event | None = None) -> Outcome:
+            cancel: threading.Event | None = None, allow_weak: bool = False,
+            cgroups: CgroupHost | None = None) -> Outcome:
     """Run ``argv`` under ``limits``, sandboxed in ``view`` unless ``sandbox`` is False.
 
     Parameters
@@ -620,13 +406,20 @@ def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
         False runs the command directly on the host (still with cgroup limits): unsafe.
     cancel : threading.Event, optional
         When set, the run is killed and :class:`KeyboardInterrupt` raised.
+    allow_weak : bool
+        Without a cgroup, run with per-process rlimits only (:data:`WEAK`); else
+        the run is refused (verdict ``sandbox_error``, the reason saying what is missing and what to do).
+    cgroups : CgroupHost, optional
+        Where the run's cgroup is made (default: :meth:`CgroupHost.detect`).
 
     Returns
     -------
     Outcome
         Every process of the run has ended when this returns (``leftover_processes`` says otherwise).
     """
-    cg = Cgroup.create(limits)
+    cg = Cgroup.create(limits, cgroups, allow_weak=allow_weak)
+    if cg.enforcement == "refused":
+        return Outcome("sandbox_error", None, cg.why, 0.0, None, None, "none", "bwrap" if sandbox else "none")
     try:
         return _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbox, cancel)
     finally:
@@ -644,11 +437,10 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
         cwd, env = "/", {"PATH": "/usr/bin:/bin"}
     else:
         inner, cwd, env = list(argv), view.cwd, dict(view.env)
-    # A tiny trusted shell joins the cgroups, then becomes prlimit, then bwrap: no preexec_fn in threads.
-    join = 'while [ "$1" != -- ]; do echo $$ > "$1" || exit 125; shift; done; shift; exec "$@"'
+    # A tiny trusted shell joins the cgroup, then becomes prlimit, then bwrap: no preexec_fn in threads.
     prlimit = shutil.which("prlimit", path="/usr/bin:/bin:/usr/sbin:/sbin")  # util-linux: Essential on Debian
     rlimits = [prlimit, *_rlimit_args(limits, cg.enforcement), "--"] if prlimit else []
-    cmd = ["/bin/sh", "-c", join, "harness-join", *cg.procs_files(), "--", *rlimits, *inner]
+    cmd = cg.command([*rlimits, *inner])
     out_r, out_w = os.pipe()
     err_r, err_w = os.pipe()
     t0 = time.monotonic()
@@ -721,6 +513,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
                 msg = json.loads(line)
                 if "exit-code" in msg and code is not None:
                     code = int(msg["exit-code"])
+    cg.locate()
     cpu = cg.cpu_s()
     if cpu is None and rusage is not None:
         cpu = rusage.ru_utime + rusage.ru_stime
@@ -728,7 +521,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
     if peak is None and rusage is not None:
         peak = rusage.ru_maxrss * 1024
     if verdict is None:
-        if not started or (status_r is None and code == 125):  # 125: the joining shell failed
+        if not started or (status_r is None and code == 125) or not cg.locate():  # 125: the joining shell failed
             tail = stderr_path.read_text(errors="replace")[-500:].strip() if stderr_path.exists() else ""
             verdict, reason = "sandbox_error", f"the sandbox could not start the command: {tail or f'exit {code}'}"
         else:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from harness import runner, sandbox
+from harness import cgroups, runner, sandbox
 from harness.sandbox import Limits
 from test_sandbox_kit import GOOD_C1, GOOD_C2, host_processes_with, leftover_cgroups, make_contest, make_team
 
@@ -167,7 +167,7 @@ def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     deadline = time.monotonic() + 10
     while sig == signal.SIGKILL and leftover_cgroups(proc.pid) and time.monotonic() < deadline:
         for d in leftover_cgroups(proc.pid):          # a later run sweeps them (once empty and a minute old)
-            sandbox._sweep_stale(d.parent, min_age_s=0)
+            cgroups._sweep_stale(d.parent, min_age_s=0)
         time.sleep(0.05)
     assert leftover_cgroups(proc.pid) == []
     team_dir = tmp_path / "runs/submissions/slow"

@@ -88,8 +88,11 @@ def host_processes_with(token: str) -> list[int]:
 
 
 def leftover_cgroups(pid: int | None = None) -> list[Path]:
-    """Run cgroups of harness process ``pid`` (any harness process if None) still present."""
-    pattern = f"harness-{pid if pid is not None else '*'}-*"
+    """Run cgroups of harness process ``pid`` (any harness process if None) still present.
+
+    The leaf a harness moves itself into under cgroup v2 (``harness-<pid>-main``) is not a run's: it stays.
+    """
+    pattern = f"harness-{pid if pid is not None else '*'}-[0-9]*"
     return [p for root in Path("/sys/fs/cgroup").iterdir() if root.is_dir() for p in root.rglob(pattern)]
 
 

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harness import sandbox, solver_api
+from harness import cgroups, sandbox, solver_api
 from harness.errors import HarnessError
 from harness.sandbox import MB, Limits, View
 
@@ -69,7 +69,7 @@ def _run(tmp_path, code, limits, **kw):
 def test_enforcement_on_this_machine_is_a_cgroup(tmp_path):
     outcome = _run(tmp_path, "print('hi')", Limits(wall_s=10))
     assert outcome.verdict == "exited" and outcome.exit_code == 0
-    mounts = sandbox._mounts()
+    mounts = cgroups._mounts()
     if "memory" in mounts and "pids" in mounts:
         assert outcome.enforcement in ("cgroup-v1", "cgroup-v2")
     assert outcome.peak_mem_bytes > 0 and outcome.cpu_s > 0 and outcome.leftover_processes == 0
@@ -106,17 +106,19 @@ def test_exit_code_and_signal_death(tmp_path):
 
 
 @needs_bwrap
-def test_rlimit_fallback_when_no_cgroup(tmp_path, monkeypatch):
-    def no_cgroup(limits):
-        cg = sandbox.Cgroup()
-        cg.why = "test"
-        return cg
-    monkeypatch.setattr(sandbox.Cgroup, "create", staticmethod(no_cgroup))
-    outcome = _run(tmp_path, "x = bytearray(400 << 20)", Limits(wall_s=10, memory_bytes=200 * MB))
-    assert outcome.enforcement == "rlimit" and outcome.verdict == "exited" and outcome.exit_code == 1
-    assert outcome.enforcement_note == "test"
+def test_without_a_cgroup_runs_are_refused_or_weak(tmp_path):
+    nothing = cgroups.CgroupHost()                  # no cgroup v2, no v1 controllers, no systemd
+    outcome = _run(tmp_path, "print('hi')", Limits(wall_s=10), cgroups=nothing)
+    assert (outcome.verdict, outcome.exit_code, outcome.enforcement) == ("sandbox_error", None, "none")
+    assert outcome.reason.startswith("no writable cgroup with memory and pids controllers (no cgroup v2; no cgroup "
+                                     "v1 memory and pids controllers; no systemd); run as root")
+    assert not (tmp_path / "o.log").exists()       # nothing was started
+    outcome = _run(tmp_path, "x = bytearray(400 << 20)", Limits(wall_s=10, memory_bytes=200 * MB), cgroups=nothing,
+                   allow_weak=True)
+    assert outcome.enforcement == cgroups.WEAK and outcome.verdict == "exited" and outcome.exit_code == 1
+    assert outcome.enforcement_note == "no cgroup v2; no cgroup v1 memory and pids controllers; no systemd"
     assert "MemoryError" in (tmp_path / "e.log").read_text()
-    outcome = _run(tmp_path, "import time; time.sleep(20)", Limits(wall_s=1))
+    outcome = _run(tmp_path, "import time; time.sleep(20)", Limits(wall_s=1), cgroups=nothing, allow_weak=True)
     assert outcome.verdict == "timeout" and outcome.cpu_s is not None
 
 
@@ -217,33 +219,3 @@ def test_inspect_module_reads_without_running(tmp_path):
     assert not Path("/tmp/harness-test-should-not-run").exists()
     p.write_text("def broken(:\n")
     assert solver_api.inspect_module(p).challenges == ("c1", "c2")   # runs, and fails visibly
-
-
-def test_cgroup_v2_files(tmp_path, monkeypatch):
-    """The v2 protocol on a fake hierarchy (the test machines have no v2 controllers): names and formats."""
-    (tmp_path / "cgroup.controllers").write_text("cpuset cpu io memory pids\n")
-    (tmp_path / "cgroup.subtree_control").write_text("")
-    monkeypatch.setattr(sandbox, "_mounts", lambda: {"v2": str(tmp_path), "memory": "/nonexistent"})
-    cg = sandbox.Cgroup.create(Limits(memory_bytes=100 * MB, processes=7))
-    assert cg.enforcement == "cgroup-v2", cg.why
-    d = cg.dirs["v2"]
-    assert d.parent == tmp_path / "harness" and d.name.startswith(f"harness-{os.getpid()}-")
-    assert (d / "memory.max").read_text() == str(100 * MB) and (d / "pids.max").read_text() == "7"
-    assert (d / "memory.swap.max").read_text() == "0"
-    assert "+memory" in (tmp_path / "cgroup.subtree_control").read_text()
-    assert cg.procs_files() == [str(d / "cgroup.procs")]
-    (d / "cpu.stat").write_text("usage_usec 1500000\nuser_usec 1000000\n")
-    (d / "memory.peak").write_text("12345\n")
-    (d / "memory.events").write_text("low 0\nhigh 0\nmax 3\noom 1\noom_kill 1\n")
-    (d / "pids.events").write_text("max 2\n")
-    (d / "cgroup.procs").write_text("")
-    assert (cg.cpu_s(), cg.peak_mem_bytes(), cg.oom_kills(), cg.fork_refusals(), cg.pids()) == (1.5, 12345, 1, 2, set())
-    assert cg.kill_all() == 0 and (d / "cgroup.kill").exists() is False
-
-
-def test_no_cgroup_v2_controllers_falls_back(tmp_path, monkeypatch):
-    (tmp_path / "cgroup.controllers").write_text("hugetlb\n")
-    monkeypatch.setattr(sandbox, "_mounts", lambda: {"v2": str(tmp_path)})
-    cg = sandbox.Cgroup.create(Limits())
-    assert cg.enforcement == "rlimit" and cg.why == "cgroup v2: no memory and pids controllers; " \
-        "no cgroup v1 memory and pids controllers"

@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="team folders to score (default: the repository's submissions/, with its demo teams)")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="solver runs in parallel (default 2)")
     parser.add_argument("--no-sandbox", action="store_true", help="UNSAFE: run the solvers without bubblewrap")
+    parser.add_argument("--allow-weak-limits", action="store_true",
+                        help="without a cgroup, run the solvers with per-process rlimits only (`rlimit (weak)`)")
 
 
 def default_submissions() -> Path:
@@ -101,7 +103,9 @@ def run(args: argparse.Namespace) -> int:
     if code:
         return code
     score = ["score", str(args.submissions or default_submissions()), "--contest", str(contest_dir), "--runs", str(root / "runs"),
-             "--out", str(root / "results"), "-j", str(args.jobs)] + (["--no-sandbox"] if args.no_sandbox else [])
+             "--out", str(root / "results"), "-j", str(args.jobs)]
+    score += [flag for flag, on in (("--no-sandbox", args.no_sandbox), ("--allow-weak-limits", args.allow_weak_limits))
+              if on]
     code = _step("run the baselines and the submissions in the sandbox, then score", score)
     if code not in (0, 1):
         return code

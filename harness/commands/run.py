@@ -25,10 +25,13 @@ def add_arguments(parser) -> None:
 
 
 def add_sandbox_arguments(parser) -> None:
-    """``--no-sandbox``, shared with ``harness solve``."""
+    """``--no-sandbox`` and ``--allow-weak-limits``, shared with ``harness solve``, ``score`` and ``demo``."""
     parser.add_argument("--no-sandbox", action="store_true",
                         help="UNSAFE: run the code unconfined by bubblewrap (it can read and write what you can); "
                              "cgroup limits still apply. Only for code you trust")
+    parser.add_argument("--allow-weak-limits", action="store_true",
+                        help="where no cgroup can limit memory and processes for a whole run, run it with "
+                             "per-process rlimits only (enforcement `rlimit (weak)`) instead of refusing it")
 
 
 def check_sandbox(args) -> None:
@@ -49,7 +52,8 @@ def run(args) -> int:
     out = args.out or Path("runs") / contest.name
     with runner.sigterm_as_interrupt():
         records = runner.run_all(entries, contest, out, challenges=args.challenge, jobs=args.jobs, rerun=args.rerun,
-                                 no_sandbox=args.no_sandbox, progress=progress.bar)
+                                 no_sandbox=args.no_sandbox, progress=progress.bar,
+                                 allow_weak_limits=args.allow_weak_limits)
     print(runner.format_records(records))
     if records:
         print(f"runs in {out} (run.json, stdout.log, stderr.log per team and challenge)", file=sys.stderr)

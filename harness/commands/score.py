@@ -67,6 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     runs.add_argument("--rerun", action="store_true", help="ignore cached runs")
     runs.add_argument("--no-sandbox", action="store_true",
                       help="UNSAFE: run code without bubblewrap (trusted code only; cgroup limits still apply)")
+    runs.add_argument("--allow-weak-limits", action="store_true",
+                      help="without a cgroup, run code with per-process rlimits only (`rlimit (weak)`) "
+                           "instead of refusing it")
     parser.epilog = ("exit code: 0 every team scored, 1 at least one team rejected (results still written), "
                      "2 user error (bad path, no references...)")
 
@@ -163,7 +166,8 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
     if available:
         with runner.sigterm_as_interrupt():
             records = runner.run_all(entries, contest, runs_dir, challenges=available, jobs=args.jobs,
-                                     rerun=args.rerun, no_sandbox=args.no_sandbox, progress=bar)
+                                     rerun=args.rerun, no_sandbox=args.no_sandbox, progress=bar,
+                                     allow_weak_limits=args.allow_weak_limits)
     folders: list = list(results_only)
     for entry in entries:
         folder = runs_dir / f"{entry.kind}s" / entry.name

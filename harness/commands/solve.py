@@ -29,6 +29,7 @@ def run(args) -> int:
         limits = Limits.from_table(contest.limits, contest.root / "contest.toml")
     check_sandbox(args)
     with runner.sigterm_as_interrupt():
-        record = runner.solve_to(entry, args.challenge, args.video, args.out, limits, no_sandbox=args.no_sandbox)
+        record = runner.solve_to(entry, args.challenge, args.video, args.out, limits, no_sandbox=args.no_sandbox,
+                                 allow_weak_limits=args.allow_weak_limits)
     print(runner.format_records([record]))
     return 0 if record.status == "ok" else 1
