@@ -149,18 +149,39 @@ def bwrap_path() -> str | None:
     return shutil.which("bwrap")
 
 
+#: The oldest bubblewrap with every option the sandbox uses (``--disable-userns``, ``--json-status-fd``, ``--size``).
+BWRAP_MIN_VERSION = (0, 8)
+
+
+def bwrap_version(exe: str) -> tuple[int, ...] | None:
+    """The version of the bubblewrap ``exe`` (from ``bwrap --version``), or None if it does not say."""
+    try:
+        p = subprocess.run([exe, "--version"], stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    m = re.search(r"(\d+)\.(\d+)(?:\.(\d+))?", p.stdout)
+    return tuple(int(x) for x in m.groups() if x is not None) if m else None
+
+
 _probe_lock = threading.Lock()
 _probe: tuple[bool, str] | None = None
 
 
 def bwrap_status() -> tuple[bool, str]:
-    """Whether bubblewrap can run here, and why not (probed once per process)."""
+    """Whether bubblewrap can run here (installed, at least :data:`BWRAP_MIN_VERSION`, user namespaces allowed),
+    and why not (probed once per process)."""
     global _probe
     with _probe_lock:
         if _probe is None:
             exe = bwrap_path()
+            version = None if exe is None else bwrap_version(exe)
             if exe is None:
                 _probe = (False, "bubblewrap (bwrap) is not installed")
+            elif version is None or version < BWRAP_MIN_VERSION:
+                said = "of unknown version" if version is None else ".".join(map(str, version))
+                _probe = (False, f"bubblewrap {said} ({exe}) is too old: the sandbox needs "
+                                 f"{'.'.join(map(str, BWRAP_MIN_VERSION))} or later "
+                                 "(--disable-userns, --json-status-fd, --size)")
             else:
                 argv = [exe, *_bwrap_namespace_args(), "--ro-bind", "/usr", "/usr", *_merged_usr_links(),
                         "--proc", "/proc", "--dev", "/dev", "--", "/usr/bin/true"]

@@ -247,6 +247,31 @@ def test_a_run_in_a_scope_checks_its_limits_and_reads_its_counters(tmp_path):
     assert scope.is_dir() and not list(Path(tempfile.gettempdir()).glob(f"harness-{PID}-*.scope-path"))
 
 
+# ---------------------------------------------------------------------------------------------- bubblewrap
+
+
+def test_a_too_old_bubblewrap_is_refused_with_the_version_needed(tmp_path, monkeypatch):
+    fake = tmp_path / "bin" / "bwrap"
+    fake.parent.mkdir()
+    fake.write_text("#!/bin/sh\necho bubblewrap 0.6.1\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", str(fake.parent))
+    monkeypatch.setattr(sandbox, "_probe", None)
+    ok, why = sandbox.bwrap_status()
+    assert not ok and why == (f"bubblewrap 0.6.1 ({fake}) is too old: the sandbox needs 0.8 or later "
+                              "(--disable-userns, --json-status-fd, --size)")
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "good", GOOD_C1)
+    (record,) = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs")
+    assert record.status == "sandbox_unavailable" and "0.8 or later" in record.reason
+
+
+@needs_bwrap
+def test_the_bubblewrap_that_runs_here_is_recent_enough():
+    version = sandbox.bwrap_version(sandbox.bwrap_path())
+    assert version is not None and version >= sandbox.BWRAP_MIN_VERSION
+
+
 def test_a_weak_run_is_labelled_in_the_leaderboard_and_scores_json(tmp_path, capsys):
     from scoring_world import frame_times, ias_profile, make_references, write_csv
     refs = make_references(tmp_path / "refs")
