@@ -495,3 +495,19 @@ class Cgroup:
                     if time.monotonic() > deadline:
                         break
                     time.sleep(0.01)
+
+
+def probe_enforcement(limits: "Limits", host: CgroupHost | None = None) -> tuple[str, str]:
+    """The enforcement a run would get here, and where its cgroup would be (or why none could be made).
+
+    A run's cgroup is made and removed; under cgroup v2 this moves the calling
+    process into its leaf, as a run would. A systemd scope is not started.
+    """
+    cg = Cgroup.create(limits, host)
+    try:
+        if cg.scope is not None:
+            return cg.enforcement, f"a systemd scope per run ({' '.join(cg.scope[:2])} --scope)"
+        d = cg.dirs.get("v2") or cg.dirs.get("memory")
+        return cg.enforcement, cg.why if d is None else f"each run in a cgroup of its own under {d.parent}"
+    finally:
+        cg.destroy()

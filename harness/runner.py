@@ -620,5 +620,5 @@ def format_records(records: list[RunRecord]) -> str:
              "" if r.wall_s is None else f"{r.wall_s:.2f}", "" if r.cpu_s is None else f"{r.cpu_s:.2f}",
              _size(r.peak_mem_bytes), r.enforcement, "yes" if r.cached else "", " ".join(r.reason.split())]
             for r in records]
-    return tabulate(rows, headers=["team", "challenge", "status", "wall s", "cpu s", "peak mem", "enforcement", "cached",
-                                   "reason"], maxcolwidths=[None] * 8 + [REASON_WIDTH])
+    headers = ["team", "challenge", "status", "wall s", "cpu s", "peak mem", "enforcement", "cached", "reason"]
+    return tabulate(rows, headers=headers, maxcolwidths=[None] * 8 + [REASON_WIDTH])

@@ -58,7 +58,7 @@ class FakeCgroupFs(cgroups.CgroupFs):
 
     # -- building the tree (the test's side, no rules)
     def add(self, rel: str, controllers: str = "", enabled: str = "", procs: tuple[int, ...] = ()) -> Path:
-        """A cgroup at ``root/rel`` offering ``controllers``, enabling ``enabled`` for its children, holding ``procs``."""
+        """A cgroup at ``root/rel`` offering ``controllers``, enabling ``enabled`` for children, holding ``procs``."""
         d = self.root / rel if rel else self.root
         d.mkdir(parents=True, exist_ok=True)
         for name, text in CORE_FILES.items():
