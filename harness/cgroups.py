@@ -58,9 +58,11 @@ class CgroupFs:
     """
 
     def read(self, path: Path) -> str:
+        """The text of a cgroup file."""
         return path.read_text()
 
     def write(self, path: Path, text: str) -> None:
+        """Write ``text`` into an existing cgroup file (OSError as the kernel refuses: EBUSY, EACCES, ENOENT...)."""
         fd = os.open(path, os.O_WRONLY | os.O_TRUNC)
         try:
             os.write(fd, text.encode())
@@ -68,9 +70,11 @@ class CgroupFs:
             os.close(fd)
 
     def mkdir(self, path: Path) -> None:
+        """Make a cgroup (the kernel fills it with its files)."""
         os.mkdir(path)
 
     def rmdir(self, path: Path) -> None:
+        """Remove an empty cgroup."""
         os.rmdir(path)
 
 
@@ -118,7 +122,7 @@ def systemd_manager(systemd_run: str | None, booted: bool, euid: int, env: dict)
         return None, False
     if euid == 0:
         return systemd_run, False
-    runtime = env.get("XDG_RUNTIME_DIR") or f"/run/user/{os.getuid()}"
+    runtime = env.get("XDG_RUNTIME_DIR") or f"/run/user/{euid}"
     if env.get("DBUS_SESSION_BUS_ADDRESS") or os.path.exists(os.path.join(runtime, "bus")):
         return systemd_run, True
     return None, False
