@@ -13,8 +13,7 @@ from harness import cgroups, cli, sandbox
 from cgroup_fake import fake_host
 
 REPO = Path(__file__).resolve().parents[1]
-needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
-                                 reason="bubblewrap cannot run here (in CI, .ci/run installs it: this fails instead)")
+needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewrap cannot run
 
 
 def doctor(path: str | None = None) -> subprocess.CompletedProcess:

@@ -22,8 +22,7 @@ from harness.sandbox import MB, Limits, View
 from cgroup_fake import fake_host
 from test_sandbox_kit import GOOD_C1, make_contest, make_team
 
-needs_bwrap = pytest.mark.skipif(not sandbox.bwrap_status()[0] and not os.environ.get("CI"),
-                                 reason="bubblewrap cannot run here (in CI, .ci/run installs it: this fails instead)")
+needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewrap cannot run
 
 USER_SCOPE = "/user.slice/user-1000.slice/user@1000.service/app.slice/harness.scope"
 LIMITS = Limits(memory_bytes=100 * MB, processes=7)
