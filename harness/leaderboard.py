@@ -19,6 +19,7 @@ from collections.abc import Callable
 from tabulate import tabulate
 
 from harness import challenges
+from harness.cgroups import WEAK
 from harness.evaluate import TeamScore, ranked
 
 SCORES_SCHEMA = "harness.scores/1"
@@ -65,7 +66,8 @@ def display_name(r: TeamScore) -> str:
 
 
 def run_cell(run: dict | None) -> str:
-    """How a sandboxed run went, in a few characters: wall time and peak memory of the run that made the results."""
+    """How a sandboxed run went, in a few characters: wall time and peak memory of the run that made the results,
+    and ``rlimit (weak)`` when no cgroup limited it (``--allow-weak-limits``)."""
     if not run:
         return ""
     parts = []
@@ -73,6 +75,8 @@ def run_cell(run: dict | None) -> str:
         parts.append(f"{run['wall_s']:.1f} s")
     if isinstance(run.get("peak_mem_bytes"), (int, float)):
         parts.append(f"{run['peak_mem_bytes'] / 2**20:.0f} MiB")
+    if run.get("enforcement") == WEAK:
+        parts.append(WEAK)
     return ", ".join(parts)
 
 
