@@ -56,7 +56,7 @@ def main() -> int:
             def go():
                 o = sandbox.execute(argv, view, limits, stdout_path=tmp / "o",
                                     stderr_path=tmp / "e", watch_dir=tmp / "out")
-                assert o.verdict == "exited" and o.exit_code == 0, o
+                assert o.verdict is None and o.exit_code == 0, o
                 go.enforcement = o.enforcement
             return go
 

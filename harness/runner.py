@@ -40,14 +40,9 @@ from harness.cgroups import WEAK, CgroupHost
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
+from harness.status import RunStatus
 from harness.submissions import clip, is_team_folder
 
-#: Every status a run can end with.
-STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",
-            "sandbox_unavailable")
-
-#: Statuses that are not cached: they say something about the machine, not about the solver.
-_NOT_CACHED = ("sandbox_unavailable",)
 
 _SKIP = {"__pycache__", ".git"}
 
@@ -109,7 +104,7 @@ class RunRecord:
     team: str
     kind: str
     challenge: str
-    status: str
+    status: RunStatus
     reason: str
     exit_code: int | None
     wall_s: float | None
@@ -390,21 +385,19 @@ def host_paths(text: str, mounts: list[tuple[str, str]]) -> str:
 
 def _status(outcome: sandbox.Outcome, stage: Path, challenge: str, cap: int) -> tuple[str, str, list[str]]:
     """Status, reason and kept result files of a finished run."""
-    if outcome.verdict == "sandbox_error":
-        return "sandbox_unavailable", outcome.reason, []
-    if outcome.verdict != "exited":
+    if outcome.verdict is not None:
         return outcome.verdict, outcome.reason, []
     if outcome.exit_code != 0:
         tail = _stderr_tail(stage / "stderr.log")
-        return "crashed", (f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else "")
-                           + "; the whole error is in stderr.log beside run.json"), []
+        return RunStatus.CRASHED, (f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else "")
+                                   + "; the whole error is in stderr.log beside run.json"), []
     copied, why = _copy_results(stage / "out", stage, challenge, cap)
     why = why or solver_api.check_results(stage, challenge)
     if why:
         for name in copied:
             (stage / name).unlink()
-        return "invalid_output", why, []
-    return "ok", "", copied
+        return RunStatus.INVALID_OUTPUT, why, []
+    return RunStatus.OK, "", copied
 
 
 def _install(stage: Path, final: Path) -> None:
@@ -441,13 +434,13 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
         with contextlib.suppress(OSError, ValueError, TypeError):
             old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
             weak_refused = old.enforcement == WEAK and not allow_weak_limits
-            if old.cache_key == key and old.status not in _NOT_CACHED and not weak_refused:
+            if old.cache_key == key and RunStatus(old.status).cached and not weak_refused:
                 old.cached, old.out_dir = True, str(final_dir)
                 return old
     if isolated:
         ok, why = sandbox.bwrap_status()
         if not ok:
-            return RunRecord(**base, status="sandbox_unavailable", reason=f"{why}; {sandbox.INSTALL_HINT}",
+            return RunRecord(**base, status=RunStatus.SANDBOX_UNAVAILABLE, reason=f"{why}; {sandbox.INSTALL_HINT}",
                              exit_code=None, wall_s=None, cpu_s=None, peak_mem_bytes=None, enforcement="none",
                              isolation="bwrap")
     final_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -463,7 +456,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
         status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
         if isolated:  # the solver saw /input/..., /out: say which files those are here
             reason = host_paths(reason, [*view.ro, (str(final_dir), view.rw[0][1])])
-        if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == "crashed" and entry.module:
+        if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == RunStatus.CRASHED and entry.module:
             reason = f"the module has no solve_{challenge}: {reason}"
         record = RunRecord(**base, status=status, reason=reason, exit_code=outcome.exit_code, wall_s=outcome.wall_s,
                            cpu_s=outcome.cpu_s, peak_mem_bytes=outcome.peak_mem_bytes,
@@ -472,7 +465,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
                            stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
                            leftover_processes=outcome.leftover_processes)
         shutil.rmtree(stage / "out", ignore_errors=True)
-        if status in _NOT_CACHED:  # the machine failed, not the solver: keep any previous result
+        if not status.cached:  # the machine failed, not the solver: keep any previous result
             return record
         atomic.write_json(stage / "run.json", record.to_dict())
         _install(stage, final_dir)
@@ -573,7 +566,7 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
     with tempfile.TemporaryDirectory(prefix=".solve-", dir=out_dir) as tmp:
         record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox,
                          allow_weak_limits=allow_weak_limits, cgroups=cgroups)
-        if record.status in _NOT_CACHED:
+        if not RunStatus(record.status).cached:
             return record
         with contextlib.suppress(FileNotFoundError):
             (out_dir / "run.json").unlink()

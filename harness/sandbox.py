@@ -38,6 +38,7 @@ from pathlib import Path
 
 from harness.cgroups import WEAK, Cgroup, CgroupHost
 from harness.errors import HarnessError
+from harness.status import RunStatus
 
 MB = 1 << 20
 
@@ -119,15 +120,16 @@ class View:
 class Outcome:
     """What :func:`execute` observed.
 
-    ``verdict`` is ``exited`` (the command ended by itself; see ``exit_code``),
-    ``timeout``, ``out_of_memory``, ``process_limit``, ``output_limit`` or
-    ``sandbox_error`` (the sandbox could not start the command).
+    ``verdict`` is None when the command ended by itself (see ``exit_code``), else the
+    :class:`~harness.status.RunStatus` that stopped it: ``timeout``, ``out_of_memory``,
+    ``process_limit``, ``output_limit``, or ``sandbox_unavailable`` (the sandbox could not
+    start the command, or no cgroup could limit it).
     ``exit_code`` is the exit status, ``128 + N`` for a death by signal N, None if unknown.
     ``enforcement`` is that of :class:`Cgroup` (``none`` when the run was refused);
     ``enforcement_note`` says why no cgroup could be used, under :data:`WEAK` enforcement.
     """
 
-    verdict: str
+    verdict: RunStatus | None
     exit_code: int | None
     reason: str
     wall_s: float
@@ -360,14 +362,14 @@ def tree_size(root: Path, max_entries: int = 10000) -> tuple[int, int]:
 MAX_OUTPUT_ENTRIES = 10000
 
 
-def _output_verdict(watch_dir: Path, limits: Limits) -> tuple[str | None, str]:
-    """``("output_limit", reason)`` if the output folder reached its size or entry limit, else ``(None, "")``.
+def _output_verdict(watch_dir: Path, limits: Limits) -> tuple[RunStatus | None, str]:
+    """``(OUTPUT_LIMIT, reason)`` if the output folder reached its size or entry limit, else ``(None, "")``.
 
     Reaching the limit counts: the file-size rlimit stops a file exactly there.
     """
     size, entries = tree_size(watch_dir, MAX_OUTPUT_ENTRIES)
     if size >= limits.output_bytes or entries > MAX_OUTPUT_ENTRIES:
-        return "output_limit", f"the output folder reached {limits.output_bytes} bytes or {MAX_OUTPUT_ENTRIES} entries"
+        return RunStatus.OUTPUT_LIMIT, f"the output folder reached {limits.output_bytes} bytes or {MAX_OUTPUT_ENTRIES} entries"
     return None, ""
 
 
@@ -382,27 +384,27 @@ def _rlimit_args(limits: Limits, enforcement: str) -> list[str]:
 
 
 def _limit_verdict(cg: Cgroup, drains: list[_Drain], limits: Limits, watch_dir: Path | None
-                   ) -> tuple[str | None, str]:
+                   ) -> tuple[RunStatus | None, str]:
     """The limit the run has reached (verdict, reason), or ``(None, "")``; the output folder is checked if given."""
     cg.locate()
     cpu = cg.cpu_s()
     if cpu is not None and cpu > limits.cpu_s:
-        return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
+        return RunStatus.TIMEOUT, f"CPU time limit of {limits.cpu_s:g} s reached"
     if cg.oom_kills():
-        return "out_of_memory", f"memory limit of {limits.memory_bytes} bytes reached"
+        return RunStatus.OUT_OF_MEMORY, f"memory limit of {limits.memory_bytes} bytes reached"
     if cg.fork_refusals():
-        return "process_limit", f"process limit of {limits.processes} reached"
+        return RunStatus.PROCESS_LIMIT, f"process limit of {limits.processes} reached"
     if any(d.over.is_set() for d in drains):
-        return "output_limit", f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
+        return RunStatus.OUTPUT_LIMIT, f"stdout or stderr exceeded the log limit of {limits.log_bytes} bytes"
     return _output_verdict(watch_dir, limits) if watch_dir is not None else (None, "")
 
 
-def _death_verdict(code: int | None, limits: Limits) -> tuple[str, str] | None:
+def _death_verdict(code: int | None, limits: Limits) -> tuple[RunStatus, str] | None:
     """A verdict from how the command died by itself (SIGXCPU, SIGXFSZ), or None."""
     if code == 128 + signal.SIGXCPU:
-        return "timeout", f"CPU time limit of {limits.cpu_s:g} s reached"
+        return RunStatus.TIMEOUT, f"CPU time limit of {limits.cpu_s:g} s reached"
     if code == 128 + signal.SIGXFSZ:
-        return "output_limit", f"a file exceeded the output limit of {limits.output_bytes} bytes"
+        return RunStatus.OUTPUT_LIMIT, f"a file exceeded the output limit of {limits.output_bytes} bytes"
     return None
 
 
@@ -438,7 +440,7 @@ def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
         When set, the run is killed and :class:`KeyboardInterrupt` raised.
     allow_weak : bool
         Without a cgroup, run with per-process rlimits only (:data:`WEAK`); else
-        the run is refused (verdict ``sandbox_error``, the reason saying what is missing and what to do).
+        the run is refused (verdict ``sandbox_unavailable``, the reason saying what is missing and what to do).
     cgroups : CgroupHost, optional
         Where the run's cgroup is made (default: :meth:`CgroupHost.detect`).
 
@@ -449,7 +451,7 @@ def execute(argv: list[str], view: View, limits: Limits, *, stdout_path: Path,
     """
     cg = Cgroup.create(limits, cgroups, allow_weak=allow_weak)
     if cg.enforcement == "refused":
-        return Outcome("sandbox_error", None, cg.why, 0.0, None, None, "none", "bwrap" if sandbox else "none")
+        return Outcome(RunStatus.SANDBOX_UNAVAILABLE, None, cg.why, 0.0, None, None, "none", "bwrap" if sandbox else "none")
     try:
         return _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbox, cancel)
     finally:
@@ -481,7 +483,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
         for fd in (out_r, out_w, err_r, err_w, status_r, status_w):
             if fd is not None:
                 os.close(fd)
-        return Outcome("sandbox_error", None, f"cannot start the command: {exc}", 0.0, None, None,
+        return Outcome(RunStatus.SANDBOX_UNAVAILABLE, None, f"cannot start the command: {exc}", 0.0, None, None,
                        cg.enforcement, isolation)
     for fd in (out_w, err_w, status_w):
         if fd is not None:
@@ -490,6 +492,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
     for d in drains:
         d.start()
     verdict, reason = None, ""
+    cancelled = False
     rusage = None
     code = None
     next_size_check = 0.0
@@ -504,9 +507,10 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
                 break
             now = time.monotonic()
             if cancel is not None and cancel.is_set():
-                verdict, reason = "cancelled", "interrupted"
-            elif now - t0 > limits.wall_s:
-                verdict, reason = "timeout", f"wall time limit of {limits.wall_s:g} s reached"
+                cancelled = True
+                break
+            if now - t0 > limits.wall_s:
+                verdict, reason = RunStatus.TIMEOUT, f"wall time limit of {limits.wall_s:g} s reached"
             else:
                 check_output = now >= next_size_check
                 next_size_check = now + 0.1 if check_output else next_size_check
@@ -529,7 +533,7 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
         leftover = cg.kill_all()
         for d in drains:
             d.join(timeout=5)
-    if verdict == "cancelled":
+    if cancelled:
         if status_r is not None:
             os.close(status_r)
         raise KeyboardInterrupt
@@ -553,10 +557,10 @@ def _execute(argv, view, limits, cg, stdout_path, stderr_path, watch_dir, sandbo
     if verdict is None:
         if not started or (status_r is None and code == 125) or not cg.locate():  # 125: the joining shell failed
             tail = stderr_path.read_text(errors="replace")[-500:].strip() if stderr_path.exists() else ""
-            verdict, reason = "sandbox_error", f"the sandbox could not start the command: {tail or f'exit {code}'}"
+            verdict, reason = RunStatus.SANDBOX_UNAVAILABLE, f"the sandbox could not start the command: {tail or f'exit {code}'}"
         else:
             verdict, reason = _limit_verdict(cg, drains, limits, watch_dir)
             if verdict is None:
-                verdict, reason = _death_verdict(code, limits) or ("exited", "")
+                verdict, reason = _death_verdict(code, limits) or (None, "")
     return Outcome(verdict, code, reason, round(wall, 4), None if cpu is None else round(cpu, 4), peak,
                    cg.enforcement, isolation, drains[0].total, drains[1].total, leftover, cg.why)

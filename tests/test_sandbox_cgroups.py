@@ -238,11 +238,11 @@ def test_a_run_in_a_scope_checks_its_limits_and_reads_its_counters(tmp_path):
         return sandbox.execute(["/usr/bin/true"], View(rw=((str(out), "/out"),)), LIMITS, stdout_path=tmp_path / "o",
                                stderr_path=tmp_path / "e", cgroups=host)
     outcome = run(str(100 * MB))
-    assert (outcome.verdict, outcome.exit_code, outcome.enforcement) == ("exited", 0, "cgroup-v2"), outcome
+    assert (outcome.verdict, outcome.exit_code, outcome.enforcement) == (None, 0, "cgroup-v2"), outcome
     assert outcome.cpu_s == 0.0012                        # read from the scope's cpu.stat: the scope was located
     assert f"MemoryMax={100 * MB}" in (tmp_path / "systemd-run.args").read_text()
     outcome = run("max")                                  # a manager without the memory controller ignores MemoryMax
-    assert outcome.verdict == "sandbox_error" and "systemd did not limit memory and pids" in outcome.reason
+    assert outcome.verdict == "sandbox_unavailable" and "systemd did not limit memory and pids" in outcome.reason
     assert scope.is_dir() and not list(Path(tempfile.gettempdir()).glob(f"harness-{PID}-*.scope-path"))
 
 

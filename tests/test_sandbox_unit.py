@@ -68,7 +68,7 @@ def _run(tmp_path, code, limits, **kw):
 @needs_bwrap
 def test_enforcement_on_this_machine_is_a_cgroup(tmp_path):
     outcome = _run(tmp_path, "print('hi')", Limits(wall_s=10))
-    assert outcome.verdict == "exited" and outcome.exit_code == 0
+    assert outcome.verdict is None and outcome.exit_code == 0
     mounts = cgroups._mounts()
     if "memory" in mounts and "pids" in mounts:
         assert outcome.enforcement in ("cgroup-v1", "cgroup-v2")
@@ -102,20 +102,20 @@ def test_sandbox_overhead_is_small(tmp_path):
 def test_exit_code_and_signal_death(tmp_path):
     assert _run(tmp_path, "raise SystemExit(7)", Limits(wall_s=10)).exit_code == 7
     outcome = _run(tmp_path, "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)", Limits(wall_s=10))
-    assert (outcome.verdict, outcome.exit_code) == ("exited", 128 + 11)
+    assert (outcome.verdict, outcome.exit_code) == (None, 128 + 11)
 
 
 @needs_bwrap
 def test_without_a_cgroup_runs_are_refused_or_weak(tmp_path):
     nothing = cgroups.CgroupHost()                  # no cgroup v2, no v1 controllers, no systemd
     outcome = _run(tmp_path, "print('hi')", Limits(wall_s=10), cgroups=nothing)
-    assert (outcome.verdict, outcome.exit_code, outcome.enforcement) == ("sandbox_error", None, "none")
+    assert (outcome.verdict, outcome.exit_code, outcome.enforcement) == ("sandbox_unavailable", None, "none")
     assert outcome.reason.startswith("no writable cgroup with memory and pids controllers (no cgroup v2; no cgroup "
                                      "v1 memory and pids controllers; no systemd); run as root")
     assert not (tmp_path / "o.log").exists()       # nothing was started
     outcome = _run(tmp_path, "x = bytearray(400 << 20)", Limits(wall_s=10, memory_bytes=200 * MB), cgroups=nothing,
                    allow_weak=True)
-    assert outcome.enforcement == cgroups.WEAK and outcome.verdict == "exited" and outcome.exit_code == 1
+    assert outcome.enforcement == cgroups.WEAK and outcome.verdict is None and outcome.exit_code == 1
     assert outcome.enforcement_note == "no cgroup v2; no cgroup v1 memory and pids controllers; no systemd"
     assert "MemoryError" in (tmp_path / "e.log").read_text()
     outcome = _run(tmp_path, "import time; time.sleep(20)", Limits(wall_s=1), cgroups=nothing, allow_weak=True)
@@ -141,7 +141,7 @@ def test_alternatives_tools_run_inside(tmp_path):
     view = View(rw=((str(out), "/out"),), cwd="/tmp", env={"PATH": "/usr/bin:/bin"})
     outcome = sandbox.execute(["/bin/sh", "-c", "echo 3 4 | awk '{print $1 * $2}'"], view, Limits(wall_s=10),
                               stdout_path=tmp_path / "o.log", stderr_path=tmp_path / "e.log")
-    assert (outcome.verdict, outcome.exit_code) == ("exited", 0), (tmp_path / "e.log").read_text()
+    assert (outcome.verdict, outcome.exit_code) == (None, 0), (tmp_path / "e.log").read_text()
     assert (tmp_path / "o.log").read_text() == "12\n"
 
 
@@ -157,7 +157,7 @@ def test_sandbox_setup_failure_is_not_a_crash(tmp_path):
     view = View(ro=(("/nonexistent-harness-path", "/x"),), cwd="/", env={})
     outcome = sandbox.execute(["/usr/bin/true"], view, Limits(wall_s=5),
                               stdout_path=tmp_path / "o", stderr_path=tmp_path / "e")
-    assert outcome.verdict == "sandbox_error" and "nonexistent-harness-path" in outcome.reason
+    assert outcome.verdict == "sandbox_unavailable" and "nonexistent-harness-path" in outcome.reason
 
 
 def test_check_c1_csv(tmp_path):
@@ -225,3 +225,11 @@ def test_the_poll_interval_grows_to_its_cap_and_stays_there_however_long_the_run
     waits = [sandbox.poll_interval_s(k) for k in (0, 1, 5, 20, 2000, 10**6)]
     assert waits[0] == 0.001 and waits[1] == 0.0015 and waits[:3] == sorted(waits[:3])
     assert waits[3:] == [sandbox._POLL_S] * 3  # uncapped, 1.5 ** 2000 would overflow a float
+
+
+def test_the_docs_status_table_is_the_enum():
+    from harness.status import RunStatus, markdown_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "sandbox.md").read_text()
+    assert markdown_table() in text
+    assert [s for s in RunStatus if not s.cached] == ["sandbox_unavailable", "not_run"]

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from harness.atomic import write_json
 from harness.errors import HarnessError
+from harness.status import RunStatus
 
 # The scoring modules (pandas, matplotlib) are imported where they are used: the
 # command line imports every command to build its parser, and should start fast.
@@ -176,7 +177,7 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
             folders.append(str(folder))
     stand_ins = [(r.team, r.kind, r.challenge, r.status, r.reason) for r in records
                  if not runner.run_dir(runs_dir, _entry_of(entries, r), r.challenge).is_dir()]
-    stand_ins += [(e.name, e.kind, c, "not_run", f"the contest's video for {c} is missing: {missing[c]}")
+    stand_ins += [(e.name, e.kind, c, RunStatus.NOT_RUN, f"the contest's video for {c} is missing: {missing[c]}")
                   for e in entries if e.kind == "submission" for c in e.challenges if c in missing]
     for team, kind, challenge, status, reason in stand_ins:
         stand_in = scratch / team / challenge
