@@ -35,19 +35,14 @@ from pathlib import Path
 from tabulate import tabulate
 
 import harness
-from harness import atomic, sandbox, solver_api
+from harness import atomic, challenges, sandbox, solver_api
 from harness.cgroups import WEAK, CgroupHost
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
-from harness.submissions import clip
+from harness.status import RunStatus
+from harness.submissions import clip, is_team_folder
 
-#: Every status a run can end with.
-STATUSES = ("ok", "timeout", "out_of_memory", "process_limit", "output_limit", "crashed", "invalid_output",
-            "sandbox_unavailable")
-
-#: Statuses that are not cached: they say something about the machine, not about the solver.
-_NOT_CACHED = ("sandbox_unavailable",)
 
 _SKIP = {"__pycache__", ".git"}
 
@@ -109,7 +104,7 @@ class RunRecord:
     team: str
     kind: str
     challenge: str
-    status: str
+    status: RunStatus
     reason: str
     exit_code: int | None
     wall_s: float | None
@@ -198,10 +193,12 @@ def submission_entry(folder: str | os.PathLike) -> Entry | None:
         if not (isinstance(command, list) and command and all(isinstance(c, str) for c in command)):
             raise HarnessError("solver.toml needs `command`: a list of strings (or one string)", path=toml_path,
                                hint='e.g. command = ["./solve", "--fast"]; see docs/adding-a-solver.md')
-        challenges = tuple(meta.get("challenges", solver_api.RESULT_FILES))
-        if not set(challenges) <= set(solver_api.RESULT_FILES):
-            raise HarnessError(f"solver.toml: challenges must be among c1, c2, not {challenges}", path=toml_path)
-        return Entry(folder.name, "submission", folder, None, tuple(command), challenges,
+        known = challenges.names()
+        solved = tuple(meta.get("challenges", known))
+        if not set(solved) <= set(known):
+            raise HarnessError(f"solver.toml: challenges must be among {', '.join(known)}, not {solved}",
+                               path=toml_path)
+        return Entry(folder.name, "submission", folder, None, tuple(command), solved,
                      str(meta.get("name", folder.name)), str(meta.get("method", "")), "")
     if (folder / "solver.py").is_file():
         info = solver_api.inspect_module(folder / "solver.py")
@@ -226,8 +223,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
         elif path.is_file() and path.suffix == ".py" and path.resolve().parent == solvers_dir():
             entries.append(baseline_entry(path.stem))
         elif path.is_dir():
-            is_team = is_code(path) or any(path.glob("C[12].*")) or (path / "c1").is_dir() or (path / "c2").is_dir()
-            teams = [path] if is_team else sorted(
+            teams = [path] if is_code(path) or is_team_folder(path) else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
                 entry = submission_entry(team)
@@ -333,9 +329,9 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
 
 def _copy_results(src: Path, dst: Path, challenge: str, cap: int) -> tuple[list[str], str | None]:
     """Copy the result files from the solver's folder; only regular files, never followed links."""
-    required, optional = solver_api.RESULT_FILES[challenge]
+    spec = challenges.get(challenge)
     copied = []
-    for name in (required, *optional):
+    for name in (spec.result_file, *spec.optional_files):
         p = src / name
         try:
             st = os.lstat(p)
@@ -389,21 +385,19 @@ def host_paths(text: str, mounts: list[tuple[str, str]]) -> str:
 
 def _status(outcome: sandbox.Outcome, stage: Path, challenge: str, cap: int) -> tuple[str, str, list[str]]:
     """Status, reason and kept result files of a finished run."""
-    if outcome.verdict == "sandbox_error":
-        return "sandbox_unavailable", outcome.reason, []
-    if outcome.verdict != "exited":
+    if outcome.verdict is not None:
         return outcome.verdict, outcome.reason, []
     if outcome.exit_code != 0:
         tail = _stderr_tail(stage / "stderr.log")
-        return "crashed", (f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else "")
-                           + "; the whole error is in stderr.log beside run.json"), []
+        return RunStatus.CRASHED, (f"exit code {outcome.exit_code}" + (f"; last stderr line: {tail}" if tail else "")
+                                   + "; the whole error is in stderr.log beside run.json"), []
     copied, why = _copy_results(stage / "out", stage, challenge, cap)
     why = why or solver_api.check_results(stage, challenge)
     if why:
         for name in copied:
             (stage / name).unlink()
-        return "invalid_output", why, []
-    return "ok", "", copied
+        return RunStatus.INVALID_OUTPUT, why, []
+    return RunStatus.OK, "", copied
 
 
 def _install(stage: Path, final: Path) -> None:
@@ -440,13 +434,13 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
         with contextlib.suppress(OSError, ValueError, TypeError):
             old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
             weak_refused = old.enforcement == WEAK and not allow_weak_limits
-            if old.cache_key == key and old.status not in _NOT_CACHED and not weak_refused:
+            if old.cache_key == key and RunStatus(old.status).cached and not weak_refused:
                 old.cached, old.out_dir = True, str(final_dir)
                 return old
     if isolated:
         ok, why = sandbox.bwrap_status()
         if not ok:
-            return RunRecord(**base, status="sandbox_unavailable", reason=f"{why}; {sandbox.INSTALL_HINT}",
+            return RunRecord(**base, status=RunStatus.SANDBOX_UNAVAILABLE, reason=f"{why}; {sandbox.INSTALL_HINT}",
                              exit_code=None, wall_s=None, cpu_s=None, peak_mem_bytes=None, enforcement="none",
                              isolation="bwrap")
     final_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -462,7 +456,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
         status, reason, results = _status(outcome, stage, challenge, limits.output_bytes)
         if isolated:  # the solver saw /input/..., /out: say which files those are here
             reason = host_paths(reason, [*view.ro, (str(final_dir), view.rw[0][1])])
-        if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == "crashed" and entry.module:
+        if outcome.exit_code == solver_api.EXIT_NOT_SOLVED and status == RunStatus.CRASHED and entry.module:
             reason = f"the module has no solve_{challenge}: {reason}"
         record = RunRecord(**base, status=status, reason=reason, exit_code=outcome.exit_code, wall_s=outcome.wall_s,
                            cpu_s=outcome.cpu_s, peak_mem_bytes=outcome.peak_mem_bytes,
@@ -471,7 +465,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
                            stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
                            leftover_processes=outcome.leftover_processes)
         shutil.rmtree(stage / "out", ignore_errors=True)
-        if status in _NOT_CACHED:  # the machine failed, not the solver: keep any previous result
+        if not status.cached:  # the machine failed, not the solver: keep any previous result
             return record
         atomic.write_json(stage / "run.json", record.to_dict())
         _install(stage, final_dir)
@@ -572,16 +566,17 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
     with tempfile.TemporaryDirectory(prefix=".solve-", dir=out_dir) as tmp:
         record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox,
                          allow_weak_limits=allow_weak_limits, cgroups=cgroups)
-        if record.status in _NOT_CACHED:
+        if not RunStatus(record.status).cached:
             return record
         with contextlib.suppress(FileNotFoundError):
             (out_dir / "run.json").unlink()
-        required, optional = solver_api.RESULT_FILES[challenge]
-        for name in (required, *optional, "stdout.log", "stderr.log"):
+        spec = challenges.get(challenge)
+        results = (spec.result_file, *spec.optional_files)
+        for name in (*results, "stdout.log", "stderr.log"):
             src = Path(tmp) / "run" / name
             if src.exists():
                 os.replace(src, out_dir / name)
-            elif name in (required, *optional):
+            elif name in results:
                 with contextlib.suppress(FileNotFoundError):
                     (out_dir / name).unlink()
         record.out_dir = str(out_dir)
