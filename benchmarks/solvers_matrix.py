@@ -16,7 +16,7 @@ reused) and every baseline of ``--solvers`` runs on its mute videos through the 
 (each solver module's ``solve_c1`` / ``solve_c2``). Results are scored against the truth folder by
 :func:`harness.evaluate.score_entry` (what ``harness score --contest`` does), and what the solvers report
 about the camera (``C1.json``, ``C2.json``: scan direction, ``f_sh``, blade count, ``{S, N}``) is set
-beside the truth (``truth/C1_params.json``, ``truth/C2_params.json``). Targets (issue 5, demo scale):
+beside the truth (``truth/C1_params.json``, ``truth/C2_params.json``). Targets (demo scale):
 c1_best E <= 0.5 %, c1_single_frame <= 1.5 %, c1_frame_to_frame and c1_recursive <= 2 %; c2_unfold both modes within
 0.2 Hz, ``f_sh`` within 1 %, the right ``{S, N}`` on both views. Results: ``docs/benchmarks.md``,
 section "Solvers on every contest"; the contests: ``docs/variants.md``.
@@ -44,7 +44,7 @@ from harness.contest import load_contest  # noqa: E402
 from harness.submissions import load_team  # noqa: E402
 from harness.synth.contest import synthesize  # noqa: E402
 
-#: Largest E (a fraction, as harness.scoring computes it) each C1 baseline must reach (issue 5).
+#: Largest E (a fraction, as harness.scoring computes it) each C1 baseline must reach (docs/benchmarks.md).
 C1_TARGET_E = {"c1_best": 0.005, "c1_single_frame": 0.015, "c1_frame_to_frame": 0.02, "c1_recursive": 0.02}
 #: C2 targets: each mode within this many Hz, f_sh within this fraction, and the right {S, N}.
 C2_TARGET_MODE_HZ, C2_TARGET_F_SH_REL = 0.2, 0.01

@@ -534,7 +534,7 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
                            hint="check that the video shows the beam vibrating for several seconds")
     env = np.stack([lib.smooth(res["envelope"][n], n_smooth) for n in VIEWS])
     f_frames = np.stack([np.nan_to_num(res["f_hz"][n], nan=0.0) for n in VIEWS])
-    # beyond the paper: f_j smoothed over 0.3 s (mean error 0.062 -> 0.041 Hz on the demo-scale synthetic video)
+    # beyond the paper: f_j smoothed over 0.3 s, which lowers the track's mean error (docs/solvers-c2.md)
     f = np.stack([lib.smooth(fv, int(round(CSV_SMOOTH_S * info.fps_hz))) for fv in f_frames])
     pick = np.argmax(env, axis=0)
     rows = [(float(tj), float(f[k, j]), VIEWS[k]) for j, (tj, k) in enumerate(zip(t, pick))]

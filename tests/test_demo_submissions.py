@@ -100,7 +100,7 @@ def test_stain_smallest_step(scored):
 
 
 def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
-    """The same tracked angles, each put at its column's exposure time (truth f_sh): E drops (measured 3.5 % -> 1.6 %)."""
+    """The same tracked angles, each put at its column's exposure time (truth f_sh): E drops (docs/demo-submissions.md)."""
     spec = importlib.util.spec_from_file_location("demo_no_rs", ROOT / "submissions" / "demo_no_rolling_shutter" / "solver.py")
     solver = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(solver)

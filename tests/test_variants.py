@@ -50,7 +50,7 @@ TINY = tuple(f"{v}-tiny" for v in VARIANTS)
 C1_SOLVERS = ("c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive")
 SEED = 0
 
-#: What each variant asks for (issue 5): camera, fan, C2 modes and the {S, N} that unfolds them.
+#: What each variant asks for (docs/variants.md): camera, fan, C2 modes and the {S, N} that unfolds them.
 EXPECT = {
     "ltr60": {"f_fr_hz": 60.0, "scan": "ltr", "blades": 7, "holes": 5, "modes": (123.4, 126.9), "sn": (1, 2)},
     "noisy": {"f_fr_hz": 30.0, "scan": "rtl", "blades": 12, "holes": 4, "modes": (57.4, 53.6), "sn": (-1, 2)},

@@ -612,7 +612,7 @@ def rigid_envelope_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float,
     :func:`coherence`), the envelope is ``mean_i |zc|`` and the frequency the ``|zc_j zc_{j-1}|``-weighted
     mean of the phase step of ``zc``, unwrapped around the step of ``phi~``. The shaker's base motion (in
     phase with the drive) would otherwise add to the modal envelope and bias the resonance fit
-    (simulation, base motion 2 % of the resonant tip amplitude: 0.046 -> 0.019 Hz). ``dt_s`` as in
+    (the figures are in ``docs/solvers-c2.md``). ``dt_s`` as in
     :func:`instantaneous_frequency`.
 
     Returns
