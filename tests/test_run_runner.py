@@ -62,7 +62,8 @@ def test_cache_key_covers_the_harness_source(tmp_path, monkeypatch):
     video = contest / "videos" / "C1_mute.mp4"
     before = runner.cache_key(entries[0], "c1", video, Limits(), True)
     assert runner.cache_key(entries[0], "c1", video, Limits(), True) == before
-    (copy / "io.py").write_text((copy / "io.py").read_text() + "\n# a change that solvers would see\n")
+    changed = copy / "io" / "probe.py"
+    changed.write_text(changed.read_text() + "\n# a change that solvers would see\n")
     assert runner.cache_key(entries[0], "c1", video, Limits(), True) != before
 
 
