@@ -1,15 +1,77 @@
-"""Video and audio input/output of the harness (being split by concern; all of it is in :mod:`harness.io.probe`)."""
+"""Video and audio input/output of the harness: probe, decode, mute copies and synthetic videos.
 
-from harness.io.probe import (AAC_RATES_HZ, DEFAULT_X264_THREADS, SOUNDFILE_SUFFIXES, VIDEO_TIMESCALE_HZ,
-                              X264_PRESETS, AudioInfo, AudioTrack, VideoInfo, frame_times_s, iter_frames, probe,
-                              read_audio, write_mute_copy, write_video)
-from harness.io.probe import (_LUMA_PLANE_FORMATS, _NO_SOUNDTRACK_HINT, _ROTATE, _AudioFeed, _Scan,  # noqa: F401
-                              _audio_infos, _audio_planes, _check_complete, _check_first_frame, _crop_box,
-                              _decode_audio, _decoded_audio, _display_rotation_deg, _exact_fps, _first_video_time_s,
-                              _frame_rate, _frame_samples, _frames_from, _gray_image, _iter_frames, _open_input,
-                              _open_video, _quarter_turns, _read_audio_file, _read_packets, _replacing, _rgb_image,
-                              _scan, _seek_target, _stated_frames, _stored_box, _times_s, _upright, _user_errors,
-                              _video_stream, _write_errors, _x264_determinism_options)
+Everything that touches a media file goes through this package, so that the
+rest of the harness sees plain numpy arrays on one clock. One module per
+concern; every public name is re-exported here (``from harness.io import X``):
+
+- :mod:`harness.io.probe`: :func:`probe` describes a video (frame count,
+  exact frame rate, size, codecs, audio streams) as a :class:`VideoInfo`;
+  :func:`frame_times_s` gives its frames' times on the **video clock**
+  (first frame at 0 s, ``docs/conventions.md``);
+- :mod:`harness.io.frames`: :func:`iter_frames` gives the frames and their
+  times, one decoded frame at a time, never the whole video in memory,
+  upright as a player shows them (the file's display rotation applied: a
+  phone filming upright stores its sensor's landscape frames and a
+  rotation);
+- :mod:`harness.io.audio`: :func:`read_audio` reads a soundtrack as float
+  samples with ``t0_s``, the time of its first sample on the same video
+  clock (container start times, edit lists and AAC encoder priming are
+  accounted for);
+- :mod:`harness.io.encode`: :func:`write_mute_copy` removes the soundtrack
+  by copying the video packets bit for bit (what a contest hands to
+  candidates); :func:`write_video` encodes H.264 (+ AAC) videos the way a
+  phone records them, for synthetic contests and tests.
+
+Media are read and written with PyAV (FFmpeg); WAV and FLAC audio files with
+soundfile. Every user error (missing file, not a video, truncated or corrupt
+file, missing stream) is raised as :class:`harness.errors.HarnessError`
+naming the file; PyAV's own exceptions never leave this package.
+
+``harness.io.probe`` is the function: the module of the same name is
+imported as ``from harness.io.probe import ...`` (or
+``importlib.import_module("harness.io.probe")``).
+
+Reproducibility
+---------------
+H.264 *decoding* is bit exact (the standard requires it): a file always
+decodes to the same frames. FFmpeg's AAC decoder computes in floating point:
+the same samples run after run on one machine (last-bit differences between
+CPUs are possible). For *encoding*, measured with x264 core 165 and FFmpeg 8
+(PyAV 18) on a Xeon with AVX-512:
+
+- x264's frame threads are deterministic, but the bitstream depends on the
+  number of threads; :func:`write_video` pins it
+  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
+  machine's core count;
+- x264's AVX-512 code is *not* reproducible run to run, even with one
+  thread (up to 8 different bitstreams in 8 runs at 64x48, 2 in 8 at
+  320x240; reproducible with ``mbtree=0``, ``bframes=0`` or
+  ``rc-lookahead=0``, or with the instruction set capped at AVX2):
+  :func:`write_video` caps x264 at AVX2 on such CPUs;
+- x264's instruction set levels do not all give the same bitstream (AVX2
+  and SSE2 differ at 320x240), so a video is byte-identical across
+  machines only with the same x264 build and instruction set level;
+- the native FFmpeg AAC encoder is reproducible run to run.
+
+So with the same frames, audio and arguments, :func:`write_video` writes the
+same packets, hence decodes to the same frames and samples, run after run.
+"""
+
+from harness.io.audio import AAC_RATES_HZ, SOUNDFILE_SUFFIXES, AudioTrack, read_audio
+from harness.io.encode import DEFAULT_X264_THREADS, VIDEO_TIMESCALE_HZ, X264_PRESETS, write_mute_copy, write_video
+from harness.io.frames import iter_frames
+from harness.io.probe import AudioInfo, VideoInfo, frame_times_s, probe
+
+# The private helpers of the single module harness/io.py was, still reachable as harness.io.NAME.
+from harness.io.audio import (_NO_SOUNDTRACK_HINT, _audio_planes, _AudioFeed, _decode_audio,  # noqa: F401
+                              _decoded_audio, _first_video_time_s, _frame_samples, _read_audio_file)
+from harness.io.encode import (_check_first_frame, _exact_fps, _read_packets, _replacing,  # noqa: F401
+                               _write_errors, _x264_determinism_options)
+from harness.io.frames import (_LUMA_PLANE_FORMATS, _ROTATE, _crop_box, _frames_from, _gray_image,  # noqa: F401
+                               _iter_frames, _rgb_image, _seek_target, _stated_frames, _stored_box, _upright)
+from harness.io.probe import (_audio_infos, _check_complete, _display_rotation_deg, _frame_rate,  # noqa: F401
+                              _open_input, _open_video, _quarter_turns, _scan, _Scan, _times_s, _user_errors,
+                              _video_stream)
 
 __all__ = ["AAC_RATES_HZ", "DEFAULT_X264_THREADS", "SOUNDFILE_SUFFIXES", "VIDEO_TIMESCALE_HZ", "X264_PRESETS",
            "AudioInfo", "AudioTrack", "VideoInfo", "frame_times_s", "iter_frames", "probe", "read_audio",
