@@ -36,25 +36,8 @@ Reproducibility
 H.264 *decoding* is bit exact (the standard requires it): a file always
 decodes to the same frames. FFmpeg's AAC decoder computes in floating point:
 the same samples run after run on one machine (last-bit differences between
-CPUs are possible). For *encoding*, measured with x264 core 165 and FFmpeg 8
-(PyAV 18) on a Xeon with AVX-512:
-
-- x264's frame threads are deterministic, but the bitstream depends on the
-  number of threads; :func:`write_video` pins it
-  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
-  machine's core count;
-- x264's AVX-512 code is *not* reproducible run to run, even with one
-  thread (up to 8 different bitstreams in 8 runs at 64x48, 2 in 8 at
-  320x240; reproducible with ``mbtree=0``, ``bframes=0`` or
-  ``rc-lookahead=0``, or with the instruction set capped at AVX2):
-  :func:`write_video` caps x264 at AVX2 on such CPUs;
-- x264's instruction set levels do not all give the same bitstream (AVX2
-  and SSE2 differ at 320x240), so a video is byte-identical across
-  machines only with the same x264 build and instruction set level;
-- the native FFmpeg AAC encoder is reproducible run to run.
-
-So with the same frames, audio and arguments, :func:`write_video` writes the
-same packets, hence decodes to the same frames and samples, run after run.
+CPUs are possible). How *encoding* is made reproducible is said in
+:mod:`harness.io.encode`.
 """
 
 from harness.io.audio import AAC_RATES_HZ, SOUNDFILE_SUFFIXES, AudioTrack, read_audio

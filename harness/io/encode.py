@@ -4,6 +4,24 @@
 soundtrack (what a contest hands to candidates); :func:`write_video` encodes
 frames and a soundtrack the way a phone records them, reproducibly, for
 synthetic contests and tests. Both write atomically.
+
+Reproducibility
+---------------
+- x264's frame threads are deterministic, but the bitstream depends on the
+  number of threads; :func:`write_video` pins it
+  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
+  machine's core count;
+- x264's AVX-512 code is *not* reproducible run to run, even with one
+  thread: :func:`write_video` caps x264 at AVX2 on such CPUs;
+- x264's instruction set levels do not all give the same bitstream, so a
+  video is byte-identical across machines only with the same x264 build and
+  instruction set level;
+- the native FFmpeg AAC encoder is reproducible run to run.
+
+So with the same frames, audio and arguments, :func:`write_video` writes the
+same packets, hence decodes to the same frames and samples, run after run.
+The measurements behind these notes are in ``docs/benchmarks.md``
+(Encoding).
 """
 
 from __future__ import annotations
@@ -137,8 +155,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     streams start at 0, the encoder's priming samples are signalled in the
     mp4 edit list (kept in audio samples, not rounded to ms) and
     :func:`read_audio` gives sample ``k`` back at ``k / audio_rate_hz``
-    (measured to the sample at 44.1 and 48 kHz; the tests allow 2), and
-    the same number of samples.
+    (within 2 samples), and the same number of samples.
 
     Written atomically (a temporary file in the same folder, renamed at the
     end): an interrupted call leaves no partial video.
@@ -263,12 +280,11 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
 def _x264_determinism_options() -> dict[str, str]:
     """x264 options that make its output reproducible run to run on this machine.
 
-    Measured (x264 core 165, FFmpeg 8, Xeon with AVX-512): with its AVX-512
-    code x264 writes a different bitstream from one run to the next with the
-    same input and one thread (small frames mostly, e.g. 7 different
-    bitstreams in 8 runs at 64x48); capped at AVX2 it is reproducible. So on
-    a CPU with AVX-512 the instruction set is capped at AVX2 (which such a
-    CPU also has); elsewhere x264 picks as usual.
+    With its AVX-512 code x264 writes a different bitstream from one run to
+    the next with the same input and one thread (small frames mostly);
+    capped at AVX2 it is reproducible. So on a CPU with AVX-512 the
+    instruction set is capped at AVX2 (which such a CPU also has); elsewhere
+    x264 picks as usual.
     """
     try:
         flags = set(Path("/proc/cpuinfo").read_text().split())
