@@ -20,16 +20,18 @@ concern; every public name is re-exported here (``from harness.io import X``):
 - :mod:`harness.io.encode`: :func:`write_mute_copy` removes the soundtrack
   by copying the video packets bit for bit (what a contest hands to
   candidates); :func:`write_video` encodes H.264 (+ AAC) videos the way a
-  phone records them, for synthetic contests and tests.
+  phone records them, for synthetic contests and tests;
+- :mod:`harness.io.read_ahead`: :func:`read_ahead` decodes ahead of the
+  caller in a background thread, into a queue bounded in items and bytes.
 
 Media are read and written with PyAV (FFmpeg); WAV and FLAC audio files with
 soundfile. Every user error (missing file, not a video, truncated or corrupt
 file, missing stream) is raised as :class:`harness.errors.HarnessError`
 naming the file; PyAV's own exceptions never leave this package.
 
-``harness.io.probe`` is the function: the module of the same name is
-imported as ``from harness.io.probe import ...`` (or
-``importlib.import_module("harness.io.probe")``).
+``harness.io.probe`` and ``harness.io.read_ahead`` are the functions: the
+modules of the same names are imported as ``from harness.io.probe import
+...`` (or ``importlib.import_module("harness.io.probe")``).
 
 Reproducibility
 ---------------
@@ -44,6 +46,7 @@ from harness.io.audio import AAC_RATES_HZ, SOUNDFILE_SUFFIXES, AudioTrack, read_
 from harness.io.encode import DEFAULT_X264_THREADS, VIDEO_TIMESCALE_HZ, X264_PRESETS, write_mute_copy, write_video
 from harness.io.frames import iter_frames
 from harness.io.probe import AudioInfo, VideoInfo, frame_times_s, probe
+from harness.io.read_ahead import read_ahead
 
 # The private helpers of the single module harness/io.py was, still reachable as harness.io.NAME.
 from harness.io.audio import (_NO_SOUNDTRACK_HINT, _audio_planes, _AudioFeed, _decode_audio,  # noqa: F401
@@ -58,4 +61,4 @@ from harness.io.probe import (_audio_infos, _check_complete, _display_rotation_d
 
 __all__ = ["AAC_RATES_HZ", "DEFAULT_X264_THREADS", "SOUNDFILE_SUFFIXES", "VIDEO_TIMESCALE_HZ", "X264_PRESETS",
            "AudioInfo", "AudioTrack", "VideoInfo", "frame_times_s", "iter_frames", "probe", "read_audio",
-           "write_mute_copy", "write_video"]
+           "read_ahead", "write_mute_copy", "write_video"]
