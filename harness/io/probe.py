@@ -1,4 +1,4 @@
-"""Probing a video: what a file states, read from its packets without decoding.
+"""Probing a video: what a file states, read from its packets (and, for the rotation, its first frame).
 
 :func:`probe` describes a video as a :class:`VideoInfo` (exact frame count
 and rate, size as displayed and as stored, display rotation, codecs, audio
