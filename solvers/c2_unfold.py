@@ -5,7 +5,7 @@ Pipeline
        and the two dark horizontal bands (the beam and its fainter shadow)
        are found automatically on their minimum image (:func:`find_bands`);
        the darker one is the direct view. Every frame is decoded once (gray,
-       in a prefetch thread) and, in each band's narrow crop, the position of
+       in a read-ahead thread, :func:`harness.io.read_ahead`) and, in each band's narrow crop, the position of
        each beam column is its *darkness centroid* (sub-pixel; the paper
        takes the row of the minimum) -- :func:`column_positions`; a second
        pass with wider crops follows if the beam outgrew them. Columns are
@@ -42,7 +42,7 @@ and ``benchmarks/solvers_c2.py --paper``; figures in ``docs/benchmarks.md``):
 - closed-form ``alpha_j`` / ``rho_j``; energy-weighted mean ``rho``; sub-pixel
   darkness centroids; smoothed envelope with a sub-frame peak; adjacent
   columns binned beyond 240 per view;
-- speed: one decoding pass, in a prefetch thread that overlaps the per-frame
+- speed: one decoding pass, in a read-ahead thread that overlaps the per-frame
   centroids (one matrix product per band and frame); the bands found from a
   running minimum and sum of the first frames; the candidate search in float32
   on angles reduced modulo 2 pi, coarse to fine (``docs/solvers-c2.md``).
@@ -55,9 +55,7 @@ read or estimated.
 from __future__ import annotations
 
 import contextlib
-import queue
 import sys
-import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -86,7 +84,7 @@ MIN_CONTRAST = 12.0
 #: Smallest beam length, as a fraction of the image width.
 MIN_BEAM_FRACTION = 0.15
 VIEWS = ("direct", "shadow")
-#: Frames decoded ahead (prefetch thread), handed over by batches of ``DECODE_BATCH``.
+#: Frames decoded ahead (read-ahead thread), handed over by batches of ``DECODE_BATCH``.
 DECODE_AHEAD, DECODE_BATCH = 16, 4
 #: Darkness (fraction of the band's contrast) below which a pixel has no weight in the centroid.
 DARKNESS_THRESHOLD = 0.3
@@ -269,63 +267,6 @@ def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np
     return np.divide(s1, s0, out=out)
 
 
-def prefetch(iterable, depth: int = 16, batch: int = 1):
-    """Iterate over ``iterable`` in a background thread, ``depth`` items ahead (decoding releases the GIL).
-
-    The items are handed over ``batch`` at a time (one queue transfer, one wake-up of the consumer, per batch).
-    An exception raised by the iterable is raised again here, in the consumer, after the items before it.
-    Closing (or dropping) this generator stops the producer at its next item.
-    """
-    batch = max(1, int(batch))
-    q: queue.Queue = queue.Queue(maxsize=max(1, depth // batch))
-    stop = threading.Event()
-    done = object()
-
-    def put(entry) -> bool:
-        while not stop.is_set():
-            try:
-                q.put(entry, timeout=0.1)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def produce():
-        it = iter(iterable)
-        chunk = []
-        try:
-            for item in it:
-                chunk.append(item)
-                if len(chunk) == batch:
-                    if not put((True, chunk)):
-                        return
-                    chunk = []
-            if chunk and not put((True, chunk)):
-                return
-            put((True, done))
-        except BaseException as e:  # handed to the consumer
-            if not chunk or put((True, chunk)):
-                put((False, e))
-        finally:
-            close = getattr(it, "close", None)
-            if close is not None:
-                close()
-
-    thread = threading.Thread(target=produce, name="c2-decode", daemon=True)
-    thread.start()
-    try:
-        while True:
-            ok, item = q.get()
-            if not ok:
-                raise item
-            if item is done:
-                return
-            yield from item
-    finally:
-        stop.set()
-        thread.join(timeout=5)
-
-
 def column_argmin(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
     """The paper's position: the row (in the crop) of each column's darkest pixel, as float.
 
@@ -418,10 +359,10 @@ def read_views(video: Path, progress=None, position: str = "centroid",
         raise HarnessError(f"video too short for C2: {info.n_frames} frames ({info.duration_s:.2f} s); "
                            f"at least {MIN_DURATION_S:g} s are needed", path=video,
                            hint="the shaker sweep must be filmed for several seconds")
-    with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
+    with contextlib.closing(io.read_ahead(io.iter_frames(video, gray=True), DECODE_AHEAD, batch=DECODE_BATCH)) as decoder:
         pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, position=position)
     if edge > EDGE_TOLERANCE and any((b.fy0, b.fy1) != (b.y0, b.y1) for b in bands):
-        with contextlib.closing(prefetch(io.iter_frames(video, gray=True), DECODE_AHEAD, DECODE_BATCH)) as decoder:
+        with contextlib.closing(io.read_ahead(io.iter_frames(video, gray=True), DECODE_AHEAD, batch=DECODE_BATCH)) as decoder:
             pos, times, bands, n_seen, edge = _measure_all(decoder, info, video, progress, bands, position)
         for b in bands:
             b.passes = 2

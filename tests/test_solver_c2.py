@@ -179,30 +179,6 @@ def test_too_short_video(tmp_path):
         c2_unfold.solve_c2(path, tmp_path / "out")
 
 
-def test_prefetch_order_errors_and_early_close():
-    assert list(c2_unfold.prefetch(range(50), depth=3)) == list(range(50))
-
-    def broken():
-        yield 1
-        raise HarnessError("corrupt frame")
-
-    with pytest.raises(HarnessError, match="corrupt"):
-        list(c2_unfold.prefetch(broken()))
-    closed = []
-
-    def endless():
-        try:
-            while True:
-                yield 0
-        finally:
-            closed.append(True)
-
-    g = c2_unfold.prefetch(endless(), depth=2)
-    next(g)
-    g.close()
-    assert closed == [True]
-
-
 @pytest.mark.parametrize("direct_row, shadow_row", [(30, 70), (70, 30)])
 def test_find_bands_darker_band_is_direct_wherever_it_lies(direct_row, shadow_row):
     img = np.full((4, 100, 80), 200, np.uint8)

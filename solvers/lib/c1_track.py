@@ -23,9 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import queue
-import threading
-import time
 from pathlib import Path
 
 import cv2
@@ -438,59 +435,6 @@ class Track:
     fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
 
 
-def _threaded(it, depth: int = 16, max_bytes: int = 0):
-    """Iterate ``it`` in a background thread (decode ahead while the caller computes).
-
-    A ``SimpleQueue`` (C, no Python-level locking per item); the producer holds back while
-    ``depth`` items wait, or (``max_bytes`` > 0) while the waiting images hold ``max_bytes``,
-    polling every millisecond (a few frames of work), which bounds memory.
-    """
-    q: queue.SimpleQueue = queue.SimpleQueue()
-    stop = object()
-    halt = threading.Event()
-    sizes = [0, 0]  # bytes put (written by the producer only), bytes taken (by the consumer only)
-
-    def nbytes(item) -> int:
-        return item[2].nbytes if isinstance(item, tuple) and len(item) == 3 and hasattr(item[2], "nbytes") else 0
-
-    def full() -> bool:
-        if max_bytes > 0:
-            return sizes[0] - sizes[1] >= max_bytes and q.qsize() >= 2
-        return q.qsize() >= depth
-
-    def run():
-        try:
-            for item in it:
-                while full() and not halt.is_set():
-                    time.sleep(0.001)
-                if halt.is_set():
-                    return
-                sizes[0] += nbytes(item)
-                q.put(item)
-            q.put(stop)
-        except BaseException as exc:  # handed to the consumer
-            q.put(exc)
-        finally:
-            close = getattr(it, "close", None)
-            if close is not None:  # the decoder's file, closed in its own thread when stopped early
-                close()
-
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    try:
-        while True:
-            item = q.get()
-            if item is stop:
-                break
-            if isinstance(item, BaseException):
-                raise item
-            sizes[1] += nbytes(item)
-            yield item
-    finally:
-        halt.set()
-    th.join()
-
-
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
 #: rotor is located on the first frames (about 0.1-0.2 s of decoding at 540x960 or 1080x1920).
 READ_AHEAD_BYTES = 48 << 20
@@ -505,7 +449,7 @@ class FrameStream:
     """
 
     def __init__(self, path: str | Path):
-        self._it = _threaded(io.iter_frames(path, gray=True), max_bytes=READ_AHEAD_BYTES)
+        self._it = io.read_ahead(io.iter_frames(path, gray=True), None, READ_AHEAD_BYTES)
         self._head: list = []
         self._done = False
 
@@ -597,7 +541,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
     started, mark_until = None, geo.n_frames
     if stream is None:
-        frames = _threaded(io.iter_frames(path, gray=True, crop=geo.crop))
+        frames = io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop), 16)
     else:  # full frames: the crop is a view (remap reads through its row stride)
         frames = ((j, t_s, full[y0:y0 + h, x0:x0 + w]) for j, t_s, full in stream)
     for j, t_s, img in frames:
