@@ -34,30 +34,68 @@ def bases_of(records: list[TeamScore]) -> list[str]:
     return seen
 
 
-def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[list[str]]]:
-    """The leaderboard of ``challenge`` as (headers, rows of strings), ranked."""
+def estimate_columns(rows: list[TeamScore], challenge: str, bases: list[str]) -> list[challenges.Column]:
+    """The side-estimate columns of ``challenge`` that some of ``rows`` has a value in."""
+    return [c for c in challenges.get(challenge).estimate_columns
+            if any(r.metric(c.key, b) is not None for r in rows for b in bases)]
+
+
+def pair_label(bases: list[str]) -> str:
+    """What a metric's cell holds with several bases, as its header says: ``ref / truth``."""
+    return " / ".join(SHORT.get(b, b) for b in bases)
+
+
+def _metric_headers(columns: list[challenges.Column], bases: list[str]) -> list[str]:
+    return [f"{c.title} ({pair_label(bases)})" if len(bases) > 1 else c.title for c in columns]
+
+
+def _metric_cells(r: TeamScore, columns: list[challenges.Column], bases: list[str]) -> list[str]:
+    return [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
+
+
+def table(records: list[TeamScore], challenge: str, estimates: bool = True) -> tuple[list[str], list[list[str]]]:
+    """The leaderboard of ``challenge`` as (headers, rows of strings), ranked.
+
+    ``estimates=False`` leaves out the side estimates' columns (:func:`estimate_table` has them).
+    """
     rows_in = ranked(records, challenge)
     bases = bases_of(rows_in) or ["reference"]
-    side = len(bases) > 1
     spec = challenges.get(challenge)
     headers = ["rank", "team", *(c.title for c in spec.submitted_columns)]
-    pair = " / ".join(SHORT.get(b, b) for b in bases)
-    columns = list(spec.columns) + [c for c in spec.estimate_columns
-                                    if any(r.metric(c.key, b) is not None for r in rows_in for b in bases)]
-    headers += [f"{c.title} ({pair})" if side else c.title for c in columns]
+    columns = list(spec.columns) + (estimate_columns(rows_in, challenge, bases) if estimates else [])
+    headers += _metric_headers(columns, bases)
     with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
     headers += ["run"] if with_runs else []
     headers.append("status")
     rows = []
-    rank = 0
-    for r in rows_in:
-        row = [str(rank := rank + 1) if r.ok else "-", display_name(r)]
+    for rank, r in zip(ranks(rows_in), rows_in):
+        row = [rank, display_name(r)]
         row += [c.fmt(r.submitted.get(c.key)) for c in spec.submitted_columns]
-        row += [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
+        row += _metric_cells(r, columns, bases)
         row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
     return headers, rows
+
+
+def estimate_table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[list[str]]]:
+    """The side estimates of ``challenge``'s scored teams: (headers, rows), ranked; no rows when no team has one."""
+    rows_in = ranked(records, challenge)
+    bases = bases_of(rows_in) or ["reference"]
+    columns = estimate_columns(rows_in, challenge, bases)
+    if not columns:
+        return [], []
+    rows = [[rank, display_name(r)] + _metric_cells(r, columns, bases)
+            for rank, r in zip(ranks(rows_in), rows_in) if r.ok]
+    return ["rank", "team"] + _metric_headers(columns, bases), rows
+
+
+def ranks(rows: list[TeamScore]) -> list[str]:
+    """The rank column of ranked rows: 1, 2, ... for the scored ones, ``-`` for the rejected ones."""
+    out, rank = [], 0
+    for r in rows:
+        out.append(str(rank := rank + 1) if r.ok else "-")
+    return out
 
 
 def display_name(r: TeamScore) -> str:

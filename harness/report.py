@@ -30,15 +30,21 @@ from harness.evaluate import TeamScore, ranked  # noqa: E402
 #: Per-team plots drawn for this many best teams of each challenge unless told (the overview shows them all).
 DEFAULT_TEAM_PLOTS = 20
 CSS = """
-body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:1.5em auto;max-width:1200px;color:#222;
+body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:1.5em auto;max-width:1320px;color:#222;
 padding:0 1em}
 h1{font-size:1.6em}h2{margin-top:1.6em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0}
 th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right;white-space:nowrap}
 th{background:#f0f0f0;text-align:center;white-space:normal}
-.board{overflow-x:auto}td:nth-child(2),td:last-child{text-align:left;white-space:normal}
+.board{overflow-x:auto}td.name{text-align:left;white-space:normal;overflow-wrap:anywhere;min-width:8em}
+td.status{text-align:left}td.reason,td.notes{text-align:left;white-space:normal}
+.fill{width:0;min-width:100%}
+.clamp{display:-webkit-box;-webkit-box-orient:vertical;-webkit-line-clamp:2;line-clamp:2;overflow:hidden}
+.board p.meta{margin:.3em 0}
+tr.notes td{border-top:none;color:#555}
+details.more summary{cursor:pointer;color:#555;font-size:.85em}
 #table2 td:first-child{text-align:left}
-tr.rejected td{color:#a00}
+tr.rejected td{color:#a00}tr.rejected a{color:inherit}
 img.fig{max-width:100%;border:1px solid #ddd}
 .teams{display:flex;flex-wrap:wrap;gap:.5em}
 .team{border:1px solid #ddd;padding:.3em;font-size:.8em;width:330px}
@@ -199,15 +205,49 @@ class TeamPlotter:
         return challenges.get(r.challenge).team_plot(self, r) if r.ok else None
 
 
-def _html_table(records: list[TeamScore], challenge: str) -> str:
-    headers, rows = leaderboard.table(records, challenge)
+def _html_grid(headers: list[str], rows: list[str]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+
+
+def _html_table(records: list[TeamScore], challenge: str, anchors: dict[tuple, str]) -> str:
+    """A leaderboard without the side estimates (below it in a ``<details>``), fitting a 1400 px window.
+
+    A rejected team's reason takes the width of the row's metric columns, cut to
+    two lines: it is whole in a tooltip and in the list of rejected teams, whose
+    ids are ``anchors[(team, challenge)]``. A scored team's notes get a row under it.
+    """
+    headers, rows = leaderboard.table(records, challenge, estimates=False)
     if not rows:
         return "<p>(no entries)</p>"
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
-    body = "".join(
-        f"<tr class=\"{'rejected' if row[-1].startswith('rejected') else 'ok'}\">"
-        + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    bases = leaderboard.bases_of(ranked(records, challenge))
+    pair = f" ({leaderboard.pair_label(bases)})" if len(bases) > 1 else ""
+    caption = f"<p class=\"meta\">Each metric: {' / '.join(bases)}.</p>" if pair else ""
+    body = []
+    for r, row in zip(ranked(records, challenge), rows):
+        cells = f"<td>{html.escape(row[0])}</td><td class=\"name\">{html.escape(row[1])}</td>"
+        status = "ok" if r.ok else "rejected"  # the run column says when its limits were weak
+        if r.ok:
+            cells += "".join(f"<td>{html.escape(c)}</td>" for c in row[2:-1])
+            body.append(f"<tr class=\"ok\">{cells}<td class=\"status\">{html.escape(status)}</td></tr>")
+            body += [f"<tr class=\"notes\"><td></td><td class=\"notes\" colspan=\"{len(headers) - 1}\">"
+                     f"<div class=\"fill\">note: {html.escape(note)}</div></td></tr>" for note in r.notes]
+            continue
+        reason = html.escape(r.reason or "")
+        run = row[headers.index("run")] if "run" in headers else ""
+        status += f" (run {run})" if run else ""
+        body.append(f"<tr class=\"rejected\">{cells}<td class=\"reason\" colspan=\"{len(headers) - 2}\">"
+                    f"<div class=\"fill clamp\" title=\"{reason}\"><a href=\"#{anchors[(r.team, r.challenge)]}\">"
+                    f"{html.escape(status)}</a>: {reason}</div></td></tr>")
+    text = caption + _html_grid([h.removesuffix(pair) for h in headers], body)
+    side_headers, side_rows = leaderboard.estimate_table(records, challenge)
+    if side_rows:
+        hidden = [h.removesuffix(pair) for h in side_headers[2:]]
+        side = [f"<tr>{''.join(f'<td>{html.escape(c)}</td>' for c in row)}</tr>" for row in side_rows]
+        text += (f"<details class=\"more\"><summary>{len(hidden)} more column{'s' if len(hidden) > 1 else ''}, "
+                 f"the side estimates (never ranked): {html.escape(', '.join(hidden))}. Every column is also in "
+                 f"leaderboard.csv.</summary>{_html_grid(side_headers[:2] + hidden, side)}</details>")
+    return text
 
 
 def _img(uri: str | None, ident: str, alt: str) -> str:
@@ -241,19 +281,21 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
              f"<p class=\"meta\">Scored against: {html.escape(sources)}"
              f". Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}. E in %; see docs/scoring.md.</p>"]
     specs = list(challenges.registry().values())
+    rejected = [r for r in records if not r.ok]
+    anchors = {(r.team, r.challenge): f"why-{k}" for k, r in enumerate(rejected)}
     for spec in specs:
-        parts.append(f"<h2>{html.escape(spec.title)}</h2>"
-                     f"<div class=\"board\" id=\"{spec.name}-leaderboard\">{_html_table(records, spec.name)}</div>")
+        parts.append(f"<h2>{html.escape(spec.title)}</h2><div class=\"board\" id=\"{spec.name}-leaderboard\">"
+                     f"{_html_table(records, spec.name, anchors)}</div>")
     if table2_html:
         parts.append(f"<h2>Table 2</h2><div id=\"table2\">{table2_html}</div>")
     for spec in specs:
         for fig in spec.figures(records, bases, best):
             parts.append(f"<h2>{html.escape(fig.heading)}</h2>" + _img(fig.uri, fig.ident, fig.alt))
     parts.append("<h2>Every team</h2>" + _img(figure_overview(records), "overview", "scores of every team"))
-    rejected = [r for r in records if not r.ok]
     parts.append("<h2>Rejected</h2>")
     parts.append("<ul class=\"rejected\" id=\"rejected\">" + "".join(
-        f"<li><b>{html.escape(r.name)}</b> ({html.escape(r.challenge or 'folder')}): {html.escape(r.reason or '')}</li>"
+        f"<li id=\"{anchors[(r.team, r.challenge)]}\"><b>{html.escape(r.name)}</b> "
+        f"({html.escape(r.challenge or 'folder')}): {html.escape(r.reason or '')}</li>"
         for r in rejected) + "</ul>" if rejected else "<p id=\"rejected\">None.</p>")
     n_teams = max((len(ranked(records, spec.name)) for spec in specs), default=0)
     parts.append("<h2>Teams</h2>" + (f"<p class=\"meta\">A plot for the {n_plots} best of each challenge; the others "

@@ -93,6 +93,59 @@ def c2_team(root: Path, name: str, modes=None, shutter_hz=None, track: bool = Fa
     return folder
 
 
+#: A team name as long as a team.toml's name is kept (80 characters), longer than a 120-column leaderboard's room.
+LONG_NAME = "The Extraordinarily Long-Named Team of Rolling-Shutter Enthusiasts from Nowhere!"
+#: The reason of a run that crashed, longer than a leaderboard's row (kept whole: under the 600 characters kept).
+LONG_REASON = ("Traceback (most recent call last): solver.py line 212 in solve_c1: the fan's hub was not found in "
+               "frame 417 because the autofocus blurred the blades beyond the threshold chosen for the zebra tape; "
+               "ValueError: cannot unwrap the phase of an empty track; check the rotation centre estimate, the "
+               "rolling-shutter column rate, the scan direction and the blade count before trying again with "
+               "a lower threshold (see docs/adding-a-solver.md)")
+
+
+def run_record(folder: Path, challenge: str, status: str = "ok", reason: str | None = None,
+               enforcement: str = "cgroup-v2") -> Path:
+    """``folder/challenge/run.json`` as ``harness run`` writes it: a run's status, time, memory and enforcement."""
+    rec = {"team": folder.name, "kind": "submission", "challenge": challenge, "status": status, "wall_s": 12.3,
+           "peak_mem_bytes": 150 * 2 ** 20, "enforcement": enforcement}
+    if reason is not None:
+        rec["reason"] = reason
+    (folder / challenge).mkdir(parents=True, exist_ok=True)
+    (folder / challenge / "run.json").write_text(json.dumps(rec))
+    return folder
+
+
+def wide_world(root: Path) -> tuple[Path, Path, Path]:
+    """A contest with both bases and teams that fill every column of both leaderboards; (submissions, references,
+    contest).
+
+    C1: side estimates scored against the truth, a team with :data:`LONG_NAME`, a run
+    under weak limits, a run that crashed with :data:`LONG_REASON`, a series that
+    does not cover the video; C2: a track, a shutter rate, a note; and a folder with
+    nothing in it.
+    """
+    refs = make_references(root / "references", noise=0.05)
+    contest = make_contest(root / "contest")
+    (contest / "truth" / "C1_params.json").write_text(json.dumps(
+        {"f_sh_hz": F_SH, "scan_direction": "rtl", "n_blades": 3, "n_holes": 6}))
+    subs = root / "submissions"
+    t = frame_times(300)
+    alpha = c1_team(subs, "alpha", ias_profile(t) * 1.01)
+    (alpha / "C1.json").write_text(json.dumps({"f_sh_hz": F_SH * 1.01, "scan_direction": "rtl", "n_blades": 3,
+                                               "n_holes": 5}))
+    (c1_team(subs, "long", ias_profile(t - 0.08)) / "team.toml").write_text(f'[team]\nname = "{LONG_NAME}"\n')
+    c1_team(subs / "weakling", "c1", ias_profile(t) * 1.03)
+    run_record(subs / "weakling", "c1", enforcement="rlimit (weak)")
+    run_record(subs / "crashy", "c1", status="crashed", reason=LONG_REASON)
+    c1_team(subs, "short", ias_profile(t[:200]), t=t[:200])
+    c2_team(subs, "delta", track=True, track_bias_hz=0.3, shutter_hz=F_SH * 0.99)
+    c2_team(subs, "echo", modes={"direct": 59.5, "shadow": 54.1})
+    partial = c2_team(subs, "partial", track=True)
+    (partial / "C2.csv").write_text("".join((partial / "C2.csv").read_text().splitlines(keepends=True)[:100]))
+    (subs / "empty").mkdir()
+    return subs, refs, contest
+
+
 def run_harness(*args, cwd: Path, capsys=None):
     """Run ``harness ARGS`` in ``cwd``: as a real subprocess, or in this process when ``capsys`` is given (faster).
 

@@ -1,5 +1,6 @@
 """The HTML report: self-contained, and checked in a real browser (headless Chromium): DOM and screenshot."""
 
+import html
 import os
 import re
 import shutil
@@ -96,3 +97,57 @@ def test_per_team_plots_for_the_best_only_and_every_team_in_the_overview(tmp_pat
     assert 'id="overview"' in text and f"A plot for the {report.DEFAULT_TEAM_PLOTS} best" in text
     assert report.build_html(records, [refs], team_plots=n).count('class="team-plot"') == n
     assert report.build_html(records, [refs], team_plots=0).count('class="team-plot"') == 0
+
+
+#: The window of the layout test: a common desktop browser width.
+LAYOUT_WIDTH = 1400
+#: Appended to a copy of the report: on load, the page's measures as JSON in <pre id="measure">.
+MEASURE_JS = """<script>
+addEventListener('load', () => {
+  const box = e => e.getBoundingClientRect();
+  const rows = [...document.querySelectorAll('.board > table > tbody > tr')].map(
+      tr => ({cls: tr.className, height: box(tr).height, width: box(tr).width,
+              reason: tr.querySelector('td.reason') ? box(tr.querySelector('td.reason')).width : null}));
+  const boards = [...document.querySelectorAll('.board')].map(b => [b.scrollWidth, b.clientWidth]);
+  const pre = document.createElement('pre');
+  pre.id = 'measure';
+  pre.textContent = JSON.stringify({rows, boards, page: document.scrollingElement.scrollWidth});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+@pytest.fixture(scope="module")
+def wide_report(tmp_path_factory):
+    from scoring_world import wide_world
+
+    subs, refs, contest = wide_world(tmp_path_factory.mktemp("wide-report"))
+    refs, truth = load_references(refs), load_truth(contest / "truth")
+    records = score_submissions([subs], refs, truth)
+    return write_results(records, [refs, truth], subs.parent / "results", title="wide report")["report.html"]
+
+
+@pytest.mark.needs_browser
+def test_the_report_fits_a_1400_px_window_with_reasons_across_their_rows(wide_report, chromium, tmp_path):
+    import json
+
+    from scoring_world import LONG_REASON
+
+    text = wide_report.read_text()
+    assert LONG_REASON[-40:] in text  # the long reason is in the page
+    page = tmp_path / "measured.html"
+    page.write_text(text.replace("</body>", MEASURE_JS + "</body>"))
+    dom = _run_chromium(chromium, page.as_uri(), "--dump-dom", f"--window-size={LAYOUT_WIDTH},1000").stdout
+    found = re.search(r'<pre id="measure">(.*?)</pre>', dom, re.S)
+    assert found, dom[-2000:]
+    measure = json.loads(html.unescape(found.group(1)))
+    assert measure["page"] <= LAYOUT_WIDTH
+    assert all(scroll <= client for scroll, client in measure["boards"]), measure["boards"]  # no table scrolls
+    scored = sorted(r["height"] for r in measure["rows"] if r["cls"] == "ok")
+    rejected = [r for r in measure["rows"] if r["cls"] == "rejected"]
+    assert len(rejected) == 2 and len(scored) == 6
+    typical = scored[len(scored) // 2]
+    for row in rejected:
+        assert row["height"] <= 2 * typical, (row, typical)
+        assert row["reason"] > 0.6 * row["width"], row  # the reason takes the row's width, not a last column
+    assert re.search(r"<summary>4 more columns, the side estimates[^<]*f_sh err %, direction, blades, holes", text)
