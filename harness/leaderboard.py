@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import csv
 import io
+import re
+import textwrap
 from collections.abc import Callable
 
 from tabulate import tabulate
@@ -147,6 +149,124 @@ def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
     if whole:
         rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
         parts.append(f"{heading('Rejected folders')}\n\n" + grid(rows, ["team", "status"]))
+    return "\n\n".join(parts) + "\n"
+
+
+#: Width of the leaderboards ``harness score`` prints unless told ``--wide``.
+CONSOLE_WIDTH = 120
+#: The line under each narrow leaderboard.
+WIDE_HINT = "(--wide shows every column; leaderboard.md, leaderboard.csv and scores.json have them all)"
+#: A team name is cut (ending in ``...``) to no fewer characters than this; the claims' columns go first.
+MIN_NAME_CHARS = 12
+
+
+def weak_limits(run: dict | None) -> bool:
+    """Whether a run's limits were weakly enforced: by rlimits, without a cgroup (``enforcement`` :data:`WEAK`)."""
+    return (run or {}).get("enforcement") == WEAK
+
+
+def status_word(r: TeamScore, challenge: str) -> str:
+    """``ok`` or ``rejected``, with `` (weak limits)`` when the run's limits were weakly enforced."""
+    weak = " (weak limits)" if weak_limits(r.info.get("runs", {}).get(challenge)) else ""
+    return ("ok" if r.ok else "rejected") + weak
+
+
+def narrow_table(records: list[TeamScore], challenge: str,
+                 claims: bool = True) -> tuple[list[str], list[list[str]], list[list[str]]]:
+    """The narrow leaderboard of ``challenge``: rank, team, the ranking metric per basis, status.
+
+    Parameters
+    ----------
+    records : list of TeamScore
+    challenge : str
+    claims : bool
+        The challenge's ``submitted_columns`` too (C2: the direct and shadow frequencies).
+
+    Returns
+    -------
+    headers : list of str
+    rows : list of list of str
+        One per record, ranked. The ranking metric is the challenge's column of its
+        ``sort_metric``; the status is :func:`status_word`.
+    under : list of list of str
+        For each row, the texts to show under it: the reason of a rejection, the notes of a score.
+    """
+    rows_in = ranked(records, challenge)
+    bases = bases_of(rows_in) or ["reference"]
+    spec = challenges.get(challenge)
+    metric = next(c for c in spec.columns if c.key == spec.sort_metric)
+    submitted = spec.submitted_columns if claims else ()
+    headers = ["rank", "team", *(c.title for c in submitted)]
+    headers += [f"{metric.title} {SHORT.get(b, b)}" if len(bases) > 1 else metric.title for b in bases] + ["status"]
+    rows, under = [], []
+    for rank, r in zip(ranks(rows_in), rows_in):
+        row = [rank, " ".join(display_name(r).split())] + [c.fmt(r.submitted.get(c.key)) for c in submitted]
+        row += [(metric.fmt(r.metric(metric.key, b)) or "-") if r.ok else "" for b in bases]
+        rows.append(row + [status_word(r, challenge)])
+        under.append([f"note: {n}" for n in r.notes] if r.ok else [f"rejected: {r.reason}"])
+    return headers, rows, under
+
+
+def _cut(text: str, width: int) -> str:
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _widest(text: str) -> int:
+    return max(map(len, text.splitlines()), default=0)
+
+
+def narrow_grid(headers: list[str], rows: list[list[str]], under: list[list[str]], width: int = CONSOLE_WIDTH,
+                name_col: int = 1) -> str:
+    """A table in ``width`` columns with the names cut to fit, each row followed by its ``under`` texts.
+
+    The names (column ``name_col``, left-aligned like the last column; the others
+    right-aligned) are cut to make the table fit, to :data:`MIN_NAME_CHARS` at
+    the fewest: the table is wider than ``width`` only when its other columns are.
+    The texts under a row are wrapped to ``width``, indented under the name.
+    """
+    align = ["right"] * len(headers)
+    align[name_col] = align[-1] = "left"
+
+    def grid(body):
+        return tabulate(body, headers, tablefmt="simple", disable_numparse=True, colalign=align)
+
+    text = grid(rows)
+    over = _widest(text) - width
+    if over > 0:
+        keep = max(max(len(row[name_col]) for row in rows) - over, MIN_NAME_CHARS)
+        text = grid([[*row[:name_col], _cut(row[name_col], keep), *row[name_col + 1:]] for row in rows])
+    lines = [line.rstrip() for line in text.splitlines()]
+    indent = " " * ([m.start() for m in re.finditer("-+", lines[1])][name_col] + 2)
+    out = lines[:2]
+    for line, texts in zip(lines[2:], under):
+        out.append(line)
+        for t in texts:
+            out += textwrap.wrap(t, width, initial_indent=indent, subsequent_indent=indent, break_on_hyphens=False)
+    return "\n".join(out)
+
+
+def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH) -> str:
+    """Both leaderboards (and the folders rejected whole) in ``width`` columns: what ``harness score`` prints.
+
+    Each leaderboard has its ranking metric only (:func:`narrow_table`), and
+    :data:`WIDE_HINT` under it; the reasons and notes are on lines of their own
+    under their rows. :func:`render` has every column.
+    """
+    parts = []
+    for spec in challenges.registry().values():
+        body = "(no entries)"
+        for claims in (True, False):
+            headers, rows, under = narrow_table(records, spec.name, claims)
+            if rows:
+                body = narrow_grid(headers, rows, under, width) + "\n" + textwrap.fill(WIDE_HINT, width)
+                if _widest(body) <= width:
+                    break
+        parts.append(f"{spec.title}\n\n{body}")
+    whole = rejected_folders(records)
+    if whole:
+        rows = [[" ".join(r.name.split()), "rejected"] for r in whole]
+        parts.append("Rejected folders\n\n" + narrow_grid(["team", "status"], rows,
+                                                            [[f"rejected: {r.reason}"] for r in whole], width, 0))
     return "\n\n".join(parts) + "\n"
 
 

@@ -17,6 +17,7 @@ set complete.
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 from harness import atomic, leaderboard, table2
@@ -73,13 +74,23 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
 
 
 def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = None,
-                    edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, include_baselines: bool = False) -> str:
-    """What ``harness score`` prints: both leaderboards, Table 2, and where the results (and report) are."""
-    text = leaderboard.render(records) + "\n" + table2.of_records([r.to_json() for r in records], "plain", edges_pct,
-                                                                  include_baselines)
+                    edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, include_baselines: bool = False,
+                    wide: bool = False) -> str:
+    """What ``harness score`` prints: both leaderboards, Table 2, and where the results (and report) are.
+
+    The leaderboards fit :data:`leaderboard.CONSOLE_WIDTH` columns
+    (:func:`leaderboard.render_narrow`), and so does every other line but for
+    the file path that ends it; ``wide``: every column (:func:`leaderboard.render`).
+    """
+    width = leaderboard.CONSOLE_WIDTH
+    docs = [r.to_json() for r in records]
+    text = leaderboard.render(records) if wide else leaderboard.render_narrow(records, width)
+    text += "\n" + table2.render(table2.from_records(docs, edges_pct, include_baselines), "plain")
+    note = table2.baselines_note(docs, include_baselines)
+    text += f"\n{textwrap.fill(note, width)}\n" if note else ""
     if paths:
         first = next(iter(paths.values()))
-        text += f"\nresults: {first.parent}/ ({', '.join(paths)})\n"
+        text += f"\nresults: {', '.join(paths)} in {first.parent}/\n"
         if "report.html" in paths:
             text += f"report: {paths['report.html']}\n"
     return text

@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
+import textwrap
 import time
 from pathlib import Path
 
 from harness import progress, sandbox
 from harness.commands.synth import print_summary
 from harness.commands.synth import check_arguments
+from harness.leaderboard import CONSOLE_WIDTH
 from harness.synth.contest import PRESETS, synthesize
 
 #: The scale of the default demo contest: 540x960, the paper's 1080x1920 halved.
@@ -48,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-sandbox", action="store_true", help="UNSAFE: run the solvers without bubblewrap")
     parser.add_argument("--allow-weak-limits", action="store_true",
                         help="without a cgroup, run the solvers with per-process rlimits only (`rlimit (weak)`)")
+    parser.add_argument("--wide", action="store_true",
+                        help="print every column of the leaderboards (default: what fits in 120 columns)")
 
 
 def default_submissions() -> Path:
@@ -75,10 +80,32 @@ def baselines_not_ok(scores_json: Path) -> list[str]:
             for e in runner.baseline_entries() for c in e.challenges if (e.name, c) not in ok]
 
 
+def command_lines(argv: list[str], width: int = CONSOLE_WIDTH) -> str:
+    """``$ harness ARGV`` as a shell would take it, continued with `` \\`` on further lines to fit ``width``.
+
+    An option stays on the line of its value; only a single word longer than the width overflows.
+    """
+    words = [shlex.quote(a) for a in argv]
+    units = []
+    for word in words:
+        if units and units[-1].startswith("-") and " " not in units[-1] and not word.startswith("-"):
+            units[-1] += f" {word}"
+        else:
+            units.append(word)
+    lines = ["$ harness"]
+    for unit in units:
+        if len(lines[-1]) + len(unit) + 3 > width:  # " unit \\"
+            lines[-1] += " \\"
+            lines.append(f"    {unit}")
+        else:
+            lines[-1] += f" {unit}"
+    return "\n".join(lines)
+
+
 def _step(title: str, argv: list[str]) -> int:
     from harness.cli import main
 
-    print(f"\n$ harness {' '.join(argv)}    # {title}", flush=True)
+    print(f"\n# {title}\n{command_lines(argv)}", flush=True)
     return main(argv)
 
 
@@ -91,11 +118,11 @@ def run(args: argparse.Namespace) -> int:
     contest_dir = root / "contest"
     start = time.perf_counter()
     if (contest_dir / "contest.toml").is_file():
-        print(f"using the existing contest in {contest_dir} (delete it to regenerate)")
+        print(f"using the existing contest (delete it to regenerate): {contest_dir}")
         elapsed = None
     else:
         at = f" at scale {scale:g}" if scale is not None else ""
-        print(f"generating the {args.preset} synthetic contest{at} into {contest_dir} ...")
+        print(f"generating the {args.preset} synthetic contest{at} into {contest_dir}")
         synthesize(contest_dir, args.preset, seed=args.seed, scale=scale, progress=progress.bar)
         elapsed = time.perf_counter() - start
     print_summary(contest_dir, elapsed)
@@ -104,13 +131,13 @@ def run(args: argparse.Namespace) -> int:
         return code
     score = ["score", str(args.submissions or default_submissions()), "--contest", str(contest_dir), "--runs", str(root / "runs"),
              "--out", str(root / "results"), "-j", str(args.jobs)]
-    score += [flag for flag, on in (("--no-sandbox", args.no_sandbox), ("--allow-weak-limits", args.allow_weak_limits))
-              if on]
+    score += [flag for flag, on in (("--no-sandbox", args.no_sandbox), ("--allow-weak-limits", args.allow_weak_limits),
+                                    ("--wide", args.wide)) if on]
     code = _step("run the baselines and the submissions in the sandbox, then score", score)
     if code not in (0, 1):
         return code
     # 1 means some team was rejected: the demo's own broken teams are there on purpose, the baselines are not
     failed = baselines_not_ok(root / "results" / "scores.json")
     for line in failed:
-        print(f"harness demo: baseline {line}", file=sys.stderr)
+        print(textwrap.fill(f"harness demo: baseline {line}", CONSOLE_WIDTH, subsequent_indent="  "), file=sys.stderr)
     return EXIT_BASELINE_NOT_OK if failed else 0

@@ -60,6 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--include-baselines", action="store_true",
                         help="count the organisers' baselines in Table 2 (the paper counts contestants only)")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html")
+    parser.add_argument("--wide", action="store_true",
+                        help="print every column of the leaderboards (default: what fits in 120 columns; "
+                             "leaderboard.md, leaderboard.csv and scores.json have every column)")
     runs = parser.add_argument_group("running code submissions and baselines (needs --contest; docs/sandbox.md)")
     runs.add_argument("--runs", metavar="DIR", default=None,
                       help="where runs are kept and cached (default runs/<contest name>)")
@@ -112,8 +115,8 @@ def resolve_bases(args: argparse.Namespace):
         if args.references is not None or contest is None or truth is None:
             raise HarnessError(f"no reference files in {candidates[0]}", hint=f"run `harness references "
                                f"{args.contest or 'CONTEST_DIR'}`, or pass --references DIR")
-        print(f"harness score: no references in {' or '.join(map(str, candidates))}: scoring against the truth only; "
-              f"run `harness references {args.contest}` for the references", file=sys.stderr)
+        print(f"harness score: no references, scoring against the truth only; compute them with: "
+              f"harness references {args.contest}", file=sys.stderr)
         return None, truth, contest
     hint = (f"rebuild them with `harness references {args.contest or 'CONTEST_DIR'} -o {found}` "
             "(docs/references.md), or pass --references DIR")
@@ -160,8 +163,8 @@ def run_code_first(args: argparse.Namespace, contest, scratch: Path) -> list[str
     runs_dir = Path(args.runs) if args.runs else Path("runs") / contest.name
     missing = {c: spec.mute_video for c, spec in contest.challenges.items() if not spec.mute_video.is_file()}
     if missing and any(e.kind == "baseline" for e in entries):
-        print(f"note: baselines not run on {', '.join(missing)}: no video "
-              f"({', '.join(map(str, missing.values()))})")
+        for challenge, video in missing.items():
+            print(f"note: baselines not run on {challenge}: no video {video}")
     available = [c for c in contest.challenges if c not in missing]
     records = []
     if available:
@@ -246,10 +249,11 @@ def run(args: argparse.Namespace) -> int:
         paths = write_results(records, bases, args.out, edges_pct=args.edges, with_report=not args.no_report,
                               team_plots=args.team_plots, best=args.best, meta=meta, title=title,
                               include_baselines=args.include_baselines)
-    print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines), end="")
+    print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines, wide=args.wide),
+          end="")
     n_rejected = sum(not r.ok for r in records)
     if n_rejected:
-        print(f"harness score: {n_rejected} of {len(records)} entries rejected (see the status column)",
+        print(f"harness score: {n_rejected} of {len(records)} entries rejected (their rows say why)",
               file=sys.stderr)
         return EXIT_SOME_REJECTED
     return EXIT_ALL_SCORED

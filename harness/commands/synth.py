@@ -73,11 +73,12 @@ def print_summary(out_dir, elapsed_s: float | None = None) -> None:
 
     contest = load_contest(out_dir)
     took = f" in {elapsed_s:.1f} s" if elapsed_s is not None else ""
-    print(f"contest {contest.name} at {contest.root}{took}")
+    print(f"contest {contest.name}{took}: {contest.root}")
     for name, spec in contest.challenges.items():
         info = io.probe(spec.video)
         audio = ", ".join(f"{a.codec} {a.rate_hz} Hz x{a.channels}" for a in info.audio) or "no audio"
-        known = f"zebra marks {spec.zebra_marks}" if spec.zebra_marks else f"modes {spec.modes_hz}"
+        modes = ", ".join(f"{k} {v:g}" for k, v in (spec.modes_hz or {}).items())
+        known = f"zebra marks {spec.zebra_marks}" if spec.zebra_marks else f"modes {modes or '?'} Hz"
         print(f"  {name}: {spec.video.relative_to(contest.root)}  {info.n_frames} frames  {info.fps_hz:g} fps  "
               f"{info.width}x{info.height}{f' (stored rotated {info.rotation_deg} deg)' if info.rotation_deg else ''}"
               f"  {info.duration_s:.1f} s  {audio}  lag {spec.audio_lag_s * 1e3:g} ms  {known}")
