@@ -146,6 +146,15 @@ def wide_world(root: Path) -> tuple[Path, Path, Path]:
     return subs, refs, contest
 
 
+def overlong_lines(text: str, paths_under: Path, width: int = 120) -> list[str]:
+    """The lines of ``text`` wider than ``width``, but for a path under ``paths_under`` that ends its line."""
+    def fits(line):
+        head, _, last = line.rpartition(" ")
+        return len(line) <= width or (len(head) <= width and last.startswith(str(paths_under)))
+
+    return [line for line in text.splitlines() if not fits(line)]
+
+
 def run_harness(*args, cwd: Path, capsys=None):
     """Run ``harness ARGS`` in ``cwd``: as a real subprocess, or in this process when ``capsys`` is given (faster).
 

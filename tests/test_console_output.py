@@ -4,10 +4,11 @@ import re
 import shlex
 
 import pytest
-from scoring_world import LONG_NAME, LONG_REASON, c2_team, make_references, run_harness, wide_world
+from scoring_world import (LONG_NAME, LONG_REASON, c2_team, make_references, overlong_lines, run_harness,
+                           wide_world)
 
 from harness import leaderboard
-from harness.basis import load_references, load_truth
+from harness.basis import load_references
 from harness.commands.demo import command_lines
 from harness.evaluate import score_submissions
 
@@ -42,7 +43,8 @@ def test_harness_score_prints_at_most_120_columns_with_reasons_under_their_rows(
     run = _score(world, "narrow", capsys=capsys)
     assert run.returncode == 1
     lines = run.stdout.splitlines()
-    assert max(map(len, lines)) <= WIDTH and max(map(len, run.stderr.splitlines())) <= WIDTH
+    assert overlong_lines(run.stdout, world) == [] and overlong_lines(run.stderr, world) == []
+    assert any(len(line) > 100 for line in lines)  # the width is used
     row, under = _under(lines, "-  crashy")
     assert row.split() == ["-", "crashy", "rejected"]
     assert " ".join(under.split()) == " ".join(f"rejected: run crashed: {LONG_REASON}".split())

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from scoring_world import overlong_lines
 
 from harness.runner import baseline_entries
 
@@ -22,6 +23,7 @@ def test_demo_runs_the_whole_pipeline(tmp_path):
     out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Table 2" in out.stdout and "report: " in out.stdout
+    assert overlong_lines(out.stdout, tmp_path) == []
     records = json.loads((tmp_path / "d" / "results" / "scores.json").read_text())["records"]
     by_team = {(r["team"], r["challenge"]): r for r in records}
     # the baselines beat the paper's best teams (E < 1.2 %) against the exact truth; the demo teams are there too
