@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import csv
 import io
+import re
+import textwrap
 from collections.abc import Callable
 
 from tabulate import tabulate
@@ -34,30 +36,68 @@ def bases_of(records: list[TeamScore]) -> list[str]:
     return seen
 
 
-def table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[list[str]]]:
-    """The leaderboard of ``challenge`` as (headers, rows of strings), ranked."""
+def estimate_columns(rows: list[TeamScore], challenge: str, bases: list[str]) -> list[challenges.Column]:
+    """The side-estimate columns of ``challenge`` that some of ``rows`` has a value in."""
+    return [c for c in challenges.get(challenge).estimate_columns
+            if any(r.metric(c.key, b) is not None for r in rows for b in bases)]
+
+
+def pair_label(bases: list[str]) -> str:
+    """What a metric's cell holds with several bases, as its header says: ``ref / truth``."""
+    return " / ".join(SHORT.get(b, b) for b in bases)
+
+
+def _metric_headers(columns: list[challenges.Column], bases: list[str]) -> list[str]:
+    return [f"{c.title} ({pair_label(bases)})" if len(bases) > 1 else c.title for c in columns]
+
+
+def _metric_cells(r: TeamScore, columns: list[challenges.Column], bases: list[str]) -> list[str]:
+    return [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
+
+
+def table(records: list[TeamScore], challenge: str, estimates: bool = True) -> tuple[list[str], list[list[str]]]:
+    """The leaderboard of ``challenge`` as (headers, rows of strings), ranked.
+
+    ``estimates=False`` leaves out the side estimates' columns (:func:`estimate_table` has them).
+    """
     rows_in = ranked(records, challenge)
     bases = bases_of(rows_in) or ["reference"]
-    side = len(bases) > 1
     spec = challenges.get(challenge)
     headers = ["rank", "team", *(c.title for c in spec.submitted_columns)]
-    pair = " / ".join(SHORT.get(b, b) for b in bases)
-    columns = list(spec.columns) + [c for c in spec.estimate_columns
-                                    if any(r.metric(c.key, b) is not None for r in rows_in for b in bases)]
-    headers += [f"{c.title} ({pair})" if side else c.title for c in columns]
+    columns = list(spec.columns) + (estimate_columns(rows_in, challenge, bases) if estimates else [])
+    headers += _metric_headers(columns, bases)
     with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
     headers += ["run"] if with_runs else []
     headers.append("status")
     rows = []
-    rank = 0
-    for r in rows_in:
-        row = [str(rank := rank + 1) if r.ok else "-", display_name(r)]
+    for rank, r in zip(ranks(rows_in), rows_in):
+        row = [rank, display_name(r)]
         row += [c.fmt(r.submitted.get(c.key)) for c in spec.submitted_columns]
-        row += [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
+        row += _metric_cells(r, columns, bases)
         row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
     return headers, rows
+
+
+def estimate_table(records: list[TeamScore], challenge: str) -> tuple[list[str], list[list[str]]]:
+    """The side estimates of ``challenge``'s scored teams: (headers, rows), ranked; no rows when no team has one."""
+    rows_in = ranked(records, challenge)
+    bases = bases_of(rows_in) or ["reference"]
+    columns = estimate_columns(rows_in, challenge, bases)
+    if not columns:
+        return [], []
+    rows = [[rank, display_name(r)] + _metric_cells(r, columns, bases)
+            for rank, r in zip(ranks(rows_in), rows_in) if r.ok]
+    return ["rank", "team"] + _metric_headers(columns, bases), rows
+
+
+def ranks(rows: list[TeamScore]) -> list[str]:
+    """The rank column of ranked rows: 1, 2, ... for the scored ones, ``-`` for the rejected ones."""
+    out, rank = [], 0
+    for r in rows:
+        out.append(str(rank := rank + 1) if r.ok else "-")
+    return out
 
 
 def display_name(r: TeamScore) -> str:
@@ -109,6 +149,124 @@ def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
     if whole:
         rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
         parts.append(f"{heading('Rejected folders')}\n\n" + grid(rows, ["team", "status"]))
+    return "\n\n".join(parts) + "\n"
+
+
+#: Width of the leaderboards ``harness score`` prints unless told ``--wide``.
+CONSOLE_WIDTH = 120
+#: The line under each narrow leaderboard.
+WIDE_HINT = "(--wide shows every column; leaderboard.md, leaderboard.csv and scores.json have them all)"
+#: A team name is cut (ending in ``...``) to no fewer characters than this; the claims' columns go first.
+MIN_NAME_CHARS = 12
+
+
+def weak_limits(run: dict | None) -> bool:
+    """Whether a run's limits were weakly enforced: by rlimits, without a cgroup (``enforcement`` :data:`WEAK`)."""
+    return (run or {}).get("enforcement") == WEAK
+
+
+def status_word(r: TeamScore, challenge: str) -> str:
+    """``ok`` or ``rejected``, with `` (weak limits)`` when the run's limits were weakly enforced."""
+    weak = " (weak limits)" if weak_limits(r.info.get("runs", {}).get(challenge)) else ""
+    return ("ok" if r.ok else "rejected") + weak
+
+
+def narrow_table(records: list[TeamScore], challenge: str,
+                 claims: bool = True) -> tuple[list[str], list[list[str]], list[list[str]]]:
+    """The narrow leaderboard of ``challenge``: rank, team, the ranking metric per basis, status.
+
+    Parameters
+    ----------
+    records : list of TeamScore
+    challenge : str
+    claims : bool
+        The challenge's ``submitted_columns`` too (C2: the direct and shadow frequencies).
+
+    Returns
+    -------
+    headers : list of str
+    rows : list of list of str
+        One per record, ranked. The ranking metric is the challenge's column of its
+        ``sort_metric``; the status is :func:`status_word`.
+    under : list of list of str
+        For each row, the texts to show under it: the reason of a rejection, the notes of a score.
+    """
+    rows_in = ranked(records, challenge)
+    bases = bases_of(rows_in) or ["reference"]
+    spec = challenges.get(challenge)
+    metric = next(c for c in spec.columns if c.key == spec.sort_metric)
+    submitted = spec.submitted_columns if claims else ()
+    headers = ["rank", "team", *(c.title for c in submitted)]
+    headers += [f"{metric.title} {SHORT.get(b, b)}" if len(bases) > 1 else metric.title for b in bases] + ["status"]
+    rows, under = [], []
+    for rank, r in zip(ranks(rows_in), rows_in):
+        row = [rank, " ".join(display_name(r).split())] + [c.fmt(r.submitted.get(c.key)) for c in submitted]
+        row += [(metric.fmt(r.metric(metric.key, b)) or "-") if r.ok else "" for b in bases]
+        rows.append(row + [status_word(r, challenge)])
+        under.append([f"note: {n}" for n in r.notes] if r.ok else [f"rejected: {r.reason}"])
+    return headers, rows, under
+
+
+def _cut(text: str, width: int) -> str:
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _widest(text: str) -> int:
+    return max(map(len, text.splitlines()), default=0)
+
+
+def narrow_grid(headers: list[str], rows: list[list[str]], under: list[list[str]], width: int = CONSOLE_WIDTH,
+                name_col: int = 1) -> str:
+    """A table in ``width`` columns with the names cut to fit, each row followed by its ``under`` texts.
+
+    The names (column ``name_col``, left-aligned like the last column; the others
+    right-aligned) are cut to make the table fit, to :data:`MIN_NAME_CHARS` at
+    the fewest: the table is wider than ``width`` only when its other columns are.
+    The texts under a row are wrapped to ``width``, indented under the name.
+    """
+    align = ["right"] * len(headers)
+    align[name_col] = align[-1] = "left"
+
+    def grid(body):
+        return tabulate(body, headers, tablefmt="simple", disable_numparse=True, colalign=align)
+
+    text = grid(rows)
+    over = _widest(text) - width
+    if over > 0:
+        keep = max(max(len(row[name_col]) for row in rows) - over, MIN_NAME_CHARS)
+        text = grid([[*row[:name_col], _cut(row[name_col], keep), *row[name_col + 1:]] for row in rows])
+    lines = [line.rstrip() for line in text.splitlines()]
+    indent = " " * ([m.start() for m in re.finditer("-+", lines[1])][name_col] + 2)
+    out = lines[:2]
+    for line, texts in zip(lines[2:], under):
+        out.append(line)
+        for t in texts:
+            out += textwrap.wrap(t, width, initial_indent=indent, subsequent_indent=indent, break_on_hyphens=False)
+    return "\n".join(out)
+
+
+def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH) -> str:
+    """Both leaderboards (and the folders rejected whole) in ``width`` columns: what ``harness score`` prints.
+
+    Each leaderboard has its ranking metric only (:func:`narrow_table`), and
+    :data:`WIDE_HINT` under it; the reasons and notes are on lines of their own
+    under their rows. :func:`render` has every column.
+    """
+    parts = []
+    for spec in challenges.registry().values():
+        body = "(no entries)"
+        for claims in (True, False):
+            headers, rows, under = narrow_table(records, spec.name, claims)
+            if rows:
+                body = narrow_grid(headers, rows, under, width) + "\n" + textwrap.fill(WIDE_HINT, width)
+                if _widest(body) <= width:
+                    break
+        parts.append(f"{spec.title}\n\n{body}")
+    whole = rejected_folders(records)
+    if whole:
+        rows = [[" ".join(r.name.split()), "rejected"] for r in whole]
+        parts.append("Rejected folders\n\n" + narrow_grid(["team", "status"], rows,
+                                                            [[f"rejected: {r.reason}"] for r in whole], width, 0))
     return "\n\n".join(parts) + "\n"
 
 
