@@ -166,8 +166,8 @@ def weak_limits(run: dict | None) -> bool:
 
 
 def status_word(r: TeamScore, challenge: str) -> str:
-    """``ok`` or ``rejected``, with `` (weak limits)`` when the run's limits were weakly enforced."""
-    weak = " (weak limits)" if weak_limits(r.info.get("runs", {}).get(challenge)) else ""
+    """``ok`` or ``rejected``, with ``, rlimit (weak)`` when the run's limits were weakly enforced (:data:`WEAK`)."""
+    weak = f", {WEAK}" if weak_limits(r.info.get("runs", {}).get(challenge)) else ""
     return ("ok" if r.ok else "rejected") + weak
 
 

@@ -52,7 +52,7 @@ def test_harness_score_prints_at_most_120_columns_with_reasons_under_their_rows(
     assert under.startswith("rejected: C1.csv: against reference: does not cover the video")
     row, under = _under(lines, "2  partial")
     assert row.split()[-1] == "ok" and under.startswith("note: C2.csv not scored")
-    assert _under(lines, "3  weakling")[0].endswith("ok (weak limits)")
+    assert _under(lines, "3  weakling")[0].endswith("ok, rlimit (weak)")
     shown = re.search(r"  (The Extraordinarily.*?)\.\.\.  ", run.stdout)
     assert shown and LONG_NAME.startswith(shown.group(1)) and LONG_NAME not in run.stdout
     assert run.stdout.count(leaderboard.WIDE_HINT) == 2
