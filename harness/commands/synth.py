@@ -8,8 +8,7 @@ import time
 from harness import progress
 from harness.contest import load_contest
 from harness.conventions import STORAGES
-from harness.errors import HarnessError
-from harness.synth.contest import PRESETS, synthesizable, synthesize
+from harness.synth.contest import PRESETS, check_options, synthesizable, synthesize
 
 HELP = "write a synthetic SURVISHNO-like contest (videos with soundtracks, mute copies, exact truth)"
 
@@ -30,30 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "them, landscape sensor frames with a display rotation (the same scene, read upright)")
 
 
-#: Image scales the synthesis accepts: below, the rotor and the beam are a few pixels (a 0.001 scale would
-#: write a 2x2 video); above, the frames exceed any phone's (scale 1 is the paper's 1080x1920).
-SCALE_RANGE = (0.05, 2.0)
-#: Longest video, s (the paper's are 40.5 s and 50 s).
-MAX_DURATION_S = 600.0
-#: Largest RMS wander of the frame times, ms (the times are clipped at a quarter of a frame period).
-MAX_FRAME_JITTER_MS = 5.0
-
-
 def check_arguments(args: argparse.Namespace) -> None:
-    """Raise HarnessError for a scale, duration or seed the synthesis cannot honour."""
-    lo, hi = SCALE_RANGE
-    if args.scale is not None and not lo <= args.scale <= hi:
-        raise HarnessError(f"--scale {args.scale:g} is outside [{lo:g}, {hi:g}]",
-                           hint="1 is the paper's 1080x1920, 0.5 the demo's 540x960, the tiny presets use 0.12")
-    if args.duration_s is not None and not 0 < args.duration_s <= MAX_DURATION_S:
-        raise HarnessError(f"--duration-s {args.duration_s:g} is outside (0, {MAX_DURATION_S:g}] s",
-                           hint="give a positive duration in seconds (the paper's videos last 40.5 s and 50 s)")
-    if args.seed < 0:
-        raise HarnessError(f"--seed {args.seed} is negative", hint="give a seed >= 0")
-    jitter_ms = getattr(args, "frame_jitter_ms", None)
-    if jitter_ms is not None and not 0 <= jitter_ms <= MAX_FRAME_JITTER_MS:
-        raise HarnessError(f"--frame-jitter-ms {jitter_ms:g} is outside [0, {MAX_FRAME_JITTER_MS:g}]",
-                           hint="phones' frame times wander by a fraction of a millisecond; 0.5 is typical")
+    """Raise HarnessError for a scale, duration, seed or frame jitter the synthesis cannot honour."""
+    check_options(scale=args.scale, duration_s=args.duration_s, seed=args.seed,
+                  frame_jitter_ms=getattr(args, "frame_jitter_ms", None))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -27,10 +27,54 @@ from typing import Any
 from harness import __version__, atomic, challenges as registry
 from harness.contest import toml_dumps
 from harness.conventions import STORAGES, sensor_rotation_deg
+from harness.errors import HarnessError
 
 #: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
 #: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
 PRESETS = ("survishno2019", "tiny", "ltr60", "ltr60-tiny", "noisy", "noisy-tiny", "pal25", "pal25-tiny")
+
+
+#: Image scales the synthesis accepts: below, the rotor and the beam are a few pixels (a 0.001 scale would
+#: write a 2x2 video); above, the frames exceed any phone's (scale 1 is the paper's 1080x1920).
+SCALE_RANGE = (0.05, 2.0)
+#: Longest video, s (the paper's are 40.5 s and 50 s).
+MAX_DURATION_S = 600.0
+#: Largest RMS wander of the frame times, ms (the times are clipped at a quarter of a frame period).
+MAX_FRAME_JITTER_MS = 5.0
+
+
+def check_options(*, scale: float | None = None, duration_s: float | None = None, seed: int = 0,
+                  frame_jitter_ms: float | None = None) -> None:
+    """Refuse a scale, duration, seed or frame jitter the synthesis cannot honour.
+
+    Parameters
+    ----------
+    scale : float, optional
+        Image scale relative to 1080x1920, within :data:`SCALE_RANGE`.
+    duration_s : float, optional
+        Each video's duration, in (0, :data:`MAX_DURATION_S`].
+    seed : int
+        Random seed, >= 0.
+    frame_jitter_ms : float, optional
+        RMS wander of the frame times, in [0, :data:`MAX_FRAME_JITTER_MS`].
+
+    Raises
+    ------
+    HarnessError
+        Naming the option (as ``harness synth`` spells it) and its range.
+    """
+    lo, hi = SCALE_RANGE
+    if scale is not None and not lo <= scale <= hi:
+        raise HarnessError(f"--scale {scale:g} is outside [{lo:g}, {hi:g}]",
+                           hint="1 is the paper's 1080x1920, 0.5 the demo's 540x960, the tiny presets use 0.12")
+    if duration_s is not None and not 0 < duration_s <= MAX_DURATION_S:
+        raise HarnessError(f"--duration-s {duration_s:g} is outside (0, {MAX_DURATION_S:g}] s",
+                           hint="give a positive duration in seconds (the paper's videos last 40.5 s and 50 s)")
+    if seed < 0:
+        raise HarnessError(f"--seed {seed} is negative", hint="give a seed >= 0")
+    if frame_jitter_ms is not None and not 0 <= frame_jitter_ms <= MAX_FRAME_JITTER_MS:
+        raise HarnessError(f"--frame-jitter-ms {frame_jitter_ms:g} is outside [0, {MAX_FRAME_JITTER_MS:g}]",
+                           hint="phones' frame times wander by a fraction of a millisecond; 0.5 is typical")
 
 
 def challenge_module(name: str):
