@@ -180,12 +180,13 @@ class Challenge:
         """What a synthetic contest's truth folder holds for this challenge, or None."""
         return None
 
-    def compute_reference(self, source: Path, args, *, lag_ms, fps: float | None, spec=None,
+    def compute_reference(self, source: Path, options, *, lag_ms, fps: float | None, spec=None,
                           contest_toml: Path | None = None, **common):
-        """The reference from the soundtrack of ``source`` (``harness references``' options ``args``), to write.
+        """The reference from the soundtrack of ``source``, to write (:mod:`harness.references.compute` calls it).
 
-        ``spec`` and ``contest_toml``: the contest's declaration of the challenge, in the
-        contest form. Returns a :class:`harness.references.outputs.Computed`.
+        ``options``: a :class:`harness.references.compute.ReferenceOptions`. ``spec`` and
+        ``contest_toml``: the contest's declaration of the challenge, in the contest form.
+        Returns a :class:`harness.references.outputs.Computed`.
         """
         raise HarnessError(f"challenge {self.name} has no reference from a soundtrack")
 

@@ -267,16 +267,16 @@ class C1(Challenge):
             known.side = _side_known(folder)
         return known
 
-    def compute_reference(self, source, args, *, lag_ms, fps, spec=None, contest_toml=None, **common):
+    def compute_reference(self, source, options, *, lag_ms, fps, spec=None, contest_toml=None, **common):
         from harness.references import outputs
 
-        marks = args.marks or (spec.zebra_marks if spec is not None else None)
+        marks = options.marks or (spec.zebra_marks if spec is not None else None)
         if marks is None:
             if spec is None:
                 raise HarnessError("no marks count given", path=source, hint="give --marks 36")
             raise HarnessError("[c1] has no zebra_marks", path=contest_toml, hint="add zebra_marks = 36 or give --marks")
-        return outputs.compute_c1(source, n_marks=marks, audio_lag_ms=lag_ms, fps=fps, marks_model=args.marks_model,
-                                  interp=args.interp, still_gap_s=args.still_gap_s, **common)
+        return outputs.compute_c1(source, n_marks=marks, audio_lag_ms=lag_ms, fps=fps, marks_model=options.marks_model,
+                                  interp=options.interp, still_gap_s=options.still_gap_s, **common)
 
     def reference_summary(self, meta):
         g = meta["geometry"]

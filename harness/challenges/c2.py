@@ -198,7 +198,7 @@ class C2(Challenge):
                 known.shutter_hz = float(params["f_sh_hz"])
         return known if known else None  # f_sh alone scores nothing
 
-    def compute_reference(self, source, args, *, lag_ms, fps, spec=None, contest_toml=None, **common):
+    def compute_reference(self, source, options, *, lag_ms, fps, spec=None, contest_toml=None, **common):
         from harness.references import outputs
 
         return outputs.compute_c2(source, audio_lag_ms=lag_ms, fps=fps,

@@ -11,7 +11,7 @@ minimises those solver outputs' E over +/-500 ms (``--lag-search-ms``). In the
 contest form each output goes to the challenge its header names (``t,ias_hz``:
 C1, ``t,f_hz``: C2); a challenge without one keeps its configured lag. An
 estimate on the search edge, or less certain than 50 ms, stops the command.
-Method: ``docs/references.md``.
+Method: ``docs/references.md``; the computation: :mod:`harness.references.compute`.
 """
 
 from __future__ import annotations
@@ -19,10 +19,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 from harness import challenges
-from harness.errors import HarnessError
 
 HELP = "compute the C1 (zebra-tape IAS) and C2 (shaker frequency) references from a soundtrack"
 
@@ -37,6 +35,7 @@ def _lag_arg(text: str):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from harness.references import compute
     from harness.references.ias import INTERPOLATIONS
     from harness.references.tape import MARKS_MODELS
 
@@ -57,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="angle interpolation between edges (default pchip)")
     parser.add_argument("--still-gap-s", type=float, default=0.25,
                         help="an edge gap longer than this is a still rotor (default 0.25 s)")
-    parser.add_argument("--only", choices=_with_references(), help="contest form: compute one challenge only")
+    parser.add_argument("--only", choices=compute.with_references(), help="contest form: compute one challenge only")
 
 
 def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
@@ -65,11 +64,6 @@ def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
     sigma_ms = sigma_s * 1e3
     decimals = max(0, 1 - math.floor(math.log10(sigma_ms))) if sigma_ms > 0 else 1
     return f"{value_s * 1e3:.{decimals}f} ms +/- {sigma_ms:.{decimals}f} ms", decimals
-
-
-def _with_references() -> tuple[str, ...]:
-    """The challenges whose reference is computed from a soundtrack."""
-    return tuple(c.name for c in challenges.registry().values() if c.reference_column)
 
 
 def _summary(result) -> str:
@@ -88,64 +82,19 @@ def _summary(result) -> str:
     return f"{challenges.get(result.name).reference_summary(m)}, {lag_txt}"
 
 
-def _lags_of_contest(lag_ms, candidates: list, spec, name: str) -> tuple[object, list, dict]:
-    """One challenge's lag (ms or 'auto'), its candidates and the record of a lag not estimated.
-
-    For ``auto``, the candidates whose header names this challenge; none: the configured lag, with a note.
-    """
-    from harness.references import outputs
-
-    configured_ms = spec.audio_lag_s * 1e3
-    if lag_ms is None:
-        return configured_ms, [], {"source": "configured"}
-    if lag_ms != "auto":
-        return lag_ms, [], {"source": "given"}
-    mine = [c for c in candidates if outputs.candidate_challenge(c) == name]
-    if mine:
-        return "auto", mine, {}
-    column = outputs.candidate_columns()[name]
-    return configured_ms, [], {"source": "configured",
-                               "note": f"configured; auto needs a t,{column} output among --candidates"}
-
-
 def run(args: argparse.Namespace) -> int:
-    from harness.references import outputs
+    from harness.references import compute, outputs
 
-    lag_ms = args.audio_lag_ms
-    if not args.lag_search_ms > 0:
-        raise HarnessError(f"--lag-search-ms must be positive, not {args.lag_search_ms:g}",
-                           hint="give the search half-range in ms, e.g. --lag-search-ms 500")
-    common = {"lag_search_s": args.lag_search_ms / 1e3}
-    if args.target in _with_references():
-        if not args.source:
-            raise HarnessError(f"'references {args.target}' needs a video or audio file", hint="e.g. "
-                               f"harness references {args.target} videos/{args.target.upper()}.mp4 --audio-lag-ms 127")
-        if lag_ms is None:
-            raise HarnessError("no audio lag given", path=args.source,
-                               hint="give --audio-lag-ms 127 (SURVISHNO), 0, or auto with --candidates")
-        out = Path(args.out or "references")
-        common["candidates"] = args.candidates or None
-        results = [challenges.get(args.target).compute_reference(args.source, args, lag_ms=lag_ms, fps=args.fps,
-                                                                  **common)]
+    options = compute.ReferenceOptions(marks=args.marks, marks_model=args.marks_model, interp=args.interp,
+                                       still_gap_s=args.still_gap_s)
+    given = {"audio_lag_ms": args.audio_lag_ms, "fps": args.fps, "candidates": args.candidates,
+             "lag_search_ms": args.lag_search_ms, "out_dir": args.out}
+    if args.target in compute.with_references():
+        refs = compute.of_file(args.target, args.source, options, **given)
     else:
-        from harness.contest import load_contest
-
-        contest = load_contest(args.target)
-        out = Path(args.out) if args.out else contest.root / "references"
-        if lag_ms == "auto" and not args.candidates:
-            raise HarnessError("--audio-lag-ms auto needs solver outputs", path=contest.root,
-                               hint="add --candidates SOLVER_OUTPUT.csv (t,ias_hz for C1, t,f_hz for C2)")
-        results = []
-        for name, spec in contest.challenges.items():
-            if (args.only and name != args.only) or name not in _with_references():
-                continue
-            lag, candidates, record = _lags_of_contest(lag_ms, args.candidates, spec, name)
-            mine = dict(common, candidates=candidates or None, lag_record=record, configured_lag_s=spec.audio_lag_s)
-            fps = args.fps or spec.f_fr_hz
-            results.append(challenges.get(name).compute_reference(spec.video, args, lag_ms=lag, fps=fps, spec=spec,
-                                                                  contest_toml=contest.root / "contest.toml", **mine))
-    outputs.write_outputs(out, results)
-    for r in results:
+        refs = compute.of_contest(args.target, options, only=args.only, **given)
+    outputs.write_outputs(refs.out_dir, list(refs.results))
+    for r in refs.results:
         print(_summary(r))
-    print(f"wrote {out}", file=sys.stderr)
+    print(f"wrote {refs.out_dir}", file=sys.stderr)
     return 0

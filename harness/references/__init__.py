@@ -5,5 +5,9 @@
 - :mod:`~harness.references.ias`: angle law and frame IAS, with the audio lag;
 - :mod:`~harness.references.c1`: the C1 pipeline; :mod:`~harness.references.shaker`: C2;
 - :mod:`~harness.references.lag`: the audio lag that minimises solvers' E;
-- :mod:`~harness.references.outputs`: audio loading, files and figures.
+- :mod:`~harness.references.outputs`: audio loading, files and figures;
+- :mod:`~harness.references.compute`: which references to compute, from which file, with which lag.
 """
+
+#: The folder ``harness references`` writes (one file form) and ``harness score`` reads by default.
+DEFAULT_FOLDER = "references"
