@@ -65,12 +65,42 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
         atomic.write_json(stage / "scores.json", doc)
         atomic.write_text(stage / "table2.md", table2.of_records(doc["records"], "github", edges_pct, include_baselines))
         if with_report:
-            from harness import report  # matplotlib: only when a report is wanted
-
-            table2_html = table2.of_records(doc["records"], "html", edges_pct, include_baselines)
-            atomic.write_text(stage / "report.html", report.build_html(records, bases, table2_html, title=title,
-                                                                       team_plots=team_plots, best=best))
+            atomic.write_text(stage / "report.html", report_html(records, bases, edges_pct, title=title,
+                                                                 team_plots=team_plots, best=best,
+                                                                 include_baselines=include_baselines))
     return {n: out_dir / n for n in names}
+
+
+def report_html(records: list[TeamScore], bases: list[Basis], edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT,
+                *, title: str = "harness report", team_plots: int | None = None, best: int = 8,
+                include_baselines: bool = False) -> str:
+    """The ``report.html`` of a scoring, with its Table 2 (:func:`harness.report.build_html`).
+
+    Parameters
+    ----------
+    records : list of TeamScore
+    bases : list of Basis
+        What the records were scored against, reference first.
+    edges_pct : tuple of float
+        Table 2's band edges, in %.
+    title : str
+    team_plots : int, optional
+        Per-team plots for this many best teams of each challenge (default: the report's).
+    best : int
+        Teams drawn in the C1 figure.
+    include_baselines : bool
+        Count the baselines in Table 2.
+
+    Returns
+    -------
+    str
+        The self-contained HTML page.
+    """
+    from harness import report  # matplotlib: only when a report is wanted
+
+    ordered = [r.to_json() for r in leaderboard.in_order(records)]  # as scores.json: the baselines note's order
+    table2_html = table2.of_records(ordered, "html", edges_pct, include_baselines)
+    return report.build_html(records, bases, table2_html, title=title, team_plots=team_plots, best=best)
 
 
 def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = None,

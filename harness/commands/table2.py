@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from harness.commands.score import DEFAULT_EDGES_PCT, add_basis_arguments, options_from, parse_edges, resolve_bases
+from harness.commands.score import DEFAULT_EDGES_PCT, add_basis_arguments, options_from, parse_edges, print_note
 from harness.errors import HarnessError
 
 HELP = "the paper's Table 2 (how many C1 contributions per band of E) from results/scores.json or a submissions folder"
@@ -27,13 +27,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from harness import table2
     from harness.evaluate import score_submissions
+    from harness.scorer import resolve_bases
 
     source = Path(args.source)
     if source.is_file() or (source / "scores.json").is_file():
         records = table2.load_scores(source)
     elif source.is_dir():
-        references, truth, _ = resolve_bases(args)
-        records = [r.to_json() for r in score_submissions([source], references, truth, options_from(args))]
+        bases = resolve_bases(args.references, args.contest)
+        for note in bases.notes:
+            print_note(note)
+        records = [r.to_json() for r in score_submissions([source], bases.references, bases.truth, options_from(args))]
     else:
         raise HarnessError("no such file or folder", path=source, hint="run `harness score SUBMISSIONS` first")
     for fmt in {"text": ["plain"], "markdown": ["github"], "both": ["plain", "github"]}[args.format]:
