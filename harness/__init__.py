@@ -12,6 +12,40 @@ The package is organised one concern per module (see ``docs/architecture.md``):
 
 Physical conventions are stated once, in ``docs/conventions.md``, and named in
 :mod:`harness.conventions`.
+
+The Python API (``docs/api.md``) is reached from here: ``harness.synthesize``,
+``harness.compute_references``, ``harness.run``, ``harness.score``... are the
+functions of :mod:`harness.api`, imported on first use (PEP 562), so that
+``import harness`` loads neither numpy nor the video libraries.
+
+Examples
+--------
+>>> import harness
+>>> "score" in harness.__all__
+True
 """
 
+from harness.errors import HarnessError
+
 __version__ = "0.1.0"
+
+#: The functions of the Python API (:mod:`harness.api`), in the order of a session.
+API_FUNCTIONS = ("synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
+                 "build_report")
+#: The types they take and return.
+API_TYPES = ("Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo")
+
+__all__ = [*API_FUNCTIONS, *API_TYPES, "HarnessError"]
+
+
+def __getattr__(name: str):
+    """``harness.<name>`` of the API: :mod:`harness.api` is imported on the first such use."""
+    if name in API_FUNCTIONS or name in API_TYPES:
+        from harness import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'harness' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
