@@ -11,7 +11,7 @@ minimises those solver outputs' E over +/-500 ms (``--lag-search-ms``). In the
 contest form each output goes to the challenge its header names (``t,ias_hz``:
 C1, ``t,f_hz``: C2); a challenge without one keeps its configured lag. An
 estimate on the search edge, or less certain than 50 ms, stops the command.
-Method: ``docs/references.md``; the computation: :mod:`harness.references.compute`.
+Method: ``docs/references.md``; the computation: :func:`harness.api.compute_references`.
 """
 
 from __future__ import annotations
@@ -83,17 +83,17 @@ def _summary(result) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from harness.references import compute, outputs
+    from harness import api
+    from harness.references import compute
 
-    options = compute.ReferenceOptions(marks=args.marks, marks_model=args.marks_model, interp=args.interp,
-                                       still_gap_s=args.still_gap_s)
+    options = api.ReferenceOptions(marks=args.marks, marks_model=args.marks_model, interp=args.interp,
+                                   still_gap_s=args.still_gap_s)
     given = {"audio_lag_ms": args.audio_lag_ms, "fps": args.fps, "candidates": args.candidates,
-             "lag_search_ms": args.lag_search_ms, "out_dir": args.out}
+             "lag_search_ms": args.lag_search_ms, "out_dir": args.out, "options": options}
     if args.target in compute.with_references():
-        refs = compute.of_file(args.target, args.source, options, **given)
+        refs = api.compute_reference(args.target, args.source, **given)
     else:
-        refs = compute.of_contest(args.target, options, only=args.only, **given)
-    outputs.write_outputs(refs.out_dir, list(refs.results))
+        refs = api.compute_references(args.target, only=args.only, **given)
     for r in refs.results:
         print(_summary(r))
     print(f"wrote {refs.out_dir}", file=sys.stderr)

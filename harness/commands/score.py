@@ -7,9 +7,9 @@ import sys
 
 from harness.references import DEFAULT_FOLDER as DEFAULT_REFERENCES
 
-# The scoring modules (pandas, matplotlib, harness.scorer) are imported where they are used: the
+# The scoring modules (pandas, matplotlib, harness.api) are imported where they are used: the
 # command line imports every command to build its parser, and should start fast. The work is
-# harness.scorer's; this module reads the arguments and prints.
+# harness.api.score's (harness.scorer); this module reads the arguments and prints.
 
 HELP = "score team result folders: leaderboards, scores.json, Table 2 and report.html"
 
@@ -93,16 +93,16 @@ def print_note(note) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from harness import scorer
+    from harness import api
     from harness.progress import bar
     from harness.results import console_summary
 
-    result = scorer.score(args.submissions, contest=args.contest, references=args.references, out_dir=args.out,
-                          closeup_s=args.closeup_s, closeup_start_s=args.closeup_start_s, max_lag_s=args.max_lag_s,
-                          baselines=not args.no_baselines, runs_dir=args.runs, jobs=args.jobs, rerun=args.rerun,
-                          no_sandbox=args.no_sandbox, allow_weak_limits=args.allow_weak_limits,
-                          edges_pct=args.edges, with_report=not args.no_report, team_plots=args.team_plots,
-                          best=args.best, include_baselines=args.include_baselines, progress=bar, on_note=print_note)
+    result = api.score(args.submissions, contest=args.contest, references=args.references, out_dir=args.out,
+                       closeup_s=args.closeup_s, closeup_start_s=args.closeup_start_s, max_lag_s=args.max_lag_s,
+                       baselines=not args.no_baselines, runs_dir=args.runs, jobs=args.jobs, rerun=args.rerun,
+                       no_sandbox=args.no_sandbox, allow_weak_limits=args.allow_weak_limits, edges_pct=args.edges,
+                       with_report=not args.no_report, team_plots=args.team_plots, best=args.best,
+                       include_baselines=args.include_baselines, progress=bar, on_note=print_note)
     records, paths = list(result.records), result.paths
     print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines, wide=args.wide),
           end="")

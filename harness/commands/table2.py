@@ -25,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from harness import table2
+    from harness import api, table2
     from harness.evaluate import score_submissions
     from harness.scorer import resolve_bases
 
@@ -40,5 +40,5 @@ def run(args: argparse.Namespace) -> int:
     else:
         raise HarnessError("no such file or folder", path=source, hint="run `harness score SUBMISSIONS` first")
     for fmt in {"text": ["plain"], "markdown": ["github"], "both": ["plain", "github"]}[args.format]:
-        print(table2.of_records(records, fmt, args.edges, args.include_baselines))
+        print(api.render_table2(records, fmt, edges_pct=args.edges, include_baselines=args.include_baselines))
     return 0
