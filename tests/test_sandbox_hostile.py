@@ -90,9 +90,12 @@ HOSTILE = {
                     f.write(block)
         """,
     "manyfiles": """
+        import os
         def solve_c1(video, out_dir):
-            for i in range(20000):
-                (out_dir / f"f{i}").write_text("")
+            first = out_dir / "f"
+            first.write_text("")
+            for i in range(LIMIT + 1000):     # past the entry limit, one hard link (a single cheap call) each
+                os.link(first, out_dir / f"f{i}")
         """,
     "symlink": """
         import os
@@ -258,6 +261,7 @@ def hostile_run(tmp_path_factory):
         "outside": f"TARGETS = {[str(root), str(contest), str(root / 'subs/other'), str(root / 'runs')]!r}\n",
         "reader": f"SECRET_PATHS = {secret_paths!r}\nSKIP = {sandbox.python_dirs()!r}\n",
         "network": f"PORT = {server.port}\n",
+        "manyfiles": f"LIMIT = {sandbox.MAX_OUTPUT_ENTRIES}\n",
     }
     for name, source in HOSTILE.items():
         make_team(root, name, prelude.get(name, "") + textwrap.dedent(source))
