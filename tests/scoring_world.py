@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from harness_cli import run_harness  # noqa: F401  (the one helper, imported from here by the scoring tests)
 
 F_FR = 30.0
 MODES = {"direct": 58.6, "shadow": 55.0}
@@ -153,25 +154,3 @@ def overlong_lines(text: str, paths_under: Path, width: int = 120) -> list[str]:
         return len(line) <= width or (len(head) <= width and last.startswith(str(paths_under)))
 
     return [line for line in text.splitlines() if not fits(line)]
-
-
-def run_harness(*args, cwd: Path, capsys=None):
-    """Run ``harness ARGS`` in ``cwd``: as a real subprocess, or in this process when ``capsys`` is given (faster).
-
-    Returns an object with ``returncode``, ``stdout`` and ``stderr``.
-    """
-    import contextlib
-    import subprocess
-    import sys
-    from types import SimpleNamespace
-
-    argv = [str(a) for a in args]
-    if capsys is None:
-        return subprocess.run([sys.executable, "-m", "harness", *argv], cwd=cwd, capture_output=True, text=True)
-    from harness.cli import main
-
-    capsys.readouterr()
-    with contextlib.chdir(cwd):
-        code = main(argv)
-    out = capsys.readouterr()
-    return SimpleNamespace(returncode=code, stdout=out.out, stderr=out.err)

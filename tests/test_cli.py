@@ -1,16 +1,14 @@
 """The command-line boundary: user errors become one line and exit code 2."""
 
-import subprocess
-import sys
-
 import pytest
+from harness_cli import run_harness
 
 from harness.cli import main
 from harness.errors import HarnessError
 
 
 def test_version_runs_as_a_real_subprocess():
-    out = subprocess.run([sys.executable, "-m", "harness", "--version"], capture_output=True, text=True, check=True)
+    out = run_harness("--version", check=True)
     assert out.stdout.startswith("harness ")
 
 
@@ -29,8 +27,7 @@ def test_harness_error_is_one_line():
 @pytest.mark.parametrize("out", ["file", "file/sub"])
 def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
     (tmp_path / "file").write_text("not a folder\n")
-    proc = subprocess.run([sys.executable, "-m", "harness", "synth", str(tmp_path / out), "--preset", "tiny"],
-                          capture_output=True, text=True)
+    proc = run_harness("synth", tmp_path / out, "--preset", "tiny")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"harness synth: error: {tmp_path / out}: "), lines
@@ -40,14 +37,12 @@ def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
 @pytest.mark.parametrize("command", ["synth", "demo"])
 @pytest.mark.parametrize("bad", [["--scale", "-1"], ["--scale", "0.001"], ["--seed", "-5"]])
 def test_synthesis_arguments_it_cannot_honour_are_one_line(tmp_path, command, bad):
-    proc = subprocess.run([sys.executable, "-m", "harness", command, str(tmp_path / "out"), *bad],
-                          capture_output=True, text=True)
+    proc = run_harness(command, tmp_path / "out", *bad)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and bad[0] in proc.stderr
     assert not (tmp_path / "out").exists()
 
 
 def test_synthesis_duration_must_be_positive(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "harness", "synth", str(tmp_path / "out"), "--duration-s", "0"],
-                          capture_output=True, text=True)
+    proc = run_harness("synth", tmp_path / "out", "--duration-s", "0")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--duration-s" in proc.stderr

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import itertools
 import json
-import subprocess
-import sys
 from fractions import Fraction
 
 import av
 import numpy as np
 import pytest
 import soundfile
+from harness_cli import run_harness
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -448,21 +447,17 @@ def test_audio_file_is_not_a_video(tmp_path):
 
 # --- harness probe ----------------------------------------------------------------------------------
 
-def harness(*args):
-    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], capture_output=True, text=True)
-
-
 def test_cli_probe_table_and_json(media):
-    out = harness("probe", media["stereo"])
+    out = run_harness("probe", media["stereo"])
     assert out.returncode == 0, out.stderr
     assert "30000/1001" in out.stdout and "64x48" in out.stdout and "44100 Hz, 2 ch" in out.stdout
-    data = json.loads(harness("probe", media["mono"], "--json").stdout)
+    data = json.loads(run_harness("probe", media["mono"], "--json").stdout)
     assert data["n_frames"] == N_FRAMES and data["fps"] == "30/1" and data["audio"][0]["codec"] == "aac"
 
 
 @pytest.mark.parametrize("name", ["missing.mp4", "truncated.mp4", "text.mp4"])
 def test_cli_probe_bad_file_is_one_line_and_exit_2(media, name):
-    out = harness("probe", media["dir"] / name)
+    out = run_harness("probe", media["dir"] / name)
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr.count("\n") == 1 and name in out.stderr and "Traceback" not in out.stderr
 

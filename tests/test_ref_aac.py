@@ -1,12 +1,11 @@
 """Through the AAC codec: the synthetic contest's soundtrack is 48 kHz mono AAC at about 128 kb/s."""
 
 import numpy as np
-import pytest
+from harness_cli import run_harness
 
+from harness import io as hio
 from harness.references import c1, scenarios, shaker
 from harness.references.scenarios import aac_round_trip
-
-pytest.importorskip("av")
 
 KNOTS = ((0.0, 0.0), (1.0, 0.0), (4.0, -6.0), (6.0, -6.0), (9.0, -14.0), (12.0, -14.0), (14.0, 0.0), (15.0, 0.0))
 
@@ -33,25 +32,19 @@ def test_c2_reference_through_aac(tmp_path):
 
 
 def test_video_with_soundtrack_through_harness_io(tmp_path):
-    """After the merge: the whole command on an MP4 written by harness.io.write_video."""
-    hio = pytest.importorskip("harness.io")
-    import subprocess
-    import sys
-
+    """The whole command on an MP4 written by harness.io.write_video."""
     sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.5, -8.0), (3.5, -8.0), (4.5, 0.0), (5.0, 0.0)))
     n = int(5.0 * 30)
     frames = np.zeros((n, 64, 64, 3), np.uint8)
     video = tmp_path / "C1.mp4"
     hio.write_video(video, frames, 30.0, audio=sc.samples, audio_rate_hz=48000)
     out = tmp_path / "refs"
-    p = subprocess.run([sys.executable, "-m", "harness", "references", "c1", str(video), "--marks", "36",
-                        "--audio-lag-ms", "127", "-o", str(out)], capture_output=True, text=True)
+    p = run_harness("references", "c1", video, "--marks", "36", "--audio-lag-ms", "127", "-o", out)
     assert p.returncode == 0, p.stderr
     data = np.loadtxt(out / "C1_ias.csv", delimiter=",", skiprows=1)
     truth = np.abs(scenarios.mean_speed_over_frames_hz(sc.law_video, data[:, 0], 30.0))
     assert scenarios.e_score(data[:, 1], truth) < 1e-5
     mute = tmp_path / "C1_mute.mp4"
     hio.write_video(mute, frames, 30.0)
-    p = subprocess.run([sys.executable, "-m", "harness", "references", "c1", str(mute), "--marks", "36",
-                        "--audio-lag-ms", "127", "-o", str(tmp_path / "o2")], capture_output=True, text=True)
+    p = run_harness("references", "c1", mute, "--marks", "36", "--audio-lag-ms", "127", "-o", tmp_path / "o2")
     assert p.returncode == 2 and "C1_mute.mp4" in p.stderr and p.stderr.count("\n") == 1

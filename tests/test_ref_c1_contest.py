@@ -1,24 +1,19 @@
 """C1 reference of the synthetic SURVISHNO contest (scale 0.1: the full 40.5-s soundtrack) against its truth."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-
-
-def _harness(*args):
-    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], capture_output=True, text=True, check=False)
+from harness_cli import run_harness
 
 
 @pytest.fixture(scope="module")
 def contest(tmp_path_factory):
     root = tmp_path_factory.mktemp("c1") / "contest"
-    p = _harness("synth", root, "--preset", "survishno2019", "--scale", 0.1, "--challenge", "c1")
+    p = run_harness("synth", root, "--preset", "survishno2019", "--scale", 0.1, "--challenge", "c1")
     assert p.returncode == 0, p.stderr
-    p = _harness("references", "c1", root / "videos" / "C1.mp4", "--marks", 36, "--audio-lag-ms", 127,
-                 "-o", root / "references")
+    p = run_harness("references", "c1", root / "videos" / "C1.mp4", "--marks", 36, "--audio-lag-ms", 127,
+                    "-o", root / "references")
     assert p.returncode == 0, p.stderr
     return root
 

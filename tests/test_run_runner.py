@@ -12,7 +12,10 @@ import threading
 import time
 from pathlib import Path
 
+import av
+import numpy as np
 import pytest
+from harness_cli import run_harness
 
 from harness import cgroups, runner, sandbox
 from harness.sandbox import Limits
@@ -22,11 +25,10 @@ needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewra
 REPO = Path(__file__).resolve().parents[1]
 
 
-def harness_cli(*args, env=None, **kw):
-    base = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-    kw.setdefault("cwd", "/")  # `python -m` puts the working directory first on sys.path
-    return subprocess.run([sys.executable, "-m", "harness", *args], capture_output=True, text=True,
-                          env={**base, **(env or {})}, timeout=120, **kw)
+def harness_cli(*args, env=None):
+    base = {"PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    # from "/": `python -m` puts the working directory first on sys.path
+    return run_harness(*args, cwd="/", env={**base, **(env or {})}, timeout=120)
 
 
 @needs_bwrap
@@ -68,8 +70,6 @@ def test_cache_key_covers_the_harness_source(tmp_path, monkeypatch):
 
 @needs_bwrap
 def test_template_submission_runs_on_a_real_video(tmp_path):
-    av = pytest.importorskip("av")
-    np = pytest.importorskip("numpy")
     contest = make_contest(tmp_path, limits={"wall_s": 60, "memory_mb": 1024})
     for c in ("C1", "C2"):
         with av.open(str(contest / f"videos/{c}_mute.mp4"), "w") as out:
@@ -261,13 +261,9 @@ def test_solve_command_runs_a_baseline(tmp_path):
 
 
 def test_run_with_a_missing_contest_video_is_a_one_line_error(tmp_path):
-    import subprocess
-    import sys
-
     (tmp_path / "contest.toml").write_text('[c1]\nvideo = "videos/C1.mp4"\nmute_video = "videos/C1_mute.mp4"\n'
                                            'f_fr_hz = 30.0\n')
-    p = subprocess.run([sys.executable, "-m", "harness", "run", "c1_best", "--contest", str(tmp_path),
-                        "--out", str(tmp_path / "runs")], capture_output=True, text=True)
+    p = run_harness("run", "c1_best", "--contest", tmp_path, "--out", tmp_path / "runs")
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "C1_mute.mp4" in p.stderr
     assert not (tmp_path / "runs").exists()
 
