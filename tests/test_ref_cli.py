@@ -1,12 +1,11 @@
 """``harness references``: the command, its files, and its one-line errors."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import soundfile as sf
+from harness_cli import run_harness
 
 from harness import cli
 from harness.conventions import mean_speed_over_frames_hz
@@ -16,9 +15,9 @@ KNOTS = ((0.0, 0.0), (0.5, 0.0), (2.0, -6.0), (4.0, -6.0), (6.0, -12.0), (7.5, -
 SHAKER = ((0.0, 60.0), (2.0, 60.0), (3.0, 58.6), (6.0, 58.6), (7.5, 55.0), (10.0, 55.0))
 
 
-def _harness(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "harness", "references", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
+def _harness(*args, capsys, cwd=None):
+    """``harness references ARGS``: in this process with ``capsys``, else as a subprocess (``capsys=None``)."""
+    return run_harness("references", *args, cwd=cwd, capsys=capsys)
 
 
 @pytest.fixture(scope="module")
@@ -35,13 +34,13 @@ def _read_csv(path):
     return np.loadtxt(path, delimiter=",", skiprows=1)
 
 
-def test_c1_and_c2_direct_forms(wavs, tmp_path):
+def test_c1_and_c2_direct_forms(wavs, tmp_path, capsys):
     d, sc1, sc2 = wavs
     out = tmp_path / "refs"
-    p = _harness("c1", d / "c1.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", out)
+    p = _harness("c1", d / "c1.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", out, capsys=capsys)
     assert p.returncode == 0, p.stderr
     assert "C1:" in p.stdout
-    p = _harness("c2", d / "c2.wav", "--audio-lag-ms", 127, "--fps", 30, "-o", out)
+    p = _harness("c2", d / "c2.wav", "--audio-lag-ms", 127, "--fps", 30, "-o", out, capsys=capsys)
     assert p.returncode == 0, p.stderr
     for name in ("C1_ias.csv", "C1_ias.png", "C2_shaker.csv", "C2_shaker.png", "C2_modes.json", "meta.json"):
         assert (out / name).is_file(), name
@@ -81,31 +80,31 @@ def _candidate(path, column, t, values, noise=0.0, seed=0):
     return path
 
 
-def test_contest_form_with_auto_lag(wavs, tmp_path):
+def test_contest_form_with_auto_lag(wavs, tmp_path, capsys):
     d, sc1, _ = wavs
     root = _contest(d, tmp_path / "contest")
     # signed, as the baselines write it (the fan turns at negative speed): compared on its magnitude
     cand = _candidate(tmp_path / "solver.csv", "ias_hz", sc1.t_frames_s, -sc1.truth_ias_hz, noise=0.005)
-    p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand)
+    p = _harness(root, "--only", "c1", "--audio-lag-ms", "auto", "--candidates", cand, capsys=capsys)
     assert p.returncode == 0, p.stderr
     meta = json.loads((root / "references" / "meta.json").read_text())["c1"]
     assert meta["lag"]["source"] == "auto"
     assert abs(meta["audio_lag_s"] - 0.127) < 0.003
     assert meta["lag"]["difference_s"] == pytest.approx(meta["audio_lag_s"] - 0.1)
     assert "configured 100.0 ms" in p.stdout
-    p = _harness(root, "--only", "c2")
+    p = _harness(root, "--only", "c2", capsys=capsys)
     assert p.returncode == 0, p.stderr
     modes = json.loads((root / "references" / "C2_modes.json").read_text())
     assert modes["declared"] and modes["modes_hz"] == {"direct": 58.6, "shadow": 55.0}
     assert json.loads((root / "references" / "meta.json").read_text())["c2"]["lag"]["source"] == "configured"
 
 
-def test_contest_auto_lag_routes_each_output_to_its_challenge(wavs, tmp_path):
+def test_contest_auto_lag_routes_each_output_to_its_challenge(wavs, tmp_path, capsys):
     d, sc1, sc2 = wavs
     root = _contest(d, tmp_path / "contest")
     c1 = _candidate(tmp_path / "cand0.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
     c2 = _candidate(tmp_path / "cand1.csv", "f_hz", sc2.t_frames_s, sc2.truth_f_hz)
-    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1, c2)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1, c2, capsys=capsys)
     assert p.returncode == 0, p.stderr
     meta = json.loads((root / "references" / "meta.json").read_text())
     for name in ("c1", "c2"):
@@ -115,11 +114,11 @@ def test_contest_auto_lag_routes_each_output_to_its_challenge(wavs, tmp_path):
     assert "C2: " in p.stdout and "+/- 0.50 ms (auto" in p.stdout  # the exact truth: the floor, two digits
 
 
-def test_contest_auto_lag_without_an_output_for_a_challenge_keeps_its_configured_lag(wavs, tmp_path):
+def test_contest_auto_lag_without_an_output_for_a_challenge_keeps_its_configured_lag(wavs, tmp_path, capsys):
     d, sc1, _ = wavs
     root = _contest(d, tmp_path / "contest")
     c1 = _candidate(tmp_path / "cand0.csv", "ias_hz", sc1.t_frames_s, sc1.truth_ias_hz, noise=0.005)
-    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", c1, capsys=capsys)
     assert p.returncode == 0, p.stderr
     c2_line = next(x for x in p.stdout.splitlines() if x.startswith("C2:"))
     assert "lag 100.0 ms (configured; auto needs a t,f_hz output among --candidates)" in c2_line
@@ -132,11 +131,11 @@ def test_contest_auto_lag_without_an_output_for_a_challenge_keeps_its_configured
     (0.0, ["--lag-search-ms", "50"], "is on the search edge (+/-50 ms)"),  # the lag is 127 ms
     (0.05, [], "an uncertainty over 50 ms"),  # 3 Hz of noise on a sweep of 5 Hz
 ])
-def test_an_unusable_automatic_lag_stops_with_nothing_written(wavs, tmp_path, noise, extra, words):
+def test_an_unusable_automatic_lag_stops_with_nothing_written(wavs, tmp_path, capsys, noise, extra, words):
     d, _, sc2 = wavs
     root = _contest(d, tmp_path / "contest")
     cand = _candidate(tmp_path / "cand.csv", "f_hz", sc2.t_frames_s, sc2.truth_f_hz, noise=noise)
-    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", cand, *extra)
+    p = _harness(root, "--audio-lag-ms", "auto", "--candidates", cand, *extra, capsys=capsys)
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert words in p.stderr and "c2.wav" in p.stderr and "--candidates" in p.stderr
     assert not (root / "references").exists()
@@ -147,14 +146,14 @@ def test_an_unusable_automatic_lag_stops_with_nothing_written(wavs, tmp_path, no
     ("contest", "t,x_hz", "either ias_hz (C1) or f_hz (C2), this one has columns t,x_hz"),
     ("contest", "", "columns (none)"),
 ])
-def test_a_candidate_without_its_column_is_refused(wavs, tmp_path, form, header, words):
+def test_a_candidate_without_its_column_is_refused(wavs, tmp_path, capsys, form, header, words):
     d, _, sc2 = wavs
     root = _contest(d, tmp_path / "contest")
     cand = tmp_path / "cand.csv"
     cand.write_text(header + "\n" + "".join(f"{t:.6f},{f:.6f}\n" for t, f in zip(sc2.t_frames_s, sc2.truth_f_hz)))
     target = ["c2", d / "c2.wav", "--fps", 30] if form == "c2" else [root]
     out = tmp_path / "out"
-    p = _harness(*target, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out)
+    p = _harness(*target, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out, capsys=capsys)
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert words in p.stderr and "cand.csv" in p.stderr
     assert not out.exists()
@@ -197,6 +196,7 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, monkeypa
 
 def test_bad_input_through_a_subprocess(tmp_path):
     _bad_inputs(tmp_path)
-    p = _harness("c1", tmp_path / "noise.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", tmp_path / "o")
+    p = _harness("c1", tmp_path / "noise.wav", "--marks", 36, "--audio-lag-ms", 127, "--fps", 30, "-o", tmp_path / "o",
+                 capsys=None)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "noise.wav" in p.stderr
     assert not (tmp_path / "o").exists()
