@@ -1,9 +1,13 @@
-"""What the tests need from the system: bubblewrap (tests marked ``needs_sandbox``) and chromium (``needs_browser``).
+"""What the tests share: what they need from the system, and the synthetic contests.
 
+What the system must provide: bubblewrap (tests marked ``needs_sandbox``) and chromium (``needs_browser``).
 ``make test`` installs both first (``tools/system-deps.sh test``), so a marked test whose tool is unavailable
 FAILS, with the line that script prints: what is missing and the command that installs it. Setting
 ``HARNESS_SKIP_SANDBOX_TESTS=1`` or ``HARNESS_SKIP_BROWSER_TESTS=1`` skips those tests instead, and the terminal
 summary says how many were skipped and by which variable.
+
+Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in the
+session's temporary folder; a test must not change one: it copies it first (``shutil.copytree``).
 """
 
 from __future__ import annotations
@@ -11,14 +15,17 @@ from __future__ import annotations
 import collections
 import functools
 import os
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from harness_cli import run_harness
 
 from harness import sandbox
+from harness.synth.contest import synthesize
 
 SYSTEM_DEPS = Path(__file__).resolve().parents[1] / "tools" / "system-deps.sh"
 
@@ -80,3 +87,34 @@ def pytest_terminal_summary(terminalreporter) -> None:
     for marker, n in _skipped.items():
         what, opt_out, _ = NEEDS[marker]
         terminalreporter.write_line(f"{n} {what} test{'s' * (n != 1)} skipped: {opt_out}=1")
+
+
+# ------------------------------------------------------------------------------------------ synthetic contests
+
+
+@pytest.fixture(scope="session")
+def tiny_contest(tmp_path_factory) -> Path:
+    """The tiny synthetic contest (seed 0, both challenges) and its references, made as a user makes them:
+    ``harness synth DIR --preset tiny``, then ``harness references DIR`` (into ``DIR/references``)."""
+    folder = tmp_path_factory.mktemp("tiny") / "contest"
+    run_harness("synth", folder, "--preset", "tiny", check=True)
+    run_harness("references", folder, check=True)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def synthetic_contest(tmp_path_factory):
+    """``synthetic_contest(preset, seed=0, **knobs)``: :func:`harness.synth.contest.synthesize`'s folder, made once
+    per test run for each set of arguments (``challenges``, ``storage``, ``frame_jitter_s``, ``scale``...)."""
+    made: dict[tuple, Path] = {}
+
+    def get(preset: str, *, seed: int = 0, **knobs) -> Path:
+        key = (preset, seed, *sorted(knobs.items()))
+        if key not in made:
+            knobs_named = (k + re.sub(r"[^\w.]+", "", str(v)) for k, v in sorted(knobs.items()))
+            name = "-".join([preset, f"seed{seed}", *knobs_named])
+            made[key] = synthesize(tmp_path_factory.mktemp(name) / "contest", preset, seed=seed, **knobs)
+        return made[key]
+
+    return get
+

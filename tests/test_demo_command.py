@@ -3,19 +3,17 @@ runs of the baselines and the demo teams, scores, Table 2 and the report; and ho
 bubblewrap (exit 2), and with exit 1 when a baseline does not score ok."""
 
 import json
-import os
-import subprocess
-import sys
+import shutil
 
 import pytest
+from harness_cli import run_harness
 from scoring_world import overlong_lines
 
 from harness.runner import baseline_entries
 
 
-def _demo(tmp_path, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "harness", "demo", *args], capture_output=True, text=True,
-                          cwd=tmp_path, env=env, timeout=600)
+def _demo(tmp_path, *args: str, env: dict | None = None):
+    return run_harness("demo", *args, cwd=tmp_path, env=env)
 
 
 @pytest.mark.needs_sandbox
@@ -40,7 +38,7 @@ def test_demo_runs_the_whole_pipeline(tmp_path):
 def test_demo_without_bubblewrap_stops_before_generating_anything(tmp_path):
     empty = tmp_path / "bin"               # a PATH without bwrap
     empty.mkdir()
-    out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny", env=dict(os.environ, PATH=str(empty)))
+    out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny", env={"PATH": str(empty)})
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr.count("\n") == 1 and "bubblewrap (bwrap) is not installed" in out.stderr, out.stderr
     assert "apt-get install bubblewrap" in out.stderr
@@ -48,12 +46,10 @@ def test_demo_without_bubblewrap_stops_before_generating_anything(tmp_path):
 
 
 @pytest.mark.needs_sandbox
-def test_demo_fails_when_a_baseline_does_not_score_ok(tmp_path):
+def test_demo_fails_when_a_baseline_does_not_score_ok(tmp_path, tiny_contest):
     """A contest whose wall-time limit no run can meet: every baseline times out, and the demo exits 1 naming each."""
     contest = tmp_path / "d" / "contest"
-    synth = subprocess.run([sys.executable, "-m", "harness", "synth", str(contest), "--preset", "tiny"],
-                           capture_output=True, text=True, timeout=600)
-    assert synth.returncode == 0, synth.stderr
+    shutil.copytree(tiny_contest, contest)          # a copy: this test changes its limits
     with open(contest / "contest.toml", "a", encoding="utf-8") as toml:
         toml.write("\n[limits]\nwall_s = 0.05\n")
     (tmp_path / "no_teams").mkdir()

@@ -10,25 +10,20 @@ one would fail if the team's failure mode went away.
 import importlib.util
 import json
 import shutil
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from harness.synth.contest import synthesize
+from harness_cli import run_harness
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMOS = sorted(p for p in (ROOT / "submissions").glob("demo_*") if p.is_dir())
 
 
 @pytest.fixture(scope="module")
-def contest(tmp_path_factory):
-    folder = synthesize(tmp_path_factory.mktemp("contest"), "tiny", seed=0)
-    subprocess.run([sys.executable, "-m", "harness", "references", str(folder)], check=True, capture_output=True)
-    return folder
+def contest(tiny_contest):
+    return tiny_contest
 
 
 @pytest.fixture(scope="module")
@@ -37,10 +32,8 @@ def scored(contest, tmp_path_factory):
     work = tmp_path_factory.mktemp("demo_runs")
     for demo in DEMOS:
         shutil.copytree(demo, work / "submissions" / demo.name)
-    out = subprocess.run([sys.executable, "-m", "harness", "score", str(work / "submissions"),
-                          "--contest", str(contest), "--references", str(contest / "references"),
-                          "--no-baselines", "--runs", str(work / "runs"), "--out", str(work / "results"),
-                          "--no-report"], capture_output=True, text=True, cwd=work)
+    out = run_harness("score", work / "submissions", "--contest", contest, "--references", contest / "references",
+                      "--no-baselines", "--runs", work / "runs", "--out", work / "results", "--no-report", cwd=work)
     assert out.returncode == 1, out.stderr       # demo_broken is rejected, on purpose
     records = json.loads((work / "results" / "scores.json").read_text())["records"]
     return {(r["team"], r["challenge"]): r for r in records}, out.stdout

@@ -1,15 +1,10 @@
-"""End to end on a synthetic contest (after the merge: needs ``harness synth`` and ``harness.io``)."""
+"""End to end on the tiny synthetic contest: ``harness synth``, then ``harness references`` (tests/conftest.py)."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-
-
-def _harness(*args):
-    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], capture_output=True, text=True)
+from harness_cli import run_harness
 
 
 def _truth(path, column, t):
@@ -18,14 +13,8 @@ def _truth(path, column, t):
     return data[column][np.searchsorted(data["j"], j)]
 
 
-def test_references_of_the_tiny_synthetic_contest(tmp_path):
-    pytest.importorskip("harness.io")
-    pytest.importorskip("harness.commands.synth")
-    root = tmp_path / "contest"
-    p = _harness("synth", root, "--preset", "tiny")
-    assert p.returncode == 0, p.stderr
-    p = _harness("references", root)
-    assert p.returncode == 0, p.stderr
+def test_references_of_the_tiny_synthetic_contest(tiny_contest):
+    root = tiny_contest
     refs = root / "references"
     c1 = np.loadtxt(refs / "C1_ias.csv", delimiter=",", skiprows=1)
     truth = _truth(root / "truth" / "C1_frames.csv", "ias_hz", c1[:, 0])
@@ -40,30 +29,20 @@ def test_references_of_the_tiny_synthetic_contest(tmp_path):
     assert json.loads((refs / "C2_modes.json").read_text())["declared"]
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    pytest.importorskip("harness.io")
-    pytest.importorskip("harness.commands.synth")
-    root = tmp_path_factory.mktemp("tiny") / "contest"
-    p = _harness("synth", root, "--preset", "tiny")
-    assert p.returncode == 0, p.stderr
-    return root
-
-
-def test_c2_of_the_c1_video_is_refused(tiny, tmp_path):
+def test_c2_of_the_c1_video_is_refused(tiny_contest, tmp_path):
     out = tmp_path / "out"
-    p = _harness("references", "c2", tiny / "videos" / "C1.mp4", "--audio-lag-ms", 127, "-o", out)
+    p = run_harness("references", "c2", tiny_contest / "videos" / "C1.mp4", "--audio-lag-ms", 127, "-o", out)
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert "C1.mp4" in p.stderr and "a TTL or square wave, not a sine" in p.stderr and "references c1" in p.stderr
     assert not out.exists()
 
 
-def test_auto_lag_with_a_c1_output_only_leaves_c2_at_its_configured_lag(tiny, tmp_path):
-    frames = np.genfromtxt(tiny / "truth" / "C1_frames.csv", delimiter=",", names=True)
+def test_auto_lag_with_a_c1_output_only_leaves_c2_at_its_configured_lag(tiny_contest, tmp_path):
+    frames = np.genfromtxt(tiny_contest / "truth" / "C1_frames.csv", delimiter=",", names=True)
     cand = tmp_path / "cand0.csv"
     cand.write_text("t,ias_hz\n" + "".join(f"{t:.9f},{v:.9f}\n" for t, v in zip(frames["t"], frames["ias_hz"])))
     out = tmp_path / "refs"
-    p = _harness("references", tiny, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out)
+    p = run_harness("references", tiny_contest, "--audio-lag-ms", "auto", "--candidates", cand, "-o", out)
     assert p.returncode == 0, p.stderr
     meta = json.loads((out / "meta.json").read_text())
     assert meta["c1"]["lag"]["source"] == "auto" and abs(meta["c1"]["audio_lag_s"] - 0.127) < 0.003

@@ -6,21 +6,18 @@ real sandbox, a crashing one and a result-only team, through a real subprocess.
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-
-from harness.synth.contest import synthesize
+from harness_cli import run_harness
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.needs_sandbox
 
 
 @pytest.fixture(scope="module")
-def contest(tmp_path_factory):
-    return synthesize(tmp_path_factory.mktemp("contest"), "tiny", seed=3, challenges=("c1",))
+def contest(synthetic_contest):
+    return synthetic_contest("tiny", seed=3, challenges=("c1",))
 
 
 def test_code_submissions_are_run_then_scored(contest, tmp_path):
@@ -37,9 +34,8 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     shutil.copytree(ROOT / "submissions" / "_template", subs / "_template")   # the folder to copy: not a team
     (subs / "notes_only").mkdir()
     (subs / "notes_only" / "notes.txt").write_text("no results, sorry\n")
-    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
-                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-baselines",
-                          "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    out = run_harness("score", subs, "--contest", contest, "--out", tmp_path / "results", "--runs", tmp_path / "runs",
+                      "--no-baselines", "--no-report", cwd=tmp_path)
     assert out.returncode == 1, out.stderr  # one team rejected
     records = {r["team"]: r for r in json.loads((tmp_path / "results" / "scores.json").read_text())["records"]}
     assert records["oracle"]["status"] == "ok"
@@ -55,9 +51,8 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     # the runs are kept and cached: a second score does not re-run them
     run_json = tmp_path / "runs" / "submissions" / "good" / "c1" / "run.json"
     before = (run_json.stat().st_mtime_ns, run_json.read_bytes())
-    again = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
-                            "--out", str(tmp_path / "results2"), "--runs", str(tmp_path / "runs"),
-                            "--no-baselines", "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    again = run_harness("score", subs, "--contest", contest, "--out", tmp_path / "results2", "--runs",
+                        tmp_path / "runs", "--no-baselines", "--no-report", cwd=tmp_path)
     again_records = {r["team"]: r for r in
                      json.loads((tmp_path / "results2" / "scores.json").read_text())["records"]}
     assert again_records["good"]["truth"]["e"] == records["good"]["truth"]["e"]
@@ -74,9 +69,8 @@ def test_a_missing_contest_video_rejects_the_code_team_only(contest, tmp_path):
     (subs / "oracle").mkdir()
     (subs / "oracle" / "C1.csv").write_text(
         "t,ias_hz\n" + "\n".join(f"{r.split(',')[1]},{r.split(',')[4]}" for r in frames) + "\n")
-    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(bare),
-                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-report"],
-                         capture_output=True, text=True, cwd=tmp_path)
+    out = run_harness("score", subs, "--contest", bare, "--out", tmp_path / "results", "--runs", tmp_path / "runs",
+                      "--no-report", cwd=tmp_path)
     assert out.returncode == 1, out.stderr
     assert "Traceback" not in out.stderr
     records = {r["team"]: r for r in json.loads((tmp_path / "results" / "scores.json").read_text())["records"]}
@@ -97,9 +91,8 @@ def test_a_code_submissions_estimates_and_centre_track_are_kept_and_scored(conte
         '    (out_dir / "C1_centre.csv").write_text("t,x_px,y_px\\n" + "".join(f"{x:.6f},60,110\\n" for x in t))\n'
         '    (out_dir / "C1.json").write_text(json.dumps({"f_sh_hz": 4000.0, "scan_direction": "ltr", '
         '"n_blades": 10, "n_holes": 6}))\n')
-    out = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--contest", str(contest),
-                          "--out", str(tmp_path / "results"), "--runs", str(tmp_path / "runs"), "--no-baselines",
-                          "--no-report"], capture_output=True, text=True, cwd=tmp_path)
+    out = run_harness("score", subs, "--contest", contest, "--out", tmp_path / "results", "--runs", tmp_path / "runs",
+                      "--no-baselines", "--no-report", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "runs" / "submissions" / "estimator" / "c1" / "C1_centre.csv").is_file()
     truth = json.loads((tmp_path / "results" / "scores.json").read_text())["records"][0]["truth"]

@@ -40,13 +40,11 @@ def error_pct(candidate, ref) -> float:
 
 
 @pytest.fixture(scope="module")
-def contest(tmp_path_factory):
-    d = tmp_path_factory.mktemp("c1tiny")
-    params = synth_c1.params_for("tiny")
-    synth_c1.generate(params, seed=3, video_path=d / "C1.mp4", truth_dir=d / "truth")
+def contest(synthetic_contest):
+    d = synthetic_contest("tiny", seed=3, challenges=("c1",))
     frames = np.genfromtxt(d / "truth" / "C1_frames.csv", delimiter=",", names=True)
     truth = json.loads((d / "truth" / "C1_params.json").read_text())
-    return d / "C1.mp4", frames, truth
+    return d / "videos" / "C1.mp4", frames, truth
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +81,7 @@ def test_estimated_parameters_and_centre(analyses, contest):
     a = analyses[c1_best.N_RINGS]
     assert a.direction == "rtl"
     assert a.f_sh_hz == pytest.approx(truth["f_sh_hz"], rel=0.015)
-    centre = np.genfromtxt(video.parent / "truth" / "C1_centre.csv", delimiter=",", names=True)
+    centre = np.genfromtxt(video.parents[1] / "truth" / "C1_centre.csv", delimiter=",", names=True)
     err = np.hypot(a.track.centre[:, 0] - centre["x_px"], a.track.centre[:, 1] - centre["y_px"])
     assert np.median(err) < 0.6
 
@@ -116,7 +114,7 @@ def test_frame_to_frame_samples_the_angle_law_at_the_feature_s_own_time(analyses
     of the law, hardly sees a constant delay (E 0.020 % instead of 0.015 %: as the paper says of the screw,
     Sec. 3.3.1), the angle law does."""
     video = contest[0]
-    law = np.genfromtxt(video.parent / "truth" / "C1_angle.csv", delimiter=",", names=True)
+    law = np.genfromtxt(video.parents[1] / "truth" / "C1_angle.csv", delimiter=",", names=True)
 
     def rms_off_the_law(a):
         t = c1_frame_to_frame.feature_time_s(a.track, a.geo, a.direction, a.f_sh_hz)

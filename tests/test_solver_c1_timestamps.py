@@ -25,11 +25,10 @@ recursive 6.9e-6 (4.1e-3), single frame 9.0e-6 (1.5e-2), frame to frame 2.0e-5; 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
-
-from harness.synth.contest import synthesize
-import json
 
 from solvers import c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
 from solvers.lib import c1_speed
@@ -40,9 +39,8 @@ SOLVERS = {"c1_best": c1_best, "c1_recursive": c1_recursive, "c1_frame_to_frame"
 
 
 @pytest.fixture(scope="module")
-def wandering(tmp_path_factory):
-    root = synthesize(tmp_path_factory.mktemp("c1jitter") / "contest", "tiny", seed=0, challenges=("c1",),
-                      frame_jitter_s=5e-4)
+def wandering(synthetic_contest):
+    root = synthetic_contest("tiny", seed=0, challenges=("c1",), frame_jitter_s=5e-4)
     truth = np.genfromtxt(root / "truth" / "C1_frames.csv", delimiter=",", names=True)
     return root / "videos" / "C1_mute.mp4", truth
 
@@ -83,16 +81,20 @@ BOUND_E_JITTERED = {"c1_best": 1e-5, "c1_recursive": 6e-5, "c1_single_frame": 2.
 ALL_SOLVERS = {**SOLVERS, "c1_single_frame": c1_single_frame}
 
 
+def jittered_contest(synthetic_contest, name: str):
+    """The contest ``name`` of :data:`JITTERED`: seed 3, C1 only, 0.7 ms RMS of wander."""
+    return synthetic_contest(seed=3, challenges=("c1",), frame_jitter_s=7e-4, **JITTERED[name])
+
+
 @pytest.fixture(scope="module")
-def jittered_runs(tmp_path_factory):
+def jittered_runs(tmp_path_factory, synthetic_contest):
     """Each contest made once, each solver run once on it (lazily): ``get(contest, solver)``."""
     base = tmp_path_factory.mktemp("c1jitter7")
     contests, runs = {}, {}
 
     def get(contest: str, solver: str):
         if contest not in contests:
-            root = synthesize(base / contest, seed=3, challenges=("c1",), frame_jitter_s=7e-4,
-                              **JITTERED[contest])
+            root = jittered_contest(synthetic_contest, contest)
             truth = np.genfromtxt(root / "truth" / "C1_frames.csv", delimiter=",", names=True)
             params = json.loads((root / "truth" / "C1_params.json").read_text())
             contests[contest] = (root / "videos" / "C1_mute.mp4", truth, params)
@@ -116,12 +118,13 @@ def test_jittered_contests_keep_every_solver_precise(jittered_runs, name, contes
     assert e_of(out, truth) < BOUND_E_JITTERED[name]
 
 
-def test_a_turn_slip_of_the_feature_is_caught_by_the_blade_lattice(jittered_runs, tmp_path, monkeypatch):
+def test_a_turn_slip_of_the_feature_is_caught_by_the_blade_lattice(jittered_runs, synthetic_contest, tmp_path,
+                                                                   monkeypatch):
     """pal25-tiny stored as the sensor: across the autofocus blur the feature alone loses two turns."""
     out, meta, truth, _ = jittered_runs("pal25-tiny-sensor", "c1_frame_to_frame")
     assert meta["diagnostics"]["feature_turn_slips_fixed"] >= 1
     assert e_of(out, truth) < BOUND_E_JITTERED["c1_frame_to_frame"]
     monkeypatch.setattr(c1_frame_to_frame, "lattice_check", lambda theta, kept, lattice: (theta, kept, {}))
-    video = out.parent / "pal25-tiny-sensor" / "videos" / "C1_mute.mp4"
+    video = jittered_contest(synthetic_contest, "pal25-tiny-sensor") / "videos" / "C1_mute.mp4"
     c1_frame_to_frame.solve_c1(video, tmp_path)
     assert e_of(tmp_path, truth) > 10 * BOUND_E_JITTERED["c1_frame_to_frame"]

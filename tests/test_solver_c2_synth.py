@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from harness.synth import c2
 from solvers.lib import c2_core as lib
 from solvers import c2_unfold
-
-c2 = pytest.importorskip("harness.synth.c2")
 
 
 @pytest.fixture(scope="module")
@@ -71,11 +70,9 @@ def test_darkness_centroid_beats_the_papers_row_of_the_minimum(tiny, solved):
 
 
 @pytest.fixture(scope="module")
-def jittered(tmp_path_factory):
+def jittered(synthetic_contest):
     """The same tiny scene (seed 7) filmed by a phone whose frame timestamps wander by 0.5 ms RMS."""
-    from harness.synth.contest import synthesize
-
-    d = synthesize(tmp_path_factory.mktemp("c2jitter"), "tiny", seed=7, challenges=("c2",), frame_jitter_s=5e-4)
+    d = synthetic_contest("tiny", seed=7, challenges=("c2",), frame_jitter_s=5e-4)
     return d / "videos" / "C2_mute.mp4", json.loads((d / "truth" / "C2_params.json").read_text())
 
 
@@ -117,13 +114,10 @@ def test_jittered_frame_times_cost_little(jittered, solved, monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def ltr60(tmp_path_factory):
+def ltr60(synthetic_contest):
     """The 60 fps scene (modes 123.4 / 126.9 Hz, S = +1, N = 2) with its frame times jittered by 0.5 and 2.5 ms RMS."""
-    from harness.synth.contest import synthesize
-
     def make(jitter_s):
-        d = synthesize(tmp_path_factory.mktemp("c2ltr60"), "ltr60-tiny", seed=3, challenges=("c2",),
-                       frame_jitter_s=jitter_s)
+        d = synthetic_contest("ltr60-tiny", seed=3, challenges=("c2",), frame_jitter_s=jitter_s)
         return d / "videos" / "C2_mute.mp4", json.loads((d / "truth" / "C2_params.json").read_text())
     return make
 

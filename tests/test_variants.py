@@ -132,9 +132,8 @@ def test_expected_sn():
 
 
 @pytest.fixture(scope="module")
-def contests(tmp_path_factory):
-    root = tmp_path_factory.mktemp("variants")
-    return {p: contest.synthesize(root / p, p, seed=SEED) for p in TINY}
+def contests(synthetic_contest):
+    return {p: synthetic_contest(p, seed=SEED) for p in TINY}
 
 
 @pytest.mark.parametrize("preset", TINY)
@@ -220,9 +219,9 @@ def test_c2_baseline_on_variant(rows, preset):
 
 
 @pytest.mark.parametrize("preset", ["tiny", "ltr60-tiny"])
-def test_baselines_read_a_video_stored_as_the_phone_writes_it(tmp_path, preset):
+def test_baselines_read_a_video_stored_as_the_phone_writes_it(synthetic_contest, tmp_path, preset):
     """--storage sensor: landscape sensor frames plus a display rotation (270 for rtl, 90 for ltr), the same bounds."""
-    folder = contest.synthesize(tmp_path / preset, preset, seed=SEED, storage="sensor")
+    folder = synthetic_contest(preset, seed=SEED, storage="sensor")
     spec = load_contest(folder)
     params = json.loads((folder / "truth" / "C1_params.json").read_text())
     info = io.probe(spec.challenge("c1").mute_video)
@@ -279,10 +278,10 @@ def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, p
 # ------------------------------------------------------------------------------- a known failure, fixed
 
 
-def test_c1_baselines_on_a_strong_ellipse(tmp_path):
+def test_c1_baselines_on_a_strong_ellipse(synthetic_contest, tmp_path):
     """A 6 % ellipse (noisy-tiny at scale 0.2, seed 0): once a known failure (direction vote -0.23,
     f_sh 3 077 Hz for 7 021, E 32 % / 32 % / 62 %), fixed by sampling the singular mark's rings on
     the rotor's plane (docs/variants.md, "A strong ellipse")."""
-    folder = contest.synthesize(tmp_path / "c", "noisy-tiny", seed=SEED, scale=0.2, challenges=("c1",))
+    folder = synthetic_contest("noisy-tiny", seed=SEED, scale=0.2, challenges=("c1",))
     rows_ = run_rows(folder, C1_SOLVERS, tmp_path / "runs")
     assert all(not c1_failures(rows_[s]) for s in C1_SOLVERS)
