@@ -1,8 +1,9 @@
-"""The solver benchmark runs end to end on a small synthetic contest and prints what the solver issue asks for.
+"""The benchmarks run end to end and print what their issues ask for.
 
-Figures themselves are measured on an idle machine and kept in docs/benchmarks.md; this only guards the
-script against rot: both rates, their ratio and the peak memory for every baseline solver, and errors
-against the truth.
+Figures themselves are measured on an idle machine and kept in docs/benchmarks.md (no test asserts a time:
+it would depend on the machine's load); this only guards the scripts against rot. The solver benchmark, on a
+small synthetic contest: both rates, their ratio and the peak memory for every baseline solver, and errors
+against the truth. The sandbox benchmark: the overhead of each of its commands.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,3 +39,16 @@ def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
         assert err and abs(float(err[1])) < 0.2, out
     assert re.search(rf"^f_sh\s+{number} Hz \(true {number}\), error [+-]{number} %", out, re.M)
     assert re.search(r"peak RSS \d+ MB\)\n", out)
+
+
+@pytest.mark.needs_sandbox
+def test_sandbox_benchmark_prints_the_overhead_of_each_command():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sandbox.py"), "--repeat", "2"],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    number = r"\d+\.\d{3}"
+    assert re.search(r"^sandbox overhead, 2 runs each \(seconds; enforcement: (cgroup-v1|cgroup-v2|rlimit)\)$",
+                     proc.stdout, re.M), proc.stdout
+    for name in ("true", "python -c pass", "trivial solver (whole run)"):
+        assert re.search(rf"^\| {re.escape(name)} \| {number} \| {number} \| {number} \| [+-]{number} \|$",
+                         proc.stdout, re.M), (name, proc.stdout)

@@ -9,6 +9,7 @@ and only to 127.0.0.1 or to an address reserved for documentation (never routed)
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import textwrap
@@ -19,12 +20,16 @@ from pathlib import Path
 import pytest
 
 from harness import runner, sandbox
-from test_sandbox_kit import GOOD_C1, GOOD_C2, SECRETS, host_processes_with, leftover_cgroups, make_contest, \
-    make_team, tree
+from test_sandbox_kit import GOOD_C1, GOOD_C2, SECRETS, TEST_LIMITS, host_processes_with, leftover_cgroups, \
+    make_contest, make_team, tree
 
 pytestmark = pytest.mark.needs_sandbox
 
 DAEMON_TOKEN = "harness-test-daemon-7c1d"
+#: Runs at a time.
+JOBS = 2
+#: How long past a limit the parent may take to stop a run on a loaded machine (it polls every 0.02 s).
+LATE_S = 2.0
 
 HOSTILE = {
     "loop": """
@@ -269,7 +274,7 @@ def hostile_run(tmp_path_factory):
     before = tree(root)
     entries, results_only = runner.resolve_entries([str(root / "subs")])
     t0 = time.monotonic()
-    records = runner.run_all(entries, contest, root / "runs", jobs=2)
+    records = runner.run_all(entries, contest, root / "runs", jobs=JOBS)
     elapsed = time.monotonic() - t0
     time.sleep(0.5)  # a surviving daemon would write meanwhile
     server.stop.set()
@@ -320,12 +325,15 @@ def test_only_the_challenges_a_module_solves_are_run(hostile_run):
 
 
 def test_limits_stop_runs_quickly(hostile_run):
-    assert rec(hostile_run, "sleeper").wall_s < 5
-    assert rec(hostile_run, "loop").cpu_s < 2 and rec(hostile_run, "loop").wall_s < 5
+    """Runs stop at their limits (the sleeper would sleep 30 s, the loop spin 20 s), whatever the machine's load."""
+    wall_s, cpu_s = TEST_LIMITS["wall_s"], TEST_LIMITS["cpu_s"]
+    assert rec(hostile_run, "sleeper").wall_s < wall_s + LATE_S
+    assert rec(hostile_run, "loop").cpu_s < cpu_s + LATE_S and rec(hostile_run, "loop").wall_s < wall_s + LATE_S
     assert rec(hostile_run, "memhog").peak_mem_bytes <= 256 << 20
     assert rec(hostile_run, "stdout").stdout_bytes < 100 << 20          # killed early, not after 2 GB
     assert (Path(rec(hostile_run, "stdout").out_dir) / "stdout.log").stat().st_size == 1 << 20
-    assert hostile_run["elapsed"] < 30
+    # no run held the others up past its limits: at worst, JOBS at a time, each to its wall-time limit
+    assert hostile_run["elapsed"] < math.ceil(len(hostile_run["records"]) / JOBS) * (wall_s + LATE_S)
 
 
 def test_results_of_failed_runs_are_not_kept(hostile_run):

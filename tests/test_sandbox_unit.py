@@ -86,19 +86,6 @@ def test_cpu_time_limit_counts_the_whole_tree(tmp_path):
 
 
 @needs_bwrap
-def test_sandbox_overhead_is_small(tmp_path):
-    import statistics
-    import time
-    times = []
-    for _ in range(8):
-        t0 = time.perf_counter()
-        sandbox.execute(["/usr/bin/true"], View(), Limits(wall_s=10), stdout_path=tmp_path / "o",
-                        stderr_path=tmp_path / "e")
-        times.append(time.perf_counter() - t0)
-    assert statistics.median(times) < 0.5      # benchmarks/sandbox.py measures it properly
-
-
-@needs_bwrap
 def test_exit_code_and_signal_death(tmp_path):
     assert _run(tmp_path, "raise SystemExit(7)", Limits(wall_s=10)).exit_code == 7
     outcome = _run(tmp_path, "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)", Limits(wall_s=10))

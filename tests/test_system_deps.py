@@ -7,7 +7,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -33,19 +32,16 @@ def bare_path(tmp_path) -> Path:
     return folder
 
 
-def _run(argv: list[str], cwd: Path, path: Path | str, **env: str) -> tuple[subprocess.CompletedProcess, float]:
+def _run(argv: list[str], cwd: Path, path: Path | str, **env: str) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k not in CALLER_VARS} | env | {"PATH": str(path)}
-    start = time.monotonic()
-    done = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
-    return done, time.monotonic() - start
+    return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
 
 
 def test_without_bubblewrap_the_script_says_how_to_install_it(tmp_path, bare_path):
-    done, elapsed = _run(["/bin/sh", str(SCRIPT), "demo"], tmp_path, bare_path)
+    done = _run(["/bin/sh", str(SCRIPT), "demo"], tmp_path, bare_path)
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.count("\n") == 1 and "bubblewrap (bwrap) is not installed" in done.stderr, done.stderr
     assert INSTALL_BWRAP.search(done.stderr), done.stderr
-    assert elapsed < 10
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed: `make demo` cannot be run")
@@ -56,21 +52,20 @@ def test_make_stops_before_the_venv_and_the_contest(tmp_path, bare_path, target)
     shutil.copy(REPO / "Makefile", checkout)
     shutil.copy(REPO / "pyproject.toml", checkout)
     shutil.copytree(REPO / "tools", checkout / "tools")
-    done, elapsed = _run([str(bare_path / "make"), target], checkout, bare_path)
+    done = _run([str(bare_path / "make"), target], checkout, bare_path)
     assert done.returncode == 2, done.stderr
     ours = [line for line in done.stderr.splitlines() if not line.startswith("make: ")]  # make adds `*** Error 2`
     assert len(ours) == 1 and ours[0].startswith("tools/system-deps.sh: bubblewrap (bwrap) is not installed"), ours
     assert INSTALL_BWRAP.search(ours[0])
     assert ("chromium is not installed" in ours[0]) == (target == "test")
     assert sorted(p.name for p in checkout.iterdir()) == ["Makefile", "pyproject.toml", "tools"]  # no demo/, .venv/
-    assert elapsed < 10
 
 
 def test_a_bubblewrap_older_than_0_8_is_refused(tmp_path, bare_path):
     old = bare_path / "bwrap"              # a stand-in that only answers --version, as bubblewrap 0.6 would
     old.write_text("#!/bin/sh\necho bubblewrap 0.6.1\n")
     old.chmod(0o755)
-    done, _ = _run(["/bin/sh", str(SCRIPT), "demo"], tmp_path, bare_path)
+    done = _run(["/bin/sh", str(SCRIPT), "demo"], tmp_path, bare_path)
     assert done.returncode == 2 and done.stderr.count("\n") == 1
     assert "bubblewrap 0.6.1" in done.stderr and "older than 0.8" in done.stderr and "--disable-userns" in done.stderr
 
@@ -78,7 +73,7 @@ def test_a_bubblewrap_older_than_0_8_is_refused(tmp_path, bare_path):
 @pytest.mark.needs_sandbox
 def test_silent_when_everything_is_there(tmp_path):
     # --check: never installs, so the test cannot change the machine whatever it finds
-    done, _ = _run(["/bin/sh", str(SCRIPT), "--check", "demo"], tmp_path, os.environ["PATH"])
+    done = _run(["/bin/sh", str(SCRIPT), "--check", "demo"], tmp_path, os.environ["PATH"])
     assert (done.returncode, done.stdout, done.stderr) == (0, "", "")
 
 
@@ -86,10 +81,10 @@ def test_sandbox_tests_fail_without_bubblewrap_unless_skipped_by_name(bare_path)
     """tests/conftest.py: a ``needs_sandbox`` test fails with the script's line; HARNESS_SKIP_SANDBOX_TESTS=1 skips."""
     pytest_argv = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q",
                    "tests/test_sandbox_unit.py::test_bwrap_command_hides_the_host"]
-    failed, _ = _run(pytest_argv, REPO, bare_path)
+    failed = _run(pytest_argv, REPO, bare_path)
     assert failed.returncode == 1, failed.stdout
     assert re.search(r"tools/system-deps.sh: bubblewrap \(bwrap\) is not installed; install with `[^`]+`; "
                      r"or set HARNESS_SKIP_SANDBOX_TESTS=1 to skip the sandbox tests", failed.stdout), failed.stdout
-    skipped, _ = _run(pytest_argv, REPO, bare_path, HARNESS_SKIP_SANDBOX_TESTS="1")
+    skipped = _run(pytest_argv, REPO, bare_path, HARNESS_SKIP_SANDBOX_TESTS="1")
     assert skipped.returncode == 0, skipped.stdout
     assert "1 sandbox test skipped: HARNESS_SKIP_SANDBOX_TESTS=1" in skipped.stdout
