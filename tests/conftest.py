@@ -1,4 +1,4 @@
-"""What the tests share: what they need from the system, and the synthetic contests.
+"""What the tests share: what they need from the system, the synthetic contests, and the golden files.
 
 What the system must provide: bubblewrap (tests marked ``needs_sandbox``) and chromium (``needs_browser``).
 ``make test`` installs both first (``tools/system-deps.sh test``), so a marked test whose tool is unavailable
@@ -8,11 +8,15 @@ summary says how many were skipped and by which variable.
 
 Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in the
 session's temporary folder; a test must not change one: it copies it first (``shutil.copytree``).
+
+Golden files (``tests/golden/``, the ``golden`` fixture): ``pytest --update-golden`` rewrites them from what the
+code writes now; without it, a difference fails the test with a diff.
 """
 
 from __future__ import annotations
 
 import collections
+import difflib
 import functools
 import os
 import re
@@ -28,6 +32,7 @@ from harness import sandbox
 from harness.synth.contest import synthesize
 
 SYSTEM_DEPS = Path(__file__).resolve().parents[1] / "tools" / "system-deps.sh"
+GOLDEN = Path(__file__).resolve().parent / "golden"
 
 #: marker -> (what its tests are called in messages, the variable that skips them, the system-deps.sh target)
 NEEDS = {
@@ -118,3 +123,34 @@ def synthetic_contest(tmp_path_factory):
 
     return get
 
+
+# ------------------------------------------------------------------------------------------ golden files
+
+
+def pytest_addoption(parser) -> None:
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite tests/golden/ from what the code writes now, instead of comparing")
+
+
+@pytest.fixture
+def golden(request):
+    """``golden(name, text)``: ``text`` must equal ``tests/golden/<name>`` (a diff fails the test), unless
+    ``--update-golden``, which writes it there."""
+    update = request.config.getoption("--update-golden")
+
+    def check(name: str, text: str) -> None:
+        path = GOLDEN / name
+        if update:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+            return
+        if not path.is_file():
+            pytest.fail(f"no golden file {path}; write it with `pytest --update-golden`", pytrace=False)
+        want = path.read_text(encoding="utf-8")
+        if text != want:
+            diff = difflib.unified_diff(want.splitlines(keepends=True), text.splitlines(keepends=True),
+                                        f"tests/golden/{name}", f"{name} as written now")
+            pytest.fail(f"{name} differs from its golden file (`pytest --update-golden` rewrites it if the change "
+                        f"is meant):\n{''.join(diff)}", pytrace=False)
+
+    return check
