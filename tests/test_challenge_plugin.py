@@ -10,14 +10,12 @@ the report; nothing of the harness names it. And outside ``harness/challenges/``
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from harness_cli import run_harness
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGINS = Path(__file__).parent / "challenges"
@@ -42,10 +40,8 @@ def solve_led(video, out_dir):
 '''
 
 
-def _harness(*args, cwd: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, HARNESS_CHALLENGE_PATH=str(PLUGINS))
-    return subprocess.run([sys.executable, "-m", "harness", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=600)
+def _harness(*args, cwd: Path):
+    return run_harness(*args, cwd=cwd, env={"HARNESS_CHALLENGE_PATH": str(PLUGINS)})
 
 
 def test_a_third_challenge_dropped_into_the_search_path_runs_end_to_end(tmp_path):

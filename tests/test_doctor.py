@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from harness_cli import run_harness
 
 from harness import cgroups, cli, sandbox
 from cgroup_fake import fake_host
@@ -16,12 +14,9 @@ REPO = Path(__file__).resolve().parents[1]
 needs_bwrap = pytest.mark.needs_sandbox  # tests/conftest.py: fails if bubblewrap cannot run
 
 
-def doctor(path: str | None = None) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    if path is not None:
-        env["PATH"] = path
-    return subprocess.run([sys.executable, "-m", "harness", "doctor"], capture_output=True, text=True, env=env,
-                          cwd="/", timeout=60)
+def doctor(path: str | None = None):
+    env = {"PYTHONPATH": str(REPO)} | ({} if path is None else {"PATH": path})
+    return run_harness("doctor", cwd="/", env=env, timeout=60)
 
 
 @needs_bwrap
