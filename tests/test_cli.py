@@ -1,4 +1,8 @@
-"""The command-line boundary: user errors become one line and exit code 2."""
+"""The command-line boundary: user errors become one line and exit code 2.
+
+One test starts the real ``python -m harness``; the others call the same ``main`` in this process (a subprocess
+spends over a second starting).
+"""
 
 import pytest
 from harness_cli import run_harness
@@ -25,9 +29,9 @@ def test_harness_error_is_one_line():
 
 
 @pytest.mark.parametrize("out", ["file", "file/sub"])
-def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
+def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, capsys, out):
     (tmp_path / "file").write_text("not a folder\n")
-    proc = run_harness("synth", tmp_path / out, "--preset", "tiny")
+    proc = run_harness("synth", tmp_path / out, "--preset", "tiny", capsys=capsys)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"harness synth: error: {tmp_path / out}: "), lines
@@ -36,13 +40,13 @@ def test_an_output_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, out):
 
 @pytest.mark.parametrize("command", ["synth", "demo"])
 @pytest.mark.parametrize("bad", [["--scale", "-1"], ["--scale", "0.001"], ["--seed", "-5"]])
-def test_synthesis_arguments_it_cannot_honour_are_one_line(tmp_path, command, bad):
-    proc = run_harness(command, tmp_path / "out", *bad)
+def test_synthesis_arguments_it_cannot_honour_are_one_line(tmp_path, capsys, command, bad):
+    proc = run_harness(command, tmp_path / "out", *bad, capsys=capsys)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and bad[0] in proc.stderr
     assert not (tmp_path / "out").exists()
 
 
-def test_synthesis_duration_must_be_positive(tmp_path):
-    proc = run_harness("synth", tmp_path / "out", "--duration-s", "0")
+def test_synthesis_duration_must_be_positive(tmp_path, capsys):
+    proc = run_harness("synth", tmp_path / "out", "--duration-s", "0", capsys=capsys)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--duration-s" in proc.stderr
