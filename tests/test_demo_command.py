@@ -16,6 +16,7 @@ def _demo(tmp_path, *args: str, env: dict | None = None):
     return run_harness("demo", *args, cwd=tmp_path, env=env)
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_demo_runs_the_whole_pipeline(tmp_path):
     out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
@@ -45,6 +46,7 @@ def test_demo_without_bubblewrap_stops_before_generating_anything(tmp_path):
     assert not (tmp_path / "d").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_demo_fails_when_a_baseline_does_not_score_ok(tmp_path, tiny_contest):
     """A contest whose wall-time limit no run can meet: every baseline times out, and the demo exits 1 naming each."""

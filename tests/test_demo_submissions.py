@@ -55,6 +55,7 @@ def _c1(scored, team):
     return record
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_no_unfold_is_aliased(scored):
     record = _c1(scored, "demo_no_unfold")
@@ -63,6 +64,7 @@ def test_no_unfold_is_aliased(scored):
         assert record[basis]["e_at_lag"] > 0.5       # no lag explains it
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_causal_lowpass_is_late(scored):
     record = _c1(scored, "demo_causal_lowpass")
@@ -72,6 +74,7 @@ def test_causal_lowpass_is_late(scored):
         assert record[basis]["e"] < 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_no_rolling_shutter_fluctuates(scored):
     record = _c1(scored, "demo_no_rolling_shutter")
@@ -81,6 +84,7 @@ def test_no_rolling_shutter_fluctuates(scored):
         assert record[basis]["e"] > 10 * causal[basis]["e_at_lag"]
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_stain_smallest_step(scored):
     """At the tiny contest's 9 rev/s the read step stays under half a turn: only flutter and the autofocus blur.
@@ -92,6 +96,7 @@ def test_stain_smallest_step(scored):
         assert 0.02 < record[basis]["e"] < 0.12      # measured 5.7 %
 
 
+@pytest.mark.slow
 def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     """The same tracked angles, each put at its column's exposure time (truth f_sh): E drops (docs/demo-submissions.md)."""
     spec = importlib.util.spec_from_file_location("demo_no_rs", ROOT / "submissions" / "demo_no_rolling_shutter" / "solver.py")
@@ -115,6 +120,7 @@ def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     assert as_read > 0.02 and corrected < 0.6 * as_read
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     records, printed = scored
@@ -127,6 +133,7 @@ def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     assert "contributions rejected            1" in printed
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_c2_reports_the_aliased_frequencies(scored):
     record = scored[0][("demo_c2_aliased", "c2")]

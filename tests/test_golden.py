@@ -66,6 +66,7 @@ def write_teams(subs: Path, contest: Path) -> None:
     (subs / "notes_only" / "notes.txt").write_text("no results, sorry\n")
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_what_harness_score_writes_on_the_tiny_contest(tiny_contest, tmp_path, golden):
     write_teams(tmp_path / "subs", tiny_contest)

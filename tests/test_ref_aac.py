@@ -1,6 +1,7 @@
 """Through the AAC codec: the synthetic contest's soundtrack is 48 kHz mono AAC at about 128 kb/s."""
 
 import numpy as np
+import pytest
 from harness_cli import run_harness
 
 from harness import io as hio
@@ -31,6 +32,7 @@ def test_c2_reference_through_aac(tmp_path):
     assert np.sqrt(np.mean((r.f_hz - truth) ** 2)) < 0.01
 
 
+@pytest.mark.slow
 def test_video_with_soundtrack_through_harness_io(tmp_path):
     """The whole command on an MP4 written by harness.io.write_video."""
     sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.5, -8.0), (3.5, -8.0), (4.5, 0.0), (5.0, 0.0)))

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from harness_cli import run_harness
 
+pytestmark = pytest.mark.slow  # a 40.5 s C1 video to synthesise and its reference
+
 
 @pytest.fixture(scope="module")
 def contest(tmp_path_factory):

@@ -13,6 +13,7 @@ def _truth(path, column, t):
     return data[column][np.searchsorted(data["j"], j)]
 
 
+@pytest.mark.slow
 def test_references_of_the_tiny_synthetic_contest(tiny_contest):
     root = tiny_contest
     refs = root / "references"
@@ -29,6 +30,7 @@ def test_references_of_the_tiny_synthetic_contest(tiny_contest):
     assert json.loads((refs / "C2_modes.json").read_text())["declared"]
 
 
+@pytest.mark.slow
 def test_c2_of_the_c1_video_is_refused(tiny_contest, tmp_path):
     out = tmp_path / "out"
     p = run_harness("references", "c2", tiny_contest / "videos" / "C1.mp4", "--audio-lag-ms", 127, "-o", out)
@@ -37,6 +39,7 @@ def test_c2_of_the_c1_video_is_refused(tiny_contest, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_auto_lag_with_a_c1_output_only_leaves_c2_at_its_configured_lag(tiny_contest, tmp_path):
     frames = np.genfromtxt(tiny_contest / "truth" / "C1_frames.csv", delimiter=",", names=True)
     cand = tmp_path / "cand0.csv"

@@ -224,6 +224,7 @@ def test_run_cli_table_and_run_json(tmp_path):
     assert record["status"] == "ok" and record["cpu_s"] > 0 and record["peak_mem_bytes"] > 0
 
 
+@pytest.mark.slow
 @needs_bwrap
 def test_solve_command_runs_a_baseline(tmp_path):
     pkg = tmp_path / "lib" / "solvers"

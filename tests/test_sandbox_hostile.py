@@ -23,7 +23,7 @@ from harness import runner, sandbox
 from test_sandbox_kit import GOOD_C1, GOOD_C2, SECRETS, TEST_LIMITS, host_processes_with, leftover_cgroups, \
     make_contest, make_team, tree
 
-pytestmark = pytest.mark.needs_sandbox
+pytestmark = [pytest.mark.needs_sandbox, pytest.mark.slow]  # the module's fixture runs every hostile submission
 
 DAEMON_TOKEN = "harness-test-daemon-7c1d"
 #: Runs at a time.

@@ -20,6 +20,7 @@ def contest(synthetic_contest):
     return synthetic_contest("tiny", seed=3, challenges=("c1",))
 
 
+@pytest.mark.slow
 def test_code_submissions_are_run_then_scored(contest, tmp_path):
     subs = tmp_path / "submissions"
     shutil.copytree(ROOT / "submissions" / "_template", subs / "good")

@@ -11,6 +11,8 @@ from harness.synth import c2
 from solvers.lib import c2_core as lib
 from solvers import c2_unfold
 
+pytestmark = pytest.mark.slow  # each test needs a synthesised C2 video (about 5 s) solved
+
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):

@@ -45,6 +45,7 @@ def _truth_rows(model, view, cols, n_frames, column_times):
     return np.stack([model.centre_row_px(view, cols, column_times(j)[cols]) for j in range(n_frames)])
 
 
+@pytest.mark.slow
 def test_beam_position_per_column_is_the_rolling_shutter_model(tiny):
     p, m, frames = tiny["params"], tiny["model"], tiny["frames"]
     assert frames.shape == (p.n_frames, p.height_px, p.width_px)
@@ -81,6 +82,7 @@ def _upward_crossings_s(x: np.ndarray, t0_s: float, rate_hz: float) -> np.ndarra
     return t0_s + (k - y[k] / (y[k + 1] - y[k])) / rate_hz
 
 
+@pytest.mark.slow
 def test_soundtrack_gives_the_shaker_frequency_after_the_lag(tiny):
     p, audio = tiny["params"], tiny["audio"]
     assert audio.rate_hz == 48000 and audio.samples.shape[1] == 1
@@ -104,6 +106,7 @@ def test_soundtrack_gives_the_shaker_frequency_after_the_lag(tiny):
     assert np.std(frac) < 0.005
 
 
+@pytest.mark.slow
 def test_both_resonances_are_crossed_in_the_video(tiny):
     p, m, frames = tiny["params"], tiny["model"], tiny["frames"]
     f = c2.frame_frequencies_hz(p, np.arange(p.n_frames) / p.f_fr_hz)
@@ -118,6 +121,7 @@ def test_both_resonances_are_crossed_in_the_video(tiny):
         assert abs(f[j] - p.mode(other)[0]) > 2.0
 
 
+@pytest.mark.slow
 def test_truth_files(tiny):
     p, _m, d = tiny["params"], tiny["model"], tiny["dir"]
     assert tiny["table"] == {"f_fr_hz": 30.0, "audio_lag_s": 0.127, "modes_hz": {"direct": 58.6, "shadow": 55.0}}
@@ -168,6 +172,7 @@ def test_the_orchestrator_writes_a_c2_contest(tmp_path):
     assert io.probe(spec.video).n_frames == 30
 
 
+@pytest.mark.slow
 def test_the_papers_unfolding_finds_s_minus_1_n_2_on_both_views(tiny):
     """Sec. 4.2 steps (a)-(d) on the measured columns: only f = -f_alias + 2 f_fr recombines an in-phase ODS."""
     from scipy.signal import hilbert

@@ -136,6 +136,7 @@ def contests(synthetic_contest):
     return {p: synthetic_contest(p, seed=SEED) for p in TINY}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", TINY)
 def test_truth_consistent(contests, preset):
     folder, want = contests[preset], EXPECT[variant_of(preset)]
@@ -203,6 +204,7 @@ def rows(contests, tmp_path_factory):
     return {p: run_rows(folder, matrix.DEFAULT_SOLVERS, runs / p) for p, folder in contests.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", C1_SOLVERS)
 @pytest.mark.parametrize("preset", TINY)
 def test_c1_baseline_on_variant(rows, preset, solver):
@@ -211,6 +213,7 @@ def test_c1_baseline_on_variant(rows, preset, solver):
     assert row["pass"]  # the issue's target too
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", TINY)
 def test_c2_baseline_on_variant(rows, preset):
     row = rows[preset]["c2_unfold"]
@@ -218,6 +221,7 @@ def test_c2_baseline_on_variant(rows, preset):
     assert row["pass"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", ["tiny", "ltr60-tiny"])
 def test_baselines_read_a_video_stored_as_the_phone_writes_it(synthetic_contest, tmp_path, preset):
     """--storage sensor: landscape sensor frames plus a display rotation (270 for rtl, 90 for ltr), the same bounds."""
@@ -242,6 +246,7 @@ def _survishno_f_sh(track, geo, fits, direction):
     return 30.0 * geo.width / SURVISHNO_READOUT_FRACTION, {}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("assume", ["rtl", "f_sh"])
 @pytest.mark.parametrize("preset", ["ltr60-tiny", "pal25-tiny"])
 def test_c1_bounds_fail_a_solver_assuming_the_survishno_camera(contests, tmp_path, monkeypatch, preset, assume):
@@ -256,6 +261,7 @@ def test_c1_bounds_fail_a_solver_assuming_the_survishno_camera(contests, tmp_pat
         assert c1_failures(broken[solver]), solver
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", TINY)
 def test_c1_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(contests, tmp_path, monkeypatch, preset):
     """The singular feature unwrapped modulo ``1/B`` (as a blade): aliased by the wagon wheel, E 0.8-0.9."""
@@ -266,6 +272,7 @@ def test_c1_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(contes
     assert c1_failures(row)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", ["ltr60-tiny", "pal25-tiny"])
 def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, preset):
     from solvers.lib import c2_core
@@ -278,6 +285,7 @@ def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, p
 # ------------------------------------------------------------------------------- a known failure, fixed
 
 
+@pytest.mark.slow
 def test_c1_baselines_on_a_strong_ellipse(synthetic_contest, tmp_path):
     """A 6 % ellipse (noisy-tiny at scale 0.2, seed 0): once a known failure (direction vote -0.23,
     f_sh 3 077 Hz for 7 021, E 32 % / 32 % / 62 %), fixed by sampling the singular mark's rings on
