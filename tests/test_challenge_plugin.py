@@ -44,6 +44,7 @@ def _harness(*args, cwd: Path):
     return run_harness(*args, cwd=cwd, env={"HARNESS_CHALLENGE_PATH": str(PLUGINS)})
 
 
+@pytest.mark.slow
 def test_a_third_challenge_dropped_into_the_search_path_runs_end_to_end(tmp_path):
     contest = tmp_path / "contest"
     run = _harness("synth", contest, "--preset", "tiny", "--challenge", "led", cwd=tmp_path)

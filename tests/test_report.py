@@ -54,6 +54,7 @@ def _run_chromium(chromium: str, url: str, *extra: str) -> subprocess.CompletedP
             capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.needs_browser
 def test_the_report_in_headless_chromium(report, chromium, tmp_path):
     url = report.resolve().as_uri()
@@ -81,6 +82,7 @@ def test_the_report_in_headless_chromium(report, chromium, tmp_path):
         shutil.copy(shot, keep)
 
 
+@pytest.mark.slow
 def test_per_team_plots_for_the_best_only_and_every_team_in_the_overview(tmp_path):
     from harness import report
 
@@ -127,6 +129,7 @@ def wide_report(tmp_path_factory):
     return write_results(records, [refs, truth], subs.parent / "results", title="wide report")["report.html"]
 
 
+@pytest.mark.slow
 @pytest.mark.needs_browser
 def test_the_report_fits_a_1400_px_window_with_reasons_across_their_rows(wide_report, chromium, tmp_path):
     import json

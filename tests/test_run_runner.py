@@ -177,6 +177,7 @@ def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
         assert not team_dir.exists() or list(team_dir.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_no_sandbox_runs_unconfined_but_limited(tmp_path):
     contest = make_contest(tmp_path)
     team = make_team(tmp_path, "good", GOOD_C1 + "import time\ndef solve_c2(video, out_dir):\n    time.sleep(30)\n")
@@ -185,6 +186,7 @@ def test_no_sandbox_runs_unconfined_but_limited(tmp_path):
     assert leftover_cgroups(os.getpid()) == []
 
 
+@pytest.mark.slow
 def test_sandbox_unavailable_is_refused_with_install_hint(tmp_path, monkeypatch):
     contest = make_contest(tmp_path)
     team = make_team(tmp_path, "good", GOOD_C1)

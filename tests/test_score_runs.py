@@ -61,6 +61,7 @@ def test_code_submissions_are_run_then_scored(contest, tmp_path):
     assert again.returncode == 1
 
 
+@pytest.mark.slow
 def test_a_missing_contest_video_rejects_the_code_team_only(contest, tmp_path):
     bare = tmp_path / "bare"
     shutil.copytree(contest, bare, ignore=shutil.ignore_patterns("videos"))
@@ -80,6 +81,7 @@ def test_a_missing_contest_video_rejects_the_code_team_only(contest, tmp_path):
     assert "baselines not run on c1" in out.stdout
 
 
+@pytest.mark.slow
 def test_a_code_submissions_estimates_and_centre_track_are_kept_and_scored(contest, tmp_path):
     subs = tmp_path / "submissions"
     team = subs / "estimator"

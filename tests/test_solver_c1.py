@@ -53,6 +53,7 @@ def analyses(contest):
     return {1: analyse(video, n_rings=1), c1_best.N_RINGS: analyse(video, n_rings=c1_best.N_RINGS, quadratic=True)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", SOLVERS, ids=lambda s: s.NAME)
 def test_solver_writes_outputs_within_bound(solver, contest, tmp_path):
     video, frames, truth = contest
@@ -70,12 +71,14 @@ def test_solver_writes_outputs_within_bound(solver, contest, tmp_path):
     assert (tmp_path / "C1_centre.csv").exists()
 
 
+@pytest.mark.slow
 def test_streaming_fits_equal_the_fits_after_the_stream(analyses):
     a = analyses[c1_best.N_RINGS]
     again = lattice_fits(a.track, a.geo, quadratic=True)
     assert np.array_equal(again.theta, a.fits.theta) and np.array_equal(again.curv, a.fits.curv)
 
 
+@pytest.mark.slow
 def test_estimated_parameters_and_centre(analyses, contest):
     video, frames, truth = contest
     a = analyses[c1_best.N_RINGS]
@@ -86,6 +89,7 @@ def test_estimated_parameters_and_centre(analyses, contest):
     assert np.median(err) < 0.6
 
 
+@pytest.mark.slow
 def test_single_frame_needs_the_right_f_sh_and_direction(analyses, contest):
     _, frames, _ = contest
     a = analyses[1]
@@ -101,6 +105,7 @@ def test_single_frame_needs_the_right_f_sh_and_direction(analyses, contest):
     assert np.sum((c1_single_frame.single_frame_ias(a) - signed_ref) ** 2) / np.sum(signed_ref ** 2) < 0.01
 
 
+@pytest.mark.slow
 def test_recursive_must_unfold_the_wagon_wheel(analyses, contest):
     _, frames, _ = contest
     ref = np.abs(frames["ias_hz"])
@@ -108,6 +113,7 @@ def test_recursive_must_unfold_the_wagon_wheel(analyses, contest):
     assert naive > 20
 
 
+@pytest.mark.slow
 def test_frame_to_frame_samples_the_angle_law_at_the_feature_s_own_time(analyses, contest, monkeypatch):
     """Each frame's feature angle lies on the true angle law at ``t_j + i / f_sh`` (rms 0.0055 rev measured),
     not at the frame time ``t_j`` (rms 0.056 rev: half a frame at the fan's speed). The IAS, a difference
@@ -129,6 +135,7 @@ def test_frame_to_frame_samples_the_angle_law_at_the_feature_s_own_time(analyses
     assert rms_off_the_law(analyses[1]) > bound
 
 
+@pytest.mark.slow
 def test_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(analyses, contest, monkeypatch):
     """The feature's angle unwrapped modulo ``1/B`` as if it were a blade: the wagon wheel aliases it (E 92 %)."""
     _, frames, _ = contest
@@ -137,6 +144,7 @@ def test_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(analyses,
     assert e > 10 * BOUNDS["c1_frame_to_frame"], e
 
 
+@pytest.mark.slow
 def test_best_beats_the_paper_single_frame(analyses, contest):
     _, frames, _ = contest
     ref = np.abs(frames["ias_hz"])
@@ -156,6 +164,7 @@ VARIANTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     params = dataclasses.replace(synth_c1.params_for("tiny", duration_s=3.6), **VARIANTS[variant])
@@ -171,6 +180,7 @@ def test_camera_and_fan_parameters_are_estimated(variant, tmp_path):
     assert error_pct(c1_frame_to_frame.frame_to_frame_ias(f2f)[0], ref) < BOUNDS["c1_frame_to_frame"]
 
 
+@pytest.mark.slow
 def test_strong_ellipse_keeps_the_singular_mark(tmp_path):
     """A 6 % ellipse (noisy-tiny's view at scale 0.2, 2.5 s): the mark's rings are circles on the rotor.
 
@@ -192,6 +202,7 @@ def test_strong_ellipse_keeps_the_singular_mark(tmp_path):
     assert error_pct(c1_best.best_ias(a)[0], np.abs(frames["ias_hz"])) < BOUNDS["c1_best"]
 
 
+@pytest.mark.slow
 def test_numpy_model_fan_other_geometry(tmp_path):
     """The test model's fan (narrower blades, other radii, holes and stain elsewhere) is read as well,
     beside a bright object larger than the rotor."""

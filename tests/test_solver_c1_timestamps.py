@@ -33,6 +33,8 @@ import pytest
 from solvers import c1_best, c1_frame_to_frame, c1_recursive, c1_single_frame
 from solvers.lib import c1_speed
 
+pytestmark = pytest.mark.slow  # each test synthesises or shares a contest with wandering frame times, and solves it
+
 #: E bounds (a fraction) on the wandering tiny contest: ~7-10x the measured figures.
 BOUND_E = {"c1_best": 1e-5, "c1_recursive": 3e-5, "c1_frame_to_frame": 5e-4}
 SOLVERS = {"c1_best": c1_best, "c1_recursive": c1_recursive, "c1_frame_to_frame": c1_frame_to_frame}

@@ -115,6 +115,7 @@ def video(tmp_path_factory):
     return render_video(d / "C2.mp4", sims, truth, height=224), truth
 
 
+@pytest.mark.slow
 def test_video_end_to_end(video, tmp_path):
     path, truth = video
     c2_unfold.solve_c2(path, tmp_path)
@@ -136,6 +137,7 @@ def test_video_end_to_end(video, tmp_path):
     assert set(view) == {"direct", "shadow"}
 
 
+@pytest.mark.slow
 def test_a_beam_outgrowing_the_narrow_crop_is_read_again_with_the_full_crop(tmp_path):
     # far from resonance at the start (64 Hz), the band is thin; at resonance the beam swings beyond it
     sims, truth = simulate_views(amp_px=0.25, noise_px=0.0, n_image_columns=128, duration_s=20.0,
@@ -150,6 +152,7 @@ def test_a_beam_outgrowing_the_narrow_crop_is_read_again_with_the_full_crop(tmp_
     assert doc["shutter_hz"] == pytest.approx(truth.f_sh_hz, rel=0.01)
 
 
+@pytest.mark.slow
 def test_cli(video, tmp_path, capsys):
     path, _ = video
     assert c2_unfold.main(["--video", str(path), "--out", str(tmp_path)]) == 0

@@ -26,6 +26,7 @@ def test_mode_shape_is_the_cantilever_second_mode():
     assert 1 + np.cos(beam.BETA_L_MODE2) * np.cosh(beam.BETA_L_MODE2) == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_modal_response_matches_a_reference_integrator_through_a_frequency_step():
     f0, zeta = 58.6, 0.005
     knots = ((0.0, 60.0), (0.3, 60.0), (0.3, 58.6), (1.0, 57.0))  # a jump then a sweep

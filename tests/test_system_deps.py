@@ -77,6 +77,7 @@ def test_silent_when_everything_is_there(tmp_path):
     assert (done.returncode, done.stdout, done.stderr) == (0, "", "")
 
 
+@pytest.mark.slow
 def test_sandbox_tests_fail_without_bubblewrap_unless_skipped_by_name(bare_path):
     """tests/conftest.py: a ``needs_sandbox`` test fails with the script's line; HARNESS_SKIP_SANDBOX_TESTS=1 skips."""
     pytest_argv = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q",
