@@ -10,25 +10,20 @@ one would fail if the team's failure mode went away.
 import importlib.util
 import json
 import shutil
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from harness.synth.contest import synthesize
+from harness_cli import run_harness
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMOS = sorted(p for p in (ROOT / "submissions").glob("demo_*") if p.is_dir())
 
 
 @pytest.fixture(scope="module")
-def contest(tmp_path_factory):
-    folder = synthesize(tmp_path_factory.mktemp("contest"), "tiny", seed=0)
-    subprocess.run([sys.executable, "-m", "harness", "references", str(folder)], check=True, capture_output=True)
-    return folder
+def contest(tiny_contest):
+    return tiny_contest
 
 
 @pytest.fixture(scope="module")
@@ -37,10 +32,8 @@ def scored(contest, tmp_path_factory):
     work = tmp_path_factory.mktemp("demo_runs")
     for demo in DEMOS:
         shutil.copytree(demo, work / "submissions" / demo.name)
-    out = subprocess.run([sys.executable, "-m", "harness", "score", str(work / "submissions"),
-                          "--contest", str(contest), "--references", str(contest / "references"),
-                          "--no-baselines", "--runs", str(work / "runs"), "--out", str(work / "results"),
-                          "--no-report"], capture_output=True, text=True, cwd=work)
+    out = run_harness("score", work / "submissions", "--contest", contest, "--references", contest / "references",
+                      "--no-baselines", "--runs", work / "runs", "--out", work / "results", "--no-report", cwd=work)
     assert out.returncode == 1, out.stderr       # demo_broken is rejected, on purpose
     records = json.loads((work / "results" / "scores.json").read_text())["records"]
     return {(r["team"], r["challenge"]): r for r in records}, out.stdout
@@ -62,6 +55,7 @@ def _c1(scored, team):
     return record
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_no_unfold_is_aliased(scored):
     record = _c1(scored, "demo_no_unfold")
@@ -70,6 +64,7 @@ def test_no_unfold_is_aliased(scored):
         assert record[basis]["e_at_lag"] > 0.5       # no lag explains it
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_causal_lowpass_is_late(scored):
     record = _c1(scored, "demo_causal_lowpass")
@@ -79,6 +74,7 @@ def test_causal_lowpass_is_late(scored):
         assert record[basis]["e"] < 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_no_rolling_shutter_fluctuates(scored):
     record = _c1(scored, "demo_no_rolling_shutter")
@@ -88,6 +84,7 @@ def test_no_rolling_shutter_fluctuates(scored):
         assert record[basis]["e"] > 10 * causal[basis]["e_at_lag"]
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_stain_smallest_step(scored):
     """At the tiny contest's 9 rev/s the read step stays under half a turn: only flutter and the autofocus blur.
@@ -99,6 +96,7 @@ def test_stain_smallest_step(scored):
         assert 0.02 < record[basis]["e"] < 0.12      # measured 5.7 %
 
 
+@pytest.mark.slow
 def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     """The same tracked angles, each put at its column's exposure time (truth f_sh): E drops (docs/demo-submissions.md)."""
     spec = importlib.util.spec_from_file_location("demo_no_rs", ROOT / "submissions" / "demo_no_rolling_shutter" / "solver.py")
@@ -122,6 +120,7 @@ def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     assert as_read > 0.02 and corrected < 0.6 * as_read
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     records, printed = scored
@@ -134,6 +133,7 @@ def test_broken_is_rejected_and_table2_fills_its_bins(scored):
     assert "contributions rejected            1" in printed
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_c2_reports_the_aliased_frequencies(scored):
     record = scored[0][("demo_c2_aliased", "c2")]
