@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from harness_cli import run_harness
 
+from solvers.lib.c1_stain import still_geometry
+
 ROOT = Path(__file__).resolve().parents[1]
 DEMOS = sorted(p for p in (ROOT / "submissions").glob("demo_*") if p.is_dir())
 
@@ -107,7 +109,7 @@ def test_no_rolling_shutter_error_is_the_rolling_shutter(contest):
     assert params["scan_direction"] == "rtl"
     truth = np.loadtxt(contest / "truth" / "C1_frames.csv", delimiter=",", skiprows=1)
     t, ref = truth[:, 1], truth[:, 4]
-    cx, _, radius = solver._geometry(video)
+    cx, _, radius = still_geometry(video)
     theta = solver._track(video)
     x = cx + solver.BLADE_RING * radius * np.cos(2 * np.pi * theta)
     t_col = t + (params["width_px"] - 1 - x) / params["f_sh_hz"]

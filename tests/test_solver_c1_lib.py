@@ -191,3 +191,20 @@ def test_the_recursion_predicts_with_the_real_time_steps():
         assert np.allclose(unwrapped - unwrapped[0], theta - theta[0], atol=1e-9)
     # predicted by the previous increment (frames taken 1/f_fr apart), the recursion slips
     assert not np.allclose(unwrap_seeded(wrapped, period, no_seeds) - wrapped[0], theta - theta[0], atol=1e-3)
+
+
+def test_the_stain_follower_tracks_a_peak_across_wraps_and_coasts_when_it_fades():
+    from solvers.lib.c1_stain import N_PHI, StainFollower, wrap_rev
+
+    step_rev = 0.23                                   # more than a fifth of a turn per frame: wraps often
+    k = np.arange(N_PHI)
+    follower = StainFollower()
+    for j in range(40):
+        faint = j == 25                               # the stain lost; a faint spot 0.1 rev off: coast
+        centre = (0.1 + j * step_rev + (0.1 if faint else 0.0)) % 1.0 * N_PHI
+        d = wrap_rev((k - centre) / N_PHI) * N_PHI
+        follower.update((0.3 if faint else 1.0) * np.exp(-0.5 * (d / 4.0) ** 2))
+    angles = np.array(follower.angles_rev)
+    expected = 0.1 + np.arange(40) * step_rev
+    np.testing.assert_allclose(angles, expected, atol=1.0 / N_PHI)
+    assert np.all(np.abs(wrap_rev(np.linspace(-3, 3, 101))) <= 0.5)

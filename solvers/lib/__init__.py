@@ -11,6 +11,8 @@ One module per concern (``docs/adding-a-solver.md`` lists what a team may import
   unfolding, IAS per frame (Sec. 3.3-3.4);
 - :mod:`solvers.lib.c1_pipeline`: what the C1 baselines share: :func:`~solvers.lib.c1_pipeline.analyse`
   and :func:`~solvers.lib.c1_pipeline.write_outputs` (``C1.csv``, ``C1_centre.csv``, ``C1.json``);
+- :mod:`solvers.lib.c1_stain`: a first attempt's tools: rings sampled with OpenCV, the rotor from the
+  still start, the stain (M2) followed frame to frame (Sec. 3.3.1); the demo teams use it;
 - :mod:`solvers.lib.c2_core`: the C2 unfolding on beam-position matrices (Sec. 4.2).
 
 Every name without a leading underscore is public: documented, tested, and kept

@@ -18,43 +18,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from harness import io
+from solvers.lib.c1_stain import N_PHI, ring_samples, still_geometry, write_c1_csv
 
 NAME = "Demo: blades without wagon-wheel unfolding"
 METHOD = "blade pattern phase (10th harmonic of the blade ring), smallest step from frame to frame: aliased"
 PAPER_SECTION = "3.3.1"
 
-N_PHI = 720                  # samples per revolution on the ring
-STILL_FRAMES = 10            # the fan is still at the start: geometry from there
 BLADE_RING = 0.8             # relative radius of the blade ring
 N_BLADES = 10
 
 
-def _ring(gray: np.ndarray, cx: float, cy: float, radii) -> np.ndarray:
-    """Bilinear samples along circles (rows: radii, columns: N_PHI angles counter-clockwise, y up)."""
-    phi = np.arange(N_PHI) / N_PHI
-    r = np.asarray(radii, dtype=float)[:, None]
-    mx = (cx + r * np.cos(2 * np.pi * phi)).astype(np.float32)
-    my = (cy - r * np.sin(2 * np.pi * phi)).astype(np.float32)
-    return cv2.remap(gray.astype(np.float32), mx, my, cv2.INTER_LINEAR)
-
-
-def _geometry(video: Path) -> tuple[float, float, float]:
-    """Centre (x, y) and radius of the rotor, px: the bright area of the mean still frame."""
-    frames = [g.astype(float) for _, _, g in io.iter_frames(video, gray=True, stop=STILL_FRAMES)]
-    mean = np.mean(frames, axis=0).astype(np.uint8)
-    _, mask = cv2.threshold(mean, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    ys, xs = np.nonzero(mask)
-    cx, cy = xs.mean(), ys.mean()
-    return float(cx), float(cy), float(np.percentile(np.hypot(xs - cx, ys - cy), 99.5))
-
-
 def _blade_phase(gray: np.ndarray, cx: float, cy: float, radius: float) -> float:
     """Phase of the blade pattern on the ring, rev, modulo 1 / N_BLADES."""
-    profile = _ring(gray, cx, cy, [BLADE_RING * radius])[0]
+    profile = ring_samples(gray, cx, cy, [BLADE_RING * radius])[0]
     phi = np.arange(N_PHI) / N_PHI
     harmonic = np.sum(profile * np.exp(-2j * np.pi * N_BLADES * phi))
     return float(np.angle(harmonic) / (2 * np.pi * N_BLADES))
@@ -62,7 +41,7 @@ def _blade_phase(gray: np.ndarray, cx: float, cy: float, radius: float) -> float
 
 def _track(video: Path) -> np.ndarray:
     """The blade pattern's angle (rev) per frame, every step the smallest one modulo 1 / N_BLADES."""
-    cx, cy, radius = _geometry(video)
+    cx, cy, radius = still_geometry(video)
     period = 1.0 / N_BLADES
     phases = np.array([_blade_phase(g, cx, cy, radius) for _, _, g in io.iter_frames(video, gray=True)])
     steps = (np.diff(phases) + period / 2) % period - period / 2
@@ -75,5 +54,4 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     theta = _track(video)
     n = min(len(t), len(theta))
     omega = np.gradient(theta[:n], t[:n])
-    rows = "".join(f"{a:.6f},{b:.6f}\n" for a, b in zip(t[:n], omega))
-    (out_dir / "C1.csv").write_text("t,ias_hz\n" + rows)
+    write_c1_csv(out_dir, t[:n], omega)

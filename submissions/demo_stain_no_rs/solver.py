@@ -22,60 +22,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from harness import io
+from solvers.lib.c1_stain import N_PHI, stain_score, still_geometry, wrap_rev, write_c1_csv
 
 NAME = "Demo: stain by its smallest step (rolling shutter ignored)"
 METHOD = "stain (M2) found each frame, smallest step in [-0.5, 0.5) rev: the rolling shutter makes it alias near 14 rev/s"
 PAPER_SECTION = "3.3.1"
 
-N_PHI = 720                  # samples per revolution on a ring
-STILL_FRAMES = 10            # the fan is still at the start: geometry from there
-STAIN_RING = (0.37, 0.41)    # relative radii sampled for the stain (read off the first frame)
-
-
-def _wrap(a):
-    """Angle(s) in rev to [-0.5, 0.5)."""
-    return (np.asarray(a) + 0.5) % 1.0 - 0.5
-
-
-def _ring(gray: np.ndarray, cx: float, cy: float, radii) -> np.ndarray:
-    """Bilinear samples along circles (rows: radii, columns: N_PHI angles counter-clockwise, y up)."""
-    phi = np.arange(N_PHI) / N_PHI
-    r = np.asarray(radii, dtype=float)[:, None]
-    mx = (cx + r * np.cos(2 * np.pi * phi)).astype(np.float32)
-    my = (cy - r * np.sin(2 * np.pi * phi)).astype(np.float32)
-    return cv2.remap(gray.astype(np.float32), mx, my, cv2.INTER_LINEAR)
-
-
-def _geometry(video: Path) -> tuple[float, float, float]:
-    """Centre (x, y) and radius of the rotor, px: the bright area of the mean still frame."""
-    frames = [g.astype(float) for _, _, g in io.iter_frames(video, gray=True, stop=STILL_FRAMES)]
-    mean = np.mean(frames, axis=0).astype(np.uint8)
-    _, mask = cv2.threshold(mean, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    ys, xs = np.nonzero(mask)
-    cx, cy = xs.mean(), ys.mean()
-    return float(cx), float(cy), float(np.percentile(np.hypot(xs - cx, ys - cy), 99.5))
-
-
-def _stain_score(gray: np.ndarray, cx: float, cy: float, radius: float) -> np.ndarray:
-    """Darkness along the stain's ring, local (the lighting gradient and the hub level removed)."""
-    dark = -_ring(gray, cx, cy, np.linspace(*STAIN_RING, 3) * radius).sum(axis=0)
-    tiled = np.tile(dark, 3)[None, :]
-    local = cv2.GaussianBlur(tiled, (0, 0), 3) - cv2.GaussianBlur(tiled, (0, 0), 40)
-    return local.ravel()[N_PHI:2 * N_PHI]
-
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """C1.csv: the stain's speed at every frame time."""
     t = io.frame_times_s(video)
-    cx, cy, radius = _geometry(video)
-    found = np.array([np.argmax(_stain_score(g, cx, cy, radius)) / N_PHI
+    cx, cy, radius = still_geometry(video)
+    found = np.array([np.argmax(stain_score(g, cx, cy, radius)) / N_PHI
                       for _, _, g in io.iter_frames(video, gray=True)])
-    theta = np.concatenate([found[:1], found[0] + np.cumsum(_wrap(np.diff(found)))])
+    theta = np.concatenate([found[:1], found[0] + np.cumsum(wrap_rev(np.diff(found)))])
     n = min(len(t), len(theta))
     omega = np.gradient(theta[:n], t[:n])
-    rows = "".join(f"{a:.6f},{b:.6f}\n" for a, b in zip(t[:n], omega))
-    (out_dir / "C1.csv").write_text("t,ias_hz\n" + rows)
+    write_c1_csv(out_dir, t[:n], omega)
