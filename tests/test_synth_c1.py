@@ -32,13 +32,14 @@ def decoded_frame(path, j: int) -> np.ndarray:
 
 
 def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, direction: str,
-                             r_rel: float = 0.8, t_j: float | None = None) -> np.ndarray:
+                             r_rel: float = 0.8, t_j: float | None = None, camera=None) -> np.ndarray:
     """Blade edges found along a circle of the rotor plane, minus where the angle law puts them.
 
     The circle (radius ``r_rel`` R, through the perspective ellipse, about the truth centre) is
     sampled densely; each threshold crossing's image angle, at its column's time under the
     assumed ``f_sh_hz`` and ``direction`` (from the frame time ``t_j``, default ``j / f_fr``), is
     turned into a rotor-frame angle and compared with the nearest blade edge of the same kind.
+    With ``camera`` (a :class:`harness.synth.camera.CameraMotion`) the circle is seen through it.
     """
     law = c1.angle_law(p)
     centre = c1.centre_law(p)
@@ -52,6 +53,8 @@ def blade_edge_residuals_rev(p, gray: np.ndarray, j: int, *, f_sh_hz: float, dir
     for _ in range(3):  # the centre moves during the scan: take it at each point's column time
         cx, cy = centre(t_col)
         xs, ys = cx + offs[0], cy - offs[1]  # image y is down
+        if camera is not None:
+            xs, ys = camera.to_image(xs, ys, t_col)
         t_col = t_j + scan[np.clip(np.rint(xs).astype(int), 0, p.width_px - 1)] / f_sh_hz
     values = cv2.remap(gray.astype(np.float32), xs.astype(np.float32)[None, :], ys.astype(np.float32)[None, :],
                        cv2.INTER_LINEAR)[0]

@@ -30,12 +30,15 @@ import numpy as np
 from harness import atomic
 from harness.conventions import (SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION,
                                  check_stored_rotation, mean_speed_over_frames_hz)
-from harness.synth import phone, zebra
+from harness.synth import camera, phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
 from harness.synth.speed_profile import AngleLaw, drill_knots
 
 #: The paper's frame: 1080 columns (scanned) by 1920 rows, portrait.
 FULL_WIDTH_PX, FULL_HEIGHT_PX = 1080, 1920
+#: What is behind the fan: ``plain`` black (the paper's video), or ``checker`` strips above and below the
+#: rotor, static in the scene, that show the camera's own motion.
+BACKGROUNDS = ("plain", "checker")
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,13 @@ class C1Params:
     orbit_aspect: float = 0.8
     shift_x_px_per_hz: float = -0.1
     drift_y_px_per_s: float = 0.08
+    # hand-held camera (harness.synth.camera): each axis's shift and the roll about the optical axis are
+    # band-limited random motions, evaluated at every column's time; the checker background shows them
+    shake_rms_px: float = 0.0
+    shake_band_hz: tuple[float, float] = (2.0, 8.0)
+    roll_rms_deg: float = 0.0
+    roll_band_hz: tuple[float, float] = (0.5, 5.0)
+    background: str = "plain"
     # autofocus episode: Gaussian blur ramping in and out
     autofocus_start_s: float = 21.3
     autofocus_duration_s: float = 1.1
@@ -135,6 +145,8 @@ class C1Params:
         check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
         if self.width_px % 2 or self.height_px % 2 or self.width_px < 2 or self.height_px < 2:
             raise ValueError(f"frame size must be even (H.264 4:2:0), not {self.width_px}x{self.height_px}")
+        if self.background not in BACKGROUNDS:
+            raise ValueError(f"background must be one of {BACKGROUNDS}, not {self.background!r}")
         if self.n_blades < 1 or self.n_holes < 0 or self.zebra_marks < 2:
             raise ValueError("need n_blades >= 1, n_holes >= 0 and zebra_marks >= 2")
         if not (self.f_fr_hz > 0 and self.f_sh_hz > 0 and self.duration_s > 0):
@@ -233,7 +245,7 @@ class Preset:
 
 
 #: Pixel sizes of :class:`C1Params` given at scale 1 and multiplied by the scale.
-SCALED_KNOBS = ("orbit_px", "shift_x_px_per_hz", "drift_y_px_per_s", "autofocus_sigma_px")
+SCALED_KNOBS = ("orbit_px", "shift_x_px_per_hz", "drift_y_px_per_s", "autofocus_sigma_px", "shake_rms_px")
 TINY_SCALE = 128.0 / FULL_WIDTH_PX
 _TINY_FLOORS = {"autofocus_start_s": 2.4, "autofocus_duration_s": 0.5, "autofocus_ramp_s": 0.15,
                 "orbit_ref_hz": 9.0, "orbit_px": 0.5, "drift_y_px_per_s": 0.1, "autofocus_sigma_px": 1.5}
@@ -339,11 +351,18 @@ def centre_law(params: C1Params) -> Callable[[np.ndarray], tuple[np.ndarray, np.
     return centre_px
 
 
+def camera_law(params: C1Params, seed: int) -> camera.CameraMotion:
+    """The hand-held camera's motion of ``params`` and ``seed`` (about the frame's centre)."""
+    return camera.camera_motion(params.shake_rms_px, params.shake_band_hz, params.roll_rms_deg, params.roll_band_hz,
+                                (params.width_px / 2.0, params.height_px / 2.0), seed)
+
+
 def renderer(params: C1Params, seed: int) -> FanRenderer:
     """The frame renderer of ``params`` (``.frame(j)`` gives frame ``j`` as uint8 RGB)."""
     law = angle_law(params)
     return FanRenderer(params, law, law.speed_hz, centre_law(params), seed,
-                       phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed))
+                       phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed),
+                       camera=camera_law(params, seed))
 
 
 def tape_widths_rev(params: C1Params, seed: int) -> np.ndarray:
@@ -385,7 +404,8 @@ def _csv(path: Path, header: str, columns: list[np.ndarray], fmts: list[str]) ->
 
 def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: np.ndarray,
                 widths_rev: np.ndarray) -> None:
-    """Write ``C1_frames.csv``, ``C1_angle.csv``, ``C1_centre.csv``, ``C1_edges.csv`` and ``C1_params.json``."""
+    """Write ``C1_frames.csv``, ``C1_angle.csv``, ``C1_centre.csv``, ``C1_camera.csv``, ``C1_edges.csv`` and
+    ``C1_params.json``."""
     truth_dir = Path(truth_dir)
     law = angle_law(params)
     j = np.arange(params.n_frames)
@@ -395,8 +415,12 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
          ["%d", "%.9f", "%.12f", "%.9f", "%.9f"])
     t_ms = np.arange(int(np.floor(params.n_frames / params.f_fr_hz * 1000.0)) + 1) / 1000.0
     _csv(truth_dir / "C1_angle.csv", "t,theta_rev", [t_ms, law(t_ms)], ["%.3f", "%.12f"])
-    cx, cy = centre_law(params)(t)
+    motion = camera_law(params, seed)
+    cx, cy = motion.to_image(*centre_law(params)(t), t)
     _csv(truth_dir / "C1_centre.csv", "j,t,x_px,y_px", [j, t, cx, cy], ["%d", "%.9f", "%.6f", "%.6f"])
+    _csv(truth_dir / "C1_camera.csv", "j,t,shift_x_px,shift_y_px,roll_deg,roll_rate_hz",
+         [j, t, motion.shift_x_px(t), motion.shift_y_px(t), np.degrees(motion.roll_rad(t)),
+          motion.roll_rad.rate(t) / (2 * np.pi)], ["%d", "%.9f", "%.6f", "%.6f", "%.9f", "%.9f"])
     edges, white = zebra.edge_angles_rev(widths_rev, duty=params.tape_duty, phase_rev=params.tape_phase_rev)
     level = zebra.ttl_level_at(law(edge_times_s + 1e-9), edges, white)
     _csv(truth_dir / "C1_edges.csv", "t,level_after", [edge_times_s, level], ["%.12f", "%d"])
@@ -410,7 +434,11 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
         "blade_edges_rev_at_0.8R": {"ccw": [float(a) for a in ccw], "cw": [float(a) for a in cw]},
         "angle_law": "theta = theta0 + ripple_rel/(2 pi) sin(2 pi (theta0 + ripple_phase_rev)), "
                      "theta0 = integral of the piecewise-linear speed_knots",
-        "centre_track": "truth/C1_centre.csv (centre at the frame time t_j, image px, y down)",
+        "centre_track": "truth/C1_centre.csv (centre at the frame time t_j, image px, y down, the camera's "
+                        "motion included)",
+        "camera_track": "truth/C1_camera.csv (the camera's shift, px, and roll, degrees counter-clockwise as "
+                        "displayed, about the frame's centre, at t_j; the roll adds roll_rate_hz to every "
+                        "apparent angular speed; ias_hz is the fan's own)",
         "column_time": "t_ij = t_j + i / f_sh_hz, i counted in scan_direction, t_j the frame time of "
                        "C1_frames.csv (j / f_fr_hz unless frame_jitter_s > 0); t_ij is the middle of the column's "
                        "exposure",

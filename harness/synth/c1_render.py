@@ -15,8 +15,13 @@ rotor's bounding box, at its column's exposure time ``t_ij`` (rolling shutter,
 centre at that time (undoing the perspective ellipse), its angle is reduced by
 ``theta(t_ij)`` and the texture is sampled there with :func:`cv2.remap`.
 An exposure time smears the texture along the angle (a box of
-``|omega| * exposure_s`` rev). Lighting, autofocus blur, sensor noise and 8-bit
-quantisation are applied last.
+``|omega| * exposure_s`` rev, the camera's roll rate included; the camera's
+shift during an exposure, below 0.2 px for 10 px RMS at 8 Hz and 1/4000 s, is
+not smeared). A hand-held camera (:mod:`harness.synth.camera`) moves the whole
+scene at each column's time: the rotation centre and, with the checker
+background, the static strips above and below the rotor; its roll turns the
+rotor's apparent angle as well. Lighting, autofocus blur, sensor noise and
+8-bit quantisation are applied last.
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ from harness.conventions import scan_index
 TEXTURE_DR_PX = 0.5
 #: Width of the anti-aliasing ramp of every edge, px.
 AA_PX = 1.0
+#: The checker background's grey (8-bit DN, RGB).
+GREY_RGB = (120.0, 120.0, 118.0)
 
 
 def _coverage(sd_px: np.ndarray) -> np.ndarray:
@@ -148,9 +155,14 @@ class FanRenderer:
         ``centre_px(t_s) -> (x, y)``: the rotation centre in image pixels (y down) at times ``t_s``.
     seed : int
         Noise seed; frame ``j`` draws from ``default_rng([seed, 0xC1, j])``.
+    frame_times_s : ndarray, optional
+        The frame times ``t_j``; ``j / f_fr_hz`` if None.
+    camera : harness.synth.camera.CameraMotion, optional
+        The camera's motion; a still camera if None.
     """
 
-    def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int, frame_times_s: np.ndarray | None = None):
+    def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int, frame_times_s: np.ndarray | None = None,
+                 camera=None):
         self.p = p
         #: frame times t_j (s): j / f_fr unless the phone's are irregular
         self.t_frames = (np.arange(p.n_frames) / p.f_fr_hz if frame_times_s is None
@@ -158,6 +170,8 @@ class FanRenderer:
         self.theta_rev = theta_rev
         self.speed_hz = speed_hz
         self.centre_px = centre_px
+        self.camera = camera if camera is not None and camera.moves else None
+        self._pose, self._pose_frame = None, None
         self.seed = int(seed)
         texture = rotor_texture(p)
         self.n_ang = texture.shape[1] - 1
@@ -167,6 +181,13 @@ class FanRenderer:
         # bounding box of the rotor over the whole video (centre excursion + ellipse + margin)
         reach = p.rotor_radius_px * (1.0 + abs(p.ellipse_rel)) + p.orbit_px + abs(p.shift_x_px_per_hz) * 20 + 4
         cx0, cy0 = p.centre_x_px, p.centre_y_px
+        #: how far the camera moves any point of the frame, px (0 for a still camera)
+        self.camera_reach_px = 0.0
+        if self.camera is not None:
+            t_all = np.arange(0.0, self.t_frames[-1] + 2.0 / p.f_fr_hz, 1e-3)
+            ox, oy = self.camera.centre_px
+            self.camera_reach_px = self.camera.reach_px(t_all, np.hypot(ox, oy)) + 1.0
+            reach += self.camera.reach_px(t_all, np.hypot(cx0 - ox, cy0 - oy) + reach) + 1.0
         y_lo = cy0 - reach - max(0.0, -p.drift_y_px_per_s * p.duration_s)
         y_hi = cy0 + reach + max(0.0, p.drift_y_px_per_s * p.duration_s)
         self.x0, self.x1 = max(0, int(np.floor(cx0 - reach))), min(p.width_px, int(np.ceil(cx0 + reach)) + 1)
@@ -183,6 +204,24 @@ class FanRenderer:
         self._noise_lut = (p.noise_std_dn * norm.ppf((np.arange(256) + 0.5) / 256)).astype(np.float32)
         bg = np.asarray(p.black_rgb, dtype=np.float32)[None, :] + self._noise_lut[:, None]
         self._background_lut = np.clip(np.rint(bg), 0, 255).astype(np.uint8).reshape(256, 1, 3)
+        #: the static scene behind the rotor (float32 RGB, frame-sized), None for plain black
+        self.scene = checker_scene(p, self.y0, self.y1) if p.background == "checker" else None
+        #: the bands of rows the scene's pattern can reach through the camera (the rest is uniform black)
+        self.scene_bands: list[slice] = []
+        if self.scene is not None:
+            marked = np.any(self.scene != self.scene[0, 0], axis=(1, 2))
+            pad = int(np.ceil(self.camera_reach_px)) + 2 + int(np.ceil(3 * p.autofocus_sigma_px))
+            grown = np.convolve(marked, np.ones(2 * pad + 1), mode="same") > 0
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], grown.astype(int), [0]])))
+            self.scene_bands = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+
+    def camera_pose(self, j: int):
+        """The camera's pose at the exposure time of every column of frame ``j`` (computed once per frame)."""
+        if self._pose_frame != j:
+            p = self.p
+            self._pose = self.camera.pose(self.t_frames[j] + scan_index(p.width_px, p.scan_direction) / p.f_sh_hz)
+            self._pose_frame = j
+        return self._pose
 
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure times of the box's columns in frame ``j``."""
@@ -222,18 +261,30 @@ class FanRenderer:
         t = self.column_times_s(j)
         theta = self.theta_rev(t)
         cx, cy = self.centre_px(t)
+        mi = self.m_inv
+        if self.camera is not None:  # rotor plane = M^-1 R(-roll) (image offset): per column
+            pose = self.camera_pose(j)
+            pose = type(pose)(pose.shift_x_px[self.x0:self.x1], pose.shift_y_px[self.x0:self.x1],
+                              pose.roll_rad[self.x0:self.x1], pose.centre_px)
+            cx, cy = pose.to_image(cx, cy)
+            psi = pose.roll_rad
+            c, s = np.cos(psi).astype(np.float32), np.sin(psi).astype(np.float32)
+            mi = [[(mi[0, 0] * c - mi[0, 1] * s)[None, :], (mi[0, 0] * s + mi[0, 1] * c)[None, :]],
+                  [(mi[1, 0] * c - mi[1, 1] * s)[None, :], (mi[1, 0] * s + mi[1, 1] * c)[None, :]]]
         dx = (self.xs - cx).astype(np.float32)[None, :]
         dy = (cy.astype(np.float32)[None, :] - self.ys)  # y up
-        mi = self.m_inv
-        vx = mi[0, 0] * dx + mi[0, 1] * dy
-        vy = mi[1, 0] * dx + mi[1, 1] * dy
+        vx = mi[0][0] * dx + mi[0][1] * dy
+        vy = mi[1][0] * dx + mi[1][1] * dy
         r, phi = cv2.cartToPolar(vx, vy)
         n = self.n_ang
         # texture column of alpha = phi / 2 pi - theta, kept in [0, 2 n] by the two-turn texture
         map_x = phi * np.float32(n / (2 * np.pi))
         map_x += (n * (1.0 - np.mod(theta, 1.0))).astype(np.float32)[None, :]
         map_y = r * np.float32(1.0 / TEXTURE_DR_PX)
-        tex = self._texture_for(float(self.speed_hz(t[len(t) // 2])))
+        t_mid = t[len(t) // 2]
+        apparent_hz = self.speed_hz(t_mid) + (0.0 if self.camera is None else
+                                              self.camera.roll_rad.rate(t_mid) / (2 * np.pi))
+        tex = self._texture_for(float(apparent_hz))
         black = tuple(float(c) for c in self.p.black_rgb)
         return cv2.remap(tex, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=black)
 
@@ -252,9 +303,58 @@ class FanRenderer:
         rng = np.random.default_rng([self.seed, 0xC1, int(j)])
         shape = (p.height_px, p.width_px, 3)
         u = np.frombuffer(rng.bytes(int(np.prod(shape))), dtype=np.uint8).reshape(shape)
-        # the background is black + noise: one look-up per pixel, straight to 8 bits
+        # the background is black + noise: one look-up per pixel, straight to 8 bits; the scene's bands on top
         img = cv2.LUT(u, self._background_lut)
+        for rows in self.scene_bands:
+            band = self.scene_rows(j, rows, sigma)
+            band += cv2.LUT(np.ascontiguousarray(u[rows]), self._noise_lut)
+            np.maximum(band, 0.0, out=band)
+            img[rows] = cv2.convertScaleAbs(band)
         box += cv2.LUT(np.ascontiguousarray(u[box_slice]), self._noise_lut)
         np.maximum(box, 0.0, out=box)
         img[box_slice] = cv2.convertScaleAbs(box)  # rounds and saturates to 0..255 (box >= 0 here)
         return img
+
+    def scene_rows(self, j: int, rows: slice, sigma_px: float) -> np.ndarray:
+        """Rows ``rows`` of the static scene as frame ``j`` sees them (each column at its time): float32 RGB."""
+        p = self.p
+        if self.camera is None:
+            band = self.scene[rows].copy()
+        else:
+            xs = np.arange(p.width_px, dtype=np.float64)[None, :]
+            ys = np.arange(rows.start, rows.stop, dtype=np.float64)[:, None]
+            sx, sy = self.camera_pose(j).to_scene(xs, ys)
+            band = cv2.remap(self.scene, sx.astype(np.float32), sy.astype(np.float32), cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE)
+        if sigma_px > 0.05:  # the band is padded with black beyond the blur's reach
+            band = cv2.GaussianBlur(band, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
+        return band
+
+
+def checker_scene(p, box_y0: int, box_y1: int) -> np.ndarray:
+    """A static background: black with a strip of grey checkers above and below the rotor's box.
+
+    Each strip is a row of squares (a twelfth of the frame width) alternating
+    black and mid grey (the grey ones start at x = 0, pixel centres at integer
+    coordinates), with 1-px anti-aliased edges, a square's height away
+    from the frame's edge and from the rotor's box (so that no checker is
+    hidden by the rotor whatever the camera's motion): horizontal edges show
+    the vertical shift and the roll per column, vertical edges the horizontal
+    shift. A strip is left out where there is no room for it.
+
+    Returns
+    -------
+    ndarray, float32 (height_px, width_px, 3)
+    """
+    side = p.width_px / 12.0
+    img = np.empty((p.height_px, p.width_px, 3), np.float32)
+    img[:] = np.asarray(p.black_rgb, np.float32)
+    u = np.mod(np.arange(p.width_px, dtype=np.float64) / side, 2.0)[None, :]  # grey where u < 1
+    sd_x = np.where(u < 1.0, np.minimum(u, 1.0 - u), -np.minimum(u - 1.0, 2.0 - u)) * side
+    ys = np.arange(p.height_px, dtype=np.float64)[:, None]
+    for top in (side, box_y1 + side):
+        room = top + side + side <= box_y0 if top < box_y0 else top + 2 * side <= p.height_px
+        if room:
+            sd = np.minimum(sd_x, np.minimum(ys - top, top + side - ys))
+            _blend(img, np.clip(sd / AA_PX + 0.5, 0.0, 1.0).astype(np.float32), GREY_RGB)
+    return img
