@@ -115,6 +115,10 @@ class C1Params:
     roll_rms_deg: float = 0.0
     roll_band_hz: tuple[float, float] = (0.5, 5.0)
     background: str = "plain"
+    # mains flicker (harness.synth.lighting): the light pulses at flicker_hz by flicker_depth of its mean
+    flicker_hz: float = 100.0
+    flicker_depth: float = 0.0
+    flicker_phase_rev: float = 0.0
     # autofocus episode: Gaussian blur ramping in and out
     autofocus_start_s: float = 21.3
     autofocus_duration_s: float = 1.1
@@ -147,6 +151,8 @@ class C1Params:
             raise ValueError(f"frame size must be even (H.264 4:2:0), not {self.width_px}x{self.height_px}")
         if self.background not in BACKGROUNDS:
             raise ValueError(f"background must be one of {BACKGROUNDS}, not {self.background!r}")
+        if not 0.0 <= self.flicker_depth <= 1.0:
+            raise ValueError(f"flicker_depth must be within [0, 1], not {self.flicker_depth}")
         if self.n_blades < 1 or self.n_holes < 0 or self.zebra_marks < 2:
             raise ValueError("need n_blades >= 1, n_holes >= 0 and zebra_marks >= 2")
         if not (self.f_fr_hz > 0 and self.f_sh_hz > 0 and self.duration_s > 0):

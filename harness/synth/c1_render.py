@@ -33,6 +33,7 @@ import numpy as np
 from scipy.stats import norm
 
 from harness.conventions import scan_index
+from harness.synth.lighting import flicker_gain
 
 #: Texture radial step, px of the rotor plane.
 TEXTURE_DR_PX = 0.5
@@ -206,9 +207,11 @@ class FanRenderer:
         self._background_lut = np.clip(np.rint(bg), 0, 255).astype(np.uint8).reshape(256, 1, 3)
         #: the static scene behind the rotor (float32 RGB, frame-sized), None for plain black
         self.scene = checker_scene(p, self.y0, self.y1) if p.background == "checker" else None
-        #: the bands of rows the scene's pattern can reach through the camera (the rest is uniform black)
-        self.scene_bands: list[slice] = []
-        if self.scene is not None:
+        #: the bands of rows the scene's pattern can reach through the camera (the rest is uniform black);
+        #: under a flickering light the whole frame, whose columns are lit differently
+        self.flickers = p.flicker_depth > 0 and p.flicker_hz > 0
+        self.scene_bands: list[slice] = [slice(0, p.height_px)] if self.flickers else []
+        if self.scene is not None and not self.flickers:
             marked = np.any(self.scene != self.scene[0, 0], axis=(1, 2))
             pad = int(np.ceil(self.camera_reach_px)) + 2 + int(np.ceil(3 * p.autofocus_sigma_px))
             grown = np.convolve(marked, np.ones(2 * pad + 1), mode="same") > 0
@@ -299,6 +302,8 @@ class FanRenderer:
         sigma = self.autofocus_sigma_px(self.t_frames[j])
         if sigma > 0.05:
             box = cv2.GaussianBlur(box, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+        if self.flickers:  # each column lit as the lamp is at its exposure (after the optics' blur)
+            box *= self.light_gain(j)[self.x0:self.x1].astype(np.float32)[None, :, None]
         box_slice = (slice(self.y0, self.y1), slice(self.x0, self.x1))
         rng = np.random.default_rng([self.seed, 0xC1, int(j)])
         shape = (p.height_px, p.width_px, 3)
@@ -318,7 +323,10 @@ class FanRenderer:
     def scene_rows(self, j: int, rows: slice, sigma_px: float) -> np.ndarray:
         """Rows ``rows`` of the static scene as frame ``j`` sees them (each column at its time): float32 RGB."""
         p = self.p
-        if self.camera is None:
+        if self.scene is None:
+            band = np.empty((rows.stop - rows.start, p.width_px, 3), np.float32)
+            band[:] = np.asarray(p.black_rgb, np.float32)
+        elif self.camera is None:
             band = self.scene[rows].copy()
         else:
             xs = np.arange(p.width_px, dtype=np.float64)[None, :]
@@ -326,9 +334,17 @@ class FanRenderer:
             sx, sy = self.camera_pose(j).to_scene(xs, ys)
             band = cv2.remap(self.scene, sx.astype(np.float32), sy.astype(np.float32), cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_REPLICATE)
-        if sigma_px > 0.05:  # the band is padded with black beyond the blur's reach
+        if sigma_px > 0.05 and self.scene is not None:  # the band is padded with black beyond the blur's reach
             band = cv2.GaussianBlur(band, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
+        if self.flickers:
+            band *= self.light_gain(j).astype(np.float32)[None, :, None]
         return band
+
+    def light_gain(self, j: int) -> np.ndarray:
+        """The lamp's relative light at the exposure of every column of frame ``j`` (mains flicker)."""
+        p = self.p
+        t = self.t_frames[j] + scan_index(p.width_px, p.scan_direction) / p.f_sh_hz
+        return flicker_gain(t, p.flicker_hz, p.flicker_depth, p.flicker_phase_rev, p.exposure_s)
 
 
 def checker_scene(p, box_y0: int, box_y1: int) -> np.ndarray:

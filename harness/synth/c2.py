@@ -43,6 +43,7 @@ from scipy import special
 from harness import atomic
 from harness.conventions import SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION, check_stored_rotation, column_times_s
 from harness.synth import beam
+from harness.synth.lighting import flicker_gain
 from harness.synth.phone import frame_times_s, phone_input
 
 #: The paper's image: 1080 x 1920 portrait, the 1080 columns scanned (f_sh = 30 * 1080 = 32 400 Hz at least, Sec. 4.2).
@@ -126,6 +127,10 @@ class C2Params:
     # file
     stored_rotation_deg: int = 0
     frame_jitter_s: float = 0.0
+    # mains flicker (harness.synth.lighting): the light pulses at flicker_hz by flicker_depth of its mean
+    flicker_hz: float = 100.0
+    flicker_depth: float = 0.0
+    flicker_phase_rev: float = 0.0
 
     def __post_init__(self):
         check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
@@ -606,7 +611,13 @@ class _Renderer:
         lin = self.bg_lin[b0:b1] * (1.0 - p.shadow_contrast * shadow)[..., None]
         lin = lin * (1.0 - block)[..., None] + block[..., None] * np.asarray(p.shaker_rgb, dtype=np.float32)
         lin = lin * (1.0 - rod)[..., None] + rod[..., None] * np.asarray(p.beam_rgb, dtype=np.float32)
-        out = self.bg_dn.copy()
+        if p.flicker_depth > 0 and p.flicker_hz > 0:  # each column lit as the lamp is at its exposure
+            gain = flicker_gain(t_cols, p.flicker_hz, p.flicker_depth, p.flicker_phase_rev, p.exposure_s)
+            gain = gain.astype(np.float32)[None, :, None]
+            lin = lin * gain
+            out = np.minimum(self.bg_dn * np.power(gain, np.float32(1.0 / p.gamma)), np.float32(255.0))
+        else:
+            out = self.bg_dn.copy()
         out[b0:b1] = self._encode(lin)
         if p.noise_std_dn > 0:
             out += sensor_noise(rng, out.shape[:2], p.noise_std_dn)[..., None]
