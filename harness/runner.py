@@ -21,7 +21,6 @@ import re
 import shlex
 import shutil
 import signal
-import stat
 import sys
 import tempfile
 import threading
@@ -35,13 +34,13 @@ from pathlib import Path
 from tabulate import tabulate
 
 import harness
-from harness import atomic, challenges, sandbox, solver_api
+from harness import atomic, challenges, safe_files, sandbox, solver_api
 from harness.cgroups import WEAK, CgroupHost
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
 from harness.status import RunStatus
-from harness.submissions import clip, is_team_folder
+from harness.submissions import MAX_SMALL_FILE_BYTES, Rejected, clip, folder_problem, is_team_folder, read_text
 
 
 _SKIP = {"__pycache__", ".git"}
@@ -184,8 +183,10 @@ def submission_entry(folder: str | os.PathLike) -> Entry | None:
     toml_path = folder / "solver.toml"
     if toml_path.is_file():
         try:
-            meta = tomllib.loads(toml_path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            meta = tomllib.loads(read_text(toml_path, MAX_SMALL_FILE_BYTES))  # never through a link
+        except Rejected as exc:
+            raise HarnessError(str(exc), path=toml_path.parent) from None
+        except tomllib.TOMLDecodeError as exc:
             raise HarnessError(f"not valid TOML ({exc})", path=toml_path) from None
         command = meta.get("command")
         if isinstance(command, str):
@@ -212,7 +213,9 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
 
     A target is a team folder; a folder of team folders (e.g. ``submissions/``;
     names starting with ``_`` or ``.`` are skipped); the ``solvers/`` folder (every
-    baseline); a module file of it; or a baseline's name.
+    baseline); a module file of it; or a baseline's name. A team folder that is a
+    link, or holds one (:func:`harness.submissions.folder_problem`), is never run:
+    it is among the result-only folders, which the scorer rejects with the reason.
     """
     entries: list[Entry] = []
     results_only: list[Path] = []
@@ -226,7 +229,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
             teams = [path] if is_code(path) or is_team_folder(path) else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
-                entry = submission_entry(team)
+                entry = None if team.is_symlink() or folder_problem(team) else submission_entry(team)
                 if entry is None:
                     results_only.append(team)
                 else:
@@ -332,23 +335,17 @@ def _copy_results(src: Path, dst: Path, challenge: str, cap: int) -> tuple[list[
     spec = challenges.get(challenge)
     copied = []
     for name in (spec.result_file, *spec.optional_files):
-        p = src / name
         try:
-            st = os.lstat(p)
+            data = safe_files.read_bytes(src / name, cap)
         except FileNotFoundError:
             continue
-        if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
-            kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
-            return copied, f"{name}: {kind}; write the result itself as a plain file into the --out folder"
-        try:
-            fd = os.open(p, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
-            with os.fdopen(fd, "rb") as f:
-                data = f.read(cap + 1)
-        except OSError as exc:
-            return copied, f"{name}: cannot be read ({exc.strerror}); write it as a plain readable file"
-        if len(data) > cap:
+        except safe_files.TooLarge:
             return copied, (f"{name}: over the {cap / 2**20:.0f} MiB output limit; "
                             "write one row per video frame, with fewer digits")
+        except safe_files.Unsafe as exc:
+            return copied, f"{exc.message}; write the result itself as a plain file into the --out folder"
+        except OSError as exc:
+            return copied, f"{name}: cannot be read ({exc.strerror}); write it as a plain readable file"
         (dst / name).write_bytes(data)
         copied.append(name)
     return copied, None

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness import runner, table2
+from harness import runner, safe_files, table2
 from harness.atomic import write_bytes, write_json, write_text
 from harness.basis import Basis, has_references, load_references, load_truth
 from harness.contest import Contest, load_contest, toml_dumps
@@ -358,16 +358,18 @@ def _stand_ins(plan: RunPlan, records: list[RunRecord]) -> list[tuple]:
 def _carry_team_file(entry: Entry, run_folder: Path) -> None:
     """Put the team's ``team.toml`` (display name, members, method...) beside its runs, for the leaderboards.
 
-    A submission's own file is copied if it is a small regular file (a link is
-    not followed); a baseline gets one made from its module's metadata.
+    A submission's own file is copied if it is a small regular file with one name
+    (:func:`harness.safe_files.read_bytes`: a link is not followed); a baseline gets one made from its module's metadata.
     """
     if entry.kind == "baseline":
         meta = {"name": entry.name, "method": entry.method, "paper_section": entry.paper_section, "baseline": True}
         write_text(run_folder / "team.toml", toml_dumps({"team": {k: v for k, v in meta.items() if v != ""}}))
         return
-    src = entry.root / "team.toml"
-    if src.is_file() and not src.is_symlink() and src.stat().st_size <= MAX_TEAM_FILE_BYTES:
-        write_bytes(run_folder / "team.toml", src.read_bytes())  # as sent: the scorer judges it
+    try:
+        data = safe_files.read_bytes(entry.root / "team.toml", MAX_TEAM_FILE_BYTES)
+    except (OSError, safe_files.Unsafe):
+        return
+    write_bytes(run_folder / "team.toml", data)  # as sent: the scorer judges it
 
 
 def score(submissions: Sequence[PathLike], *, contest: PathLike | Contest | None = None,

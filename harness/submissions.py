@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from harness import challenges
+from harness import challenges, safe_files
 
 #: Largest result CSV read (bytes): a 1 h video at 240 fps is ~2 MB of CSV.
 MAX_CSV_BYTES = 50 * 1024 * 1024
@@ -107,18 +107,15 @@ class TeamEntry:
 # --- reading untrusted files ---------------------------------------------------------------------------------
 
 def read_text(path: Path, max_bytes: int) -> str:
-    """The file's text, refusing a file larger than ``max_bytes`` before reading it, or not UTF-8."""
+    """The file's text, refusing a link, a hard link or any other than a regular file
+    (:func:`harness.safe_files.open_regular`: the link's target is never read nor named), a file larger
+    than ``max_bytes`` before reading it, and one that is not UTF-8."""
     try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise Rejected(f"{path.name}: cannot read ({exc.strerror})", "send it as a readable file") from None
-    if not path.is_file():
-        raise Rejected(f"{path.name}: not a regular file", "send it as a plain file, not a folder or a device")
-    if size > max_bytes:
-        raise Rejected(f"{path.name}: {size / 2**20:.1f} MiB is over the {max_bytes / 2**20:.0f} MiB limit",
-                       "write one row per video frame, with fewer digits")
-    try:
-        data = path.read_bytes()
+        data = safe_files.read_bytes(path, max_bytes)
+    except safe_files.TooLarge as exc:
+        raise Rejected(exc.message, "write one row per video frame, with fewer digits") from None
+    except safe_files.Unsafe as exc:
+        raise Rejected(exc.message, exc.hint) from None
     except OSError as exc:
         raise Rejected(f"{path.name}: cannot read ({exc.strerror})", "send it as a readable file") from None
     try:
@@ -127,6 +124,19 @@ def read_text(path: Path, max_bytes: int) -> str:
         raise Rejected(f"{path.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
                        "save it as UTF-8 (plain ASCII digits and commas are UTF-8)") from None
     return text.removeprefix("\ufeff")
+
+
+#: Most characters of a team's file that a reason quotes.
+EXCERPT_CHARS = 60
+
+
+def excerpt(text: str, width: int = EXCERPT_CHARS) -> str:
+    """A short quote of a team's (checked) file for a reason: at most ``width`` characters, control
+    characters escaped, in quotes: ``'t;ias'``."""
+    text = str(text)
+    cut = text[:width]
+    shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in cut)
+    return repr(shown[:width] + ("..." if len(text) > width or len(shown) > width else ""))
 
 
 def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tuple[str, ...] = ()) -> dict:
@@ -157,7 +167,7 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
         raise Rejected(f"{name}: empty file", f"write the header {expected} and one row per video frame")
     header = tuple(h.strip() for h in lines[0].split(","))
     if header != columns:
-        raise Rejected(f"{name}: header is {','.join(header)[:60]!r}, expected {expected!r}",
+        raise Rejected(f"{name}: header is {excerpt(','.join(header))}, expected {expected!r}",
                        f"make the first line exactly {expected} ({FORMAT_DOC})")
     body = lines[1:]
     if not body:
@@ -185,7 +195,7 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
                 try:
                     x = float(v)
                 except ValueError:
-                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]!r} is not a number",
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {excerpt(v.strip(), 20)} is not a number",
                                    "write plain decimal numbers, with a dot (e.g. 12.5)") from None
                 if not math.isfinite(x):
                     raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number",
@@ -351,7 +361,16 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     """
     folder = Path(folder)
     entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
+    if os.path.islink(folder):
+        entry.rejected[None] = (f"the team folder {clip(folder.name, 40)} is a symbolic link; put the files "
+                                f"themselves in a folder of that name ({FORMAT_DOC})")
+        return entry
     present = _listing(folder)
+    unsafe = folder_problem(folder)
+    if unsafe:
+        for c in _entered(present) or [c for c in challenges.names() if c in present] or [None]:
+            entry.rejected[c] = unsafe
+        return entry
     split = [c for c in challenges.names() if (folder / c).is_dir()] if not _entered(present) else []
     if TEAM_FILE in present:
         try:
@@ -372,6 +391,19 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     return entry
 
 
+def folder_problem(folder: Path, limits: safe_files.Limits = safe_files.Limits()) -> str | None:
+    """Why a team's folder is not read at all, or None: it holds a link, a hard link, a device, a FIFO or a
+    socket, a name that is not UTF-8, or more than ``limits`` allow (:func:`harness.safe_files.check_folder`,
+    the rule ``harness submissions add`` applies to an upload). The reason names the entry, never its target."""
+    try:
+        safe_files.check_folder(folder, limits)
+    except safe_files.Unsafe as exc:
+        return f"{exc}; nothing of this folder is read ({FORMAT_DOC})"
+    except OSError as exc:
+        return f"{clip(folder.name, 40)}: cannot read the folder ({exc.strerror}); make it readable"
+    return None
+
+
 def _entered(present: set[str]) -> list[str]:
     return [c.name for c in challenges.registry().values() if any(f in present for f in c.entry_files)]
 
@@ -381,11 +413,12 @@ def is_team_folder(folder: Path) -> bool:
     challenge's subfolder (``c1/``, ``c2/``) holding one. The one rule, for the runner and the scorer."""
     marks = {f for c in challenges.registry().values() for f in (c.result_file, *c.entry_files)}
     marks |= {*CODE_FILES, RUN_FILE}
-    return folder.is_dir() and any((d / f).exists() for d in (folder, *(folder / c for c in challenges.names()))
+    return folder.is_dir() and any(os.path.lexists(d / f) for d in (folder, *(folder / c for c in challenges.names()))
                                    for f in marks)
 
 
 def _subfolders(folder: Path) -> list[Path]:
+    """The candidate teams of a folder: its folders and links to folders (a link is then rejected as a team)."""
     return sorted(q for q in folder.iterdir() if q.is_dir() and not q.name.startswith(SKIPPED_PREFIXES))
 
 
@@ -426,6 +459,7 @@ def team_folders(paths: list[str | os.PathLike], depth: int = 3) -> list[Path]:
             found.append(p)
         elif p.is_dir():
             for q in _subfolders(p):
-                is_group = depth > 1 and not is_team_folder(q) and any(is_team_folder(r) for r in _subfolders(q))
+                is_group = depth > 1 and not q.is_symlink() and not is_team_folder(q) and \
+                    any(is_team_folder(r) for r in _subfolders(q))
                 found.extend(team_folders([q], depth - 1) if is_group else [q])
     return found

@@ -91,7 +91,7 @@ def test_each_broken_c1_file_rejects_that_team_with_its_reason(world, team):
 
 @pytest.mark.parametrize("team, reason", [
     ("non_utf8", "not UTF-8 text (byte 0xff at offset 50)"),
-    ("huge", "2048.0 MiB is over the 50 MiB limit"),
+    ("huge", "C1.csv: more than 512 MiB in all (this file is 2048.0 MiB)"),  # the folder's cap, before the file's
 ])
 def test_bytes_and_size(world, team, reason):
     rec = world[1][(team, "c1")]

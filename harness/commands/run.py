@@ -7,6 +7,7 @@ from pathlib import Path
 
 from harness import challenges, progress, runner, sandbox
 from harness.contest import load_contest
+from harness.submissions import folder_problem
 
 HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
 
@@ -46,7 +47,9 @@ def run(args) -> int:
     contest = load_contest(args.contest)
     entries, results_only = runner.resolve_entries(args.targets)
     for folder in results_only:
-        print(f"{folder}: results only, nothing to run (scored as it is)", file=sys.stderr)
+        unsafe = "a symbolic link" if folder.is_symlink() else folder_problem(folder)
+        print(f"{folder}: not run: {unsafe}" if unsafe else f"{folder}: results only, nothing to run (scored as it is)",
+              file=sys.stderr)
     if entries:
         check_sandbox(args)
     out = args.out or Path("runs") / contest.name
