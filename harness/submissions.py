@@ -131,12 +131,16 @@ EXCERPT_CHARS = 60
 
 
 def excerpt(text: str, width: int = EXCERPT_CHARS) -> str:
-    """A short quote of a team's (checked) file for a reason: at most ``width`` characters, control
-    characters escaped, in quotes: ``'t;ias'``."""
-    text = str(text)
-    cut = text[:width]
-    shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in cut)
-    return repr(shown[:width] + ("..." if len(text) > width or len(shown) > width else ""))
+    """A short quote of a team's (checked) file for a reason, in quotes: at most ``width`` characters,
+    control characters escaped (``'\\x1b[31m...'``), ``...`` where it was cut."""
+    shown, size = [], 0
+    for c in str(text):
+        piece = c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+        if size + len(piece) > width:
+            return f"'{''.join(shown)}...'"
+        shown.append(piece)
+        size += len(piece)
+    return f"'{''.join(shown)}'"
 
 
 def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tuple[str, ...] = ()) -> dict:
