@@ -12,6 +12,7 @@ function                   returns                                   command
 :func:`probe`              :class:`harness.io.VideoInfo`             ``harness probe``
 :func:`compute_references` :class:`References`                       ``harness references CONTEST``
 :func:`compute_reference`  :class:`References`                       ``harness references c1|c2 FILE``
+:func:`add_submission`     :class:`Added`                            ``harness submissions add``
 :func:`run`                list of :class:`RunRecord`                ``harness run``
 :func:`score`              :class:`Scored`                           ``harness score``
 :func:`render_table2`      the table, as text                        ``harness table2``
@@ -34,8 +35,11 @@ from harness import sandbox as _sandbox
 from harness import table2 as _table2
 from harness.atomic import write_text
 from harness.contest import Contest, load_contest
+from harness import intake as _intake
+from harness import safe_files as _safe_files
 from harness.errors import HarnessError
 from harness.evaluate import TeamScore
+from harness.intake import Added
 from harness.io import VideoInfo, probe
 from harness.progress import silent
 from harness.references import compute as _compute
@@ -46,9 +50,9 @@ from harness.runner import RunRecord
 from harness.scorer import Note, Scored, score
 from harness.synth import contest as _synth
 
-__all__ = ["synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
-           "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
-           "HarnessError"]
+__all__ = ["synthesize", "probe", "compute_references", "compute_reference", "add_submission", "run", "score",
+           "render_table2", "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord",
+           "VideoInfo", "Added", "HarnessError"]
 
 PathLike = str | os.PathLike
 
@@ -186,6 +190,43 @@ def compute_reference(challenge: str, source: PathLike, *, audio_lag_ms: float |
                             lag_search_ms=lag_search_ms, out_dir=out_dir)
     write_outputs(refs.out_dir, list(refs.results))
     return refs
+
+
+def add_submission(source: PathLike, team: str, *, into: PathLike = "submissions",
+                   max_entries: int = _safe_files.MAX_ENTRIES,
+                   max_total_bytes: int = _safe_files.MAX_TOTAL_BYTES) -> Added:
+    """Take a team's upload in: check it whole, then make it ``into/team/`` (``docs/submission-format.md``).
+
+    Nothing is written unless every member passes (regular files and folders
+    only: no link of any kind, device or FIFO; relative paths without ``..``;
+    UTF-8 names; at most ``max_entries`` entries, ``max_total_bytes``, and 200
+    times the archive's size). An earlier submission of the team is kept in
+    ``into/.history/team/<UTC time>/``; the new one takes its place in one step.
+
+    Parameters
+    ----------
+    source : path-like
+        A zip, a tar (plain, .gz, .xz or .bz2), or a folder.
+    team : str
+        The team's folder name: one path component, printable, not starting with ``.`` or ``_``.
+    into : path-like
+        The submissions folder (created if needed).
+    max_entries, max_total_bytes : int
+        Most files and folders, and most bytes in all, the upload may hold.
+
+    Returns
+    -------
+    Added
+        The team's folder, what was written, and where the earlier submission was kept.
+
+    Raises
+    ------
+    HarnessError
+        A bad team name, an upload that is neither an archive nor a folder, a member breaking a rule
+        (one line naming it and the rule).
+    """
+    limits = _safe_files.Limits(max_entries=max_entries, max_total_bytes=max_total_bytes)
+    return _intake.add_submission(source, team, into=into, limits=limits)
 
 
 def run(targets: Sequence[PathLike], contest: PathLike | Contest, *, runs_dir: PathLike | None = None,

@@ -167,7 +167,17 @@ class Tally:
                          "send an archive of ordinary files, not one built to expand")
 
 
-def check_folder(folder: str | os.PathLike, limits: Limits = Limits()) -> Tally:
+@dataclass(frozen=True)
+class Entry:
+    """One checked entry of a folder or an archive: its relative ``/``-separated path, kind and size (bytes)."""
+
+    path: str
+    is_dir: bool
+    size: int = 0
+    executable: bool = False
+
+
+def check_folder(folder: str | os.PathLike, limits: Limits = Limits()) -> list[Entry]:
     """Check everything under ``folder`` without following a link; :class:`Unsafe` for the first bad entry.
 
     Entries are visited in name order, hidden ones included; a refusal names
@@ -176,8 +186,8 @@ def check_folder(folder: str | os.PathLike, limits: Limits = Limits()) -> Tally:
 
     Returns
     -------
-    Tally
-        The entries and bytes counted.
+    list of Entry
+        Every entry, parents before their contents.
     """
     folder = Path(folder)
     tally = Tally(limits)
@@ -185,6 +195,7 @@ def check_folder(folder: str | os.PathLike, limits: Limits = Limits()) -> Tally:
     problem = kind_problem(st.st_mode) or (None if stat.S_ISDIR(st.st_mode) else ("not a folder", SPECIAL_HINT))
     if problem:
         raise Unsafe(folder.name, *problem)
+    found: list[Entry] = []
     stack = [""]
     while stack:
         rel = stack.pop()
@@ -202,10 +213,11 @@ def check_folder(folder: str | os.PathLike, limits: Limits = Limits()) -> Tally:
                 raise Unsafe(name, *problem)
             is_dir = stat.S_ISDIR(st.st_mode)
             tally.add(name, 0 if is_dir else st.st_size)
+            found.append(Entry(name, is_dir, 0 if is_dir else st.st_size, bool(st.st_mode & stat.S_IXUSR)))
             if is_dir:
                 subdirs.append(name)
         stack.extend(reversed(subdirs))
-    return tally
+    return found
 
 
 def open_regular(path: str | os.PathLike) -> int:
