@@ -107,7 +107,11 @@ def kind_problem(mode: int, nlink: int = 1) -> tuple[str, str] | None:
 def shown_name(name: str) -> str:
     """A name as a reason may print it: undecodable bytes as ``\\xNN``, control characters escaped."""
     raw = os.fsencode(name) if isinstance(name, str) else bytes(name)
-    text = raw.decode("utf-8", errors="backslashreplace")
+    return printable(raw.decode("utf-8", errors="backslashreplace"))
+
+
+def printable(text: str) -> str:
+    """``text`` with each control character (an escape sequence's ``ESC``...) written as its escape, ``\\x1b``."""
     return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
 
 

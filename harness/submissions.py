@@ -63,8 +63,9 @@ class Rejected(Exception):
 
 
 def clip(text: str, width: int) -> str:
-    """``text`` on one line, at most ``width`` characters, keeping its start and its end (the cause is often last)."""
-    text = " ".join(str(text).split())
+    """``text`` on one line, at most ``width`` characters, keeping its start and its end (the cause is often last);
+    control characters escaped."""
+    text = safe_files.printable(" ".join(str(text).split()))
     if len(text) <= width:
         return text
     head = (width - 5) // 2
@@ -135,7 +136,7 @@ def excerpt(text: str, width: int = EXCERPT_CHARS) -> str:
     control characters escaped (``'\\x1b[31m...'``), ``...`` where it was cut."""
     shown, size = [], 0
     for c in str(text):
-        piece = c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+        piece = safe_files.printable(c)
         if size + len(piece) > width:
             return f"'{''.join(shown)}...'"
         shown.append(piece)
@@ -202,7 +203,7 @@ def parse_csv(text: str, columns: tuple[str, ...], name: str, text_columns: tupl
                     raise Rejected(f"{name}: row {i + 2}, column {col}: {excerpt(v.strip(), 20)} is not a number",
                                    "write plain decimal numbers, with a dot (e.g. 12.5)") from None
                 if not math.isfinite(x):
-                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()} is not a finite number",
+                    raise Rejected(f"{name}: row {i + 2}, column {col}: {v.strip()[:20]} is not a finite number",
                                    "write a number in every row (fill a frame you could not measure, "
                                    "e.g. from its neighbours)")
         big = np.flatnonzero(np.abs(values) > MAX_ABS_VALUE)
@@ -385,7 +386,7 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
             return entry
         team_table = meta["team"] if isinstance(meta.get("team"), dict) else meta
         if isinstance(team_table.get("name"), str) and team_table["name"].strip():
-            entry.name = " ".join(team_table["name"].split())[:80]
+            entry.name = safe_files.printable(" ".join(team_table["name"].split()))[:80]
         entry.info = {k: _json_safe(v) for k, v in team_table.items() if k != "name"}
     if split:
         for c in split:

@@ -163,3 +163,12 @@ def test_a_path_with_a_dotdot_component_is_refused_and_only_then(parts):
         assert problem is not None
     else:
         assert problem is None
+
+
+def test_control_characters_of_a_team_s_files_never_reach_a_reason_or_name_raw(tmp_path):
+    team = c1_team(tmp_path, "ansi")
+    (team / "team.toml").write_text('name = "\\u001b[2Jcleared"\n')
+    (team / "run.json").write_text(json.dumps({"status": "crashed", "reason": "boom \x1b[31mred\x07"}))
+    entry = load_team(team)
+    assert entry.name == "\\x1b[2Jcleared"
+    assert entry.rejected["c1"] == "run crashed: boom \\x1b[31mred\\x07"
