@@ -20,12 +20,14 @@ result folder (``c1/``).
 
 from __future__ import annotations
 
+import lzma
 import os
 import shutil
 import stat
 import tarfile
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -44,6 +46,8 @@ MAX_TEAM_NAME = 100
 #: Zip compression methods :mod:`zipfile` reads.
 ZIP_METHODS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED, zipfile.ZIP_BZIP2, zipfile.ZIP_LZMA)
 SUBMISSION_DOC = "docs/submission-format.md"
+#: What reading a broken archive raises, besides OSError (a bad gzip stream is one).
+ARCHIVE_ERRORS = (EOFError, zipfile.BadZipFile, tarfile.TarError, lzma.LZMAError, zlib.error, ValueError)
 
 
 @dataclass(frozen=True)
@@ -240,7 +244,7 @@ def list_upload(source: str | os.PathLike, limits: Limits = Limits()) -> tuple[s
     except UnicodeDecodeError:  # a zip member flagged UTF-8 whose name is not
         raise HarnessError("member names are not valid UTF-8", path=source,
                            hint="rename the files with UTF-8 characters (plain ASCII is best)") from None
-    except (OSError, EOFError, zipfile.BadZipFile, tarfile.TarError, ValueError) as exc:
+    except (OSError, *ARCHIVE_ERRORS) as exc:
         if isinstance(exc, FileNotFoundError | PermissionError) and kind == "folder":
             raise
         raise _unreadable(source, exc) from None
@@ -357,8 +361,10 @@ def add_submission(source: str | os.PathLike, team: str, *, into: str | os.PathL
     try:
         try:
             files, total = _write(source, kind, limits, stage, prefix)
-        except Unsafe as exc:  # the upload changed since it was checked
+        except Unsafe as exc:  # the upload changed since it was checked, or its data is not what its headers say
             raise _refused(source, exc) from None
+        except ARCHIVE_ERRORS as exc:  # a member's data is corrupt (its headers were whole)
+            raise _unreadable(source, exc) from None
         os.chmod(stage, 0o777 & ~atomic.current_umask())
         previous = None
         if final.is_dir():

@@ -172,3 +172,19 @@ def test_control_characters_of_a_team_s_files_never_reach_a_reason_or_name_raw(t
     entry = load_team(team)
     assert entry.name == "\\x1b[2Jcleared"
     assert entry.rejected["c1"] == "run crashed: boom \\x1b[31mred\\x07"
+
+
+def test_a_code_folder_holding_a_link_or_being_one_is_never_run_and_is_scored_as_rejected(tmp_path):
+    from harness import runner
+
+    subs = tmp_path / "subs"
+    for team in ("clean", "holds_link"):
+        (subs / team).mkdir(parents=True)
+        (subs / team / "solver.py").write_text("def solve_c1(video, out_dir):\n    pass\n")
+    (subs / "holds_link" / "data").symlink_to("/etc")
+    (subs / "is_link").symlink_to(subs / "clean")
+    entries, results_only = runner.resolve_entries([str(subs)])
+    assert [e.name for e in entries] == ["clean"]
+    assert results_only == [subs / "holds_link", subs / "is_link"]
+    assert load_team(subs / "holds_link").rejected[None].startswith("data: a symbolic link; submit the file itself")
+    assert "is a symbolic link" in load_team(subs / "is_link").rejected[None]

@@ -279,3 +279,13 @@ def test_a_folder_upload_is_checked_by_the_scorer_s_own_rule(tmp_path):
         safe_files.check_folder(source)
     assert f"member {direct.value.message}; {direct.value.hint}" in str(info.value)
     assert load_team(source).rejected["c1"].startswith(str(direct.value))
+
+
+@pytest.mark.parametrize("cut", ["header", "data"])
+def test_a_truncated_archive_is_one_line_and_writes_nothing(tmp_path, cut, capsys):
+    whole = _good_tar(tmp_path / "up.tar.xz", "w:xz").read_bytes()
+    (tmp_path / "cut.tar.xz").write_bytes(whole[:40] if cut == "header" else whole[:len(whole) // 2])
+    done = run_harness("submissions", "add", tmp_path / "cut.tar.xz", "--team", "t", "--into", tmp_path / "s",
+                       cwd=tmp_path, capsys=capsys)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "cut.tar.xz: " in done.stderr
+    assert not (tmp_path / "s" / "t").exists()
