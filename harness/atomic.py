@@ -21,11 +21,15 @@ from typing import Any
 from harness.errors import HarnessError
 
 
-def current_umask() -> int:
-    """The process' umask (os.umask can only read it by setting it: it is set back at once)."""
+def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+def current_umask() -> int:
+    """The process' umask (``os.umask`` reads it only by setting it: it is set back at once)."""
+    return _umask()
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -64,7 +68,7 @@ def replacing(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterator
     suffix = (path.suffix or ".tmp") if keep_suffix else ".tmp"
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     try:
-        os.fchmod(fd, 0o666 & ~current_umask())
+        os.fchmod(fd, 0o666 & ~_umask())
         os.close(fd)
         yield Path(tmp)
         with open(tmp, "rb+") as f:
@@ -236,7 +240,7 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
     try:
         yield stage
         write_text(stage / OWNED_MARKER, "written by harness; replaced as a whole by the next run that writes here\n")
-        os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp's 0700 would become the results folder's mode
+        os.chmod(stage, 0o777 & ~_umask())  # mkdtemp's 0700 would become the results folder's mode
         check_replaceable(final_dir, owned)
         if not final_dir.exists():
             os.rename(stage, final_dir)
@@ -266,9 +270,10 @@ def swap_in(new_dir: str | os.PathLike, final_dir: str | os.PathLike, keep: str 
     """Put the folder ``new_dir`` in the place of the folder ``final_dir`` in one step; the old one goes to ``keep``.
 
     A reader of ``final_dir`` sees the old folder or the new one, never a mix
-    and never neither (``renameat2(RENAME_EXCHANGE)``; where the file system
-    cannot, two renames, the old folder put back if the second fails). All
-    three paths must be on one file system; ``keep``'s parents are created.
+    (``renameat2(RENAME_EXCHANGE)``: never neither; where the file system
+    cannot, two renames, with a moment between them, the old folder put back
+    if the second fails). All three paths must be on one file system;
+    ``keep``'s parents are created.
     """
     new_dir, final_dir, keep = Path(new_dir), Path(final_dir), Path(keep)
     keep.parent.mkdir(parents=True, exist_ok=True)

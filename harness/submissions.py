@@ -365,7 +365,8 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
         each broken challenge (key None: the whole folder).
     """
     folder = Path(folder)
-    entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
+    entry = TeamEntry(team=folder.name, path=folder,
+                      name=safe_files.printable(" ".join(folder.name.split()))[:80] or folder.name)
     if os.path.islink(folder):
         entry.rejected[None] = (f"the team folder {clip(folder.name, 40)} is a symbolic link; put the files "
                                 f"themselves in a folder of that name ({FORMAT_DOC})")
