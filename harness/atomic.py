@@ -27,6 +27,11 @@ def _umask() -> int:
     return mask
 
 
+def current_umask() -> int:
+    """The process' umask (``os.umask`` reads it only by setting it: it is set back at once)."""
+    return _umask()
+
+
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename).
 
@@ -259,3 +264,25 @@ def replaced_dir(final_dir: str | os.PathLike, owned: Collection[str]) -> Iterat
                 os.close(fd)
     finally:
         shutil.rmtree(stage, ignore_errors=True)  # after an exchange, the old set
+
+
+def swap_in(new_dir: str | os.PathLike, final_dir: str | os.PathLike, keep: str | os.PathLike) -> None:
+    """Put the folder ``new_dir`` in the place of the folder ``final_dir`` in one step; the old one goes to ``keep``.
+
+    A reader of ``final_dir`` sees the old folder or the new one, never a mix
+    (``renameat2(RENAME_EXCHANGE)``: never neither; where the file system
+    cannot, two renames, with a moment between them, the old folder put back
+    if the second fails). All three paths must be on one file system;
+    ``keep``'s parents are created.
+    """
+    new_dir, final_dir, keep = Path(new_dir), Path(final_dir), Path(keep)
+    keep.parent.mkdir(parents=True, exist_ok=True)
+    if _exchange(new_dir, final_dir):
+        os.rename(new_dir, keep)
+        return
+    os.rename(final_dir, keep)
+    try:
+        os.rename(new_dir, final_dir)
+    except BaseException:
+        os.rename(keep, final_dir)
+        raise
