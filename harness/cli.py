@@ -8,7 +8,9 @@ Each verb is one module of :mod:`harness.commands` that defines
 
 Modules are found by name, so adding a verb never means editing this file.
 User errors are raised as :class:`harness.errors.HarnessError` and turned
-here, once, into a one-line message on stderr and exit code 2.
+here, once, into a one-line message on stderr and exit code 2; any other
+exception is a bug of the harness: one line says so and where its traceback
+was written (:mod:`harness.crash`), exit code 3. Ctrl-C exits 130.
 """
 
 from __future__ import annotations
@@ -18,10 +20,13 @@ import importlib
 import os
 import pkgutil
 import sys
+import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
-from harness import __version__, commands
-from harness.errors import EXIT_USER_ERROR, HarnessError
+from harness import __version__, commands, crash
+from harness.atomic import OWNED_MARKER
+from harness.errors import EXIT_INTERNAL_ERROR, EXIT_INTERRUPTED, EXIT_USER_ERROR, HarnessError
 
 
 def _command_modules() -> dict[str, object]:
@@ -50,18 +55,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The arguments naming a command's output folder, where its crash report goes (first found).
+OUTPUT_ARGUMENTS = ("out", "out_dir", "dir")
+
+
+def crash_folder(args: argparse.Namespace | None) -> Path | None:
+    """Where the crash report of a command goes: its output folder, if it exists and is not replaced as a whole.
+
+    A folder that :func:`harness.atomic.replaced_dir` writes (``harness score``'s
+    results) is refused when it holds a file of another's, so the report goes
+    to the system's temporary folder instead (None).
+    """
+    for name in OUTPUT_ARGUMENTS:
+        value = getattr(args, name, None)
+        if value is not None:
+            folder = Path(value)
+            return folder if folder.is_dir() and not (folder / OWNED_MARKER).exists() else None
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``harness`` console script; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``harness`` console script; returns the exit code (``harness.errors``: 0, 1, 2, 3, 130)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = None
     try:
+        args = build_parser().parse_args(argv)
         return int(args._run(args) or 0)
     except HarnessError as exc:
-        print(f"harness {args.command}: error: {exc.one_line()}", file=sys.stderr)
+        print(f"harness {_name(args)}: error: {exc.one_line()}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
-        print(f"harness {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(f"harness {_name(args)}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # the reader of our output went away (`harness ... | head`): not an error of ours
         devnull = os.open(os.devnull, os.O_WRONLY)
@@ -70,9 +95,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         # the file system refused (a folder that is a file, no permission, disk full): name the file, no traceback
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"harness {args.command}: error: {where}{exc.strerror or exc}; check the path, its permissions "
+        print(f"harness {_name(args)}: error: {where}{exc.strerror or exc}; check the path, its permissions "
               f"and the free space", file=sys.stderr)
         return EXIT_USER_ERROR
+    except Exception as exc:  # a bug of the harness: one line, and the traceback in a file
+        try:
+            report = crash.write_report(exc, argv, crash_folder(args))
+        except OSError:
+            report = None
+        print(crash.one_line(exc, _name(args), report), file=sys.stderr)
+        if report is None:
+            traceback.print_exception(exc, file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
+
+
+def _name(args: argparse.Namespace | None) -> str:
+    """The verb for the messages (``score``), or ``command`` before the arguments are read."""
+    return getattr(args, "command", None) or "command"
 
 
 if __name__ == "__main__":  # pragma: no cover

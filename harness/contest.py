@@ -14,13 +14,50 @@ Nothing in ``contest.toml`` is something the solvers are meant to find.
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from harness import challenges as registry
+from harness.config import REQUIRED, Key, check, parse_toml
 from harness.errors import HarnessError
+from harness.sandbox import LIMIT_KEYS
+
+#: What every error about ``contest.toml`` ends with.
+FORMAT_HINT = "see docs/contest-format.md"
+
+#: The ``[contest]`` table.
+CONTEST_KEYS = (
+    Key("name", "string", "the contest's name (runs go to `runs/<name>/`; the report's title)",
+        default_doc="the folder's name"),
+    Key("synthetic", "boolean", "a `truth/` folder holds the exact answers (`harness synth`)", default=False),
+    Key("seed", "integer", "seed of every random draw of the synthesis", lo=0),
+    Key("preset", "string", "the synthesis preset (`docs/variants.md`)"),
+    Key("harness_version", "string", "the version of the harness that wrote the folder"),
+)
+
+#: The keys of every challenge's table (``[c1]``, ``[c2]``...), before the challenge's own (``Challenge.config_keys``).
+CHALLENGE_KEYS = (
+    Key("video", "string", "the video with its soundtrack (organisers only), relative to the folder",
+        default=REQUIRED),
+    Key("mute_video", "string", "the video contestants get, relative to the folder", default_doc="`video`"),
+    Key("f_fr_hz", "number", "declared frame rate", unit="Hz", default=REQUIRED, lo=0, lo_open=True, hi=10000),
+    Key("audio_lag_s", "number", "audio lag: the reference at video time t is read at audio time t + lag "
+        "(`docs/conventions.md`)", unit="s", default=0.0, lo=-10, hi=10),
+)
+
+#: The ``[truth]`` table.
+TRUTH_KEYS = (Key("dir", "string", "the truth folder (synthetic contests), relative to the folder"),)
+
+
+def contest_keys() -> tuple[Key, ...]:
+    """The schema of ``contest.toml``: ``[contest]``, one table per challenge of the registry, ``[truth]``, ``[limits]``."""
+    tables = [Key("contest", "table", "what the contest is", keys=CONTEST_KEYS)]
+    tables += [Key(c.name, "table", f"challenge {c.label}: its videos and what the organisers know of it",
+                   keys=CHALLENGE_KEYS + tuple(c.config_keys)) for c in registry.registry().values()]
+    tables += [Key("truth", "table", "where the exact ground truth is", keys=TRUTH_KEYS),
+               Key("limits", "table", "sandbox limits of each solver run (`docs/sandbox.md`)", keys=LIMIT_KEYS)]
+    return tuple(tables)
 
 
 @dataclass(frozen=True)
@@ -78,12 +115,6 @@ class Contest:
                                path=self.root / "contest.toml", hint="add a [" + name + "] table") from None
 
 
-def _require(table: dict, key: str, where: str, path: Path):
-    if key not in table:
-        raise HarnessError(f"missing key {key!r} in [{where}]", path=path, hint="see docs/contest-format.md")
-    return table[key]
-
-
 def load_contest(root: str | os.PathLike) -> Contest:
     """Load the contest folder ``root`` (or the path of its ``contest.toml``).
 
@@ -99,38 +130,37 @@ def load_contest(root: str | os.PathLike) -> Contest:
         raise HarnessError("no contest.toml here", path=toml_path.parent,
                            hint="point at a contest folder, e.g. one made by `harness synth OUT --preset tiny`")
     try:
-        raw = tomllib.loads(toml_path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise HarnessError(f"not valid TOML ({exc})", path=toml_path, hint="see docs/contest-format.md") from None
-    meta = raw.get("contest", {})
+        text = toml_path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise HarnessError(f"not UTF-8 text (byte offset {exc.start})", path=toml_path,
+                           hint="save it as UTF-8") from None
+    raw = parse_toml(text, str(toml_path), hint=FORMAT_HINT)
+    table = check(raw, contest_keys(), str(toml_path), hint=FORMAT_HINT)
+    meta = table.get("contest", {"synthetic": False})
+    common = {k.name for k in CHALLENGE_KEYS}
     challenges = {}
     for name in registry.names():
-        if name not in raw:
+        if name not in table:
             continue
-        t = dict(raw[name])
-        where = name
-        video = root / _require(t, "video", where, toml_path)
-        mute = root / t.get("mute_video", _require(t, "video", where, toml_path))
-        modes = t.pop("modes_hz", None)
+        t = table[name]
         challenges[name] = ChallengeSpec(
             name=name,
-            video=video,
-            mute_video=mute,
-            f_fr_hz=float(_require(t, "f_fr_hz", where, toml_path)),
-            audio_lag_s=float(t.get("audio_lag_s", 0.0)),
-            zebra_marks=int(t["zebra_marks"]) if "zebra_marks" in t else None,
-            modes_hz={k: float(v) for k, v in modes.items()} if modes else None,
-            extra={k: v for k, v in t.items()
-                   if k not in ("video", "mute_video", "f_fr_hz", "audio_lag_s", "zebra_marks")},
+            video=root / t["video"],
+            mute_video=root / t.get("mute_video", t["video"]),
+            f_fr_hz=t["f_fr_hz"],
+            audio_lag_s=t["audio_lag_s"],
+            zebra_marks=t.get("zebra_marks"),
+            modes_hz=t.get("modes_hz"),
+            extra={k: v for k, v in t.items() if k not in common | {"zebra_marks", "modes_hz"}},
         )
     if not challenges:
         tables = " or ".join(f"[{name}]" for name in registry.names())
-        raise HarnessError(f"no {tables} table", path=toml_path, hint="see docs/contest-format.md")
-    truth = raw.get("truth", {}).get("dir")
+        raise HarnessError(f"no {tables} table", path=toml_path, hint=FORMAT_HINT)
+    truth = table.get("truth", {}).get("dir")
     return Contest(
         root=root,
-        name=str(meta.get("name", root.name)),
-        synthetic=bool(meta.get("synthetic", False)),
+        name=meta.get("name", root.name),
+        synthetic=meta["synthetic"],
         challenges=challenges,
         truth_dir=(root / truth) if truth else None,
         limits=dict(raw.get("limits", {})),

@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import os
 
-#: Exit code of a command that stopped on a user error (bad input, missing file...).
+#: Exit codes of every command (README, docs/scoring.md), one meaning each.
+#: 0: success.
+EXIT_OK = 0
+#: A team was rejected (``harness score``), or a run was not ok (``harness run``, ``harness solve``).
+EXIT_REJECTED = 1
+#: The command stopped on a user error (bad input, missing file...): one line says what to do.
 EXIT_USER_ERROR = 2
+#: An internal error of the harness (a bug): one line says so and where the traceback was written.
+EXIT_INTERNAL_ERROR = 3
+#: Interrupted (Ctrl-C, SIGTERM during runs): nothing half-written is left.
+EXIT_INTERRUPTED = 130
 
 
 class HarnessError(Exception):

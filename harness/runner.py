@@ -18,7 +18,6 @@ import importlib.util
 import json
 import os
 import re
-import shlex
 import shutil
 import signal
 import stat
@@ -26,7 +25,6 @@ import sys
 import tempfile
 import threading
 import time
-import tomllib
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, fields
 from datetime import datetime, timezone
@@ -41,7 +39,7 @@ from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
 from harness.status import RunStatus
-from harness.submissions import clip, is_team_folder
+from harness.submissions import SOLVER_FILE, Rejected, clip, is_team_folder, read_solver_toml
 
 
 _SKIP = {"__pycache__", ".git"}
@@ -179,27 +177,20 @@ def is_code(folder: Path) -> bool:
 
 
 def submission_entry(folder: str | os.PathLike) -> Entry | None:
-    """The entry of a team folder, or None if it holds no code (results only: scored as they are)."""
+    """The entry of a team folder, or None if it holds no code (results only: scored as they are).
+
+    Raises
+    ------
+    harness.submissions.Rejected
+        Its ``solver.toml`` is broken (:func:`harness.submissions.read_solver_toml`).
+    """
     folder = Path(folder).resolve()
-    toml_path = folder / "solver.toml"
+    toml_path = folder / SOLVER_FILE
     if toml_path.is_file():
-        try:
-            meta = tomllib.loads(toml_path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise HarnessError(f"not valid TOML ({exc})", path=toml_path) from None
-        command = meta.get("command")
-        if isinstance(command, str):
-            command = shlex.split(command)
-        if not (isinstance(command, list) and command and all(isinstance(c, str) for c in command)):
-            raise HarnessError("solver.toml needs `command`: a list of strings (or one string)", path=toml_path,
-                               hint='e.g. command = ["./solve", "--fast"]; see docs/adding-a-solver.md')
-        known = challenges.names()
-        solved = tuple(meta.get("challenges", known))
-        if not set(solved) <= set(known):
-            raise HarnessError(f"solver.toml: challenges must be among {', '.join(known)}, not {solved}",
-                               path=toml_path)
-        return Entry(folder.name, "submission", folder, None, tuple(command), solved,
-                     str(meta.get("name", folder.name)), str(meta.get("method", "")), "")
+        meta = read_solver_toml(toml_path)
+        return Entry(folder.name, "submission", folder, None, tuple(meta["command"]),
+                     tuple(meta.get("challenges", challenges.names())), meta.get("name", folder.name),
+                     meta.get("method", ""), "")
     if (folder / "solver.py").is_file():
         info = solver_api.inspect_module(folder / "solver.py")
         return Entry(folder.name, "submission", folder, "solver.py", None, info.challenges, info.name, info.method,
@@ -212,7 +203,10 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
 
     A target is a team folder; a folder of team folders (e.g. ``submissions/``;
     names starting with ``_`` or ``.`` are skipped); the ``solvers/`` folder (every
-    baseline); a module file of it; or a baseline's name.
+    baseline); a module file of it; or a baseline's name. A team folder whose
+    ``solver.toml`` is broken is among the folders with nothing to run: the
+    scorer rejects it with the reason (:func:`harness.submissions.code_problem`),
+    and every other team is run.
     """
     entries: list[Entry] = []
     results_only: list[Path] = []
@@ -226,7 +220,10 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
             teams = [path] if is_code(path) or is_team_folder(path) else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
-                entry = submission_entry(team)
+                try:
+                    entry = submission_entry(team)
+                except Rejected:
+                    entry = None
                 if entry is None:
                     results_only.append(team)
                 else:

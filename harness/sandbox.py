@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from harness.cgroups import WEAK, Cgroup, CgroupHost
+from harness.config import Key, check
 from harness.errors import HarnessError
 from harness.status import RunStatus
 
@@ -51,6 +52,12 @@ INSTALL_HINT = ("install bubblewrap (Debian/Ubuntu: `apt-get install bubblewrap`
 SANDBOX_UID = 65534
 
 _POLL_S = 0.02
+
+
+#: ``[limits]`` key of ``contest.toml`` -> (field of :class:`Limits`, scale from the key's unit to the field's).
+_LIMIT_FIELDS = {"wall_s": ("wall_s", 1), "cpu_s": ("cpu_s", 1), "memory_mb": ("memory_bytes", MB),
+                 "processes": ("processes", 1), "output_mb": ("output_bytes", MB), "log_mb": ("log_bytes", MB),
+                 "tmp_mb": ("tmp_bytes", MB), "threads": ("threads", 1)}
 
 
 @dataclass(frozen=True)
@@ -70,28 +77,46 @@ class Limits:
     tmp_bytes: int = 1024 * MB
     threads: int = 2
 
-    _TOML = {"wall_s": ("wall_s", 1), "cpu_s": ("cpu_s", 1), "memory_mb": ("memory_bytes", MB),
-             "processes": ("processes", 1), "output_mb": ("output_bytes", MB), "log_mb": ("log_bytes", MB),
-             "tmp_mb": ("tmp_bytes", MB), "threads": ("threads", 1)}
-
     @classmethod
     def from_table(cls, table: dict | None, path: str | os.PathLike | None = None) -> "Limits":
-        """Limits from a ``[limits]`` table (keys above); missing keys keep their default."""
-        values = {}
-        for key, raw in (table or {}).items():
-            if key not in cls._TOML:
-                raise HarnessError(f"unknown key {key!r} in [limits]", path=path,
-                                   hint=f"known keys: {', '.join(cls._TOML)} (docs/sandbox.md)")
-            name, scale = cls._TOML[key]
-            if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not raw > 0:
-                raise HarnessError(f"[limits] {key} must be a positive number, not {raw!r}", path=path)
-            kind = type(getattr(cls, name))
-            values[name] = kind(raw * scale) if kind is float else max(1, int(raw * scale))
-        return cls(**values)
+        """Limits from a ``[limits]`` table (:data:`LIMIT_KEYS`); missing keys keep their default.
+
+        Raises
+        ------
+        harness.config.ConfigError
+            An unknown key, or a value that is not a positive number (an integer for counts).
+        """
+        values = check(table or {}, LIMIT_KEYS, None if path is None else os.fspath(path),
+                       hint="see docs/contest-format.md", within=("limits",))
+        out = {}
+        for key, value in values.items():
+            name, scale = _LIMIT_FIELDS[key]
+            out[name] = float(value * scale) if isinstance(getattr(cls, name), float) else max(1, int(value * scale))
+        return cls(**out)
 
     def as_dict(self) -> dict:
         """The limits as a JSON-ready dict (bytes, seconds, counts)."""
         return asdict(self)
+
+
+def _limit_key(key: str, kind: str, unit: str, doc: str) -> Key:
+    name, scale = _LIMIT_FIELDS[key]
+    default = getattr(Limits, name) / scale
+    return Key(key, kind, doc, unit=unit, default=int(default) if kind == "integer" else default,
+               lo=0 if kind == "number" else 1, lo_open=kind == "number")
+
+
+#: The ``[limits]`` table of ``contest.toml``: each run's limits (MiB are ``2**20`` bytes; fractions allowed).
+LIMIT_KEYS = (
+    _limit_key("wall_s", "number", "s", "wall-clock time of a run"),
+    _limit_key("cpu_s", "number", "s", "CPU time of the whole process tree"),
+    _limit_key("memory_mb", "number", "MiB", "memory of the whole tree: resident, page cache, tmpfs"),
+    _limit_key("processes", "integer", "", "processes and threads of the whole tree"),
+    _limit_key("output_mb", "number", "MiB", "the output folder's total size (and any one file)"),
+    _limit_key("log_mb", "number", "MiB", "stdout and stderr, each"),
+    _limit_key("tmp_mb", "number", "MiB", "/tmp and /dev/shm, each"),
+    _limit_key("threads", "integer", "", "OMP_NUM_THREADS and friends (a hint, not a limit)"),
+)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
+import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from harness import challenges
+from harness.config import REQUIRED, ConfigError, Key, check, parse_toml
 
 #: Largest result CSV read (bytes): a 1 h video at 240 fps is ~2 MB of CSV.
 MAX_CSV_BYTES = 50 * 1024 * 1024
@@ -37,12 +38,14 @@ MAX_ROWS = 1_000_000
 #: Largest magnitude of any number a team sends (s, rev/s, Hz): beyond it, squares could overflow.
 MAX_ABS_VALUE = 1e9
 
-TEAM_FILE, RUN_FILE = "team.toml", "run.json"
-CODE_FILES = ("solver.py", "solver.toml")
+TEAM_FILE, RUN_FILE, SOLVER_FILE = "team.toml", "run.json", "solver.toml"
+CODE_FILES = ("solver.py", SOLVER_FILE)
 CODE_SUBMISSION_REASON = ("code submission: needs `harness run` (sandbox); pass --contest CONTEST_DIR to "
                           "`harness score` to run it first (docs/sandbox.md)")
 #: Where the rules are written down, for the hints.
 FORMAT_DOC = "docs/submission-format.md"
+#: Where ``solver.toml`` is described.
+SOLVER_DOC = "docs/adding-a-solver.md"
 #: Folder names that are not teams: hidden ones, and ``_template`` and the like.
 SKIPPED_PREFIXES = ("_", ".")
 
@@ -225,11 +228,80 @@ def read_json_object(path: Path) -> dict:
     return obj
 
 
-def _load_team_toml(path: Path) -> dict[str, Any]:
+#: The keys of ``team.toml``, at its top level or in a ``[team]`` table.
+TEAM_KEYS = (
+    Key("name", "string", "display name in the leaderboards", default_doc="the folder's name"),
+    Key("members", "strings", "who the team is"),
+    Key("method", "string", "the method, in one line"),
+    Key("section", "string", "the paper section of the method, if any"),
+    Key("paper_section", "string", "the same, as the harness writes it for a baseline"),
+    Key("demo", "boolean", "a demo team of the harness (`docs/demo-submissions.md`)"),
+    Key("failure", "string", "the failure a demo team shows"),
+    Key("baseline", "boolean", "written by the harness beside a baseline's runs"),
+)
+#: The schema of ``team.toml``.
+TEAM_FILE_KEYS = TEAM_KEYS + (Key("team", "table", "the same keys in a `[team]` table", keys=TEAM_KEYS),)
+
+
+def solver_keys() -> tuple[Key, ...]:
+    """The schema of ``solver.toml`` (the challenges of the registry)."""
+    return (
+        Key("command", "command", "the command run from the team folder (a string is split as a shell does); "
+            "the contract's arguments are appended", default=REQUIRED),
+        Key("challenges", "strings", "the challenges it solves", default_doc="every challenge",
+            choices=challenges.names()),
+        Key("name", "string", "the solver's name, shown in the leaderboards", default_doc="the folder's name"),
+        Key("method", "string", "the method, in one line"),
+    )
+
+
+def read_team_file(path: Path, keys: tuple[Key, ...], doc: str) -> dict[str, Any]:
+    """A team's TOML file (``team.toml``, ``solver.toml``) checked against ``keys``, defaults filled in.
+
+    Raises
+    ------
+    Rejected
+        The file is too large, not UTF-8, not TOML, or a key breaks ``keys``: one line naming the file,
+        the key, what was found and what is expected (:mod:`harness.config`), ending with what to read (``doc``).
+    """
+    hint = f"see {doc}"
     try:
-        return tomllib.loads(read_text(path, MAX_SMALL_FILE_BYTES))
-    except tomllib.TOMLDecodeError as exc:
-        raise Rejected(f"{path.name}: not valid TOML ({exc})", f"fix it ({FORMAT_DOC}), or remove it") from None
+        return check(parse_toml(read_text(path, MAX_SMALL_FILE_BYTES), path.name, hint=hint), keys, path.name,
+                     hint=hint)
+    except ConfigError as exc:
+        raise Rejected(exc.one_line()) from None
+
+
+def read_solver_toml(path: Path) -> dict[str, Any]:
+    """``solver.toml`` checked (:func:`solver_keys`), its ``command`` a list of strings.
+
+    Raises
+    ------
+    Rejected
+    """
+    meta = read_team_file(path, solver_keys(), SOLVER_DOC)
+    if isinstance(meta["command"], str):
+        try:
+            meta["command"] = shlex.split(meta["command"])
+        except ValueError as exc:
+            raise Rejected(f"{path.name}: command: {exc} in {clip(meta['command'], 60)!r}",
+                           f"write it as a list of strings, e.g. command = [\"./solve\", \"--fast\"]; see {SOLVER_DOC}")
+        if not meta["command"]:
+            raise Rejected(f"{path.name}: command: found an empty command, expected a string or a non-empty list "
+                           f"of strings", f"see {SOLVER_DOC}")
+    return meta
+
+
+def code_problem(folder: Path) -> str | None:
+    """Why the code of a team folder cannot be run (its ``solver.toml`` is broken), or None."""
+    path = folder / SOLVER_FILE
+    if not (path.exists() or path.is_symlink()):
+        return None
+    try:
+        read_solver_toml(path)
+    except Rejected as exc:
+        return str(exc)
+    return None
 
 
 def _json_safe(value: Any) -> Any:
@@ -353,17 +425,19 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     entry = TeamEntry(team=folder.name, path=folder, name=" ".join(folder.name.split())[:80] or folder.name)
     present = _listing(folder)
     split = [c for c in challenges.names() if (folder / c).is_dir()] if not _entered(present) else []
-    if TEAM_FILE in present:
-        try:
-            meta = _load_team_toml(folder / TEAM_FILE)
-        except Rejected as exc:
-            for c in _entered(present) or split or [None]:
-                entry.rejected[c] = str(exc)
-            return entry
-        team_table = meta["team"] if isinstance(meta.get("team"), dict) else meta
-        if isinstance(team_table.get("name"), str) and team_table["name"].strip():
-            entry.name = " ".join(team_table["name"].split())[:80]
-        entry.info = {k: _json_safe(v) for k, v in team_table.items() if k != "name"}
+    try:
+        meta = read_team_file(folder / TEAM_FILE, TEAM_FILE_KEYS, FORMAT_DOC) if TEAM_FILE in present else {}
+        why = code_problem(folder)
+        if why:
+            raise Rejected(why)
+    except Rejected as exc:
+        for c in _entered(present) or split or [None]:
+            entry.rejected[c] = str(exc)
+        return entry
+    team_table = meta.get("team", meta)
+    if team_table.get("name", "").strip():
+        entry.name = " ".join(team_table["name"].split())[:80]
+    entry.info = {k: _json_safe(v) for k, v in team_table.items() if k != "name"}
     if split:
         for c in split:
             _load_results(entry, folder / c, only=c)

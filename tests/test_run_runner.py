@@ -214,8 +214,9 @@ def test_run_cli_table_and_run_json(tmp_path):
     make_team(tmp_path, "crash", "def solve_c2(video, out_dir):\n    raise SystemExit(4)\n")
     p = harness_cli("run", str(tmp_path / "subs"), "--contest", str(contest), "--out", str(tmp_path / "runs"),
                     "-j", "2")
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr                       # a run not ok: exit 1
     assert "results only" in p.stderr                        # subs/other holds results only
+    assert "harness run: 1 of 3 runs not ok" in p.stderr
     lines = p.stdout.splitlines()
     assert any(line.split()[:3] == ["crash", "c2", "crashed"] for line in lines), p.stdout
     assert sum(line.split()[2:3] == ["ok"] for line in lines[2:]) == 2
@@ -304,7 +305,7 @@ def test_a_crash_reason_is_kept_whole_with_host_paths(tmp_path):
               " + 'the beam could not be found in any frame, ' * 3 + 'ENDOFCAUSE')\n")
     p = harness_cli("run", str(tmp_path / "subs" / "verbose"), "--contest", str(contest),
                     "--out", str(tmp_path / "runs"))
-    assert p.returncode == 0, p.stderr
+    assert p.returncode == 1, p.stderr                       # the run crashed: not ok
     video = str(contest / "videos" / "C2_mute.mp4")
     record = json.loads((tmp_path / "runs/submissions/verbose/c2/run.json").read_text())
     assert record["status"] == "crashed" and "/input/" not in record["reason"]

@@ -136,7 +136,7 @@ def test_harness_run_refuses_without_cgroups_and_labels_weak_runs(tmp_path, refu
     team = make_team(tmp_path, "good", GOOD_C1)
     runs = tmp_path / "runs"
     argv = ["run", str(team), "--contest", str(contest), "--out", str(runs)]
-    assert cli.main(argv) == 0
+    assert cli.main(argv) == 1                                          # a run refused is a run not ok
     out = capsys.readouterr().out
     assert "sandbox_unavailable" in out and "no writable cgroup" in out and "--allow-weak-limits" in out
     assert not (runs / "submissions/good/c1/run.json").exists()     # refused: nothing written, nothing cached
@@ -146,12 +146,12 @@ def test_harness_run_refuses_without_cgroups_and_labels_weak_runs(tmp_path, refu
     assert row.split()[2] == "ok" and "rlimit (weak)" in row, out
     record = json.loads((runs / "submissions/good/c1/run.json").read_text())
     assert (record["status"], record["enforcement"]) == ("ok", WEAK) and "not writable" in record["enforcement_note"]
-    assert cli.main(argv) == 0                                          # the weak run is not reused without the flag
+    assert cli.main(argv) == 1                                          # the weak run is not reused without the flag
     assert "sandbox_unavailable" in capsys.readouterr().out
     assert json.loads((runs / "submissions/good/c1/run.json").read_text()) == record   # and it is kept
     assert cli.main([*argv, "--allow-weak-limits"]) == 0                # with it, it is
     assert re.search(r"good +c1 +ok .*rlimit \(weak\) +yes", capsys.readouterr().out)
-    assert cli.main([*argv, "--no-sandbox"]) == 0                       # unconfined: the same rule for limits
+    assert cli.main([*argv, "--no-sandbox"]) == 1                       # unconfined: the same rule for limits
     assert "sandbox_unavailable" in capsys.readouterr().out
 
 

@@ -24,11 +24,13 @@ def test_limits_from_contest_table():
     assert (lim.wall_s, lim.memory_bytes, lim.processes, lim.log_bytes) == (3.0, MB // 2, 10, MB)
     assert lim.cpu_s == Limits().cpu_s
     assert Limits.from_table(None) == Limits()
-    with pytest.raises(HarnessError, match="unknown key 'memory'"):
+    with pytest.raises(HarnessError, match=r"\[limits\]\.memory: unknown key \(did you mean memory_mb\?\)"):
         Limits.from_table({"memory": 3})
     for bad in (0, -1, "3", True):
-        with pytest.raises(HarnessError, match="positive number"):
+        with pytest.raises(HarnessError, match=r"\[limits\]\.wall_s: found .*, expected a number \(s\), x > 0"):
             Limits.from_table({"wall_s": bad})
+    with pytest.raises(HarnessError, match=r"\[limits\]\.processes: found 2\.5 \(a number\), expected an integer"):
+        Limits.from_table({"processes": 2.5})
 
 
 @needs_bwrap

@@ -76,8 +76,9 @@ def world(tmp_path_factory):
     c1_team(subs, "team_is_a_string")
     (subs / "team_is_a_string" / "team.toml").write_text('team = "x"\n')
     c1_team(subs, "named")
-    (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n'
-                                              'entered = 2019-05-01\nodd = nan\n')
+    (subs / "named" / "team.toml").write_text('name = "The Named Ones"\nmembers = ["A", "B"]\nmethod = "blades"\n')
+    c1_team(subs, "typo_in_team")
+    (subs / "typo_in_team" / "team.toml").write_text('name = "T"\nmembres = ["A"]\n')
     records = score_submissions([subs], load_references(refs))
     return root, {(r.team, r.challenge): r for r in records}
 
@@ -118,7 +119,10 @@ def test_folders_without_results_and_failed_runs(world):
     assert recs[("code_only", None)].reason == CODE_SUBMISSION_REASON
     assert recs[("timed_out", "c1")].reason == "run timeout: over 600 s"
     assert recs[("ran_ok", "c1")].ok
-    assert recs[("team_is_a_string", "c1")].ok and recs[("team_is_a_string", "c1")].info == {"team": "x"}
+    assert recs[("team_is_a_string", "c1")].reason.startswith(
+        'team.toml: [team]: found "x" (a string), expected a table; see docs/submission-format.md')
+    assert recs[("typo_in_team", "c1")].reason.startswith(
+        "team.toml: membres: unknown key (did you mean members?), expected one of name, members, ")
     assert "team.toml: not valid TOML" in recs[("bad_toml", "c1")].reason
 
 
@@ -128,8 +132,7 @@ def test_the_good_teams_are_scored_beside_the_broken_ones(world):
     assert c1.ok and c1.metric("e") == pytest.approx(0, abs=1e-20)
     assert c2.ok and c2.metric("mean_rel_mode_err") == 0 and c2.metric("track_e") == pytest.approx(0, abs=1e-20)
     assert recs[("named", "c1")].name == "The Named Ones"
-    assert recs[("named", "c1")].info["members"] == ["A", "B"]
-    assert recs[("named", "c1")].info["entered"] == "2019-05-01" and recs[("named", "c1")].info["odd"] == "nan"
+    assert recs[("named", "c1")].info == {"members": ["A", "B"], "method": "blades"}
     json.dumps([r.to_json() for r in recs.values()], allow_nan=False)
 
 

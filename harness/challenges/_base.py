@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from harness.config import Key
 from harness.errors import HarnessError
 
 if TYPE_CHECKING:  # for the annotations only: these modules import the registry
@@ -113,6 +114,9 @@ class Challenge:
     synthesis_module : str or None
         The module that synthesises this challenge's video and truth (``params_for``,
         ``generate``: :mod:`harness.synth.contest`), or None if it cannot be synthesised.
+    config_keys : tuple of harness.config.Key
+        The keys of its ``contest.toml`` table besides those of every challenge
+        (:data:`harness.contest.CHALLENGE_KEYS`); any other key is refused.
     """
 
     name: str = ""
@@ -134,6 +138,7 @@ class Challenge:
     reference_column: str | None = None
     video_stem: str = ""
     synthesis_module: str | None = None
+    config_keys: tuple[Key, ...] = ()
 
     # ------------------------------------------------------------------------------- synthesis
 

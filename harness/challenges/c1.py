@@ -21,6 +21,7 @@ import numpy as np
 
 from harness import scoring
 from harness.challenges._base import Challenge, Column, Figure, ms, num, pct, right, signed_pct
+from harness.config import Key
 from harness.conventions import SCAN_DIRECTIONS
 from harness.errors import HarnessError
 from harness.submissions import MAX_CSV_BYTES, Rejected, check_times, parse_csv, read_json_object, read_text
@@ -246,6 +247,8 @@ class C1(Challenge):
     reference_column = "ias_hz"
     video_stem = "C1"
     synthesis_module = "harness.synth.c1"
+    config_keys = (Key("zebra_marks", "integer", "marks on the zebra tape (the reference needs it, or `--marks`)",
+                       lo=2, hi=10000),)
     table2_metric = "e"
 
     def load_result(self, folder: Path, present: set[str]) -> C1Result:

@@ -21,6 +21,7 @@ import numpy as np
 
 from harness import scoring
 from harness.challenges._base import Challenge, Column, Figure, num, pct, signed_pct
+from harness.config import REQUIRED, Key
 from harness.errors import HarnessError
 from harness.submissions import (FORMAT_DOC, MAX_ABS_VALUE, MAX_CSV_BYTES, Rejected, check_times, parse_csv,
                                  read_json_object, read_text)
@@ -158,6 +159,9 @@ class C2(Challenge):
     reference_column = "f_hz"
     video_stem = "C2"
     synthesis_module = "harness.synth.c2"
+    config_keys = (Key("modes_hz", "table", "the declared resonance frequencies, when the organisers know them",
+                       keys=tuple(Key(m, "number", f"the mode seen in the {m} view", unit="Hz", default=REQUIRED,
+                                      lo=0, lo_open=True, hi=1e6) for m in MODES)),)
 
     def load_result(self, folder: Path, present: set[str]) -> C2Result:
         if C2_FILE not in present:

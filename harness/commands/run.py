@@ -7,6 +7,9 @@ from pathlib import Path
 
 from harness import challenges, progress, runner, sandbox
 from harness.contest import load_contest
+from harness.errors import EXIT_REJECTED
+from harness.status import RunStatus
+from harness.submissions import code_problem
 
 HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
 
@@ -22,6 +25,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", type=Path, help="runs folder (default: runs/<contest name>)")
     parser.add_argument("--rerun", action="store_true", help="run again even when a cached run matches")
     add_sandbox_arguments(parser)
+    parser.epilog = ("exit code: 0 every run ok, 1 a run not ok or a team folder rejected (its solver.toml), "
+                     "2 user error, 3 internal error of the harness, 130 interrupted")
 
 
 def add_sandbox_arguments(parser) -> None:
@@ -45,8 +50,12 @@ def check_sandbox(args) -> None:
 def run(args) -> int:
     contest = load_contest(args.contest)
     entries, results_only = runner.resolve_entries(args.targets)
+    rejected = 0
     for folder in results_only:
-        print(f"{folder}: results only, nothing to run (scored as it is)", file=sys.stderr)
+        why = code_problem(Path(folder))
+        rejected += why is not None
+        print(f"{folder}: rejected: {why}" if why else f"{folder}: results only, nothing to run (scored as it is)",
+              file=sys.stderr)
     if entries:
         check_sandbox(args)
     out = args.out or Path("runs") / contest.name
@@ -57,4 +66,10 @@ def run(args) -> int:
     print(runner.format_records(records))
     if records:
         print(f"runs in {out} (run.json, stdout.log, stderr.log per team and challenge)", file=sys.stderr)
+    not_ok = sum(r.status != RunStatus.OK for r in records)
+    said = ([f"{not_ok} of {len(records)} runs not ok"] if not_ok else []) + \
+        ([f"{rejected} team folders rejected"] if rejected else [])
+    if said:
+        print(f"harness run: {', '.join(said)}", file=sys.stderr)
+        return EXIT_REJECTED
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.errors import EXIT_OK, EXIT_REJECTED
 from harness.references import DEFAULT_FOLDER as DEFAULT_REFERENCES
 
 # The scoring modules (pandas, matplotlib, harness.api) are imported where they are used: the
@@ -13,8 +14,6 @@ from harness.references import DEFAULT_FOLDER as DEFAULT_REFERENCES
 
 HELP = "score team result folders: leaderboards, scores.json, Table 2 and report.html"
 
-#: Exit codes of ``harness score`` (docs/scoring.md); 2 (user error) comes from harness.errors.
-EXIT_ALL_SCORED, EXIT_SOME_REJECTED = 0, 1
 #: The paper's Table 2 band edges, in % (harness.table2.PAPER_EDGES_PCT).
 DEFAULT_EDGES_PCT = (2.0, 10.0, 50.0)
 
@@ -72,7 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="without a cgroup, run code with per-process rlimits only (`rlimit (weak)`) "
                            "instead of refusing it")
     parser.epilog = ("exit code: 0 every team scored, 1 at least one team rejected (results still written), "
-                     "2 user error (bad path, no references...)")
+                     "2 user error (bad path, no references...), 3 internal error of the harness, 130 interrupted")
 
 
 def options_from(args: argparse.Namespace):
@@ -110,5 +109,5 @@ def run(args: argparse.Namespace) -> int:
     if n_rejected:
         print(f"harness score: {n_rejected} of {len(records)} entries rejected (their rows say why)",
               file=sys.stderr)
-        return EXIT_SOME_REJECTED
-    return EXIT_ALL_SCORED
+        return EXIT_REJECTED
+    return EXIT_OK
