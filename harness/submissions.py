@@ -292,13 +292,17 @@ def read_solver_toml(path: Path) -> dict[str, Any]:
     return meta
 
 
-def code_problem(folder: Path) -> str | None:
-    """Why the code of a team folder cannot be run (its ``solver.toml`` is broken), or None."""
-    path = folder / SOLVER_FILE
-    if not (path.exists() or path.is_symlink()):
-        return None
+def folder_problem(folder: Path) -> str | None:
+    """Why a team folder is rejected whatever its results: its ``team.toml`` or its ``solver.toml`` is broken.
+
+    The one rule for the scorer (:func:`load_team`) and the runner, which does
+    not run such a folder's code. None when both are fine, or absent.
+    """
     try:
-        read_solver_toml(path)
+        for name, read in ((TEAM_FILE, lambda p: read_team_file(p, TEAM_FILE_KEYS, FORMAT_DOC)),
+                           (SOLVER_FILE, read_solver_toml)):
+            if (folder / name).exists() or (folder / name).is_symlink():
+                read(folder / name)
     except Rejected as exc:
         return str(exc)
     return None
@@ -426,10 +430,10 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     present = _listing(folder)
     split = [c for c in challenges.names() if (folder / c).is_dir()] if not _entered(present) else []
     try:
-        meta = read_team_file(folder / TEAM_FILE, TEAM_FILE_KEYS, FORMAT_DOC) if TEAM_FILE in present else {}
-        why = code_problem(folder)
+        why = folder_problem(folder)
         if why:
             raise Rejected(why)
+        meta = read_team_file(folder / TEAM_FILE, TEAM_FILE_KEYS, FORMAT_DOC) if TEAM_FILE in present else {}
     except Rejected as exc:
         for c in _entered(present) or split or [None]:
             entry.rejected[c] = str(exc)

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 from harness_cli import run_harness
+from hypothesis import given
+from hypothesis import strategies as st
 
 from harness import config
 from harness.contest import contest_keys, load_contest
@@ -89,6 +91,50 @@ def test_not_toml_and_not_utf8_are_one_line(tmp_path):
         load_contest(tmp_path)
 
 
+def _leaves(keys, parts=()):
+    for key in keys:
+        yield (*parts, key.name), key
+        yield from _leaves(key.keys, (*parts, key.name))
+
+
+LEAVES = list(_leaves(contest_keys()))
+WRONG = {
+    "string": st.integers() | st.booleans() | st.lists(st.integers(), max_size=2),
+    "integer": st.text(max_size=5) | st.floats(allow_nan=False) | st.booleans(),
+    "number": st.text(max_size=5) | st.booleans() | st.lists(st.floats(), max_size=2),
+    "boolean": st.integers() | st.text(max_size=5),
+    "table": st.integers() | st.text(max_size=5) | st.lists(st.integers(), max_size=2),
+}
+
+
+def _valid() -> dict:
+    return {"contest": {}, "c1": {"video": "v.mp4", "f_fr_hz": 30.0},
+            "c2": {"video": "v.mp4", "f_fr_hz": 30.0, "modes_hz": {"direct": 58.6, "shadow": 55.0}},
+            "truth": {}, "limits": {}}
+
+
+@given(st.sampled_from(LEAVES), st.data())
+def test_any_wrong_type_or_range_is_one_line_naming_its_key(leaf, data):
+    parts, key = leaf
+    wrong = WRONG[key.kind]
+    if key.lo is not None:
+        below = key.lo if key.lo_open else key.lo - (1 if key.kind == "integer" else 1e-6)
+        wrong = wrong | st.just(int(below) if key.kind == "integer" else below)
+    if key.hi is not None:
+        wrong = wrong | st.just(int(key.hi) + 1 if key.kind == "integer" else key.hi * 1.001 + 1e-3)
+    value = data.draw(wrong)
+    doc = _valid()
+    table = doc
+    for name in parts[:-1]:
+        table = table.setdefault(name, {})
+    table[parts[-1]] = value
+    with pytest.raises(HarnessError) as err:
+        config.check(doc, contest_keys(), "contest.toml", hint="see docs/contest-format.md")
+    line = err.value.one_line()
+    assert line.startswith(f"contest.toml: {config.dotted(parts, True)}: found ") and "\n" not in line, line
+    assert f"expected {key.expected()}; see docs/contest-format.md" in line
+
+
 # --------------------------------------------------------------------------------------------- team files
 
 
@@ -142,6 +188,9 @@ def test_harness_run_rejects_a_broken_solver_toml_and_exits_1(tmp_path, tiny_con
                        "unknown_challenge": 'command = ["./x"]\nchallenges = ["c3"]\n'}.items():
         (subs / name).mkdir(parents=True)
         (subs / name / "solver.toml").write_text(text)
+    (subs / "bad_team").mkdir()                                    # good code, broken team.toml: not run either
+    (subs / "bad_team" / "solver.py").write_text("def solve_c1(video, out_dir):\n    pass\n")
+    (subs / "bad_team" / "team.toml").write_text('nmae = "Typo"\n')
     p = run_harness("run", subs, "--contest", tiny_contest, "--out", tmp_path / "runs", capsys=capsys)
     assert p.returncode == 1, p.stderr
     said = dict(re.findall(r"^\S+/subs/(\w+): rejected: (.*)$", p.stderr, flags=re.M))
@@ -151,7 +200,8 @@ def test_harness_run_rejects_a_broken_solver_toml_and_exits_1(tmp_path, tiny_con
     assert said["typo"].startswith("solver.toml: chalenges: unknown key (did you mean challenges?)")
     assert said["unknown_challenge"].startswith(
         "solver.toml: challenges: found ['c3'] (a list) ('c3' is not one), expected a list of strings among c1, c2")
-    assert "5 team folders rejected" in p.stderr and not (tmp_path / "runs").exists()
+    assert said["bad_team"] == TEAM_LINE
+    assert "harness run: 6 team folders rejected" in p.stderr and not (tmp_path / "runs").exists()
 
 
 def test_the_tables_of_docs_contest_format_are_the_schema():

@@ -9,7 +9,7 @@ from harness import challenges, progress, runner, sandbox
 from harness.contest import load_contest
 from harness.errors import EXIT_REJECTED
 from harness.status import RunStatus
-from harness.submissions import code_problem
+from harness.submissions import folder_problem
 
 HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
 
@@ -25,7 +25,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", type=Path, help="runs folder (default: runs/<contest name>)")
     parser.add_argument("--rerun", action="store_true", help="run again even when a cached run matches")
     add_sandbox_arguments(parser)
-    parser.epilog = ("exit code: 0 every run ok, 1 a run not ok or a team folder rejected (its solver.toml), "
+    parser.epilog = ("exit code: 0 every run ok, 1 a run not ok or a team folder rejected (its team.toml or "
+                     "solver.toml), "
                      "2 user error, 3 internal error of the harness, 130 interrupted")
 
 
@@ -52,7 +53,7 @@ def run(args) -> int:
     entries, results_only = runner.resolve_entries(args.targets)
     rejected = 0
     for folder in results_only:
-        why = code_problem(Path(folder))
+        why = folder_problem(Path(folder))
         rejected += why is not None
         print(f"{folder}: rejected: {why}" if why else f"{folder}: results only, nothing to run (scored as it is)",
               file=sys.stderr)

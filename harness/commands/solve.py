@@ -7,7 +7,9 @@ from pathlib import Path
 from harness import challenges, runner
 from harness.commands.run import add_sandbox_arguments, check_sandbox
 from harness.contest import load_contest
+from harness.errors import EXIT_OK, EXIT_REJECTED
 from harness.sandbox import Limits
+from harness.status import RunStatus
 
 HELP = "run one baseline solver of solvers/ on one video, sandboxed; writes its results and run.json into --out"
 
@@ -32,4 +34,4 @@ def run(args) -> int:
         record = runner.solve_to(entry, args.challenge, args.video, args.out, limits, no_sandbox=args.no_sandbox,
                                  allow_weak_limits=args.allow_weak_limits)
     print(runner.format_records([record]))
-    return 0 if record.status == "ok" else 1
+    return EXIT_OK if record.status == RunStatus.OK else EXIT_REJECTED
