@@ -162,18 +162,9 @@ def _check_value(key: Key, value: Any, where: str, path: str | None, hint: str |
     def wrong(why: str = ""):
         return ConfigError(f"found {found(value)}{why}, expected {key.expected()}", path=path, key=where, hint=hint)
 
-    if key.kind == "table":
-        if not isinstance(value, dict):
-            raise wrong()
-        return value
-    if key.kind == "string":
-        if not isinstance(value, str):
-            raise wrong()
-        if key.choices and value not in key.choices:
-            raise wrong()
-        return value
-    if key.kind == "boolean":
-        if not isinstance(value, bool):
+    plain = {"table": dict, "string": str, "boolean": bool}.get(key.kind)
+    if plain is not None:
+        if not isinstance(value, plain) or (key.choices and value not in key.choices):
             raise wrong()
         return value
     if key.kind in ("strings", "command"):
@@ -187,10 +178,11 @@ def _check_value(key: Key, value: Any, where: str, path: str | None, hint: str |
             raise wrong(f" ({bad!r} is not one)")
         return list(value)
     # integer or number
-    if isinstance(value, bool) or not isinstance(value, int if key.kind == "integer" else (int, float)):
+    if isinstance(value, bool) or not isinstance(value, int if key.kind == "integer" else (int, float)) or \
+            (isinstance(value, int) and not -2**63 <= value < 2**63):  # TOML's integers are 64-bit
         raise wrong()
-    if not math.isfinite(value) or (key.lo is not None and (value <= key.lo if key.lo_open else value < key.lo)) \
-            or (key.hi is not None and value > key.hi):
+    below = key.lo is not None and (value <= key.lo if key.lo_open else value < key.lo)
+    if (isinstance(value, float) and not math.isfinite(value)) or below or (key.hi is not None and value > key.hi):
         raise wrong()
     return float(value) if key.kind == "number" else value
 

@@ -51,7 +51,7 @@ TRUTH_KEYS = (Key("dir", "string", "the truth folder (synthetic contests), relat
 
 
 def contest_keys() -> tuple[Key, ...]:
-    """The schema of ``contest.toml``: ``[contest]``, one table per challenge of the registry, ``[truth]``, ``[limits]``."""
+    """The schema of ``contest.toml``: ``[contest]``, a table per challenge, ``[truth]``, ``[limits]``."""
     tables = [Key("contest", "table", "what the contest is", keys=CONTEST_KEYS)]
     tables += [Key(c.name, "table", f"challenge {c.label}: its videos and what the organisers know of it",
                    keys=CHALLENGE_KEYS + tuple(c.config_keys)) for c in registry.registry().values()]

@@ -285,7 +285,8 @@ def read_solver_toml(path: Path) -> dict[str, Any]:
             meta["command"] = shlex.split(meta["command"])
         except ValueError as exc:
             raise Rejected(f"{path.name}: command: {exc} in {clip(meta['command'], 60)!r}",
-                           f"write it as a list of strings, e.g. command = [\"./solve\", \"--fast\"]; see {SOLVER_DOC}")
+                           f'write it as a list of strings, e.g. command = ["./solve", "--fast"]; see {SOLVER_DOC}'
+                           ) from None
         if not meta["command"]:
             raise Rejected(f"{path.name}: command: found an empty command, expected a string or a non-empty list "
                            f"of strings", f"see {SOLVER_DOC}")
