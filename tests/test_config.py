@@ -97,25 +97,30 @@ def _leaves(keys, parts=()):
         yield from _leaves(key.keys, (*parts, key.name))
 
 
-LEAVES = list(_leaves(contest_keys()))
+def _valid_contest() -> dict:
+    return {"contest": {}, "c1": {"video": "v.mp4", "f_fr_hz": 30.0},
+            "c2": {"video": "v.mp4", "f_fr_hz": 30.0, "modes_hz": {"direct": 58.6, "shadow": 55.0}},
+            "truth": {}, "limits": {}}
+
+
+#: (file, its schema, a valid document, a key of it): every key of the three files.
+LEAVES = [(file, keys, valid, leaf) for file, keys, valid in (
+    ("contest.toml", contest_keys(), _valid_contest), ("team.toml", TEAM_FILE_KEYS, dict),
+    ("solver.toml", solver_keys(), lambda: {"command": ["./solve"]})) for leaf in _leaves(keys)]
 WRONG = {
     "string": st.integers() | st.booleans() | st.lists(st.integers(), max_size=2),
     "integer": st.text(max_size=5) | st.floats(allow_nan=False) | st.booleans(),
     "number": st.text(max_size=5) | st.booleans() | st.lists(st.floats(), max_size=2),
     "boolean": st.integers() | st.text(max_size=5),
     "table": st.integers() | st.text(max_size=5) | st.lists(st.integers(), max_size=2),
+    "strings": st.integers() | st.text(max_size=5) | st.lists(st.integers(), min_size=1, max_size=2),
+    "command": st.integers() | st.just([]) | st.just("  ") | st.lists(st.integers(), min_size=1, max_size=2),
 }
-
-
-def _valid() -> dict:
-    return {"contest": {}, "c1": {"video": "v.mp4", "f_fr_hz": 30.0},
-            "c2": {"video": "v.mp4", "f_fr_hz": 30.0, "modes_hz": {"direct": 58.6, "shadow": 55.0}},
-            "truth": {}, "limits": {}}
 
 
 @given(st.sampled_from(LEAVES), st.data())
 def test_any_wrong_type_or_range_is_one_line_naming_its_key(leaf, data):
-    parts, key = leaf
+    file, keys, valid, (parts, key) = leaf
     wrong = WRONG[key.kind]
     if key.lo is not None:
         below = key.lo if key.lo_open else key.lo - (1 if key.kind == "integer" else 1e-6)
@@ -123,15 +128,16 @@ def test_any_wrong_type_or_range_is_one_line_naming_its_key(leaf, data):
     if key.hi is not None:
         wrong = wrong | st.just(int(key.hi) + 1 if key.kind == "integer" else key.hi * 1.001 + 1e-3)
     value = data.draw(wrong)
-    doc = _valid()
+    doc = valid()
     table = doc
     for name in parts[:-1]:
         table = table.setdefault(name, {})
     table[parts[-1]] = value
     with pytest.raises(HarnessError) as err:
-        config.check(doc, contest_keys(), "contest.toml", hint="see docs/contest-format.md")
+        config.check(doc, keys, file, hint="see docs/contest-format.md")
     line = err.value.one_line()
-    assert line.startswith(f"contest.toml: {config.dotted(parts, True)}: found ") and "\n" not in line, line
+    where = config.dotted(parts, len(parts) > 1 or key.kind == "table")
+    assert line.startswith(f"{file}: {where}: found ") and "\n" not in line, line
     assert f"expected {key.expected()}; see docs/contest-format.md" in line
 
 
