@@ -6,7 +6,9 @@ column that break them. A broken file never raises out of :func:`load_team`;
 it becomes a rejection reason for that team (and that challenge), so that one
 broken team never stops the others. A reason names the file, says what is
 wrong and what to do: ``C1.csv: row 10, column ias_hz: nan is not a finite
-number; write a number for every frame...``.
+number; write a number for every frame...``. ``team.toml`` and ``solver.toml``
+are read by the typed reader of :mod:`harness.config` against :data:`TEAM_FILE_KEYS`
+and :func:`solver_keys`; a broken one rejects the whole folder (:func:`folder_problem`).
 
 The same rules judge what a solver writes in the sandbox
 (:func:`check_results`, called by the runner through

@@ -26,8 +26,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rerun", action="store_true", help="run again even when a cached run matches")
     add_sandbox_arguments(parser)
     parser.epilog = ("exit code: 0 every run ok, 1 a run not ok or a team folder rejected (its team.toml or "
-                     "solver.toml), "
-                     "2 user error, 3 internal error of the harness, 130 interrupted")
+                     "solver.toml), 2 user error, 3 internal error of the harness, 130 interrupted")
 
 
 def add_sandbox_arguments(parser) -> None:
