@@ -39,7 +39,7 @@ from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
 from harness.status import RunStatus
-from harness.submissions import SOLVER_FILE, clip, folder_problem, is_team_folder, read_solver_toml
+from harness.submissions import SOLVER_FILE, clip, config_problem, is_team_folder, read_solver_toml
 
 
 _SKIP = {"__pycache__", ".git"}
@@ -206,7 +206,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
     baseline); a module file of it; or a baseline's name. A team folder whose
     ``team.toml`` or ``solver.toml`` is broken is among the folders with nothing
     to run: the scorer rejects it with the reason
-    (:func:`harness.submissions.folder_problem`), and every other team is run.
+    (:func:`harness.submissions.config_problem`), and every other team is run.
     """
     entries: list[Entry] = []
     results_only: list[Path] = []
@@ -220,7 +220,7 @@ def resolve_entries(targets: list[str]) -> tuple[list[Entry], list[Path]]:
             teams = [path] if is_code(path) or is_team_folder(path) else sorted(
                 p for p in path.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
             for team in teams:
-                entry = None if folder_problem(team) else submission_entry(team)
+                entry = None if config_problem(team) else submission_entry(team)
                 if entry is None:
                     results_only.append(team)
                 else:

@@ -8,7 +8,7 @@ broken team never stops the others. A reason names the file, says what is
 wrong and what to do: ``C1.csv: row 10, column ias_hz: nan is not a finite
 number; write a number for every frame...``. ``team.toml`` and ``solver.toml``
 are read by the typed reader of :mod:`harness.config` against :data:`TEAM_FILE_KEYS`
-and :func:`solver_keys`; a broken one rejects the whole folder (:func:`folder_problem`).
+and :func:`solver_keys`; a broken one rejects the whole folder (:func:`config_problem`).
 
 The same rules judge what a solver writes in the sandbox
 (:func:`check_results`, called by the runner through
@@ -295,7 +295,7 @@ def read_solver_toml(path: Path) -> dict[str, Any]:
     return meta
 
 
-def folder_problem(folder: Path) -> str | None:
+def config_problem(folder: Path) -> str | None:
     """Why a team folder is rejected whatever its results: its ``team.toml`` or its ``solver.toml`` is broken.
 
     The one rule for the scorer (:func:`load_team`) and the runner, which does
@@ -433,7 +433,7 @@ def load_team(folder: str | os.PathLike) -> TeamEntry:
     present = _listing(folder)
     split = [c for c in challenges.names() if (folder / c).is_dir()] if not _entered(present) else []
     try:
-        why = folder_problem(folder)
+        why = config_problem(folder)
         if why:
             raise Rejected(why)
         meta = read_team_file(folder / TEAM_FILE, TEAM_FILE_KEYS, FORMAT_DOC) if TEAM_FILE in present else {}

@@ -9,7 +9,7 @@ from harness import challenges, progress, runner, sandbox
 from harness.contest import load_contest
 from harness.errors import EXIT_REJECTED
 from harness.status import RunStatus
-from harness.submissions import folder_problem
+from harness.submissions import config_problem
 
 HELP = "run code submissions and baseline solvers on a contest, in the sandbox (docs/sandbox.md)"
 
@@ -52,7 +52,7 @@ def run(args) -> int:
     entries, results_only = runner.resolve_entries(args.targets)
     rejected = 0
     for folder in results_only:
-        why = folder_problem(Path(folder))
+        why = config_problem(Path(folder))
         rejected += why is not None
         print(f"{folder}: rejected: {why}" if why else f"{folder}: results only, nothing to run (scored as it is)",
               file=sys.stderr)
