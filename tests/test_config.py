@@ -18,6 +18,8 @@ import pytest
 from harness_cli import run_harness
 from hypothesis import given
 from hypothesis import strategies as st
+from scoring_world import c1_team, c2_team, make_contest, make_references
+from test_sandbox_kit import make_contest as make_sandbox_contest
 
 from harness import config
 from harness.contest import contest_keys, load_contest
@@ -77,6 +79,7 @@ def test_the_reader_fills_defaults_and_types(tmp_path):
     assert type(c2.modes_hz["direct"]) is float and c2.mute_video == tmp_path / "videos/C2_mute.mp4"
 
 
+@pytest.mark.slow
 def test_a_synthetic_contest_passes_its_own_reader(tiny_contest):
     contest = load_contest(tiny_contest)
     assert contest.synthetic and set(contest.challenges) == {"c1", "c2"}
@@ -144,19 +147,15 @@ def test_any_wrong_type_or_range_is_one_line_naming_its_key(leaf, data):
 # --------------------------------------------------------------------------------------------- team files
 
 
-def _good_teams(subs: Path, contest: Path) -> None:
-    """Two result-file teams of the tiny contest: the truth itself, for C1 and for C2."""
-    lines = (contest / "truth" / "C1_frames.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    t, ias = header.index("t"), header.index("ias_hz")
-    for name in ("good_c1", "bad_team"):
-        (subs / name).mkdir(parents=True)
-        (subs / name / "C1.csv").write_text("t,ias_hz\n" + "".join(
-            f"{row.split(',')[t]},{row.split(',')[ias]}\n" for row in lines[1:]))
-    modes = json.loads((contest / "truth" / "C2_params.json").read_text())["modes"]
-    (subs / "good_c2").mkdir()
-    (subs / "good_c2" / "C2.json").write_text(json.dumps({"modes_hz": {m: v["f_hz"] for m, v in modes.items()}}))
+def _world(tmp_path: Path) -> tuple[Path, Path]:
+    """A contest with its truth (no videos) and a submissions folder of three good result-file teams."""
+    contest = make_contest(tmp_path / "contest")
+    subs = tmp_path / "subs"
+    c1_team(subs, "good_c1")
+    c1_team(subs, "bad_team")
+    c2_team(subs, "good_c2")
     (subs / "good_c2" / "team.toml").write_text('[team]\nname = "Good Two"\nmembers = ["A"]\n')
+    return contest, subs
 
 
 SOLVER_LINE = ("solver.toml: command: found 5 (an integer), expected a string or a non-empty list of strings; "
@@ -165,13 +164,12 @@ TEAM_LINE = ('team.toml: nmae: unknown key (did you mean name?), expected one of
              "paper_section, demo, failure, baseline, team; see docs/submission-format.md")
 
 
-def test_one_broken_solver_toml_and_one_broken_team_toml_reject_those_teams_only(tmp_path, tiny_contest, capsys):
-    subs = tmp_path / "subs"
-    _good_teams(subs, tiny_contest)
+def test_one_broken_solver_toml_and_one_broken_team_toml_reject_those_teams_only(tmp_path, capsys):
+    contest, subs = _world(tmp_path)
     (subs / "bad_solver").mkdir()
     (subs / "bad_solver" / "solver.toml").write_text("command = 5\n")
     (subs / "bad_team" / "team.toml").write_text('nmae = "Typo"\n')
-    p = run_harness("score", subs, "--contest", tiny_contest, "--no-baselines", "--runs", tmp_path / "runs",
+    p = run_harness("score", subs, "--contest", contest, "--no-baselines", "--runs", tmp_path / "runs",
                     "--out", tmp_path / "results", "--no-report", capsys=capsys)
     assert p.returncode == 1, p.stderr
     records = {r["team"]: r for r in json.loads((tmp_path / "results" / "scores.json").read_text())["records"]}
@@ -180,14 +178,15 @@ def test_one_broken_solver_toml_and_one_broken_team_toml_reject_those_teams_only
     assert records["good_c2"]["name"] == "Good Two"
     assert (records["bad_solver"]["status"], records["bad_solver"]["reason"]) == ("rejected", SOLVER_LINE)
     assert (records["bad_team"]["status"], records["bad_team"]["reason"]) == ("rejected", TEAM_LINE)
-    p = run_harness("score", subs, "--references", tiny_contest / "references", "--out", tmp_path / "plain",
+    p = run_harness("score", subs, "--references", make_references(tmp_path / "refs"), "--out", tmp_path / "plain",
                     "--no-report", capsys=capsys)          # without --contest: the same reasons
     records = {r["team"]: r for r in json.loads((tmp_path / "plain" / "scores.json").read_text())["records"]}
     assert p.returncode == 1 and records["bad_solver"]["reason"] == SOLVER_LINE
     assert records["bad_team"]["reason"] == TEAM_LINE and records["good_c1"]["status"] == "ok"
 
 
-def test_harness_run_rejects_a_broken_solver_toml_and_exits_1(tmp_path, tiny_contest, capsys):
+def test_harness_run_rejects_a_broken_solver_toml_and_exits_1(tmp_path, capsys):
+    contest = make_sandbox_contest(tmp_path)                      # fake mute videos: nothing here runs
     subs = tmp_path / "subs"
     for name, text in {"number": "command = 5\n", "empty": "command = []\n", "quote": "command = 'run \"x'\n",
                        "typo": 'command = ["./x"]\nchalenges = ["c1"]\n',
@@ -197,7 +196,7 @@ def test_harness_run_rejects_a_broken_solver_toml_and_exits_1(tmp_path, tiny_con
     (subs / "bad_team").mkdir()                                    # good code, broken team.toml: not run either
     (subs / "bad_team" / "solver.py").write_text("def solve_c1(video, out_dir):\n    pass\n")
     (subs / "bad_team" / "team.toml").write_text('nmae = "Typo"\n')
-    p = run_harness("run", subs, "--contest", tiny_contest, "--out", tmp_path / "runs", capsys=capsys)
+    p = run_harness("run", subs, "--contest", contest, "--out", tmp_path / "runs", capsys=capsys)
     assert p.returncode == 1, p.stderr
     said = dict(re.findall(r"^\S+/subs/(\w+): rejected: (.*)$", p.stderr, flags=re.M))
     assert said["number"] == SOLVER_LINE
@@ -259,11 +258,12 @@ def _buggy_world(tmp_path: Path) -> dict[str, str]:
 
 
 @pytest.mark.slow
-def test_an_internal_error_is_one_line_exit_3_and_a_crash_report(tmp_path, tiny_contest):
+def test_an_internal_error_is_one_line_exit_3_and_a_crash_report(tmp_path):
     env = _buggy_world(tmp_path)
+    refs = make_references(tmp_path / "refs")
     out = tmp_path / "out"
     out.mkdir()
-    p = run_harness("score", tmp_path / "subs", "--references", tiny_contest / "references", "--out", out, env=env)
+    p = run_harness("score", tmp_path / "subs", "--references", refs, "--out", out, env=env)
     assert p.returncode == 3 and p.stderr.count("\n") == 1, p.stderr
     assert p.stderr.startswith("harness score: internal error of the harness (ZeroDivisionError: division by zero, "
                                f"at {tmp_path / 'plugins' / 'buggy.py'}:14 in load_result); the traceback is in ")
@@ -272,8 +272,8 @@ def test_an_internal_error_is_one_line_exit_3_and_a_crash_report(tmp_path, tiny_
     text = report.read_text()
     assert "Traceback (most recent call last)" in text and "return 1 / 0" in text and "command: harness score" in text
     assert list(out.iterdir()) == [report]                        # nothing else, nothing half-written
-    p = run_harness("score", tmp_path / "subs", "--references", tiny_contest / "references", "--out",
-                    tmp_path / "new", env=env)                     # no output folder yet: the temporary folder
+    p = run_harness("score", tmp_path / "subs", "--references", refs, "--out", tmp_path / "new",
+                    env=env)                                       # no output folder yet: the temporary folder
     assert p.returncode == 3 and not (tmp_path / "new").exists()
     (report,) = (tmp_path / "tmp").glob("harness-crash-*.txt")
     assert str(report) in p.stderr
