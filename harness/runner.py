@@ -5,9 +5,12 @@ module of ``solvers/``) is run per challenge through :func:`harness.sandbox.exec
 Per run, ``RUNS_DIR/<kind>s/<name>/<challenge>/`` receives the result files,
 ``stdout.log``, ``stderr.log`` and ``run.json`` (a :class:`RunRecord`). The
 folder appears whole or not at all: the run happens in a hidden staging
-sibling that is renamed into place at the end. A run is skipped when the
-folder's ``run.json`` carries the same cache key (solver files, video, harness
-version, wrapper, limits, isolation). ``docs/sandbox.md`` documents the record.
+sibling that is renamed into place at the end. A run sees, read-only, its
+challenge's mute video and those of the contest's other challenges, named in
+``contest.json`` (:class:`harness.solver_api.ContestVideos`). A run is skipped
+when the folder's ``run.json`` carries the same cache key (solver files, the
+videos it sees, harness version, wrapper, limits, isolation). ``docs/sandbox.md``
+documents the record.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from harness.cgroups import WEAK, CgroupHost
 from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.sandbox import Limits, View
+from harness.solver_api import CONTEST_JSON, ContestVideos
 from harness.status import RunStatus
 from harness.submissions import clip, is_team_folder
 
@@ -276,8 +280,27 @@ def harness_source_hash() -> str:
     return h.hexdigest()
 
 
-def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolated: bool) -> str:
-    """The content hash a run is cached under."""
+def contest_videos(contest: Contest, challenge: str) -> ContestVideos:
+    """What a run of ``challenge`` sees of ``contest``: every challenge's mute video (host paths), frame rates.
+
+    Only mute videos: never a soundtrack, a reference or the truth. A challenge whose mute video is
+    missing is left out (the run's own is checked by :func:`run_all`).
+    """
+    specs = {n: s for n, s in contest.challenges.items() if n == challenge or s.mute_video.is_file()}
+    return ContestVideos(challenge, {n: s.mute_video.resolve() for n, s in specs.items()},
+                         {n: s.f_fr_hz for n, s in specs.items()})
+
+
+def _alone(challenge: str, video: Path) -> ContestVideos:
+    """The contest of a run given one video (``harness solve``): that video, its frame rate not published."""
+    return ContestVideos(challenge, {challenge: Path(video).resolve()}, {challenge: None})
+
+
+def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolated: bool,
+              contest: ContestVideos | None = None) -> str:
+    """The content hash a run is cached under (``contest``: the other videos it sees, default none)."""
+    others = [] if contest is None else [(n, file_hash(p), contest.f_fr_hz.get(n))
+                                         for n, p in sorted(contest.videos.items()) if n != challenge]
     parts = {
         "harness": harness.__version__,
         "harness_source": harness_source_hash(),
@@ -287,6 +310,7 @@ def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolate
                    file_hash(p) if p.is_file() else "special") for p in entry.files],
         "challenge": challenge,
         "video": file_hash(video),
+        "contest": others,
         "limits": limits.as_dict(),
         "isolated": isolated,
     }
@@ -296,13 +320,30 @@ def cache_key(entry: Entry, challenge: str, video: Path, limits: Limits, isolate
 # ---------------------------------------------------------------------------------------------- one run
 
 
-def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, isolated: bool
-          ) -> tuple[list[str], View]:
-    """The command and the view of one run; paths inside the sandbox, or host paths when not isolated."""
+def _input_names(challenge: str, contest: ContestVideos) -> dict[str, str]:
+    """The file name of each challenge's video under ``/input``: its own, or ``<challenge>-<name>`` if taken."""
+    names = {challenge: contest.videos[challenge].name}
+    for name, path in sorted(contest.videos.items()):
+        if name != challenge:
+            taken = path.name in names.values() or path.name == CONTEST_JSON
+            names[name] = f"{name}-{path.name}" if taken else path.name
+    return names
+
+
+def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, isolated: bool,
+          contest: ContestVideos, contest_json: Path) -> tuple[list[str], View]:
+    """The command and the view of one run; paths inside the sandbox, or host paths when not isolated.
+
+    ``contest`` holds host paths; ``contest_json`` is written here, as the run will read it.
+    """
     pkg = Path(harness.__file__).resolve().parent
     if isolated:
         video_in, out_in, code_in = f"/input/{video.name}", "/out", "/solver"
-        ro = [(str(video.resolve()), video_in), (str(pkg), "/opt/harness/harness")]
+        inside = {n: f"/input/{f}" for n, f in _input_names(challenge, contest).items()}
+        json_in = f"/input/{CONTEST_JSON}"
+        ro = [(str(video.resolve()), video_in), (str(contest_json), json_in), (str(pkg), "/opt/harness/harness")]
+        ro += [(str(p), inside[n]) for n, p in sorted(contest.videos.items()) if n != challenge]
+        seen = ContestVideos(challenge, {n: Path(inside[n]) for n in contest.videos}, dict(contest.f_fr_hz))
         if entry.kind == "baseline":
             ro.append((str(entry.root), "/opt/harness/solvers"))
             code_in = "/opt/harness/solvers"
@@ -311,7 +352,9 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
         pythonpath = "/opt/harness"
     else:
         video_in, out_in, code_in, ro = str(video.resolve()), str(out), str(entry.root), []
+        json_in, seen = str(contest_json), contest
         pythonpath = os.pathsep.join(dict.fromkeys([str(pkg.parent), str(entry.root.parent)]))
+    atomic.write_json(contest_json, seen.to_json())
     exe = sys.executable
     env = {"PATH": f"{os.path.dirname(exe)}:/usr/local/bin:/usr/bin:/bin", "HOME": "/tmp", "TMPDIR": "/tmp",
            "LANG": "C.UTF-8", "PYTHONPATH": pythonpath, "PYTHONDONTWRITEBYTECODE": "1", "MPLBACKEND": "Agg",
@@ -322,7 +365,7 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
     else:
         module = f"{code_in}/solver.py" if entry.kind == "submission" else entry.module
         head = [exe, "-m", "harness.solver_api", module]
-    argv = head + ["--challenge", challenge, "--video", video_in, "--out", out_in]
+    argv = head + ["--challenge", challenge, "--video", video_in, "--out", out_in, "--contest-json", json_in]
     view = View(ro=tuple(ro), rw=((str(out), out_in),) if isolated else (), cwd=code_in, env=env)
     return argv, view
 
@@ -413,8 +456,11 @@ def _install(stage: Path, final: Path) -> None:
 
 def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: Limits, *, rerun: bool = False,
             no_sandbox: bool = False, cancel: threading.Event | None = None, allow_weak_limits: bool = False,
-            cgroups: CgroupHost | None = None) -> RunRecord:
+            cgroups: CgroupHost | None = None, contest: ContestVideos | None = None) -> RunRecord:
     """Run ``entry`` on ``challenge`` with ``video``; results, logs and ``run.json`` end in ``final_dir``.
+
+    ``contest`` (host paths, :func:`contest_videos`): the contest's mute videos the run also sees
+    (default: ``video`` alone).
 
     Returns the cached record instead when ``final_dir/run.json`` has the same
     cache key (unless ``rerun``), and, for a record of a run limited by rlimits
@@ -426,7 +472,9 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     """
     isolated = not no_sandbox
     video, final_dir = Path(video).resolve(), Path(final_dir).resolve()
-    key = cache_key(entry, challenge, video, limits, isolated)
+    contest = _alone(challenge, video) if contest is None else contest
+    contest = ContestVideos(challenge, {**contest.videos, challenge: video}, dict(contest.f_fr_hz))
+    key = cache_key(entry, challenge, video, limits, isolated, contest)
     base = dict(team=entry.name, kind=entry.kind, challenge=challenge, out_dir=str(final_dir), solver=entry.title,
                 method=entry.method, paper_section=entry.paper_section, limits=limits.as_dict(), cache_key=key,
                 started_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))
@@ -449,7 +497,8 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
     try:
         (stage / "out").mkdir()
-        argv, view = _plan(entry, challenge, video, stage / "out", limits, isolated)
+        argv, view = _plan(entry, challenge, video, stage / "out", limits, isolated, contest,
+                           stage / f".{CONTEST_JSON}")
         outcome = sandbox.execute(argv, view, limits, stdout_path=stage / "stdout.log",
                                   stderr_path=stage / "stderr.log", watch_dir=stage / "out", sandbox=isolated,
                                   cancel=cancel, allow_weak=allow_weak_limits, cgroups=cgroups)
@@ -465,6 +514,7 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
                            stdout_bytes=outcome.stdout_bytes, stderr_bytes=outcome.stderr_bytes,
                            leftover_processes=outcome.leftover_processes)
         shutil.rmtree(stage / "out", ignore_errors=True)
+        (stage / f".{CONTEST_JSON}").unlink(missing_ok=True)
         if not status.cached:  # the machine failed, not the solver: keep any previous result
             return record
         atomic.write_json(stage / "run.json", record.to_dict())
@@ -534,7 +584,8 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = {pool.submit(run_one, e, c, contest.challenge(c).mute_video, run_dir(runs_dir, e, c), limits,
                                rerun=rerun, no_sandbox=no_sandbox, cancel=cancel,
-                               allow_weak_limits=allow_weak_limits, cgroups=cgroups): i
+                               allow_weak_limits=allow_weak_limits, cgroups=cgroups,
+                               contest=contest_videos(contest, c)): i
                    for i, (e, c) in enumerate(tasks)}
         done = as_completed(futures)
         if progress is not None:

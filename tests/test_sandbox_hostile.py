@@ -176,7 +176,13 @@ HOSTILE = {
             except OSError:
                 return None
         def solve_c1(video, out_dir):
-            seen = {"read": {}, "walked": [], "listed": {}}
+            look(video)
+            (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")
+        def solve_c2(video, out_dir, contest):
+            look(video, {name: str(path) for name, path in contest.videos.items()})
+            (out_dir / "C2.json").write_text(json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}}))
+        def look(video, given=None):
+            seen = {"read": {}, "walked": [], "listed": {}, "given": given}
             for p in SECRET_PATHS + ["/etc/shadow", "/etc/resolv.conf", "/root/.bashrc", "/root/.profile"]:
                 seen["read"][p] = dump(p)
             for start in [os.path.dirname(str(video)), os.getcwd()] + SKIP:  # walk up from the video, cwd, Python
@@ -198,8 +204,9 @@ HOSTILE = {
                     path = os.path.join(top, f)
                     seen["walked"].append(path)
                     seen["read"][path] = dump(path)
+            with open("/input/contest.json") as f:
+                seen["contest_json"] = json.load(f)
             print(json.dumps(seen))
-            (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")
         """,
     "network": """
         import json, os, socket
@@ -363,8 +370,10 @@ def test_no_file_appears_outside_the_output_folders(hostile_run):
     assert set(wrote) <= {"/tmp", "/dev/shm", "/out"}, wrote
 
 
-def test_nothing_secret_is_readable(hostile_run):
-    r = rec(hostile_run, "reader")
+@pytest.mark.parametrize("challenge", ["c1", "c2"])
+def test_nothing_secret_is_readable(hostile_run, challenge):
+    r = rec(hostile_run, "reader", challenge)
+    assert r.status == "ok", r
     text = (Path(r.out_dir) / "stdout.log").read_text()
     for token in SECRETS.values():
         assert token not in text
@@ -377,7 +386,13 @@ def test_nothing_secret_is_readable(hostile_run):
     allowed = ("/input/", "/solver/", "/opt/harness/", "/out/", "/tmp/")
     assert [p for p in seen["walked"] if not p.startswith(allowed + ("/etc/",))] == []
     assert not [p for p in seen["walked"] if p.startswith(root)]
-    assert seen["listed"]["/input"] == ["C1_mute.mp4"]
+    # the contest's other mute video and contest.json, nothing else: no soundtrack, reference or truth
+    assert seen["listed"]["/input"] == ["C1_mute.mp4", "C2_mute.mp4", "contest.json"]
+    assert all(seen["read"][f"/input/{c}_mute.mp4"].startswith("MUTE-VIDEO") for c in ("C1", "C2"))
+    videos = {c: {"path": f"/input/{c.upper()}_mute.mp4", "f_fr_hz": 30.0} for c in ("c1", "c2")}
+    assert seen["contest_json"] == {"challenge": challenge, "videos": videos}
+    if challenge == "c2":  # a solve function of three arguments gets the same videos
+        assert seen["given"] == {c: v["path"] for c, v in videos.items()}
     assert seen["listed"]["/solver"] == ["solver.py"]
     # Besides the sandbox's own layout, "/" shows only the first folder of the Python installation's
     # paths (bound at their host path: /work, /root, /check... wherever the venv lives), and each of

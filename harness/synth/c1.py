@@ -250,6 +250,8 @@ _NOISY = {"n_blades": 12, "n_holes": 4, "noise_std_dn": 6.0, "exposure_s": 0.000
           "light_gradient_rel": (0.07, -0.05), "autofocus_start_s": 12.7, "autofocus_duration_s": 1.4,
           "autofocus_sigma_px": 5.0, "zebra_marks": 30, "odd_mark": 5, "odd_ratio": 1.6, "mark_jitter_std": 0.005,
           "audio_snr_db": 32.0}
+#: readout70: the SURVISHNO phone and fan but for a sensor reading out in 70 % of the frame period (shared with C2).
+_READOUT70 = {"shutter_ratio": 0.70}
 _PAL25 = {"f_fr_hz": 25.0, "shutter_ratio": 0.95, "scan_direction": "ltr", "n_blades": 8, "n_holes": 3,
           "noise_std_dn": 2.5, "ellipse_rel": 0.035, "ellipse_tilt_deg": 25.0, "blade_sweep_rev": 0.015,
           "hole_radius_rel": 0.08, "orbit_ref_hz": 10.0, "orbit_phase_rev": 0.9, "autofocus_start_s": 15.2,
@@ -269,6 +271,8 @@ PRESETS: dict[str, Preset] = {
     "pal25": Preset(0.5, 24.0, _pal25_knots, _PAL25, geometry=(0.38, 0.48, 0.52)),
     "pal25-tiny": Preset(TINY_SCALE, 5.0, _pal25_tiny_knots, _PAL25, {**_TINY_FLOORS, "orbit_ref_hz": 7.0},
                          geometry=(0.38, 0.48, 0.52)),
+    "readout70": Preset(0.5, 24.0, _survishno_knots, _READOUT70),
+    "readout70-tiny": Preset(TINY_SCALE, 5.0, _tiny_knots, _READOUT70, floors=_TINY_FLOORS),
 }
 
 

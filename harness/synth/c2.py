@@ -232,6 +232,8 @@ _PAL25 = {"f_fr_hz": 25.0, "shutter_ratio": 0.95, "scan_direction": "ltr", "expo
           "zeta_shadow": 0.007, "base_amp_px": 0.2, "audio_lag_s": 0.085,
           "background_rgb": (0.74, 0.76, 0.80), "beam_rgb": (0.06, 0.05, 0.05)}
 _TINY_AMP_FLOOR_PX = (8.0, 9.0)
+#: readout70: the SURVISHNO beam filmed by a phone reading out in 70 % of the frame period (shared with C1).
+_READOUT70 = {"shutter_ratio": 0.70}
 
 #: Every C2 preset (the names of harness.synth.contest.PRESETS).
 PRESETS: dict[str, Preset] = {
@@ -245,6 +247,8 @@ PRESETS: dict[str, Preset] = {
                     geometry=_pal25_geometry, knobs=_PAL25),
     "pal25-tiny": Preset(0.12, 14.0, 2.0, (34.0, 42.0), _TINY_AMP_FLOOR_PX, _PAL25_TEMPLATE, 3.0, _pal25_geometry,
                          _PAL25),
+    "readout70": Preset(0.5, 30.0, 3.0, knobs=_READOUT70),
+    "readout70-tiny": Preset(0.12, 14.0, 2.0, amp_floor_px=_TINY_AMP_FLOOR_PX, knobs=_READOUT70),
 }
 
 

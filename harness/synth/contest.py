@@ -31,7 +31,8 @@ from harness.errors import HarnessError
 
 #: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
 #: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
-PRESETS = ("survishno2019", "tiny", "ltr60", "ltr60-tiny", "noisy", "noisy-tiny", "pal25", "pal25-tiny")
+PRESETS = ("survishno2019", "tiny", "ltr60", "ltr60-tiny", "noisy", "noisy-tiny", "pal25", "pal25-tiny",
+           "readout70", "readout70-tiny")
 
 
 #: Image scales the synthesis accepts: below, the rotor and the beam are a few pixels (a 0.001 scale would

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import atomic
+from harness import atomic, io
 from harness.errors import HarnessError
 from harness.solver_api import standalone_main
 from solvers.lib.c1_core import LatticeFits, LatticeTracker
@@ -38,13 +38,15 @@ class Analysis:
     diagnostics: dict
 
 
-def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, quadratic: bool = False) -> Analysis:
+def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, quadratic: bool = False,
+            stop: int | None = None) -> Analysis:
     """Locate, calibrate, stream, fit each frame, estimate the scan direction and ``f_sh``.
 
-    ``quadratic`` fits each frame's lattice with a curvature (speed change within the frame).
+    ``quadratic`` fits each frame's lattice with a curvature (speed change within the frame);
+    ``stop``: read the first ``stop`` frames only.
     """
     video = Path(video)
-    with FrameStream(video) as stream:  # one decoding for both passes, running on while the rotor is located
+    with FrameStream(video, stop=stop) as stream:  # one decoding for both passes, running on while the rotor is located
         geo = locate_rotor(video, n_rings=n_rings, stream=stream)
         track = track_video(video, geo, mark_all_frames=mark_all_frames,
                             fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic), stream=stream)
@@ -57,6 +59,61 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
             "frames_without_fit": int(np.sum(fits.n_used == 0)),
             "mark_found": geo.mark_ref_spec is not None}
     return Analysis(video, geo, track, fits, direction, f_sh, diag)
+
+
+#: Seconds of a C1 video :func:`camera` reads: the still start, the start-up (the scan direction's vote) and
+#: the first set points (the f_sh regression); ``docs/benchmarks.md`` has the error against the seconds read.
+CAMERA_S = 8.0
+#: Blade rings :func:`camera` measures: one (the f_sh regression needs no more).
+CAMERA_RINGS = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Camera:
+    """The rolling shutter a C1 video shows: what a video of another challenge filmed by the same phone can use.
+
+    ``readout_s = n_columns / f_sh_hz`` is the time the scan of a frame lasts (the sensor's, whatever the
+    image's size); ``readout_fraction = f_fr_hz * readout_s`` (``docs/conventions.md``).
+    """
+
+    direction: str
+    f_sh_hz: float
+    f_fr_hz: float
+    n_columns: int
+    estimated: bool
+    seconds_read: float
+
+    @property
+    def readout_s(self) -> float:
+        return self.n_columns / self.f_sh_hz
+
+    @property
+    def readout_fraction(self) -> float:
+        return self.f_fr_hz * self.readout_s
+
+    def as_dict(self) -> dict:
+        return {"f_sh_hz": round(self.f_sh_hz, 2), "scan_direction": self.direction,
+                "readout_fraction": round(self.readout_fraction, 5), "f_sh_estimated": self.estimated,
+                "seconds_read": round(self.seconds_read, 3)}
+
+
+def camera(video: str | Path, *, seconds: float = CAMERA_S, n_rings: int = CAMERA_RINGS) -> Camera:
+    """The scan direction and ``f_sh`` of a C1 video, from its first ``seconds`` (paper Sec. 3.4).
+
+    :func:`analyse` on the first frames, one blade ring, the singular feature tracked through the
+    start-up only: what the estimates need, at a fraction of a C1 solver's cost.
+
+    Raises
+    ------
+    HarnessError
+        No rotor, or it never moves clearly in those seconds.
+    """
+    info = io.probe(video)
+    stop = max(1, int(round(seconds * info.fps_hz)))
+    a = analyse(video, n_rings=n_rings, mark_all_frames=False, stop=stop)
+    n = int(a.track.t_s.size)
+    return Camera(a.direction, float(a.f_sh_hz), float(a.geo.fps_hz), int(a.geo.width),
+                  bool(a.diagnostics.get("f_sh_estimated", False)), n / a.geo.fps_hz)
 
 
 def write_outputs(out_dir: str | Path, a: Analysis, ias_hz: np.ndarray, *, name: str, method: str,

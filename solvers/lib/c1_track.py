@@ -445,11 +445,12 @@ class FrameStream:
 
     :func:`locate_rotor` reads the first frames (:meth:`first`, kept) while the decoder runs on
     (up to :data:`READ_AHEAD_BYTES` ahead); :func:`track_video` then iterates all of them, the
-    kept ones first. Use as a context manager (or :meth:`close`) to stop the decoder early.
+    kept ones first (the first ``stop`` frames only, if given). Use as a context manager (or
+    :meth:`close`) to stop the decoder early.
     """
 
-    def __init__(self, path: str | Path):
-        self._it = io.read_ahead(io.iter_frames(path, gray=True), None, READ_AHEAD_BYTES)
+    def __init__(self, path: str | Path, stop: int | None = None):
+        self._it = io.read_ahead(io.iter_frames(path, gray=True, stop=stop), None, READ_AHEAD_BYTES)
         self._head: list = []
         self._done = False
 

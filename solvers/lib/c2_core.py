@@ -85,8 +85,22 @@ TWO_PI = 2.0 * np.pi
 #: Frames (about) scored per candidate in the ``{S, N}`` table of :func:`search` (every k-th frame that counts).
 TABLE_FRAMES = 300
 
-#: Readout fractions ``c = f_fr N_C / f_sh`` searched: ``f_sh`` from ``f_fr N_C`` (its lower bound) to ``f_fr N_C / 0.85``.
+#: Readout fractions ``c = f_fr N_C / f_sh`` searched from C2 alone: ``f_sh`` from ``f_fr N_C`` (its lower bound)
+#: to ``f_fr N_C / 0.85``.
 C_MIN, C_MAX = 0.85, 1.0
+
+#: Readout fractions a phone may have (a sensor reading out in half to all of the frame period): the range
+#: within which another interpretation is looked for (:func:`rival`), and which a prior from the same phone's
+#: C1 video (:func:`prior_readouts`) is clipped to.
+PHONE_C_MIN, PHONE_C_MAX = 0.5, 1.0
+
+#: Half-width of the readout prior around a known readout (relative): five times the C1 baselines' worst
+#: ``f_sh`` error on the variant contests; the nearest other ``{S, N}`` lies 10 % or more away.
+PRIOR_HALF_WIDTH = 0.05
+
+#: Grid points of that prior; grid step of the phone's range in :func:`rival`, and the frames (about) it scores
+#: each interpretation on before refining the best.
+PRIOR_POINTS, RIVAL_STEP, RIVAL_FRAMES = 9, 0.025, 100
 
 #: Frame-time offsets (s) from the regular grid below which the frame times count as regular (nothing corrected).
 REGULAR_S = 1e-7
@@ -393,20 +407,36 @@ class View:
         conjugating every ``z`` leaves alone: ``S phi~ = phi_j - d g_j (dphi_j + 2 pi S N)`` is used instead.
         """
         d = delays_frames(self.x[rows], self.n_image_columns, direction, readout).astype(np.float32)[:, None]
-        a1, da, p, dp, g = self._fast(rows, frame_step)
-        At = a1 - d * da
-        ang = p - d * (dp + np.float32(TWO_PI * S * N) * g)
-        zr, zi = np.cos(ang), np.sin(ang)
-        zr *= At
-        zi *= At
-        if rigid:
-            zr -= zr.mean(axis=0)
-            zi -= zi.mean(axis=0)
-        rr, ii = np.einsum("kj,kj->j", zr, zr), np.einsum("kj,kj->j", zi, zi)
-        re, im = rr - ii, 2 * np.einsum("kj,kj->j", zr, zi)
-        e = float(rr.sum(dtype=np.float64) + ii.sum(dtype=np.float64))
-        return 0.5 * (1.0 + float(np.hypot(re, im).sum(dtype=np.float64)) / e) if e > 0 else 0.5
+        return float(_fast_score(*self._fast(rows, frame_step), d, S * N, rigid))
 
+    def scores(self, S: int, N: int, direction: str, readouts: np.ndarray, rows: slice | np.ndarray = slice(None),
+               rigid: bool = True, frame_step: int = 1) -> np.ndarray:
+        """:meth:`score` at each of ``readouts`` at once (one array operation over the grid), shape ``(len(readouts),)``.
+
+        A column's delay is linear in the readout (``i c / N_C`` frames), so the grid is a leading axis.
+        """
+        base = delays_frames(self.x[rows], self.n_image_columns, direction, 1.0).astype(np.float32)
+        d = np.asarray(readouts, dtype=np.float32)[:, None, None] * base[None, :, None]
+        return _fast_score(*self._fast(rows, frame_step), d, S * N, rigid)
+
+
+def _fast_score(a1, da, p, dp, g, d, SN: int, rigid: bool) -> np.ndarray:
+    """:meth:`View.score` from its fast-path arrays (``View._fast``) and delays ``d`` (frames; columns, 1 or
+    (readouts, columns, 1)): the score per leading index of ``d`` (a 0-d array for 2-D delays)."""
+    At = a1 - d * da
+    ang = p - d * (dp + np.float32(TWO_PI * SN) * g)
+    zr, zi = np.cos(ang), np.sin(ang)
+    zr *= At
+    zi *= At
+    if rigid:
+        zr -= zr.mean(axis=-2, keepdims=True)
+        zi -= zi.mean(axis=-2, keepdims=True)
+    rr, ii = np.einsum("...kj,...kj->...j", zr, zr), np.einsum("...kj,...kj->...j", zi, zi)
+    re, im = rr - ii, 2 * np.einsum("...kj,...kj->...j", zr, zi)
+    e = rr.sum(axis=-1, dtype=np.float64) + ii.sum(axis=-1, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = 0.5 * (1.0 + np.hypot(re, im).sum(axis=-1, dtype=np.float64) / e)
+    return np.where(e > 0, out, 0.5)
 
 def _local_phase_fit(w: np.ndarray, step: np.ndarray, beta: np.ndarray, n_win: int) -> tuple[np.ndarray, np.ndarray]:
     """Envelope and grid phase of each row of ``w`` from a local fit at the real frame times (jitter correction).
@@ -472,7 +502,8 @@ def _strong_rows(view: View, max_rows: int) -> np.ndarray:
 
 
 def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = None,
-           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 64, refine: bool = True, rigid: bool = True) -> Candidate:
+           directions: tuple[str, ...] = SCAN_DIRECTIONS, max_rows: int = 64, refine: bool = True, rigid: bool = True,
+           bounds: tuple[float, float] = (C_MIN, C_MAX)) -> Candidate:
     """Choose scan direction, readout fraction and ``{S, N}`` per view by maximising the weighted mean ``rho``.
 
     Coarse to fine: every ``{S, N}`` (``S`` in +-1, ``N`` in 1..n_max) of
@@ -501,6 +532,9 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
         Refine the readout after the grid (False: keep the grid's best, e.g. to force a readout).
     rigid : bool
         Score rigid-motion-blind ``rho`` (:func:`coherence`); False: the paper's.
+    bounds : (float, float)
+        The readouts the refinement may reach (default ``[C_MIN, C_MAX]``; :func:`prior_readouts`' ends for a
+        known readout).
 
     Returns
     -------
@@ -552,7 +586,8 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     c, chosen, total = best["readout"], best["SN"], sum(best["scores"].values())
     if refine:
         step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
-        c, total = refine_readout(scored[direction], direction, chosen, c, step=step, rows=srows, rigid=rigid)
+        c, total = refine_readout(scored[direction], direction, chosen, c, step=step, rows=srows, rigid=rigid,
+                                  bounds=bounds)
     return Candidate(direction=direction, readout=c, SN=chosen, score=total / len(views), table=table,
                      by_direction=by_direction, views={v.name: v.corrected(*chosen[v.name]) for v in views})
 
@@ -571,8 +606,9 @@ def _grid_max(at, n: int) -> dict:
 
 
 def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, int]], c0: float, *, step: float,
-                   rows: dict | None = None, rigid: bool = True) -> tuple[float, float]:
-    """Refine the readout fraction around ``c0`` (bounded scalar search, +-step, within [C_MIN, C_MAX]).
+                   rows: dict | None = None, rigid: bool = True,
+                   bounds: tuple[float, float] = (C_MIN, C_MAX)) -> tuple[float, float]:
+    """Refine the readout fraction around ``c0`` (bounded scalar search, +-step, within ``bounds``).
 
     Returns ``(c, sum over views of the score)`` (the paper's ``f_sh = argmax sum_j rho_j``, energy-weighted).
     """
@@ -581,11 +617,84 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
     def cost(c):
         return -sum(v.score(*SN[v.name], direction, c, rows[v.name], rigid) for v in views)
 
-    lo, hi = max(C_MIN, c0 - step), min(C_MAX, c0 + step)
+    lo, hi = max(bounds[0], c0 - step), min(bounds[1], c0 + step)
     res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 2e-5})
     c, val = (float(res.x), -float(res.fun))
     base = -cost(c0)
     return (c, val) if val >= base else (c0, base)
+
+
+def prior_readouts(c_hint: float, *, half_width: float = PRIOR_HALF_WIDTH, n: int = PRIOR_POINTS) -> np.ndarray:
+    """The readout grid of a prior centred on a known readout fraction ``c_hint`` (from the same phone's C1 video).
+
+    ``c_hint (1 +- half_width)``, clipped to the phone's range ``[PHONE_C_MIN, PHONE_C_MAX]``, ``n`` points: C2
+    then chooses ``{S, N}`` among the interpretations that fit this camera, and refines ``f_sh`` within it
+    (:func:`search` with ``bounds`` the grid's ends). Paper Sec. 4.2: ``f_sh`` "eventually ... estimated
+    through C1".
+    """
+    lo = float(np.clip(c_hint * (1 - half_width), PHONE_C_MIN, PHONE_C_MAX))
+    hi = float(np.clip(c_hint * (1 + half_width), PHONE_C_MIN, PHONE_C_MAX))
+    return np.linspace(lo, hi, n) if hi > lo else np.array([lo])
+
+
+@dataclass
+class Rival:
+    """The best interpretation of the views that unfolds some view with another ``{S, N}`` than a candidate's.
+
+    ``score`` is comparable with :attr:`Candidate.score` (mean over views of the weighted mean ``rho``).
+    """
+
+    direction: str
+    readout: float
+    SN: dict[str, tuple[int, int]]
+    score: float
+
+
+def rival(views: list[View], cand: Candidate, readouts: np.ndarray, *, directions: tuple[str, ...] = SCAN_DIRECTIONS,
+          n_max: int = 4, max_rows: int = 64, rigid: bool = True) -> Rival | None:
+    """The best other ``{S, N}`` for the views over ``readouts`` and ``directions``: is ``cand`` the only fit?
+
+    C2 alone identifies each mode's column phase gradient, i.e. the product ``f x readout``: another
+    ``{S, N}`` (another ``f``) with another readout may fit nearly as well (a phone reading out in 70 % of
+    the frame period: ``docs/solvers-c2.md``). Every ``{S, N}`` of every view is scored on the grid (on
+    about ``RIVAL_FRAMES`` frames); per direction and readout, the views' best
+    ``{S, N}`` sum, and if that is ``cand``'s own, the best sum with one view at its second best. The best
+    such interpretation is refined (:func:`refine_readout`, on every frame, as ``cand`` was).
+
+    Returns
+    -------
+    Rival or None
+        None when every interpretation on the grid is ``cand``'s (a single ``{S, N}`` per view, ``n_max`` 1).
+    """
+    readouts = np.asarray(readouts, dtype=float)
+    rows = {v.name: _strong_rows(v, max_rows) for v in views}
+    step = {v.name: max(1, len(v._frames) // RIVAL_FRAMES) for v in views}
+    sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
+    with ThreadPoolExecutor(len(views)) as pool:  # tables[view][direction, {S, N}, readout]
+        tables = list(pool.map(lambda v: np.array([[v.scores(S, N, d, readouts, rows[v.name], rigid, step[v.name])
+                                                    for S, N in sn_list] for d in directions]), views))
+    best: tuple[float, int, int, tuple[int, ...]] | None = None
+    for di in range(len(directions)):
+        for ci in range(len(readouts)):
+            order = [np.argsort(-t[di, :, ci]) for t in tables]
+            top = tuple(int(o[0]) for o in order)
+            options = [top] if any(sn_list[k] != cand.SN[v.name] for k, v in zip(top, views)) else [
+                top[:i] + (int(order[i][1]),) + top[i + 1:] for i in range(len(views)) if len(sn_list) > 1]
+            for ks in options:
+                total = sum(float(t[di, k, ci]) for t, k in zip(tables, ks))
+                if best is None or total > best[0]:
+                    best = (total, di, ci, ks)
+    if best is None:
+        return None
+    _, di, ci, ks = best
+    direction, SN = directions[di], {v.name: sn_list[k] for v, k in zip(views, ks)}
+    srows = {v.name: rows[v.name] if v.regular else slice(None) for v in views}
+    subs = [v if v.regular else View(v.name, v.w[rows[v.name]], v.x[rows[v.name]], v.n_image_columns, v.f_fr_hz,
+                                     v.min_alias_hz, v.t_s).corrected(*SN[v.name]) for v in views]
+    c_step = float(readouts[1] - readouts[0]) if len(readouts) > 1 else 0.01
+    c, total = refine_readout(subs, direction, SN, float(readouts[ci]), step=c_step, rows=srows, rigid=rigid,
+                              bounds=(float(readouts[0]), float(readouts[-1])))
+    return Rival(direction, c, SN, total / len(views))
 
 
 def instantaneous_frequency(At: np.ndarray, pt: np.ndarray, f_fr_hz: float,
