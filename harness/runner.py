@@ -603,10 +603,11 @@ def run_all(entries: list[Entry], contest: Contest | str | os.PathLike, runs_dir
 
 def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: Limits, *,
              no_sandbox: bool = False, allow_weak_limits: bool = False,
-             cgroups: CgroupHost | None = None) -> RunRecord:
+             cgroups: CgroupHost | None = None, contest: ContestVideos | None = None) -> RunRecord:
     """Run one entry on one video and put its results, logs and ``run.json`` into ``out_dir``.
 
-    ``allow_weak_limits`` and ``cgroups`` are those of :func:`run_one`.
+    ``allow_weak_limits``, ``cgroups`` and ``contest`` (the other videos the run sees; ``video`` is its
+    own) are those of :func:`run_one`.
     Files are moved in one by one, ``run.json`` last (removed first), so a
     reader that requires ``run.json`` never sees a half result.
     """
@@ -616,7 +617,7 @@ def solve_to(entry: Entry, challenge: str, video: Path, out_dir: Path, limits: L
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".solve-", dir=out_dir) as tmp:
         record = run_one(entry, challenge, video, Path(tmp) / "run", limits, rerun=True, no_sandbox=no_sandbox,
-                         allow_weak_limits=allow_weak_limits, cgroups=cgroups)
+                         allow_weak_limits=allow_weak_limits, cgroups=cgroups, contest=contest)
         if not RunStatus(record.status).cached:
             return record
         with contextlib.suppress(FileNotFoundError):

@@ -13,8 +13,13 @@ Pipeline
     2. *Unfold* (paper step 2): :mod:`solvers.lib.c2_core` -- Hilbert transform,
        ``phi_SN = S phi + 2 pi N j``, interpolation to ``t_1j``, the power
        ratio ``rho_j``; ``{S, N}`` per view, the scan direction and ``f_sh``
-       (from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85``) shared,
-       chosen by the energy-weighted mean of ``rho_j``.
+       shared, chosen by the energy-weighted mean of ``rho_j``. ``f_sh`` is
+       searched from its lower bound ``f_fr N_C`` to ``f_fr N_C / 0.85`` or,
+       when the contest holds the same phone's C1 video, within 5 % of the
+       ``f_sh`` C1 shows, in its scan direction (the paper's "eventually its
+       value estimated through C1"; :func:`solvers.lib.c1_pipeline.camera`
+       on the C1 video's first seconds). The best other ``{S, N}`` is
+       reported, and warned about when it fits better than the answer.
     3. *Natural frequencies* (paper step 3): instantaneous frequency per
        frame and view; each mode from the frames around the maximal
        space-averaged envelope of its view (the paper reads ``f`` at the
@@ -66,8 +71,9 @@ from scipy.ndimage import uniform_filter1d
 
 from harness import atomic, io
 from harness.errors import HarnessError
-from harness.solver_api import standalone_main
+from harness.solver_api import ContestVideos, standalone_main
 from solvers.lib import c2_core as lib
+from solvers.lib.c1_pipeline import Camera, camera as c1_camera
 
 NAME = "c2_unfold"
 METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
@@ -103,6 +109,12 @@ MIN_ENVELOPE_PX = 0.1
 #: 2 seeds each: modes within 0.035 Hz up to 1.24 rad (1.5 ms); at 1.6 rad (2 ms) one seed's direct mode 0.69 Hz
 #: off; 1.9 rad (2.5 ms) up to 0.22 Hz and f_sh +1.7 %; 2.1 rad (3 ms requested) a wrong {S, N}, 59 Hz off).
 JITTER_WARN_RAD = 1.3
+
+#: C2 alone: another {S, N} (at a readout in the phone's range 0.5-1) scoring this much above the answer in mean
+#: rho makes C2.json carry an ``sn_warning``: the readout prior [0.85, 1] is then likely wrong for this phone. On
+#: the presets with a readout in the prior the best other {S, N} scores -6e-4 to +1.8e-4 from the answer (C2
+#: alone cannot tell them apart: the prior does); at a true readout of 0.70, +0.028.
+AMBIGUITY_MARGIN = 0.005
 
 
 @dataclass
@@ -403,8 +415,15 @@ def bin_columns(w: np.ndarray, x: np.ndarray, max_columns: int) -> tuple[np.ndar
     return wb, x[:n * k].reshape(n, k).mean(axis=1)
 
 
-def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool = False) -> dict:
+def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool = False,
+            camera: Camera | None = None) -> dict:
     """Steps 2 and 3 on position matrices: the result of :func:`solve` without the video part.
+
+    ``camera``: the phone as the contest's C1 video shows it (:func:`solvers.lib.c1_pipeline.camera`):
+    the readout is searched within :func:`solvers.lib.c2_core.prior_readouts` of its readout time
+    (``readout_s * f_fr``, whatever the two videos' sizes), in its scan direction; the other ``{S, N}``
+    (``rival``) is looked for there. Without it: the readouts ``[C_MIN, C_MAX]``, both directions, and the
+    rival over the phone's range ``[PHONE_C_MIN, PHONE_C_MAX]``.
 
     ``paper=True`` runs the paper's steps 2 and 3 as written (for comparison): the paper's ``rho``
     (no rigid-motion removal), every frame counted (no aliased-frequency gate), and each mode read at
@@ -416,14 +435,24 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
     dict
         ``modes_hz``, ``shutter_hz``, ``scan_direction``, ``readout_fraction``, ``views`` (per view: ``S``,
         ``N``, ``rho`` (weighted mean), ``peak_frame``), ``direction_scores`` (best total per direction and the
-        ``{S, N}`` each gives), and the arrays ``f_hz`` (per view) and ``envelope`` (per view) per frame.
+        ``{S, N}`` each gives), ``score`` (the mean over views), ``readout_bounds`` (the readouts searched),
+        ``rival`` (:class:`solvers.lib.c2_core.Rival` or None; not computed with ``paper``), and the arrays
+        ``f_hz`` (per view) and ``envelope`` (per view) per frame.
     """
     if paper:  # the paper's frame times j / f_fr too
         views = [lib.View(v.name, v.w, v.x, v.n_image_columns, v.f_fr_hz, min_alias_hz=0.0) for v in views]
-    cand = lib.search(views, n_max=n_max, rigid=not paper)
+    if camera is None:
+        grid, directions, bounds = None, lib.SCAN_DIRECTIONS, (lib.C_MIN, lib.C_MAX)
+        rival_grid = np.arange(lib.PHONE_C_MIN, lib.PHONE_C_MAX + 1e-9, lib.RIVAL_STEP)
+    else:
+        grid, directions = lib.prior_readouts(f_fr_hz * camera.readout_s), (camera.direction,)
+        bounds, rival_grid = (float(grid[0]), float(grid[-1])), grid
+    cand = lib.search(views, n_max=n_max, rigid=not paper, readouts=grid, directions=directions, bounds=bounds)
     n_c = views[0].n_image_columns
     out = {"modes_hz": {}, "shutter_hz": f_fr_hz * n_c / cand.readout, "scan_direction": cand.direction,
-           "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}}
+           "readout_fraction": cand.readout, "views": {}, "f_hz": {}, "envelope": {}, "score": cand.score,
+           "readout_bounds": bounds,
+           "rival": None if paper else lib.rival(views, cand, rival_grid, directions=directions, n_max=n_max)}
 
     def final(v: lib.View):
         S, N = cand.SN[v.name]
@@ -455,10 +484,13 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
     return out
 
 
-def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, str]]]:
-    """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``."""
+def solve(video: Path, progress=None, camera: Camera | None = None) -> tuple[dict, list[tuple[float, float, str]]]:
+    """Run the solver on a video: the C2.json content and the C2.csv rows ``(t, f_hz, view)``.
+
+    ``camera``: the same phone's C1 camera (:func:`camera_of`), which then fixes the readout prior.
+    """
     views, info, bands, t = read_views(Path(video), progress)
-    res = analyse(views, info.fps_hz)
+    res = analyse(views, info.fps_hz, camera=camera)
     n_smooth = max(1, int(round(0.5 * info.fps_hz)))
     peak_px = {n: float(lib.smooth(res["envelope"][n], n_smooth).max()) for n in VIEWS}
     jitter = max(res["views"][n].get("jitter_phase_rms_rad", 0.0) for n in VIEWS)
@@ -484,8 +516,11 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
         "shutter_hz": round(res["shutter_hz"], 2),
         "scan_direction": res["scan_direction"],
         "readout_fraction": round(res["readout_fraction"], 5),
-        # the f_sh searched is f_fr N_C / [0.85, 1]: at a bound the true f_sh may lie beyond it
-        "readout_at_bound": bool(min(abs(res["readout_fraction"] - c) for c in (lib.C_MIN, lib.C_MAX)) < 1e-3),
+        # which video fixed the readouts searched: C2 alone ([0.85, 1]) or C1's camera (within 5 % of it)
+        "f_sh_source": "c2" if camera is None else "c1",
+        "readout_prior": [round(c, 5) for c in res["readout_bounds"]],
+        # at a bound of the prior the true f_sh may lie beyond it
+        "readout_at_bound": bool(min(abs(res["readout_fraction"] - c) for c in res["readout_bounds"]) < 1e-3),
         "frame_rate_hz": info.fps_hz,
         "views": {n: {**{k: (round(x, 4) if isinstance(x, float) else x) for k, x in res["views"][n].items()},
                       "peak_time_s": float(t[res["views"][n]["peak_frame"]]),
@@ -495,6 +530,9 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
                              for d, per in res["direction_scores"].items()},
         "solver": NAME,
     }
+    if camera is not None:
+        doc["c1_camera"] = camera.as_dict()
+    doc.update(sn_rival(res, camera is None))
     if all("jitter_phase_rms_rad" in res["views"][n] for n in VIEWS):  # irregular frame times (corrected)
         doc["jitter_phase_rms_rad"] = round(jitter, 4)
         doc["jitter_warning"] = None
@@ -507,9 +545,48 @@ def solve(video: Path, progress=None) -> tuple[dict, list[tuple[float, float, st
     return doc, rows
 
 
-def solve_c2(video: Path, out_dir: Path) -> None:
-    """Solve C2 on ``video``: write ``out_dir/C2.json`` and ``out_dir/C2.csv`` (``t,f_hz,view``)."""
-    doc, rows = solve(Path(video))
+def sn_rival(res: dict, alone: bool) -> dict:
+    """``sn_rival`` (the best other ``{S, N}``: direction, readout, ``{S, N}`` per view, mean rho and its gap below
+    the answer) and ``sn_warning`` (C2 alone, a rival better by more than :data:`AMBIGUITY_MARGIN`; else None)."""
+    r = res["rival"]
+    if r is None:
+        return {"sn_rival": None, "sn_warning": None}
+    gap = res["score"] - r.score
+    rival = {"scan_direction": r.direction, "readout_fraction": round(r.readout, 5),
+             "views": {n: {"S": r.SN[n][0], "N": r.SN[n][1]} for n in r.SN}, "rho": round(r.score, 5),
+             "rho_below_answer": round(gap, 5)}
+    warning = None
+    if alone and -gap > AMBIGUITY_MARGIN:
+        sn = ", ".join(f"{n} ({s[0]:+d}, {s[1]})" for n, s in r.SN.items())
+        warning = (f"another {{S, N}} fits better: {sn} at readout {r.readout:.3f} ({r.direction}) scores rho "
+                   f"{r.score:.4f} against {res['score']:.4f} for the answer, found with the readout prior "
+                   f"[{lib.C_MIN}, {lib.C_MAX}]: this phone likely reads out outside it and the modes may be wrong; "
+                   f"give the solver the contest's C1 video (the same phone) to fix f_sh")
+    return {"sn_rival": rival, "sn_warning": warning}
+
+
+def camera_of(contest: ContestVideos | None) -> tuple[Camera | None, dict]:
+    """The camera of the contest's C1 video (None without one, or if C1 cannot tell it) and a note for C2.json."""
+    video = None if contest is None else contest.video("c1")
+    if video is None:
+        return None, {}
+    try:
+        cam = c1_camera(video)
+    except HarnessError as exc:
+        return None, {"c1_camera": {"error": exc.one_line()}}
+    if not cam.estimated:
+        return None, {"c1_camera": {**cam.as_dict(), "error": "C1 could not estimate f_sh: not used"}}
+    return cam, {}
+
+
+def solve_c2(video: Path, out_dir: Path, contest: ContestVideos | None = None) -> None:
+    """Solve C2 on ``video``: write ``out_dir/C2.json`` and ``out_dir/C2.csv`` (``t,f_hz,view``).
+
+    ``contest``: the contest's videos; with a C1 video, its camera fixes the readout prior (:func:`solve`).
+    """
+    cam, note = camera_of(contest)
+    doc, rows = solve(Path(video), camera=cam)
+    doc.update(note)
     out_dir = Path(out_dir)
     atomic.write_json(out_dir / "C2.json", doc)
     atomic.write_text(out_dir / "C2.csv", "t,f_hz,view\n" + "".join(f"{t:.6f},{f:.4f},{v}\n" for t, f, v in rows))
@@ -519,8 +596,8 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m solvers.c2_unfold --video V --out DIR``; prints the C2.json it writes."""
     out: list[Path] = []
 
-    def solve_and_keep(video: Path, out_dir: Path) -> None:
-        solve_c2(video, out_dir)
+    def solve_and_keep(video: Path, out_dir: Path, contest: ContestVideos | None = None) -> None:
+        solve_c2(video, out_dir, contest)
         out.append(out_dir / "C2.json")
 
     code = standalone_main(argv, solve_and_keep, "python -m solvers.c2_unfold", __doc__.splitlines()[0])

@@ -49,6 +49,42 @@ def test_cache_hit_rerun_and_invalidation(tmp_path):
     assert [r.cached for r in other] == [False, False]
 
 
+@needs_bwrap
+def test_a_solve_function_of_three_gets_the_contest_and_one_of_two_still_runs(tmp_path):
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "both", """
+        import json
+        def solve_c1(video, out_dir, contest):
+            print(json.dumps({"challenge": contest.challenge, "c2": str(contest.video("c2")),
+                              "f_fr_hz": contest.f_fr_hz, "none": contest.video("c3")}))
+            (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")
+        def solve_c2(video, out_dir):
+            (out_dir / "C2.json").write_text(json.dumps({"modes_hz": {"direct": 58.6, "shadow": 55.0}}))
+        """)
+    c1, c2 = runner.run_all(runner.resolve_entries([str(team)])[0], contest, tmp_path / "runs")
+    assert (c1.status, c2.status) == ("ok", "ok"), (c1, c2)
+    assert json.loads((Path(c1.out_dir) / "stdout.log").read_text()) == {
+        "challenge": "c1", "c2": "/input/C2_mute.mp4", "f_fr_hz": {"c1": 30.0, "c2": 30.0}, "none": None}
+    assert not (Path(c1.out_dir) / ".contest.json").exists()
+
+
+def test_cache_key_covers_the_other_videos_a_run_sees(tmp_path):
+    """A run sees the contest's other mute videos: changing one (or its published frame rate) runs it again."""
+    contest = runner.load_contest(make_contest(tmp_path))
+    (entry,), _ = runner.resolve_entries([str(make_team(tmp_path, "good", GOOD_C1))])
+    video = contest.challenge("c1").mute_video
+
+    def key():
+        return runner.cache_key(entry, "c1", video, Limits(), True, runner.contest_videos(contest, "c1"))
+
+    before = key()
+    assert key() == before and runner.cache_key(entry, "c1", video, Limits(), True) != before
+    other = contest.challenge("c2").mute_video
+    other.write_bytes(other.read_bytes() + b"another C2 video")
+    assert key() != before
+    assert runner.contest_videos(contest, "c1").videos == {"c1": video.resolve(), "c2": other.resolve()}
+
+
 def test_cache_key_covers_the_harness_source(tmp_path, monkeypatch):
     """A change in any harness module (which solvers import) invalidates the cache, version unchanged."""
     import shutil
@@ -97,8 +133,9 @@ def test_command_form_submission(tmp_path):
     (team / "solver.toml").write_text('command = ["./solve.sh"]\nchallenges = ["c1"]\nname = "Shell team"\n')
     (team / "solve.sh").write_text(textwrap.dedent("""\
         #!/bin/sh
-        # --challenge c1 --video PATH --out DIR
-        [ "$1" = --challenge ] && [ "$2" = c1 ] && [ -r "$4" ] || exit 9
+        # --challenge c1 --video PATH --out DIR --contest-json FILE
+        [ "$1" = --challenge ] && [ "$2" = c1 ] && [ -r "$4" ] && [ "$7" = --contest-json ] || exit 9
+        cat "$8"
         printf 't,ias_hz\\n0,12\\n1,13\\n' > "$6/C1.csv"
         """))
     (team / "solve.sh").chmod(0o755)
@@ -106,6 +143,9 @@ def test_command_form_submission(tmp_path):
     assert entries[0].command == ("./solve.sh",) and entries[0].challenges == ("c1",)
     (record,) = runner.run_all(entries, contest, tmp_path / "runs")
     assert (record.status, record.solver) == ("ok", "Shell team"), record
+    given = json.loads((Path(record.out_dir) / "stdout.log").read_text())
+    assert given == {"challenge": "c1", "videos": {c: {"path": f"/input/{c.upper()}_mute.mp4", "f_fr_hz": 30.0}
+                                                   for c in ("c1", "c2")}}
 
 
 @needs_bwrap

@@ -62,8 +62,9 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
 
 
 #: Seconds of a C1 video :func:`camera` reads: the still start, the start-up (the scan direction's vote) and
-#: the first set points (the f_sh regression); ``docs/benchmarks.md`` has the error against the seconds read.
-CAMERA_S = 8.0
+#: the first set point (the f_sh regression): readout70 at scale 0.5, readout fraction 0.69988 from 4 s, 0.70019
+#: from 8 s (true 0.70); ``docs/benchmarks.md``.
+CAMERA_S = 4.0
 #: Blade rings :func:`camera` measures: one (the f_sh regression needs no more).
 CAMERA_RINGS = 1
 
