@@ -94,6 +94,18 @@ def test_c1_params_sensible_and_as_asked(preset):
     assert speed[: int(0.4 / 1e-3)].max() == 0.0  # a still start
 
 
+@pytest.mark.parametrize("preset", ["readout70", "readout70-tiny"])
+def test_readout70_is_one_phone_reading_out_in_70_percent_of_a_frame(preset):
+    p1, p2 = c1.params_for(preset), c2.params_for(preset)
+    base = "survishno2019" if preset == "readout70" else "tiny"
+    for p in (p1, p2):
+        assert (p.f_fr_hz, p.scan_direction) == (30.0, "rtl")
+        assert p.f_fr_hz * p.width_px / p.f_sh_hz == pytest.approx(0.70)  # outside C2's own prior [0.85, 1]
+    # the same fan, beam and shaker as the SURVISHNO contest (tiny for the quick form): only the readout differs
+    assert (p1.n_blades, p1.speed_knots[:3]) == (c1.params_for(base).n_blades, c1.params_for(base).speed_knots[:3])
+    assert (p2.mode_direct_hz, p2.mode_shadow_hz) == (58.6, 55.0)
+
+
 def test_c1_variants_differ_from_survishno():
     ref = c1.params_for("survishno2019")
     ltr60, noisy, pal25 = (c1.params_for(v) for v in VARIANTS)
