@@ -53,3 +53,18 @@ def test_sandbox_benchmark_prints_the_overhead_of_each_command():
     for name in ("true", "python -c pass", "trivial solver (whole run)"):
         assert re.search(rf"^\| {re.escape(name)} \| {number} \| {number} \| {number} \| [+-]{number} \|$",
                          proc.stdout, re.M), (name, proc.stdout)
+
+
+@pytest.mark.slow
+def test_c2_camera_benchmark_prints_times_ratios_and_both_results(synthetic_contest, tmp_path):
+    contest = synthetic_contest("readout70-tiny")
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers_c2_camera.py"), "--contest",
+                           str(contest), "--repeat", "1", "--work", str(tmp_path)], capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    out, number = proc.stdout, r"\d+\.\d+"
+    for kind in ("decode_c2", "decode_c1", "c2_alone", "c2_with_c1", "camera", "decode both"):
+        assert re.search(rf"^{kind}\s+{number}\s+{number}\s+{number}$", out, re.M), (kind, out)
+    assert re.search(rf"^with / without C1\s+{number} wall, {number} CPU$", out, re.M)
+    assert re.search(r"^c2_alone .*\{\+1, 1\}.*source c2, warning yes$", out, re.M), out
+    assert re.search(r"^c2_with_c1 .*direct 58\.\d+ \([+-]0\.0\d+\) Hz \{-1, 2\}.*source c1, warning no$", out, re.M)
