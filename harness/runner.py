@@ -283,10 +283,12 @@ def harness_source_hash() -> str:
 def contest_videos(contest: Contest, challenge: str) -> ContestVideos:
     """What a run of ``challenge`` sees of ``contest``: every challenge's mute video (host paths), frame rates.
 
-    Only mute videos: never a soundtrack, a reference or the truth. A challenge whose mute video is
-    missing is left out (the run's own is checked by :func:`run_all`).
+    Only mute videos: never a soundtrack, a reference or the truth. Another challenge is left out when its
+    mute video is missing, or is its video itself (``contest.toml`` declares no ``mute_video``: the file may
+    hold the soundtrack its reference comes from); the run's own is checked by :func:`run_all`.
     """
-    specs = {n: s for n, s in contest.challenges.items() if n == challenge or s.mute_video.is_file()}
+    specs = {n: s for n, s in contest.challenges.items()
+             if n == challenge or (s.mute_video.is_file() and s.mute_video.resolve() != s.video.resolve())}
     return ContestVideos(challenge, {n: s.mute_video.resolve() for n, s in specs.items()},
                          {n: s.f_fr_hz for n, s in specs.items()})
 

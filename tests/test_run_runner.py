@@ -83,6 +83,9 @@ def test_cache_key_covers_the_other_videos_a_run_sees(tmp_path):
     other.write_bytes(other.read_bytes() + b"another C2 video")
     assert key() != before
     assert runner.contest_videos(contest, "c1").videos == {"c1": video.resolve(), "c2": other.resolve()}
+    toml = contest.root / "contest.toml"  # a C2 given without a mute copy: its file may hold its soundtrack
+    toml.write_text(toml.read_text().replace('mute_video = "videos/C2_mute.mp4"\n', ""))
+    assert runner.contest_videos(runner.load_contest(contest.root), "c1").videos == {"c1": video.resolve()}
 
 
 def test_cache_key_covers_the_harness_source(tmp_path, monkeypatch):
