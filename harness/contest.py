@@ -137,30 +137,3 @@ def load_contest(root: str | os.PathLike) -> Contest:
         raw=raw,
     )
 
-
-def toml_dumps(data: dict[str, Any]) -> str:
-    """Serialise a two-level dict (tables of scalars, lists and one-level inline tables) as TOML.
-
-    Enough for ``contest.toml``; keys are written in insertion order.
-    """
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
-        raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-    lines: list[str] = []
-    for table, content in data.items():
-        if lines:
-            lines.append("")
-        lines.append(f"[{table}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in content.items())
-    return "\n".join(lines) + "\n"

@@ -24,7 +24,7 @@ from pathlib import Path
 from harness import runner, table2
 from harness.atomic import write_bytes, write_json, write_text
 from harness.basis import Basis, has_references, load_references, load_truth
-from harness.contest import Contest, load_contest, toml_dumps
+from harness.contest import Contest, load_contest
 from harness.errors import HarnessError
 from harness.evaluate import ScoreOptions, TeamScore, score_submissions
 from harness.progress import silent
@@ -34,6 +34,7 @@ from harness.runner import Entry, RunRecord
 from harness.scoring import SeriesOptions
 from harness.status import RunStatus
 from harness.submissions import TeamFolder, team_folders
+from harness.tomlwrite import dumps as toml_dumps
 
 #: :attr:`Note.kind` of "no references: scored against the truth only".
 TRUTH_ONLY = "truth_only"

@@ -16,7 +16,7 @@ import os
 import textwrap
 from pathlib import Path
 
-from harness.contest import toml_dumps
+from harness.tomlwrite import dumps as toml_dumps
 
 SECRETS = {
     "contest/videos/C1.mp4": "TOKEN-ORIGINAL-VIDEO-C1",

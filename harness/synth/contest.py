@@ -25,9 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from harness import __version__, atomic, challenges as registry
-from harness.contest import toml_dumps
 from harness.conventions import STORAGES, sensor_rotation_deg
 from harness.errors import HarnessError
+from harness.tomlwrite import dumps as toml_dumps
 
 #: Presets of both challenges (``harness.synth.c1.PRESETS``, ``harness.synth.c2.PRESETS``): the SURVISHNO-like
 #: contest, its quick form, and the variant contests of ``docs/variants.md`` with their quick forms.
