@@ -9,6 +9,7 @@ imported on the first use of one (``harness/__init__.py``).
 function                   returns                                   command
 =========================  ========================================  ================================
 :func:`synthesize`         the contest folder                        ``harness synth``
+:func:`new_contest`        :class:`NewContest`                       ``harness contest new``
 :func:`probe`              :class:`harness.io.VideoInfo`             ``harness probe``
 :func:`compute_references` :class:`References`                       ``harness references CONTEST``
 :func:`compute_reference`  :class:`References`                       ``harness references c1|c2 FILE``
@@ -38,6 +39,7 @@ from harness.errors import HarnessError
 from harness.evaluate import TeamScore
 from harness.io import VideoInfo, probe
 from harness.progress import silent
+from harness.recorded import NewContest, new_contest
 from harness.references import compute as _compute
 from harness.references.compute import ReferenceOptions, References
 from harness.references.outputs import write_outputs
@@ -46,9 +48,9 @@ from harness.runner import RunRecord
 from harness.scorer import Note, Scored, score
 from harness.synth import contest as _synth
 
-__all__ = ["synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
-           "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
-           "HarnessError"]
+__all__ = ["synthesize", "new_contest", "probe", "compute_references", "compute_reference", "run", "score",
+           "render_table2", "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
+           "NewContest", "HarnessError"]
 
 PathLike = str | os.PathLike
 

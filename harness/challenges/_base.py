@@ -110,6 +110,9 @@ class Challenge:
         reference is computed from the soundtrack (``harness references``); None otherwise.
     video_stem : str
         The stem of the contest's video files (``videos/<stem>.mp4``, ``<stem>_mute.mp4``).
+    contest_keys : tuple of str
+        The keys of its ``contest.toml`` table that the organisers declare besides the videos,
+        ``f_fr_hz`` and ``audio_lag_s`` (C1: ``zebra_marks``): ``harness contest new`` writes them.
     synthesis_module : str or None
         The module that synthesises this challenge's video and truth (``params_for``,
         ``generate``: :mod:`harness.synth.contest`), or None if it cannot be synthesised.
@@ -133,6 +136,7 @@ class Challenge:
     truth_files: tuple[str, ...] = ()
     reference_column: str | None = None
     video_stem: str = ""
+    contest_keys: tuple[str, ...] = ()
     synthesis_module: str | None = None
 
     # ------------------------------------------------------------------------------- synthesis

@@ -245,6 +245,7 @@ class C1(Challenge):
     truth_files = ("C1_frames.csv",)
     reference_column = "ias_hz"
     video_stem = "C1"
+    contest_keys = ("zebra_marks",)
     synthesis_module = "harness.synth.c1"
     table2_metric = "e"
 

@@ -157,6 +157,7 @@ class C2(Challenge):
     truth_files = ("C2_frames.csv", "C2_params.json")
     reference_column = "f_hz"
     video_stem = "C2"
+    contest_keys = ("modes_hz",)
     synthesis_module = "harness.synth.c2"
 
     def load_result(self, folder: Path, present: set[str]) -> C2Result:

@@ -66,7 +66,8 @@ def _with_uncertainty_ms(value_s: float, sigma_s: float) -> tuple[str, int]:
     return f"{value_s * 1e3:.{decimals}f} ms +/- {sigma_ms:.{decimals}f} ms", decimals
 
 
-def _summary(result) -> str:
+def summary_line(result) -> str:
+    """The line ``harness references`` prints for one challenge's reference: what it holds and its lag."""
     m = result.meta
     lag = m["lag"]
     lag_txt = f"lag {m['audio_lag_s'] * 1e3:.1f} ms"
@@ -95,6 +96,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         refs = api.compute_references(args.target, only=args.only, **given)
     for r in refs.results:
-        print(_summary(r))
+        print(summary_line(r))
     print(f"wrote {refs.out_dir}", file=sys.stderr)
     return 0

@@ -51,9 +51,13 @@ DEFAULT_X264_THREADS = 4
 #: Timescale of the video timestamps :func:`write_video` writes when given irregular frame times (MPEG's 90 kHz).
 VIDEO_TIMESCALE_HZ = 90000
 
-#: The x264 presets, fastest first.
+#: The x264 presets, fastest first (x265 has the same names).
 X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
                 "placebo")
+
+#: The video encoders :func:`write_video` drives: H.264 (x264), as most phones record, and HEVC (x265), as
+#: recent phones do by default.
+VIDEO_CODECS = ("libx264", "libx265")
 
 
 @contextlib.contextmanager
@@ -140,8 +144,9 @@ def _exact_fps(fps_hz) -> Fraction:
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: float | Fraction, *,
                 audio: np.ndarray | None = None, audio_rate_hz: int = 48000, audio_bitrate: int = 128000,
                 crf: int = 18, preset: str = "medium", threads: int | None = None, rotation_deg: int = 0,
-                times_s: np.ndarray | None = None, progress: Callable[[Iterable], Iterable] | None = None) -> Path:
-    """Encode frames (and a soundtrack) into an H.264/AAC video, the way a phone records one.
+                times_s: np.ndarray | None = None, codec: str = "libx264",
+                progress: Callable[[Iterable], Iterable] | None = None) -> Path:
+    """Encode frames (and a soundtrack) into an H.264 (or HEVC)/AAC video, the way a phone records one.
 
     Frames are consumed one at a time (a generator never has to hold the
     video). The video is libx264, yuv420p (BT.601 conversion by swscale),
@@ -198,6 +203,10 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         (:attr:`VideoInfo.rotation_deg`). A phone whose sensor rows are read
         top to bottom stores 270 for a right-to-left column scan of the
         upright image, 90 for left to right.
+    codec : {"libx264", "libx265"}
+        The video encoder (:data:`VIDEO_CODECS`): H.264 or HEVC. For HEVC, x265 is run with one frame
+        thread and one thread pool of ``threads`` (its bitstream then does not depend on the machine's
+        core count) and closed groups of pictures.
     progress : callable, optional
         Wraps the frames iterable (e.g. :func:`harness.progress.bar`).
 
@@ -217,6 +226,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     rate = _exact_fps(fps_hz)
     if int(audio_rate_hz) not in AAC_RATES_HZ:
         raise ValueError(f"audio_rate_hz must be an AAC rate {sorted(AAC_RATES_HZ)}, not {audio_rate_hz}")
+    if codec not in VIDEO_CODECS:
+        raise ValueError(f"codec must be one of {VIDEO_CODECS}, not {codec!r}")
     if preset not in X264_PRESETS:
         raise ValueError(f"preset must be one of {X264_PRESETS}, not {preset!r}")
     if not 0 <= crf <= 51:
@@ -242,7 +253,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
             if size is None:
                 size = _check_first_frame(image)
                 stored_h, stored_w = (size[1], size[0]) if turns % 2 else size
-                video = container.add_stream("libx264", rate=rate)
+                video = container.add_stream(codec, rate=rate)
                 video.width, video.height = stored_w, stored_h
                 video.pix_fmt = "yuv420p"
                 if turns:
@@ -251,7 +262,10 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 if pts is not None:
                     video.codec_context.time_base = Fraction(1, VIDEO_TIMESCALE_HZ)
-                video.options = {"crf": str(crf), "preset": preset, **_x264_determinism_options()}
+                video.options = {"crf": str(crf), "preset": preset,
+                                 **(_x264_determinism_options() if codec == "libx264" else
+                                    {"x265-params": f"log-level=error:open-gop=0:frame-threads=1:"
+                                                    f"pools={int(threads or DEFAULT_X264_THREADS)}"})}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:
