@@ -216,7 +216,7 @@ def test_a_failure_of_the_references_leaves_the_folder_as_it_was(tmp_path, capsy
     assert run_harness("contest", "new", out, "--c1", video, "--no-references", capsys=capsys).returncode == 0
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     other = _small_video(tmp_path / "w.mp4", seconds=1.5)
-    _refused(run_harness("contest", "new", out, "--c1", other, "--force", capsys=capsys), "TTL")
+    _refused(run_harness("contest", "new", out, "--c1", other, "--force", capsys=capsys), "w.mp4:", "TTL")
     assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
     _refused(run_harness("contest", "new", tmp_path / "new", "--c1", other, capsys=capsys), "TTL")

@@ -70,8 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         label = challenges.get(name).label
         new.add_argument(f"--{name}", metavar="VIDEO",
                          help=f"the {label} video as the phone wrote it, with its soundtrack (mp4 or mov)")
-    new.add_argument("--marks", type=_marks_arg, help="the zebra tape's marks (default 36, the SURVISHNO tape)")
-    new.add_argument("--audio-lag-ms", type=_lag_arg,
+    new.add_argument("--marks", type=_marks_arg, metavar="N", help="the zebra tape's marks (default 36, the SURVISHNO tape)")
+    new.add_argument("--audio-lag-ms", type=_lag_arg, metavar="MS",
                      help="audio lag, ms: the reference at video time t is read at audio time t + lag "
                           "(default 0; SURVISHNO 2019: 127)")
     new.add_argument("--modes", type=_modes_arg, metavar="direct=HZ,shadow=HZ",
