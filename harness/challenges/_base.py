@@ -116,7 +116,8 @@ class Challenge:
         ``generate``: :mod:`harness.synth.contest`), or None if it cannot be synthesised.
     config_keys : tuple of harness.config.Key
         The keys of its ``contest.toml`` table besides those of every challenge
-        (:data:`harness.contest.CHALLENGE_KEYS`); any other key is refused.
+        (:data:`harness.contest.CHALLENGE_KEYS`); any other key is refused. ``harness contest new``
+        writes those the organisers declare (C1: ``zebra_marks``).
     """
 
     name: str = ""
