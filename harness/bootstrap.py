@@ -110,9 +110,10 @@ def optimal_block_length(x: np.ndarray) -> np.ndarray:
 def block_frames(terms: np.ndarray, period_s: float, min_block_s: float = MIN_BLOCK_S) -> int:
     """The one block length (frames) of the bootstrap shared by the teams of ``terms``.
 
-    The median over the teams of :func:`optimal_block_length`, at least
-    ``min_block_s`` (in frames of ``period_s``) and at most
-    :data:`MAX_BLOCK_FRACTION` of the frames (and at least 1).
+    The median over the teams of :func:`optimal_block_length`, at most
+    :data:`MAX_BLOCK_FRACTION` of the frames, but never less than
+    ``min_block_s`` (in frames of ``period_s``; on a video shorter than ten
+    seconds the floor wins) nor more than half the frames.
 
     Parameters
     ----------
@@ -125,7 +126,8 @@ def block_frames(terms: np.ndarray, period_s: float, min_block_s: float = MIN_BL
     n = terms.shape[1]
     auto = float(np.median(optimal_block_length(terms))) if terms.shape[0] else 1.0
     floor = min_block_s / period_s if period_s > 0 else 1.0
-    return int(max(1, min(np.ceil(max(auto, floor)), np.floor(MAX_BLOCK_FRACTION * n))))
+    block = max(min(auto, MAX_BLOCK_FRACTION * n), floor)
+    return int(max(1, min(np.ceil(block - 1e-3), n // 2)))  # 1e-3: a period a hair under 1/30 s
 
 
 def block_counts(n: int, block: int, samples: int, rng: np.random.Generator) -> np.ndarray:

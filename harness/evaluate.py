@@ -47,6 +47,14 @@ class TeamScore:
         C1 close-up window ``{"start_s", "duration_s"}``.
     series : dict or None
         Arrays for figures (never written to JSON): C1 ``t_s, ias_hz`` (magnitude), C2 ``t_s, f_hz, view``.
+    terms : dict
+        Basis name -> metric name -> :class:`harness.scoring.RatioTerms`: the per-frame terms of the
+        metrics a bootstrap over frames gives an interval (never written to JSON).
+    intervals : dict
+        Metric name -> how its interval (``<metric>_lo``, ``<metric>_hi`` against each basis) was
+        made, or why there is none (:mod:`harness.uncertainty`).
+    ranking : dict
+        Basis name -> the team's rank distribution and group (:mod:`harness.uncertainty`).
     """
 
     team: str
@@ -61,6 +69,9 @@ class TeamScore:
     notes: list[str] = field(default_factory=list)
     closeup: dict[str, float] | None = None
     series: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    terms: dict[str, dict[str, scoring.RatioTerms]] = field(default_factory=dict, repr=False)
+    intervals: dict[str, str] = field(default_factory=dict)
+    ranking: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -78,13 +89,14 @@ class TeamScore:
         rec = {"team": self.team, "name": self.name, "challenge": self.challenge, "status": self.status,
                "reason": self.reason}
         rec.update({b: dict(m) for b, m in self.against.items()})
-        rec.update({"submitted": self.submitted, "closeup": self.closeup, "notes": self.notes, "info": self.info,
-                    "path": self.path})
+        rec.update({"submitted": self.submitted, "closeup": self.closeup, "intervals": self.intervals,
+                    "ranking": self.ranking, "notes": self.notes, "info": self.info, "path": self.path})
         return rec
 
     def reject(self, reason: str) -> TeamScore:
         """Mark rejected (metrics dropped); returns self."""
         self.status, self.reason, self.against, self.series, self.closeup = "rejected", reason, {}, None, None
+        self.terms, self.intervals, self.ranking = {}, {}, {}
         return self
 
 

@@ -55,17 +55,49 @@ def _metric_cells(r: TeamScore, columns: list[challenges.Column], bases: list[st
     return [" / ".join(c.fmt(r.metric(c.key, b)) or "-" for b in bases) if r.ok else "" for c in columns]
 
 
+def interval_cell(r: TeamScore, column: challenges.Column, basis: str) -> str:
+    """A metric's 95 % interval ``lo-hi`` in the column's format, empty when it has none."""
+    lo, hi = r.metric(f"{column.key}_lo", basis), r.metric(f"{column.key}_hi", basis)
+    return "" if lo is None or hi is None else f"{column.fmt(lo)}-{column.fmt(hi)}"
+
+
+def rank_cell(r: TeamScore, basis: str) -> str:
+    """The 95 % interval of the team's bootstrap rank (``2-5``), its group (``g1``) and ``=best`` when tied."""
+    k = r.ranking.get(basis) or {}
+    parts = []
+    if k.get("rank_lo") is not None:
+        lo, hi = k["rank_lo"], k["rank_hi"]
+        parts.append(f"{lo:g}-{hi:g}" if lo != hi else f"{lo:g}")
+        parts.append(f"g{k['group']}")
+    if k.get("tied_with_best"):
+        parts.append("=best")
+    return " ".join(parts)
+
+
+def uncertainty_columns(rows: list[TeamScore], spec, bases: list[str]) -> tuple[challenges.Column | None, bool]:
+    """The sort metric's column when some row has its interval, and whether some row has a bootstrap rank."""
+    metric = next((c for c in spec.columns if c.key == spec.sort_metric), None)
+    with_ci = metric is not None and any(r.metric(f"{metric.key}_lo", b) is not None for r in rows for b in bases)
+    return (metric if with_ci else None), any(r.ranking.get(b) for r in rows for b in bases)
+
+
 def table(records: list[TeamScore], challenge: str, estimates: bool = True) -> tuple[list[str], list[list[str]]]:
     """The leaderboard of ``challenge`` as (headers, rows of strings), ranked.
 
     ``estimates=False`` leaves out the side estimates' columns (:func:`estimate_table` has them).
+    With a bootstrap (:mod:`harness.uncertainty`), the ranking metric's 95 % interval
+    and the rank's (:func:`rank_cell`) follow the team's name.
     """
     rows_in = ranked(records, challenge)
     bases = bases_of(rows_in) or ["reference"]
     spec = challenges.get(challenge)
+    ci_col, with_rank = uncertainty_columns(rows_in, spec, bases)
     headers = ["rank", "team", *(c.title for c in spec.submitted_columns)]
     columns = list(spec.columns) + (estimate_columns(rows_in, challenge, bases) if estimates else [])
     headers += _metric_headers(columns, bases)
+    pair = f" ({pair_label(bases)})" if len(bases) > 1 else ""
+    headers += [f"{ci_col.title} 95 %{pair}"] if ci_col else []
+    headers += [f"rank 95 %, group{pair}"] if with_rank else []
     with_runs = any(challenge in r.info.get("runs", {}) for r in rows_in)
     headers += ["run"] if with_runs else []
     headers.append("status")
@@ -74,6 +106,8 @@ def table(records: list[TeamScore], challenge: str, estimates: bool = True) -> t
         row = [rank, display_name(r)]
         row += [c.fmt(r.submitted.get(c.key)) for c in spec.submitted_columns]
         row += _metric_cells(r, columns, bases)
+        row += [" / ".join(interval_cell(r, ci_col, b) or "-" for b in bases) if r.ok else ""] if ci_col else []
+        row += [" / ".join(rank_cell(r, b) or "-" for b in bases) if r.ok else ""] if with_rank else []
         row += [run_cell(r.info.get("runs", {}).get(challenge))] if with_runs else []
         row.append("ok" + (f" ({'; '.join(r.notes)})" if r.notes else "") if r.ok else f"rejected: {r.reason}")
         rows.append(row)
@@ -130,8 +164,22 @@ def in_order(records: list[TeamScore]) -> list[TeamScore]:
     return [r for c in challenges.names() for r in ranked(records, c)] + rejected_folders(records)
 
 
-def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
-    """Both leaderboards (and the folders rejected whole) in one tabulate format."""
+def share_line(spec, share: dict | None) -> str:
+    """What is said under a leaderboard of the reference's share (:meth:`~harness.challenges.Challenge.reference_share`)."""
+    if not share:
+        return ""
+    metric = next((c for c in spec.columns if c.key == spec.sort_metric), None)
+    value = metric.fmt(share["value"]) if metric else f"{share['value']:.3g}"
+    title = metric.title if metric else spec.sort_metric
+    return (f"reference's own error: {title} {value} ({share['method']}); teams within it of the best against the "
+            "reference are tied with the best (=best)")
+
+
+def render(records: list[TeamScore], tablefmt: str = "simple", shares: dict | None = None) -> str:
+    """Both leaderboards (and the folders rejected whole) in one tabulate format.
+
+    ``shares``: challenge -> the reference's share, said under its leaderboard (:func:`share_line`).
+    """
     markdown = tablefmt in ("github", "pipe")
     heading = (lambda s: f"## {s}") if markdown else (lambda s: s)
 
@@ -144,7 +192,8 @@ def render(records: list[TeamScore], tablefmt: str = "simple") -> str:
     for spec in challenges.registry().values():
         headers, rows = table(records, spec.name)
         body = grid(rows, headers) if rows else "(no entries)"
-        parts.append(f"{heading(spec.title)}\n\n{body}")
+        line = share_line(spec, (shares or {}).get(spec.name))
+        parts.append(f"{heading(spec.title)}\n\n{body}" + (f"\n\n{line}" if line else ""))
     whole = rejected_folders(records)
     if whole:
         rows = [[r.name, f"rejected: {r.reason}"] for r in whole]
@@ -245,12 +294,13 @@ def narrow_grid(headers: list[str], rows: list[list[str]], under: list[list[str]
     return "\n".join(out)
 
 
-def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH) -> str:
+def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH, shares: dict | None = None) -> str:
     """Both leaderboards (and the folders rejected whole) in ``width`` columns: what ``harness score`` prints.
 
     Each leaderboard has its ranking metric only (:func:`narrow_table`), and
     :data:`WIDE_HINT` under it; the reasons and notes are on lines of their own
-    under their rows. :func:`render` has every column.
+    under their rows; the reference's share (``shares``, :func:`share_line`) on
+    a line under the table. :func:`render` has every column.
     """
     parts = []
     for spec in challenges.registry().values():
@@ -261,6 +311,8 @@ def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH) -> str:
                 body = narrow_grid(headers, rows, under, width) + "\n" + textwrap.fill(WIDE_HINT, width)
                 if _widest(body) <= width:
                     break
+        line = share_line(spec, (shares or {}).get(spec.name))
+        body += f"\n{textwrap.fill(line, width)}" if line else ""
         parts.append(f"{spec.title}\n\n{body}")
     whole = rejected_folders(records)
     if whole:
@@ -270,10 +322,10 @@ def render_narrow(records: list[TeamScore], width: int = CONSOLE_WIDTH) -> str:
     return "\n\n".join(parts) + "\n"
 
 
-def to_markdown(records: list[TeamScore], title: str = "Leaderboards") -> str:
+def to_markdown(records: list[TeamScore], title: str = "Leaderboards", shares: dict | None = None) -> str:
     """``leaderboard.md``: both leaderboards as GitHub markdown tables."""
     return f"# {title}\n\nE is in % (stored as a fraction in scores.json); see docs/scoring.md.\n\n" \
-        + render(records, "github")
+        + render(records, "github", shares)
 
 
 def csv_columns(records: list[TeamScore]) -> list[str]:
@@ -281,7 +333,10 @@ def csv_columns(records: list[TeamScore]) -> list[str]:
     specs = list(challenges.registry().values())
     cols = ["team", "name", "challenge", "status", "reason", "kind"]
     for b in bases_of(records):
-        cols += [f"{b}.{m}" for c in specs for m in c.metrics]
+        cols += [f"{b}.{name}" for c in specs for m in c.metrics
+                 for name in ((m, f"{m}_lo", f"{m}_hi") if m in c.interval_metrics else (m,))]
+    cols += [f"{b}.{k}" for b in bases_of(records) if any(r.ranking.get(b) for r in records)
+             for k in ("rank_median", "rank_lo", "rank_hi", "group", "tied_with_best")]
     return cols + [f"submitted.{k}" for c in specs for k in c.submitted_keys]
 
 
@@ -309,11 +364,15 @@ def to_csv(records: list[TeamScore]) -> str:
                 "reason": r.reason or ""}
         for b, metrics in r.against.items():
             flat.update({f"{b}.{m}": v for m, v in metrics.items()})
+        for b, rank in r.ranking.items():
+            flat.update({f"{b}.{k}": v for k, v in rank.items()})
         flat.update({f"submitted.{k}": v for k, v in r.submitted.items()})
         writer.writerow([_cell(flat.get(c)) for c in cols])
     return buf.getvalue()
 
 
-def scores_document(records: list[TeamScore], meta: dict | None = None) -> dict:
-    """The content of ``scores.json``: ``{"schema", "meta", "records": [...]}``, records in leaderboard order."""
-    return {"schema": SCORES_SCHEMA, "meta": meta or {}, "records": [r.to_json() for r in in_order(records)]}
+def scores_document(records: list[TeamScore], meta: dict | None = None, assessment=None) -> dict:
+    """The content of ``scores.json``: ``{"schema", "meta", "records": [...], "uncertainty"}``, records in
+    leaderboard order; ``uncertainty`` is the bootstrap's (:meth:`harness.uncertainty.Assessment.to_json`) or None."""
+    return {"schema": SCORES_SCHEMA, "meta": meta or {}, "records": [r.to_json() for r in in_order(records)],
+            "uncertainty": assessment.to_json() if assessment is not None else None}

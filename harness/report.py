@@ -101,6 +101,89 @@ def figure_overview(records: list[TeamScore], edges_pct: tuple[float, ...] = (2.
     return uri
 
 
+#: Teams drawn in a blob plot and a significance map (the best; the others are in scores.json).
+STABILITY_TEAMS = 30
+
+
+def figure_blob(stability, teams: int = STABILITY_TEAMS) -> str | None:
+    """The blob plot of a ranking (challengeR's): each team's bootstrap rank frequencies; a data URI.
+
+    One column per team (the best ``teams``, by point score), a disc at each
+    rank it takes with area proportional to how often, a cross at its median
+    rank and a line over its 95 % rank interval.
+    """
+    if stability.ranks is None:
+        return None
+    k = min(teams, len(stability.teams))
+    freq = stability.ranks["frequency"][:k]
+    fig, ax = plt.subplots(figsize=(max(4.0, 0.32 * k + 1.5), 3.6))
+    x, y = np.nonzero(freq)
+    ax.scatter(x + 1, y + 1, s=300 * freq[x, y], color="tab:blue", alpha=0.6, lw=0)
+    lo, hi = stability.ranks["interval"][:, :k]
+    ax.vlines(np.arange(1, k + 1), lo, hi, color="k", lw=0.8)
+    ax.plot(np.arange(1, k + 1), stability.ranks["median"][:k], "kx", ms=5)
+    ax.plot([0.5, k + 0.5], [0.5, k + 0.5], color="0.7", lw=0.8, ls=":")
+    ax.set_xticks(np.arange(1, k + 1), [_short(r.name) for r in stability.teams[:k]], rotation=70, fontsize=7)
+    ax.set_ylabel("rank in the resamples")
+    ax.set_ylim(0.5, max(k, int(np.max(hi))) + 0.5)
+    ax.invert_yaxis()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    uri = png_data_uri(fig, dpi=72)
+    plt.close(fig)
+    return uri
+
+
+def figure_significance(stability, teams: int = STABILITY_TEAMS, level: float = 0.95) -> str | None:
+    """The significance map of a ranking: ``P(row team's score < column team's)`` for the best ``teams``;
+    cells of at least ``level`` (the row is significantly better) are outlined; a data URI."""
+    if stability.p_better is None:
+        return None
+    k = min(teams, len(stability.teams))
+    p = stability.p_better[:k, :k]
+    fig, ax = plt.subplots(figsize=(max(4.0, 0.28 * k + 2.5), max(3.5, 0.28 * k + 1.5)))
+    im = ax.imshow(p, cmap="RdBu", vmin=0, vmax=1)
+    rows, cols = np.nonzero(p >= level)
+    ax.scatter(cols, rows, marker="s", s=max(4.0, 2400 / k ** 2), facecolors="none", edgecolors="k", lw=0.6)
+    names = [_short(r.name) for r in stability.teams[:k]]
+    ax.set_xticks(np.arange(k), names, rotation=70, fontsize=7)
+    ax.set_yticks(np.arange(k), names, fontsize=7)
+    fig.colorbar(im, ax=ax, label="P(row better than column)")
+    fig.tight_layout()
+    uri = png_data_uri(fig, dpi=72)
+    plt.close(fig)
+    return uri
+
+
+def _short(name: str, width: int = 16) -> str:
+    return name if len(name) <= width else name[:width - 1] + "~"
+
+
+def _stability_html(assessment) -> str:
+    """The report's section on the rankings' stability: per challenge and basis, blob plot and significance map."""
+    parts = []
+    for (challenge, basis), s in assessment.stability.items():
+        if s.ranks is None:
+            continue
+        spec = challenges.get(challenge)
+        k = min(STABILITY_TEAMS, len(s.teams))
+        n_groups = int(s.groups.max()) if s.groups is not None and s.groups.size else 0
+        parts.append(f"<h3>{html.escape(spec.label)} against {html.escape(basis)}</h3>"
+                     f"<p class=\"meta\">{assessment.samples} resamples of the frames in blocks of {s.block_frames} "
+                     f"frames ({s.block_frames * s.period_s:.3g} s), seed {assessment.seed}; {len(s.teams)} teams in "
+                     f"{n_groups} groups that cannot be told apart at {100 * assessment.level:g} %"
+                     + (f"; the best {k} drawn" if k < len(s.teams) else "") + ".</p>"
+                     + _img(figure_blob(s), f"{challenge}-{basis}-blob", f"{spec.label} blob plot")
+                     + _img(figure_significance(s, level=assessment.level), f"{challenge}-{basis}-significance",
+                            f"{spec.label} significance map"))
+    if not parts:
+        return ""
+    return ("<h2 id=\"stability\">Ranking stability</h2><p class=\"meta\">Blob plot: how often each team takes each "
+            "rank when the frames are resampled (disc area), its median rank (cross) and 95 % interval (line). "
+            "Significance map: P(row team's error &lt; column team's) over the same resamples; outlined: at least "
+            "95 %.</p>" + "".join(parts))
+
+
 class TeamPlotter:
     """Small per-team plots on one reused figure (a few ms a plot), drawn for the challenges.
 
@@ -256,7 +339,7 @@ def _img(uri: str | None, ident: str, alt: str) -> str:
 
 
 def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = "", title: str = "harness report",
-               team_plots: int | None = None, best: int = 8) -> str:
+               team_plots: int | None = None, best: int = 8, assessment=None) -> str:
     """The whole report as one HTML string.
 
     Parameters
@@ -272,6 +355,8 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
         other teams are listed without a plot; the overview figure shows every one.
     best : int
         Teams in the Fig. 8 figure.
+    assessment : harness.uncertainty.Assessment, optional
+        The bootstrap: the reference's share under each leaderboard, the blob plots and significance maps.
     """
     n_plots = DEFAULT_TEAM_PLOTS if team_plots is None else max(team_plots, 0)
     sources = ", ".join(f"{b.name} ({b.source})" for b in bases)
@@ -284,13 +369,18 @@ def build_html(records: list[TeamScore], bases: list[Basis], table2_html: str = 
     rejected = [r for r in records if not r.ok]
     anchors = {(r.team, r.challenge): f"why-{k}" for k, r in enumerate(rejected)}
     for spec in specs:
+        share = leaderboard.share_line(spec, assessment.shares.get(spec.name)) if assessment is not None else ""
         parts.append(f"<h2>{html.escape(spec.title)}</h2><div class=\"board\" id=\"{spec.name}-leaderboard\">"
-                     f"{_html_table(records, spec.name, anchors)}</div>")
+                     f"{_html_table(records, spec.name, anchors)}"
+                     + (f"<p class=\"meta\" id=\"{spec.name}-reference-share\">{html.escape(share)}</p>" if share
+                        else "") + "</div>")
     if table2_html:
         parts.append(f"<h2>Table 2</h2><div id=\"table2\">{table2_html}</div>")
     for spec in specs:
         for fig in spec.figures(records, bases, best):
             parts.append(f"<h2>{html.escape(fig.heading)}</h2>" + _img(fig.uri, fig.ident, fig.alt))
+    if assessment is not None:
+        parts.append(_stability_html(assessment))
     parts.append("<h2>Every team</h2>" + _img(figure_overview(records), "overview", "scores of every team"))
     parts.append("<h2>Rejected</h2>")
     parts.append("<ul class=\"rejected\" id=\"rejected\">" + "".join(

@@ -41,10 +41,13 @@ def check_out_dir(out_dir: str | os.PathLike) -> None:
 def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | os.PathLike,
                   edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, with_report: bool = True,
                   team_plots: int | None = None, best: int = 8, meta: dict | None = None,
-                  title: str = "harness report", include_baselines: bool = False) -> dict[str, Path]:
+                  title: str = "harness report", include_baselines: bool = False,
+                  assessment=None) -> dict[str, Path]:
     """Write every output of a scoring as ``out_dir``, replacing the earlier set whole (:func:`atomic.replaced_dir`).
 
-    Table 2 counts the contestants only, unless ``include_baselines``.
+    Table 2 counts the contestants only, unless ``include_baselines``. ``assessment``
+    (:func:`harness.uncertainty.assess`) adds the bootstrap's results: ``scores.json``'s
+    ``uncertainty``, Table 2's spread, the report's blob plot and significance map.
 
     Returns
     -------
@@ -57,23 +60,36 @@ def write_results(records: list[TeamScore], bases: list[Basis], out_dir: str | o
         ``out_dir`` holds files that are not outputs of ``harness score`` (they would be deleted).
     """
     out_dir = Path(out_dir)
-    doc = leaderboard.scores_document(records, meta)
+    doc = leaderboard.scores_document(records, meta, assessment)
+    spread = _spread(assessment, doc["records"], edges_pct, include_baselines)
     names = ["leaderboard.md", "leaderboard.csv", "scores.json", "table2.md"] + (["report.html"] if with_report else [])
     with atomic.replaced_dir(out_dir, OUTPUT_NAMES) as stage:
-        atomic.write_text(stage / "leaderboard.md", leaderboard.to_markdown(records))
+        shares = assessment.shares if assessment is not None else None
+        atomic.write_text(stage / "leaderboard.md", leaderboard.to_markdown(records, shares=shares))
         atomic.write_text(stage / "leaderboard.csv", leaderboard.to_csv(records))
         atomic.write_json(stage / "scores.json", doc)
-        atomic.write_text(stage / "table2.md", table2.of_records(doc["records"], "github", edges_pct, include_baselines))
+        atomic.write_text(stage / "table2.md", table2.of_records(doc["records"], "github", edges_pct, include_baselines,
+                                                                 spread))
         if with_report:
             atomic.write_text(stage / "report.html", report_html(records, bases, edges_pct, title=title,
                                                                  team_plots=team_plots, best=best,
-                                                                 include_baselines=include_baselines))
+                                                                 include_baselines=include_baselines,
+                                                                 assessment=assessment))
     return {n: out_dir / n for n in names}
+
+
+def _spread(assessment, docs: list[dict], edges_pct: tuple[float, ...], include_baselines: bool) -> dict | None:
+    """Table 2's bootstrap spread (:func:`harness.uncertainty.table2_spread`), None without an assessment."""
+    if assessment is None:
+        return None
+    from harness.uncertainty import table2_spread
+
+    return table2_spread(assessment, docs, edges_pct, include_baselines) or None
 
 
 def report_html(records: list[TeamScore], bases: list[Basis], edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT,
                 *, title: str = "harness report", team_plots: int | None = None, best: int = 8,
-                include_baselines: bool = False) -> str:
+                include_baselines: bool = False, assessment=None) -> str:
     """The ``report.html`` of a scoring, with its Table 2 (:func:`harness.report.build_html`).
 
     Parameters
@@ -90,6 +106,8 @@ def report_html(records: list[TeamScore], bases: list[Basis], edges_pct: tuple[f
         Teams drawn in the C1 figure.
     include_baselines : bool
         Count the baselines in Table 2.
+    assessment : harness.uncertainty.Assessment, optional
+        The bootstrap: Table 2's spread, the blob plots and significance maps.
 
     Returns
     -------
@@ -99,13 +117,15 @@ def report_html(records: list[TeamScore], bases: list[Basis], edges_pct: tuple[f
     from harness import report  # matplotlib: only when a report is wanted
 
     ordered = [r.to_json() for r in leaderboard.in_order(records)]  # as scores.json: the baselines note's order
-    table2_html = table2.of_records(ordered, "html", edges_pct, include_baselines)
-    return report.build_html(records, bases, table2_html, title=title, team_plots=team_plots, best=best)
+    table2_html = table2.of_records(ordered, "html", edges_pct, include_baselines,
+                                    _spread(assessment, ordered, edges_pct, include_baselines))
+    return report.build_html(records, bases, table2_html, title=title, team_plots=team_plots, best=best,
+                             assessment=assessment)
 
 
 def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = None,
                     edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT, include_baselines: bool = False,
-                    wide: bool = False) -> str:
+                    wide: bool = False, assessment=None) -> str:
     """What ``harness score`` prints: both leaderboards, Table 2, and where the results (and report) are.
 
     The leaderboards fit :data:`leaderboard.CONSOLE_WIDTH` columns
@@ -114,7 +134,8 @@ def console_summary(records: list[TeamScore], paths: dict[str, Path] | None = No
     """
     width = leaderboard.CONSOLE_WIDTH
     docs = [r.to_json() for r in records]
-    text = leaderboard.render(records) if wide else leaderboard.render_narrow(records, width)
+    shares = assessment.shares if assessment is not None else {}
+    text = leaderboard.render(records, shares=shares) if wide else leaderboard.render_narrow(records, width, shares)
     text += "\n" + table2.render(table2.from_records(docs, edges_pct, include_baselines), "plain")
     note = table2.baselines_note(docs, include_baselines)
     text += f"\n{textwrap.fill(note, width)}\n" if note else ""

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness import runner, table2
+from harness import bootstrap, runner, table2
 from harness.atomic import write_bytes, write_json, write_text
 from harness.basis import Basis, has_references, load_references, load_truth
 from harness.contest import Contest, load_contest, toml_dumps
@@ -137,6 +137,8 @@ class Scored:
     runs : tuple of harness.runner.RunRecord
         The runs made (or found cached) before scoring.
     notes : tuple of Note
+    assessment : harness.uncertainty.Assessment or None
+        The bootstrap's intervals, rank distributions and the reference's share.
     """
 
     records: tuple[TeamScore, ...]
@@ -145,6 +147,7 @@ class Scored:
     paths: dict[str, Path] = field(default_factory=dict)
     runs: tuple[RunRecord, ...] = ()
     notes: tuple[Note, ...] = ()
+    assessment: object | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -376,6 +379,7 @@ def score(submissions: Sequence[PathLike], *, contest: PathLike | Contest | None
           runs_dir: PathLike | None = None, jobs: int = 1, rerun: bool = False, no_sandbox: bool = False,
           allow_weak_limits: bool = False, edges_pct: tuple[float, ...] = table2.PAPER_EDGES_PCT,
           with_report: bool = True, team_plots: int | None = None, best: int = 8, include_baselines: bool = False,
+          seed: int = bootstrap.DEFAULT_SEED, bootstrap_samples: int = bootstrap.DEFAULT_SAMPLES,
           progress: Callable = silent, on_note: Callable[[Note], None] | None = None) -> Scored:
     """Run what needs running, score every team, and write the results folder if ``out_dir`` is given.
 
@@ -409,6 +413,10 @@ def score(submissions: Sequence[PathLike], *, contest: PathLike | Contest | None
         Teams drawn in the report's C1 figure.
     include_baselines : bool
         Count the baselines in Table 2.
+    seed : int
+        The seed of the bootstrap (:func:`harness.uncertainty.assess`): the same numbers on every run.
+    bootstrap_samples : int
+        Its resamples (0: no intervals).
     progress : callable
         :func:`harness.progress.bar` for progress bars.
     on_note : callable, optional
@@ -437,6 +445,12 @@ def score(submissions: Sequence[PathLike], *, contest: PathLike | Contest | None
     if not records:
         raise HarnessError(f"no team folders in {', '.join(map(str, submissions))}",
                            hint="see docs/submission-format.md")
+    if bootstrap_samples < 0:
+        raise HarnessError(f"--bootstrap {bootstrap_samples} is negative", hint="give 0 (no intervals) or more, "
+                           f"e.g. {bootstrap.DEFAULT_SAMPLES}")
+    from harness.uncertainty import assess
+
+    assessment = assess(records, bases.present, seed=seed, samples=bootstrap_samples)
     paths = {}
     if out_dir is not None:
         meta = {"bases": {b.name: b.source for b in bases.present},
@@ -446,8 +460,9 @@ def score(submissions: Sequence[PathLike], *, contest: PathLike | Contest | None
         with runner.sigterm_as_interrupt():  # `kill` during the writing: the old results stay whole
             paths = write_results(records, bases.present, out_dir, edges_pct=edges_pct, with_report=with_report,
                                   team_plots=team_plots, best=best, meta=meta, title=title,
-                                  include_baselines=include_baselines)
-    return Scored(tuple(records), tuple(bases.present), bases.contest, paths, tuple(runs), bases.notes + plan.notes)
+                                  include_baselines=include_baselines, assessment=assessment)
+    return Scored(tuple(records), tuple(bases.present), bases.contest, paths, tuple(runs), bases.notes + plan.notes,
+                  assessment)
 
 
 def _tell(notes: tuple[Note, ...], on_note: Callable[[Note], None] | None) -> None:

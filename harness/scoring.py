@@ -322,8 +322,10 @@ def series_metrics(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, r
     -------
     dict
         ``e``, ``rms``, ``e_closeup``, ``closeup_start_s``, ``closeup_s``,
-        ``lag_s`` and ``e_at_lag`` (None when disabled or too short), and
-        ``values``: the candidate on the grid (an array, for figures).
+        ``lag_s`` and ``e_at_lag`` (None when disabled or too short),
+        ``values``: the candidate on the grid (an array, for figures), and
+        ``terms``: the per-frame terms of ``e``, ``rms`` and ``e_closeup``
+        (:func:`series_terms`, for their bootstrap intervals).
 
     Raises
     ------
@@ -354,6 +356,54 @@ def series_metrics(t_cand: np.ndarray, v_cand: np.ndarray, t_grid: np.ndarray, r
         except CoverageError:
             pass
     out["values"] = on_grid
+    w_closeup = None
+    if out["e_closeup"] is not None:
+        w_closeup = np.zeros_like(w)
+        w_closeup[m] = trapezoid_weights(t_grid[m], period)
+    out["terms"] = series_terms(ref, on_grid, w, w_closeup, period)
+    return out
+
+
+@dataclass(frozen=True)
+class RatioTerms:
+    """A metric written as a ratio of sums over the frames of a grid: ``sum(num) / sum(den)``, or its root.
+
+    What a bootstrap over frames resamples (:mod:`harness.bootstrap`): a
+    resample's metric is ``sum(c * num) / sum(c * den)`` for the counts ``c``.
+
+    Attributes
+    ----------
+    num, den : ndarray, shape (n,)
+        Per-frame terms.
+    root : bool
+        The metric is ``sqrt`` of the ratio (an RMS).
+    mask : ndarray of bool, shape (n,), or None
+        The frames the metric is taken over (a window), None for all.
+    period_s : float
+        The grid's frame period, s.
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+    root: bool = False
+    mask: np.ndarray | None = None
+    period_s: float = 0.0
+
+
+def series_terms(ref: np.ndarray, on_grid: np.ndarray, w: np.ndarray,
+                 w_closeup: np.ndarray | None, period_s: float) -> dict[str, RatioTerms]:
+    """The per-frame terms of :func:`series_metrics`' ``e``, ``rms`` and ``e_closeup`` (no ``e_closeup`` without
+    ``w_closeup``).
+
+    ``E = sum(w d^2) / sum(w ref^2)`` and ``RMS = sqrt(sum(w d^2) / sum(w))``
+    with ``d = cand - ref`` and the trapezoid weights ``w``; the close-up's
+    with the window's own weights ``w_closeup`` (0 outside it).
+    """
+    d2 = (on_grid - ref) ** 2
+    out = {"e": RatioTerms(w * d2, w * ref * ref, period_s=period_s),
+           "rms": RatioTerms(w * d2, w, root=True, period_s=period_s)}
+    if w_closeup is not None:
+        out["e_closeup"] = RatioTerms(w_closeup * d2, w_closeup * ref * ref, mask=w_closeup > 0, period_s=period_s)
     return out
 
 

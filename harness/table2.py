@@ -107,10 +107,13 @@ def _binned() -> tuple[str | None, str | None]:
 
 
 def of_records(records: list[dict], tablefmt: str = "plain", edges_pct: tuple[float, ...] = PAPER_EDGES_PCT,
-               include_baselines: bool = False) -> str:
-    """Table 2 of ``scores.json`` records, rendered, with the line on baselines: what the commands print."""
+               include_baselines: bool = False, spread: dict[str, list[str]] | None = None) -> str:
+    """Table 2 of ``scores.json`` records, rendered, with the line on baselines: what the commands print.
+
+    ``spread``: each basis's bootstrap interval of each row's count (:func:`harness.uncertainty.table2_spread`).
+    """
     return render(from_records(records, edges_pct, include_baselines), tablefmt,
-                  baselines_note(records, include_baselines))
+                  baselines_note(records, include_baselines), spread)
 
 
 def load_scores(path: str | os.PathLike) -> list[dict]:
@@ -127,18 +130,35 @@ def load_scores(path: str | os.PathLike) -> list[dict]:
     return doc["records"]
 
 
-def render(tables: dict[str, list], tablefmt: str = "plain", note: str = "") -> str:
+#: The heading of a column of Table 2's bootstrap spread.
+SPREAD_TITLE = "95 % bootstrap"
+
+
+def render(tables: dict[str, list], tablefmt: str = "plain", note: str = "",
+           spread: dict[str, list[str]] | None = None) -> str:
     """Table 2 in the paper's layout; one column of counts per basis (labelled when there are several).
 
-    ``note``: a line under the caption (:func:`baselines_note`).
+    ``note``: a line under the caption (:func:`baselines_note`). ``spread``: per basis, the
+    bootstrap interval of each row's count (``"lo-hi"``, rows in the table's order, total first;
+    a rejected row gets none), shown in a column after that basis's counts.
     """
     names = list(tables)
     labels = [label for label, _ in tables[names[0]]]
-    rows = [[label] + [dict(tables[b]).get(label, 0) for b in names] for label in labels]
+    spread = spread or {}
+    rows = []
+    for k, label in enumerate(labels):
+        row = [label]
+        for b in names:
+            row.append(dict(tables[b]).get(label, 0))
+            if b in spread:
+                row.append(spread[b][k] if k < len(spread[b]) else "")
+        rows.append(row)
     if len(names) == 1:
-        headers = () if tablefmt == "plain" else ["", "contributions"]
+        headers = () if tablefmt == "plain" and not spread else \
+            ["", "contributions"] + ([SPREAD_TITLE] if names[0] in spread else [])
     else:
-        headers = [""] + [f"against {b}" for b in names]
+        headers = [""] + [h for b in names for h in
+                          [f"against {b}"] + ([f"{SPREAD_TITLE} ({b})"] if b in spread else [])]
     body = tabulate(rows, headers, tablefmt=tablefmt, disable_numparse=True)
     if tablefmt == "html":
         return f"{body}\n<p><i>{TITLE}</i></p>\n" + (f"<p>{html.escape(note)}</p>\n" if note else "")

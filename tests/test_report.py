@@ -15,6 +15,7 @@ from scoring_world import c1_team, c2_team, frame_times, ias_profile, make_conte
 from harness.basis import load_references, load_truth
 from harness.evaluate import score_submissions
 from harness.results import write_results
+from harness.uncertainty import assess
 
 WIDTH, HEIGHT = 1280, 3200
 
@@ -35,8 +36,21 @@ def report(tmp_path_factory):
     (subs / "foxtrot").mkdir()
     (subs / "foxtrot" / "C1.csv").write_text("t,ias_hz\n0,<script>alert(1)</script>\n0.03,1\n")
     records = score_submissions([subs], refs, truth)
-    paths = write_results(records, [refs, truth], root / "results", title="test report")
+    assessment = assess(records, [refs, truth])
+    paths = write_results(records, [refs, truth], root / "results", title="test report", assessment=assessment)
     return paths["report.html"]
+
+
+def test_the_report_shows_intervals_blob_plots_and_significance_maps(report):
+    text = report.read_text()
+    assert "E % 95 % (ref / truth)" not in text and "E % 95 %</th>" in text  # the pair label is in the caption
+    c1_rows = re.search(r'id="c1-leaderboard">(.*?)</table>', text, re.S).group(1)
+    assert re.search(r"<td>[\d.]+-[\d.]+ / [\d.]+-[\d.]+</td>", c1_rows)  # an E interval against each basis
+    assert "g1" in c1_rows  # the groups
+    for ident in ("c1-reference-blob", "c1-reference-significance", "c1-truth-blob", "c1-truth-significance"):
+        assert re.search(f'<img class="fig" id="{ident}" alt="[^"]+" src="data:image/png;base64,', text), ident
+    assert 'id="c1-reference-share"' in text and "E against the truth" in text
+    assert "95 % bootstrap" in text  # Table 2's spread
 
 
 def test_the_report_is_self_contained_and_escapes_team_text(report):
@@ -59,14 +73,16 @@ def _run_chromium(chromium: str, url: str, *extra: str) -> subprocess.CompletedP
 def test_the_report_in_headless_chromium(report, chromium, tmp_path):
     url = report.resolve().as_uri()
     dom = _run_chromium(chromium, url, "--dump-dom").stdout
-    for ident in ("c1-leaderboard", "c2-leaderboard", "table2", "fig8", "fig13", "overview", "rejected", "teams"):
+    for ident in ("c1-leaderboard", "c2-leaderboard", "table2", "fig8", "fig13", "overview", "rejected", "teams",
+                  "stability", "c1-reference-blob", "c1-reference-significance"):
         assert f'id="{ident}"' in dom, ident
     c1_rows = re.search(r'id="c1-leaderboard">(.*?)</table>', dom, re.S).group(1)
     assert c1_rows.count("<tr") == 1 + 4  # header + 3 scored + foxtrot rejected
     assert c1_rows.index("alpha") < c1_rows.index("bravo") < c1_rows.index("charlie") < c1_rows.index("foxtrot")
     assert "total number of contributions" in dom
     assert "foxtrot" in re.search(r'id="rejected">(.*?)</ul>', dom, re.S).group(1)
-    assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', dom)) == 3 + 5  # three figures, five team plots
+    # three figures, a blob plot and a significance map against each basis, five team plots
+    assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', dom)) == 3 + 4 + 5
 
     shot = tmp_path / "report.png"
     _run_chromium(chromium, url, f"--screenshot={shot}", f"--window-size={WIDTH},{HEIGHT}")

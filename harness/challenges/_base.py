@@ -89,8 +89,14 @@ class Challenge:
         challenge (``result_file`` and any that cannot stand without it).
     sort_metric : str
         The metric the leaderboard ranks by, smaller first.
+    case_metrics : tuple of str
+        The columns ``harness rank`` ranks by across cases, first found first: ``<metric>_vs_<basis>``
+        (a ``scores.json`` record's metric against a basis, or a sweep's column).
     metrics : tuple of str
         Every metric a record holds against a basis, in the CSV's order.
+    interval_metrics : tuple of str
+        The metrics that carry a 95 % interval, ``<metric>_lo`` and ``<metric>_hi`` beside them
+        against each basis (:mod:`harness.uncertainty`; a record's ``intervals`` says how each was made).
     columns : tuple of Column
         The leaderboard's metric columns.
     estimate_columns : tuple of Column
@@ -122,7 +128,9 @@ class Challenge:
     optional_files: tuple[str, ...] = ()
     entry_files: tuple[str, ...] = ()
     sort_metric: str = ""
+    case_metrics: tuple[str, ...] = ()
     metrics: tuple[str, ...] = ()
+    interval_metrics: tuple[str, ...] = ()
     columns: tuple[Column, ...] = ()
     estimate_columns: tuple[Column, ...] = ()
     submitted_columns: tuple[Column, ...] = ()
@@ -199,6 +207,15 @@ class Challenge:
     def score(self, rec: TeamScore, result: Any, bases: list[Basis], options: ScoreOptions) -> TeamScore:
         """Fill ``rec`` (metrics against each usable basis, claims, notes, series) or reject it; returns it."""
         raise NotImplementedError
+
+    def reference_share(self, bases: list[Basis]) -> dict | None:
+        """How much of a team's ranking metric against the reference is the reference's own error, or None.
+
+        Returns ``{"value": float, "method": str}`` in the unit of :attr:`sort_metric`:
+        with a truth, the reference's own metric against it; else an estimate from the
+        reference's own data. Teams within it of the best are tied with the best.
+        """
+        return None
 
     # ------------------------------------------------------------------------------- the report
 

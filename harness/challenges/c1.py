@@ -222,6 +222,32 @@ def _prefix(basis, bases) -> str:
     return f"against {basis.name}: " if len(bases) > 1 else ""
 
 
+def reference_e_estimate(ias_hz: np.ndarray, meta: dict) -> float | None:
+    """The expected E of a zebra-tape reference against the true IAS, from its own ``meta.json`` record.
+
+    The reference's IAS is ``|u(t + T/2) - u(t - T/2)| / T`` (``T`` the frame
+    period, ``u`` the tape's angle law through the edges), so an angle error of
+    standard deviation ``s_u`` at each end gives an IAS error ``sqrt(2) s_u / T``.
+    The angle error has two independent parts: the tape model's RMS residual
+    (``geometry.fit_residual_rev``, rev), and the edges' timing jitter
+    ``s_t = (noise / step) / rate`` (the step detector's noise over the step
+    height, one audio sample's slope) times the IAS. Then
+
+        E_ref = sum(2 (s_res^2 + ias^2 s_t^2) / T^2) / sum(ias^2).
+
+    Returns None when the record lacks a part.
+    """
+    edges, geo = meta["edges"], meta["geometry"]
+    rate, f_fr = float(meta["audio"]["rate_hz"]), float(meta["f_fr_hz"])
+    step, noise, resid = edges.get("step_fs"), edges.get("noise_fs"), geo.get("fit_residual_rev")
+    if None in (step, noise, resid) or not step > 0:
+        return None
+    s_t = float(noise) / float(step) / rate
+    ias = np.asarray(ias_hz, dtype=float)
+    var = 2 * (float(resid) ** 2 + ias ** 2 * s_t ** 2) * f_fr ** 2
+    return float(np.sum(var) / np.sum(ias ** 2))
+
+
 class C1(Challenge):
     """C1, hypnotic fan: IAS per frame, scored by E."""
 
@@ -232,7 +258,9 @@ class C1(Challenge):
     optional_files = ("C1.json", "C1_centre.csv")
     entry_files = (C1_FILE,)
     sort_metric = "e"
+    case_metrics = ("e_vs_truth", "e_vs_reference", "e")
     metrics = (*C1_METRICS, *C1_ESTIMATE_METRICS)
+    interval_metrics = ("e", "rms_hz", "e_closeup")
     columns = (Column("e", "E %", pct), Column("rms_hz", "RMS rev/s", num(".3g")),
                Column("e_closeup", "E 1 s %", pct), Column("lag_s", "lag ms", ms),
                Column("e_at_lag", "E at lag %", pct))
@@ -300,9 +328,40 @@ class C1(Challenge):
             except scoring.CoverageError as exc:
                 return rec.reject(f"C1.csv: {_prefix(basis, usable)}{exc}")
             rec.against[basis.name] = {name: m[key] for name, key in C1_METRICS.items()}
+            rec.terms[basis.name] = {name: m["terms"][key] for name, key in C1_METRICS.items() if key in m["terms"]}
         rec.series = {"t_s": t, "ias_hz": v}
         self._score_estimates(rec, result, usable)
         return rec
+
+    def reference_share(self, bases):
+        """E of the reference against the truth when there is one, else :func:`reference_e_estimate` of its meta.json."""
+        ref = next((b for b in bases if b.name == "reference" and b.has(self.name)), None)
+        truth = next((b for b in bases if b.name == "truth" and b.has(self.name)), None)
+        if ref is None:
+            return None
+        r = ref.get(self.name)
+        if truth is not None:
+            t = truth.get(self.name)
+            inside = (r.t_s >= t.t_s[0]) & (r.t_s <= t.t_s[-1])  # the reference's frames the truth spans
+            if inside.sum() < 2:
+                return None
+            true_hz = np.interp(r.t_s[inside], t.t_s, t.ias_hz)
+            w = scoring.trapezoid_weights(r.t_s[inside])
+            return {"value": scoring.e_score(true_hz, r.ias_hz[inside], w),
+                    "method": "the reference's E against the truth"}
+        meta_path = Path(ref.source) / "meta.json" if ref.source else None
+        if meta_path is None or not meta_path.is_file():
+            return None
+        from harness.basis import read_json
+
+        meta = read_json(meta_path)
+        c1_meta = meta.get("c1", meta)
+        try:
+            e = reference_e_estimate(r.ias_hz, c1_meta)
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            return None
+        return None if e is None else {"value": e, "method": "estimated from the reference's edge timing noise and "
+                                                            "tape-model residual (docs/references.md)"}
 
     def _score_estimates(self, rec, result: C1Result, bases) -> None:
         """Add the C1 estimate metrics (:data:`C1_ESTIMATE_METRICS`, null where not known) and the claims to ``rec``."""

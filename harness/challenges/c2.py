@@ -49,11 +49,14 @@ class C2Result:
         The rolling-shutter column rate the team found, if it says.
     track : dict or None
         ``C2.csv`` as arrays ``t_s``, ``f_hz``, ``view`` (array of str), when given.
+    modes_sigma_hz : dict or None
+        The standard uncertainty the solver gives each mode (``C2.json``'s optional ``modes_sigma_hz``), Hz.
     """
 
     modes_hz: dict[str, float]
     shutter_hz: float | None = None
     track: dict[str, np.ndarray] | None = None
+    modes_sigma_hz: dict[str, float] | None = None
 
 
 @dataclass
@@ -100,6 +103,12 @@ def load_c2(path: Path, track_path: Path | None) -> C2Result:
     result = C2Result({m: _frequency(modes[m], f"{path.name}: modes_hz.{m}") for m in MODES})
     if obj.get("shutter_hz") is not None:
         result.shutter_hz = _frequency(obj["shutter_hz"], f"{path.name}: shutter_hz")
+    sigma = obj.get("modes_sigma_hz")
+    if sigma is not None:
+        if not isinstance(sigma, dict) or any(m not in sigma for m in MODES):
+            raise Rejected(f"{path.name}: modes_sigma_hz must give both modes' uncertainty",
+                           'write "modes_sigma_hz": {"direct": 0.1, "shadow": 0.1} (Hz), or leave it out')
+        result.modes_sigma_hz = {m: _frequency(sigma[m], f"{path.name}: modes_sigma_hz.{m}") for m in MODES}
     if track_path is not None:
         cols = parse_csv(read_text(track_path, MAX_CSV_BYTES), C2_TRACK_COLUMNS, track_path.name,
                          text_columns=("view",))
@@ -144,7 +153,9 @@ class C2(Challenge):
     optional_files = (C2_TRACK_FILE,)
     entry_files = (C2_FILE, C2_TRACK_FILE)
     sort_metric = "mean_rel_mode_err"
+    case_metrics = ("mean_rel_mode_err_vs_truth", "mean_rel_mode_err_vs_reference", "mean_rel_mode_err")
     metrics = C2_METRICS
+    interval_metrics = ("direct_err_hz", "shadow_err_hz", "track_e", "track_rms_hz")
     columns = (Column("direct_err_hz", "direct err Hz", num("+.3g")),
                Column("shadow_err_hz", "shadow err Hz", num("+.3g")),
                Column("mean_rel_mode_err", "mean mode err %", pct),
@@ -228,12 +239,36 @@ class C2(Challenge):
                     tm = scoring.series_metrics(result.track["t_s"], result.track["f_hz"], known.track["t_s"],
                                                 known.track["f_hz"], track_options)
                     m["track_e"], m["track_rms_hz"] = tm["e"], tm["rms"]
+                    rec.terms[basis.name] = {"track_e": tm["terms"]["e"], "track_rms_hz": tm["terms"]["rms"]}
                 except scoring.CoverageError as exc:
                     rec.notes.append(f"C2.csv not scored: {_prefix(basis, usable)}{exc}")
             rec.against[basis.name] = m
+            self._mode_intervals(rec, result, known, m)
         if result.track is not None:
             rec.series = dict(result.track)
         return rec
+
+    def _mode_intervals(self, rec, result: C2Result, known: C2Known, m: dict) -> None:
+        """``<mode>_err_hz_lo`` / ``_hi`` in ``m``: +/- 1.96 sigma, sigma from ``modes_sigma_hz`` or the track
+        (:func:`track_sigma_hz`); ``rec.intervals`` says which, or why there is none."""
+        if known.modes is None:
+            return
+        if result.modes_sigma_hz is not None:
+            sigma, how = result.modes_sigma_hz, "+/- 1.96 x the solver's modes_sigma_hz (C2.json)"
+        elif result.track is not None and known.track is not None:
+            sigma = {mode: track_sigma_hz(result.track, known.track, mode) for mode in MODES}
+            how = (f"+/- 1.96 x the spread of the track's mean error over {TRACK_SEGMENTS} segments of its "
+                   "view (C2.csv against the shaker)")
+        else:
+            sigma, how = {}, "none: C2.json gives no modes_sigma_hz and there is no C2.csv track"
+        for mode in MODES:
+            key = f"{mode}_err_hz"
+            if m.get(key) is None:
+                continue
+            s = sigma.get(mode)
+            rec.intervals[key] = how if s is not None else "none: too few track rows in this view"
+            if s is not None:
+                m[f"{key}_lo"], m[f"{key}_hi"] = m[key] - 1.96 * s, m[key] + 1.96 * s
 
     def figures(self, records, bases, best):
         return [Figure("fig13", "C2: instantaneous frequency per view (as the paper's Fig. 13, right)",
@@ -252,6 +287,31 @@ class C2(Challenge):
         pad = 0.2 * float(v.max() - v.min()) + 0.5
         return plotter.points_plot(self.name, ref["t_s"], v, groups, ylim=(float(v.min()) - pad, float(v.max()) + pad),
                                    unit="Hz")
+
+
+#: Consecutive segments of a view's track whose mean errors give a mode's uncertainty.
+TRACK_SEGMENTS = 8
+
+
+def track_sigma_hz(track: dict, shaker: dict, view: str, segments: int = TRACK_SEGMENTS) -> float | None:
+    """The frequency scale's uncertainty of a solver in one view, from its own track, Hz.
+
+    A mode is read on the solver's frequency scale at one moment; that scale's
+    error at a moment is measured by the track's error against the shaker
+    (``f_track - f_shaker`` at the track's times, the shaker interpolated),
+    averaged over each of ``segments`` consecutive segments of the view's rows
+    (each long enough to be nearly independent of the others). Their standard
+    deviation is the returned sigma.
+
+    Returns None when the view has fewer than ``4 * segments`` rows in the shaker's span.
+    """
+    t, f = track["t_s"], track["f_hz"]
+    keep = (track["view"] == view) & (t >= shaker["t_s"][0]) & (t <= shaker["t_s"][-1])
+    if keep.sum() < 4 * segments:
+        return None
+    err = f[keep] - np.interp(t[keep], shaker["t_s"], shaker["f_hz"])
+    means = np.array([part.mean() for part in np.array_split(err, segments)])
+    return float(np.std(means, ddof=1))
 
 
 def figure_13(records, bases, best: int = 3) -> str | None:

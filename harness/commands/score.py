@@ -17,6 +17,8 @@ HELP = "score team result folders: leaderboards, scores.json, Table 2 and report
 EXIT_ALL_SCORED, EXIT_SOME_REJECTED = 0, 1
 #: The paper's Table 2 band edges, in % (harness.table2.PAPER_EDGES_PCT).
 DEFAULT_EDGES_PCT = (2.0, 10.0, 50.0)
+#: The bootstrap's default seed and resamples (harness.bootstrap.DEFAULT_SEED, DEFAULT_SAMPLES).
+DEFAULT_SEED, DEFAULT_SAMPLES = 20190101, 1000
 
 
 def parse_edges(text: str) -> tuple[float, ...]:
@@ -57,6 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--include-baselines", action="store_true",
                         help="count the organisers' baselines in Table 2 (the paper counts contestants only)")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html")
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="N",
+                        help=f"seed of the bootstrap of the intervals and rankings (default {DEFAULT_SEED})")
+    parser.add_argument("--bootstrap", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                        help=f"bootstrap resamples (default {DEFAULT_SAMPLES}; 0: no intervals)")
     parser.add_argument("--wide", action="store_true",
                         help="print every column of the leaderboards (default: what fits in 120 columns; "
                              "leaderboard.md, leaderboard.csv and scores.json have every column)")
@@ -102,10 +108,11 @@ def run(args: argparse.Namespace) -> int:
                        baselines=not args.no_baselines, runs_dir=args.runs, jobs=args.jobs, rerun=args.rerun,
                        no_sandbox=args.no_sandbox, allow_weak_limits=args.allow_weak_limits, edges_pct=args.edges,
                        with_report=not args.no_report, team_plots=args.team_plots, best=args.best,
-                       include_baselines=args.include_baselines, progress=bar, on_note=print_note)
+                       include_baselines=args.include_baselines, seed=args.seed, bootstrap_samples=args.bootstrap,
+                       progress=bar, on_note=print_note)
     records, paths = list(result.records), result.paths
-    print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines, wide=args.wide),
-          end="")
+    print(console_summary(records, paths, args.edges, include_baselines=args.include_baselines, wide=args.wide,
+                          assessment=result.assessment), end="")
     n_rejected = sum(not r.ok for r in records)
     if n_rejected:
         print(f"harness score: {n_rejected} of {len(records)} entries rejected (their rows say why)",
