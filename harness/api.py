@@ -16,6 +16,7 @@ function                   returns                                   command
 :func:`score`              :class:`Scored`                           ``harness score``
 :func:`render_table2`      the table, as text                        ``harness table2``
 :func:`build_report`       the HTML page                             ``harness score`` (report.html)
+:func:`rank`               :class:`Ranked`                           ``harness rank``
 =========================  ========================================  ================================
 
 The names ``render_table2`` and ``build_report`` are not ``table2`` and ``report``:
@@ -43,12 +44,13 @@ from harness.references.compute import ReferenceOptions, References
 from harness.references.outputs import write_outputs
 from harness.results import report_html
 from harness.runner import RunRecord
+from harness.ranking import Ranked, rank
 from harness.scorer import Note, Scored, score
 from harness.synth import contest as _synth
 
 __all__ = ["synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
-           "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
-           "HarnessError"]
+           "build_report", "rank", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord",
+           "VideoInfo", "Ranked", "HarnessError"]
 
 PathLike = str | os.PathLike
 
