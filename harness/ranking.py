@@ -40,8 +40,19 @@ SCHEMES = ("mean-then-rank", "median-then-rank", "rank-then-mean", "test-based")
 ALPHA = 0.05
 
 
+#: Unit suffixes kept last in a long table's metric column (``rms_hz`` -> ``rms_vs_truth_hz``), as ``sweep.csv``.
+UNITS = ("_hz", "_s", "_px")
+
+
+def case_column(metric: str, basis: str) -> str:
+    """A long table's column of ``metric`` against ``basis``: ``e`` -> ``e_vs_truth``, ``rms_hz`` ->
+    ``rms_vs_truth_hz`` (the unit stays last, as in ``sweep.csv``)."""
+    unit = next((u for u in UNITS if metric.endswith(u)), "")
+    return f"{metric[:len(metric) - len(unit)]}_vs_{basis}{unit}"
+
+
 def rows_of_scores(records: list[dict], case: str) -> list[dict]:
-    """A ``scores.json``'s records as long-table rows of case ``case``: ``<metric>_vs_<basis>`` columns."""
+    """A ``scores.json``'s records as long-table rows of case ``case``, metric columns named by :func:`case_column`."""
     out = []
     for r in records:
         if not r.get("challenge"):
@@ -49,7 +60,7 @@ def rows_of_scores(records: list[dict], case: str) -> list[dict]:
         row = {"cell_id": case, "entrant": r.get("team"), "challenge": r["challenge"], "status": r.get("status")}
         for basis in ("reference", "truth"):
             for metric, value in (r.get(basis) or {}).items():
-                row[f"{metric}_vs_{basis}"] = value
+                row[case_column(metric, basis)] = value
         out.append(row)
     return out
 

@@ -90,3 +90,5 @@ def test_several_scores_json_are_cases(tmp_path):
     cases, entrants, values = ranking.case_matrix(rows, "e_vs_reference")
     assert cases == ["case0", "case1", "case2"] and entrants == ["a", "b"]
     assert list(ranking.schemes(values)["rank-then-mean"]) == [1, 2]
+    assert ranking.case_column("rms_hz", "truth") == "rms_vs_truth_hz"  # as sweep.csv names it
+    assert ranking.case_column("mean_rel_mode_err", "reference") == "mean_rel_mode_err_vs_reference"
