@@ -128,7 +128,7 @@ def figure_blob(stability, teams: int = STABILITY_TEAMS) -> str | None:
     ax.set_ylim(0.5, max(k, int(np.max(hi))) + 0.5)
     ax.invert_yaxis()
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.98, top=0.97, bottom=0.25)  # no tight_layout: it measures every label
     uri = png_data_uri(fig, dpi=72)
     plt.close(fig)
     return uri
@@ -149,7 +149,7 @@ def figure_significance(stability, teams: int = STABILITY_TEAMS, level: float = 
     ax.set_xticks(np.arange(k), names, rotation=70, fontsize=7)
     ax.set_yticks(np.arange(k), names, fontsize=7)
     fig.colorbar(im, ax=ax, label="P(row better than column)")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.2, right=0.95, top=0.97, bottom=0.2)  # no tight_layout: it measures every label
     uri = png_data_uri(fig, dpi=72)
     plt.close(fig)
     return uri

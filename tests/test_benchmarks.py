@@ -53,3 +53,15 @@ def test_sandbox_benchmark_prints_the_overhead_of_each_command():
     for name in ("true", "python -c pass", "trivial solver (whole run)"):
         assert re.search(rf"^\| {re.escape(name)} \| {number} \| {number} \| {number} \| [+-]{number} \|$",
                          proc.stdout, re.M), (name, proc.stdout)
+
+
+def test_score_benchmark_times_the_bootstrap_alone_with_its_ratio(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_score", ROOT / "benchmarks" / "score.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    bench.time_bootstrap(5, samples=50, n_frames=300)
+    out = capsys.readouterr().out
+    assert re.search(r"^bootstrap alone: 5 teams x 50 resamples x 300 frames \(block 30 frames", out, re.M), out
+    assert re.search(r"ratio \d+\.\d+x", out) and re.search(r"target < 5 s\): (OK|TOO SLOW)", out)
