@@ -5,9 +5,11 @@ reference and a truth (with the lag diagnostic), then the outputs as the
 command writes them: leaderboards, scores.json, Table 2 and the report (Fig. 8,
 Fig. 13, the overview of every team, per-team plots for the best
 ``harness.report.DEFAULT_TEAM_PLOTS`` of each challenge), and what it prints.
-The target is under 5 s for all of it. Then the command itself, end to end in a
-fresh process (imports included), on the same files. ``--all-plots`` also times
-a report with one plot per team, for comparison.
+The target is under 5 s for all of it, plus the bootstrap of every score
+(:func:`harness.uncertainty.assess`, its own target of 5 s: 200 teams x 1000
+resamples x 1800 frames, timed first alone on the bare arrays). Then the command
+itself, end to end in a fresh process (imports included), on the same files.
+``--all-plots`` also times a report with one plot per team, for comparison.
 
     python benchmarks/score.py [--teams 200] [--all-plots] [--keep DIR]
 """
@@ -26,14 +28,17 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import report
+from harness import bootstrap, report
 from harness.basis import Basis
 from harness.challenges.c1 import C1Known
 from harness.challenges.c2 import C2Known
 from harness.evaluate import score_submissions
 from harness.results import console_summary, write_results
+from harness.uncertainty import assess
 
 TARGET_S = 5.0
+#: The bootstrap's own target: 200 teams x 1000 resamples x 1800 frames.
+BOOTSTRAP_TARGET_S = 5.0
 F_FR = 30.0
 
 
@@ -93,6 +98,39 @@ def _stage(name: str, t0: float, c0: float) -> tuple[float, float]:
     return t, c
 
 
+def time_bootstrap(n_teams: int, samples: int = 1000, n_frames: int = 1800) -> float:
+    """The bootstrap alone on bare arrays: block length, resamples, every team's E, ranks, P(A < B), groups; wall s.
+
+    Also times, for a ratio in this process, the same resamples drawn as index arrays and gathered frame by frame
+    (``num[:, idx].sum()``), the way a loop-free but matrix-free bootstrap would.
+    """
+    rng = np.random.default_rng(0)
+    err = np.cumsum(rng.normal(size=(n_teams, n_frames)), axis=1) * 0.01 + rng.normal(size=(n_teams, n_frames))
+    num, den = err ** 2, np.ones(n_frames)
+    t0, c0 = time.perf_counter(), time.process_time()
+    block = bootstrap.block_frames(num, 1 / F_FR)
+    counts = bootstrap.block_counts(n_frames, block, samples, np.random.default_rng(1))
+    e = bootstrap.ratio(counts, num, den)
+    lo_hi = bootstrap.percentile_interval(e)
+    ranks = bootstrap.rank_summary(bootstrap.ranks(e))
+    p = bootstrap.p_better(e)
+    groups = bootstrap.groups(np.argsort(num.sum(axis=1)), p)
+    t1, c1 = _stage(f"bootstrap alone: {n_teams} teams x {samples} resamples x {n_frames} frames (block {block} "
+                    f"frames; E, interval, ranks, P(A < B), {groups.max()} groups)", t0, c0)
+    assert lo_hi.shape == (2, n_teams) and ranks["frequency"].shape == (n_teams, n_teams)
+    idx = rng.integers(0, n_frames, size=(samples // 10, n_frames))
+    t2 = time.perf_counter()
+    gathered = num[:, idx].sum(axis=2) / n_frames  # a tenth of the resamples, gathered
+    per = (time.perf_counter() - t2) * 10
+    print(f"  for comparison, the E of every resample by gathering frames: {per:.2f} s (extrapolated from "
+          f"{samples // 10}); counts and one matrix product: {(t1 - t0):.2f} s for everything "
+          f"(ratio {per / max(t1 - t0, 1e-9):.1f}x, shape {gathered.shape})")
+    ok = t1 - t0 < BOOTSTRAP_TARGET_S
+    print(f"bootstrap alone: {t1 - t0:.2f} s wall, {c1 - c0:.2f} s CPU (target < {BOOTSTRAP_TARGET_S:g} s): "
+          f"{'OK' if ok else 'TOO SLOW'}")
+    return t1 - t0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--teams", type=int, default=200)
@@ -107,19 +145,23 @@ def main(argv=None) -> int:
         print(f"teams: {args.teams}, C1 1800 frames, C2 1500 frames + track, per-team plots for the "
               f"{report.DEFAULT_TEAM_PLOTS} best of each challenge; load average {os.getloadavg()[0]:.1f} "
               f"on {os.cpu_count()} cores")
+        boot_ok = time_bootstrap(args.teams) < BOOTSTRAP_TARGET_S
         t0, c0 = time.perf_counter(), time.process_time()
         records = score_submissions([subs], ref, truth)
         t1, c1 = _stage(f"load + score ({len(records)} records, reference and truth, lag diagnostic)", t0, c0)
-        paths = write_results(records, [ref, truth], root / "results", with_report=False)
-        t2, c2 = _stage("leaderboards, scores.json, Table 2 written", t1, c1)
-        paths = write_results(records, [ref, truth], root / "results")
-        text = console_summary(records, paths)
+        assessment = assess(records, [ref, truth])
+        tb, cb = _stage("bootstrap of every score against both bases (intervals, ranks, groups)", t1, c1)
+        paths = write_results(records, [ref, truth], root / "results", with_report=False, assessment=assessment)
+        t2, c2 = _stage("leaderboards, scores.json, Table 2 written", tb, cb)
+        paths = write_results(records, [ref, truth], root / "results", assessment=assessment)
+        text = console_summary(records, paths, assessment=assessment)
         t3, c3 = _stage(f"the same with report.html ({paths['report.html'].stat().st_size / 1e6:.1f} MB) "
                         f"and the printed summary ({len(text)} chars)", t2, c2)
         total, cpu = (t1 - t0) + (t3 - t2), (c1 - c0) + (c3 - c2)
-        ok = total < TARGET_S
+        ok = total < TARGET_S and boot_ok and tb - t1 < BOOTSTRAP_TARGET_S
         print(f"harness score work total (score + leaderboards + Table 2 + report): {total:.2f} s wall, {cpu:.2f} s "
-              f"CPU (target < {TARGET_S:g} s): {'OK' if ok else 'TOO SLOW'}")
+              f"CPU (target < {TARGET_S:g} s), plus the bootstrap {tb - t1:.2f} s wall, {cb - c1:.2f} s CPU "
+              f"(target < {BOOTSTRAP_TARGET_S:g} s): {'OK' if ok else 'TOO SLOW'}")
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t4 = time.perf_counter()
         run = subprocess.run([sys.executable, "-m", "harness", "score", str(subs), "--references", str(refs_dir),
