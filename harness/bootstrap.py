@@ -170,7 +170,11 @@ def ratio(counts: np.ndarray, num: np.ndarray, den: np.ndarray) -> np.ndarray:
         NaN where the resampled denominator is 0.
     """
     top = counts @ np.atleast_2d(num).T
-    bottom = counts @ (den[:, None] if np.ndim(den) == 1 else np.atleast_2d(den).T)
+    return quotient(top, counts @ (den[:, None] if np.ndim(den) == 1 else np.atleast_2d(den).T))
+
+
+def quotient(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+    """``top / bottom`` of resampled sums, NaN where ``bottom`` is not positive."""
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(bottom > 0, top / bottom, np.nan)
 

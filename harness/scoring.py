@@ -400,8 +400,9 @@ def series_terms(ref: np.ndarray, on_grid: np.ndarray, w: np.ndarray,
     with the window's own weights ``w_closeup`` (0 outside it).
     """
     d2 = (on_grid - ref) ** 2
-    out = {"e": RatioTerms(w * d2, w * ref * ref, period_s=period_s),
-           "rms": RatioTerms(w * d2, w, root=True, period_s=period_s)}
+    num = w * d2  # one array for both: a bootstrap computes its resampled sums once
+    out = {"e": RatioTerms(num, w * ref * ref, period_s=period_s),
+           "rms": RatioTerms(num, w, root=True, period_s=period_s)}
     if w_closeup is not None:
         out["e_closeup"] = RatioTerms(w_closeup * d2, w_closeup * ref * ref, mask=w_closeup > 0, period_s=period_s)
     return out

@@ -113,21 +113,28 @@ class Assessment:
                 "reference_share": self.shares}
 
 
-def _bootstrap(terms: list, counts: np.ndarray) -> np.ndarray:
-    """Each team's metric (its :class:`~harness.scoring.RatioTerms`) in each resample of ``counts``."""
-    num = np.stack([t.num for t in terms])
-    den = np.stack([t.den for t in terms])
-    out = bs.ratio(counts, num, den)
+def _bootstrap(terms: list, counts: np.ndarray, sums: dict, mask: np.ndarray | None = None) -> np.ndarray:
+    """Each team's metric (its :class:`~harness.scoring.RatioTerms`) in each resample of ``counts``.
+
+    ``counts`` covers the frames of ``mask`` only when one is given. ``sums`` keeps the resampled
+    sums of each set of per-frame arrays (keyed by identity), which metrics share (E's and RMS's numerator).
+    """
+    def resampled(arrays: list) -> np.ndarray:
+        key = (id(counts), *map(id, arrays))
+        if key not in sums:
+            stack = np.stack(arrays)
+            sums[key] = (counts @ (stack if mask is None else stack[:, mask]).T, arrays)  # arrays kept: ids stay valid
+        return sums[key][0]
+
+    out = bs.quotient(resampled([t.num for t in terms]), resampled([t.den for t in terms]))
     return np.sqrt(out) if terms[0].root else out
 
 
 def _window_counts(mask: np.ndarray, block: int, samples: int, rng: np.random.Generator) -> tuple[np.ndarray, int]:
-    """Resamples of a window's frames within itself, as counts over the whole grid, and their block length."""
+    """Resamples of a window's frames within itself, as counts over the window's frames, and their block length."""
     n_w = int(mask.sum())
     small = int(max(1, min(block, np.floor(CLOSEUP_BLOCK_FRACTION * n_w))))
-    counts = np.zeros((samples, mask.size))
-    counts[:, mask] = bs.block_counts(n_w, small, samples, rng)
-    return counts, small
+    return bs.block_counts(n_w, small, samples, rng), small
 
 
 def assess(records: list[TeamScore], bases: list[Basis], *, seed: int = bs.DEFAULT_SEED,
@@ -182,6 +189,7 @@ def _assess_one(spec, basis: str, rows: list[TeamScore], rng: np.random.Generato
     how = (f"moving-block bootstrap over frames: {samples} resamples in blocks of {block} frames "
            f"({block * first.period_s:.3g} s), shared by every team; {100 * level:g} % percentile interval")
     stability = Stability(spec.name, basis, spec.sort_metric, [], block, first.period_s)
+    sums: dict = {}
     for metric in metrics:
         have = [r for r in rows if metric in r.terms[basis] and r.terms[basis][metric].num.size == n]
         terms = [r.terms[basis][metric] for r in have]
@@ -192,7 +200,7 @@ def _assess_one(spec, basis: str, rows: list[TeamScore], rng: np.random.Generato
             stability.closeup_block_frames = small
             method = how.replace(f"blocks of {block} frames ({block * first.period_s:.3g} s)",
                                  f"blocks of {small} frames within the window")
-        values = _bootstrap(terms, use)
+        values = _bootstrap(terms, use, sums, mask)
         lo, hi = bs.percentile_interval(values, level)
         for r, a, b in zip(have, lo, hi):
             r.against[basis][f"{metric}_lo"], r.against[basis][f"{metric}_hi"] = _num(a), _num(b)
