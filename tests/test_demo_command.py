@@ -3,11 +3,13 @@ runs of the baselines and the demo teams, scores, Table 2 and the report; and ho
 bubblewrap (exit 2), and with exit 1 when a baseline does not score ok."""
 
 import json
+import re
 import shutil
 
 import pytest
 from harness_cli import run_harness
 from scoring_world import overlong_lines
+from test_report import _run_chromium
 
 from harness.runner import baseline_entries
 
@@ -18,7 +20,7 @@ def _demo(tmp_path, *args: str, env: dict | None = None):
 
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
-def test_demo_runs_the_whole_pipeline(tmp_path):
+def test_demo_runs_the_whole_pipeline(tmp_path, chromium):
     out = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Table 2" in out.stdout and "report: " in out.stdout
@@ -30,7 +32,17 @@ def test_demo_runs_the_whole_pipeline(tmp_path):
         assert by_team[(name, "c1")]["truth"]["e"] < 0.012
     assert by_team[("demo_no_unfold", "c1")]["truth"]["e"] > 0.5
     assert abs(by_team[("c2_unfold", "c2")]["truth"]["direct_err_hz"]) < 0.2
-    assert (tmp_path / "d" / "results" / "report.html").stat().st_size > 10_000
+    report = tmp_path / "d" / "results" / "report.html"
+    assert report.stat().st_size > 10_000
+    # intervals on every score, the reference's share, the rankings' stability
+    best = by_team[("c1_best", "c1")]
+    assert best["truth"]["e_lo"] <= best["truth"]["e"] <= best["truth"]["e_hi"] and best["ranking"]["truth"]["group"]
+    assert "reference's own error: E %" in out.stdout
+    if chromium:  # what a browser shows of the demo's report
+        dom = _run_chromium(chromium, report.resolve().as_uri(), "--dump-dom").stdout
+        for ident in ("c1-reference-blob", "c1-reference-significance", "c1-truth-blob", "c1-reference-share"):
+            assert f'id="{ident}"' in dom, ident
+        assert re.search(r"<th>E % 95 %</th>", dom) and "95 % bootstrap" in dom
     # a second demo reuses the contest and the cached runs
     again = _demo(tmp_path, str(tmp_path / "d"), "--preset", "tiny")
     assert again.returncode == 0 and "using the existing contest" in again.stdout
