@@ -215,7 +215,14 @@ def _num(x: float) -> float | None:
 
 
 def _rank(stability: Stability, teams: list[TeamScore], values: np.ndarray, level: float) -> None:
-    """Rank distributions, ``P(A < B)`` and groups of ``teams`` (best first) from their resampled ``values``."""
+    """Rank distributions, ``P(A < B)`` and groups of ``teams`` from their resampled ``values``.
+
+    The teams are put in the order of their point scores against this basis (the
+    leaderboard's order is the first basis's), best first, which the groups walk.
+    """
+    point = np.array([t.metric(stability.metric, stability.basis) for t in teams], dtype=float)
+    order = np.argsort(np.where(np.isnan(point), np.inf, point), kind="stable")
+    teams, values = [teams[k] for k in order], values[:, order]
     stability.teams, stability.samples = teams, values
     stability.p_better = bs.p_better(values)
     stability.ranks = bs.rank_summary(bs.ranks(values), level)

@@ -8,7 +8,7 @@ import pytest
 from scoring_world import c1_team, c2_team, frame_times, ias_profile, make_contest, make_references
 
 from harness import leaderboard
-from harness.basis import load_references, load_truth
+from harness.basis import Basis, load_references, load_truth
 from harness.challenges.c1 import reference_e_estimate
 from harness.evaluate import score_submissions
 from harness.uncertainty import assess
@@ -123,3 +123,24 @@ def test_no_truth_no_meta_no_share(world, tmp_path):
     records = score_submissions([subs], refs)
     a = assess(records, [refs], samples=100)
     assert "c1" not in a.shares  # make_references writes no meta.json
+
+
+def test_each_basis_ranks_in_its_own_order():
+    """A team better against the reference but worse against the truth leads only the reference's groups."""
+    from harness.evaluate import TeamScore
+    from harness.scoring import RatioTerms
+
+    n, rng = 300, np.random.default_rng(0)
+    small, large = 1e-4 * rng.random(n), 4e-4 * rng.random(n)
+    records = []
+    for team, nums in (("a", {"reference": small, "truth": large}), ("b", {"reference": large, "truth": small})):
+        r = TeamScore(team, team, "c1")
+        for basis, num in nums.items():
+            r.against[basis] = {"e": float(num.sum() / n)}
+            r.terms[basis] = {"e": RatioTerms(num, np.ones(n), period_s=1 / 30)}
+        records.append(r)
+    a = assess(records, [Basis("reference"), Basis("truth")], samples=200)
+    assert [r.team for r in a.stability[("c1", "reference")].teams] == ["a", "b"]
+    assert [r.team for r in a.stability[("c1", "truth")].teams] == ["b", "a"]
+    assert records[1].ranking["truth"] == {**records[1].ranking["truth"], "rank": 1, "group": 1}
+    assert records[0].ranking["truth"]["group"] == 2
