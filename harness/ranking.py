@@ -203,7 +203,11 @@ def read_rows(paths: list) -> list[dict]:
     from harness.table2 import load_scores
 
     rows: list[dict] = []
+    seen: set[Path] = set()
     for p in map(Path, paths):
+        if p.resolve() in seen:
+            raise HarnessError("is given twice: each input is its own case", path=p, hint="name each file once")
+        seen.add(p.resolve())
         if p.suffix.lower() == ".csv" and p.is_file():
             try:
                 with p.open(newline="", encoding="utf-8") as fh:

@@ -92,3 +92,8 @@ def test_several_scores_json_are_cases(tmp_path):
     assert list(ranking.schemes(values)["rank-then-mean"]) == [1, 2]
     assert ranking.case_column("rms_hz", "truth") == "rms_vs_truth_hz"  # as sweep.csv names it
     assert ranking.case_column("mean_rel_mode_err", "reference") == "mean_rel_mode_err_vs_reference"
+
+
+def test_rank_refuses_the_same_input_twice(sweep, tmp_path, capsys):
+    done = run_harness("rank", sweep, sweep, "--out", tmp_path / "o", capsys=capsys)
+    assert done.returncode == 2 and "given twice" in done.stderr and "sweep.csv" in done.stderr
