@@ -31,10 +31,10 @@ __version__ = "0.1.0"
 
 #: The functions of the Python API (:mod:`harness.api`), in the order of a session.
 API_FUNCTIONS = ("synthesize", "new_contest", "probe", "compute_references", "compute_reference", "add_submission",
-                 "run", "score", "render_table2", "build_report")
+                 "run", "score", "render_table2", "build_report", "rank")
 #: The types they take and return.
 API_TYPES = ("Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo", "NewContest",
-             "Added")
+             "Added", "Ranked")
 
 __all__ = [*API_FUNCTIONS, *API_TYPES, "HarnessError"]
 

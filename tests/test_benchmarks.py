@@ -68,3 +68,15 @@ def test_c2_camera_benchmark_prints_times_ratios_and_both_results(synthetic_cont
     assert re.search(rf"^with / without C1\s+{number} wall, {number} CPU$", out, re.M)
     assert re.search(r"^c2_alone .*\{\+1, 1\}.*source c2, warning yes$", out, re.M), out
     assert re.search(r"^c2_with_c1 .*direct 58\.\d+ \([+-]0\.0\d+\) Hz \{-1, 2\}.*source c1, warning no$", out, re.M)
+
+
+def test_score_benchmark_times_the_bootstrap_alone_with_its_ratio(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_score", ROOT / "benchmarks" / "score.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    bench.time_bootstrap(5, samples=50, n_frames=300)
+    out = capsys.readouterr().out
+    assert re.search(r"^bootstrap alone: 5 teams x 50 resamples x 300 frames \(block 30 frames", out, re.M), out
+    assert re.search(r"ratio \d+\.\d+x", out) and re.search(r"target < 5 s\): (OK|TOO SLOW)", out)
