@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 DEMO   ?= demo
 # Test processes (pytest-xdist; 0: all in this one): a test file at a time each, so its module fixtures are made once.
 PYTEST_JOBS ?= 2
-PYTEST := $(BIN)/python -m pytest -q -n $(PYTEST_JOBS) --dist loadfile
+PYTEST := $(BIN)/python -m pytest -q -n $(PYTEST_JOBS) --dist loadfile --no-loadscope-reorder
 
 .PHONY: demo test test-fast install clean system-demo system-test
 # Prerequisites are made in the order written, even under -j: the system check comes before anything else.

@@ -10,13 +10,13 @@ import sys
 from collections.abc import Iterable, Iterator
 from typing import TypeVar
 
-from tqdm import tqdm
-
 T = TypeVar("T")
 
 
 def bar(iterable: Iterable[T], total: int | None = None, desc: str = "", unit: str = "it") -> Iterator[T]:
     """Iterate over ``iterable`` with a progress bar on stderr (disabled when stderr is not a tty)."""
+    from tqdm import tqdm  # here: the command line imports this module to build its parser
+
     return iter(tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr, disable=None, leave=False,
                      dynamic_ncols=True))
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 #: A step longer than this many frame periods is a gap (in a reference grid or in a candidate).
 MAX_STEP_FRAMES = 1.5
@@ -275,6 +274,8 @@ def minimise_over_lag(e_at, max_lag_s: float, step_s: float, period_s: float) ->
     if ec[i] < best:  # E has kinks at whole frame shifts, which the coarse grid holds
         lag, best = float(coarse[i]), float(ec[i])
     lo, hi = max(lag - step_s, -max_lag_s), min(lag + step_s, max_lag_s)
+    from scipy.optimize import minimize_scalar  # here: the command line imports this module to build its parser
+
     refined = minimize_scalar(lambda x: float(e_at(np.array([x]))[0]), bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-6})
     if refined.fun < best:

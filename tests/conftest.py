@@ -6,8 +6,15 @@ FAILS, with the line that script prints: what is missing and the command that in
 ``HARNESS_SKIP_SANDBOX_TESTS=1`` or ``HARNESS_SKIP_BROWSER_TESTS=1`` skips those tests instead, and the terminal
 summary says how many were skipped and by which variable.
 
-Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in the
-session's temporary folder; a test must not change one: it copies it first (``shutil.copytree``).
+Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in a
+folder of the run's temporary folder that every pytest-xdist worker of the run shares (the first worker to ask
+makes it under a file lock, the others wait and read it); a test must not change one: it copies it first
+(``shutil.copytree``).
+
+Order: the test files run longest first, so that under ``-n 2 --dist loadfile --no-loadscope-reorder`` the last
+files to start are short ones and both workers finish together. A file's length is its duration in the last run
+that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); never run: 3 s per ``slow`` test and 0.1 s
+per other (the marker's threshold). The order changes no result, only when each file starts.
 
 Golden files (``tests/golden/``, the ``golden`` fixture): ``pytest --update-golden`` rewrites them from what the
 code writes now; without it, a difference fails the test with a diff.
@@ -16,8 +23,11 @@ code writes now; without it, a difference fails the test with a diff.
 from __future__ import annotations
 
 import collections
+import contextlib
 import difflib
+import fcntl
 import functools
+import hashlib
 import os
 import re
 import shutil
@@ -97,14 +107,46 @@ def pytest_terminal_summary(terminalreporter) -> None:
 # ------------------------------------------------------------------------------------------ synthetic contests
 
 
+@contextlib.contextmanager
+def _locked(path: Path):
+    """Hold an exclusive lock on the file ``path`` (made if need be) for the block: one process at a time."""
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)  # the harness needs Linux (bubblewrap): flock, no dependency
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def shared_folder(tmp_path_factory, name: str, make) -> Path:
+    """``<run's temporary folder>/shared/<name>/contest``, made by ``make(folder)`` once per test run.
+
+    Under pytest-xdist every worker of a run has its own temporary folder in the run's one
+    (``getbasetemp().parent``); the first worker to ask makes the folder while holding a lock, the others wait
+    for it and then read it. A folder whose making failed (no ``.complete`` mark) is made again.
+    """
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "shared"
+    root.mkdir(exist_ok=True)
+    folder, complete = root / name, root / name / ".complete"
+    with _locked(root / f"{name}.lock"):
+        if not complete.is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+            make(folder / "contest")
+            complete.touch()
+    return folder / "contest"
+
+
+def _make_tiny(folder: Path) -> None:
+    run_harness("synth", folder, "--preset", "tiny", check=True)
+    run_harness("references", folder, check=True)
+
+
 @pytest.fixture(scope="session")
 def tiny_contest(tmp_path_factory) -> Path:
     """The tiny synthetic contest (seed 0, both challenges) and its references, made as a user makes them:
     ``harness synth DIR --preset tiny``, then ``harness references DIR`` (into ``DIR/references``)."""
-    folder = tmp_path_factory.mktemp("tiny") / "contest"
-    run_harness("synth", folder, "--preset", "tiny", check=True)
-    run_harness("references", folder, check=True)
-    return folder
+    return shared_folder(tmp_path_factory, "tiny-cli", _make_tiny)
 
 
 @pytest.fixture(scope="session")
@@ -117,11 +159,50 @@ def synthetic_contest(tmp_path_factory):
         key = (preset, seed, *sorted(knobs.items()))
         if key not in made:
             knobs_named = (k + re.sub(r"[^\w.]+", "", str(v)) for k, v in sorted(knobs.items()))
-            name = "-".join([preset, f"seed{seed}", *knobs_named])
-            made[key] = synthesize(tmp_path_factory.mktemp(name) / "contest", preset, seed=seed, **knobs)
+            digest = hashlib.sha256(repr(key).encode()).hexdigest()[:12]  # names cut by re.sub stay apart
+            name = "-".join([preset, f"seed{seed}", *knobs_named, digest])
+            made[key] = shared_folder(tmp_path_factory, name,
+                                      lambda folder: synthesize(folder, preset, seed=seed, **knobs))
         return made[key]
 
     return get
+
+
+# ------------------------------------------------------------------------------------------ order of the files
+
+_ran_s: collections.Counter[str] = collections.Counter()
+
+
+def _durations_key(config) -> str:
+    return f"harness/file_duration_s/{config.getoption('markexpr') or 'all'}"
+
+
+def _file_of(nodeid: str) -> str:
+    return nodeid.split("::", 1)[0]
+
+
+@pytest.hookimpl(trylast=True)  # after -m and -k have left tests out
+def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
+    cache = getattr(config, "cache", None)
+    measured = cache.get(_durations_key(config), {}) if cache is not None else {}
+    estimate: collections.Counter[str] = collections.Counter()
+    for item in items:
+        estimate[_file_of(item.nodeid)] += 3.0 if item.get_closest_marker("slow") else 0.1
+    length = {f: measured.get(f, e) for f, e in estimate.items()}
+    items.sort(key=lambda item: -length[_file_of(item.nodeid)])  # stable: a file's tests keep their order
+
+
+def pytest_runtest_logreport(report) -> None:
+    if not os.environ.get("PYTEST_XDIST_WORKER"):  # the one process, or the controller of the workers
+        _ran_s[_file_of(report.nodeid)] += report.duration
+
+
+def pytest_sessionfinish(session) -> None:
+    cache = getattr(session.config, "cache", None)
+    if cache is None or not _ran_s or os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    key = _durations_key(session.config)
+    cache.set(key, {**cache.get(key, {}), **{f: round(s, 2) for f, s in _ran_s.items()}})
 
 
 # ------------------------------------------------------------------------------------------ golden files

@@ -11,9 +11,18 @@ from harness.cli import main
 from harness.errors import HarnessError
 
 
-def test_version_runs_as_a_real_subprocess():
-    out = run_harness("--version", check=True)
+#: What starting ``harness`` must not import: building the parser of every command is all it does before the
+#: command runs, and each of these costs 0.1-1.5 s (a second and more on every subprocess of the tests).
+HEAVY = ("scipy", "matplotlib", "cv2", "av", "pandas")
+
+
+def test_version_runs_as_a_real_subprocess_and_imports_nothing_heavy():
+    out = run_harness("--version", check=True, env={"PYTHONPROFILEIMPORTTIME": "1"})
     assert out.stdout.startswith("harness ")
+    imported = {line.rsplit("|", 1)[-1].strip().split(".")[0] for line in out.stderr.splitlines()
+                if line.startswith("import time:")}
+    assert "harness" in imported and "argparse" in imported  # the list is read right
+    assert sorted(imported & set(HEAVY)) == []
 
 
 def test_unknown_command_is_a_usage_error(capsys):

@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import asdict
+from typing import TYPE_CHECKING
 
-from harness.io import VideoInfo, probe
+if TYPE_CHECKING:
+    from harness.io import VideoInfo
 
 HELP = "describe a video: frames, fps, resolution, duration, codecs and audio streams"
 
@@ -48,6 +50,8 @@ def as_table(info: VideoInfo) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the description of ``args.video``; a missing or unreadable file is a HarnessError (exit 2)."""
+    from harness.io import probe  # here: the command line imports every command to build its parser
+
     info = probe(args.video)
     print(json.dumps(as_json(info), indent=2) if args.json else as_table(info))
     return 0

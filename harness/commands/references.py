@@ -35,9 +35,7 @@ def _lag_arg(text: str):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from harness.references import compute
-    from harness.references.ias import INTERPOLATIONS
-    from harness.references.tape import MARKS_MODELS
+    from harness.references import INTERPOLATIONS, MARKS_MODELS, compute
 
     parser.add_argument("target", help="a contest folder, or a challenge ('c1' / 'c2') followed by a video or audio file")
     parser.add_argument("source", nargs="?", help="video (with its soundtrack) or WAV/FLAC file, for c1 / c2")

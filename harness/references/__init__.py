@@ -11,3 +11,12 @@
 
 #: The folder ``harness references`` writes (one file form) and ``harness score`` reads by default.
 DEFAULT_FOLDER = "references"
+
+# The choices the command line offers, here rather than in the modules that use them (which import scipy), so
+# that building the parser of ``harness`` imports no scipy.
+
+#: C1: angle interpolations between edges (:mod:`~harness.references.ias`).
+INTERPOLATIONS = ("pchip", "cubic", "linear")
+
+#: C1: which tape-geometry errors are corrected (:mod:`~harness.references.tape`).
+MARKS_MODELS = ("auto", "hybrid", "full", "odd", "none")

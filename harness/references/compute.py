@@ -13,11 +13,15 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from harness import challenges
 from harness.contest import Contest, ChallengeSpec, load_contest
 from harness.errors import HarnessError
-from harness.references import DEFAULT_FOLDER, outputs
+from harness.references import DEFAULT_FOLDER
+
+if TYPE_CHECKING:
+    from harness.references import outputs  # imported where used: scipy, which `harness --help` need not load
 
 
 @dataclass(frozen=True)
@@ -29,9 +33,9 @@ class ReferenceOptions:
     marks : int, optional
         C1: marks on the zebra tape (default: the contest's ``zebra_marks``).
     marks_model : str
-        C1: which tape-geometry errors are corrected (:data:`harness.references.tape.MARKS_MODELS`).
+        C1: which tape-geometry errors are corrected (:data:`harness.references.MARKS_MODELS`).
     interp : str
-        C1: angle interpolation between edges (:data:`harness.references.ias.INTERPOLATIONS`).
+        C1: angle interpolation between edges (:data:`harness.references.INTERPOLATIONS`).
     still_gap_s : float
         C1: an edge gap longer than this (s) is a still rotor.
     """
@@ -190,6 +194,8 @@ def _lag_of_challenge(lag_ms, candidates: list, spec: ChallengeSpec, name: str) 
         return configured_ms, [], {"source": "configured"}
     if lag_ms != "auto":
         return lag_ms, [], {"source": "given"}
+    from harness.references import outputs
+
     mine = [c for c in candidates if outputs.candidate_challenge(c) == name]
     if mine:
         return "auto", mine, {}

@@ -28,8 +28,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import interpolate
 
-INTERPOLATIONS = ("pchip", "cubic", "linear")
-
 
 @dataclass
 class RunLaw:

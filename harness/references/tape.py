@@ -40,7 +40,7 @@ import numpy as np
 from scipy import interpolate, sparse
 from scipy.sparse import linalg as sparse_linalg
 
-MARKS_MODELS = ("auto", "hybrid", "full", "odd", "none")
+from harness.references import MARKS_MODELS
 
 #: The first harmonic is taken as speed ripple when its chi-square (2 dof) against random mark errors exceeds
 #: this (p = 0.001).
