@@ -7,7 +7,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEMO   ?= demo
-# Test processes (pytest-xdist; 0: all in this one): a test file at a time each, so its module fixtures are made once.
+# Test processes (pytest-xdist; 0: all in this one): a test file at a time each, so its module fixtures are made once,
+# in the order tests/conftest.py gives (longest first), not xdist's (most tests first), so both finish together.
 PYTEST_JOBS ?= 2
 PYTEST := $(BIN)/python -m pytest -q -n $(PYTEST_JOBS) --dist loadfile --no-loadscope-reorder
 
