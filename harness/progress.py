@@ -24,3 +24,10 @@ def bar(iterable: Iterable[T], total: int | None = None, desc: str = "", unit: s
 def silent(iterable: Iterable[T], total: int | None = None, desc: str = "", unit: str = "it") -> Iterator[T]:
     """The same signature as :func:`bar`, without a bar."""
     return iter(iterable)
+
+
+def tally(total: int, desc: str = "", unit: str = "it", initial: int = 0) -> tqdm:
+    """A progress bar advanced by hand (``.update(1)``, ``.set_postfix(failed=n)``), for work that finishes in
+    any order (``harness sweep``'s cells); disabled, as :func:`bar`, when stderr is not a terminal."""
+    return tqdm(total=total, initial=initial, desc=desc, unit=unit, file=sys.stderr, disable=None, leave=False,
+                dynamic_ncols=True)

@@ -103,6 +103,10 @@ class Challenge:
         The metric of the report's overview and of a team's card, and its label.
     table2_metric : str or None
         The metric Table 2 bins the contributions by (paper Sec. 3.5: C1's E); None for the others.
+    breaking : tuple of (str, float)
+        Metrics (against the truth) and the magnitude past which a method is said to break on a
+        condition (``harness sweep``'s breaking points, ``docs/sweep.md``): the first of them whose
+        ``abs`` value reaches its limit breaks it.
     reference_files, truth_files : tuple of str
         The files of a references folder and of a truth folder this challenge reads.
     reference_column : str or None
@@ -129,6 +133,7 @@ class Challenge:
     submitted_keys: tuple[str, ...] = ()
     summary_metric: tuple[str, str] = ("", "")
     table2_metric: str | None = None
+    breaking: tuple[tuple[str, float], ...] = ()
     reference_files: tuple[str, ...] = ()
     truth_files: tuple[str, ...] = ()
     reference_column: str | None = None

@@ -241,6 +241,8 @@ class C1(Challenge):
                         Column("centre_rms_px", "centre RMS px", num(".3g")))
     submitted_keys = C1_SIDE_KEYS
     summary_metric = ("e", "E")
+    #: E of 2 %: the paper's first band of Table 2, the accuracy a usable IAS method reaches (Sec. 3.5).
+    breaking = (("e", 0.02),)
     reference_files = ("C1_ias.csv",)
     truth_files = ("C1_frames.csv",)
     reference_column = "ias_hz"

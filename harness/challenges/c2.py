@@ -153,6 +153,9 @@ class C2(Challenge):
     submitted_columns = (Column("direct_hz", "direct Hz", num(".4g")), Column("shadow_hz", "shadow Hz", num(".4g")))
     submitted_keys = ("direct_hz", "shadow_hz", "shutter_hz")
     summary_metric = ("mean_rel_mode_err", "mean mode error")
+    #: A mode off by 0.2 Hz: the accuracy the C2 baseline is held to (docs/benchmarks.md), a third of the
+    #: half-power band 2 zeta f (~0.6 Hz) of the synthetic modes.
+    breaking = (("direct_err_hz", 0.2), ("shadow_err_hz", 0.2))
     reference_files = ("C2_shaker.csv", "C2_modes.json")
     truth_files = ("C2_frames.csv", "C2_params.json")
     reference_column = "f_hz"

@@ -87,6 +87,58 @@ def synthesizable() -> tuple[str, ...]:
     return tuple(c.name for c in registry.registry().values() if c.synthesizable)
 
 
+def knob_names(challenge: str) -> tuple[str, ...]:
+    """The synthesis knobs of ``challenge``: the fields of its parameter dataclass (``docs/synthetic-c1.md``...)."""
+    module = challenge_module(challenge)
+    return tuple(f.name for f in dataclasses.fields(type(module.params_for("tiny"))))
+
+
+def with_knobs(params, knobs: dict[str, Any]):
+    """``params`` (a challenge's parameter dataclass) with the fields of ``knobs`` set.
+
+    A value is converted to the field's type where the field holds a number (an ``int`` field
+    from ``30.0``); a changed ``f_fr_hz`` without ``f_sh_hz`` keeps the scan at the same fraction
+    of a frame period (``f_sh`` scales with the frame rate), as a phone filming at another rate does.
+
+    Raises
+    ------
+    HarnessError
+        A knob that is not a field of ``params``.
+    ValueError
+        A value the parameters refuse (their checks).
+    """
+    fields = {f.name: f for f in dataclasses.fields(params)}
+    unknown = sorted(set(knobs) - set(fields))
+    if unknown:
+        raise HarnessError(f"unknown synthesis knob {', '.join(unknown)} of {type(params).__name__}",
+                           hint="name fields of harness/synth/c1.py C1Params or c2.py C2Params")
+    values = {}
+    for name, value in knobs.items():
+        current = getattr(params, name)
+        if isinstance(current, bool) or not isinstance(current, (int, float)):
+            values[name] = value
+        elif isinstance(current, int):
+            if float(value) != int(round(float(value))):
+                raise ValueError(f"{name} must be a whole number, not {value!r}")
+            values[name] = int(round(float(value)))
+        else:
+            values[name] = float(value)
+    if "f_fr_hz" in values and "f_sh_hz" not in values and hasattr(params, "f_sh_hz"):
+        values["f_sh_hz"] = params.f_sh_hz * values["f_fr_hz"] / params.f_fr_hz
+    return dataclasses.replace(params, **values)
+
+
+def params_from_dict(challenge: str, data: dict[str, Any]):
+    """The parameter dataclass of ``challenge`` from its fields as JSON holds them (lists back to tuples)."""
+    cls = type(challenge_module(challenge).params_for("tiny"))
+
+    def tupled(v):
+        return tuple(tupled(x) for x in v) if isinstance(v, list) else v
+
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{k: tupled(v) for k, v in data.items() if k in names})
+
+
 def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, seed: int = 0,
                scale: float | None = None, duration_s: float | None = None,
                challenges: Sequence[str] | None = None, storage: str = "upright",
@@ -126,29 +178,58 @@ def synthesize(out_dir: str | os.PathLike, preset: str = "survishno2019", *, see
     Path
         ``out_dir``.
     """
-    from harness import io  # imported here: synthesis of parameters alone needs no codec
-
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose one of {PRESETS}")
     if storage not in STORAGES:
         raise ValueError(f"unknown storage {storage!r}; choose one of {STORAGES}")
+    params = {}
+    for name in challenges or synthesizable():
+        p = challenge_module(name).params_for(preset, scale=scale, duration_s=duration_s)
+        if frame_jitter_s is not None:
+            p = dataclasses.replace(p, frame_jitter_s=float(frame_jitter_s))
+        if storage == "sensor":
+            p = dataclasses.replace(p, stored_rotation_deg=sensor_rotation_deg(p.scan_direction))
+        params[name] = p
+    return synthesize_params(out_dir, params, preset=preset, seed=seed, progress=progress)
+
+
+def synthesize_params(out_dir: str | os.PathLike, params: dict[str, Any], *, preset: str, seed: int = 0,
+                      progress: Callable | None = None) -> Path:
+    """Write a synthetic contest folder from each challenge's parameters (what :func:`synthesize` does once
+    it has them; ``harness sweep`` calls it with its knobs set, :func:`with_knobs`).
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Destination folder (created; existing files of the same names are replaced).
+    params : dict
+        Challenge name -> its parameter dataclass (``params_for`` of its synthesis module).
+    preset : str
+        The preset they come from (written in ``contest.toml``).
+    seed : int
+        Seed of every random draw.
+    progress : callable, optional
+        Progress wrapper.
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+    """
+    from harness import io  # imported here: synthesis of parameters alone needs no codec
+
     out_dir = Path(out_dir)
     toml: dict[str, Any] = {"contest": {"name": f"{preset}-synthetic", "synthetic": True, "preset": preset,
                                         "seed": int(seed), "harness_version": __version__}}
     with atomic.staged_dir(out_dir) as stage:
         (stage / "videos").mkdir()
         (stage / "truth").mkdir()
-        for name in challenges or synthesizable():
+        for name, p in params.items():
             module = challenge_module(name)
-            params = module.params_for(preset, scale=scale, duration_s=duration_s)
-            if frame_jitter_s is not None:
-                params = dataclasses.replace(params, frame_jitter_s=float(frame_jitter_s))
-            if storage == "sensor":
-                params = dataclasses.replace(params, stored_rotation_deg=sensor_rotation_deg(params.scan_direction))
             stem = registry.get(name).video_stem
             video = stage / "videos" / f"{stem}.mp4"
             mute = stage / "videos" / f"{stem}_mute.mp4"
-            table = module.generate(params, seed=seed, video_path=video, truth_dir=stage / "truth", progress=progress)
+            table = module.generate(p, seed=seed, video_path=video, truth_dir=stage / "truth", progress=progress)
             io.write_mute_copy(video, mute)
             toml[name] = {"video": f"videos/{video.name}", "mute_video": f"videos/{mute.name}", **table}
         toml["truth"] = {"dir": "truth"}

@@ -1,0 +1,292 @@
+"""harness sweep: its spec, grid, breaking points and tables (quick), and real sweeps on Dask (slow): a local
+cluster, a worker killed with SIGKILL, Ctrl-C and --resume, a real ``dask scheduler`` and ``dask worker``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+from harness_cli import run_harness
+
+from harness.errors import HarnessError
+from harness.sweep import cells, engine, outputs, report, spec
+from harness.synth import c1 as synth_c1
+from harness.synth import contest as synth
+
+#: Every test sweep: tiny C1 videos of 3 s (a still start and a ramp), so a cell costs a few seconds.
+BASE = 'name = "t"\npreset = "tiny"\nchallenges = ["c1"]\nduration_s = 3.0\n'
+
+CRASHING_TEAM = '''NAME = "crasher"
+
+def solve_c1(video, out_dir):
+    raise RuntimeError("this team always crashes")
+'''
+
+
+def write_spec(folder: Path, body: str, name: str = "spec.toml") -> Path:
+    path = folder / name
+    path.write_text(BASE + body)
+    return path
+
+
+def parsed(body: str, tmp_path: Path) -> spec.Spec:
+    return spec.load(write_spec(tmp_path, body))
+
+
+# ------------------------------------------------------------------------------------------ quick
+
+
+def test_axis_values_from_a_table_are_linear_or_geometric():
+    assert spec.axis_values("a", {"from": 1, "to": 3, "steps": 3}, "x") == ((1.0, 2.0, 3.0), False)
+    values, log = spec.axis_values("a", {"from": 1, "to": 100, "steps": 3, "log": True}, "x")
+    assert log and values == pytest.approx((1.0, 10.0, 100.0))
+    assert spec.axis_values("a", [5, 2], "x") == ((5, 2), False)
+    for bad in ({"from": 0, "to": 1, "steps": 3, "log": True}, {"from": 1, "to": 2}, {"from": 1, "to": 2, "steps": 0},
+                "3", []):
+        with pytest.raises(HarnessError):
+            spec.axis_values("a", bad, "x")
+
+
+def test_a_spec_names_knobs_challenges_and_entrants(tmp_path):
+    s = parsed('seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 8]\n'
+               '"c1.video_crf" = {from = 18, to = 19, steps = 4}\n', tmp_path)
+    assert [a.label for a in s.axes] == ["noise_std_dn", "c1.video_crf"]
+    assert s.axes[1].values == (18, 19)  # an integer knob: rounded, duplicates dropped
+    ids = [c.cell_id for c in cells.cells_of(s)]
+    assert len(ids) == 2 * 2 * 2 == len(set(ids))
+    assert ids == [c.cell_id for c in cells.cells_of(parsed('seeds = 2\nentrants = ["c1_best"]\n[axes]\n'
+                                                            'noise_std_dn = [2, 8]\n"c1.video_crf" = [18, 19]\n',
+                                                            tmp_path))]
+    each = parsed('grid = "each"\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 8]\nvideo_crf = [18, 30]\n',
+                  tmp_path)
+    assert [c.point for c in cells.cells_of(each)] == [{"noise_std_dn": 2.0}, {"noise_std_dn": 8.0},
+                                                       {"video_crf": 18}, {"video_crf": 30}]
+    for body, what in (('entrants = ["c1_best"]\n[axes]\nno_such_knob = [1]\n', "no_such_knob"),
+                       ('entrants = ["nobody"]\n', "nobody"), ('entrants = ["c1_best"]\ncolour = 1\n', "colour"),
+                       ('entrants = ["c1_best"]\n[axes]\n"c2.noise_std_dn" = [1]\n', "c2")):
+        with pytest.raises(HarnessError, match=what):
+            parsed(body, tmp_path)
+
+
+def test_the_robustness_preset_parses_and_every_baseline_is_an_entrant():
+    s = spec.preset("robustness")
+    from harness import runner
+
+    assert set(s.entrants) == set(runner.baseline_names())
+    assert len(cells.cells_of(s)) <= 40
+
+
+def test_with_knobs_sets_fields_keeps_the_scan_fraction_and_refuses_unknown_knobs():
+    base = synth_c1.params_for("tiny")
+    p = synth.with_knobs(base, {"f_fr_hz": 24, "video_crf": 30.0})
+    assert p.f_fr_hz == 24.0 and p.video_crf == 30 and isinstance(p.video_crf, int)
+    assert p.width_px / p.f_sh_hz * p.f_fr_hz == pytest.approx(base.width_px / base.f_sh_hz * base.f_fr_hz)
+    with pytest.raises(HarnessError, match="nope"):
+        synth.with_knobs(base, {"nope": 1})
+    with pytest.raises(ValueError):
+        synth.with_knobs(base, {"n_blades": 0})
+    import dataclasses
+
+    assert synth.params_from_dict("c1", json.loads(json.dumps(dataclasses.asdict(p)))) == p
+
+
+def test_metric_columns_keep_the_unit_last():
+    assert outputs.metric_column("e", "truth") == "e_vs_truth"
+    assert outputs.metric_column("rms_hz", "reference") == "rms_vs_reference_hz"
+    assert outputs.metric_column("direct_err_hz", "truth") == "direct_err_vs_truth_hz"
+
+
+def test_breaking_point_is_interpolated_in_log_badness():
+    assert report.breaking_point([1, 2, 4], [0.1, 0.2, 0.5], False) == (None, report.HOLDS)
+    point, text = report.breaking_point([1, 2, 4], [0.1, 0.5, 2.0], False)
+    assert point == pytest.approx(3.0) and "between 2 and 4" in text
+    assert report.breaking_point([1, 2, 4], [0.1, 0.5, 2.0], True)[0] == pytest.approx(2 * math.sqrt(2))
+    assert report.breaking_point([1, 2, 4], [0.1, 0.5, math.inf], False)[0] == 4
+    assert report.breaking_point([30, 24], [1.5, 3], False)[1].startswith("broken from the first value")
+    assert report.badness({"status": "ok", "e_vs_truth": -0.01}, (("e", 0.02),)) == pytest.approx(0.5)
+    assert report.badness({"status": "crashed"}, (("e", 0.02),)) == math.inf
+
+
+def test_a_folder_holding_a_sweep_needs_resume(tmp_path):
+    s = parsed('entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2]\n', tmp_path)
+    (tmp_path / "out" / "cells").mkdir(parents=True)
+    (tmp_path / "out" / "cells" / "x.json").write_text("{}")
+    with pytest.raises(HarnessError, match="--resume"):
+        engine.prepare(s, tmp_path / "out", resume=False)
+    assert engine.prepare(s, tmp_path / "out", resume=True)[1] == {}
+
+
+# ------------------------------------------------------------------------------------------ real sweeps
+
+
+@pytest.fixture(scope="module")
+def sweep_cache(tmp_path_factory) -> Path:
+    """One contest cache for every sweep of this module (content-addressed: a contest is made once)."""
+    return tmp_path_factory.mktemp("sweep-cache")
+
+
+@pytest.fixture
+def crashing_team(tmp_path) -> Path:
+    team = tmp_path / "crasher"
+    team.mkdir()
+    (team / "solver.py").write_text(CRASHING_TEAM)
+    return team
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def cell_files(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((out / "cells").glob("*.json"))}
+
+
+@pytest.mark.slow
+@pytest.mark.needs_sandbox
+def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing_new(tmp_path, sweep_cache,
+                                                                                     crashing_team):
+    path = write_spec(tmp_path, f'grid = "each"\nentrants = ["c1_best", "{crashing_team}"]\n[axes]\n'
+                                'noise_std_dn = [2, 200]\n"c1.n_blades" = [0, 10]\n')
+    out = tmp_path / "out"
+    done = run_harness("sweep", path, "--out", out, "-j", "2", "--cache", sweep_cache, check=True)
+    assert "4 cells: 4 run now (1 failed)" in done.stdout
+    records = {r["point"].popitem()[1]: r for r in map(json.loads, cell_files(out).values())}
+    assert records[0]["status"] == "failed" and "n_blades" in records[0]["reason"]
+    assert records[10]["contest_dir"] == records[2.0]["contest_dir"]  # the same parameters: the same contest
+    rows = read_csv(out / "sweep.csv")
+    assert len(rows) == 2 * 3 + 2  # the failed cell's entrants are rows too
+    by = {(r["noise_std_dn"] or r["c1.n_blades"], r["entrant"]): r for r in rows}
+    assert by[("2", "c1_best")]["status"] == "ok" and float(by[("2", "c1_best")]["e_vs_truth"]) < 0.02
+    assert float(by[("2", "c1_best")]["e_vs_reference"]) < 0.05
+    assert float(by[("2", "c1_best")]["decode_fps"]) > 0 and float(by[("2", "c1_best")]["fps_ratio"]) > 0
+    assert by[("2", "crasher")]["status"] == "crashed" and "always crashes" in by[("2", "crasher")]["reason"]
+    assert by[("0", "c1_best")]["status"] == "not_run"
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["versions"]["distributed"] and meta["spec"]["entrants"][0] == "c1_best"
+    html = (out / "report.html").read_text()
+    assert "Breaking points" in html and "data:image/png;base64," in html
+    before = cell_files(out)
+    again = run_harness("sweep", path, "--out", out, "-j", "1", "--cache", sweep_cache, "--resume", check=True)
+    assert "1 run now (1 failed), 3 already done" in again.stdout  # only the failed cell is tried again
+    assert {k: v for k, v in cell_files(out).items() if k in before and json.loads(v)["status"] == "ok"} == \
+        {k: v for k, v in before.items() if json.loads(v)["status"] == "ok"}
+
+
+def _sweep_process(path: Path, out: Path, cache: Path, *extra) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "harness", "sweep", str(path), "--out", str(out), "--cache",
+                             str(cache), *map(str, extra)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 400) -> None:
+    end = time.monotonic() + timeout_s
+    while len(list((out / "cells").glob("*.json"))) < n:
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        assert time.monotonic() < end, "no cell finished in time"
+        time.sleep(0.2)
+
+
+def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
+    """A Dask worker process of the sweep's local cluster that is running a sandboxed solver now."""
+    for child in psutil.Process(proc.pid).children():
+        try:
+            if "multiprocessing" in " ".join(child.cmdline()) and any(
+                    "bwrap" in d.name() for d in child.children(recursive=True)):
+                return child
+        except psutil.Error:
+            continue
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.needs_sandbox
+def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_completes(tmp_path, sweep_cache):
+    path = write_spec(tmp_path, 'seeds = 3\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    out = tmp_path / "out"
+    proc = _sweep_process(path, out, sweep_cache, "-j", "2")
+    try:
+        _wait_for_cells(out, 1, proc)
+        before = cell_files(out)
+        victim = None
+        while victim is None and proc.poll() is None:
+            victim = _busy_worker(proc)
+            time.sleep(0.05)
+        assert victim is not None, "no worker was busy"
+        victim.send_signal(signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=600)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr[-3000:]
+    assert "6 cells: 6 run now (0 failed)" in stdout
+    after = cell_files(out)
+    assert {k: after[k] for k in before} == before  # no finished cell lost or rewritten
+    assert all(json.loads(v)["status"] == "ok" for v in after.values())
+
+
+@pytest.mark.slow
+@pytest.mark.needs_sandbox
+def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp_path, sweep_cache):
+    path = write_spec(tmp_path, 'seeds = 3\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    out = tmp_path / "out"
+    proc = _sweep_process(path, out, sweep_cache, "-j", "1")
+    try:
+        _wait_for_cells(out, 1, proc)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr[-3000:]
+    finished = cell_files(out)
+    assert 1 <= len(finished) < 6
+    assert all(json.loads(v)["status"] == "ok" for v in finished.values())
+    assert not [p for p in (out / "cells").iterdir() if not p.name.endswith(".json")]  # no half-written file
+    assert len(read_csv(out / "sweep.csv")) == len(finished)
+    done = run_harness("sweep", path, "--out", out, "-j", "2", "--cache", sweep_cache, "--resume", check=True)
+    assert f"6 cells: {6 - len(finished)} run now (0 failed), {len(finished)} already done" in done.stdout
+    assert {k: cell_files(out)[k] for k in finished} == finished
+    assert len(read_csv(out / "sweep.csv")) == 6
+
+
+@pytest.mark.slow
+@pytest.mark.needs_sandbox
+def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache):
+    dask = Path(sys.executable).with_name("dask")
+    scheduler_file = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", scheduler_file], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)]
+    try:
+        end = time.monotonic() + 60
+        while not scheduler_file.is_file():
+            assert time.monotonic() < end and procs[0].poll() is None, "the scheduler did not start"
+            time.sleep(0.2)
+        time.sleep(0.5)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--nworkers", "1", "--host",
+                                       "127.0.0.1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+        path = write_spec(tmp_path, 'entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 200]\n')
+        out = tmp_path / "out"
+        done = run_harness("sweep", path, "--out", out, "--scheduler", address, "--cache", sweep_cache, check=True)
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    assert "2 cells: 2 run now (0 failed)" in done.stdout
+    meta = json.loads((out / "sweep.json").read_text())
+    assert [w["host"] for w in meta["workers"]] == ["127.0.0.1"]
+    rows = read_csv(out / "sweep.csv")
+    assert {r["noise_std_dn"]: r["status"] for r in rows} == {"2": "ok", "200": "crashed"}
