@@ -31,9 +31,10 @@ __version__ = "0.1.0"
 
 #: The functions of the Python API (:mod:`harness.api`), in the order of a session.
 API_FUNCTIONS = ("synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
-                 "build_report")
+                 "build_report", "run_sweep")
 #: The types they take and return.
-API_TYPES = ("Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo")
+API_TYPES = ("Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
+             "SweepResult")
 
 __all__ = [*API_FUNCTIONS, *API_TYPES, "HarnessError"]
 

@@ -16,10 +16,11 @@ function                   returns                                   command
 :func:`score`              :class:`Scored`                           ``harness score``
 :func:`render_table2`      the table, as text                        ``harness table2``
 :func:`build_report`       the HTML page                             ``harness score`` (report.html)
+:func:`run_sweep`          :class:`SweepResult`                      ``harness sweep``
 =========================  ========================================  ================================
 
-The names ``render_table2`` and ``build_report`` are not ``table2`` and ``report``:
-those are modules of the package (:mod:`harness.table2`, :mod:`harness.report`).
+The names ``render_table2``, ``build_report`` and ``run_sweep`` are not ``table2``, ``report`` and ``sweep``:
+those are modules of the package (:mod:`harness.table2`, :mod:`harness.report`, :mod:`harness.sweep`).
 """
 
 from __future__ import annotations
@@ -44,11 +45,14 @@ from harness.references.outputs import write_outputs
 from harness.results import report_html
 from harness.runner import RunRecord
 from harness.scorer import Note, Scored, score
+from harness.sweep import engine as _sweep_engine
+from harness.sweep import spec as _sweep_spec
+from harness.sweep.engine import SweepResult
 from harness.synth import contest as _synth
 
 __all__ = ["synthesize", "probe", "compute_references", "compute_reference", "run", "score", "render_table2",
-           "build_report", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
-           "HarnessError"]
+           "build_report", "run_sweep", "Scored", "Note", "References", "ReferenceOptions", "TeamScore", "RunRecord", "VideoInfo",
+           "SweepResult", "HarnessError"]
 
 PathLike = str | os.PathLike
 
@@ -310,3 +314,59 @@ def build_report(scored: Scored, path: PathLike | None = None, *, title: str | N
     if path is not None:
         write_text(Path(path), html)
     return html
+
+
+def run_sweep(spec: PathLike | None, out_dir: PathLike, *, preset: str | None = None, jobs: int | None = None,
+              scheduler: str | None = None, resume: bool = False, cache_dir: PathLike | None = None,
+              no_sandbox: bool = False, allow_weak_limits: bool = False, on_cell: Callable | None = None,
+              on_start: Callable | None = None) -> SweepResult:
+    """Run every entrant across a grid of synthetic conditions on Dask, and write where each breaks (``docs/sweep.md``).
+
+    Parameters
+    ----------
+    spec : path-like or None
+        A spec file (TOML); None with ``preset``.
+    out_dir : path-like
+        The sweep's folder: ``cells/`` (one record per cell, written as each finishes), ``sweep.csv``,
+        ``sweep.json``, ``report.html``.
+    preset : str, optional
+        An embedded spec instead of a file (``"robustness"``).
+    jobs : int, optional
+        Worker processes of a local Dask cluster (default: the core count).
+    scheduler : str, optional
+        An existing Dask scheduler's address instead (``tcp://host:8786``).
+    resume : bool
+        Complete the sweep of ``out_dir``: its finished cells are not run again.
+    cache_dir : path-like, optional
+        Where workers keep the contests they synthesise (content-addressed).
+    no_sandbox, allow_weak_limits : bool
+        As :func:`run`'s.
+    on_cell : callable, optional
+        ``on_cell(record, result_so_far)`` after each cell.
+    on_start : callable, optional
+        ``on_start(cells_to_run, cells_skipped)`` before the first.
+
+    Returns
+    -------
+    SweepResult
+        The spec, the cells' records and how many ran, were skipped and failed.
+
+    Raises
+    ------
+    HarnessError
+        A bad spec (or both or neither of ``spec`` and ``preset``), an ``out_dir`` holding a sweep without
+        ``resume``, an unreachable scheduler.
+
+    Examples
+    --------
+    >>> result = harness.run_sweep(None, "sweeps/robustness", preset="robustness")  # doctest: +SKIP
+    """
+    if (spec is None) == (preset is None):
+        raise HarnessError("give a spec file or a preset (not both)",
+                           hint=f"embedded presets: {', '.join(_sweep_spec.PRESETS)}")
+    loaded = _sweep_spec.preset(preset) if preset else _sweep_spec.load(spec)
+    if jobs is not None and jobs < 1:
+        raise HarnessError(f"-j {jobs}: give at least one worker")
+    return _sweep_engine.run(loaded, out_dir, jobs=jobs, scheduler=scheduler, resume=resume, cache_dir=cache_dir,
+                             no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits, on_cell=on_cell,
+                             on_start=on_start)

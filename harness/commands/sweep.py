@@ -6,7 +6,6 @@ from pathlib import Path
 
 from harness import progress
 from harness.commands.run import add_sandbox_arguments, check_sandbox
-from harness.errors import HarnessError
 
 HELP = "run every entrant across a grid of synthetic conditions, on Dask; find where each breaks (docs/sweep.md)"
 
@@ -26,37 +25,31 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from harness.sweep import engine, spec as specs
+    from harness import api
+    from harness.sweep import report
 
-    if (args.spec is None) == (args.preset is None):
-        raise HarnessError("give a spec file or --preset NAME (not both)",
-                           hint=f"embedded presets: {', '.join(specs.PRESETS)}")
-    if args.jobs is not None and args.jobs < 1:
-        raise HarnessError(f"-j {args.jobs}: give at least one worker")
-    spec = specs.preset(args.preset) if args.preset else specs.load(args.spec)
-    check_sandbox(args)
+    if args.scheduler is None:  # a cluster's workers check their own (a run without it: sandbox_unavailable)
+        check_sandbox(args)
     bar = None
 
     def start(todo: int, skipped: int) -> None:
         nonlocal bar
-        bar = progress.tally(todo + skipped, desc=f"sweep {spec.name}", unit="cell", initial=skipped)
+        bar = progress.tally(todo + skipped, desc="sweep", unit="cell", initial=skipped)
 
     def cell_done(record, result) -> None:
         bar.update(1)
         bar.set_postfix(failed=result.failed)
 
     try:
-        result = engine.run(spec, args.out, jobs=args.jobs, scheduler=args.scheduler, resume=args.resume,
-                            cache_dir=args.cache, no_sandbox=args.no_sandbox,
-                            allow_weak_limits=args.allow_weak_limits, on_cell=cell_done, on_start=start)
+        result = api.run_sweep(args.spec, args.out, preset=args.preset, jobs=args.jobs, scheduler=args.scheduler,
+                               resume=args.resume, cache_dir=args.cache, no_sandbox=args.no_sandbox,
+                               allow_weak_limits=args.allow_weak_limits, on_cell=cell_done, on_start=start)
     finally:
         if bar is not None:
             bar.close()
-    from harness.sweep import report
-
     print(f"{len(result.records)} cells: {result.ran} run now ({result.failed} failed), {result.skipped} already "
           f"done; {result.wall_s:.0f} s")
-    for bp in report.breaking_points(spec, result.records):
+    for bp in report.breaking_points(result.spec, result.records):
         print(f"  {bp['challenge']} {bp['entrant']:<20} {bp['axis']:<22} {bp['text']}")
     print(f"wrote {args.out}/sweep.csv, sweep.json, report.html")
     return 0

@@ -40,6 +40,7 @@ class SweepResult:
     Attributes
     ----------
     out_dir : Path
+    spec : Spec
     records : list of dict
         Every cell's record (those of earlier runs too, with ``resume``), in the grid's order.
     ran, skipped, failed : int
@@ -50,6 +51,7 @@ class SweepResult:
     """
 
     out_dir: Path
+    spec: Spec | None = None
     records: list[dict[str, Any]] = field(default_factory=list)
     ran: int = 0
     skipped: int = 0
@@ -169,7 +171,7 @@ def run(spec: Spec, out_dir: str | os.PathLike, *, jobs: int | None = None, sche
     cells, done = prepare(spec, out_dir, resume)
     entrants = [entrant_of(e) for e in spec.entrants]
     todo = [c for c in cells if c.cell_id not in done]
-    result = SweepResult(out_dir, skipped=len(done))
+    result = SweepResult(out_dir, spec, skipped=len(done))
     records = dict(done)
     if cache_dir is None and scheduler is None:
         cache_dir = out_dir / "cache"

@@ -139,9 +139,9 @@ def axis_values(label: str, raw: Any, where: str) -> tuple[tuple, bool]:
                                hint="use log = false, or positive bounds")
         if n == 1:
             return (lo,), log
-        if log:
-            return tuple(lo * (hi / lo) ** (k / (n - 1)) for k in range(n)), True
-        return tuple(lo + (hi - lo) * k / (n - 1) for k in range(n)), False
+        if log:  # to 12 significant digits: 32, not 31.999999999999996
+            return tuple(float(f"{lo * (hi / lo) ** (k / (n - 1)):.12g}") for k in range(n)), True
+        return tuple(float(f"{lo + (hi - lo) * k / (n - 1):.12g}") for k in range(n)), False
     raise HarnessError(f"axis {label}: {raw!r} is neither a list nor a {{from, to, steps}} table", path=where,
                        hint='write [1, 2, 4] or {from = 1, to = 4, steps = 3, log = true}')
 
