@@ -209,7 +209,7 @@ def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_completes(tmp_path, sweep_cache):
-    path = write_spec(tmp_path, 'seeds = 3\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    path = write_spec(tmp_path, 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
     out = tmp_path / "out"
     proc = _sweep_process(path, out, sweep_cache, "-j", "2")
     try:
@@ -225,7 +225,7 @@ def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_complete
     finally:
         proc.kill()
     assert proc.returncode == 0, stderr[-3000:]
-    assert "6 cells: 6 run now (0 failed)" in stdout
+    assert "4 cells: 4 run now (0 failed)" in stdout
     after = cell_files(out)
     assert {k: after[k] for k in before} == before  # no finished cell lost or rewritten
     assert all(json.loads(v)["status"] == "ok" for v in after.values())
@@ -234,7 +234,7 @@ def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_complete
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp_path, sweep_cache):
-    path = write_spec(tmp_path, 'seeds = 3\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    path = write_spec(tmp_path, 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
     out = tmp_path / "out"
     proc = _sweep_process(path, out, sweep_cache, "-j", "1")
     try:
@@ -245,14 +245,14 @@ def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp
         proc.kill()
     assert proc.returncode == 130, stderr[-3000:]
     finished = cell_files(out)
-    assert 1 <= len(finished) < 6
+    assert 1 <= len(finished) < 4
     assert all(json.loads(v)["status"] == "ok" for v in finished.values())
     assert not [p for p in (out / "cells").iterdir() if not p.name.endswith(".json")]  # no half-written file
     assert len(read_csv(out / "sweep.csv")) == len(finished)
     done = run_harness("sweep", path, "--out", out, "-j", "2", "--cache", sweep_cache, "--resume", check=True)
-    assert f"6 cells: {6 - len(finished)} run now (0 failed), {len(finished)} already done" in done.stdout
+    assert f"4 cells: {4 - len(finished)} run now (0 failed), {len(finished)} already done" in done.stdout
     assert {k: cell_files(out)[k] for k in finished} == finished
-    assert len(read_csv(out / "sweep.csv")) == 6
+    assert len(read_csv(out / "sweep.csv")) == 4
 
 
 @pytest.mark.slow

@@ -19,9 +19,7 @@ Each variant (``ltr60``, ``noisy``, ``pal25``) is checked in three ways:
 from __future__ import annotations
 
 import functools
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,18 +30,11 @@ from harness.contest import load_contest
 from harness.synth import c1, c2, contest
 from harness.conventions import SURVISHNO_READOUT_FRACTION
 
+import solver_targets as matrix
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _matrix():
-    spec = importlib.util.spec_from_file_location("solvers_matrix", ROOT / "benchmarks" / "solvers_matrix.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # before running it: its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-matrix = _matrix()
 
 VARIANTS = matrix.VARIANTS
 TINY = tuple(f"{v}-tiny" for v in VARIANTS)

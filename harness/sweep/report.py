@@ -229,6 +229,13 @@ def page(spec: Spec, records: list[dict]) -> str:
     slow = [r for r in table if r.get("fps_ratio") is not None and r["fps_ratio"] < 0.8]
     parts.append(f"<h2 id='speed'>Speed</h2><p>{len(slow)} of {len(table)} runs below 0.8 of the decode-only frame "
                  "rate of their video (the run's frames/s counts the sandbox's start).</p>")
+    if slow:
+        parts.append("<table><tr><th>cell</th><th>entrant</th><th>frames/s</th><th>decode-only frames/s</th>"
+                     "<th>ratio</th></tr>")
+        parts += [f"<tr><td>{html.escape(r['cell_id'])}</td><td class='name'>{html.escape(r['entrant'])}</td>"
+                  f"<td>{r['fps']:.3g}</td><td>{r['decode_fps']:.3g}</td><td>{r['fps_ratio']:.2f}</td></tr>"
+                  for r in sorted(slow, key=lambda r: r["fps_ratio"])]
+        parts.append("</table>")
     if failed:
         parts.append("<h2 id='failed'>Failed cells</h2><ul class='rejected'>")
         parts += [f"<li>{html.escape(r['cell_id'])} {html.escape(str(r.get('point')))} seed {r['seed']}: "

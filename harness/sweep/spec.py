@@ -43,17 +43,19 @@ MAX_STEPS, MAX_CELLS = 200, 20000
 #: The embedded specs (``harness sweep --preset NAME``): TOML text, read like a file.
 PRESETS: dict[str, str] = {
     "robustness": """\
-# Every baseline across the conditions that break it, at tiny scale (docs/sweep.md, docs/benchmarks.md).
+# Every baseline across the conditions that break it, one axis at a time, at tiny scale (docs/sweep.md;
+# figures and breaking points in docs/benchmarks.md, "Robustness sweep"). Axes from mild to harsh.
 name = "robustness"
 preset = "tiny"
 challenges = ["c1", "c2"]
+grid = "each"
 seeds = 1
 entrants = ["c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive", "c2_unfold"]
 
 [axes]
-"c1.noise_std_dn" = {from = 4, to = 128, steps = 6, log = true}
-"c1.f_fr_hz" = [30, 26, 24, 22]
-"c2.noise_std_dn" = {from = 4, to = 128, steps = 6, log = true}
+"c1.video_crf" = [18, 26, 34, 42, 51]
+"c1.noise_std_dn" = [8, 32, 64, 128]
+"c2.noise_std_dn" = [2, 6, 12, 24]
 """,
 }
 
@@ -220,9 +222,9 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
 
 def points(spec: Spec, challenge: str) -> list[dict[Axis, Any]]:
     """The grid points of ``challenge``: axis -> value, every combination (``product``) or one axis at a time
-    (``each``; the other knobs at the base)."""
+    (``each``; the other knobs at the base); without axes, the base alone."""
     axes = spec.axes_of(challenge)
-    if spec.grid == "each":
+    if spec.grid == "each" and axes:
         return [{a: v} for a in axes for v in a.values]
     return [dict(zip(axes, combo)) for combo in itertools.product(*(a.values for a in axes))]
 
