@@ -53,8 +53,8 @@ seeds = 1
 entrants = ["c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive", "c2_unfold"]
 
 [axes]
-"c1.video_crf" = [18, 26, 34, 42, 51]
-"c1.noise_std_dn" = [8, 32, 64, 128]
+"c1.video_crf" = [18, 26, 34, 42, 46, 51]
+"c1.noise_std_dn" = [8, 32, 64, 96, 128]
 "c2.noise_std_dn" = [2, 6, 12, 24]
 """,
 }
