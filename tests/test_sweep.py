@@ -290,3 +290,18 @@ def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache)
     assert [w["host"] for w in meta["workers"]] == ["127.0.0.1"]
     rows = read_csv(out / "sweep.csv")
     assert {r["noise_std_dn"]: r["status"] for r in rows} == {"2": "ok", "200": "crashed"}
+
+
+def test_the_report_draws_each_axis_and_a_heatmap_of_two_axes_swept_together(tmp_path):
+    s = parsed('entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 8, 32]\nvideo_crf = [18, 30]\n', tmp_path)
+    e = {(2.0, 18): 1e-5, (8.0, 18): 0.01, (32.0, 18): 0.04, (2.0, 30): 0.001, (8.0, 30): 0.03, (32.0, 30): None}
+    records = [{"cell_id": c.cell_id, "challenge": "c1", "point": c.point, "seed": 0, "status": "ok",
+                "rows": [{"entrant": "c1_best", "status": "ok" if e[tuple(c.point.values())] else "crashed",
+                          "metrics": {"truth": {"e": e[tuple(c.point.values())]}}, "submitted": {}}]}
+               for c in cells.cells_of(s)]
+    points = {bp["axis"]: bp for bp in report.breaking_points(s, records)}
+    assert points["noise_std_dn"]["badness"] == pytest.approx([0.02525, 1.0, math.inf])  # medians over crf
+    assert points["noise_std_dn"]["point"] == pytest.approx(8.0)
+    html = report.page(s, records)
+    assert html.count("data:image/png;base64,") == 3  # two axes, one pair
+    assert "c1: noise_std_dn x video_crf" in html
