@@ -191,9 +191,15 @@ def test_clicks_and_a_dropout_on_the_line():
     i = int(7.3 * rate)
     x[i:i + int(0.004 * rate)] = 0.0  # a 4-ms dropout at 6 rev/s: several edges lost
     r, e = _run(dataclasses.replace(sc, samples=x))
-    assert r.geometry.extra["spurious_edges_removed"] >= 2
     assert any(run["cut_at_dropout"][1] for run in r.runs)
     assert e < 1e-7  # the angle across the dropout is known from the tape: as good as a clean track
+    # the default detector's window (0.45 of a stripe at 14 rev/s) averages the clicks away; a 0.15-ms one sees
+    # them as edge pairs, which the tape's pattern removes
+    from harness.references import edges
+
+    et = edges.detect_edges(x, rate, step_window_s=1.5e-4)
+    _, geo, _ = c1.angle_law(et, sc.n_marks)
+    assert geo.extra["spurious_edges_removed"] >= 2
 
 
 def _width_error_marks(est, truth):

@@ -14,6 +14,10 @@ from harness.references import tape as _tape
 #: A run's next edge is overdue (the rotor has halted) after this many times its last edge interval.
 OVERDUE = 1.5
 
+#: A run of fewer edges, a still gap away from any other, is noise on a still rotor's track (a rotor that moves
+#: turns on for many stripes).
+MIN_RUN_EDGES = 3
+
 
 @dataclass
 class C1Result:
@@ -56,9 +60,14 @@ def angle_law(edge_train: _edges.EdgeTrain, n_marks: int, *, marks_model: str = 
     """
     runs, removed = [], 0
     for run in _tape.split_runs(edge_train.t_s, edge_train.rising, still_gap_s):
+        if run.n_edges < MIN_RUN_EDGES:  # noise on a still rotor's track, not a rotation
+            removed += run.n_edges
+            continue
         pieces, n = _tape.repair_glitches(run, n_marks)
         runs += pieces
         removed += n
+    if not runs:
+        raise _tape.TapeMismatch(f"the track holds {edge_train.t_s.size} isolated edges, no rotation")
     longest = int(np.argmax([r.n_edges for r in runs]))
     geo = _tape.estimate_geometry(runs[longest], n_marks, marks_model, knot_revs=knot_revs)
     lo, hi = audio_span_s if audio_span_s is not None else (-np.inf, np.inf)

@@ -196,6 +196,11 @@ def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float
                                          for p, c in zip(est.per_candidate, candidates)]}
 
 
+def _finite(v: float) -> float | None:
+    """``v``, or None where it is not finite (a noiseless track's SNR): JSON has no infinity."""
+    return float(v) if np.isfinite(v) else None
+
+
 def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float | str, fps: float | None = None,
                marks_model: str = "auto", interp: str = "pchip", still_gap_s: float = 0.25,
                candidates: list | None = None, configured_lag_s: float | None = None, lag_search_s: float = 0.5,
@@ -257,11 +262,13 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     meta = {
         "source": str(path), "source_sha256": sha256(path),
         "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": et.channel,
-                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span), "snr_db": _finite(et.snr_db),
+                  "floor_snr_db": _finite(et.floor_snr_db)},
         "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr, "marks": n_marks,
         "frames": {"written": int(t.size), "total": int(t_frames.size), "t_first_s": float(t[0]),
                    "t_last_s": float(t[-1])},
-        "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise},
+        "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise,
+                  "window_samples": et.window_samples},
         "runs": runs,
         "geometry": {"model": geo.model, "model_used": geo.extra.get("model_used", geo.model),
                      "ripple_chi2": geo.extra.get("ripple_chi2"), "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
@@ -269,7 +276,7 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
                      "duty": geo.duty, "first_harmonic_rev": geo.ripple_rev, "fit_residual_rev": geo.residual_rev,
                      "mark_widths_rev": widths.tolist(),
                      "mark_widths_full_rev": geo.mark_widths_rev("psi_full").tolist()},
-        "method": {"edges": "step detector + hysteresis, sub-sample area timing", "marks_model": marks_model,
+        "method": {"edges": "step detector matched to the edge rate + hysteresis, sub-sample area timing", "marks_model": marks_model,
                    "interpolation": interp, "still_gap_s": still_gap_s,
                    "ias": "|u(t + lag + T/2) - u(t + lag - T/2)| / T, rev/s"},
     }
