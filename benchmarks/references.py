@@ -21,6 +21,12 @@ Methods:
   on the harness's rising-edge times;
 - ``rota-order``: ``rota.tacho_to_rpm`` on the soundtrack, ``ppr = 36``.
 
+``--noise`` adds the noisy-soundtrack tables: E (C1) and RMS error (C2) per SNR from 40 dB down to the
+floor (white noise over the full band, PCM), on the 36-mark tape at 14 rev/s (30 fps) and on a 60-mark
+spliced tape with 0.5 % pitch jitter at up to 25 rev/s (60 fps), next to the same peers and to the
+harness's previous settings (a 0.15-ms step detector and the constant gate step/noise >= 5 on the
+detector's robust spread; a phase knot every 1.5 frames for C2).
+
 The peers are optional: installed by this script into the running interpreter
 (``pip install bladesight rota-order``) if missing, never by the harness. If
 one cannot be installed or imported, the benchmark says so and carries on.
@@ -129,11 +135,106 @@ def _cell(r) -> str:
     return f"{e:.2e}{extra} ({dt:.2f} s)"
 
 
+#: The 60-mark tape's profile: the SURVISHNO-like one scaled to 25 rev/s.
+FAST_KNOTS = tuple((t, w * 25.0 / 14.0) for t, w in scenarios.SURVISHNO_LIKE_KNOTS)
+NOISE_SNRS_DB = (40.0, 20.0, 10.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0, -1.0)
+
+
+def previous_gate(x, rate_hz):
+    """The previous acceptance test: step over the robust spread of a 0.15-ms step detector, at least 5."""
+    x = edges.pick_channel(x)[0]
+    cs = np.concatenate(([0.0], np.cumsum(x)))
+    d = edges.step_detector(cs, max(2, int(round(1.5e-4 * rate_hz))))
+    peak = edges.step_peaks(d)
+    spread = 1.4826 * np.median(np.abs(d - np.median(d))) + 1e-12
+    return bool(peak.size >= 2 and np.median(np.abs(d[peak])) >= 5.0 * spread)
+
+
+def _c1_noise_rows(label, kw, bs, rota):
+    rows = []
+    for snr_db in NOISE_SNRS_DB:
+        sc = scenarios.c1_scenario(seed=1, snr_db=snr_db, **kw)
+        x = sc.samples
+        row = [label, f"{snr_db:g}"]
+        t_a = time.perf_counter()
+        try:
+            r = c1.c1_reference(x, sc.rate_hz, sc.t_frames_s, sc.f_fr_hz, sc.audio_lag_s, sc.n_marks)
+        except (edges.NoEdges, c1._tape.TapeMismatch) as exc:
+            floor = str(exc).split("floor of ")[1].split(" dB")[0] if "floor of" in str(exc) else "?"
+            rows.append(row + [f"refused (floor {floor} dB)", f"{time.perf_counter() - t_a:.2f}"] + ["-"] * 5)
+            if len(rows) >= 2 and rows[-2][2].startswith("refused"):
+                break
+            continue
+        dt = time.perf_counter() - t_a
+        ours = r.ias_hz
+        row += [f"**{scenarios.e_score(ours, sc.truth_ias_hz[np.searchsorted(sc.t_frames_s, r.t_s)]):.2e}**"
+                f" ({r.edges.snr_db:.1f}; {r.edges.floor_snr_db:.1f})", f"{dt:.2f}"]
+        row.append("taken" if previous_gate(x, sc.rate_hz) else "refused")
+        if r.t_s.size != sc.t_frames_s.size:  # peers are scored on the harness's frames
+            ours = np.interp(sc.t_frames_s, r.t_s, r.ias_hz)
+        rising = r.edges.t_s[r.edges.rising]
+        row.append(f"{_score(plain(rising, sc), sc, ours)[0]:.2e}")
+        row.append(f"{_score(sign_test(x, sc), sc, ours)[0]:.2e}")
+        for peer, fn in ((bs, lambda: bladesight_ias(bs, rising, sc)), (rota, lambda: rota_ias(rota, x, sc))):
+            if peer is None:
+                row.append("-")
+                continue
+            try:
+                row.append(f"{_score(fn(), sc, ours)[0]:.2e}")
+            except Exception as exc:  # a peer's failure is reported, not fatal
+                row.append(f"failed ({type(exc).__name__})")
+        rows.append(row)
+    return rows
+
+
+def _c2_noise_rows():
+    rows = []
+    for snr_db in NOISE_SNRS_DB:
+        sc = scenarios.c2_scenario(snr_db=snr_db, seed=1)
+        row = [f"{snr_db:g}"]
+        for knots in (None, 1.5):
+            t_a = time.perf_counter()
+            try:
+                tone = shaker.find_tone(sc.samples, sc.rate_hz, sc.f_fr_hz, phase_knot_frames=knots)
+                r = tone.reference(sc.t_frames_s, sc.audio_lag_s)
+            except shaker.NoTone as exc:
+                floor = str(exc).split("floor of ")[1].split(" dB")[0] if "floor of" in str(exc) else "?"
+                row += [f"refused (floor {floor} dB)", f"{time.perf_counter() - t_a:.2f}"]
+                continue
+            err = r.f_hz - sc.truth_f_hz[np.searchsorted(sc.t_frames_s, r.t_s)]
+            extra = f" (knot {tone.knot_s * sc.f_fr_hz:.1f} fr; {tone.snr_db:.1f})" if knots is None else ""
+            row += [f"{np.sqrt(np.mean(err ** 2)):.4f}{extra}", f"{time.perf_counter() - t_a:.2f}"]
+        rows.append(row)
+        if row[1].startswith("refused") and len(rows) >= 2 and rows[-2][1].startswith("refused"):
+            break
+    return rows
+
+
+def noise_tables(bs, rota) -> None:
+    """Print the noisy-soundtrack tables (``--noise``)."""
+    from tabulate import tabulate
+
+    print()
+    print("C2 RMS frequency error (Hz) vs exact truth on noisy PCM soundtracks (40-s sweep)")
+    print(tabulate(_c2_noise_rows(), headers=["SNR (dB)", "harness (knots from the SNR)", "time (s)",
+                                              "knot every 1.5 frames", "time (s)"], tablefmt="github"), flush=True)
+    rows = _c1_noise_rows("36 marks, 14 rev/s, 30 fps", dict(odd_ratio=0.6), bs, rota)
+    rows += _c1_noise_rows("60 marks spliced, 0.5 % jitter, 25 rev/s, 60 fps",
+                           dict(n_marks=60, odd_ratio=0.6, jitter_std=0.005, knots=FAST_KNOTS, f_fr_hz=60.0),
+                           bs, rota)
+    print()
+    print("C1 reference E vs exact truth on noisy PCM soundtracks (40 s); harness cell: E (measured SNR; floor)")
+    print(tabulate(rows, headers=["tape", "SNR (dB)", "harness", "time (s)", "previous gate", "plain",
+                                  "sign test", "bladesight", "rota-order"], tablefmt="github"), flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--no-aac", action="store_true", help="skip the AAC round trip (PCM soundtrack)")
     ap.add_argument("--no-peers", action="store_true", help="do not install missing peers")
     ap.add_argument("--figure", default="docs/figures/references_benchmark.png")
+    ap.add_argument("--noise", action="store_true", help="add the noisy-soundtrack tables (SNR down to the floor)")
+    ap.add_argument("--noise-only", action="store_true", help="only the noisy-soundtrack tables")
     args = ap.parse_args(argv)
     from tabulate import tabulate
 
@@ -142,6 +243,9 @@ def main(argv=None) -> int:
     for name, why in (("bladesight", bs_why), ("rota-order", rota_why)):
         if why:
             print(f"# {name}: skipped ({why})")
+    if args.noise_only:
+        noise_tables(bs, rota)
+        return 0
     methods = ["harness (auto)", "harness hybrid", "harness odd", "harness full", "harness none", "plain", "sign test",
                "bladesight", "rota-order"]
     rows, errs = [], {}
@@ -240,6 +344,8 @@ def main(argv=None) -> int:
         Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.figure, dpi=110)
         print(f"figure: {args.figure}")
+    if args.noise:
+        noise_tables(bs, rota)
     return 0
 
 

@@ -143,7 +143,7 @@ def c1_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_
     ------
     harness.references.edges.NoEdges, harness.references.tape.TapeMismatch
     """
-    et = _edges.detect_edges(samples, rate_hz, t0_s=t0_s)
+    et = _edges.detect_edges(samples, rate_hz, t0_s=t0_s, frame_period_s=1.0 / f_fr_hz)
     span = (t0_s, t0_s + (len(samples) - 1) / rate_hz)
     law, geo, info = angle_law(et, n_marks, marks_model=marks_model, interp=interp, still_gap_s=still_gap_s,
                                audio_span_s=span)

@@ -27,13 +27,16 @@ Whether the track holds a TTL (beyond the paper, which assumes a clean one)
     The typical step over the detector's noise, ``k = step / (sigma sqrt(2 / L))``,
     with ``sigma`` the white noise measured away from the edges
     (:mod:`harness.references.snr`), must exceed ``k_min = 2 z(1 - 1 / n)``, ``z``
-    the normal quantile and ``n`` the edges found: then fewer than one of the
-    ``n`` edges is expected to fall under the threshold ``h = step / 2``. Both
+    the normal quantile and ``n`` the edges a second at the top speed (twice the
+    mark rate): then fewer than one edge a second is expected to fall under the
+    threshold ``h = step / 2``, a rare dropout the tape's pattern bridges. Both
     ``k`` and ``k_min`` come from the track, so the gate holds for short marks
     and fast tapes, where the detector's output is mostly steps and no robust
     spread of it measures the noise. With ``P ~ step^2 / 4`` (a square wave),
     ``k^2 = 2 L SNR``: the refusal states the measured SNR and the floor
-    ``SNR_dB + 20 log10(k_min / k)`` for this tape's edge rate.
+    ``SNR_dB + 20 log10(k_min / k)`` for this tape's edge rate. Given the frame
+    period, the floor is also the SNR under which the edges' timing noise alone
+    would take the frame IAS's E over 1e-5 (:func:`timing_floor_db`).
 """
 
 from __future__ import annotations
@@ -53,6 +56,11 @@ WINDOW_OF_STRIPE = 0.45
 MAX_WINDOW_S = 1e-3
 #: A spectrogram line this many times its segment's median power is the TTL's fundamental.
 LINE_OVER_NOISE = 30.0
+#: E of the frame IAS per ``(sigma / step)^2 / (T rate)^2`` (``T`` the frame period) from the edges' timing
+#: noise: measured 13 to 89 on synthetic tracks from 0 to 6 dB (30 and 60 fps), the largest taken.
+TIMING_E_PER_NOISE = 90.0
+#: The E the timing noise may reach at the floor (the bound the references are held to).
+MAX_E = 1e-5
 #: Samples either side of an edge left out of the noise measurement (the step and the codec's ringing).
 NOISE_GUARD_SAMPLES = 4
 
@@ -170,9 +178,9 @@ def mark_rate_hz(x: np.ndarray, rate_hz: float, *, segment_s: float = 0.05, min_
     return float(np.max(f[np.argmax(S[:, line], axis=0)]))
 
 
-def min_step_to_noise(n_edges: int) -> float:
+def min_step_to_noise(n_edges: float) -> float:
     """``2 z(1 - 1 / n)``: the step over the detector's noise under which one of ``n`` edges is expected lost."""
-    return float(2.0 * special.ndtri(1.0 - 1.0 / max(n_edges, 2)))
+    return float(2.0 * special.ndtri(1.0 - 1.0 / max(n_edges, 2.0)))
 
 
 def _near(peaks: np.ndarray, n: int, guard: int) -> np.ndarray:
@@ -235,8 +243,17 @@ def _steps(cs: np.ndarray, L: int) -> tuple[np.ndarray, np.ndarray]:
     return d, peak
 
 
+def timing_floor_db(rate_hz: float, frame_period_s: float) -> float:
+    """The SNR under which the edges' timing noise makes the frame IAS's E exceed :data:`MAX_E`.
+
+    ``E ~ TIMING_E_PER_NOISE (sigma / step)^2 / (T rate)^2`` and ``(sigma / step)^2 = 1 / (4 SNR)`` for a
+    square wave: a frame spans fewer samples at 60 fps than at 30, and its IAS feels an edge's jitter more.
+    """
+    return float(10.0 * np.log10(TIMING_E_PER_NOISE / (4.0 * MAX_E * (frame_period_s * rate_hz) ** 2)))
+
+
 def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step_window_s: float | None = None,
-                 min_snr: float | None = None) -> EdgeTrain:
+                 min_snr: float | None = None, frame_period_s: float | None = None) -> EdgeTrain:
     """Find the edges of a recorded TTL signal with sub-sample precision.
 
     Parameters
@@ -252,6 +269,8 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     min_snr : float, optional
         Typical step height over the detector's noise needed to call the signal a TTL; by default
         ``2 z(1 - 1 / n)`` (:func:`min_step_to_noise`).
+    frame_period_s : float, optional
+        The video's frame period: the floor is then also :func:`timing_floor_db`.
 
     Returns
     -------
@@ -269,8 +288,9 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     cs = np.concatenate(([0.0], np.cumsum(x)))
     largest = max(2, min(int(round(MAX_WINDOW_S * rate_hz)), (n - 1) // 4))
     L = min(largest, max(2, int(round((FIRST_WINDOW_S if step_window_s is None else step_window_s) * rate_hz))))
+    f_mark_hz = mark_rate_hz(x, rate_hz)
     if step_window_s is None:
-        L = int(np.clip(np.floor(WINDOW_OF_STRIPE * 0.5 * rate_hz / mark_rate_hz(x, rate_hz)), 2, largest))
+        L = int(np.clip(np.floor(WINDOW_OF_STRIPE * 0.5 * rate_hz / f_mark_hz), 2, largest))
     d, peak = _steps(cs, L)
     if peak.size == 0:
         raise NoEdges("no steps in the track")
@@ -279,12 +299,16 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     snr_db = _snr.snr_db(x, sigma)
     step = float(np.median(np.abs(d[peak])))
     peak = confirm_steps(x, cs, peak, step, L, largest)
-    k, k_min = step / noise, (min_step_to_noise(peak.size) if min_snr is None else float(min_snr))
+    # fewer than one edge a second expected lost at the top speed (a rare lost edge is a dropout the tape's
+    # pattern bridges)
+    k, k_min = step / noise, (min_step_to_noise(2.0 * f_mark_hz) if min_snr is None else float(min_snr))
     floor_db = snr_db + 20.0 * np.log10(k_min / k) if np.isfinite(snr_db) else float("-inf")
-    if peak.size < 2 or k < k_min:
+    if frame_period_s is not None:
+        floor_db = max(floor_db, timing_floor_db(rate_hz, frame_period_s))
+    if peak.size < 2 or k < k_min or snr_db < floor_db:
         raise NoEdges(f"no clear steps in the track: measured SNR {snr_db:.1f} dB (white noise over the full band), "
-                      f"under the floor of {floor_db:.1f} dB for its edge rate (steps {k:.1f} times the "
-                      f"detector's noise, {k_min:.1f} needed)")
+                      f"under the floor of {floor_db:.1f} dB for its edge rate{' and frame rate' if frame_period_s else ''} "
+                      f"(steps {k:.1f} times the detector's noise, {k_min:.1f} needed)")
     # the timing windows stay short whatever L (within them the droop must be a straight line); the peak of a
     # long detector is flat and may lie a few samples off the edge: the window is centred again on the estimate
     short = min(L, max(2, int(round(FIRST_WINDOW_S * rate_hz))))

@@ -213,8 +213,14 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     if n_marks is None or n_marks < 2:
         raise HarnessError(f"a zebra tape needs at least 2 marks, not {n_marks}", path=path,
                            hint="give the tape's marks with --marks 36 (or zebra_marks in contest.toml)")
+    f_fr = float(fps) if fps else None
+    if f_fr is None and _is_audio_file(path):
+        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
+    if f_fr is None:
+        from harness import io as hio
+        f_fr = float(hio.probe(path).fps_hz)
     try:
-        et = _edges.detect_edges(audio.samples, audio.rate_hz, t0_s=audio.t0_s)
+        et = _edges.detect_edges(audio.samples, audio.rate_hz, t0_s=audio.t0_s, frame_period_s=1.0 / f_fr)
     except _edges.NoEdges as exc:
         raise HarnessError(f"no TTL edges in the soundtrack: {exc}", path=path,
                            hint="use the C1 video with its soundtrack (not the mute one) or the probe's WAV") from None
@@ -234,12 +240,6 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
         out[ok] = _ias.frame_ias_hz(law, np.asarray(t)[ok], f_fr, lag)
         return out
 
-    f_fr = float(fps) if fps else None
-    if f_fr is None and _is_audio_file(path):
-        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
-    if f_fr is None:
-        from harness import io as hio
-        f_fr = float(hio.probe(path).fps_hz)
     # a C1 output is signed (docs/conventions.md) and scored on its magnitude: compared so here too
     lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "ias_hz", reference, path,
                                    search_s=lag_search_s, record=lag_record, magnitude=True)
@@ -331,12 +331,14 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
     meta = {
         "source": str(path), "source_sha256": sha256(path),
         "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": res.channel,
-                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span), "snr_db": _finite(tone.snr_db),
+                  "floor_snr_db": _finite(tone.floor_snr_db)},
         "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr,
         "frames": {"written": int(res.t_s.size), "total": int(t_frames.size), "t_first_s": float(res.t_s[0]),
                    "t_last_s": float(res.t_s[-1])},
         "method": {"band_hz": list(res.band_hz), "zero_crossings": res.n_crossings,
-                   "phase": "least-squares cubic spline through half-cycle zero crossings, knots every 1.5 frame periods",
+                   "phase": "least-squares cubic spline through half-cycle zero crossings, knot spacing from the SNR",
+                   "knot_spacing_s": tone.knot_s,
                    "f": "(phi(t + lag + T/2) - phi(t + lag - T/2)) / T, Hz"},
     }
     modes = {"declared": modes_hz is not None, "modes_hz": modes_hz or {},

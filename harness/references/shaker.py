@@ -9,12 +9,16 @@
    local amplitude, at sub-sample precision by linear interpolation (the sine
    is straight at its crossings: its curvature is zero there).
 3. Crossing ``k`` is at phase ``k / 2`` cycles; the phase law ``phi(t)`` is a
-   least-squares cubic spline through these points with a knot every 1.5 frame
-   periods (the generator's phase is smooth; the codec's noise is averaged).
+   least-squares cubic spline through these points (the generator's phase is
+   smooth; the codec's noise is averaged). Its knot spacing is chosen from the
+   measured SNR (beyond the paper, :func:`knot_spacing_s`): every 1.5 frame
+   periods on a clean track, wider on a noisy one, up to :data:`MAX_KNOT_FRAMES`.
 4. The frequency of frame ``j`` is ``(phi(t_j + lag + T/2) - phi(t_j + lag - T/2)) / T``:
    the cycles counted over the frame period, read on the audio clock.
 
-A track is refused (:class:`NoTone`) unless it is a sine: half periods that
+A track is refused (:class:`NoTone`) under its SNR floor (the SNR at which the
+frame frequencies' noise, at the widest knot spacing, reaches
+:data:`MAX_NOISE_HZ`), and unless it is a sine: half periods that
 are ragged (noise) or that stop for more than two of their neighbours (the tone
 drops out, or a still zebra-tape rotor), harmonics over
 :data:`MAX_HARMONIC_RATIO` of the fundamental (:func:`harmonic_ratio`: a square
@@ -30,6 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import interpolate, signal
 
+from harness.references import snr as _snr
+
 
 class NoTone(ValueError):
     """The track holds no usable sine."""
@@ -41,6 +47,19 @@ MAX_HARMONIC_RATIO = 0.25
 
 #: A half period longer than this many times the median of its neighbours is a gap in the tone.
 MAX_HALF_PERIOD_JUMP = 2.0
+
+#: Frame-frequency noise (Hz RMS) of the phase spline per ``sigma / A * sqrt(2 / rate) * knot_s^-1.5``, with
+#: ``sigma`` the white noise, ``A`` the sine's amplitude, ``knot_s`` the knot spacing (s): measured on
+#: synthetic tracks from 40 to 0 dB (docs/references.md).
+NOISE_PER_KNOT = 0.225
+#: Knot spacing (frame periods) of a clean track, and the widest: wider knots smooth the corners of a sweep
+#: (measured bias 0.008 Hz RMS at 6 frames on a 2.4 Hz/s sweep, under 0.005 Hz on sweeps under 1.2 Hz/s).
+MIN_KNOT_FRAMES = 1.5
+MAX_KNOT_FRAMES = 8.0
+#: The frame-frequency noise the knot spacing aims at, and the most a reference may carry at the widest
+#: spacing (its floor: with the bias of a sweep under 1.2 Hz/s, the RMS error stays under 0.01 Hz).
+TARGET_NOISE_HZ = 0.005
+MAX_NOISE_HZ = 0.0045
 
 
 @dataclass
@@ -66,6 +85,9 @@ class Tone:
     channel: int
     audio_span_s: tuple
     f_fr_hz: float
+    snr_db: float = float("nan")
+    floor_snr_db: float = float("nan")
+    knot_s: float = float("nan")
 
     def usable(self, t_frames_s: np.ndarray, audio_lag_s: float) -> np.ndarray:
         """Frames whose window lies between the first and last crossings, 4 slowest periods from the track's ends.
@@ -137,6 +159,27 @@ def zero_crossings(y: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, hysteres
     c = zc[j]
     frac = y[c] / (y[c] - y[c + 1])
     return t0_s + (c + frac) / rate_hz
+
+
+def frequency_noise_hz(snr_db: float, rate_hz: float, knot_s: float) -> float:
+    """Predicted RMS noise of the frame frequencies for white noise at ``snr_db`` and a knot every ``knot_s``.
+
+    ``NOISE_PER_KNOT * sigma / A * sqrt(2 / rate) * knot_s^-1.5`` with ``sigma / A = 1 / sqrt(2 SNR)``: the
+    noise density in the tone's band, over the crossings a knot interval averages (its derivative's
+    variance falls as the cube of the interval).
+    """
+    ratio = 1.0 / np.sqrt(2.0 * 10.0 ** (snr_db / 10.0))
+    return float(NOISE_PER_KNOT * ratio * np.sqrt(2.0 / rate_hz) * knot_s ** -1.5)
+
+
+def knot_spacing_s(snr_db: float, rate_hz: float, f_fr_hz: float) -> float:
+    """The phase spline's knot spacing: the narrowest (from ``MIN_KNOT_FRAMES``) whose predicted noise is
+    ``TARGET_NOISE_HZ`` (:func:`frequency_noise_hz`), at most ``MAX_KNOT_FRAMES`` frame periods."""
+    lo, hi = MIN_KNOT_FRAMES / f_fr_hz, MAX_KNOT_FRAMES / f_fr_hz
+    if not np.isfinite(snr_db):
+        return lo if snr_db > 0 else hi
+    k = lo * (frequency_noise_hz(snr_db, rate_hz, lo) / TARGET_NOISE_HZ) ** (2.0 / 3.0)
+    return float(np.clip(k, lo, hi))
 
 
 def phase_law(t_cross_s: np.ndarray, knot_s: float):
@@ -228,17 +271,21 @@ def check_frequency_law(phase, t_cross_s: np.ndarray, band_hz: tuple, f_fr_hz: f
 
 
 def find_tone(samples: np.ndarray, rate_hz: float, f_fr_hz: float, *, t0_s: float = 0.0,
-              phase_knot_frames: float = 1.5) -> Tone:
+              phase_knot_frames: float | None = None) -> Tone:
     """The generator's sine in a track: its channel, band, zero crossings and phase law (steps 1 to 3).
+
+    ``phase_knot_frames``: the phase spline's knot spacing in frame periods; by default from the measured
+    SNR (:func:`knot_spacing_s`).
 
     Raises
     ------
     NoTone
-        If the track is silent or is not a sine (see the module's notes).
+        If the track is silent, under its SNR floor, or is not a sine (see the module's notes).
     """
     x, channel = _pick_channel(samples)
     if len(x) < rate_hz * 0.5 or np.ptp(x) < 1e-5:
         raise NoTone("the track is silent or under half a second")
+    snr_db = _snr.snr_db(x, _snr.white_noise_std(x))
     band = frequency_band(x, rate_hz)
     sos = signal.butter(2, band, btype="bandpass", fs=rate_hz, output="sos")
     y = signal.sosfiltfilt(sos, x - np.mean(x))
@@ -250,7 +297,12 @@ def find_tone(samples: np.ndarray, rate_hz: float, f_fr_hz: float, *, t0_s: floa
     hp = np.diff(tz)
     if np.median(np.abs(np.diff(hp))) > 0.2 * np.median(hp):
         raise NoTone("the zero crossings are irregular (noise, not a sine)")
-    knot_s = phase_knot_frames / f_fr_hz
+    # the noise falls as the amplitude over sigma: the floor is where the widest spacing's reaches MAX_NOISE_HZ
+    floor_db = 20.0 * np.log10(frequency_noise_hz(0.0, rate_hz, MAX_KNOT_FRAMES / f_fr_hz) / MAX_NOISE_HZ)
+    if not snr_db >= floor_db:
+        raise NoTone(f"measured SNR {snr_db:.1f} dB (white noise over the full band), under the floor of "
+                     f"{floor_db:.1f} dB at which its frame frequencies' noise reaches {MAX_NOISE_HZ} Hz")
+    knot_s = knot_spacing_s(snr_db, rate_hz, f_fr_hz) if phase_knot_frames is None else phase_knot_frames / f_fr_hz
     try:
         phase = phase_law(tz, knot_s=knot_s)
     except ValueError:  # fewer crossings than knots
@@ -263,11 +315,12 @@ def find_tone(samples: np.ndarray, rate_hz: float, f_fr_hz: float, *, t0_s: floa
                          f"{MAX_HARMONIC_RATIO:.0%}, a square wave's reach 41%): a TTL or square wave, not a sine")
     _check_gaps(tz)
     check_frequency_law(phase, tz, band, f_fr_hz)
-    return Tone(phase_law=phase, band_hz=band, t_cross_s=tz, channel=channel, audio_span_s=span, f_fr_hz=f_fr_hz)
+    return Tone(phase_law=phase, band_hz=band, t_cross_s=tz, channel=channel, audio_span_s=span, f_fr_hz=f_fr_hz,
+                snr_db=float(snr_db), floor_snr_db=float(floor_db), knot_s=float(knot_s))
 
 
 def c2_reference(samples: np.ndarray, rate_hz: float, t_frames_s: np.ndarray, f_fr_hz: float, audio_lag_s: float,
-                 *, t0_s: float = 0.0, phase_knot_frames: float = 1.5) -> C2Result:
+                 *, t0_s: float = 0.0, phase_knot_frames: float | None = None) -> C2Result:
     """The C2 reference: the generator's mean frequency over each usable frame (:func:`find_tone`, then step 4).
 
     Raises
