@@ -32,7 +32,7 @@ def test_shaker_on_unseen_signals(rate, polarity, stereo, lag_s, seed):
 
 def test_shaker_at_10_db():
     _, rms = _rms(scenarios.c2_scenario(knots=KNOTS, snr_db=10))
-    assert rms < 0.1
+    assert rms < 0.015  # measured 0.0094 (knots from the SNR, 4.9 frames); 0.029 with the clean track's 1.5
 
 
 def test_aliased_frequency():
