@@ -13,8 +13,9 @@ from hypothesis import given, settings, strategies as st
 
 from harness.references import c1, edges, scenarios, shaker, snr
 
-#: Still, up to the top speed, hold, stop: 3.3 s, about 30 revolutions at 25 rev/s.
+
 def _knots(top):
+    """Still, up to the top speed, hold, stop: 3.3 s, about 30 revolutions at 25 rev/s."""
     return ((0.0, 0.0), (0.3, 0.0), (1.3, top), (2.6, top), (3.0, 0.0), (3.3, 0.0))
 
 
