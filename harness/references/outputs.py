@@ -196,6 +196,11 @@ def _lag_or_auto(lag_ms, candidates, column, reference, path, *, search_s: float
                                          for p, c in zip(est.per_candidate, candidates)]}
 
 
+def _finite(v: float) -> float | None:
+    """``v``, or None where it is not finite (a noiseless track's SNR): JSON has no infinity."""
+    return float(v) if np.isfinite(v) else None
+
+
 def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float | str, fps: float | None = None,
                marks_model: str = "auto", interp: str = "pchip", still_gap_s: float = 0.25,
                candidates: list | None = None, configured_lag_s: float | None = None, lag_search_s: float = 0.5,
@@ -208,8 +213,14 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     if n_marks is None or n_marks < 2:
         raise HarnessError(f"a zebra tape needs at least 2 marks, not {n_marks}", path=path,
                            hint="give the tape's marks with --marks 36 (or zebra_marks in contest.toml)")
+    f_fr = float(fps) if fps else None
+    if f_fr is None and _is_audio_file(path):
+        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
+    if f_fr is None:
+        from harness import io as hio
+        f_fr = float(hio.probe(path).fps_hz)
     try:
-        et = _edges.detect_edges(audio.samples, audio.rate_hz, t0_s=audio.t0_s)
+        et = _edges.detect_edges(audio.samples, audio.rate_hz, t0_s=audio.t0_s, frame_period_s=1.0 / f_fr)
     except _edges.NoEdges as exc:
         raise HarnessError(f"no TTL edges in the soundtrack: {exc}", path=path,
                            hint="use the C1 video with its soundtrack (not the mute one) or the probe's WAV") from None
@@ -229,12 +240,6 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
         out[ok] = _ias.frame_ias_hz(law, np.asarray(t)[ok], f_fr, lag)
         return out
 
-    f_fr = float(fps) if fps else None
-    if f_fr is None and _is_audio_file(path):
-        raise HarnessError("an audio file has no frame times", path=path, hint="give the frame rate with --fps 30")
-    if f_fr is None:
-        from harness import io as hio
-        f_fr = float(hio.probe(path).fps_hz)
     # a C1 output is signed (docs/conventions.md) and scored on its magnitude: compared so here too
     lag_s, lag_info = _lag_or_auto(audio_lag_ms, candidates, "ias_hz", reference, path,
                                    search_s=lag_search_s, record=lag_record, magnitude=True)
@@ -257,11 +262,13 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
     meta = {
         "source": str(path), "source_sha256": sha256(path),
         "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": et.channel,
-                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span), "snr_db": _finite(et.snr_db),
+                  "floor_snr_db": _finite(et.floor_snr_db)},
         "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr, "marks": n_marks,
         "frames": {"written": int(t.size), "total": int(t_frames.size), "t_first_s": float(t[0]),
                    "t_last_s": float(t[-1])},
-        "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise},
+        "edges": {"count": int(et.t_s.size), "step_fs": et.step, "noise_fs": et.noise,
+                  "window_samples": et.window_samples},
         "runs": runs,
         "geometry": {"model": geo.model, "model_used": geo.extra.get("model_used", geo.model),
                      "ripple_chi2": geo.extra.get("ripple_chi2"), "odd_mark_stripe": geo.odd_stripe, "odd_ratio": geo.odd_ratio,
@@ -269,7 +276,7 @@ def compute_c1(source: str | os.PathLike, *, n_marks: int, audio_lag_ms: float |
                      "duty": geo.duty, "first_harmonic_rev": geo.ripple_rev, "fit_residual_rev": geo.residual_rev,
                      "mark_widths_rev": widths.tolist(),
                      "mark_widths_full_rev": geo.mark_widths_rev("psi_full").tolist()},
-        "method": {"edges": "step detector + hysteresis, sub-sample area timing", "marks_model": marks_model,
+        "method": {"edges": "step detector matched to the edge rate + hysteresis, sub-sample area timing", "marks_model": marks_model,
                    "interpolation": interp, "still_gap_s": still_gap_s,
                    "ias": "|u(t + lag + T/2) - u(t + lag - T/2)| / T, rev/s"},
     }
@@ -324,12 +331,14 @@ def compute_c2(source: str | os.PathLike, *, audio_lag_ms: float | str, fps: flo
     meta = {
         "source": str(path), "source_sha256": sha256(path),
         "audio": {"rate_hz": audio.rate_hz, "t0_s": audio.t0_s, "channel": res.channel,
-                  "channels": int(audio.samples.shape[1]), "span_s": list(span)},
+                  "channels": int(audio.samples.shape[1]), "span_s": list(span), "snr_db": _finite(tone.snr_db),
+                  "floor_snr_db": _finite(tone.floor_snr_db)},
         "audio_lag_s": lag_s, "lag": lag_info, "f_fr_hz": f_fr,
         "frames": {"written": int(res.t_s.size), "total": int(t_frames.size), "t_first_s": float(res.t_s[0]),
                    "t_last_s": float(res.t_s[-1])},
         "method": {"band_hz": list(res.band_hz), "zero_crossings": res.n_crossings,
-                   "phase": "least-squares cubic spline through half-cycle zero crossings, knots every 1.5 frame periods",
+                   "phase": "least-squares cubic spline through half-cycle zero crossings, knot spacing from the SNR",
+                   "knot_spacing_s": tone.knot_s,
                    "f": "(phi(t + lag + T/2) - phi(t + lag - T/2)) / T, Hz"},
     }
     modes = {"declared": modes_hz is not None, "modes_hz": modes_hz or {},
