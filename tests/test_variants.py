@@ -18,7 +18,6 @@ Each variant (``ltr60``, ``noisy``, ``pal25``) is checked in three ways:
 
 from __future__ import annotations
 
-import functools
 import json
 from pathlib import Path
 
@@ -280,7 +279,8 @@ def test_c1_frame_to_frame_bound_fails_a_feature_unwrapped_modulo_a_blade(contes
 def test_c2_bounds_fail_a_solver_assuming_rtl(contests, tmp_path, monkeypatch, preset):
     from solvers.lib import c2_core
 
-    monkeypatch.setattr(c2_core, "search", functools.partial(c2_core.search, directions=("rtl",)))
+    search = c2_core.search  # rtl whatever the solver asks (it takes C1's scan direction when it can)
+    monkeypatch.setattr(c2_core, "search", lambda *args, **kw: search(*args, **{**kw, "directions": ("rtl",)}))
     row = run_rows(contests[preset], ["c2_unfold"], tmp_path)["c2_unfold"]
     assert c2_failures(row) and not row["pass"]
 
