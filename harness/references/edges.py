@@ -61,6 +61,10 @@ LINE_OVER_NOISE = 30.0
 TIMING_E_PER_NOISE = 90.0
 #: The E the timing noise may reach at the floor (the bound the references are held to).
 MAX_E = 1e-5
+#: The lowest floor, dB: under it, on long tracks, edges are lost or invented faster than the tape's pattern
+#: bridges them, whatever the frame rate (the timing floor, lower at 30 fps, does not see that;
+#: docs/benchmarks.md, "References on noisy soundtracks").
+MIN_FLOOR_DB = 2.0
 #: Samples either side of an edge left out of the noise measurement (the step and the codec's ringing).
 NOISE_GUARD_SAMPLES = 4
 
@@ -305,6 +309,8 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     floor_db = snr_db + 20.0 * np.log10(k_min / k) if np.isfinite(snr_db) else float("-inf")
     if frame_period_s is not None:
         floor_db = max(floor_db, timing_floor_db(rate_hz, frame_period_s))
+    if min_snr is None:
+        floor_db = max(floor_db, MIN_FLOOR_DB)
     if peak.size < 2 or k < k_min or snr_db < floor_db:
         raise NoEdges(f"no clear steps in the track: measured SNR {snr_db:.1f} dB (white noise over the full band), "
                       f"under the floor of {floor_db:.1f} dB for its edge rate{' and frame rate' if frame_period_s else ''} "
