@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Iterable, Iterator
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 T = TypeVar("T")
 
@@ -29,5 +32,7 @@ def silent(iterable: Iterable[T], total: int | None = None, desc: str = "", unit
 def tally(total: int, desc: str = "", unit: str = "it", initial: int = 0) -> tqdm:
     """A progress bar advanced by hand (``.update(1)``, ``.set_postfix(failed=n)``), for work that finishes in
     any order (``harness sweep``'s cells); disabled, as :func:`bar`, when stderr is not a terminal."""
+    from tqdm import tqdm
+
     return tqdm(total=total, initial=initial, desc=desc, unit=unit, file=sys.stderr, disable=None, leave=False,
                 dynamic_ncols=True)
