@@ -23,7 +23,7 @@ floors = _floors()
 
 def test_each_floor_becomes_a_pin():
     assert floors.floors(["numpy>=2.1.0", "opencv-python-headless >= 4.10.0.84", "av[extra]>=17.1.0"]) == [
-        "numpy==2.1.0", "opencv-python-headless==4.10.0.84", "av==17.1.0"]
+        "numpy==2.1.0", "opencv-python-headless==4.10.0.84", "av[extra]==17.1.0"]  # the extra's own pins too
 
 
 @pytest.mark.parametrize("req", ["numpy", "numpy>=2,<3", "numpy==2.1", "numpy>=2.1; python_version<'3.12'", "numpy~=2.1"])

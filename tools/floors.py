@@ -17,11 +17,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 #: ``name[extra]>=1.2.3`` (environment markers and other clauses after a comma or semicolon are not allowed).
-_FLOOR = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*(?:\[[^\]]*\])?\s*>=\s*([0-9][0-9A-Za-z.]*)\s*$")
+_FLOOR = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*(\[[^\]]*\])?\s*>=\s*([0-9][0-9A-Za-z.]*)\s*$")
 
 
 def floors(requirements: list[str]) -> list[str]:
-    """``name==floor`` for each requirement ``name>=floor``.
+    """``name==floor`` for each requirement ``name>=floor`` (``name[extra]==floor``: the extra's dependencies too).
 
     Raises
     ------
@@ -33,7 +33,7 @@ def floors(requirements: list[str]) -> list[str]:
         m = _FLOOR.match(req)
         if not m:
             raise ValueError(f"{req!r} has no single '>=' floor: write it as name>=VERSION")
-        pins.append(f"{m.group(1)}=={m.group(2)}")
+        pins.append(f"{m.group(1)}{m.group(2) or ''}=={m.group(3)}")
     return pins
 
 
