@@ -653,7 +653,12 @@ REASON_WIDTH = 70
 
 
 def format_records(records: list[RunRecord]) -> str:
-    """A table of run records for the terminal; the reason is wrapped whole (``run.json`` holds it too)."""
+    """A table of run records for the terminal; the reason is wrapped whole (``run.json`` holds it too).
+
+    No records, no table: an empty string.
+    """
+    if not records:  # tabulate's column widths need a row (0.9 raises on none)
+        return ""
     rows = [[r.team + (" (baseline)" if r.kind == "baseline" else ""), r.challenge, r.status,
              "" if r.wall_s is None else f"{r.wall_s:.2f}", "" if r.cpu_s is None else f"{r.cpu_s:.2f}",
              _size(r.peak_mem_bytes), r.enforcement, "yes" if r.cached else "", " ".join(r.reason.split())]

@@ -64,7 +64,8 @@ def run(args) -> int:
         records = runner.run_all(entries, contest, out, challenges=args.challenge, jobs=args.jobs, rerun=args.rerun,
                                  no_sandbox=args.no_sandbox, progress=progress.bar,
                                  allow_weak_limits=args.allow_weak_limits)
-    print(runner.format_records(records))
+    if records:
+        print(runner.format_records(records))
     if records:
         print(f"runs in {out} (run.json, stdout.log, stderr.log per team and challenge)", file=sys.stderr)
     not_ok = sum(r.status != RunStatus.OK for r in records)
