@@ -26,6 +26,7 @@ S. Holm, Scand. J. Statist. 6 (1979) 65-70.
 
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +39,11 @@ from harness.errors import HarnessError
 SCHEMES = ("mean-then-rank", "median-then-rank", "rank-then-mean", "test-based")
 #: Significance level of the test-based scheme.
 ALPHA = 0.05
+#: The schemes' column headers in the terminal, where the table must fit 120 columns (ranking.md has the names).
+SCHEME_HEADERS = {"mean-then-rank": "mean>rank", "median-then-rank": "median>rank", "rank-then-mean": "rank>mean",
+                  "test-based": "tests"}
+#: Width of the printed text.
+TERMINAL_COLUMNS = 120
 
 
 #: Unit suffixes kept last in a long table's metric column (``rms_hz`` -> ``rms_vs_truth_hz``), as ``sweep.csv``.
@@ -184,7 +190,8 @@ def case_bootstrap(values: np.ndarray, samples: int, rng: np.random.Generator,
 
 @dataclass(frozen=True)
 class Ranked:
-    """What :func:`rank` returns: the ``ranking.json`` document, the text it printed, the paths written."""
+    """What :func:`rank` returns: the ``ranking.json`` document, the text to print (within 120 columns; the same
+    tables as ``ranking.md`` with short headers), the paths written."""
 
     doc: dict
     text: str
@@ -259,7 +266,7 @@ def rank(results: list, out_dir, *, seed: int = bs.DEFAULT_SEED, samples: int = 
     rows = read_rows(results)
     doc: dict = {"schema": "harness.ranking/1", "seed": seed, "samples": samples, "alpha": ALPHA,
                  "inputs": [str(p) for p in results], "challenges": {}}
-    text = []
+    text, printed = [], []
     for ci, spec in enumerate(challenges.registry().values()):
         mine = [r for r in rows if r.get("challenge") == spec.name]
         if not mine:
@@ -292,10 +299,16 @@ def rank(results: list, out_dir, *, seed: int = bs.DEFAULT_SEED, samples: int = 
                 row.append(f"{b['rank_lo'][k]:g}-{b['rank_hi'][k]:g}")
         agree = "; ".join(f"{k}: {'-' if v is None else f'{v:.2f}'}" for k, v in out["agreement"].items())
         stable = "; ".join(f"{k}: {v['tau_median']:.2f}" for k, v in boot.items() if v["tau_median"] is not None)
-        text.append(f"{spec.title}: {len(entrants)} entrants over {len(cases)} cases, ranked by {col}\n\n"
-                    + tabulate(table, headers, tablefmt="github", disable_numparse=True)
-                    + f"\n\nKendall's tau between schemes: {agree}\n"
-                    + (f"median Kendall's tau, full ranking vs bootstrap over cases: {stable}\n" if stable else ""))
+        title = f"{spec.title}: {len(entrants)} entrants over {len(cases)} cases, ranked by {col}"
+        notes = [f"Kendall's tau between schemes: {agree}"]
+        if stable:
+            notes.append(f"median Kendall's tau, full ranking vs bootstrap over cases: {stable}")
+        text.append(f"{title}\n\n{tabulate(table, headers, tablefmt='github', disable_numparse=True)}\n\n"
+                    + "".join(f"{n}\n" for n in notes))
+        short = ["entrant", "mean", "missing", *(SCHEME_HEADERS[h] for h in SCHEMES), *headers[len(SCHEMES) + 3:]]
+        printed.append("\n".join([textwrap.fill(title, TERMINAL_COLUMNS, break_on_hyphens=False), "",
+                                   tabulate(table, short, disable_numparse=True, maxcolwidths=[40] + [None] * 7), "",
+                                   *(textwrap.fill(n, TERMINAL_COLUMNS, subsequent_indent="  ", break_on_hyphens=False) for n in notes)]) + "\n")
     if not doc["challenges"]:
         raise HarnessError("no case to rank: no row has a challenge known here with a metric column",
                            path=results[0], hint="pass scores.json files or a long table such as sweep.csv")
@@ -304,4 +317,4 @@ def rank(results: list, out_dir, *, seed: int = bs.DEFAULT_SEED, samples: int = 
     body = "\n".join(text)
     write_json(out_dir / "ranking.json", doc)
     write_text(out_dir / "ranking.md", f"# Ranking over cases\n\n{body}")
-    return Ranked(doc, body, {"ranking.json": out_dir / "ranking.json", "ranking.md": out_dir / "ranking.md"})
+    return Ranked(doc, "\n".join(printed), {"ranking.json": out_dir / "ranking.json", "ranking.md": out_dir / "ranking.md"})

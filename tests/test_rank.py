@@ -48,7 +48,9 @@ def test_rank_on_the_cells_of_a_sweep_gives_three_schemes_and_their_agreement(sw
     assert len(c1["agreement"]) == 6 and all(-1 <= t <= 1 for t in c1["agreement"].values())
     assert c1["bootstrap"]["rank-then-mean"]["rank_lo"][3] == 4
     assert "Kendall's tau between schemes" in done.stdout and "test-based" in done.stdout
-    assert (tmp_path / "out" / "ranking.md").read_text().startswith("# Ranking over cases")
+    assert max(map(len, done.stdout.splitlines())) <= 120  # the terminal's table has short headers
+    md = (tmp_path / "out" / "ranking.md").read_text()
+    assert md.startswith("# Ranking over cases") and "| test-based" in md
 
 
 def test_rank_is_deterministic_with_its_seed(sweep, tmp_path, capsys):

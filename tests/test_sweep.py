@@ -194,6 +194,10 @@ def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float 
         time.sleep(0.2)
 
 
+#: Two noise levels by two seeds, c1_best: four cells, enough to interrupt a sweep between them.
+FOUR_CELLS = 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n'
+
+
 def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
     """A Dask worker process of the sweep's local cluster that is running a sandboxed solver now."""
     for child in psutil.Process(proc.pid).children():
@@ -209,7 +213,7 @@ def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_completes(tmp_path, sweep_cache):
-    path = write_spec(tmp_path, 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    path = write_spec(tmp_path, FOUR_CELLS)
     out = tmp_path / "out"
     proc = _sweep_process(path, out, sweep_cache, "-j", "2")
     try:
@@ -234,7 +238,7 @@ def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_complete
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp_path, sweep_cache):
-    path = write_spec(tmp_path, 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n')
+    path = write_spec(tmp_path, FOUR_CELLS)
     out = tmp_path / "out"
     proc = _sweep_process(path, out, sweep_cache, "-j", "1")
     try:
