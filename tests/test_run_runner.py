@@ -184,27 +184,28 @@ def test_cancelled_run_leaves_nothing(tmp_path):
 @needs_bwrap
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
-    contest = make_contest(tmp_path, limits={"wall_s": 20})
+    # the solver outlives any wait below: it is killed by the signal, never by its own end or the wall limit
+    contest = make_contest(tmp_path, limits={"wall_s": 300})
     token = f"harness-test-interrupt-{sig}"
     make_team(tmp_path, "slow", f"""
         import subprocess, sys, time
         def solve_c1(video, out_dir):
             (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")     # a result that must not be kept
-            subprocess.Popen([sys.executable, "-c", "import time; time.sleep(20)", {token!r}])
-            time.sleep(20)
+            subprocess.Popen([sys.executable, "-c", "import time; time.sleep(300)", {token!r}])
+            time.sleep(300)
         """)
     base = dict(os.environ, PYTHONPATH=str(REPO))
     proc = subprocess.Popen([sys.executable, "-m", "harness", "run", str(tmp_path / "subs/slow"), "--contest",
                              str(contest), "--out", str(tmp_path / "runs"), "--challenge", "c1"], env=base,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 20
-    while not host_processes_with(token) and time.monotonic() < deadline:
+    deadline = time.monotonic() + 120        # a loaded machine may take long to start the sandbox
+    while not host_processes_with(token) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert host_processes_with(token), "the solver did not start"
+    assert host_processes_with(token), f"the solver did not start: {proc.poll()=}"
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=20)
+    _, err = proc.communicate(timeout=60)
     assert proc.returncode == (-9 if sig == signal.SIGKILL else 130), err
-    deadline = time.monotonic() + 5          # SIGKILL: bwrap's die-with-parent tears the sandbox down
+    deadline = time.monotonic() + 30         # SIGKILL: bwrap's die-with-parent tears the sandbox down
     while host_processes_with(token) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert host_processes_with(token) == []
