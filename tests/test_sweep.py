@@ -309,3 +309,18 @@ def test_the_report_draws_each_axis_and_a_heatmap_of_two_axes_swept_together(tmp
     html = report.page(s, records)
     assert html.count("data:image/png;base64,") == 3  # two axes, one pair
     assert "c1: noise_std_dn x video_crf" in html
+
+
+def test_a_categorical_axis_lists_where_it_breaks_and_is_drawn_by_name(tmp_path):
+    s = parsed('entrants = ["c1_best"]\n[axes]\nshake_rms_px = [0, 4]\nbackground = ["plain", "checker"]\n', tmp_path)
+    e = {(0, "plain"): 1e-5, (4, "plain"): 0.05, (0, "checker"): 1e-5, (4, "checker"): 0.03}
+    records = [{"cell_id": c.cell_id, "challenge": "c1", "point": c.point, "seed": 0, "status": "ok",
+                "rows": [{"entrant": "c1_best", "status": "ok", "metrics": {"truth": {"e": e[tuple(c.point.values())]}},
+                          "submitted": {}}]}
+               for c in cells.cells_of(s)]
+    points = {bp["axis"]: bp for bp in report.breaking_points(s, records)}
+    assert points["background"]["point"] is None
+    assert points["background"]["text"] == "broken with plain"     # medians over the shake: plain 1.25, checker 0.75
+    assert points["shake_rms_px"]["point"] == pytest.approx(4 * math.log(1 / 5e-4) / math.log(2 / 5e-4))
+    html = report.page(s, records)
+    assert html.count("data:image/png;base64,") == 3 and "plain: " in html

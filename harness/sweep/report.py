@@ -40,8 +40,20 @@ def badness(row: dict[str, Any], breaking: tuple[tuple[str, float], ...]) -> flo
     return worst
 
 
+def is_numeric(values) -> bool:
+    """Whether an axis's values are numbers; a knob such as ``background`` takes names (a categorical axis)."""
+    return all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in values)
+
+
+def fmt(value, digits: int = 4) -> str:
+    """An axis value as the report writes it: a number to ``digits`` significant digits, a name as it is."""
+    return format(value, f".{digits}g") if is_numeric([value]) else str(value)
+
+
 def is_log(values) -> bool:
-    """Whether an axis is drawn on a log scale: positive values spanning a decade or more."""
+    """Whether an axis is drawn on a log scale: positive numbers spanning a decade or more."""
+    if not is_numeric(values):
+        return False
     v = np.asarray([float(x) for x in values])
     return bool(v.size > 1 and np.all(v > 0) and v.max() / v.min() >= 10)
 
@@ -89,6 +101,18 @@ def breaking_point(values: list[float], bad: list[float], log_axis: bool) -> tup
     return None, HOLDS
 
 
+def broken_values(values: list, bad: list[float]) -> tuple[None, str]:
+    """On a categorical axis (names, not an order): the values where the median badness reaches 1.
+
+    Returns
+    -------
+    (None, str)
+        No point (there is nothing to interpolate between names) and the sentence listing those values.
+    """
+    broken = [fmt(v) for v, b in zip(values, bad) if b >= 1]
+    return None, f"broken with {', '.join(broken)}" if broken else HOLDS
+
+
 def breaking_points(spec: Spec, records: list[dict]) -> list[dict[str, Any]]:
     """Per challenge, axis and entrant: ``{"challenge", "axis", "entrant", "point", "text", "values", "badness"}``."""
     table = rows(records)
@@ -102,7 +126,8 @@ def breaking_points(spec: Spec, records: list[dict]) -> list[dict[str, Any]]:
                 groups = by_value(mine, axis, entrant, lambda r: badness(r, breaking))
                 values = [v for v in axis.values if v in groups]
                 med = [float(np.median(groups[v])) for v in values]
-                point, text = breaking_point(values, med, axis.log or is_log(values))
+                point, text = (breaking_point(values, med, axis.log or is_log(values)) if is_numeric(values)
+                               else broken_values(values, med))
                 out.append({"challenge": name, "axis": axis.label, "entrant": entrant, "point": point, "text": text,
                             "values": values, "badness": med})
     return out
@@ -128,6 +153,8 @@ def axis_figure(table: list[dict], axis: Axis, challenge: str) -> str | None:
                               and r.get("status") == "ok" else math.nan)
             xs = [v for v in axis.values if v in groups]
             ys = [np.asarray(groups[v], float) for v in xs]
+            if not is_numeric(axis.values):          # names: drawn at their places in the spec's order
+                xs = [axis.values.index(v) for v in xs]
             med = [np.nanmedian(y) if np.isfinite(y).any() else math.nan for y in ys]
             line, = ax.plot(xs, med, "o-", label=entrant, ms=4)
             lo = [np.nanmin(y) if np.isfinite(y).any() else math.nan for y in ys]
@@ -137,6 +164,8 @@ def axis_figure(table: list[dict], axis: Axis, challenge: str) -> str | None:
             if failed:
                 ax.plot(failed, [limit * 30] * len(failed), "x", color=line.get_color(), ms=8)
         ax.axhline(limit, color="k", ls="--", lw=0.8)
+        if not is_numeric(axis.values):
+            ax.set_xticks(range(len(axis.values)), [fmt(v) for v in axis.values])
         ax.set_yscale("log")
         if is_log(axis.values):
             ax.set_xscale("log")
@@ -176,8 +205,8 @@ def heatmap_figure(table: list[dict], a: Axis, b: Axis, challenge: str) -> str |
                 if np.isfinite(grid[i, j]):
                     ax.text(j, i, "fail" if grid[i, j] >= 1e3 else f"{grid[i, j]:.2g}", ha="center", va="center",
                             fontsize=6)
-        ax.set_xticks(range(len(a.values)), [f"{v:.3g}" for v in a.values], fontsize=7)
-        ax.set_yticks(range(len(b.values)), [f"{v:.3g}" for v in b.values], fontsize=7)
+        ax.set_xticks(range(len(a.values)), [fmt(v, 3) for v in a.values], fontsize=7)
+        ax.set_yticks(range(len(b.values)), [fmt(v, 3) for v in b.values], fontsize=7)
         ax.set_xlabel(a.label, fontsize=8)
         ax.set_ylabel(b.label, fontsize=8)
         ax.set_title(entrant, fontsize=9)
@@ -212,7 +241,7 @@ def page(spec: Spec, records: list[dict]) -> str:
              "<h2 id='breaking'>Breaking points</h2><table><tr><th>challenge</th><th>axis</th><th>entrant</th>"
              "<th>breaking point</th><th>median badness per value</th></tr>"]
     for bp in breaking_points(spec, records):
-        bads = ", ".join(f"{v:.3g}: {'fail' if not math.isfinite(b) else format(b, '.2g')}"
+        bads = ", ".join(f"{fmt(v, 3)}: {'fail' if not math.isfinite(b) else format(b, '.2g')}"
                          for v, b in zip(bp["values"], bp["badness"]))
         parts.append(f"<tr><td>{bp['challenge']}</td><td>{html.escape(bp['axis'])}</td>"
                      f"<td class='name'>{html.escape(bp['entrant'])}</td><td>{html.escape(bp['text'])}</td>"
