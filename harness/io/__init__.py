@@ -20,7 +20,8 @@ concern; every public name is re-exported here (``from harness.io import X``):
 - :mod:`harness.io.encode`: :func:`write_mute_copy` removes the soundtrack
   by copying the video packets bit for bit (what a contest hands to
   candidates); :func:`write_video` encodes H.264 or HEVC (+ AAC) videos the way a
-  phone records them, for synthetic contests and tests;
+  phone records them (constant quality, or a constant bit-rate cap scaled to the
+  frame by :func:`bitrate_at_size`), for synthetic contests and tests;
 - :mod:`harness.io.prefetch`: :func:`read_ahead` decodes ahead of the
   caller in a background thread, into a queue bounded in items and bytes.
 
@@ -39,8 +40,8 @@ CPUs are possible). How *encoding* is made reproducible is said in
 """
 
 from harness.io.audio import AAC_RATES_HZ, SOUNDFILE_SUFFIXES, AudioTrack, read_audio
-from harness.io.encode import (DEFAULT_X264_THREADS, VIDEO_CODECS, VIDEO_TIMESCALE_HZ, X264_PRESETS, write_mute_copy,
-                               write_video)
+from harness.io.encode import (DEFAULT_X264_THREADS, VIDEO_CODECS, VIDEO_TIMESCALE_HZ, X264_PRESETS, bitrate_at_size,
+                               write_mute_copy, write_video)
 from harness.io.frames import iter_frames
 from harness.io.probing import AudioInfo, VideoInfo, frame_times_s, probe
 from harness.io.prefetch import read_ahead
@@ -59,4 +60,4 @@ from harness.io.probing import (_audio_infos, _check_complete, _display_rotation
 __all__ = ["AAC_RATES_HZ", "DEFAULT_X264_THREADS", "SOUNDFILE_SUFFIXES", "VIDEO_CODECS", "VIDEO_TIMESCALE_HZ",
            "X264_PRESETS",
            "AudioInfo", "AudioTrack", "VideoInfo", "frame_times_s", "iter_frames", "probe", "read_audio",
-           "read_ahead", "write_mute_copy", "write_video"]
+           "read_ahead", "bitrate_at_size", "write_mute_copy", "write_video"]

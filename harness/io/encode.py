@@ -58,6 +58,8 @@ X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium"
 #: The video encoders :func:`write_video` drives: H.264 (x264), as most phones record, and HEVC (x265), as
 #: recent phones do by default.
 VIDEO_CODECS = ("libx264", "libx265")
+#: The frame a bit-rate cap is stated for (:func:`bitrate_at_size`): the SURVISHNO phone's 1080x1920.
+BITRATE_REFERENCE_PIXELS = 1080 * 1920
 
 
 @contextlib.contextmanager
@@ -144,7 +146,7 @@ def _exact_fps(fps_hz) -> Fraction:
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: float | Fraction, *,
                 audio: np.ndarray | None = None, audio_rate_hz: int = 48000, audio_bitrate: int = 128000,
                 crf: int = 18, preset: str = "medium", threads: int | None = None, rotation_deg: int = 0,
-                times_s: np.ndarray | None = None, codec: str = "libx264",
+                times_s: np.ndarray | None = None, codec: str = "libx264", bitrate_bps: int = 0,
                 progress: Callable[[Iterable], Iterable] | None = None) -> Path:
     """Encode frames (and a soundtrack) into an H.264 (or HEVC)/AAC video, the way a phone records one.
 
@@ -189,6 +191,10 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         x264 constant rate factor (0 lossless... 18 visually lossless... 51).
     preset : str
         x264 preset (``ultrafast`` ... ``veryslow``).
+    bitrate_bps : int
+        0: constant quality (``crf``). Otherwise a phone's constant bit-rate cap, bit/s: average bit rate
+        ``b`` with a VBV of the same ``maxrate`` and a one-second ``bufsize`` (``crf`` is then unused); the
+        stream's rate is the cap within a few per cent (less on a video too short for the rate control).
     threads : int, optional
         x264 threads; None is :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
     times_s : ndarray, optional
@@ -232,6 +238,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         raise ValueError(f"preset must be one of {X264_PRESETS}, not {preset!r}")
     if not 0 <= crf <= 51:
         raise ValueError(f"crf must be within 0..51, not {crf}")
+    if bitrate_bps < 0:
+        raise ValueError(f"bitrate_bps must be 0 (crf) or a positive bit rate, not {bitrate_bps}")
     if rotation_deg not in (0, 90, 180, 270):
         raise ValueError(f"rotation_deg must be 0, 90, 180 or 270, not {rotation_deg}")
     turns = rotation_deg // 90
@@ -262,7 +270,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 if pts is not None:
                     video.codec_context.time_base = Fraction(1, VIDEO_TIMESCALE_HZ)
-                video.options = {"crf": str(crf), "preset": preset,
+                video.options = {**_rate_options(crf, bitrate_bps), "preset": preset,
                                  **(_x264_determinism_options() if codec == "libx264" else
                                     {"x265-params": f"log-level=error:open-gop=0:frame-threads=1:"
                                                     f"pools={int(threads or DEFAULT_X264_THREADS)}"})}
@@ -288,6 +296,25 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         if feed is not None:
             feed.close()
     return path
+
+
+def bitrate_at_size(bitrate_bps: float, width_px: int, height_px: int) -> int:
+    """A bit-rate cap stated for a 1080x1920 frame, scaled to a ``width_px`` x ``height_px`` one by pixel count.
+
+    A phone's encoder spends its bits per pixel: 8 Mbit/s at 1080x1920 is the same compression as
+    8 Mbit/s * (128 * 228) / (1080 * 1920) at 128x228. 0 stays 0 (no cap).
+    """
+    if bitrate_bps <= 0:
+        return 0
+    return max(1, int(round(bitrate_bps * width_px * height_px / BITRATE_REFERENCE_PIXELS)))
+
+
+def _rate_options(crf: int, bitrate_bps: int) -> dict[str, str]:
+    """The encoder's rate-control options: constant quality, or a constant bit rate held by the VBV."""
+    if bitrate_bps <= 0:
+        return {"crf": str(crf)}
+    rate = str(int(bitrate_bps))
+    return {"b": rate, "maxrate": rate, "bufsize": rate}
 
 
 @functools.lru_cache(maxsize=1)

@@ -32,7 +32,8 @@ from harness.conventions import (SCAN_DIRECTIONS, SURVISHNO_AUDIO_LAG_S, SURVISH
                                  check_stored_rotation, mean_speed_over_frames_hz)
 from harness.synth import camera, phone, zebra
 from harness.synth.c1_render import FanRenderer, blade_edges_rev
-from harness.synth.speed_profile import AngleLaw, drill_knots
+from harness.synth.lens import Lens, frame_lens
+from harness.synth.speed_profile import AngleLaw, drill_knots, trigger_knots
 
 #: The paper's frame: 1080 columns (scanned) by 1920 rows, portrait.
 FULL_WIDTH_PX, FULL_HEIGHT_PX = 1080, 1920
@@ -59,8 +60,10 @@ class C1Params:
     scan_direction: str = "rtl"
     duration_s: float = 40.5
     exposure_s: float = 0.00025
+    exposure_subsamples: int = 0  # sub-exposures integrating a column's exposure; 0: one per 2 ms (c1_render)
     video_crf: int = 18
     video_preset: str = "faster"
+    video_bitrate_bps: int = 0  # constant bit-rate cap at 1080x1920 (harness.io.bitrate_at_size); 0: video_crf
     # rotor geometry (radii relative to the rotor radius)
     n_blades: int = 10
     n_holes: int = 6
@@ -100,6 +103,16 @@ class C1Params:
     theta0_rev: float = 0.0
     ripple_rel: float = 0.007
     ripple_phase_rev: float = 0.15
+    # the drill: a torque ripple at the motor's frequency (motor_ratio periods per rotor turn), and a hand's
+    # trigger transients (a V-shaped dip of trigger_dip_rel of the speed at trigger_accel_hz_per_s, every
+    # trigger_period_s from trigger_start_s; speed_profile.trigger_knots); 0: off
+    motor_ripple_rel: float = 0.0
+    motor_ratio: float = 12.0
+    motor_phase_rev: float = 0.0
+    trigger_accel_hz_per_s: float = 0.0
+    trigger_dip_rel: float = 0.4
+    trigger_period_s: float = 1.0
+    trigger_start_s: float = 1.5
     # rotation centre: orbit phase-locked to theta, amplitude orbit_px (omega / orbit_ref_hz)^2, capped;
     # an x shift with the speed (torque reaction: steps at regime changes); a slow y drift (support sagging)
     orbit_px: float = 2.0
@@ -115,6 +128,11 @@ class C1Params:
     roll_rms_deg: float = 0.0
     roll_band_hz: tuple[float, float] = (0.5, 5.0)
     background: str = "plain"
+    # lens distortion (harness.synth.lens): Brown's radial k1, k2 about the principal point lens_centre_rel
+    # (relative to the frame size), radii normalised by the frame's half-diagonal; 0: a perfect lens
+    lens_k1: float = 0.0
+    lens_k2: float = 0.0
+    lens_centre_rel: tuple[float, float] = (0.5, 0.5)
     # mains flicker (harness.synth.lighting): the light pulses at flicker_hz by flicker_depth of its mean
     flicker_hz: float = 100.0
     flicker_depth: float = 0.0
@@ -153,6 +171,10 @@ class C1Params:
             raise ValueError(f"background must be one of {BACKGROUNDS}, not {self.background!r}")
         if not 0.0 <= self.flicker_depth <= 1.0:
             raise ValueError(f"flicker_depth must be within [0, 1], not {self.flicker_depth}")
+        if not 0.0 <= self.trigger_dip_rel <= 1.0 or self.trigger_accel_hz_per_s < 0 or self.trigger_period_s <= 0:
+            raise ValueError("need trigger_dip_rel within [0, 1], trigger_accel_hz_per_s >= 0, trigger_period_s > 0")
+        if self.motor_ratio <= 0 or self.exposure_subsamples < 0 or self.exposure_s < 0 or self.video_bitrate_bps < 0:
+            raise ValueError("need motor_ratio > 0 and exposure_s, exposure_subsamples, video_bitrate_bps >= 0")
         if self.n_blades < 1 or self.n_holes < 0 or self.zebra_marks < 2:
             raise ValueError("need n_blades >= 1, n_holes >= 0 and zebra_marks >= 2")
         if not (self.f_fr_hz > 0 and self.f_sh_hz > 0 and self.duration_s > 0):
@@ -338,10 +360,21 @@ def params_for(preset: str = "survishno2019", *, scale: float | None = None,
     return params
 
 
+def speed_knots(params: C1Params) -> tuple[tuple[float, float], ...]:
+    """The knots of the piecewise-linear speed: ``speed_knots`` with the trigger transients added."""
+    knots = tuple(tuple(k) for k in params.speed_knots)
+    if params.trigger_accel_hz_per_s <= 0:
+        return knots
+    return trigger_knots(knots, params.trigger_accel_hz_per_s, params.trigger_dip_rel, params.trigger_period_s,
+                         params.trigger_start_s, params.n_frames / params.f_fr_hz)
+
+
 def angle_law(params: C1Params) -> AngleLaw:
     """The exact angle law ``theta_rev(t_s)`` (vectorised, signed; ``.speed_hz(t)`` is its derivative)."""
-    return AngleLaw(knots=tuple(tuple(k) for k in params.speed_knots), theta0_rev=params.theta0_rev,
-                    ripple_rel=params.ripple_rel, ripple_phase_rev=params.ripple_phase_rev)
+    return AngleLaw(knots=speed_knots(params), theta0_rev=params.theta0_rev,
+                    ripple_rel=params.ripple_rel, ripple_phase_rev=params.ripple_phase_rev,
+                    motor_rel=params.motor_ripple_rel, motor_ratio=params.motor_ratio,
+                    motor_phase_rev=params.motor_phase_rev)
 
 
 def centre_law(params: C1Params) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
@@ -367,12 +400,17 @@ def camera_law(params: C1Params, seed: int) -> camera.CameraMotion:
                                 (params.width_px / 2.0, params.height_px / 2.0), seed)
 
 
+def lens_law(params: C1Params) -> Lens:
+    """The lens' radial distortion of ``params`` (``.distort(x, y)``: where an undistorted point is seen)."""
+    return frame_lens(params.lens_k1, params.lens_k2, params.lens_centre_rel, params.width_px, params.height_px)
+
+
 def renderer(params: C1Params, seed: int) -> FanRenderer:
     """The frame renderer of ``params`` (``.frame(j)`` gives frame ``j`` as uint8 RGB)."""
     law = angle_law(params)
     return FanRenderer(params, law, law.speed_hz, centre_law(params), seed,
                        phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed),
-                       camera=camera_law(params, seed))
+                       camera=camera_law(params, seed), lens=lens_law(params))
 
 
 def tape_widths_rev(params: C1Params, seed: int) -> np.ndarray:
@@ -427,6 +465,9 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
     _csv(truth_dir / "C1_angle.csv", "t,theta_rev", [t_ms, law(t_ms)], ["%.3f", "%.12f"])
     motion = camera_law(params, seed)
     cx, cy = motion.to_image(*centre_law(params)(t), t)
+    lens = lens_law(params)
+    if lens.distorts:  # where the centre is seen, through the lens
+        cx, cy = lens.distort(cx, cy)
     _csv(truth_dir / "C1_centre.csv", "j,t,x_px,y_px", [j, t, cx, cy], ["%d", "%.9f", "%.6f", "%.6f"])
     _csv(truth_dir / "C1_camera.csv", "j,t,shift_x_px,shift_y_px,roll_deg,roll_rate_hz",
          [j, t, motion.shift_x_px(t), motion.shift_y_px(t), np.degrees(motion.roll_rad(t)),
@@ -442,10 +483,12 @@ def write_truth(params: C1Params, seed: int, truth_dir: Path, *, edge_times_s: n
         "zebra_edge_count": int(edge_times_s.size),
         "zebra_rising_edge_count": int(np.count_nonzero(level == 1)),
         "blade_edges_rev_at_0.8R": {"ccw": [float(a) for a in ccw], "cw": [float(a) for a in cw]},
-        "angle_law": "theta = theta0 + ripple_rel/(2 pi) sin(2 pi (theta0 + ripple_phase_rev)), "
-                     "theta0 = integral of the piecewise-linear speed_knots",
+        "angle_law": "theta = theta0 + ripple_rel/(2 pi) sin(2 pi (theta0 + ripple_phase_rev)) "
+                     "+ motor_ripple_rel/(2 pi motor_ratio) sin(2 pi (motor_ratio theta0 + motor_phase_rev)), "
+                     "theta0 = integral of the piecewise-linear speed_knots with the trigger transients added",
+        "speed_knots_with_triggers": [list(k) for k in speed_knots(params)],
         "centre_track": "truth/C1_centre.csv (centre at the frame time t_j, image px, y down, the camera's "
-                        "motion included)",
+                        "motion and the lens distortion included: where it is seen)",
         "camera_track": "truth/C1_camera.csv (the camera's shift, px, and roll, degrees counter-clockwise as "
                         "displayed, about the frame's centre, at t_j; the roll adds roll_rate_hz to every "
                         "apparent angular speed; ias_hz is the fan's own)",
@@ -485,7 +528,8 @@ def generate(params: C1Params, *, seed: int, video_path: Path, truth_dir: Path,
     times = phone.frame_times_s(params.n_frames, params.f_fr_hz, params.frame_jitter_s, seed)
     io.write_video(video_path, frames(params, seed, progress), params.f_fr_hz, audio=audio,
                    audio_rate_hz=params.audio_rate_hz, crf=params.video_crf, preset=params.video_preset,
-                   rotation_deg=params.stored_rotation_deg, times_s=times if params.frame_jitter_s > 0 else None)
+                   rotation_deg=params.stored_rotation_deg, times_s=times if params.frame_jitter_s > 0 else None,
+                   bitrate_bps=io.bitrate_at_size(params.video_bitrate_bps, params.width_px, params.height_px))
     write_truth(params, seed, truth_dir, edge_times_s=edge_times, widths_rev=widths)
     return {"f_fr_hz": float(params.f_fr_hz), "audio_lag_s": float(params.audio_lag_s),
             "zebra_marks": int(params.zebra_marks)}

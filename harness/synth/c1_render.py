@@ -14,14 +14,20 @@ rotor's bounding box, at its column's exposure time ``t_ij`` (rolling shutter,
 ``docs/conventions.md``), is taken to the rotor plane about the rotation
 centre at that time (undoing the perspective ellipse), its angle is reduced by
 ``theta(t_ij)`` and the texture is sampled there with :func:`cv2.remap`.
-An exposure time smears the texture along the angle (a box of
-``|omega| * exposure_s`` rev, the camera's roll rate included; the camera's
-shift during an exposure, below 0.2 px for 10 px RMS at 8 Hz and 1/4000 s, is
-not smeared). A hand-held camera (:mod:`harness.synth.camera`) moves the whole
+``t_ij`` is the middle of the column's exposure. An exposure smears the texture
+along the angle (a box of ``|omega| * exposure_s`` rev, the camera's roll rate
+included); a long one is cut into sub-exposures (one per 2 ms unless
+``exposure_subsamples`` says), each rendered at its own time with its own
+smear and averaged, so that the rotation centre's and the camera's motion and
+a changing speed within the exposure are integrated too (a short exposure is
+one sub-exposure: the camera's shift during 1/4000 s, below 0.2 px for 10 px
+RMS at 8 Hz, is not smeared). A hand-held camera (:mod:`harness.synth.camera`) moves the whole
 scene at each column's time: the rotation centre and, with the checker
 background, the static strips above and below the rotor; its roll turns the
 rotor's apparent angle as well. Lighting, autofocus blur, sensor noise and
-8-bit quantisation are applied last.
+8-bit quantisation are applied last. A lens distortion
+(:mod:`harness.synth.lens`) is applied by inverse mapping: every output pixel
+is rendered at its undistorted position, at its own (output) column's time.
 """
 
 from __future__ import annotations
@@ -41,6 +47,20 @@ TEXTURE_DR_PX = 0.5
 AA_PX = 1.0
 #: The checker background's grey (8-bit DN, RGB).
 GREY_RGB = (120.0, 120.0, 118.0)
+#: Longest sub-exposure when ``exposure_subsamples`` is 0 (auto), s: at most 0.03 rev at 14 rev/s.
+SUB_EXPOSURE_S = 0.002
+
+
+def exposure_subsamples(p) -> int:
+    """Sub-exposures a column's exposure is integrated with: ``p.exposure_subsamples``, or one per 2 ms."""
+    if p.exposure_subsamples > 0:
+        return int(p.exposure_subsamples)
+    return max(1, int(np.ceil(p.exposure_s / SUB_EXPOSURE_S - 1e-9)))
+
+
+def sub_exposure_offsets_s(exposure_s: float, n: int) -> np.ndarray:
+    """Middles of ``n`` equal sub-exposures relative to the exposure's middle, s (``[0.0]`` for one)."""
+    return exposure_s * ((np.arange(n) + 0.5) / n - 0.5)
 
 
 def _coverage(sd_px: np.ndarray) -> np.ndarray:
@@ -160,10 +180,12 @@ class FanRenderer:
         The frame times ``t_j``; ``j / f_fr_hz`` if None.
     camera : harness.synth.camera.CameraMotion, optional
         The camera's motion; a still camera if None.
+    lens : harness.synth.lens.Lens, optional
+        The lens' radial distortion; a perfect lens if None.
     """
 
     def __init__(self, p, theta_rev, speed_hz, centre_px, seed: int, frame_times_s: np.ndarray | None = None,
-                 camera=None):
+                 camera=None, lens=None):
         self.p = p
         #: frame times t_j (s): j / f_fr unless the phone's are irregular
         self.t_frames = (np.arange(p.n_frames) / p.f_fr_hz if frame_times_s is None
@@ -172,7 +194,9 @@ class FanRenderer:
         self.speed_hz = speed_hz
         self.centre_px = centre_px
         self.camera = camera if camera is not None and camera.moves else None
-        self._pose, self._pose_frame = None, None
+        self._pose, self._pose_key = None, None
+        self.lens = lens if lens is not None and lens.distorts else None
+        self.n_sub = exposure_subsamples(p)
         self.seed = int(seed)
         texture = rotor_texture(p)
         self.n_ang = texture.shape[1] - 1
@@ -189,6 +213,13 @@ class FanRenderer:
             ox, oy = self.camera.centre_px
             self.camera_reach_px = self.camera.reach_px(t_all, np.hypot(ox, oy)) + 1.0
             reach += self.camera.reach_px(t_all, np.hypot(cx0 - ox, cy0 - oy) + reach) + 1.0
+        if self.lens is not None:
+            corner = max(np.hypot(x - self.lens.centre_px[0], y - self.lens.centre_px[1])
+                         for x in (0, p.width_px) for y in (0, p.height_px))
+            self.lens.check_monotonic(corner)
+            lx, ly = self.lens.centre_px
+            reach += self.lens.reach_px(np.hypot(abs(cx0 - lx) + reach, abs(cy0 - ly) + reach +
+                                                 abs(p.drift_y_px_per_s) * p.duration_s)) + 1.0
         y_lo = cy0 - reach - max(0.0, -p.drift_y_px_per_s * p.duration_s)
         y_hi = cy0 + reach + max(0.0, p.drift_y_px_per_s * p.duration_s)
         self.x0, self.x1 = max(0, int(np.floor(cx0 - reach))), min(p.width_px, int(np.ceil(cx0 + reach)) + 1)
@@ -197,6 +228,12 @@ class FanRenderer:
         self.ys = np.arange(self.y0, self.y1, dtype=np.float32)[:, None]
         self.scan = scan_index(p.width_px, p.scan_direction)[self.x0:self.x1]
         self.m_inv = np.linalg.inv(ellipse_matrix(p)).astype(np.float32)
+        if self.lens is not None:  # every output pixel's undistorted position (the frame's, and the box's)
+            gx, gy = np.meshgrid(np.arange(p.width_px, dtype=float), np.arange(p.height_px, dtype=float))
+            ux, uy = self.lens.undistort(gx, gy)
+            self.lens_x, self.lens_y = ux.astype(np.float32), uy.astype(np.float32)
+            self.box_ux = self.lens_x[self.y0:self.y1, self.x0:self.x1]
+            self.box_uy = self.lens_y[self.y0:self.y1, self.x0:self.x1]
         # fixed lighting over the box: a gentle gradient
         gx = (self.xs - cx0)[None, :] / p.rotor_radius_px
         gy = (self.ys - cy0) / p.rotor_radius_px
@@ -210,29 +247,32 @@ class FanRenderer:
         #: the bands of rows the scene's pattern can reach through the camera (the rest is uniform black);
         #: under a flickering light the whole frame, whose columns are lit differently
         self.flickers = p.flicker_depth > 0 and p.flicker_hz > 0
-        self.scene_bands: list[slice] = [slice(0, p.height_px)] if self.flickers else []
-        if self.scene is not None and not self.flickers:
+        whole = self.flickers or (self.lens is not None and self.scene is not None)
+        self.scene_bands: list[slice] = [slice(0, p.height_px)] if whole else []
+        if self.scene is not None and not whole:
             marked = np.any(self.scene != self.scene[0, 0], axis=(1, 2))
             pad = int(np.ceil(self.camera_reach_px)) + 2 + int(np.ceil(3 * p.autofocus_sigma_px))
             grown = np.convolve(marked, np.ones(2 * pad + 1), mode="same") > 0
             edges = np.flatnonzero(np.diff(np.concatenate([[0], grown.astype(int), [0]])))
             self.scene_bands = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
 
-    def camera_pose(self, j: int):
-        """The camera's pose at the exposure time of every column of frame ``j`` (computed once per frame)."""
-        if self._pose_frame != j:
+    def camera_pose(self, j: int, offset_s: float = 0.0):
+        """The camera's pose at the exposure time of every column of frame ``j``, plus ``offset_s`` (a
+        sub-exposure's), computed once per frame and offset."""
+        if self._pose_key != (j, offset_s):
             p = self.p
-            self._pose = self.camera.pose(self.t_frames[j] + scan_index(p.width_px, p.scan_direction) / p.f_sh_hz)
-            self._pose_frame = j
+            t = self.t_frames[j] + scan_index(p.width_px, p.scan_direction) / p.f_sh_hz
+            self._pose = self.camera.pose(t + offset_s if offset_s else t)
+            self._pose_key = (j, offset_s)
         return self._pose
 
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure times of the box's columns in frame ``j``."""
         return self.t_frames[j] + self.scan / self.p.f_sh_hz
 
-    def _texture_for(self, speed_hz: float) -> np.ndarray:
-        """The 8-bit texture over two turns, smeared along the angle by the exposure (odd box, cached)."""
-        k = int(round(abs(speed_hz) * self.p.exposure_s * self.n_ang))
+    def _texture_for(self, speed_hz: float, exposure_s: float) -> np.ndarray:
+        """The 8-bit texture over two turns, smeared along the angle by an exposure (odd box, cached)."""
+        k = int(round(abs(speed_hz) * exposure_s * self.n_ang))
         k = k + 1 - k % 2
         if k not in self._blurred:
             body = self.texture_u8
@@ -256,17 +296,32 @@ class FanRenderer:
         return float(level * p.autofocus_sigma_px)
 
     def rotor_box(self, j: int) -> np.ndarray:
-        """The rotor's bounding box in frame ``j`` before lighting, blur and noise: uint8 (h, w, 3).
+        """The rotor's bounding box in frame ``j`` before lighting, blur and noise: (h, w, 3), uint8 for one
+        sub-exposure, float32 (their mean) for several."""
+        if self.n_sub == 1:
+            return self.rotor_box_at(j, 0.0, self.p.exposure_s)
+        offsets = sub_exposure_offsets_s(self.p.exposure_s, self.n_sub)
+        acc = np.zeros((self.y1 - self.y0, self.x1 - self.x0, 3), np.float32)
+        for offset in offsets:
+            acc += self.rotor_box_at(j, float(offset), self.p.exposure_s / self.n_sub)
+        acc *= np.float32(1.0 / self.n_sub)
+        return acc
+
+    def rotor_box_at(self, j: int, offset_s: float, exposure_s: float) -> np.ndarray:
+        """The rotor's bounding box in frame ``j`` seen by an exposure of ``exposure_s`` centred ``offset_s``
+        after each column's time: uint8 (h, w, 3).
 
         The pixel angle comes from :func:`cv2.cartToPolar` (error below 1e-2 degree, i.e. below
         0.08 px at the rim of the full-scale rotor).
         """
         t = self.column_times_s(j)
+        if offset_s:
+            t = t + offset_s
         theta = self.theta_rev(t)
         cx, cy = self.centre_px(t)
         mi = self.m_inv
         if self.camera is not None:  # rotor plane = M^-1 R(-roll) (image offset): per column
-            pose = self.camera_pose(j)
+            pose = self.camera_pose(j, offset_s)
             pose = type(pose)(pose.shift_x_px[self.x0:self.x1], pose.shift_y_px[self.x0:self.x1],
                               pose.roll_rad[self.x0:self.x1], pose.centre_px)
             cx, cy = pose.to_image(cx, cy)
@@ -274,8 +329,12 @@ class FanRenderer:
             c, s = np.cos(psi).astype(np.float32), np.sin(psi).astype(np.float32)
             mi = [[(mi[0, 0] * c - mi[0, 1] * s)[None, :], (mi[0, 0] * s + mi[0, 1] * c)[None, :]],
                   [(mi[1, 0] * c - mi[1, 1] * s)[None, :], (mi[1, 0] * s + mi[1, 1] * c)[None, :]]]
-        dx = (self.xs - cx).astype(np.float32)[None, :]
-        dy = (cy.astype(np.float32)[None, :] - self.ys)  # y up
+        if self.lens is None:
+            dx = (self.xs - cx).astype(np.float32)[None, :]
+            dy = (cy.astype(np.float32)[None, :] - self.ys)  # y up
+        else:  # each pixel at its undistorted position, at its own column's time
+            dx = self.box_ux - cx.astype(np.float32)[None, :]
+            dy = cy.astype(np.float32)[None, :] - self.box_uy
         vx = mi[0][0] * dx + mi[0][1] * dy
         vy = mi[1][0] * dx + mi[1][1] * dy
         r, phi = cv2.cartToPolar(vx, vy)
@@ -287,7 +346,7 @@ class FanRenderer:
         t_mid = t[len(t) // 2]
         apparent_hz = self.speed_hz(t_mid) + (0.0 if self.camera is None else
                                               self.camera.roll_rad.rate(t_mid) / (2 * np.pi))
-        tex = self._texture_for(float(apparent_hz))
+        tex = self._texture_for(float(apparent_hz), exposure_s)
         black = tuple(float(c) for c in self.p.black_rgb)
         return cv2.remap(tex, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=black)
 
@@ -326,14 +385,26 @@ class FanRenderer:
         if self.scene is None:
             band = np.empty((rows.stop - rows.start, p.width_px, 3), np.float32)
             band[:] = np.asarray(p.black_rgb, np.float32)
-        elif self.camera is None:
+        elif self.camera is None and self.lens is None:
             band = self.scene[rows].copy()
-        else:
-            xs = np.arange(p.width_px, dtype=np.float64)[None, :]
-            ys = np.arange(rows.start, rows.stop, dtype=np.float64)[:, None]
-            sx, sy = self.camera_pose(j).to_scene(xs, ys)
-            band = cv2.remap(self.scene, sx.astype(np.float32), sy.astype(np.float32), cv2.INTER_LINEAR,
+        elif self.camera is None:
+            band = cv2.remap(self.scene, self.lens_x[rows], self.lens_y[rows], cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_REPLICATE)
+        else:  # seen through the moving camera, averaged over the sub-exposures
+            if self.lens is None:
+                xs = np.arange(p.width_px, dtype=np.float64)[None, :]
+                ys = np.arange(rows.start, rows.stop, dtype=np.float64)[:, None]
+            else:
+                xs, ys = self.lens_x[rows].astype(np.float64), self.lens_y[rows].astype(np.float64)
+            offsets = sub_exposure_offsets_s(p.exposure_s, self.n_sub) if self.n_sub > 1 else [0.0]
+            band = None
+            for offset in offsets:
+                sx, sy = self.camera_pose(j, float(offset)).to_scene(xs, ys)
+                seen = cv2.remap(self.scene, sx.astype(np.float32), sy.astype(np.float32), cv2.INTER_LINEAR,
+                                 borderMode=cv2.BORDER_REPLICATE)
+                band = seen if band is None else band + seen
+            if len(offsets) > 1:
+                band *= np.float32(1.0 / len(offsets))
         if sigma_px > 0.05 and self.scene is not None:  # the band is padded with black beyond the blur's reach
             band = cv2.GaussianBlur(band, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
         if self.flickers:

@@ -127,6 +127,7 @@ class C2Params:
     # file
     stored_rotation_deg: int = 0
     frame_jitter_s: float = 0.0
+    video_bitrate_bps: int = 0  # constant bit-rate cap at 1080x1920 (harness.io.bitrate_at_size); 0: video_crf
     # mains flicker (harness.synth.lighting): the light pulses at flicker_hz by flicker_depth of its mean
     flicker_hz: float = 100.0
     flicker_depth: float = 0.0
@@ -729,7 +730,8 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
     io.write_video(video_path, frames, params.f_fr_hz, audio=soundtrack(params, seed=seed),
                    audio_rate_hz=params.audio_rate_hz, audio_bitrate=params.audio_bitrate, crf=params.video_crf,
                    preset=params.video_preset, rotation_deg=params.stored_rotation_deg,
-                   times_s=times if params.frame_jitter_s > 0 else None)
+                   times_s=times if params.frame_jitter_s > 0 else None,
+                   bitrate_bps=io.bitrate_at_size(params.video_bitrate_bps, params.width_px, params.height_px))
     write_truth(params, truth_dir, model)
     return {"f_fr_hz": params.f_fr_hz, "audio_lag_s": params.audio_lag_s,
             "modes_hz": {"direct": params.mode_direct_hz, "shadow": params.mode_shadow_hz}}

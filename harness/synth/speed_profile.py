@@ -12,7 +12,15 @@ is added as
 so that the instantaneous speed is ``omega0 (1 + ripple_rel cos(2 pi theta0 + phi))``:
 the relative ripple is ``ripple_rel`` at every speed, and vanishes when the rotor
 is still; the constant keeps ``theta(t_first) = theta0_rev`` (``t_first`` the first knot's time).
+A torque ripple at the driving motor's frequency (``motor_ratio`` pulses per
+rotor revolution: a gear ratio times the motor's torque pulses per turn) is a
+second such term, ``motor_rel / (2 pi m) [sin(2 pi m theta0 + phi_m) - ...]``, whose
+derivative adds ``omega0 motor_rel cos(2 pi m theta0 + phi_m)`` to the speed.
 Angles in revolutions, speeds in rev/s (signed, ``docs/conventions.md``).
+
+A hand on a drill's trigger (:func:`trigger_knots`) eases off and squeezes
+again: a V-shaped dip of the speed at a given acceleration, added to the knots
+(the speed stays piecewise linear, the angle exact).
 """
 
 from __future__ import annotations
@@ -37,12 +45,21 @@ class AngleLaw:
         Relative once-per-revolution speed fluctuation.
     ripple_phase_rev : float
         Its phase ``phi / (2 pi)``.
+    motor_rel : float
+        Relative speed fluctuation at the motor's frequency (``motor_ratio`` times the rotor's).
+    motor_ratio : float
+        Ripple periods per rotor revolution (> 0).
+    motor_phase_rev : float
+        Its phase ``phi_m / (2 pi)``.
     """
 
     knots: tuple[tuple[float, float], ...]
     theta0_rev: float = 0.0
     ripple_rel: float = 0.0
     ripple_phase_rev: float = 0.0
+    motor_rel: float = 0.0
+    motor_ratio: float = 1.0
+    motor_phase_rev: float = 0.0
 
     def __post_init__(self):
         t = np.array([k[0] for k in self.knots], dtype=float)
@@ -81,17 +98,25 @@ class AngleLaw:
 
     def __call__(self, t_s) -> np.ndarray:
         base = self.base_rev(t_s)
-        if self.ripple_rel == 0:
-            return base
-        phase = 2.0 * np.pi * self.ripple_phase_rev
-        ripple = np.sin(2.0 * np.pi * base + phase) - np.sin(2.0 * np.pi * self.theta0_rev + phase)
-        return base + self._amplitude_rev() * ripple
+        theta = base
+        if self.ripple_rel != 0:
+            phase = 2.0 * np.pi * self.ripple_phase_rev
+            ripple = np.sin(2.0 * np.pi * base + phase) - np.sin(2.0 * np.pi * self.theta0_rev + phase)
+            theta = base + self._amplitude_rev() * ripple
+        if self.motor_rel != 0:
+            m, phase = self.motor_ratio, 2.0 * np.pi * self.motor_phase_rev
+            motor = np.sin(2.0 * np.pi * m * base + phase) - np.sin(2.0 * np.pi * m * self.theta0_rev + phase)
+            theta = theta + self.motor_rel / (2.0 * np.pi * m) * motor
+        return theta
 
     def speed_hz(self, t_s) -> np.ndarray:
         """The exact instantaneous speed ``d theta / dt`` in rev/s."""
         base = self.base_rev(t_s)
         w0 = self.base_speed_hz(t_s)
-        return w0 * (1.0 + self.ripple_rel * np.cos(2.0 * np.pi * (base + self.ripple_phase_rev)))
+        gain = 1.0 + self.ripple_rel * np.cos(2.0 * np.pi * (base + self.ripple_phase_rev))
+        if self.motor_rel != 0:
+            gain = gain + self.motor_rel * np.cos(2.0 * np.pi * (self.motor_ratio * base + self.motor_phase_rev))
+        return w0 * gain
 
 
 def drill_knots(still_s: float, set_points_hz: Sequence[float], hold_s: Sequence[float],
@@ -128,3 +153,49 @@ def drill_knots(still_s: float, set_points_hz: Sequence[float], hold_s: Sequence
         t += float(hold)
         knots.append((t, float(w) * (1.0 + float(sag))))
     return tuple(knots)
+
+
+def trigger_knots(knots: Sequence[tuple[float, float]], accel_hz_per_s: float, dip_rel: float, period_s: float,
+                  start_s: float, end_s: float) -> tuple[tuple[float, float], ...]:
+    """Speed knots with a hand's trigger transients added: a V-shaped dip every ``period_s``.
+
+    At each event time ``t_e = start_s, start_s + period_s, ...`` (before ``end_s``) where the
+    fan turns, the speed loses ``dip_rel`` of its value ``w_e = omega(t_e)`` at the acceleration
+    ``accel_hz_per_s`` (rev/s^2) and regains it at the same rate: ``|w_e| dip_rel / accel`` s down,
+    as long up. The dips are added to the piecewise-linear speed, which stays piecewise linear (the
+    angle law stays exact); events whose dips would overlap the next are shortened to
+    ``period_s / 2`` each way (the same acceleration, a shallower dip).
+
+    Parameters
+    ----------
+    knots : sequence of (t_s, omega_hz)
+        The speed without transients.
+    accel_hz_per_s : float
+        Acceleration of the transients (> 0; 0 returns ``knots`` unchanged).
+    dip_rel : float
+        Relative speed lost at each transient (0..1).
+    period_s, start_s, end_s : float
+        Time between transients, first one, and the end of the video.
+
+    Returns
+    -------
+    tuple of (t_s, omega_hz)
+    """
+    knots = tuple((float(t), float(w)) for t, w in knots)
+    if accel_hz_per_s <= 0 or dip_rel <= 0 or period_s <= 0:
+        return knots
+    tk = np.array([k[0] for k in knots])
+    wk = np.array([k[1] for k in knots])
+    dips = []  # (t_start, t_bottom, t_end, delta_hz)
+    for t_e in np.arange(start_s, end_s, period_s):
+        w_e = float(np.interp(t_e, tk, wk))
+        half_s = min(abs(w_e) * dip_rel / accel_hz_per_s, 0.5 * period_s)
+        if half_s > 0:
+            dips.append((t_e, t_e + half_s, t_e + 2 * half_s, -np.sign(w_e) * accel_hz_per_s * half_s))
+    if not dips:
+        return knots
+    times = np.unique(np.concatenate([tk, np.array([d[:3] for d in dips]).ravel()]))
+    speed = np.interp(times, tk, wk)
+    for t0, t1, t2, delta in dips:
+        speed += np.interp(times, [t0, t1, t2], [0.0, delta, 0.0], left=0.0, right=0.0)
+    return tuple((float(t), float(w)) for t, w in zip(times, speed))
