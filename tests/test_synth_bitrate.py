@@ -1,0 +1,67 @@
+"""Phone-like compression: a constant bit-rate cap (x264 ABR held by its VBV), scaled to the frame by pixel count."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import av
+import numpy as np
+import pytest
+
+from harness import io
+from harness.synth import c1, c2
+
+
+def video_bitrate_bps(path) -> float:
+    """The video stream's mean bit rate: its packets' bytes over its duration."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        size, frames = 0, 0
+        for packet in container.demux(stream):
+            if packet.size:
+                size += packet.size
+                frames += 1
+        rate = float(stream.average_rate)
+    return 8.0 * size / (frames / rate)
+
+
+def test_a_cap_is_scaled_by_pixel_count():
+    assert io.bitrate_at_size(8_000_000, 1080, 1920) == 8_000_000
+    assert io.bitrate_at_size(8_000_000, 540, 960) == 2_000_000
+    assert io.bitrate_at_size(0, 128, 228) == 0
+
+
+@pytest.mark.parametrize("cap_bps", [8_000_000, pytest.param(20_000_000, marks=pytest.mark.slow)])
+def test_the_c1_streams_rate_is_its_cap(tmp_path, cap_bps):
+    """Two seconds of the tiny C1 video capped at 8 and 20 Mbit/s (at 1080x1920) have that rate within 10 %
+    (at 128x228 a 2 Mbit/s cap, 28 kbit/s, is below what x264 can reach and comes out 25 % over)."""
+    p = dataclasses.replace(c1.params_for("tiny", duration_s=2.0), video_bitrate_bps=cap_bps)
+    c1.generate(p, seed=0, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
+    target = io.bitrate_at_size(cap_bps, p.width_px, p.height_px)
+    assert video_bitrate_bps(tmp_path / "C1.mp4") == pytest.approx(target, rel=0.10)
+
+
+@pytest.mark.slow
+def test_the_c2_video_takes_the_cap_too(tmp_path):
+    p = dataclasses.replace(c2.params_for("tiny", duration_s=2.0), video_bitrate_bps=8_000_000)
+    c2.generate(p, seed=0, video_path=tmp_path / "C2.mp4", truth_dir=tmp_path)
+    target = io.bitrate_at_size(p.video_bitrate_bps, p.width_px, p.height_px)
+    assert video_bitrate_bps(tmp_path / "C2.mp4") == pytest.approx(target, rel=0.10)
+
+
+def test_a_cap_compresses_harder_than_crf_and_no_cap_is_crf(tmp_path):
+    """With no cap the encoder writes exactly what crf alone writes; a low cap loses detail crf 18 keeps."""
+    p = c1.params_for("tiny", duration_s=1.0)
+    frames = [c1.renderer(p, 0).frame(j) for j in range(0, 30, 3)]
+    plain = io.write_video(tmp_path / "plain.mp4", frames, 10.0, crf=18)
+    no_cap = io.write_video(tmp_path / "zero.mp4", frames, 10.0, crf=18, bitrate_bps=0)
+    assert plain.read_bytes() == no_cap.read_bytes()
+    capped = io.write_video(tmp_path / "capped.mp4", frames, 10.0, crf=18,
+                            bitrate_bps=io.bitrate_at_size(1_000_000, p.width_px, p.height_px))
+    errors = {}
+    for name, path in (("crf", plain), ("capped", capped)):
+        decoded = [image for _, _, image in io.iter_frames(path)]
+        errors[name] = np.sqrt(np.mean([(d.astype(float) - f) ** 2 for d, f in zip(decoded, frames)]))
+    assert errors["capped"] > 2 * errors["crf"]
+    with pytest.raises(ValueError, match="bitrate_bps"):
+        io.write_video(tmp_path / "bad.mp4", frames, 10.0, bitrate_bps=-1)
