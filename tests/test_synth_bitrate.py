@@ -65,3 +65,20 @@ def test_a_cap_compresses_harder_than_crf_and_no_cap_is_crf(tmp_path):
     assert errors["capped"] > 2 * errors["crf"]
     with pytest.raises(ValueError, match="bitrate_bps"):
         io.write_video(tmp_path / "bad.mp4", frames, 10.0, bitrate_bps=-1)
+
+
+def test_the_new_conditions_are_sweep_axes(tmp_path):
+    """A sweep spec takes every new knob as an axis (both challenges' bit-rate cap, C1's exposure, drill, lens)."""
+    from harness.synth.contest import with_knobs
+    from harness.sweep import spec
+
+    doc = {"preset": "tiny", "challenges": ["c1", "c2"], "entrants": ["c1_best"],
+           "axes": {"video_bitrate_bps": [2e6, 8e6], "c1.exposure_s": [0.004, 1 / 30],
+                    "c1.trigger_accel_hz_per_s": [0, 50], "c1.motor_ripple_rel": [0.1], "c1.lens_k1": [-0.1, 0.1]},
+           "grid": "each"}
+    parsed = spec.parse(doc, "spec.toml", tmp_path)
+    assert {a.label for a in parsed.axes_of("c2")} == {"video_bitrate_bps"}
+    assert [a.values for a in parsed.axes if a.knob == "video_bitrate_bps"] == [(2_000_000, 8_000_000)]
+    p = with_knobs(c1.params_for("tiny"), {"video_bitrate_bps": 2e6, "lens_k1": -0.1, "trigger_accel_hz_per_s": 50})
+    assert (p.video_bitrate_bps, p.lens_k1) == (2_000_000, -0.1)
+    assert c1.speed_knots(p) != tuple(p.speed_knots)

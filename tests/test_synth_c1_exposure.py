@@ -6,6 +6,7 @@ import dataclasses
 
 import cv2
 import numpy as np
+import pandas as pd
 import pytest
 from test_synth_c1 import decoded_frame
 
@@ -124,3 +125,20 @@ def test_more_sub_exposures_converge_to_the_automatic_count():
     assert np.sqrt(np.mean((box[1] - box[0]) ** 2)) < 1.0
     assert np.abs(box[1] - box[0]).max() < 12.0
     assert np.sqrt(np.mean((box[2] - box[0]) ** 2)) > np.sqrt(np.mean((box[1] - box[0]) ** 2))
+
+
+@pytest.mark.slow
+def test_a_thirtieth_of_a_second_degrades_the_single_frame_baseline(tmp_path):
+    """At 1/30 s only smeared singular features are left: ``c1_single_frame``'s E on the tiny preset goes from
+    1e-5 (the preset's 0.25 ms) to 1.7e-2 (docs/benchmarks.md); below 2 % still, so no baseline breaks on
+    exposure alone within a frame period."""
+    from solvers import c1_single_frame
+
+    p = dataclasses.replace(c1.params_for("tiny"), exposure_s=1.0 / 30.0)
+    c1.generate(p, seed=0, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
+    c1_single_frame.solve_c1(tmp_path / "C1.mp4", tmp_path)
+    est, truth = pd.read_csv(tmp_path / "C1.csv"), pd.read_csv(tmp_path / "C1_frames.csv")
+    n = min(len(est), len(truth))
+    t, ref = truth.t.to_numpy()[:n], truth.ias_hz.to_numpy()[:n]
+    e = np.trapezoid((np.abs(est.ias_hz.to_numpy()[:n]) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
+    assert e > 2e-3
