@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
+from c1_conditions import baseline_e
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_synth_c1 import blade_edge_residuals_rev, decoded_frame
@@ -114,13 +115,4 @@ def test_decoded_blade_edges_follow_the_drills_law(drilled):
 def test_strong_trigger_transients_break_the_recursive_baseline(tmp_path):
     """A hand's trigger at 50 rev/s^2 (40 % dips every second) on the tiny preset: ``c1_recursive``'s tracking
     filter lags the transients, its E passes 2 % (1e-5 % without them, docs/benchmarks.md)."""
-    from solvers import c1_recursive
-
-    p = dataclasses.replace(c1.params_for("tiny"), trigger_accel_hz_per_s=50.0)
-    c1.generate(p, seed=0, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
-    c1_recursive.solve_c1(tmp_path / "C1.mp4", tmp_path)
-    est, truth = pd.read_csv(tmp_path / "C1.csv"), pd.read_csv(tmp_path / "C1_frames.csv")
-    n = min(len(est), len(truth))
-    t, ref = truth.t.to_numpy()[:n], truth.ias_hz.to_numpy()[:n]
-    e = np.trapezoid((np.abs(est.ias_hz.to_numpy()[:n]) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
-    assert e > 0.02
+    assert baseline_e("c1_recursive", tmp_path, trigger_accel_hz_per_s=50.0) > 0.02

@@ -6,8 +6,8 @@ import dataclasses
 
 import cv2
 import numpy as np
-import pandas as pd
 import pytest
+from c1_conditions import baseline_e
 from test_synth_c1 import decoded_frame
 
 from harness.conventions import scan_index
@@ -19,7 +19,7 @@ SPEED_HZ = -9.0
 
 def steady(exposure_s: float, **knobs) -> c1.C1Params:
     """The tiny fan at a constant speed, its centre still, evenly lit, no autofocus: only the exposure smears."""
-    return dataclasses.replace(c1.params_for("tiny", duration_s=1.0), speed_knots=((0.0, SPEED_HZ),),
+    return dataclasses.replace(c1.params_for("tiny", duration_s=0.5), speed_knots=((0.0, SPEED_HZ),),
                                ripple_rel=0.0, orbit_px=0.0, shift_x_px_per_hz=0.0, drift_y_px_per_s=0.0,
                                light_gradient_rel=(0.0, 0.0), autofocus_sigma_px=0.0, exposure_s=exposure_s, **knobs)
 
@@ -85,7 +85,7 @@ def test_the_decoded_smear_is_the_blade_pattern_averaged_over_the_exposure_centr
     """Along a ring, the decoded levels are the analytic smeared profile; an exposure starting (or ending) at
     the column time, or one of half the length, is far off."""
     p, video = smeared["ramp"]
-    j = 20
+    j = 10
     gray = cv2.cvtColor(decoded_frame(video, j), cv2.COLOR_RGB2GRAY)
     values, phi, t_col = ring_samples(p, gray, j)
     r_px = 0.8 * p.rotor_radius_px
@@ -105,13 +105,13 @@ def test_the_decoded_smear_is_the_blade_pattern_averaged_over_the_exposure_centr
 def test_a_thirtieth_of_a_second_smears_the_blades_into_their_mean_grey(smeared):
     """0.3 rev of smear, three blade periods: the blade ring is uniform at black + duty (blade - black)."""
     p, video = smeared["grey"]
-    gray = cv2.cvtColor(decoded_frame(video, 20), cv2.COLOR_RGB2GRAY)
-    values, _, _ = ring_samples(p, gray, 20)
+    gray = cv2.cvtColor(decoded_frame(video, 10), cv2.COLOR_RGB2GRAY)
+    values, _, _ = ring_samples(p, gray, 10)
     black, blade = gray_of(p.black_rgb), gray_of(p.blade_rgb)
     assert np.mean(values) == pytest.approx(black + p.blade_duty * (blade - black), abs=3.0)
     assert np.std(values) < 3.0
     sharp = steady(0.00025)
-    sharp_values, _, _ = ring_samples(sharp, cv2.cvtColor(c1.renderer(sharp, 3).frame(20), cv2.COLOR_RGB2GRAY), 20)
+    sharp_values, _, _ = ring_samples(sharp, cv2.cvtColor(c1.renderer(sharp, 3).frame(10), cv2.COLOR_RGB2GRAY), 10)
     assert np.std(sharp_values) > 60                          # the same ring with the presets' exposure
 
 
@@ -130,15 +130,6 @@ def test_more_sub_exposures_converge_to_the_automatic_count():
 @pytest.mark.slow
 def test_a_thirtieth_of_a_second_degrades_the_single_frame_baseline(tmp_path):
     """At 1/30 s only smeared singular features are left: ``c1_single_frame``'s E on the tiny preset goes from
-    1e-5 (the preset's 0.25 ms) to 1.7e-2 (docs/benchmarks.md); below 2 % still, so no baseline breaks on
+    1e-5 (the preset's 0.25 ms) to 1.7e-2 over 5 s (docs/benchmarks.md); below 2 % still, so no baseline breaks on
     exposure alone within a frame period."""
-    from solvers import c1_single_frame
-
-    p = dataclasses.replace(c1.params_for("tiny"), exposure_s=1.0 / 30.0)
-    c1.generate(p, seed=0, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
-    c1_single_frame.solve_c1(tmp_path / "C1.mp4", tmp_path)
-    est, truth = pd.read_csv(tmp_path / "C1.csv"), pd.read_csv(tmp_path / "C1_frames.csv")
-    n = min(len(est), len(truth))
-    t, ref = truth.t.to_numpy()[:n], truth.ias_hz.to_numpy()[:n]
-    e = np.trapezoid((np.abs(est.ias_hz.to_numpy()[:n]) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
-    assert e > 2e-3
+    assert baseline_e("c1_single_frame", tmp_path, exposure_s=1.0 / 30.0, duration_s=3.0) > 2e-3

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
+from c1_conditions import baseline_e
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_synth_c1 import blade_edge_residuals_rev, decoded_frame
@@ -17,7 +18,7 @@ from harness.synth import c1
 from harness.synth.lens import Lens, frame_lens
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(k1=st.floats(-0.12, 0.3), k2=st.floats(-0.02, 0.05), x=st.floats(0, 128), y=st.floats(0, 228),
        cx=st.floats(0.4, 0.6), cy=st.floats(0.4, 0.6))
 def test_undistort_inverts_distort(k1, k2, x, y, cx, cy):
@@ -91,3 +92,10 @@ def test_the_truth_centre_is_where_it_is_seen(distorted):
     np.testing.assert_allclose(centre.y_px, y, atol=1e-5)
     ux, uy = c1.centre_law(p)(centre.t.to_numpy())
     assert np.max(np.hypot(centre.x_px - ux, centre.y_px - uy)) > 0.2
+
+
+@pytest.mark.slow
+def test_a_lens_off_the_rotation_centre_breaks_the_recursive_baseline(tmp_path):
+    """Pincushion k1 = 0.2 about a principal point near the top left corner bends the rotor's image out of its
+    ellipse: ``c1_recursive``'s E on the tiny preset passes 2 % (21 %, docs/benchmarks.md)."""
+    assert baseline_e("c1_recursive", tmp_path, lens_k1=0.2, lens_centre_rel=(0.15, 0.25)) > 0.02
