@@ -21,8 +21,8 @@ included); a long one is cut into sub-exposures (one per 2 ms unless
 smear and averaged, so that the rotation centre's and the camera's motion and
 a changing speed within the exposure are integrated too (a short exposure is
 one sub-exposure: the camera's shift during 1/4000 s, below 0.2 px for 10 px
-RMS at 8 Hz, is not smeared). A hand-held camera (:mod:`harness.synth.camera`) moves the whole
-scene at each column's time: the rotation centre and, with the checker
+RMS at 8 Hz, is not smeared). A hand-held camera (:mod:`harness.synth.camera`)
+moves the whole scene at each column's time: the rotation centre and, with the checker
 background, the static strips above and below the rotor; its roll turns the
 rotor's apparent angle as well. Lighting, autofocus blur, sensor noise and
 8-bit quantisation are applied last. A lens distortion
@@ -194,7 +194,8 @@ class FanRenderer:
         self.speed_hz = speed_hz
         self.centre_px = centre_px
         self.camera = camera if camera is not None and camera.moves else None
-        self._pose, self._pose_key = None, None
+        self._poses: dict[float, object] = {}  # frame _poses_frame's camera poses by sub-exposure offset
+        self._poses_frame = None
         self.lens = lens if lens is not None and lens.distorts else None
         self.n_sub = exposure_subsamples(p)
         self.seed = int(seed)
@@ -259,12 +260,13 @@ class FanRenderer:
     def camera_pose(self, j: int, offset_s: float = 0.0):
         """The camera's pose at the exposure time of every column of frame ``j``, plus ``offset_s`` (a
         sub-exposure's), computed once per frame and offset."""
-        if self._pose_key != (j, offset_s):
+        if self._poses_frame != j:
+            self._poses, self._poses_frame = {}, j
+        if offset_s not in self._poses:
             p = self.p
             t = self.t_frames[j] + scan_index(p.width_px, p.scan_direction) / p.f_sh_hz
-            self._pose = self.camera.pose(t + offset_s if offset_s else t)
-            self._pose_key = (j, offset_s)
-        return self._pose
+            self._poses[offset_s] = self.camera.pose(t + offset_s if offset_s else t)
+        return self._poses[offset_s]
 
     def column_times_s(self, j: int) -> np.ndarray:
         """Exposure times of the box's columns in frame ``j``."""
