@@ -7,6 +7,7 @@ import dataclasses
 import av
 import numpy as np
 import pytest
+from c1_conditions import baseline_e
 
 from harness import io
 from harness.synth import c1, c2
@@ -82,3 +83,10 @@ def test_the_new_conditions_are_sweep_axes(tmp_path):
     p = with_knobs(c1.params_for("tiny"), {"video_bitrate_bps": 2e6, "lens_k1": -0.1, "trigger_accel_hz_per_s": 50})
     assert (p.video_bitrate_bps, p.lens_k1) == (2_000_000, -0.1)
     assert c1.speed_knots(p) != tuple(p.speed_knots)
+
+
+@pytest.mark.slow
+def test_a_low_cap_breaks_the_best_baseline(tmp_path):
+    """At 4 Mbit/s (56 kbit/s at 128x228) the blade edges are lost in the blocks: ``c1_best``'s E on the tiny
+    preset is far over 2 % (1.65; 1.2e-6 at 8 Mbit/s, docs/benchmarks.md)."""
+    assert baseline_e("c1_best", tmp_path, video_bitrate_bps=4_000_000) > 0.02

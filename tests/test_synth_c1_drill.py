@@ -116,3 +116,10 @@ def test_strong_trigger_transients_break_the_recursive_baseline(tmp_path):
     """A hand's trigger at 50 rev/s^2 (40 % dips every second) on the tiny preset: ``c1_recursive``'s tracking
     filter lags the transients, its E passes 2 % (1e-5 % without them, docs/benchmarks.md)."""
     assert baseline_e("c1_recursive", tmp_path, trigger_accel_hz_per_s=50.0) > 0.02
+
+
+@pytest.mark.slow
+def test_a_strong_low_order_motor_ripple_breaks_the_recursive_baseline(tmp_path):
+    """A 20 % ripple at 2 periods a turn (18 Hz at 9 rev/s: aliased between frames) on the tiny preset:
+    ``c1_recursive``'s E passes 2 % (8.9 %, docs/benchmarks.md)."""
+    assert baseline_e("c1_recursive", tmp_path, motor_ripple_rel=0.2, motor_ratio=2.0) > 0.02
