@@ -431,6 +431,30 @@ def mode_metrics(cand_modes: dict[str, float], ref_modes: dict[str, float]) -> d
     return out
 
 
+def coverage(err: np.ndarray, sigma: np.ndarray, k: float = 2.0) -> float:
+    """The share of frames whose error lies within ``k`` of its stated 1-sigma uncertainty: ``mean(|err| <= k sigma)``.
+
+    The calibration of a self-reported uncertainty: an honest Gaussian one covers
+    95.4 % of the frames at ``k = 2`` (docs/scoring.md, "Calibration").
+
+    Parameters
+    ----------
+    err, sigma : ndarray, shape (n,)
+        Per-frame error (candidate minus basis) and the candidate's 1-sigma uncertainty, same unit.
+    k : float
+        Width of the band in sigmas.
+    """
+    err, sigma = np.asarray(err, dtype=float), np.asarray(sigma, dtype=float)
+    if err.size == 0:
+        raise ValueError("no frames to judge a coverage on")
+    return float(np.mean(np.abs(err) <= k * sigma))
+
+
+def z_score(cand: float, ref: float, sigma: float) -> float:
+    """``(cand - ref) / sigma``: an estimate's error in units of its own stated 1-sigma uncertainty (signed)."""
+    return (float(cand) - float(ref)) / float(sigma)
+
+
 def c1_estimate_metrics(claims: dict, truth: dict) -> dict[str, float | bool | None]:
     """Scores of a team's C1 side estimates (``C1.json``) against the truth's parameters.
 

@@ -48,6 +48,7 @@ import numpy as np
 
 from solvers.lib.c1_speed import column_of_index, ias_from_angles, smooth_zero_phase, unwrap_blades
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_sigma import confidence, scatter_sigma_hz
 
 NAME = "c1_best"
 METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit (with curvature) of all blade edges on 4 radii "
@@ -84,7 +85,8 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
     a = analyse(video, n_rings=N_RINGS, quadratic=True)
     ias, info = best_ias(a)
-    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info)
+    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info,
+                  confidence=confidence(a, ias, scatter_sigma_hz(ias)))
 
 
 if __name__ == "__main__":

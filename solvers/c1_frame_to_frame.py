@@ -40,6 +40,7 @@ from harness.errors import HarnessError
 from solvers.lib.c1_core import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
 from solvers.lib.c1_speed import scan_index, unwrap_blades
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_sigma import angle_law_sigma_hz, confidence
 from solvers.lib.c1_track import Geometry, Track
 
 NAME = "c1_frame_to_frame"
@@ -275,8 +276,9 @@ def gcv_lambda(t: np.ndarray, y: np.ndarray, n_grid: int = 19) -> tuple[float, f
     return best[1], best[2], best[3]
 
 
-def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
-    """Signed IAS per frame (rev/s) from the singular feature, and diagnostics."""
+def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict, np.ndarray]:
+    """Signed IAS per frame (rev/s) from the singular feature, diagnostics, and the IAS's 1-sigma uncertainty
+    (:func:`solvers.lib.c1_sigma.angle_law_sigma_hz`, rev/s)."""
     tr, geo = a.track, a.geo
     t_obs = feature_time_s(tr, geo, a.direction, a.f_sh_hz)
     ok = tr.mark_quality > MIN_QUALITY
@@ -290,17 +292,19 @@ def frame_to_frame_ias(a: Analysis) -> tuple[np.ndarray, dict]:
         raise HarnessError("the singular feature (screw mark, stain) is not tracked: no speed", path=a.video)
     order = np.argsort(t_obs[kept])
     ias, cutoff_hz = angle_law_ias(t_obs[kept][order], theta[kept][order], tr.t_s, geo.fps_hz)
+    sigma = angle_law_sigma_hz(t_obs[kept][order], theta[kept][order], tr.t_s, geo.fps_hz, cutoff_hz)
     info = {"feature_frames_used": int(kept.sum()), "feature_frames_dropped": int(tr.t_s.size - kept.sum()),
             "feature_radius_px": round(float(geo.mark_rho), 2),
             "angle_law_cutoff_hz": round(cutoff_hz, 3), **check}
-    return ias, info
+    return ias, info, sigma
 
 
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
     a = analyse(video, n_rings=1, mark_all_frames=True)  # the blade ring: scan direction and f_sh only
-    ias, info = frame_to_frame_ias(a)
-    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info)
+    ias, info, sigma = frame_to_frame_ias(a)
+    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info,
+                  confidence=confidence(a, ias, sigma))
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from solvers.lib.c1_core import circular_mean, unwrap_lattice
 from solvers.lib.c1_speed import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
                               start_up_seeds)
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
+from solvers.lib.c1_sigma import confidence, scatter_sigma_hz
 
 NAME = "c1_recursive"
 METHOD = "blade edges on one circle moved to mid-frame by eq. 1, wagon wheel unfolded by recursion from the still start"
@@ -95,7 +96,8 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
     a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     ias = recursive_ias(a)
-    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION)
+    write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION,
+                  confidence=confidence(a, ias, scatter_sigma_hz(ias)))
 
 
 if __name__ == "__main__":

@@ -74,6 +74,7 @@ from harness.errors import HarnessError
 from harness.solver_api import ContestVideos, standalone_main
 from solvers.lib import c2_core as lib
 from solvers.lib.c1_pipeline import Camera, camera as c1_camera
+from solvers.lib.c2_sigma import mode_sigma_hz
 
 NAME = "c2_unfold"
 METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
@@ -530,6 +531,9 @@ def solve(video: Path, progress=None, camera: Camera | None = None) -> tuple[dic
                              for d, per in res["direction_scores"].items()},
         "solver": NAME,
     }
+    doc["modes_sigma_hz"] = {n: round(mode_sigma_hz(res["f_hz"][n], res["views"][n]["peak_frame"], info.fps_hz,
+                                                     n_smooth, res["views"][n]["peak_hz"], res["modes_hz"][n]), 4)
+                              for n in VIEWS}
     if camera is not None:
         doc["c1_camera"] = camera.as_dict()
     doc.update(sn_rival(res, camera is None))

@@ -125,6 +125,8 @@ def test_video_end_to_end(video, tmp_path):
     for name in ("direct", "shadow"):
         assert (doc["views"][name]["S"], doc["views"][name]["N"]) == (-1, 2)
         assert doc["modes_hz"][name] == pytest.approx(truth.modes_hz[name], abs=0.1)
+        sigma = doc["modes_sigma_hz"][name]  # the solver's own uncertainty: honest within 3 of it
+        assert 0 < sigma < 0.5 and abs(doc["modes_hz"][name] - truth.modes_hz[name]) <= 3 * sigma
     assert doc["views"]["direct"]["center_row"] < doc["views"]["shadow"]["center_row"]
     assert doc["views"]["direct"]["passes"] == 1  # the narrow crops were enough
     lines = (tmp_path / "C2.csv").read_text().splitlines()
@@ -233,3 +235,12 @@ def test_jitter_correction_holds_for_a_large_jitter_phase():
     p = c.phi[0] + 2 * np.pi * 2 * np.arange(n)  # unfolded: S = +1, N = 2
     r = (p - 2 * np.pi * f * t)[100:-100]
     assert np.std(r - np.median(r)) < 0.01
+
+
+def test_a_mode_sigma_is_the_track_noise_at_the_peak_and_the_fit_to_peak_distance():
+    from solvers.lib.c2_sigma import mode_sigma_hz
+
+    rng = np.random.default_rng(4)
+    f = 58.0 + 0.2 * rng.standard_normal(600)
+    assert mode_sigma_hz(f, 300, 30.0, 16, 58.0, 58.0) == pytest.approx(0.2 / 4, rel=0.25)
+    assert mode_sigma_hz(np.full(600, 58.0), 300, 30.0, 16, 58.0, 58.3) == pytest.approx(0.3)

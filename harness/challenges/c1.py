@@ -1,13 +1,17 @@
 """C1, hypnotic fan: the fan's instantaneous angular speed at the frame rate (paper, Sec. 3).
 
 A solver writes ``C1.csv`` (``t,ias_hz``, one row per frame; the IAS in rev/s,
-its sign ignored: the zebra tape has none), and may write ``C1.json`` (its
-camera estimates: ``f_sh_hz``, ``scan_direction``, ``n_blades``, ``n_holes``)
+its sign ignored: the zebra tape has none; optionally a third column
+``ias_sigma_hz``, its 1-sigma uncertainty), and may write ``C1.json`` (its
+camera estimates: ``f_sh_hz``, ``scan_direction``, ``n_blades``, ``n_holes``;
+its confidence: ``f_sh_sigma_hz``, ``expected_e``, ``expect_e_above_2pct``)
 and ``C1_centre.csv`` (the rotation centre per frame). The score is the
 paper's E (Sec. 3.5) against the reference IAS of the zebra tape (and a
 synthetic contest's truth), with the RMS error, E over a 1 s close-up and the
 lag that would minimise E; the side estimates are scored against a truth that
-knows them. Formats: ``docs/submission-format.md``; metrics: ``docs/scoring.md``.
+knows them, the confidence by its calibration (the share of frames within 2
+sigma, the z-score of f_sh, whether the E flag was right).
+Formats: ``docs/submission-format.md``; metrics: ``docs/scoring.md``.
 """
 
 from __future__ import annotations
@@ -28,12 +32,21 @@ from harness.submissions import MAX_CSV_BYTES, Rejected, check_times, parse_csv,
 
 #: The C1 parameters a solver may report beside its IAS in ``C1.json``, scored where a truth knows them.
 C1_SIDE_KEYS = ("f_sh_hz", "scan_direction", "n_blades", "n_holes")
+#: What a solver may say of its own accuracy in ``C1.json``: the 1-sigma uncertainty of its f_sh (Hz), the E it
+#: expects of itself (a fraction) and whether that E is above 2 % (Table 2's first band).
+C1_CONFIDENCE_KEYS = ("f_sh_sigma_hz", "expected_e", "expect_e_above_2pct")
+#: The E above which a solver should raise ``expect_e_above_2pct`` (:attr:`C1.breaking`'s limit too).
+E_FLAG_LIMIT = 0.02
 C1_FILE = "C1.csv"
 C1_COLUMNS = ("t", "ias_hz")
+#: ``C1.csv``'s header with the optional per-frame uncertainty of the IAS (rev/s, 1 sigma).
+C1_SIGMA_COLUMNS = ("t", "ias_hz", "ias_sigma_hz")
 #: Name of each C1 metric in a record -> key in :func:`harness.scoring.series_metrics`'s result.
 C1_METRICS = {"e": "e", "rms_hz": "rms", "e_closeup": "e_closeup", "lag_s": "lag_s", "e_at_lag": "e_at_lag"}
 #: Scores of the C1 side estimates of ``C1.json`` and ``C1_centre.csv`` (against a truth that gives them).
 C1_ESTIMATE_METRICS = ("f_sh_rel_err", "direction_ok", "n_blades_ok", "n_holes_ok", "centre_rms_px")
+#: Scores of the solver's own uncertainty (``ias_sigma_hz``, ``C1.json``'s confidence), null where not given.
+C1_CALIBRATION_METRICS = ("ias_cover_2sigma", "f_sh_z", "e_flag_ok")
 
 
 @dataclass
@@ -44,8 +57,10 @@ class C1Result:
     ----------
     t_s, ias_hz : ndarray
         ``C1.csv``: frame times (s, video clock) and the IAS as sent (rev/s; the scorer takes its magnitude).
+    ias_sigma_hz : ndarray or None
+        ``C1.csv``'s optional third column: the 1-sigma uncertainty of each row's IAS (rev/s, positive).
     claims : dict
-        The valid claims of ``C1.json`` (any of :data:`C1_SIDE_KEYS`).
+        The valid claims of ``C1.json`` (any of :data:`C1_SIDE_KEYS` and :data:`C1_CONFIDENCE_KEYS`).
     centre : dict or None
         ``C1_centre.csv`` as ``{"t_s", "xy_px"}``.
     notes : list of str
@@ -54,6 +69,7 @@ class C1Result:
 
     t_s: np.ndarray
     ias_hz: np.ndarray
+    ias_sigma_hz: np.ndarray | None = None
     claims: dict = field(default_factory=dict)
     centre: dict | None = None
     notes: list[str] = field(default_factory=list)
@@ -79,24 +95,46 @@ class C1Known:
     side: dict = field(default_factory=dict)
 
 
-def load_c1(path: Path, min_rows: int = 2) -> dict[str, np.ndarray]:
-    """``C1.csv`` -> ``{"t_s", "ias_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude).
+def load_c1(path: Path, min_rows: int = 2) -> dict[str, np.ndarray | None]:
+    """``C1.csv`` -> ``{"t_s", "ias_hz", "ias_sigma_hz"}`` (``ias_hz`` as sent: the scorer takes its magnitude).
 
-    ``min_rows``: the scorer needs two rows to resample; the runner's check asks
-    for one (the format), leaving how much of the video is covered to the scorer.
+    The header is ``t,ias_hz`` or, with the optional uncertainty, ``t,ias_hz,ias_sigma_hz``
+    (a header of three fields is held to the latter); ``ias_sigma_hz`` is None without it,
+    and each of its values must be a positive number. ``min_rows``: the scorer needs two
+    rows to resample; the runner's check asks for one (the format), leaving how much of
+    the video is covered to the scorer.
     """
-    cols = parse_csv(read_text(path, MAX_CSV_BYTES), C1_COLUMNS, path.name)
+    text = read_text(path, MAX_CSV_BYTES)
+    first = text.lstrip("\ufeff").lstrip().split("\n", 1)[0]
+    columns = C1_SIGMA_COLUMNS if first.count(",") == len(C1_SIGMA_COLUMNS) - 1 else C1_COLUMNS
+    cols = parse_csv(text, columns, path.name)
     if cols["t"].size < min_rows:
         raise Rejected(f"{path.name}: one row", "write one row per video frame")
     check_times(cols["t"], path.name)
-    return {"t_s": cols["t"], "ias_hz": cols["ias_hz"]}
+    sigma = cols.get("ias_sigma_hz")
+    if sigma is not None and not np.all(sigma > 0):
+        i = int(np.argmax(~(sigma > 0)))
+        raise Rejected(f"{path.name}: row {i + 2}, column ias_sigma_hz: {sigma[i]:g} is not a positive number",
+                       "write each frame's 1-sigma uncertainty of the IAS in rev/s (> 0), or leave the column out")
+    return {"t_s": cols["t"], "ias_hz": cols["ias_hz"], "ias_sigma_hz": sigma}
 
 
 def _claim(obj: dict, key: str):
-    """A C1.json claim, checked: f_sh_hz a positive number, scan_direction rtl/ltr, counts whole numbers >= 0."""
+    """A C1.json claim, checked: f_sh_hz and f_sh_sigma_hz positive numbers, expected_e a number >= 0,
+    expect_e_above_2pct true or false, scan_direction rtl/ltr, counts whole numbers >= 0."""
     value = obj.get(key)
     if value is None:
         return None
+    if key == "expect_e_above_2pct":
+        if not isinstance(value, bool):
+            raise Rejected(f"C1.json: {key} must be true or false, not {json.dumps(value)[:30]}")
+        return value
+    if key in ("f_sh_sigma_hz", "expected_e"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or value < 0 or (key == "f_sh_sigma_hz" and value == 0):
+            what = "a positive number (Hz)" if key == "f_sh_sigma_hz" else "a number >= 0 (a fraction)"
+            raise Rejected(f"C1.json: {key} must be {what}, not {json.dumps(value)[:30]}")
+        return float(value)
     if key == "scan_direction":
         if value not in SCAN_DIRECTIONS:
             raise Rejected(f"C1.json: scan_direction must be one of {', '.join(SCAN_DIRECTIONS)}, not "
@@ -125,7 +163,7 @@ def read_c1_estimates(folder: Path) -> tuple[dict, dict | None, list[str]]:
         except Rejected as exc:
             notes.append(f"{exc}: estimates not scored")
             obj = {}
-        for key in C1_SIDE_KEYS:
+        for key in (*C1_SIDE_KEYS, *C1_CONFIDENCE_KEYS):
             try:
                 value = _claim(obj, key)
             except Rejected as exc:
@@ -219,6 +257,59 @@ def figure_8(records, bases, best: int = 8) -> str | None:
     return uri
 
 
+def _calibration(result: C1Result, known: C1Known, m: dict) -> dict:
+    """The calibration metrics (:data:`C1_CALIBRATION_METRICS`) of ``result`` against one basis.
+
+    ``m``: :func:`harness.scoring.series_metrics` of the IAS against that basis
+    (its ``values`` on the basis' frames, its ``e``). ``ias_cover_2sigma``: the share
+    of those frames whose error lies within 2 ``ias_sigma_hz`` (resampled as the IAS
+    is); ``f_sh_z``: the f_sh error over ``f_sh_sigma_hz`` (a basis that knows f_sh);
+    ``e_flag_ok``: whether ``expect_e_above_2pct`` matches E > :data:`E_FLAG_LIMIT`.
+    """
+    claims, side = result.claims, known.side
+    out = dict.fromkeys(C1_CALIBRATION_METRICS)
+    if result.ias_sigma_hz is not None:
+        sigma = scoring.resample_to_grid(result.t_s, result.ias_sigma_hz, known.t_s)
+        out["ias_cover_2sigma"] = scoring.coverage(m["values"] - known.ias_hz, sigma, 2.0)
+    if claims.get("f_sh_sigma_hz") is not None and claims.get("f_sh_hz") is not None \
+            and side.get("f_sh_hz") is not None:
+        out["f_sh_z"] = scoring.z_score(claims["f_sh_hz"], side["f_sh_hz"], claims["f_sh_sigma_hz"])
+    if claims.get("expect_e_above_2pct") is not None:
+        out["e_flag_ok"] = claims["expect_e_above_2pct"] == (m["e"] > E_FLAG_LIMIT)
+    return out
+
+
+def figure_calibration(records, bases, best: int = 8) -> str | None:
+    """Each of the ``best`` C1 teams giving ``ias_sigma_hz``: its IAS error against the first basis over time,
+    inside its own +/- 2 sigma band, with the share of frames within it; a data URI (None: no such team)."""
+    from harness.evaluate import ranked
+    from harness.report import plt, png_data_uri
+
+    basis = next((b for b in bases if b.has("c1")), None)
+    teams = [r for r in ranked(records, "c1") if r.ok and r.series and "ias_sigma_hz" in r.series][:best]
+    if basis is None or not teams:
+        return None
+    known = basis.get("c1")
+    fig, axes = plt.subplots(len(teams), 1, figsize=(10, 2.2 * len(teams)), squeeze=False, sharex=True)
+    for a, r in zip(axes[:, 0], teams):
+        t, band = r.series["t_s"], 2 * r.series["ias_sigma_hz"]
+        inside = (t >= known.t_s[0]) & (t <= known.t_s[-1])
+        err = r.series["ias_hz"][inside] - np.interp(t[inside], known.t_s, known.ias_hz)
+        a.fill_between(t, -band, band, color="tab:blue", alpha=0.25, lw=0, label="+/- 2 sigma (the team's)")
+        a.plot(t[inside], err, color="k", lw=0.8, label=f"error against {basis.name}")
+        cover = r.metric("ias_cover_2sigma", basis.name)
+        a.set_title(r.name + (f": {100 * cover:.3g} % of frames within 2 sigma" if cover is not None else ""),
+                    fontsize=10)
+        a.set_ylabel("rev/s")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.tight_layout()
+    uri = png_data_uri(fig)
+    plt.close(fig)
+    return uri
+
+
 def _prefix(basis, bases) -> str:
     return f"against {basis.name}: " if len(bases) > 1 else ""
 
@@ -260,18 +351,20 @@ class C1(Challenge):
     entry_files = (C1_FILE,)
     sort_metric = "e"
     case_metrics = ("e_vs_truth", "e_vs_reference", "e")
-    metrics = (*C1_METRICS, *C1_ESTIMATE_METRICS)
+    metrics = (*C1_METRICS, *C1_ESTIMATE_METRICS, *C1_CALIBRATION_METRICS)
     interval_metrics = ("e", "rms_hz", "e_closeup")
     columns = (Column("e", "E %", pct), Column("rms_hz", "RMS rev/s", num(".3g")),
                Column("e_closeup", "E 1 s %", pct), Column("lag_s", "lag ms", ms),
                Column("e_at_lag", "E at lag %", pct))
     estimate_columns = (Column("f_sh_rel_err", "f_sh err %", signed_pct), Column("direction_ok", "direction", right),
                         Column("n_blades_ok", "blades", right), Column("n_holes_ok", "holes", right),
-                        Column("centre_rms_px", "centre RMS px", num(".3g")))
-    submitted_keys = C1_SIDE_KEYS
+                        Column("centre_rms_px", "centre RMS px", num(".3g")),
+                        Column("ias_cover_2sigma", "within 2 sigma %", pct), Column("f_sh_z", "f_sh z", num("+.2g")),
+                        Column("e_flag_ok", "E > 2 % flag", right))
+    submitted_keys = (*C1_SIDE_KEYS, *C1_CONFIDENCE_KEYS)
     summary_metric = ("e", "E")
     #: E of 2 %: the paper's first band of Table 2, the accuracy a usable IAS method reaches (Sec. 3.5).
-    breaking = (("e", 0.02),)
+    breaking = (("e", E_FLAG_LIMIT),)
     reference_files = ("C1_ias.csv",)
     truth_files = ("C1_frames.csv",)
     reference_column = "ias_hz"
@@ -284,7 +377,7 @@ class C1(Challenge):
     def load_result(self, folder: Path, present: set[str]) -> C1Result:
         series = load_c1(folder / C1_FILE)
         claims, centre, notes = read_c1_estimates(folder)
-        return C1Result(series["t_s"], series["ias_hz"], claims, centre, notes)
+        return C1Result(series["t_s"], series["ias_hz"], series["ias_sigma_hz"], claims, centre, notes)
 
     def check_result(self, folder: Path) -> None:
         load_c1(folder / C1_FILE, min_rows=1)
@@ -326,6 +419,7 @@ class C1(Challenge):
         window = scoring.closeup_window(first.t_s, first.ias_hz, options.series.closeup_s,
                                         options.series.closeup_start_s)
         rec.closeup = {"start_s": window[0], "duration_s": window[1]}
+        calibration = {}
         for basis in usable:
             known = basis.get(self.name)
             try:
@@ -334,8 +428,13 @@ class C1(Challenge):
                 return rec.reject(f"C1.csv: {_prefix(basis, usable)}{exc}")
             rec.against[basis.name] = {name: m[key] for name, key in C1_METRICS.items()}
             rec.terms[basis.name] = {name: m["terms"][key] for name, key in C1_METRICS.items() if key in m["terms"]}
+            calibration[basis.name] = _calibration(result, known, m)
         rec.series = {"t_s": t, "ias_hz": v}
+        if result.ias_sigma_hz is not None:
+            rec.series["ias_sigma_hz"] = result.ias_sigma_hz
         self._score_estimates(rec, result, usable)
+        for name, values in calibration.items():
+            rec.against[name].update(values)
         return rec
 
     def reference_share(self, bases):
@@ -386,7 +485,9 @@ class C1(Challenge):
 
     def figures(self, records, bases, best):
         return [Figure("fig8", "C1: best IAS curves (as the paper's Fig. 8)", "C1 IAS curves",
-                       figure_8(records, bases, best))]
+                       figure_8(records, bases, best)),
+                Figure("c1-calibration", "C1: IAS error against the solvers' own 2-sigma band",
+                       "C1 calibration (teams giving ias_sigma_hz)", figure_calibration(records, bases, best))]
 
     def card_summary(self, r):
         value = r.metric("e")

@@ -34,7 +34,7 @@ VIEWS = MODES
 C2_EXAMPLE = '{"modes_hz": {"direct": 58.6, "shadow": 55.0}}'
 #: The C2 metrics, in display order.
 C2_METRICS = ("direct_err_hz", "direct_rel_err", "shadow_err_hz", "shadow_rel_err", "mean_rel_mode_err",
-              "shutter_err_hz", "shutter_rel_err", "track_e", "track_rms_hz")
+              "shutter_err_hz", "shutter_rel_err", "track_e", "track_rms_hz", "direct_z", "shadow_z")
 VIEW_COLOURS = {"direct": "tab:blue", "shadow": "tab:orange"}
 
 
@@ -161,7 +161,8 @@ class C2(Challenge):
                Column("shadow_err_hz", "shadow err Hz", num("+.3g")),
                Column("mean_rel_mode_err", "mean mode err %", pct),
                Column("shutter_err_hz", "f_sh err Hz", num("+.4g")), Column("track_e", "track E %", pct))
-    estimate_columns = (Column("shutter_rel_err", "f_sh err %", signed_pct),)
+    estimate_columns = (Column("shutter_rel_err", "f_sh err %", signed_pct),
+                        Column("direct_z", "direct z", num("+.2g")), Column("shadow_z", "shadow z", num("+.2g")))
     submitted_columns = (Column("direct_hz", "direct Hz", num(".4g")), Column("shadow_hz", "shadow Hz", num(".4g")))
     submitted_keys = ("direct_hz", "shadow_hz", "shutter_hz")
     summary_metric = ("mean_rel_mode_err", "mean mode error")
@@ -257,9 +258,15 @@ class C2(Challenge):
 
     def _mode_intervals(self, rec, result: C2Result, known: C2Known, m: dict) -> None:
         """``<mode>_err_hz_lo`` / ``_hi`` in ``m``: +/- 1.96 sigma, sigma from ``modes_sigma_hz`` or the track
-        (:func:`track_sigma_hz`); ``rec.intervals`` says which, or why there is none."""
+        (:func:`track_sigma_hz`); ``rec.intervals`` says which, or why there is none. With ``modes_sigma_hz``,
+        ``<mode>_z`` too: the error in units of the solver's own sigma (its calibration)."""
         if known.modes is None:
             return
+        if result.modes_sigma_hz is not None:
+            for mode in MODES:
+                if m.get(f"{mode}_err_hz") is not None:
+                    m[f"{mode}_z"] = scoring.z_score(result.modes_hz[mode], known.modes[mode],
+                                                     result.modes_sigma_hz[mode])
         if result.modes_sigma_hz is not None:
             sigma, how = result.modes_sigma_hz, "+/- 1.96 x the solver's modes_sigma_hz (C2.json)"
         elif result.track is not None and known.track is not None:

@@ -11,9 +11,12 @@ One module per concern (``docs/adding-a-solver.md`` lists what a team may import
   unfolding, IAS per frame (Sec. 3.3-3.4);
 - :mod:`solvers.lib.c1_pipeline`: what the C1 baselines share: :func:`~solvers.lib.c1_pipeline.analyse`
   and :func:`~solvers.lib.c1_pipeline.write_outputs` (``C1.csv``, ``C1_centre.csv``, ``C1.json``);
+- :mod:`solvers.lib.c1_sigma`: how sure a C1 baseline is: ``ias_sigma_hz`` per frame, ``f_sh_sigma_hz``,
+  its expected E and the E > 2 % flag, from its own residuals (:class:`~solvers.lib.c1_sigma.Confidence`);
 - :mod:`solvers.lib.c1_stain`: a first attempt's tools: rings sampled with OpenCV, the rotor from the
   still start, the stain (M2) followed frame to frame (Sec. 3.3.1); the demo teams use it;
-- :mod:`solvers.lib.c2_core`: the C2 unfolding on beam-position matrices (Sec. 4.2).
+- :mod:`solvers.lib.c2_core`: the C2 unfolding on beam-position matrices (Sec. 4.2);
+- :mod:`solvers.lib.c2_sigma`: ``modes_sigma_hz``, each mode's uncertainty from the frequency track and the fit.
 
 Every name without a leading underscore is public: documented, tested, and kept
 working across versions of the harness. Inside the sandbox this package is mounted

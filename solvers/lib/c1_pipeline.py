@@ -118,14 +118,22 @@ def camera(video: str | Path, *, seconds: float = CAMERA_S, n_rings: int = CAMER
 
 
 def write_outputs(out_dir: str | Path, a: Analysis, ias_hz: np.ndarray, *, name: str, method: str,
-                  paper_section: str, extra: dict | None = None) -> None:
-    """Write ``C1.csv``, ``C1_centre.csv`` and ``C1.json`` into ``out_dir``."""
+                  paper_section: str, extra: dict | None = None, confidence=None) -> None:
+    """Write ``C1.csv``, ``C1_centre.csv`` and ``C1.json`` into ``out_dir``.
+
+    ``confidence``: a :class:`solvers.lib.c1_sigma.Confidence`, whose ``ias_sigma_hz`` becomes
+    ``C1.csv``'s third column and whose figures go into ``C1.json``.
+    """
     out_dir = Path(out_dir)
     ias_hz = np.asarray(ias_hz, float)
     if ias_hz.shape != a.track.t_s.shape or not np.all(np.isfinite(ias_hz)):
         raise HarnessError("internal error: the speed has not one finite value per frame", path=a.video)
-    rows = "".join(f"{t:.6f},{w:.6f}\n" for t, w in zip(a.track.t_s, ias_hz))
-    atomic.write_text(out_dir / "C1.csv", "t,ias_hz\n" + rows)
+    if confidence is None:
+        rows = "".join(f"{t:.6f},{w:.6f}\n" for t, w in zip(a.track.t_s, ias_hz))
+        atomic.write_text(out_dir / "C1.csv", "t,ias_hz\n" + rows)
+    else:
+        rows = "".join(f"{t:.6f},{w:.6f},{s:.6g}\n" for t, w, s in zip(a.track.t_s, ias_hz, confidence.ias_sigma_hz))
+        atomic.write_text(out_dir / "C1.csv", "t,ias_hz,ias_sigma_hz\n" + rows)
     rows = "".join(f"{t:.6f},{x:.3f},{y:.3f}\n" for t, (x, y) in zip(a.track.t_s, a.track.centre))
     atomic.write_text(out_dir / "C1_centre.csv", "t,x_px,y_px\n" + rows)
     c = a.track.centre
@@ -135,6 +143,7 @@ def write_outputs(out_dir: str | Path, a: Analysis, ias_hz: np.ndarray, *, name:
         "solver": name, "method": method, "paper_section": paper_section,
         "fps_hz": a.geo.fps_hz, "n_frames": int(a.track.t_s.size), "width": a.geo.width, "height": a.geo.height,
         "f_sh_hz": round(a.f_sh_hz, 3), "scan_direction": a.direction,
+        **(confidence.as_json() if confidence is not None else {}),
         "n_blades": a.geo.n_blades, "n_holes": a.geo.n_holes,
         "rotation_sign": "negative (clockwise)" if sign < 0 else "positive (counter-clockwise)",
         "ias_range_hz": [round(float(mag.min()), 4), round(float(mag.max()), 4)],

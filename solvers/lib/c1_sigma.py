@@ -1,0 +1,257 @@
+"""How sure a C1 baseline is: the uncertainty of its IAS and f_sh, and its quality figure, from its own residuals.
+
+What a solver may write besides its answer (``docs/submission-format.md``): ``ias_sigma_hz``
+per frame in ``C1.csv``, and in ``C1.json`` ``f_sh_sigma_hz``, ``expected_e`` (the E it
+expects of itself) and ``expect_e_above_2pct``. Beyond the paper, which reports no
+uncertainty. Each estimate rests on what the method measured:
+
+* the **scatter** of a frame-by-frame speed (``c1_best``, ``c1_recursive``, ``c1_single_frame``):
+  each frame's speed comes from that frame's own edges, so its error changes from frame to
+  frame; the residual of a local quadratic (Savitzky-Golay) fit of the IAS over
+  :data:`SCATTER_WINDOW` frames, normalised to the noise it would hold, gives it, taken
+  robustly over :data:`SCATTER_SPAN` frames (:func:`scatter_sigma_hz`). The fan's speed
+  is smooth over a few frames, so what the quadratic leaves is the method's error;
+* the **line fit** of each frame (``c1_single_frame``): the standard error of its slope
+  (:func:`line_fit_sigma_hz`), the larger of it and the scatter taken;
+* the **angle law** of a smoothed speed (``c1_frame_to_frame``): the residuals of the
+  smoothing spline through the feature's angles, propagated through the spline and the
+  difference that make the IAS (:func:`propagated_sigma_hz`), and the smoothing's bias
+  (:func:`angle_law_sigma_hz`);
+* the **f_sh regression** (:func:`f_sh_sigma_hz`): the standard error of the gain that
+  matches the single-frame slopes to the frame-to-frame speed, plus the estimator's own
+  systematic error :data:`F_SH_SYSTEMATIC_REL` (measured, ``docs/benchmarks.md``); a speed
+  proportional to ``f_sh`` (the single-frame slope) carries its relative error.
+
+:func:`confidence` gathers them and says when E is to be expected above 2 %.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.ndimage import median_filter, uniform_filter1d
+from scipy.signal import savgol_coeffs
+
+from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
+from solvers.lib.c1_speed import column_time_s, scan_sign, unwrap_blades
+
+#: Frames of the local quadratic whose residual measures a frame-by-frame speed's error.
+SCATTER_WINDOW = 9
+#: Frames over which that residual's scale is taken (a running median of its magnitude).
+SCATTER_SPAN = 15
+#: Cutoff multiple of the less-smoothed angle law whose difference measures a smoothing's bias.
+SMOOTHING_PROBE = 1.5
+#: Frames over which that difference's RMS is taken.
+SMOOTHING_SPAN = 31
+#: The f_sh estimator's systematic relative error, added in quadrature to its standard error: on the
+#: synthetic tiny videos (still, shaken by 1 px, rolled) f_sh comes out 0.10-0.17 % high where the
+#: regression's own standard error is 0.03-0.05 % (``docs/benchmarks.md``, "Self-reported confidence").
+F_SH_SYSTEMATIC_REL = 0.002
+#: Relative uncertainty of f_sh when it could not be estimated (``f_fr * N_C`` taken): phones read a
+#: frame out in 60-95 % of its period (``solvers.lib.c1_speed.READOUT_FRACTION_RANGE``).
+F_SH_FALLBACK_REL = 0.2
+#: E above which the IAS is said not to be trusted (Table 2's first band, ``harness.challenges.c1.E_FLAG_LIMIT``).
+E_FLAG_LIMIT = 0.02
+#: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
+SIGMA_FLOOR_HZ = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class Confidence:
+    """What a C1 baseline says of its own accuracy.
+
+    Attributes
+    ----------
+    ias_sigma_hz : ndarray
+        1-sigma uncertainty of each frame's IAS, rev/s (``C1.csv``'s third column).
+    f_sh_sigma_hz : float
+        1-sigma uncertainty of the f_sh written, Hz.
+    expected_e : float
+        The E the solver expects against the true IAS: ``sum(sigma^2) / sum(ias^2)`` (a fraction).
+    expect_e_above_2pct : bool
+        E is expected above :data:`E_FLAG_LIMIT`: ``expected_e`` is, or f_sh could not be estimated.
+    reasons : tuple of str
+        Why the flag is raised (empty when it is not).
+    """
+
+    ias_sigma_hz: np.ndarray
+    f_sh_sigma_hz: float
+    expected_e: float
+    expect_e_above_2pct: bool
+    reasons: tuple[str, ...] = ()
+
+    def as_json(self) -> dict:
+        """The ``C1.json`` keys (``docs/submission-format.md``)."""
+        out = {"f_sh_sigma_hz": round(self.f_sh_sigma_hz, 3), "expected_e": float(f"{self.expected_e:.3g}"),
+               "expect_e_above_2pct": self.expect_e_above_2pct}
+        if self.reasons:
+            out["expect_e_above_2pct_because"] = list(self.reasons)
+        return out
+
+
+def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int = SCATTER_SPAN) -> np.ndarray:
+    """Per-frame noise of a frame-by-frame speed, from its residual to a local quadratic, rev/s.
+
+    The residual ``r = ias - SG(ias)`` of a Savitzky-Golay quadratic over ``window`` frames
+    holds ``1 - 2 h + sum(c^2)`` of a white error's variance (``c`` the filter's weights, ``h``
+    its centre one), so ``r / sqrt(that)`` has the error's scale; its running median magnitude
+    over ``span`` frames, times 1.4826 (a Gaussian's MAD), is the sigma. The ends are padded by
+    odd reflection (a quadratic continues).
+
+    Parameters
+    ----------
+    ias_hz : (n,) array
+        Speed per frame (signed or not), n >= 3.
+    window, span : int
+        Odd numbers of frames.
+    """
+    ias_hz = np.asarray(ias_hz, dtype=float)
+    window = min(window, ias_hz.size - (1 - ias_hz.size % 2))
+    if window < 3:
+        return np.full(ias_hz.shape, SIGMA_FLOOR_HZ)
+    c = savgol_coeffs(window, 2)
+    half = window // 2
+    padded = np.pad(ias_hz, half, mode="reflect", reflect_type="odd")
+    smooth = np.convolve(padded, c[::-1], mode="valid")
+    gain = 1.0 - 2.0 * c[half] + float(np.sum(c * c))
+    r = (ias_hz - smooth) / np.sqrt(gain)
+    sigma = 1.4826 * median_filter(np.abs(r), size=min(span, ias_hz.size), mode="nearest")
+    return np.maximum(sigma, SIGMA_FLOOR_HZ)
+
+
+def angle_law_operator(t_obs: np.ndarray, lam: float, t_frames: np.ndarray, f_fr_hz: float) -> np.ndarray:
+    """The linear map from angle samples to the IAS of a smoothing-spline angle law, ``(n_frames, n_obs)``.
+
+    The IAS of frame ``j`` is ``(g(t_j + T/2) - g(t_j - T/2)) f_fr`` with ``g`` the natural cubic
+    smoothing spline of the samples (:func:`solvers.lib.c1_core.smoothing_spline_values` with
+    ``lam``); both steps are linear in the samples, so the map is the spline of each unit sample.
+    """
+    n = t_obs.size
+    knots = np.column_stack([smoothing_spline_values(t_obs, e, lam) for e in np.eye(n)])
+    spline = CubicSpline(t_obs, knots, bc_type="natural", axis=0)
+    half = 0.5 / f_fr_hz
+    return (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
+
+
+def propagated_sigma_hz(operator: np.ndarray, residual: np.ndarray, dof_fraction: float,
+                        span: int = SCATTER_SPAN) -> np.ndarray:
+    """Per-frame sigma of a linear estimate ``ias = G y`` from the residuals of its fit, rev/s.
+
+    The samples' noise is taken as independent, of the local scale of the fit's residual
+    (running median magnitude over ``span`` samples, times 1.4826) inflated by
+    ``1 / sqrt(dof_fraction)`` (``(n - tr H) / n``: a smoother's residual holds that share of
+    the noise's variance); then ``sigma_j^2 = sum_k G_jk^2 s_k^2``.
+    """
+    s = 1.4826 * median_filter(np.abs(residual), size=min(span, residual.size), mode="nearest")
+    s = s / np.sqrt(max(dof_fraction, 1e-3))
+    return np.maximum(np.sqrt((operator ** 2) @ (s ** 2)), SIGMA_FLOOR_HZ)
+
+
+def f_sh_sigma_hz(a) -> float:
+    """1-sigma uncertainty of the ``f_sh`` of an :class:`solvers.lib.c1_pipeline.Analysis`, Hz.
+
+    The estimate is the least-squares gain ``g`` of the frame-to-frame speed ``w`` on the
+    single-frame slope ``u`` (:func:`solvers.lib.c1_speed.estimate_f_sh`); with the final
+    unfolding and the moving frames it used (outliers at 5 MAD dropped), its standard
+    error is ``s_res / sqrt(sum u^2)`` times ``sqrt(2)`` (each ``w`` is the mean of two
+    frame-to-frame speeds, so neighbours share half their noise), ``s_res`` the residual's
+    robust scale; :data:`F_SH_SYSTEMATIC_REL` is added in quadrature. When f_sh could not be
+    estimated (``f_fr * N_C`` taken), :data:`F_SH_FALLBACK_REL` of it.
+    """
+    f_sh = float(a.f_sh_hz)
+    if not a.diagnostics.get("f_sh_estimated", False):
+        return F_SH_FALLBACK_REL * f_sh
+    track, geo, fits = a.track, a.geo, a.fits
+    u = scan_sign(a.direction) * fits.slope
+    ang = unwrap_blades(track, geo, fits, a.direction, f_sh)
+    dt = np.diff(track.t_s)
+    w_f2f = np.diff(ang) / dt
+    w_mid = np.full(ang.size, np.nan)
+    w_mid[1:-1] = (w_f2f[1:] * dt[:-1] + w_f2f[:-1] * dt[1:]) / (dt[1:] + dt[:-1])
+    ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
+    ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
+    res = w_mid - f_sh * u
+    for _ in range(3):
+        if ok.sum() < 3:
+            return F_SH_FALLBACK_REL * f_sh
+        ok &= np.abs(res) < 5 * (np.median(np.abs(res[ok])) + 1e-12)
+    s_res = 1.4826 * float(np.median(np.abs(res[ok])))
+    stat = np.sqrt(2.0) * s_res / np.sqrt(float(np.sum(u[ok] ** 2)))
+    return float(np.hypot(stat, F_SH_SYSTEMATIC_REL * f_sh))
+
+
+def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f_sh: bool = False) -> Confidence:
+    """The :class:`Confidence` of a speed ``ias_hz`` with per-frame noise ``sigma_hz`` (rev/s).
+
+    ``proportional_to_f_sh``: the speed is ``f_sh`` times what was measured (the single-frame
+    slope), so it carries f_sh's relative uncertainty too. When f_sh could not be estimated,
+    every speed does (its rolling-shutter correction rests on a guessed f_sh).
+    """
+    ias_hz = np.asarray(ias_hz, dtype=float)
+    f_sh_sigma = f_sh_sigma_hz(a)
+    estimated = bool(a.diagnostics.get("f_sh_estimated", False))
+    sigma = np.asarray(sigma_hz, dtype=float)
+    if proportional_to_f_sh or not estimated:
+        sigma = np.hypot(sigma, np.abs(ias_hz) * f_sh_sigma / a.f_sh_hz)
+    sigma = np.maximum(sigma, SIGMA_FLOOR_HZ)
+    power = float(np.sum(ias_hz ** 2))
+    expected_e = float(np.sum(sigma ** 2) / power) if power > 0 else float("inf")
+    reasons = []
+    if not estimated:
+        reasons.append("f_sh could not be estimated (f_fr * N_C taken)")
+    if expected_e > E_FLAG_LIMIT:
+        reasons.append(f"the IAS uncertainty gives E ~ {100 * expected_e:.3g} %")
+    return Confidence(sigma, f_sh_sigma, min(expected_e, 1e9), bool(reasons), tuple(reasons))
+
+
+def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float,
+                       cutoff_hz: float) -> np.ndarray:
+    """Per-frame sigma of the IAS of a smoothing-spline angle law through ``(t_obs, theta)``, rev/s.
+
+    Two parts, in quadrature. The noise: the spline of half-power frequency ``cutoff_hz``
+    (``lam = 1 / (h (2 pi f_c)^4)``, ``h`` the mean sample step: the parametrisation of
+    :func:`solvers.c1_frame_to_frame.gcv_lambda`) is refitted, its residuals give the samples'
+    noise and :func:`propagated_sigma_hz` carries it through :func:`angle_law_operator`. The
+    smoothing's bias: what the IAS would change with :data:`SMOOTHING_PROBE` times the cutoff
+    (a speed change the smoothing flattens shows there), as its running RMS over
+    :data:`SMOOTHING_SPAN` frames.
+    """
+    t_obs, theta = np.asarray(t_obs, dtype=float), np.asarray(theta, dtype=float)
+    h = (t_obs[-1] - t_obs[0]) / (t_obs.size - 1)
+
+    def lam_of(f_c: float) -> float:
+        return 1.0 / (h * (2 * np.pi * f_c) ** 4)
+
+    def ias_of(lam: float) -> np.ndarray:
+        spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
+        return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
+
+    lam = lam_of(cutoff_hz)
+    residual = theta - smoothing_spline_values(t_obs, theta, lam)
+    trace = float(smoothing_spline_trace(t_obs, [lam])[0])
+    noise = propagated_sigma_hz(angle_law_operator(t_obs, lam, t_frames, f_fr_hz), residual,
+                                (t_obs.size - trace) / t_obs.size)
+    change = ias_of(lam) - ias_of(lam_of(SMOOTHING_PROBE * cutoff_hz))
+    bias = np.sqrt(uniform_filter1d(change ** 2, size=min(SMOOTHING_SPAN, change.size), mode="nearest"))
+    return np.maximum(np.hypot(noise, bias), SIGMA_FLOOR_HZ)
+
+
+def line_fit_sigma_hz(a) -> np.ndarray:
+    """Per-frame sigma of the single-frame speed ``Omega = s f_sh slope`` from each frame's line fit, rev/s.
+
+    The slope's standard error ``rms sqrt(n / (n - 2)) / sqrt(sum (x - x_mean)^2)`` over the
+    frame's edges (``n`` of them at columns ``x``; ``rms`` the fit's residual), times ``f_sh``,
+    at the frame times as the speed is (interpolated from the time of the rotor's centre column).
+    """
+    track, geo, fits = a.track, a.geo, a.fits
+    n = track.t_s.size
+    count = np.bincount(track.edge_frame, minlength=n).astype(float)
+    sum_x = np.bincount(track.edge_frame, track.edge_x, minlength=n)
+    sxx = np.bincount(track.edge_frame, track.edge_x ** 2, minlength=n) - sum_x ** 2 / np.maximum(count, 1)
+    se = fits.rms * np.sqrt(count / np.maximum(count - 2, 1)) / np.sqrt(np.maximum(sxx, 1e-9))
+    se = np.where(count >= 3, se, np.nan)
+    se = np.where(np.isfinite(se), se, np.nanmax(se) if np.isfinite(se).any() else 1.0)
+    t_obs = column_time_s(track, geo, geo.cx, a.f_sh_hz, a.direction)
+    return np.maximum(np.interp(track.t_s, t_obs, se * a.f_sh_hz), SIGMA_FLOOR_HZ)

@@ -1,0 +1,94 @@
+"""The C1 baselines' self-reported uncertainty (solvers.lib.c1_sigma): its parts on known signals, and its
+calibration on real synthetic videos (decoded mp4), still and shaken."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+from harness import scoring
+from harness.challenges.c1 import load_c1
+from harness.synth import c1 as synth_c1
+from solvers.lib import c1_sigma
+from solvers.lib.c1_core import smoothing_spline_values
+
+SOLVERS = ("c1_best", "c1_recursive", "c1_single_frame", "c1_frame_to_frame")
+
+
+def test_scatter_gives_the_sigma_of_white_noise_on_a_smooth_speed():
+    t = np.arange(900) / 30
+    rng = np.random.default_rng(3)
+    smooth = 5 + 3 * np.sin(2 * np.pi * 0.2 * t) + 0.3 * t
+    for sigma in (0.002, 0.05):
+        got = c1_sigma.scatter_sigma_hz(smooth + sigma * rng.standard_normal(t.size))
+        assert np.median(got) == pytest.approx(sigma, rel=0.12)
+    assert np.all(c1_sigma.scatter_sigma_hz(smooth) < 1e-3)  # a smooth speed alone has (almost) no scatter
+
+
+def test_the_angle_law_operator_is_the_spline_it_stands_for():
+    rng = np.random.default_rng(1)
+    t_obs = np.sort(rng.uniform(0, 3, 60))
+    theta = np.cumsum(rng.uniform(0.05, 0.15, 60))
+    frames, lam = np.arange(1, 89) / 30, 1e-4
+    spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
+    direct = (spline(frames + 1 / 60) - spline(frames - 1 / 60)) * 30
+    assert c1_sigma.angle_law_operator(t_obs, lam, frames, 30.0) @ theta == pytest.approx(direct, abs=1e-9)
+
+
+def test_the_angle_law_sigma_grows_with_the_noise_of_the_angles():
+    rng = np.random.default_rng(2)
+    t_obs = np.arange(150) / 30 + 0.01
+    law = 2 * t_obs + 0.1 * np.sin(2 * np.pi * 0.5 * t_obs)
+    frames = np.arange(150) / 30
+    quiet, loud = (c1_sigma.angle_law_sigma_hz(t_obs, law + s * rng.standard_normal(150), frames, 30.0, 3.0)
+                   for s in (1e-4, 1e-3))
+    assert 5 < np.median(loud) / np.median(quiet) < 20
+
+
+@pytest.fixture(scope="module")
+def shaken_runs(tmp_path_factory, tiny_contest):
+    """Each C1 baseline run on the tiny contest's video (still) and on the tiny preset shaken by 1 and 3 px RMS
+    over the checker background: ``{(condition, solver): (C1.csv read, C1.json, truth frames, truth f_sh)}``."""
+    root = tmp_path_factory.mktemp("shaken")
+    import importlib
+
+    videos = {"still": (tiny_contest / "videos" / "C1_mute.mp4", tiny_contest / "truth")}
+    for name, rms in (("shake1", 1.0), ("shake3", 3.0)):
+        params = dataclasses.replace(synth_c1.params_for("tiny"), shake_rms_px=rms, background="checker")
+        synth_c1.generate(params, seed=0, video_path=root / f"{name}.mp4", truth_dir=root / name)
+        videos[name] = (root / f"{name}.mp4", root / name)
+    out = {}
+    for cond, (video, truth_dir) in videos.items():
+        truth = np.genfromtxt(truth_dir / "C1_frames.csv", delimiter=",", names=True)
+        f_sh = json.loads((truth_dir / "C1_params.json").read_text())["f_sh_hz"]
+        for solver in SOLVERS:
+            folder = root / cond / solver
+            folder.mkdir(parents=True)
+            importlib.import_module(f"solvers.{solver}").solve_c1(video, folder)
+            out[cond, solver] = (load_c1(folder / "C1.csv"), json.loads((folder / "C1.json").read_text()), truth,
+                                 f_sh)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cond", ["still", "shake1"])
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_two_sigma_covers_90_to_99_percent_of_the_frames(shaken_runs, cond, solver):
+    est, meta, truth, f_sh = shaken_runs[cond, solver]
+    assert est["ias_sigma_hz"] is not None and est["ias_sigma_hz"].size == truth.size
+    err = np.abs(est["ias_hz"]) - truth["ias_hz"]
+    assert 0.90 <= scoring.coverage(err, est["ias_sigma_hz"]) <= 0.99
+    assert abs(scoring.z_score(meta["f_sh_hz"], f_sh, meta["f_sh_sigma_hz"])) < 2
+    assert meta["expect_e_above_2pct"] is False and meta["expected_e"] < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_the_quality_figure_says_so_where_e_exceeds_2_percent(shaken_runs, solver):
+    est, meta, truth, _ = shaken_runs["shake3", solver]
+    e = scoring.e_score(truth["ias_hz"], np.abs(est["ias_hz"]), scoring.trapezoid_weights(truth["t"]))
+    assert e > 0.02  # the condition of the test: this baseline breaks at 3 px RMS of shake on the tiny frame
+    assert meta["expect_e_above_2pct"] is True and meta["expect_e_above_2pct_because"]
+
