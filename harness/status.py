@@ -22,7 +22,8 @@ class RunStatus(enum.StrEnum):
     INVALID_OUTPUT = "invalid_output", (
         "exit code 0, but the required result file is missing, not a regular file, or breaks the rules of "
         "`docs/submission-format.md`, checked by the scorer's own code with the scorer's reasons (`C1.csv`: header "
-        "`t,ias_hz`, rows of two finite numbers, `t` increasing; `C2.json`: positive finite `modes_hz.direct` and "
+        "`t,ias_hz`, rows of two finite numbers, `t` increasing, or `t,ias_hz,ias_sigma_hz` with a positive sigma; "
+        "`C2.json`: positive finite `modes_hz.direct` and "
         "`modes_hz.shadow`, and `shutter_hz` if given (it is optional; `null` is the same as absent); `C2.csv`, if "
         "written, as the scorer reads it; `C1.json`, if written, a JSON object). How much of the video the rows "
         "cover is judged when scoring")

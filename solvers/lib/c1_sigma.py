@@ -19,7 +19,7 @@ uncertainty. Each estimate rests on what the method measured:
   (:func:`angle_law_sigma_hz`);
 * the **f_sh regression** (:func:`f_sh_sigma_hz`): the standard error of the gain that
   matches the single-frame slopes to the frame-to-frame speed, plus the estimator's own
-  systematic error :data:`F_SH_SYSTEMATIC_REL` (measured, ``docs/benchmarks.md``); a speed
+  systematic error :data:`F_SH_SYSTEMATIC_COLUMNS` (measured, ``docs/benchmarks.md``); a speed
   proportional to ``f_sh`` (the single-frame slope) carries its relative error.
 
 :func:`confidence` gathers them and says when E is to be expected above 2 %.
@@ -45,10 +45,11 @@ SCATTER_SPAN = 15
 SMOOTHING_PROBE = 1.5
 #: Frames over which that difference's RMS is taken.
 SMOOTHING_SPAN = 31
-#: The f_sh estimator's systematic relative error, added in quadrature to its standard error: on the
-#: synthetic tiny videos (still, shaken by 1 px, rolled) f_sh comes out 0.10-0.17 % high where the
-#: regression's own standard error is 0.03-0.05 % (``docs/benchmarks.md``, "Self-reported confidence").
-F_SH_SYSTEMATIC_REL = 0.002
+#: The f_sh estimator's systematic error, in columns over the frame's scan (a relative error of this over the
+#: image's width), added in quadrature to its standard error: on the synthetic tiny videos (128 columns: still,
+#: shaken by 1 px, rolled) f_sh comes out 0.10-0.17 % high where the regression's own standard error is
+#: 0.03-0.05 %; at 540 columns 0.02 % (``docs/benchmarks.md``, "Self-reported confidence").
+F_SH_SYSTEMATIC_COLUMNS = 0.25
 #: Relative uncertainty of f_sh when it could not be estimated (``f_fr * N_C`` taken): phones read a
 #: frame out in 60-95 % of its period (``solvers.lib.c1_speed.READOUT_FRACTION_RANGE``).
 F_SH_FALLBACK_REL = 0.2
@@ -157,7 +158,8 @@ def f_sh_sigma_hz(a) -> float:
     unfolding and the moving frames it used (outliers at 5 MAD dropped), its standard
     error is ``s_res / sqrt(sum u^2)`` times ``sqrt(2)`` (each ``w`` is the mean of two
     frame-to-frame speeds, so neighbours share half their noise), ``s_res`` the residual's
-    robust scale; :data:`F_SH_SYSTEMATIC_REL` is added in quadrature. When f_sh could not be
+    robust scale; :data:`F_SH_SYSTEMATIC_COLUMNS` over the image's width (a relative error) is added in
+    quadrature. When f_sh could not be
     estimated (``f_fr * N_C`` taken), :data:`F_SH_FALLBACK_REL` of it.
     """
     f_sh = float(a.f_sh_hz)
@@ -179,7 +181,7 @@ def f_sh_sigma_hz(a) -> float:
         ok &= np.abs(res) < 5 * (np.median(np.abs(res[ok])) + 1e-12)
     s_res = 1.4826 * float(np.median(np.abs(res[ok])))
     stat = np.sqrt(2.0) * s_res / np.sqrt(float(np.sum(u[ok] ** 2)))
-    return float(np.hypot(stat, F_SH_SYSTEMATIC_REL * f_sh))
+    return float(np.hypot(stat, F_SH_SYSTEMATIC_COLUMNS / geo.width * f_sh))
 
 
 def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f_sh: bool = False) -> Confidence:
