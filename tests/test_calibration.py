@@ -64,7 +64,8 @@ def test_coverage_is_the_share_of_frames_within_two_sigma(scored):
         assert honest.against[basis]["ias_cover_2sigma"] == pytest.approx(expected, abs=1e-12)
     over = recs["overconfident", "c1"].against["truth"]["ias_cover_2sigma"]
     assert over == pytest.approx(float(np.mean(np.abs(noise) <= 0.2 * SIGMA_HZ)), abs=1e-12) and over < 0.3
-    assert all(recs["plain", "c1"].against[b][m] is None for b in ("reference", "truth") for m in C1_CALIBRATION_METRICS)
+    plain = recs["plain", "c1"].against
+    assert all(plain[b][m] is None for b in ("reference", "truth") for m in C1_CALIBRATION_METRICS)
 
 
 def test_f_sh_z_and_the_e_flag(scored):

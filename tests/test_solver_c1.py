@@ -59,7 +59,7 @@ def test_solver_writes_outputs_within_bound(solver, contest, tmp_path):
     video, frames, truth = contest
     solver.solve_c1(video, tmp_path)
     out = np.genfromtxt(tmp_path / "C1.csv", delimiter=",", names=True)
-    assert out.dtype.names == ("t", "ias_hz")
+    assert out.dtype.names == ("t", "ias_hz", "ias_sigma_hz") and np.all(out["ias_sigma_hz"] > 0)
     assert np.allclose(out["t"], io.frame_times_s(video), atol=1e-6)
     e = error_pct(out["ias_hz"], np.abs(frames["ias_hz"]))
     assert e <= BOUNDS[solver.NAME], f"{solver.NAME}: E = {e:.4f} %"

@@ -34,6 +34,7 @@ from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter, uniform_filter1d
 from scipy.signal import savgol_coeffs
 
+from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
 from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
 from solvers.lib.c1_speed import column_time_s, scan_sign, unwrap_blades
 
@@ -53,8 +54,6 @@ F_SH_SYSTEMATIC_COLUMNS = 0.25
 #: Relative uncertainty of f_sh when it could not be estimated (``f_fr * N_C`` taken): phones read a
 #: frame out in 60-95 % of its period (``solvers.lib.c1_speed.READOUT_FRACTION_RANGE``).
 F_SH_FALLBACK_REL = 0.2
-#: E above which the IAS is said not to be trusted (Table 2's first band, ``harness.challenges.c1.E_FLAG_LIMIT``).
-E_FLAG_LIMIT = 0.02
 #: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
 SIGMA_FLOOR_HZ = 1e-6
 
