@@ -21,7 +21,7 @@ import numpy as np
 
 from solvers.lib.c1_speed import column_time_s, scan_sign
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
-from solvers.lib.c1_sigma import confidence, line_fit_sigma_hz, scatter_sigma_hz
+from solvers.lib.c1_sigma import SLOW_SCATTER_WINDOW, confidence, scatter_sigma_hz
 
 NAME = "c1_single_frame"
 METHOD = "least-squares blade-edge angle vs rolling-shutter time within each frame, on one circle"
@@ -41,7 +41,7 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
     a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     ias = single_frame_ias(a)
-    sigma = np.maximum(scatter_sigma_hz(ias), line_fit_sigma_hz(a))  # the speed's scatter, or its fit's error
+    sigma = scatter_sigma_hz(ias, window=SLOW_SCATTER_WINDOW)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION,
                   confidence=confidence(a, ias, sigma, proportional_to_f_sh=True))
 

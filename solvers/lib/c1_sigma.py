@@ -5,14 +5,16 @@ per frame in ``C1.csv``, and in ``C1.json`` ``f_sh_sigma_hz``, ``expected_e`` (t
 expects of itself) and ``expect_e_above_2pct``. Beyond the paper, which reports no
 uncertainty. Each estimate rests on what the method measured:
 
-* the **scatter** of a frame-by-frame speed (``c1_best``, ``c1_recursive``, ``c1_single_frame``):
+* the **scatter** of a frame-by-frame speed (``c1_best``, ``c1_recursive``):
   each frame's speed comes from that frame's own edges, so its error changes from frame to
   frame; the residual of a local quadratic (Savitzky-Golay) fit of the IAS over
   :data:`SCATTER_WINDOW` frames, normalised to the noise it would hold, gives it, taken
   robustly over :data:`SCATTER_SPAN` frames (:func:`scatter_sigma_hz`). The fan's speed
   is smooth over a few frames, so what the quadratic leaves is the method's error;
-* the **line fit** of each frame (``c1_single_frame``): the standard error of its slope
-  (:func:`line_fit_sigma_hz`), the larger of it and the scatter taken;
+* for the **single-frame slope** (``c1_single_frame``) the same scatter over
+  :data:`SLOW_SCATTER_WINDOW` frames: its error is correlated over several frames (each
+  frame's slope is interpolated from the rotor's centre column to the frame times), which a
+  shorter quadratic would follow and so hide;
 * the **angle law** of a smoothed speed (``c1_frame_to_frame``): the residuals of the
   smoothing spline through the feature's angles, propagated through the spline and the
   difference that make the IAS (:func:`propagated_sigma_hz`), and the smoothing's bias
@@ -36,10 +38,14 @@ from scipy.signal import savgol_coeffs
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
 from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
-from solvers.lib.c1_speed import column_time_s, scan_sign, unwrap_blades
+from solvers.lib.c1_speed import scan_sign, unwrap_blades
 
 #: Frames of the local quadratic whose residual measures a frame-by-frame speed's error.
 SCATTER_WINDOW = 9
+#: The local quadratic's frames for a speed whose error is correlated over several frames (the single-frame
+#: slope): 2-sigma coverage 92-97 % on the tiny videos (81-95 % over 9 frames) and 90 % at 540x960, where the
+#: line fit's own slope error, tried first, is 3 times the real error (``docs/benchmarks.md``).
+SLOW_SCATTER_WINDOW = 25
 #: Frames over which that residual's scale is taken (a running median of its magnitude).
 SCATTER_SPAN = 15
 #: Cutoff multiple of the less-smoothed angle law whose difference measures a smoothing's bias.
@@ -237,22 +243,3 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
     change = ias_of(lam) - ias_of(lam_of(SMOOTHING_PROBE * cutoff_hz))
     bias = np.sqrt(uniform_filter1d(change ** 2, size=min(SMOOTHING_SPAN, change.size), mode="nearest"))
     return np.maximum(np.hypot(noise, bias), SIGMA_FLOOR_HZ)
-
-
-def line_fit_sigma_hz(a) -> np.ndarray:
-    """Per-frame sigma of the single-frame speed ``Omega = s f_sh slope`` from each frame's line fit, rev/s.
-
-    The slope's standard error ``rms sqrt(n / (n - 2)) / sqrt(sum (x - x_mean)^2)`` over the
-    frame's edges (``n`` of them at columns ``x``; ``rms`` the fit's residual), times ``f_sh``,
-    at the frame times as the speed is (interpolated from the time of the rotor's centre column).
-    """
-    track, geo, fits = a.track, a.geo, a.fits
-    n = track.t_s.size
-    count = np.bincount(track.edge_frame, minlength=n).astype(float)
-    sum_x = np.bincount(track.edge_frame, track.edge_x, minlength=n)
-    sxx = np.bincount(track.edge_frame, track.edge_x ** 2, minlength=n) - sum_x ** 2 / np.maximum(count, 1)
-    se = fits.rms * np.sqrt(count / np.maximum(count - 2, 1)) / np.sqrt(np.maximum(sxx, 1e-9))
-    se = np.where(count >= 3, se, np.nan)
-    se = np.where(np.isfinite(se), se, np.nanmax(se) if np.isfinite(se).any() else 1.0)
-    t_obs = column_time_s(track, geo, geo.cx, a.f_sh_hz, a.direction)
-    return np.maximum(np.interp(track.t_s, t_obs, se * a.f_sh_hz), SIGMA_FLOOR_HZ)
