@@ -42,7 +42,7 @@ from scipy import special
 
 from harness import atomic
 from harness.conventions import SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION, check_stored_rotation, column_times_s
-from harness.synth import beam
+from harness.synth import beam, tilt
 from harness.synth.lighting import flicker_gain
 from harness.synth.phone import frame_times_s, phone_input
 
@@ -131,17 +131,34 @@ class C2Params:
     flicker_hz: float = 100.0
     flicker_depth: float = 0.0
     flicker_phase_rev: float = 0.0
+    # conditions (docs/synthetic-c2.md, "Conditions"), each off at its default
+    #: > 0: the generator sweeps across both modes at this rate (Hz/s), replacing shaker_knots (sweep_knots)
+    sweep_rate_hz_per_s: float = 0.0
+    #: the power amplifier's gain: scales the base motion and both modes' response (the beam is linear)
+    excitation_gain: float = 1.0
+    #: > 0: the shadow mode at mode_direct_hz - mode_gap_hz, replacing mode_shadow_hz
+    mode_gap_hz: float = 0.0
+    #: the beam and its shadow turned about their clamps by this angle to the scan direction (deg, CCW as displayed)
+    beam_angle_deg: float = 0.0
 
     def __post_init__(self):
         check_stored_rotation(self.stored_rotation_deg, self.scan_direction)
+        if not (self.sweep_rate_hz_per_s >= 0 and self.excitation_gain >= 0 and self.mode_gap_hz >= 0):
+            raise ValueError("sweep_rate_hz_per_s, excitation_gain and mode_gap_hz must be >= 0")
+        if not abs(self.beam_angle_deg) <= tilt.MAX_ANGLE_DEG:
+            raise ValueError(f"beam_angle_deg must be within +-{tilt.MAX_ANGLE_DEG:g} deg, not {self.beam_angle_deg}")
+        if self.mode_gap_hz > 0 and not self.mode_direct_hz - self.mode_gap_hz > 0:
+            raise ValueError(f"mode_gap_hz {self.mode_gap_hz} leaves no shadow mode below {self.mode_direct_hz} Hz")
 
     @property
     def n_frames(self) -> int:
         return int(round(self.duration_s * self.f_fr_hz))
 
     def mode(self, view: str) -> tuple[float, float]:
-        """``(f_hz, zeta)`` of the mode a view favours."""
-        return {"direct": (self.mode_direct_hz, self.zeta_direct), "shadow": (self.mode_shadow_hz, self.zeta_shadow)}[view]
+        """``(f_hz, zeta)`` of the mode a view favours (the shadow's at ``mode_direct_hz - mode_gap_hz`` if a gap is
+        set)."""
+        f_shadow = self.mode_direct_hz - self.mode_gap_hz if self.mode_gap_hz > 0 else self.mode_shadow_hz
+        return {"direct": (self.mode_direct_hz, self.zeta_direct), "shadow": (f_shadow, self.zeta_shadow)}[view]
 
 
 def _even(v: float) -> int:
@@ -312,8 +329,40 @@ def params_for(preset: str, *, scale: float | None = None, duration_s: float | N
 # Shaker: exact phase of a piecewise-linear frequency
 # ---------------------------------------------------------------------------
 
+#: A swept profile (``sweep_rate_hz_per_s``) starts and ends this far beyond the outer modes (Hz): the beam is
+#: settled off resonance before the first and after the last (two half-power bandwidths at 58.6 Hz, zeta 0.005).
+SWEEP_MARGIN_HZ = 1.0
+#: The hand step from the still start to the sweep's first frequency (s), as the presets' steps.
+HAND_STEP_S = 0.25
+
+
+def sweep_knots(params: C2Params) -> tuple[tuple[float, float], ...]:
+    """The generator's ``(t_s, f_hz)`` knots: ``shaker_knots``, or a linear sweep if ``sweep_rate_hz_per_s > 0``.
+
+    The sweep keeps the preset's still start (its first knots at one frequency, ``2 f_fr`` on the presets), then
+    steps by hand in ``HAND_STEP_S`` to ``SWEEP_MARGIN_HZ`` beyond the mode nearer that frequency, and sweeps at
+    the rate, away from it, to as far beyond the other mode, where it stays: a function generator's single
+    linear sweep. A rate too slow to reach the end within the video leaves the far mode uncrossed.
+    """
+    knots = params.shaker_knots
+    rate = params.sweep_rate_hz_per_s
+    if rate <= 0:
+        return knots
+    f_still = knots[0][1]
+    still_s = knots[1][0] if len(knots) > 1 and knots[1][1] == f_still else knots[0][0]
+    lo, hi = sorted(params.mode(v)[0] for v in VIEWS)
+    up = 0.5 * (lo + hi) > f_still
+    f_a, f_b = (lo - SWEEP_MARGIN_HZ, hi + SWEEP_MARGIN_HZ) if up else (hi + SWEEP_MARGIN_HZ, lo - SWEEP_MARGIN_HZ)
+    t_a = still_s + HAND_STEP_S
+    t_b = t_a + abs(f_b - f_a) / rate
+    out = [(knots[0][0], f_still), (still_s, f_still), (t_a, f_a), (t_b, f_b)]
+    if t_b < params.duration_s:
+        out.append((params.duration_s, f_b))
+    return tuple((round(t, 9), round(f, 9)) for t, f in out)
+
+
 def _knot_arrays(params: C2Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    knots = np.asarray(params.shaker_knots, dtype=float)
+    knots = np.asarray(sweep_knots(params), dtype=float)
     t, f = knots[:, 0], knots[:, 1]
     if len(t) < 1 or np.any(np.diff(t) < 0):
         raise ValueError("shaker knots must be in non-decreasing time")
@@ -396,8 +445,9 @@ class C2Model:
         t1 = p.n_frames / p.f_fr_hz + margin if t_stop_s is None else t_stop_s
         f_start = float(shaker_frequency_hz(params, t0))
         self.modes = {v: beam.ModalResponse(*p.mode(v), self.phase, t0, t1, p.ode_rate_hz, f_start) for v in VIEWS}
-        self._mix = {"direct": (p.amp_direct_px, {"direct": 1.0, "shadow": p.coupling_direct}),
-                     "shadow": (p.amp_shadow_px, {"shadow": 1.0, "direct": p.coupling_shadow})}
+        g = p.excitation_gain  # the beam is linear: the amplifier's gain scales every motion
+        self._mix = {"direct": (g * p.amp_direct_px, {"direct": 1.0, "shadow": p.coupling_direct}),
+                     "shadow": (g * p.amp_shadow_px, {"shadow": 1.0, "direct": p.coupling_shadow})}
         self.geometry = {v: self._view_geometry(v) for v in VIEWS}
 
     def _view_geometry(self, view: str) -> dict[str, float]:
@@ -405,12 +455,37 @@ class C2Model:
         dx, dy = (0.0, 0.0) if view == "direct" else (p.shadow_dx_px, p.shadow_dy_px)
         return {"row_px": p.row_direct_px + dy, "clamp_x_px": p.clamp_x_px + dx, "tip_x_px": p.tip_x_px + dx,
                 "thickness_px": p.thickness_direct_px if view == "direct" else p.thickness_shadow_px,
-                "blur_px": p.blur_direct_px if view == "direct" else p.blur_shadow_px}
+                "blur_px": p.blur_direct_px if view == "direct" else p.blur_shadow_px, "angle_deg": p.beam_angle_deg}
+
+    def _tilt_args(self, view: str) -> dict[str, Any]:
+        """The keywords of :func:`harness.synth.tilt.crossing` for a view (its clamp, length, side, angle)."""
+        g = self.geometry[view]
+        return {"clamp_x_px": g["clamp_x_px"], "row_px": g["row_px"], "length_px": abs(g["clamp_x_px"] - g["tip_x_px"]),
+                "sgn": 1.0 if g["tip_x_px"] > g["clamp_x_px"] else -1.0, "angle_deg": g["angle_deg"],
+                "shape": beam.mode_shape, "slope": beam.mode_slope}
+
+    def crossing(self, view: str, x_px, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A turned view (``beam_angle_deg``) at column(s) ``x_px``, time(s) ``t_s``: its centre row, ``xi`` and
+        vertical thickness factor (:func:`harness.synth.tilt.crossing`)."""
+        d, _ = self.tip_deflection_px(view, t_s)
+        return tilt.crossing(x_px, d, self.base_px(t_s), **self._tilt_args(view))
+
+    def rest_tip_px(self, view: str) -> tuple[float, float]:
+        """``(x, y)`` of a view's tip at rest (its ``tip_x_px`` and ``row_px`` when the beam is not turned)."""
+        a = self._tilt_args(view)
+        if a["angle_deg"] == 0:
+            return self.geometry[view]["tip_x_px"], self.geometry[view]["row_px"]
+        return tilt.rest_tip_px(a["clamp_x_px"], a["row_px"], a["length_px"], a["sgn"], a["angle_deg"])
+
+    def column_span_px(self, view: str) -> tuple[float, float]:
+        """The image columns a view spans at rest, ``(low, high)``."""
+        return tuple(sorted((self.rest_tip_px(view)[0], self.geometry[view]["clamp_x_px"])))
 
     def xi(self, view: str, x_px) -> np.ndarray:
-        """Position along the beam (0 clamp, 1 tip) seen at image column ``x_px`` in a view."""
+        """Position along the beam (0 clamp, 1 tip) seen at image column ``x_px`` in a view (at rest if turned)."""
         g = self.geometry[view]
-        return (g["clamp_x_px"] - np.asarray(x_px, dtype=float)) / (g["clamp_x_px"] - g["tip_x_px"])
+        xi = (g["clamp_x_px"] - np.asarray(x_px, dtype=float)) / (g["clamp_x_px"] - g["tip_x_px"])
+        return xi if g["angle_deg"] == 0 else xi / np.cos(np.deg2rad(g["angle_deg"]))
 
     def tip_deflection_px(self, view: str, t_s) -> tuple[np.ndarray, np.ndarray]:
         """Modal deflection of a view at the tip, ``(d, d')`` in px and px/s (no base motion)."""
@@ -424,15 +499,28 @@ class C2Model:
 
     def base_px(self, t_s) -> np.ndarray:
         """Rigid displacement of the shaker's table (px, rows): opposite to its acceleration, in phase with the force."""
-        return -self.params.base_amp_px * np.cos(2.0 * np.pi * self.phase(t_s))
+        p = self.params
+        return -(p.excitation_gain * p.base_amp_px) * np.cos(2.0 * np.pi * self.phase(t_s))
 
     def deflection_px(self, view: str, x_px, t_s) -> np.ndarray:
-        """Row offset of a view's centre line at image column(s) ``x_px`` and time(s) ``t_s`` (broadcast)."""
+        """Row offset of a view's centre line at image column(s) ``x_px`` and time(s) ``t_s`` (broadcast), from
+        its row at rest there."""
+        if self.geometry[view]["angle_deg"] != 0:
+            return self.centre_row_px(view, x_px, t_s) - self.rest_row_px(view, x_px)
         d, _ = self.tip_deflection_px(view, t_s)
         return d * beam.mode_shape(self.xi(view, x_px)) + self.base_px(t_s)
 
+    def rest_row_px(self, view: str, x_px) -> np.ndarray:
+        """Row of a view's centre line at rest at column(s) ``x_px`` (a straight line through the clamp)."""
+        g = self.geometry[view]
+        x = np.asarray(x_px, dtype=float)
+        return g["row_px"] - (x - g["clamp_x_px"]) * np.tan(np.deg2rad(g["angle_deg"]))
+
     def centre_row_px(self, view: str, x_px, t_s) -> np.ndarray:
-        """Row of a view's centre line at column(s) ``x_px``, time(s) ``t_s``: ``row + w(x, t)``."""
+        """Row of a view's centre line at column(s) ``x_px``, time(s) ``t_s``: ``row + w(x, t)`` (the crossing of
+        the turned beam with the column if ``beam_angle_deg`` is set)."""
+        if self.geometry[view]["angle_deg"] != 0:
+            return self.crossing(view, x_px, t_s)[0]
         return self.geometry[view]["row_px"] + self.deflection_px(view, x_px, t_s)
 
     def envelope_px(self, view: str, t_s) -> np.ndarray:
@@ -505,9 +593,9 @@ class EdgeTable:
         return self(rows - top) - self(rows - bottom)
 
 
-def _span_coverage(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Fraction of each pixel column ``[x - 1/2, x + 1/2]`` inside ``[lo, hi]``."""
-    lo, hi = min(lo, hi), max(lo, hi)
+def _span_coverage(x: np.ndarray, lo, hi) -> np.ndarray:
+    """Fraction of each pixel column ``[x - 1/2, x + 1/2]`` inside ``[lo, hi]`` (arrays broadcast)."""
+    lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
     return np.clip(np.minimum(x + 0.5, hi) - np.maximum(x - 0.5, lo), 0.0, 1.0)
 
 
@@ -531,11 +619,16 @@ class _Renderer:
         self.views = {}
         for view in VIEWS:
             g = m.geometry[view]
-            cov_x = _span_coverage(self.x, g["tip_x_px"], g["clamp_x_px"])
-            cols = np.flatnonzero(cov_x > 0)
             amp, vel = m.max_abs_px(view)
+            reach_x = (amp + p.excitation_gain * p.base_amp_px) * abs(math.sin(math.radians(g["angle_deg"])))
+            lo_x, hi_x = m.column_span_px(view)
+            cov_x = _span_coverage(self.x, lo_x - reach_x, hi_x + reach_x)  # the columns the beam may cross
+            cols = np.flatnonzero(cov_x > 0)
             slope = amp * np.abs(beam.mode_slope(m.xi(view, self.x[cols]))).max() / abs(g["clamp_x_px"] - g["tip_x_px"])
             half_max = 0.5 * g["thickness_px"] * math.sqrt(1.0 + slope * slope)
+            if g["angle_deg"] != 0:  # a turned bar is 1 / |dx/du| taller in a column
+                a = math.radians(g["angle_deg"])
+                half_max /= max(math.cos(a) - slope * abs(math.sin(a)), 0.05)
             extent = 2 * half_max + 8 * g["blur_px"] + (vel + 2 * math.pi * 70 * p.base_amp_px) * p.exposure_s + 3
             self.views[view] = {"cols": cols, "edge": EdgeTable(g["blur_px"]), "cov_x": cov_x[cols], "xi": m.xi(view, self.x[cols]),
                                 "n_win": int(math.ceil(extent)) + 1, "geom": g,
@@ -548,15 +641,17 @@ class _Renderer:
             g = m.geometry[view]
             cov_x = _span_coverage(self.x, g["clamp_x_px"], g["clamp_x_px"] + sgn * p.shaker_width_px)
             cols = np.flatnonzero(cov_x > 0)
-            n_rows = int(math.ceil(p.shaker_height_px + 8 * g["blur_px"] + 2 * p.base_amp_px + 4))
+            n_rows = int(math.ceil(p.shaker_height_px + 8 * g["blur_px"] + 2 * p.excitation_gain * p.base_amp_px + 4))
             self.blocks[view] = {"cols": cols, "edge": EdgeTable(g["blur_px"]), "cov_x": cov_x[cols], "n_win": n_rows, "geom": g}
         # one band of rows holding everything that moves
         lo, hi = h, 0
         for view in VIEWS:
             amp, _ = m.max_abs_px(view)
             r = self.views[view]["geom"]["row_px"]
-            reach = max(amp + p.base_amp_px + self.views[view]["n_win"], 0.5 * self.blocks[view]["n_win"] + 1)
-            lo, hi = min(lo, int(math.floor(r - reach))), max(hi, int(math.ceil(r + reach)) + 1)
+            r_tip = m.rest_tip_px(view)[1]  # r itself unless the beam is turned
+            reach = max(amp + p.excitation_gain * p.base_amp_px + self.views[view]["n_win"],
+                        0.5 * self.blocks[view]["n_win"] + 1)
+            lo, hi = min(lo, int(math.floor(min(r, r_tip) - reach))), max(hi, int(math.ceil(max(r, r_tip) + reach)) + 1)
         self.band = (max(lo, 0), min(hi, h))
 
     def _encode(self, lin: np.ndarray) -> np.ndarray:
@@ -579,6 +674,9 @@ class _Renderer:
         t = t_cols[cols][None, :] + self.sub_s[:, None]  # (k, n)
         d, _ = self.model.tip_deflection_px(view, t)
         base = self.model.base_px(t)
+        if g["angle_deg"] != 0:
+            self._turned_beam_cover(canvas, view, d, base)
+            return
         centre = g["row_px"] + d * v["shape"][None, :] + base
         half = 0.5 * g["thickness_px"] * np.sqrt(1.0 + (d * v["dshape"][None, :]) ** 2)
         top, bottom = centre - half, centre + half
@@ -586,6 +684,26 @@ class _Renderer:
         rows = (r0[None, :] + np.arange(v["n_win"])[:, None]).astype(float)  # (n_win, n)
         cov = v["edge"].bar(rows[None, :, :], top[:, None, :], bottom[:, None, :]).mean(axis=0)
         self._add_window(canvas, cols, r0, cov * v["cov_x"][None, :])
+
+    def _turned_beam_cover(self, canvas: np.ndarray, view: str, d: np.ndarray, base: np.ndarray) -> None:
+        """:meth:`_beam_cover` of a beam turned by ``beam_angle_deg``: each column shows the point of the bent
+        beam whose ``x`` is its own (:func:`harness.synth.tilt.crossing`), between the clamp and the moving tip."""
+        v = self.views[view]
+        g = v["geom"]
+        cols = v["cols"]
+        args = self.model._tilt_args(view)
+        x = self.x[cols][None, :]
+        centre, _, factor = tilt.crossing(x, d, base, **args)
+        half = 0.5 * g["thickness_px"] * factor
+        top, bottom = centre - half, centre + half
+        x_tip = tilt.tip_x_px(d, base, clamp_x_px=args["clamp_x_px"], length_px=args["length_px"], sgn=args["sgn"],
+                              angle_deg=args["angle_deg"])
+        x_clamp = args["clamp_x_px"] + math.sin(math.radians(args["angle_deg"])) * base
+        cov_x = _span_coverage(x, x_tip, x_clamp)  # (k, n): the tip's column moves with its deflection
+        r0 = np.floor(top.min(axis=0) - 4 * g["blur_px"]).astype(np.int64) - 1
+        rows = (r0[None, :] + np.arange(v["n_win"])[:, None]).astype(float)
+        cov = (v["edge"].bar(rows[None, :, :], top[:, None, :], bottom[:, None, :]) * cov_x[:, None, :]).mean(axis=0)
+        self._add_window(canvas, cols, r0, cov)
 
     def _block_cover(self, canvas: np.ndarray, view: str, t_cols: np.ndarray) -> None:
         b = self.blocks[view]
@@ -694,15 +812,14 @@ def write_truth(params: C2Params, truth_dir: Path, model: C2Model) -> None:
     lines += [f"{j},{t:.9f},{f:.9f},{a:.6f},{b:.6f}" for j, t, f, a, b in
               zip(tab["j"], tab["t"], tab["f_hz"], tab["amp_direct_px"], tab["amp_shadow_px"])]
     atomic.write_text(truth_dir / "C2_frames.csv", "\n".join(lines) + "\n")
-    geometry = {v: {**model.geometry[v], "column_span_px": sorted((model.geometry[v]["tip_x_px"],
-                                                                   model.geometry[v]["clamp_x_px"]))}
-                for v in VIEWS}
+    geometry = {v: {**model.geometry[v], "column_span_px": list(model.column_span_px(v)),
+                    "rest_tip_px": list(model.rest_tip_px(v))} for v in VIEWS}
     doc = {"f_fr_hz": params.f_fr_hz, "f_sh_hz": params.f_sh_hz, "scan_direction": params.scan_direction,
            "audio_lag_s": params.audio_lag_s, "n_frames": params.n_frames, "width_px": params.width_px,
            "height_px": params.height_px,
            "modes": {v: {"f_hz": params.mode(v)[0], "zeta": params.mode(v)[1]} for v in VIEWS},
            "mode_shape": {"beta_l": beam.BETA_L_MODE2, "normalised": "+1 at the tip", "clamp": "xi = 0"},
-           "geometry": geometry, "shaker_knots": [list(k) for k in params.shaker_knots],
+           "geometry": geometry, "shaker_knots": [list(k) for k in sweep_knots(params)],
            "params": dataclasses.asdict(params)}
     atomic.write_json(truth_dir / "C2_params.json", doc)
 
@@ -732,4 +849,4 @@ def generate(params: C2Params, *, seed: int, video_path: Path, truth_dir: Path,
                    times_s=times if params.frame_jitter_s > 0 else None)
     write_truth(params, truth_dir, model)
     return {"f_fr_hz": params.f_fr_hz, "audio_lag_s": params.audio_lag_s,
-            "modes_hz": {"direct": params.mode_direct_hz, "shadow": params.mode_shadow_hz}}
+            "modes_hz": {v: params.mode(v)[0] for v in VIEWS}}
