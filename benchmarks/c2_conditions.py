@@ -2,11 +2,11 @@
 
 Usage::
 
-    python benchmarks/c2_conditions.py [--preset tiny] [--seed 7] [--work DIR] [--only KNOB ...]
+    python benchmarks/c2_conditions.py [--preset tiny] [--seed 7] [--work DIR] [--only KNOB ...] [--set KNOB=V ...]
 
 For each knob (``docs/synthetic-c2.md``, "Conditions") and each value of its
 list, the preset is synthesised with that knob alone changed (cached in
-``--work`` by knob and value), ``c2_unfold`` solves it, and one line prints the
+``--work`` by knob and value; ``--set`` changes other knobs of the base), ``c2_unfold`` solves it, and one line prints the
 largest error of the two modes against the truth (Hz), the ``{S, N}`` of each
 view and ``f_sh``'s relative error; a refused video prints its reason. The
 breaking point is the first value where a mode is 0.2 Hz off (issue 11's C2
@@ -32,17 +32,19 @@ from solvers import c2_unfold  # noqa: E402
 GRID = {
     "sweep_rate_hz_per_s": (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
     "excitation_gain": (0.02, 0.05, 0.1, 0.25, 1.0, 2.0, 3.0, 4.0),
-    "mode_gap_hz": (2.0, 1.0, 0.7, 0.5, 0.35, 0.25, 0.15),
-    "beam_angle_deg": (0.0, 2.0, 4.0, 6.0, 8.0, 12.0, 20.0, -8.0),
+    "mode_gap_hz": (2.0, 1.0, 0.7, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05),
+    "beam_angle_deg": (0.0, 4.0, 8.0, 12.0, 20.0, 30.0, 40.0, 50.0, 60.0, -20.0, -40.0),
 }
 #: A mode this far from the truth (Hz) is a broken answer (issue 11).
 BREAK_HZ = 0.2
 
 
-def measure(preset: str, seed: int, knob: str, value: float, work: Path) -> dict:
+def measure(preset: str, seed: int, knob: str, value: float, work: Path, base: dict | None = None) -> dict:
     """Synthesise (cached) and solve one condition; the errors against the truth, or the solver's refusal."""
-    d = work / f"{preset}-{seed}-{knob}-{value:g}"
-    params = dataclasses.replace(c2.params_for(preset), **{knob: value})
+    base = base or {}
+    tag = "".join(f"-{k}-{v:g}" for k, v in sorted(base.items()))
+    d = work / f"{preset}-{seed}{tag}-{knob}-{value:g}"
+    params = dataclasses.replace(c2.params_for(preset), **{**base, knob: value})
     if not (d / "truth" / "C2_params.json").exists():
         c2.generate(params, seed=seed, video_path=d / "C2.mp4", truth_dir=d / "truth")
     truth = json.loads((d / "truth" / "C2_params.json").read_text())
@@ -61,11 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--work", type=Path, default=Path("/tmp/c2_conditions"))
     ap.add_argument("--only", nargs="*", choices=sorted(GRID), default=sorted(GRID))
+    ap.add_argument("--set", nargs="*", default=[], metavar="KNOB=VALUE", help="other knobs of the base")
     args = ap.parse_args(argv)
+    base = {k: float(v) for k, v in (kv.split("=", 1) for kv in args.set)}
     for knob in args.only:
         broken_at = None
         for value in GRID[knob]:
-            r = measure(args.preset, args.seed, knob, value, args.work)
+            r = measure(args.preset, args.seed, knob, value, args.work, base)
             if "refused" in r:
                 line, broken = f"refused: {r['refused']}", True
             else:

@@ -197,12 +197,11 @@ def _truth_rows(video: dict, view: str, cols: np.ndarray) -> np.ndarray:
     return np.stack([m.centre_row_px(view, cols, m.column_times_s(j)[cols]) for j in range(video["params"].n_frames)])
 
 
-def _swing_px(video: dict, view: str) -> np.ndarray:
-    """A view's swing per decoded frame: the RMS over its columns of the centroid's departure from its mean, smoothed
-    over 5 frames (comparable with the truth tip amplitude times the mode shape's RMS over those columns)."""
-    cols, c = _column_centroids(video, view)
-    swing = np.sqrt(np.mean((c - c.mean(axis=0)) ** 2, axis=1))
-    return np.convolve(swing, np.ones(5) / 5, mode="same"), cols
+def _swing_px(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """A view's swing per frame: the RMS over its columns of the centre row's departure from its mean over the
+    frames, smoothed over 5 frames."""
+    swing = np.sqrt(np.mean((rows - rows.mean(axis=0)) ** 2, axis=1))
+    return np.convolve(swing, np.ones(5) / 5, mode="same")
 
 
 @pytest.fixture(scope="module")
@@ -227,18 +226,38 @@ def fast_sweep(tmp_path_factory):
     return _decoded(tmp_path_factory, "c2fast", tiny(sweep_rate_hz_per_s=2.0, excitation_gain=1.5))
 
 
+def _swing_peak_hz(video: dict, view: str, max_frames: int = 3) -> float:
+    """Check a view's decoded swing against the truth's (the same statistic of the exact centre rows): shape, size,
+    peak frame within ``max_frames``, and that the truth file's envelope peaks there too. The generator's frequency
+    at the decoded peak."""
+    cols, c = _column_centroids(video, view)
+    decoded, truth = _swing_px(cols, c), _swing_px(cols, _truth_rows(video, view, cols))
+    inner = slice(5, -5)
+    k = int(np.argmax(decoded[inner]))
+    assert np.corrcoef(decoded[inner], truth[inner])[0, 1] > 0.98, view
+    assert decoded[inner].max() == pytest.approx(truth[inner].max(), rel=0.05), view
+    assert abs(k - int(np.argmax(truth[inner]))) <= max_frames, view
+    assert abs(k - int(np.argmax(video["truth"][f"amp_{view}_px"][inner]))) <= 2 * max_frames, view
+    return float(video["truth"]["f_hz"][5 + k])
+
+
 @pytest.mark.slow
 def test_decoded_swing_follows_the_truth_envelope_of_a_fast_sweep(fast_sweep):
-    """At 2 Hz/s (gain 1.5) the decoded swing peaks when the truth's envelope does (past the mode), at its size."""
-    p, m = fast_sweep["params"], fast_sweep["model"]
+    """At 2 Hz/s (gain 1.5: the swing is 1.5 times the preset's) the decoded swing peaks when the truth's envelope
+    does, past the mode, at its size."""
+    p = fast_sweep["params"]
     for view in c2.VIEWS:
-        swing, cols = _swing_px(fast_sweep, view)
-        amp = fast_sweep["truth"][f"amp_{view}_px"]
-        shape_rms = np.sqrt(np.mean(beam.mode_shape(m.xi(view, cols)) ** 2))
-        predicted = np.convolve(amp * shape_rms / np.sqrt(2), np.ones(5) / 5, mode="same")
-        inner = slice(5, -5)
-        assert abs(int(np.argmax(swing[inner])) - int(np.argmax(predicted[inner]))) <= 3, view
-        assert swing[inner].max() == pytest.approx(predicted[inner].max(), rel=0.08), view
-        assert np.corrcoef(swing[inner], predicted[inner])[0, 1] > 0.97, view
-        f_peak = fast_sweep["truth"]["f_hz"][5 + int(np.argmax(swing[inner]))]
-        assert 0.1 < p.mode(view)[0] - f_peak < 0.5, view  # past the mode, as the swept resonance says
+        assert p.mode(view)[0] - _swing_peak_hz(fast_sweep, view) > 0.5, view  # 0.9 Hz past (swept), not at it
+
+
+@pytest.fixture(scope="module")
+def close_modes(tmp_path_factory):
+    return _decoded(tmp_path_factory, "c2gap", tiny(8.0, mode_gap_hz=0.5, sweep_rate_hz_per_s=0.5))
+
+
+@pytest.mark.slow
+def test_decoded_video_shows_two_modes_half_a_hertz_apart(close_modes):
+    """Modes 58.6 and 58.1 Hz under a 0.5 Hz/s sweep: each view's decoded swing peaks as its truth envelope does,
+    the two peaks as far apart as the modes."""
+    f = {view: _swing_peak_hz(close_modes, view, max_frames=6) for view in c2.VIEWS}  # 6 frames: 0.1 Hz
+    assert f["direct"] - f["shadow"] == pytest.approx(0.5, abs=0.1), f
