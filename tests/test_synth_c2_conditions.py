@@ -261,3 +261,38 @@ def test_decoded_video_shows_two_modes_half_a_hertz_apart(close_modes):
     the two peaks as far apart as the modes."""
     f = {view: _swing_peak_hz(close_modes, view, max_frames=6) for view in c2.VIEWS}  # 6 frames: 0.1 Hz
     assert f["direct"] - f["shadow"] == pytest.approx(0.5, abs=0.1), f
+
+
+# ---------------------------------------------------------------------------
+# Where the baseline breaks (full figures: benchmarks/c2_conditions.py, docs/benchmarks.md)
+# ---------------------------------------------------------------------------
+
+def _solver_errors(video: dict) -> tuple[dict, dict]:
+    """``c2_unfold``'s mode errors (Hz) and ``{S, N}`` per view on a decoded-test video."""
+    from solvers import c2_unfold
+
+    doc, _ = c2_unfold.solve(video["dir"] / "C2.mp4")
+    p = video["params"]
+    return ({v: doc["modes_hz"][v] - p.mode(v)[0] for v in c2.VIEWS},
+            {v: (doc["views"][v]["S"], doc["views"][v]["N"]) for v in c2.VIEWS})
+
+
+@pytest.mark.slow
+def test_c2_unfold_holds_on_close_modes_and_a_slow_sweep_but_not_a_fast_one(close_modes, fast_sweep):
+    err, sn = _solver_errors(close_modes)  # modes 0.5 Hz apart, 0.5 Hz/s
+    assert max(abs(e) for e in err.values()) < 0.1 and set(sn.values()) == {(-1, 2)}, err
+    err, sn = _solver_errors(fast_sweep)  # 2 Hz/s: the resonance fit, made for a settled drive, is off
+    assert max(abs(e) for e in err.values()) > 0.2 and set(sn.values()) == {(-1, 2)}, err
+
+
+@pytest.fixture(scope="module")
+def turned_30(tmp_path_factory):
+    return _decoded(tmp_path_factory, "c2turned30", tiny(beam_angle_deg=30.0))
+
+
+@pytest.mark.slow
+def test_c2_unfold_unfolds_a_beam_turned_by_10_degrees_but_not_30(turned, turned_30):
+    _, sn = _solver_errors(turned)
+    assert set(sn.values()) == {(-1, 2)}
+    err, sn = _solver_errors(turned_30)  # the bands no longer hold the beam: another {S, N}, modes Hz off
+    assert sn["direct"] != (-1, 2) and min(abs(e) for e in err.values()) > 1.0, (err, sn)

@@ -12,8 +12,10 @@ image at ``a = 0``): the point at distance ``u`` from the clamp is at
 ``d`` the tip deflection, ``phi`` the mode shape, ``b`` the base motion. A
 rolling shutter exposes each image column at its own time, so what a column
 shows is the point whose ``x`` is the column's: ``sgn cos(a) u + sin(a) w(u) =
-x - clamp_x``, solved by Newton's method (a contraction for ``|tan a w'| < 1``:
-a few iterations to 1e-10 px). At ``a = 0`` it is ``u = sgn (x - clamp_x)``,
+x - clamp_x``, solved by Newton's method (a few iterations to 1e-10 px while
+``|tan(a) w'| < 1``; beyond, a column crosses the bent beam more than once and
+one crossing is drawn, ``u`` kept within half a length of the beam so that
+the mode shape stays finite). At ``a = 0`` it is ``u = sgn (x - clamp_x)``,
 the unturned beam of :class:`harness.synth.c2.C2Model`.
 """
 
@@ -66,19 +68,22 @@ def crossing(x_px: np.ndarray, d_px: np.ndarray, base_px: np.ndarray, *, clamp_x
     x_rel = np.asarray(x_px, dtype=float) - clamp_x_px
     d = np.asarray(d_px, dtype=float)
     b = np.asarray(base_px, dtype=float)
-    u = np.broadcast_to(sgn * x_rel / ca, np.broadcast_shapes(x_rel.shape, d.shape, b.shape)).copy()
+    u = np.clip(np.broadcast_to(sgn * x_rel / ca, np.broadcast_shapes(x_rel.shape, d.shape, b.shape)),
+                -0.5 * length_px, 1.5 * length_px)
     for _ in range(MAX_ITER):
         xi = u / length_px
         w_u = d * slope(xi) / length_px
         g = sgn * ca * u + sa * (d * shape(xi) + b) - x_rel
-        step = g / (sgn * ca + sa * w_u)
-        u -= step
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.nan_to_num(g / (sgn * ca + sa * w_u), nan=0.0, posinf=0.0, neginf=0.0)
+        u = np.clip(u - step, -0.5 * length_px, 1.5 * length_px)
         if not np.any(np.abs(step) > TOL_PX):
             break
     xi = u / length_px
     w = d * shape(xi) + b
     w_u = d * slope(xi) / length_px
-    return row_px - sgn * sa * u + ca * w, xi, np.sqrt(1.0 + w_u * w_u) / np.abs(sgn * ca + sa * w_u)
+    dx_du = np.maximum(np.abs(sgn * ca + sa * w_u), 0.05)  # a column along the bent beam: a tall bar, not infinite
+    return row_px - sgn * sa * u + ca * w, xi, np.sqrt(1.0 + w_u * w_u) / dx_du
 
 
 def rest_tip_px(clamp_x_px: float, row_px: float, length_px: float, sgn: float, angle_deg: float) -> tuple[float, float]:
