@@ -296,3 +296,15 @@ def test_c2_unfold_unfolds_a_beam_turned_by_10_degrees_but_not_30(turned, turned
     assert set(sn.values()) == {(-1, 2)}
     err, sn = _solver_errors(turned_30)  # the bands no longer hold the beam: another {S, N}, modes Hz off
     assert sn["direct"] != (-1, 2) and min(abs(e) for e in err.values()) > 1.0, (err, sn)
+
+
+@pytest.mark.slow
+def test_c2_unfold_refuses_a_beam_swinging_by_a_fraction_of_a_pixel(tmp_path):
+    """Gain 0.03: a 0.24 px tip swing under 1.2 DN of noise is no vibration to the solver (it says so, naming the
+    video); the measured range it holds: gains 0.25 to 3 (docs/benchmarks.md)."""
+    from solvers import c2_unfold
+
+    c2.generate(tiny(4.0, excitation_gain=0.03), seed=4, video_path=tmp_path / "C2.mp4", truth_dir=tmp_path / "truth")
+    with pytest.raises(HarnessError, match="no beam vibration found") as info:
+        c2_unfold.solve(tmp_path / "C2.mp4")
+    assert "C2.mp4" in str(info.value)
