@@ -114,6 +114,25 @@ def test_excitation_gain_scales_the_truth_exactly():
     assert c2.truth_table(p3, m3)["f_hz"] == pytest.approx(c2.truth_table(p1, m1)["f_hz"], abs=0)
 
 
+def test_a_beam_swinging_out_of_the_frame_is_clipped_at_its_edge():
+    """Gain 250: the direct beam's centre line leaves the 230-row frame; the bottom row is the beam's (dark) where
+    the centre line crosses it and background where the beam is beyond it."""
+    p = tiny(1.0, excitation_gain=250.0, noise_std_dn=0.0, exposure_s=1e-6, shadow_contrast=0.0)  # no blur, no shadow
+    m = c2.C2Model(p)
+    frame = next(c2.render_frames(p, seed=0, model=m, start=3, stop=4)).mean(axis=2)
+    x = np.arange(p.width_px)
+    lo, hi = m.column_span_px("direct")
+    on_beam = (x > lo + 1) & (x < hi - 1)
+    t = m.column_times_s(3)
+    row = m.centre_row_px("direct", x, t)
+    slope = (m.centre_row_px("direct", x + 0.01, t) - m.centre_row_px("direct", x - 0.01, t)) / 0.02
+    half = 0.5 * p.thickness_direct_px * np.sqrt(1 + slope ** 2)  # the bar's vertical half-height in the column
+    at_edge = on_beam & (np.abs(row - (p.height_px - 1)) < half - 0.5)
+    beyond = on_beam & (row - half > p.height_px + 1)
+    assert at_edge.sum() >= 3 and beyond.sum() >= 5
+    assert frame[-1, at_edge].max() < 110 < 180 < frame[-1, beyond].min()
+
+
 def test_mode_gap_sets_the_shadow_mode_in_the_truth(tmp_path):
     p = tiny(3.0, mode_gap_hz=0.4)
     assert p.mode("shadow") == (pytest.approx(58.2), p.zeta_shadow)

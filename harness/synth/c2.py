@@ -24,6 +24,10 @@ The scene (knobs, defaults and sources in ``docs/synthetic-c2.md``):
   sensor adds noise; H.264 does the rest;
 - the soundtrack is the generator's sine through the phone's analog input
   (:func:`harness.synth.phone.phone_input`), lagging the video by 127 ms.
+- conditions, each off by default: the generator's linear sweep at a given
+  rate (:func:`sweep_knots`), the amplifier's gain, the shadow mode a given gap
+  below the direct one, and the beam turned to the scan direction
+  (:mod:`harness.synth.tilt`).
 
 Rows grow downward: a positive deflection moves the beam down the image.
 """
@@ -457,7 +461,7 @@ class C2Model:
                 "thickness_px": p.thickness_direct_px if view == "direct" else p.thickness_shadow_px,
                 "blur_px": p.blur_direct_px if view == "direct" else p.blur_shadow_px, "angle_deg": p.beam_angle_deg}
 
-    def _tilt_args(self, view: str) -> dict[str, Any]:
+    def tilt_args(self, view: str) -> dict[str, Any]:
         """The keywords of :func:`harness.synth.tilt.crossing` for a view (its clamp, length, side, angle)."""
         g = self.geometry[view]
         return {"clamp_x_px": g["clamp_x_px"], "row_px": g["row_px"], "length_px": abs(g["clamp_x_px"] - g["tip_x_px"]),
@@ -468,11 +472,11 @@ class C2Model:
         """A turned view (``beam_angle_deg``) at column(s) ``x_px``, time(s) ``t_s``: its centre row, ``xi`` and
         vertical thickness factor (:func:`harness.synth.tilt.crossing`)."""
         d, _ = self.tip_deflection_px(view, t_s)
-        return tilt.crossing(x_px, d, self.base_px(t_s), **self._tilt_args(view))
+        return tilt.crossing(x_px, d, self.base_px(t_s), **self.tilt_args(view))
 
     def rest_tip_px(self, view: str) -> tuple[float, float]:
         """``(x, y)`` of a view's tip at rest (its ``tip_x_px`` and ``row_px`` when the beam is not turned)."""
-        a = self._tilt_args(view)
+        a = self.tilt_args(view)
         if a["angle_deg"] == 0:
             return self.geometry[view]["tip_x_px"], self.geometry[view]["row_px"]
         return tilt.rest_tip_px(a["clamp_x_px"], a["row_px"], a["length_px"], a["sgn"], a["angle_deg"])
@@ -691,7 +695,7 @@ class _Renderer:
         v = self.views[view]
         g = v["geom"]
         cols = v["cols"]
-        args = self.model._tilt_args(view)
+        args = self.model.tilt_args(view)
         x = self.x[cols][None, :]
         centre, _, factor = tilt.crossing(x, d, base, **args)
         half = 0.5 * g["thickness_px"] * factor
