@@ -6,9 +6,10 @@ Usage::
 
 For each knob (``docs/synthetic-c2.md``, "Conditions") and each value of its
 list, the preset is synthesised with that knob alone changed (cached in
-``--work`` by knob and value; ``--set`` changes other knobs of the base), ``c2_unfold`` solves it, and one line prints the
-largest error of the two modes against the truth (Hz), the ``{S, N}`` of each
-view and ``f_sh``'s relative error; a refused video prints its reason. The
+``--work`` by knob and value; ``--set`` changes other knobs of the base),
+``c2_unfold`` solves it, and one line prints the errors of the two modes
+against the truth (Hz), the ``{S, N}`` of each view and ``f_sh``'s relative
+error; a refused video prints its reason. The
 breaking point is the first value where a mode is 0.2 Hz off (issue 11's C2
 criterion) or the solver refuses; the figures go in ``docs/benchmarks.md``.
 """

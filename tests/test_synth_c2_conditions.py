@@ -37,7 +37,8 @@ def test_every_preset_has_the_conditions_off(preset):
 
 def test_a_sweep_spec_accepts_each_condition_as_an_axis(tmp_path):
     doc = {"preset": "tiny", "challenges": ["c2"], "entrants": ["c2_unfold"], "grid": "each",
-           "axes": {"sweep_rate_hz_per_s": [0.5, 4.0], "excitation_gain": {"from": 0.1, "to": 4, "steps": 3, "log": True},
+           "axes": {"sweep_rate_hz_per_s": [0.5, 4.0],
+                    "excitation_gain": {"from": 0.1, "to": 4, "steps": 3, "log": True},
                     "c2.mode_gap_hz": [0.3, 1.0], "beam_angle_deg": [-10, 0, 10]}}
     s = sweep_spec.parse(doc, "conditions.toml", tmp_path)
     base = sweep_spec.base_params(s, "c2")
@@ -216,7 +217,7 @@ def _truth_rows(video: dict, view: str, cols: np.ndarray) -> np.ndarray:
     return np.stack([m.centre_row_px(view, cols, m.column_times_s(j)[cols]) for j in range(video["params"].n_frames)])
 
 
-def _swing_px(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+def _swing_px(rows: np.ndarray) -> np.ndarray:
     """A view's swing per frame: the RMS over its columns of the centre row's departure from its mean over the
     frames, smoothed over 5 frames."""
     swing = np.sqrt(np.mean((rows - rows.mean(axis=0)) ** 2, axis=1))
@@ -250,7 +251,7 @@ def _swing_peak_hz(video: dict, view: str, max_frames: int = 3) -> float:
     peak frame within ``max_frames``, and that the truth file's envelope peaks there too. The generator's frequency
     at the decoded peak."""
     cols, c = _column_centroids(video, view)
-    decoded, truth = _swing_px(cols, c), _swing_px(cols, _truth_rows(video, view, cols))
+    decoded, truth = _swing_px(c), _swing_px(_truth_rows(video, view, cols))
     inner = slice(5, -5)
     k = int(np.argmax(decoded[inner]))
     assert np.corrcoef(decoded[inner], truth[inner])[0, 1] > 0.98, view

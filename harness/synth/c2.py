@@ -464,7 +464,8 @@ class C2Model:
     def tilt_args(self, view: str) -> dict[str, Any]:
         """The keywords of :func:`harness.synth.tilt.crossing` for a view (its clamp, length, side, angle)."""
         g = self.geometry[view]
-        return {"clamp_x_px": g["clamp_x_px"], "row_px": g["row_px"], "length_px": abs(g["clamp_x_px"] - g["tip_x_px"]),
+        return {"clamp_x_px": g["clamp_x_px"], "row_px": g["row_px"],
+                "length_px": abs(g["clamp_x_px"] - g["tip_x_px"]),
                 "sgn": 1.0 if g["tip_x_px"] > g["clamp_x_px"] else -1.0, "angle_deg": g["angle_deg"],
                 "shape": beam.mode_shape, "slope": beam.mode_slope}
 
@@ -645,7 +646,8 @@ class _Renderer:
             g = m.geometry[view]
             cov_x = _span_coverage(self.x, g["clamp_x_px"], g["clamp_x_px"] + sgn * p.shaker_width_px)
             cols = np.flatnonzero(cov_x > 0)
-            n_rows = int(math.ceil(p.shaker_height_px + 8 * g["blur_px"] + 2 * p.excitation_gain * p.base_amp_px + 4))
+            table_px = p.excitation_gain * p.base_amp_px
+            n_rows = int(math.ceil(p.shaker_height_px + 8 * g["blur_px"] + 2 * table_px + 4))
             self.blocks[view] = {"cols": cols, "edge": EdgeTable(g["blur_px"]), "cov_x": cov_x[cols], "n_win": n_rows, "geom": g}
         # one band of rows holding everything that moves
         lo, hi = h, 0
@@ -655,7 +657,8 @@ class _Renderer:
             r_tip = m.rest_tip_px(view)[1]  # r itself unless the beam is turned
             reach = max(amp + p.excitation_gain * p.base_amp_px + self.views[view]["n_win"],
                         0.5 * self.blocks[view]["n_win"] + 1)
-            lo, hi = min(lo, int(math.floor(min(r, r_tip) - reach))), max(hi, int(math.ceil(max(r, r_tip) + reach)) + 1)
+            lo = min(lo, int(math.floor(min(r, r_tip) - reach)))
+            hi = max(hi, int(math.ceil(max(r, r_tip) + reach)) + 1)
         self.band = (max(lo, 0), min(hi, h))
 
     def _encode(self, lin: np.ndarray) -> np.ndarray:

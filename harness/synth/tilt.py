@@ -86,7 +86,8 @@ def crossing(x_px: np.ndarray, d_px: np.ndarray, base_px: np.ndarray, *, clamp_x
     return row_px - sgn * sa * u + ca * w, xi, np.sqrt(1.0 + w_u * w_u) / dx_du
 
 
-def rest_tip_px(clamp_x_px: float, row_px: float, length_px: float, sgn: float, angle_deg: float) -> tuple[float, float]:
+def rest_tip_px(clamp_x_px: float, row_px: float, length_px: float, sgn: float,
+                angle_deg: float) -> tuple[float, float]:
     """``(x, y)`` of the tip of the beam at rest."""
     a = np.deg2rad(angle_deg)
     return float(clamp_x_px + sgn * length_px * np.cos(a)), float(row_px - sgn * length_px * np.sin(a))
