@@ -80,7 +80,7 @@ def run_child(task: str, video: Path, repeat: int) -> dict:
     return best
 
 
-def ensure_video(work: Path, preset: str, scale: float, duration_s: float | None, seed: int) -> Path:
+def ensure_video(work: Path, preset: str, scale: float | None, duration_s: float | None, seed: int) -> Path:
     """The synthetic C1 video and its truth in ``work`` (generated if missing)."""
     video = work / "C1.mp4"
     if not video.exists():
@@ -96,7 +96,7 @@ def ensure_video(work: Path, preset: str, scale: float, duration_s: float | None
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="survishno2019")
-    parser.add_argument("--scale", type=float, default=0.5)
+    parser.add_argument("--scale", type=float, default=None, help="default: the preset's (0.5 for survishno2019)")
     parser.add_argument("--duration-s", type=float, default=None)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--video", type=Path, help="benchmark this video instead of a synthetic one")
@@ -110,7 +110,9 @@ def main(argv=None) -> int:
         print(json.dumps(child(args.child, args.video)))
         return 0
     if args.video is None:
-        tag = f"{args.preset}-s{args.scale:g}-d{args.duration_s or 'full'}-seed{args.seed}"
+        if args.scale is None and args.preset == "survishno2019":
+            args.scale = 0.5
+        tag = f"{args.preset}-s{args.scale or 'preset'}-d{args.duration_s or 'full'}-seed{args.seed}"
         work = args.work or Path(tempfile.gettempdir()) / f"c1bench-{tag}"
         video = ensure_video(work, args.preset, args.scale, args.duration_s, args.seed)
         truth_dir = work / "truth"

@@ -22,6 +22,7 @@ step 1 with the paper's row of the minimum instead of the darkness centroid.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import subprocess
 import sys
@@ -60,12 +61,30 @@ def _run(kind: str, video: Path, out: Path) -> dict:
     return json.loads(res.stdout.splitlines()[-1])
 
 
-def _generate(preset: str, scale: float | None, duration_s: float | None, seed: int, workdir: Path) -> Path:
+def landscape(params):
+    """The preset's scene on a landscape frame: width and height swapped, the geometry and ``f_sh`` recomputed
+    for it (the scan still lasts the same fraction of a frame period, the beam still lies along the rows)."""
+    from harness.synth import c2
+
+    w, h = params.height_px, params.width_px
+    return dataclasses.replace(params, width_px=w, height_px=h, f_sh_hz=params.f_sh_hz * w / params.width_px,
+                               **c2.PRESETS[params.preset].geometry(params.scale, w, h))
+
+
+def _generate(preset: str, scale: float | None, duration_s: float | None, seed: int, workdir: Path,
+              shape: str = "portrait", storage: str = "upright") -> Path:
     sys.path.insert(0, str(ROOT))
+    from harness.conventions import sensor_rotation_deg
     from harness.synth import c2
 
     params = c2.params_for(preset, scale=scale, duration_s=duration_s)
-    d = workdir / f"{preset}_s{params.scale:g}_d{params.duration_s:g}_seed{seed}"
+    if shape == "landscape":
+        params = landscape(params)
+    if storage == "sensor":
+        params = dataclasses.replace(params, stored_rotation_deg=sensor_rotation_deg(params.scan_direction))
+    d = workdir / (f"{preset}_s{params.scale:g}_d{params.duration_s:g}_seed{seed}"
+                   + ("" if shape == "portrait" else f"_{params.width_px}x{params.height_px}")
+                   + ("" if storage == "upright" else f"_{storage}"))
     if not (d / "C2.mp4").exists() or not (d / "truth" / "C2_params.json").exists():
         print(f"generating {d} ...", file=sys.stderr)
         c2.generate(params, seed=seed, video_path=d / "C2.mp4", truth_dir=d / "truth")
@@ -94,9 +113,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--video", type=Path)
     ap.add_argument("--truth-dir", type=Path, help="truth folder of --video (C2_params.json)")
     ap.add_argument("--preset", default="survishno2019")
-    ap.add_argument("--scale", type=float, default=0.5)
+    ap.add_argument("--scale", type=float, default=None, help="default: the preset's (0.5 for survishno2019)")
     ap.add_argument("--duration-s", type=float, default=None)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--shape", choices=("portrait", "landscape"), default="portrait",
+                    help="landscape: the preset's scene on a frame of its height x width (e.g. 960x540 at scale 0.5)")
+    ap.add_argument("--storage", choices=("upright", "sensor"), default="upright",
+                    help="sensor: the file stores the sensor's frames and a display rotation")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each (the best counts)")
     ap.add_argument("--paper", action="store_true", help="also run steps 2-3 exactly as the paper (for comparison)")
     ap.add_argument("--work", type=Path, default=Path("/tmp/harness-bench-c2"), help="folder of the synthetic video (kept)")
@@ -104,8 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.child:
         _child(*args.child)
         return 0
+    if args.scale is None and args.preset == "survishno2019":
+        args.scale = 0.5
     if args.video is None:
-        d = _generate(args.preset, args.scale, args.duration_s, args.seed, args.work)
+        d = _generate(args.preset, args.scale, args.duration_s, args.seed, args.work, args.shape, args.storage)
         video, truth = d / "C2.mp4", d / "truth"
     else:
         video, truth = args.video, args.truth_dir

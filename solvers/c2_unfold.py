@@ -66,6 +66,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
@@ -274,7 +275,7 @@ def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np
     ignoring invalid values).
     """
     np.subtract(level, crop, out=buf)
-    np.maximum(buf, 0, out=buf)
+    cv2.threshold(buf, 0, 0, cv2.THRESH_TOZERO, dst=buf)  # max(buf, 0) in place: OpenCV's loop, ~5x numpy's here
     s0, s1 = moments @ buf  # one pass over the weights (BLAS) instead of a sum and a product
     return np.divide(s1, s0, out=out)
 
