@@ -66,10 +66,10 @@ def test_readout70_alone_is_wrong_and_says_so(readout70):
 
 
 @pytest.fixture(scope="module")
-def tiny(synthetic_contest, tmp_path_factory):
-    contest = synthetic_contest("tiny")
+def tiny(tiny_contest, tmp_path_factory):
+    """The session's tiny contest (seed 0, both challenges), solved with and without its C1 video."""
     out = tmp_path_factory.mktemp("tiny-camera")
-    return {"c1": solved(contest, out / "c1", True), "alone": solved(contest, out / "alone", False)}
+    return {"c1": solved(tiny_contest, out / "c1", True), "alone": solved(tiny_contest, out / "alone", False)}
 
 
 def test_tiny_same_result_with_c1(tiny):
