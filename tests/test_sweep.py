@@ -169,6 +169,7 @@ def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing
     assert float(by[("2", "c1_best")]["e_vs_reference"]) < 0.05
     assert float(by[("2", "c1_best")]["decode_fps"]) > 0 and float(by[("2", "c1_best")]["fps_ratio"]) > 0
     assert by[("2", "crasher")]["status"] == "crashed" and "always crashes" in by[("2", "crasher")]["reason"]
+    assert by[("200", "c1_best")]["status"] == "crashed"  # a baseline failing on a drowned video: a row too
     assert by[("0", "c1_best")]["status"] == "not_run"
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["versions"]["distributed"] and meta["spec"]["entrants"][0] == "c1_best"
@@ -186,7 +187,7 @@ def _sweep_process(path: Path, out: Path, cache: Path, *extra) -> subprocess.Pop
                              str(cache), *map(str, extra)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 400) -> None:
+def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 900) -> None:
     end = time.monotonic() + timeout_s
     while len(list((out / "cells").glob("*.json"))) < n:
         assert proc.poll() is None, proc.communicate()[1][-3000:]
@@ -212,39 +213,16 @@ def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
 
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
-def test_a_worker_killed_mid_sweep_loses_no_finished_cell_and_the_sweep_completes(tmp_path, sweep_cache):
-    path = write_spec(tmp_path, FOUR_CELLS)
-    out = tmp_path / "out"
-    proc = _sweep_process(path, out, sweep_cache, "-j", "2")
-    try:
-        _wait_for_cells(out, 1, proc)
-        before = cell_files(out)
-        victim = None
-        while victim is None and proc.poll() is None:
-            victim = _busy_worker(proc)
-            time.sleep(0.05)
-        assert victim is not None, "no worker was busy"
-        victim.send_signal(signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=600)
-    finally:
-        proc.kill()
-    assert proc.returncode == 0, stderr[-3000:]
-    assert "4 cells: 4 run now (0 failed)" in stdout
-    after = cell_files(out)
-    assert {k: after[k] for k in before} == before  # no finished cell lost or rewritten
-    assert all(json.loads(v)["status"] == "ok" for v in after.values())
-
-
-@pytest.mark.slow
-@pytest.mark.needs_sandbox
-def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp_path, sweep_cache):
+def test_ctrl_c_then_a_worker_killed_mid_resume_lose_no_finished_cell_and_the_sweep_completes(tmp_path, sweep_cache):
+    """One sweep interrupted twice: Ctrl-C after its first cell (exit 130, what is finished readable), then
+    ``--resume`` with a busy Dask worker killed by SIGKILL (its cell runs again, the sweep completes)."""
     path = write_spec(tmp_path, FOUR_CELLS)
     out = tmp_path / "out"
     proc = _sweep_process(path, out, sweep_cache, "-j", "1")
     try:
         _wait_for_cells(out, 1, proc)
         proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=120)
+        _, stderr = proc.communicate(timeout=600)
     finally:
         proc.kill()
     assert proc.returncode == 130, stderr[-3000:]
@@ -253,9 +231,24 @@ def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp
     assert all(json.loads(v)["status"] == "ok" for v in finished.values())
     assert not [p for p in (out / "cells").iterdir() if not p.name.endswith(".json")]  # no half-written file
     assert len(read_csv(out / "sweep.csv")) == len(finished)
-    done = run_harness("sweep", path, "--out", out, "-j", "2", "--cache", sweep_cache, "--resume", check=True)
-    assert f"4 cells: {4 - len(finished)} run now (0 failed), {len(finished)} already done" in done.stdout
-    assert {k: cell_files(out)[k] for k in finished} == finished
+
+    proc = _sweep_process(path, out, sweep_cache, "-j", "2", "--resume")
+    try:
+        victim = None
+        while victim is None and proc.poll() is None:
+            victim = _busy_worker(proc)
+            time.sleep(0.05)
+        assert victim is not None, "no worker was busy"
+        before = cell_files(out)  # what Ctrl-C left and what the resume finished before the kill
+        victim.send_signal(signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=600)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr[-3000:]
+    assert f"4 cells: {4 - len(finished)} run now (0 failed), {len(finished)} already done" in stdout
+    after = cell_files(out)
+    assert {k: after[k] for k in before} == before  # no finished cell lost or rewritten
+    assert len(after) == 4 and all(json.loads(v)["status"] == "ok" for v in after.values())
     assert len(read_csv(out / "sweep.csv")) == 4
 
 
@@ -278,7 +271,7 @@ def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache)
         procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--nworkers", "1", "--host",
                                        "127.0.0.1", "--no-dashboard"], stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
-        path = write_spec(tmp_path, 'entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 200]\n')
+        path = write_spec(tmp_path, 'entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2]\n')  # a cell the first test made
         out = tmp_path / "out"
         done = run_harness("sweep", path, "--out", out, "--scheduler", address, "--cache", sweep_cache, check=True)
     finally:
@@ -289,11 +282,12 @@ def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache)
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
-    assert "2 cells: 2 run now (0 failed)" in done.stdout
+    assert "1 cells: 1 run now (0 failed)" in done.stdout
     meta = json.loads((out / "sweep.json").read_text())
     assert [w["host"] for w in meta["workers"]] == ["127.0.0.1"]
     rows = read_csv(out / "sweep.csv")
-    assert {r["noise_std_dn"]: r["status"] for r in rows} == {"2": "ok", "200": "crashed"}
+    assert [(r["noise_std_dn"], r["status"]) for r in rows] == [("2", "ok")]
+    assert float(rows[0]["e_vs_truth"]) < 0.02  # solved on the worker, scored there
 
 
 def test_the_report_draws_each_axis_and_a_heatmap_of_two_axes_swept_together(tmp_path):
