@@ -20,8 +20,9 @@ import numpy as np
 from harness import atomic, io
 from harness.errors import HarnessError
 from harness.solver_api import standalone_main
-from solvers.lib.c1_core import LatticeFits, LatticeTracker
-from solvers.lib.c1_speed import estimate_direction, estimate_f_sh
+from solvers.lib import c1_motion
+from solvers.lib.c1_core import LatticeFits, LatticeTracker, rectify_angles
+from solvers.lib.c1_speed import estimate_direction, estimate_f_sh, lattice_fits
 from solvers.lib.c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
 
 
@@ -50,15 +51,37 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
         geo = locate_rotor(video, n_rings=n_rings, stream=stream)
         track = track_video(video, geo, mark_all_frames=mark_all_frames,
                             fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic), stream=stream)
+    track, m_info = compensated(track, geo, quadratic)
     fits = track.fits
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)
         f_sh, f_info = estimate_f_sh(track, geo, fits, direction)
-    diag = {**geo.summary(), **d_info, **f_info,
+    diag = {**geo.summary(), **m_info, **d_info, **f_info,
             "fit_rms_median_rev": float(np.median(fits.rms[np.isfinite(fits.rms)])) if np.isfinite(fits.rms).any() else None,
             "frames_without_fit": int(np.sum(fits.n_used == 0)),
             "mark_found": geo.mark_ref_spec is not None}
     return Analysis(video, geo, track, fits, direction, f_sh, diag)
+
+
+def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, dict]:
+    """The track with the centre's motion within frames removed (:mod:`solvers.lib.c1_motion`), when it shows.
+
+    The centre's offset is fitted per frame from the hub rim and the blade tips; when it stands out
+    of its noise, every edge and the singular feature are taken about the centre at their own
+    column's time and each frame's lattice is fitted again. Otherwise the track is returned as it is.
+    """
+    if track.ray_frame is None or geo.r_tip <= 0:
+        return track, {"camera_motion": "not measured"}
+    motion = c1_motion.centre_motion(track.ray_frame, track.ray_phi, track.ray_radius, track.ray_kind,
+                                     track.centre, geo.r_tip)
+    info = {"centre_motion_in_frame_rms_px": round(motion.intra_frame_rms_px(), 4),
+            "centre_motion_noise_px": round(motion.noise_px(), 4),
+            "centre_motion_compensated": motion.significant()}
+    if not motion.significant():
+        return track, info
+    moved = c1_motion.compensate_track(track, geo, motion,
+                                       lambda th: rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev))
+    return dataclasses.replace(moved, fits=lattice_fits(moved, geo, quadratic=quadratic)), info
 
 
 #: Seconds of a C1 video :func:`camera` reads: the still start, the start-up (the scan direction's vote) and

@@ -31,6 +31,7 @@ import numpy as np
 from harness import io
 from harness.errors import HarnessError
 
+from solvers.lib import c1_motion
 from solvers.lib.c1_core import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
                              otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
@@ -50,6 +51,10 @@ MAX_CANDIDATES = 3
 RIM_STEP_PX = 1.0
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
+#: Most circle fits of the hub rim per frame, each from the centre the previous one found.
+RIM_PASSES = 3
+#: A rim fit that moves the centre by less than this (px, each axis) ends the passes.
+RIM_SETTLED_PX = 0.25
 #: Frames read to find the still start.
 STILL_PROBE_S = 0.5
 
@@ -91,6 +96,8 @@ class Geometry:
     n_still: int
     ellipse_eps: float = 0.0
     ellipse_tilt_rev: float = 0.0
+    r_tip: float = 0.0
+    rim_inner: float = 0.0
 
     def summary(self) -> dict:
         return {"centre_px": [round(self.cx, 3), round(self.cy, 3)], "r_disc_px": round(self.r_disc, 2),
@@ -99,7 +106,7 @@ class Geometry:
                 "mark_radii_px": [round(float(r), 2) for r in self.mark_radii],
                 "crop_xywh": list(self.crop), "still_frames": self.n_still,
                 "ellipse_eps": round(float(self.ellipse_eps), 5),
-                "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4)}
+                "ellipse_tilt_rev": round(float(self.ellipse_tilt_rev), 4), "r_tip_px": round(self.r_tip, 2)}
 
 
 def _still_mean(path: Path, n_probe: int, stream: FrameStream | None = None) -> tuple[np.ndarray, int]:
@@ -267,13 +274,15 @@ def _locate_in_region(path: Path, info, mean: np.ndarray, thr: float, guess: tup
         raise HarnessError("no rotor found: the blades are not cleanly separated on any circle", path=path)
     mark_radii, mark_n, ref_spec, mark_angle, mark_rho = _singular_feature(mean, cx, cy, r_disc, n_blades, n_holes,
                                                                            eps, tilt)
-    # Crop with room for the centre's drift.
-    half = int(np.ceil(r_out + 4 + 0.08 * r_out))
+    r_tip = c1_motion.tip_radius(mean, cx, cy, r_out, thr)
+    rim_inner = c1_motion.white_annulus_inner_px(mean, cx, cy, r_disc, thr, eps, tilt)
+    # Crop with room for the centre's drift and a hand-held camera's shake.
+    half = int(np.ceil(r_out + 4 + 0.15 * r_out))
     x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
     x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
     crop = (x0, y0, x1 - x0, y1 - y0)
     geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
-                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt)
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt, r_tip, rim_inner)
     return geo
 
 
@@ -328,7 +337,19 @@ def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_b
 
 def rim_rays(geo: "Geometry"):
     """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
-    return ray_offsets(geo.r_disc, max(3.0, 0.06 * geo.r_disc), min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
+    return ray_offsets(geo.r_disc, rim_half_width_px(geo), min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
+
+
+def rim_half_width_px(geo: "Geometry") -> float:
+    """Half the length of the rim rays (px): the largest step of the centre from one frame's prediction.
+
+    The rays start where the hub is white all round (``Geometry.rim_inner``, measured on the still
+    frames: inside it lie the holes and the screw), at most a quarter of the hub's radius in, and
+    reach as far out; at least 3 px (6 % of the hub's radius without the measurement).
+    """
+    if geo.rim_inner <= 0:
+        return max(3.0, 0.06 * geo.r_disc)
+    return max(3.0, min(0.25 * geo.r_disc, geo.r_disc - geo.rim_inner))
 
 
 def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
@@ -362,11 +383,15 @@ class RimTracker:
 
     def shift(self, profiles: np.ndarray) -> tuple[float, float, int]:
         """Image shift (columns, rows) of the rim's centre and rays used, as :func:`rim_centre_shift`."""
+        return self.fit(*self.radii(profiles))
+
+    def radii(self, profiles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rays through a gap (their indices) and the rim's radius on each, the ellipse's term removed."""
         thr = self.thr
         below = profiles < self.thr_u8 if profiles.dtype == np.uint8 else profiles < thr
         rows = np.flatnonzero(below[:, -1] & ~below[:, 0])
         if rows.size < 8:
-            return 0.0, 0.0, 0
+            return rows[:0], np.empty(0)
         k = np.argmax(below[rows], axis=1)
         p1 = profiles[rows, k].astype(float)
         p0 = profiles[rows, k - 1].astype(float)  # k >= 1: the inner end is bright
@@ -376,6 +401,10 @@ class RimTracker:
         fin = np.isfinite(rad)
         if not fin.all():
             rows, rad = rows[fin], rad[fin]
+        return rows, rad
+
+    def fit(self, rows: np.ndarray, rad: np.ndarray) -> tuple[float, float, int]:
+        """The robust circle fit of :meth:`radii`'s rays: image shift (columns, rows) and rays used."""
         a = self.a[rows]
         n_ok = rows.size
         if n_ok < 8:
@@ -433,6 +462,11 @@ class Track:
     mark_quality: np.ndarray   # normalised correlation at the peak
     mark_x: np.ndarray         # image column where the singular feature was seen
     fits: LatticeFits | None = None  # per-frame lattice fits made while streaming
+    edge_phi: np.ndarray | None = None    # image angle of each edge on its ring about the frame's centre (rev)
+    ray_frame: np.ndarray | None = None   # frame of each outline ray (hub rim, blade tips: solvers.lib.c1_motion)
+    ray_phi: np.ndarray | None = None     # its angle (rev)
+    ray_radius: np.ndarray | None = None  # its outline's radius about the frame's centre, ellipse removed (px)
+    ray_kind: np.ndarray | None = None    # c1_motion.RIM or c1_motion.TIP
 
 
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
@@ -529,6 +563,13 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
     rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
     rim_tracker = RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse)
+    rim_w = rim_half_width_px(geo)
+    cos_rim, sin_rim = np.cos(TWO_PI * phi_rim), np.sin(TWO_PI * phi_rim)
+    if geo.r_tip > 0:  # the blade tips: the centre's motion across the rotor's columns (solvers.lib.c1_motion)
+        phi_tip, r_tip, tdx, tdy = c1_motion.tip_rays(geo.r_tip)
+        tip_x, tip_y = tdx.astype(np.float32), tdy.astype(np.float32)
+        tip_tracker = RimTracker(phi_tip, r_tip, geo.thr,
+                                 ellipse_radius_term(phi_tip, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_tip))
     lay = RingLayout([r.n for r in geo.rings], [r.thr for r in geo.rings])
     n_ring_samples = lay.ring.size
     # the blade rings alone, for the frames whose singular feature is not tracked
@@ -539,26 +580,57 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     counts = (geo.n_blades, geo.n_holes or 0)
     marker = None if geo.mark_ref_spec is None else MarkTracker(geo.mark_ref_spec, geo.mark_n, counts)
     prev_c = (geo.cx - x0, geo.cy - y0)
+    step = (0.0, 0.0)
     js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
+    e_p, r_f, r_p, r_r, r_k = [], [], [], [], []
     started, mark_until = None, geo.n_frames
     if stream is None:
         frames = io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop), 16)
     else:  # full frames: the crop is a view (remap reads through its row stride)
         frames = ((j, t_s, full[y0:y0 + h, x0:x0 + w]) for j, t_s, full in stream)
     for j, t_s, img in frames:
-        ccx, ccy = prev_c
-        rim = cv2.remap(img, rim_x + np.float32(ccx), rim_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
-        sx, sy, n_rim = rim_tracker.shift(rim)
-        if n_rim and abs(sx) < 3 and abs(sy) < 3:
-            ccx, ccy = ccx + sx, ccy + sy
+        ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
+        found = False
+        for _ in range(RIM_PASSES):  # again from where a fit put the centre, while that moves it
+            ox, oy = ccx, ccy
+            rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_REPLICATE)
+            rows, rad = rim_tracker.radii(rim)
+            sx, sy, n_rim = rim_tracker.fit(rows, rad)
+            # beyond the rays' half length a fit is short of the step, but in its direction: the next pass ends it
+            found = bool(n_rim) and abs(sx) < 2 * rim_w and abs(sy) < 2 * rim_w
+            if not found:
+                break
+            ccx, ccy = ox + sx, oy + sy
+            if abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
+                break
+        found = found and abs(sx) < rim_w and abs(sy) < rim_w
+        if not found:  # no rim seen: the last centre, no step
+            ccx, ccy = prev_c
+            rows, rad = rows[:0], rad[:0]
+        step = (ccx - prev_c[0], ccy - prev_c[1]) if j and found else (0.0, 0.0)
         prev_c = (ccx, ccy)
+        # the rim's radii about the frame's centre, and the tips'
+        r_p.append(phi_rim[rows])
+        r_r.append(rad - (ccx - ox) * cos_rim[rows] + (ccy - oy) * sin_rim[rows])
+        r_k.append(np.full(rows.size, c1_motion.RIM, np.int8))
+        if geo.r_tip > 0:
+            tip = cv2.remap(img, tip_x + np.float32(ccx), tip_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_REPLICATE)
+            t_rows, t_rad = tip_tracker.radii(tip)
+            r_p.append(phi_tip[t_rows])
+            r_r.append(t_rad)
+            r_k.append(np.full(t_rows.size, c1_motion.TIP, np.int8))
+            r_f.append(rows.size + t_rows.size)
+        else:
+            r_f.append(rows.size)
         with_mark = geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until)
         mx, my, nm = (map_x, map_y, n_map) if with_mark else (ring_x, ring_y, n_ring_samples)
         vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).ravel()[:nm].astype(np.float32)
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(th.size)
+        e_p.append(th)
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
@@ -587,6 +659,8 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     mark_x[tracked] += plane_offsets(geo.mark_rho, geo.mark_angle_rev + mark_shift[tracked], geo.ellipse_eps,
                                      geo.ellipse_tilt_rev)[0]
     edge_frame = np.repeat(np.array(js, np.int32), np.array(e_f, int))
+    ray_frame = np.repeat(np.array(js, np.int32), np.array(r_f, int))
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
                  np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
-                 None if fitter is None else fitter.result())
+                 None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
+                 np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k))

@@ -1,0 +1,333 @@
+"""The rotation centre's motion within each frame, column by column: a hand-held camera seen through the rolling shutter.
+
+Beyond the paper. The paper's fan sat on a hand-held drill filmed with a phone,
+yet its methods find one centre per frame (Sec. 3.2.3: the largest inscribed
+circle; here a circle fit of the hub rim per frame, ``solvers.lib.c1_track``).
+Under the rolling shutter each column is exposed at its own time
+``t_j + i(x) / f_sh`` (``docs/conventions.md``), so when the camera shakes the
+rotation centre moves *across the columns of one frame*: a centre fitted per
+frame is wrong for most columns, and a centre error ``d`` moves an edge seen on a
+ring of radius ``rho`` by ``(d . u_perp) / (2 pi rho)`` rev, which biases the
+angles, the single-frame slopes and so ``f_sh``.
+
+What the rotor itself shows, without any static background: every point of a
+rotor turning about a centre is seen at its true *radius* whatever the rotation
+(the rolling shutter only moves it along its circle), so the radius of two round
+outlines, read along rays from the frame's centre, gives the centre's offset at
+the time of each ray's column:
+
+* the hub rim (the white disc's edge, seen through the gaps between the blades),
+* the blade tips (the rotor's outer outline, seen on the blades), which reach the
+  rotor's outermost columns, so the whole rotor's scan is covered.
+
+Along a ray at angle ``phi`` (rev, counter-clockwise, y up) from the frame's
+centre ``o``, an outline of radius ``R`` about the centre ``o + d`` is crossed at
+``R + d . u(phi)`` (to first order; the second order is iterated away). Per
+frame, ``d`` is a polynomial in the ray's column offset
+``tau = (x - o_x) / r_ref``, one per image axis (:data:`DEGREE`: the 2-8 Hz shake
+turns by at most about 1.5 rad over a frame's scan), fitted by least squares
+with one radius per outline (:func:`fit_frame_motion`). :func:`moved_edges`
+then takes every edge and the singular feature back to the centre at its own
+column's time (:func:`centre_offset`): their angle and radius about the moving
+centre.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from solvers.lib.c1_core import TWO_PI, n_samples_for, outward_edges, plane_offsets, ray_offsets, sample_bilinear
+
+#: Degree of the centre's offset per frame as a polynomial of the column (per image axis).
+DEGREE = 2
+#: Fewest rays a frame's fit needs (beyond its unknowns) for its offset to be used.
+MIN_SPARE_RAYS = 8
+#: Outlier rays (a blade's smeared corner, noise) are dropped beyond this many residual rms ...
+REJECT_RMS = 3.0
+#: ... but never below this (px): a sharp outline is no outlier of its own sub-pixel noise.
+REJECT_FLOOR_PX = 0.15
+#: The centre's motion within frames is compensated when its rms at the rotor's ends exceeds both
+#: this many times its own noise (the fits' standard errors) ...
+SIGNIFICANT_NOISE = 3.0
+#: ... and this (px): below a tenth of a pixel the compensation changes nothing that matters.
+SIGNIFICANT_FLOOR_PX = 0.1
+#: A frame's fit whose standard error exceeds the median one by this factor is not used.
+UNSURE_SIGMAS = 5.0
+#: Ray indices of the outlines: 0 the hub rim (through the gaps), 1 the blade tips (on the blades).
+RIM, TIP = 0, 1
+
+
+def tip_rays(r_tip_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rays across the blade tips: angles (rev), radii, (dx, dy) image offsets (n_rays, n_r).
+
+    Half as wide again as the hub rim's (the tips are further out, where the shake shows as much
+    but the rotor's columns run furthest from the centre's).
+    """
+    return ray_offsets(r_tip_px, max(4.0, 0.05 * r_tip_px), min(192, max(64, int(round(TWO_PI * r_tip_px / 4)))),
+                       dr=1.0)
+
+
+def tip_radius(mean: np.ndarray, cx: float, cy: float, r_out_px: float, thr: float) -> float:
+    """Radius (px) of the blade tips on the still frames: the median outward crossing of the rays through a blade.
+
+    ``r_out_px``: the first radius where the rotor is no longer seen (``Geometry.r_out``), a little beyond
+    the tips. 0.0 when too few rays go through a blade (no tip to track).
+    """
+    phi, r, dx, dy = ray_offsets(r_out_px - 2.0, max(4.0, 0.06 * r_out_px), 256, dr=0.5)
+    valid, rad = outward_edges(sample_bilinear(mean, cx + dx, cy + dy), r, thr)
+    return float(np.median(rad[valid])) if valid.sum() >= 16 else 0.0
+
+
+def _design(phi_rev: np.ndarray, tau: np.ndarray, kind: np.ndarray, degree: int) -> np.ndarray:
+    """Columns: one radius per outline, then ``cos(phi) tau^m`` and ``sin(phi) tau^m`` (m = 0..degree)."""
+    w = TWO_PI * phi_rev
+    powers = tau[:, None] ** np.arange(degree + 1)
+    return np.column_stack([(kind == RIM).astype(float), (kind == TIP).astype(float),
+                            np.cos(w)[:, None] * powers, np.sin(w)[:, None] * powers])
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameMotion:
+    """One frame's centre offset from the frame's centre: ``d(tau) = sum_m coef[:, m] tau^m`` (px, x right, y down).
+
+    ``tau = (x - origin_x) / r_ref`` for the column ``x``; ``sigma_px`` the standard error of ``d`` at
+    ``tau = +-1`` (largest over the axes and both ends), ``rms_px`` the rays' residual rms, ``n_rays``
+    the rays kept (0: no fit, ``coef`` zero).
+    """
+
+    coef: np.ndarray
+    sigma_px: float
+    rms_px: float
+    n_rays: int
+
+
+def fit_frame_motion(phi_rev: np.ndarray, radius_px: np.ndarray, kind: np.ndarray, r_ref_px: float,
+                     degree: int = DEGREE) -> FrameMotion:
+    """The centre's offset within one frame from outline radii along rays from the frame's centre.
+
+    Parameters
+    ----------
+    phi_rev : (n,) array
+        Ray angles (rev, counter-clockwise, y up).
+    radius_px : (n,) array
+        Radius where each ray crosses its outline, the view's ellipse term removed (px).
+    kind : (n,) int array
+        :data:`RIM` or :data:`TIP`: each outline has its own radius.
+    r_ref_px : float
+        Column scale of ``tau`` (the tip radius: ``tau`` within [-1, 1] over the rotor).
+    degree : int
+        Degree of the offset in ``tau``.
+
+    Returns
+    -------
+    FrameMotion
+        Fitted by least squares on ``radius = R_kind + d(tau) . u(phi) - |d x u|^2 / (2 R)`` (the second-order
+        term from the first fit), ``tau`` the column offset of each ray's crossing; outliers dropped at
+        :data:`REJECT_RMS` rms (at least :data:`REJECT_FLOOR_PX`), twice.
+    """
+    n_par = 2 * (degree + 1)
+    zero = FrameMotion(np.zeros((2, degree + 1)), np.inf, np.inf, 0)
+    phi, rad, kind = np.asarray(phi_rev, float), np.asarray(radius_px, float), np.asarray(kind)
+    keep = np.isfinite(rad)
+    if keep.sum() < n_par + 2 + MIN_SPARE_RAYS:
+        return zero
+    w = TWO_PI * phi
+    cos, sin = np.cos(w), np.sin(w)
+    tau = rad * cos / r_ref_px
+    a = _design(phi, tau, kind, degree)
+    y = rad.copy()
+    sol = np.zeros(a.shape[1])
+    for it in range(3):
+        ak = a[keep]
+        ata = ak.T @ ak
+        try:
+            sol = np.linalg.solve(ata, ak.T @ y[keep])
+        except np.linalg.LinAlgError:  # rays on one side only: the offset is not determined
+            return zero
+        res = y - a @ sol
+        rms = float(np.sqrt(np.mean(res[keep] ** 2)))
+        if it < 2:
+            keep &= np.abs(res) < max(REJECT_RMS * rms, REJECT_FLOOR_PX)
+            if keep.sum() < n_par + 2 + MIN_SPARE_RAYS:
+                return zero
+            # second order: a ray off the moving centre crosses the outline a little short of R + d . u
+            powers = tau[:, None] ** np.arange(degree + 1)
+            dx, dy_up = powers @ sol[2:3 + degree], powers @ sol[3 + degree:]
+            r_kind = np.where(kind == RIM, sol[0], sol[1])
+            y = rad + (dx * sin - dy_up * cos) ** 2 / (2 * np.maximum(r_kind, 1.0))
+    coef = np.vstack([sol[2:3 + degree], -sol[3 + degree:]])  # y up to image rows (y down)
+    cov = np.linalg.inv(ata) * rms ** 2
+    ends = np.array([[1.0] * (degree + 1), (-1.0) ** np.arange(degree + 1)])
+    var_x = np.einsum("ki,ij,kj->k", ends, cov[2:3 + degree, 2:3 + degree], ends)
+    var_y = np.einsum("ki,ij,kj->k", ends, cov[3 + degree:, 3 + degree:], ends)
+    return FrameMotion(coef, float(np.sqrt(max(var_x.max(), var_y.max()))), rms, int(keep.sum()))
+
+
+@dataclasses.dataclass(frozen=True)
+class CentreMotion:
+    """The rotation centre's offset within every frame: ``coef`` (n_frames, 2, degree + 1), about ``origin``.
+
+    ``origin`` (n_frames, 2): the frame's centre the rays were cast from (``Track.centre``); ``r_ref_px``
+    the column scale of ``tau``; ``sigma_px`` (n_frames,) each fit's standard error (inf: no fit).
+    """
+
+    coef: np.ndarray
+    origin: np.ndarray
+    r_ref_px: float
+    sigma_px: np.ndarray
+
+    def offset(self, frame: np.ndarray, x_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The centre's offset (dx, dy) px from the frame's centre at the time of column ``x_px`` of ``frame``."""
+        frame = np.asarray(frame, int)
+        tau = (np.asarray(x_px, float) - self.origin[frame, 0]) / self.r_ref_px
+        powers = tau[..., None] ** np.arange(self.coef.shape[2])
+        c = self.coef[frame]
+        return np.sum(c[..., 0, :] * powers, axis=-1), np.sum(c[..., 1, :] * powers, axis=-1)
+
+    def intra_frame_rms_px(self) -> float:
+        """RMS over the fitted frames of the offset's change between the rotor's centre column and its ends."""
+        ok = np.isfinite(self.sigma_px)
+        if not ok.any():
+            return 0.0
+        c = self.coef[ok]
+        ends = [np.sum(c * s ** np.arange(c.shape[2]), axis=-1) - c[..., 0] for s in (-1.0, 1.0)]
+        return float(np.sqrt(np.mean(np.concatenate(ends) ** 2)))
+
+    def noise_px(self) -> float:
+        """The median standard error of the fitted offsets at the rotor's ends."""
+        ok = np.isfinite(self.sigma_px)
+        return float(np.median(self.sigma_px[ok])) if ok.any() else np.inf
+
+    def significant(self) -> bool:
+        """Whether the motion within frames stands out of its noise (:data:`SIGNIFICANT_NOISE`, :data:`SIGNIFICANT_FLOOR_PX`)."""
+        rms = self.intra_frame_rms_px()
+        return rms > SIGNIFICANT_NOISE * self.noise_px() and rms > SIGNIFICANT_FLOOR_PX
+
+
+def centre_motion(ray_frame: np.ndarray, ray_phi_rev: np.ndarray, ray_radius_px: np.ndarray, ray_kind: np.ndarray,
+                  origin: np.ndarray, r_ref_px: float, degree: int = DEGREE) -> CentreMotion:
+    """:func:`fit_frame_motion` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset)."""
+    n = origin.shape[0]
+    coef = np.zeros((n, 2, degree + 1))
+    sigma = np.full(n, np.inf)
+    bounds = np.searchsorted(ray_frame, np.arange(n + 1))
+    for j in range(n):
+        s = slice(bounds[j], bounds[j + 1])
+        if bounds[j + 1] - bounds[j] == 0:
+            continue
+        fm = fit_frame_motion(ray_phi_rev[s], ray_radius_px[s], ray_kind[s], r_ref_px, degree)
+        if fm.n_rays:
+            coef[j], sigma[j] = fm.coef, fm.sigma_px
+    # a fit far less sure than the others' (rays on too few sides) is not used: that frame keeps its centre
+    fitted = np.isfinite(sigma)
+    if fitted.any():
+        unsure = fitted & (sigma > UNSURE_SIGMAS * np.median(sigma[fitted]))
+        coef[unsure], sigma[unsure] = 0.0, np.inf
+    # the constant term of a frame is the frame's own centre's error: kept, it moves the centre too
+    return CentreMotion(coef, np.asarray(origin, float), float(r_ref_px), sigma)
+
+
+def moved_edges(phi_rev: np.ndarray, rho_px: np.ndarray, dx_px: np.ndarray,
+                dy_px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angle change (rev) and radius (px) of ring points about a centre offset by ``(dx, dy)`` (image, y down).
+
+    A point seen at angle ``phi`` on a ring of radius ``rho`` about the frame's centre lies at
+    ``rho u(phi) - d`` from the moved centre (y up: ``d = (dx, -dy)``).
+
+    Returns
+    -------
+    dphi_rev : array
+        Its angle about the moved centre minus ``phi``, in [-0.5, 0.5).
+    radius_px : array
+        Its radius about the moved centre.
+    """
+    w = TWO_PI * np.asarray(phi_rev, float)
+    px, py = rho_px * np.cos(w) - dx_px, rho_px * np.sin(w) + dy_px
+    d = np.arctan2(py, px) / TWO_PI - np.asarray(phi_rev, float)
+    return d - np.floor(d + 0.5), np.hypot(px, py)
+
+
+def sweep_rev_per_px(rho_px: np.ndarray, offset_rev: np.ndarray, period_rev: float) -> float:
+    """How the blade edges' angle changes with the radius (rev/px): the slope of the rings' calibrated offsets.
+
+    ``offset_rev`` (n_rings,): each ring's edge offset (the mean of its two polarities), modulo
+    ``period_rev``; unwrapped from the innermost ring outward. 0.0 with fewer than two rings.
+    """
+    rho, off = np.asarray(rho_px, float), np.asarray(offset_rev, float)
+    if rho.size < 2:
+        return 0.0
+    order = np.argsort(rho)
+    rho, off = rho[order], off[order]
+    d = np.diff(off)
+    off = off[0] + np.concatenate([[0.0], np.cumsum(d - period_rev * np.round(d / period_rev))])
+    return float(np.polyfit(rho, off, 1)[0])
+
+
+def ring_offset_rev(offset_rise: float, offset_fall: float, period_rev: float) -> float:
+    """The mean of a ring's two edge offsets (rev), modulo ``period_rev``: where its blades are centred."""
+    d = offset_fall - offset_rise
+    return offset_rise + 0.5 * (d - period_rev * np.round(d / period_rev))
+
+
+def compensate_track(track, geo, motion: CentreMotion, rectify) -> object:
+    """The track with every edge and the singular feature taken about the centre at its own column's time.
+
+    Parameters
+    ----------
+    track : solvers.lib.c1_track.Track
+        With ``edge_phi`` (the edges' image angles about the frame's centre).
+    geo : solvers.lib.c1_track.Geometry
+        The rings' radii and offsets, the singular feature's radius, the view's ellipse.
+    motion : CentreMotion
+        The centre's offset within each frame.
+    rectify : callable
+        ``rectify(theta_rev)``: image angles to the rotor plane's (the view's ellipse).
+
+    Returns
+    -------
+    Track
+        ``edge_theta`` moved by the angle change of each edge about the moved centre (rectified) and by
+        the blades' sweep times its radius change; ``mark_shift`` by the singular feature's angle
+        change; ``centre`` the centre at its own column's time. The lattice fits (``fits``) are dropped:
+        they must be made again on the moved edges.
+    """
+    period = 1.0 / geo.n_blades
+    rho_ring = np.array([r.rho for r in geo.rings])
+    sweep = sweep_rev_per_px(rho_ring, [ring_offset_rev(r.offset_rise, r.offset_fall, period) for r in geo.rings],
+                             period)
+    rho = rho_ring[track.edge_ring]
+    dx, dy = motion.offset(track.edge_frame, track.edge_x)
+    dphi, radius = moved_edges(track.edge_phi, rho, dx, dy)
+    theta = track.edge_theta + (rectify(track.edge_phi + dphi) - rectify(track.edge_phi)) - sweep * (radius - rho)
+    mark = track.mark_shift.copy()
+    seen = np.isfinite(mark)
+    if seen.any() and geo.mark_rho > 0:
+        frames = np.flatnonzero(seen)
+        mdx, mdy = motion.offset(frames, track.mark_x[seen])
+        phi_m = geo.mark_angle_rev + mark[seen]
+        dm, _ = moved_edges(phi_m, np.full(frames.size, geo.mark_rho), mdx, mdy)
+        moved = mark[seen] + rectify(phi_m + dm) - rectify(phi_m)
+        mark[seen] = moved - np.floor(moved + 0.5)
+    centre = track.centre + motion.coef[:, :, 0]
+    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, centre=centre, fits=None)
+
+
+def white_annulus_inner_px(mean: np.ndarray, cx: float, cy: float, r_disc_px: float, thr: float,
+                           eps: float = 0.0, tilt_rev: float = 0.0) -> float:
+    """Inner radius (px) of the white annulus inside the hub's rim on the still frames, 1 px of margin kept.
+
+    Going inward from the rim, the first ring (a circle of the rotor's plane) that is not white all
+    round meets a hole, the screw or a mark; the rim rays may start just outside it, so that they
+    still find the rim after a large step of the centre. 0.0 if no ring inside the rim is white.
+    """
+    radii = np.arange(r_disc_px - 1.0, 0.5 * r_disc_px, -0.5)
+    inner = 0.0
+    for r in radii:
+        th = np.arange(n_samples_for(r)) / n_samples_for(r)
+        dx, dy = plane_offsets(r, th, eps, tilt_rev)
+        if sample_bilinear(mean, cx + dx, cy + dy).min() <= thr:
+            break
+        inner = float(r)
+    return inner + 1.0 if inner else 0.0
