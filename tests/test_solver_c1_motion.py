@@ -1,0 +1,121 @@
+"""The rotation centre's motion within frames (solvers.lib.c1_motion): known answers, then a shaken video end to end."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from harness.conventions import scan_index_of
+from harness.synth import c1
+from solvers import c1_best
+from solvers.lib import c1_motion
+from solvers.lib.c1_track import FrameStream, locate_rotor, track_video
+
+#: E of c1_best on the shaken tiny video (2 px RMS, 2-8 Hz, plain background): 1.2e-6 measured, 0.53 before
+#: the compensation (docs/benchmarks.md).
+SHAKEN_TINY_MAX_E = 2e-5
+
+
+def rays_of(offset, r_rim: float, r_tip: float, n: int = 96):
+    """Rim and tip rays of an exact pair of outlines whose centre is ``offset(tau) -> (dx, dy)`` (px, y down)."""
+    phi = (np.arange(n) + 0.5) / n
+    out = []
+    for kind, radius in ((c1_motion.RIM, r_rim), (c1_motion.TIP, r_tip)):
+        w = 2 * np.pi * phi
+        rad = np.full(n, radius)
+        for _ in range(4):  # the crossing's column depends on the crossing: fixed point
+            dx, dy = offset(rad * np.cos(w) / r_tip)
+            ux, uy = np.cos(w), np.sin(w)
+            d_dot_u, d_cross_u = dx * ux - dy * uy, dx * uy + dy * ux
+            rad = d_dot_u + np.sqrt(radius ** 2 - d_cross_u ** 2)
+        out.append((phi, rad, np.full(n, kind)))
+    return [np.concatenate(parts) for parts in zip(*out)]
+
+
+@settings(max_examples=30, deadline=None)
+@given(coef=st.lists(st.floats(-3, 3), min_size=6, max_size=6), r_rim=st.floats(20, 120))
+def test_the_centres_offset_within_a_frame_is_read_off_two_outlines(coef, r_rim):
+    """A quadratic offset of the centre across the columns is found from the rim's and the tips' radii."""
+    c = np.array(coef).reshape(2, 3)
+    r_tip = 2.2 * r_rim
+    phi, rad, kind = rays_of(lambda tau: (c[0] @ [np.ones_like(tau), tau, tau ** 2],
+                                         c[1] @ [np.ones_like(tau), tau, tau ** 2]), r_rim, r_tip)
+    fm = c1_motion.fit_frame_motion(phi, rad, kind, r_tip)
+    assert fm.n_rays == phi.size
+    np.testing.assert_allclose(fm.coef, c, atol=0.02)
+
+
+def test_a_frame_seen_on_one_side_only_says_its_offset_is_unsure():
+    """Rays on the rotor's right-hand columns only leave the offset at the left-hand ones unknown: a large
+    standard error (the frame is then not used, :func:`solvers.lib.c1_motion.centre_motion`)."""
+    phi, rad, kind = rays_of(lambda tau: (0.5 * tau, 0 * tau), 40.0, 90.0)
+    rad = rad + 0.1 * np.random.default_rng(1).standard_normal(rad.size)  # 0.1 px of noise on the crossings
+    whole = c1_motion.fit_frame_motion(phi, rad, kind, 90.0)
+    assert whole.sigma_px < 0.1
+    np.testing.assert_allclose(whole.coef, [[0, 0.5, 0], [0, 0, 0]], atol=0.1)
+    half = np.cos(2 * np.pi * phi) > 0.3
+    one_side = c1_motion.fit_frame_motion(phi[half], rad[half], kind[half], 90.0)
+    assert one_side.n_rays == 0 or one_side.sigma_px > c1_motion.UNSURE_SIGMAS * whole.sigma_px
+
+
+@settings(max_examples=50, deadline=None)
+@given(phi=st.floats(0, 1), rho=st.floats(10, 300), dx=st.floats(-8, 8), dy=st.floats(-8, 8))
+def test_a_ring_point_about_a_moved_centre(phi, rho, dx, dy):
+    """The angle and radius of a ring point about a centre moved by (dx, dy) put it back where it is."""
+    dphi, radius = c1_motion.moved_edges(np.array([phi]), rho, dx, dy)
+    px, py = rho * np.cos(2 * np.pi * phi), -rho * np.sin(2 * np.pi * phi)  # image offsets from the frame's centre
+    w = 2 * np.pi * (phi + dphi[0])
+    assert dx + radius[0] * np.cos(w) == pytest.approx(px, abs=1e-9)
+    assert dy - radius[0] * np.sin(w) == pytest.approx(py, abs=1e-9)
+
+
+@pytest.fixture(scope="module")
+def shaken_tiny(tmp_path_factory):
+    """The tiny C1 video (5 s) shaken by 2 px RMS over 2-8 Hz on the plain background: generated once."""
+    out = tmp_path_factory.mktemp("c1_shaken_tiny")
+    p = dataclasses.replace(c1.params_for("tiny"), shake_rms_px=2.0)
+    c1.generate(p, seed=0, video_path=out / "C1.mp4", truth_dir=out)
+    return p, out
+
+
+@pytest.mark.slow
+def test_the_centre_is_found_at_each_columns_time_on_a_shaken_video(shaken_tiny):
+    """Against the truth (C1_centre.csv: the centre, the camera's shift included, at t_j, the time of the first
+    scanned column), the centre's offset within frames halves the error of one centre per frame."""
+    p, out = shaken_tiny
+    with FrameStream(out / "C1.mp4") as stream:
+        geo = locate_rotor(out / "C1.mp4", n_rings=1, stream=stream)
+        tr = track_video(out / "C1.mp4", geo, mark_all_frames=False, stream=stream)
+    motion = c1_motion.centre_motion(tr.ray_frame, tr.ray_phi, tr.ray_radius, tr.ray_kind, tr.centre, geo.r_tip)
+    assert motion.significant()
+    truth = pd.read_csv(out / "C1_centre.csv")
+    camera = pd.read_csv(out / "C1_camera.csv")
+    assert np.sqrt(np.mean(camera.shift_x_px ** 2 + camera.shift_y_px ** 2)) > 2.0  # it did shake
+    j = np.arange(tr.t_s.size)
+    x_first = scan_index_of(0.0, p.width_px, p.scan_direction)  # the column of scan index 0: time t_j
+    dx, dy = motion.offset(j, np.full(j.size, x_first))
+    err = np.hypot(tr.centre[:, 0] + dx - truth.x_px, tr.centre[:, 1] + dy - truth.y_px)
+    err_frame = np.hypot(tr.centre[:, 0] - truth.x_px, tr.centre[:, 1] - truth.y_px)
+    rms, rms_frame = np.sqrt(np.mean(err ** 2)), np.sqrt(np.mean(err_frame ** 2))
+    assert rms < 0.5 * rms_frame
+    assert rms < 0.6
+
+
+@pytest.mark.slow
+def test_c1_best_holds_on_a_shaken_video(shaken_tiny, tmp_path):
+    """End to end: c1_best on the shaken tiny video (E 0.53 and f_sh 7.7 % off without the compensation)."""
+    p, out = shaken_tiny
+    c1_best.solve_c1(out / "C1.mp4", tmp_path)
+    est, truth = pd.read_csv(tmp_path / "C1.csv"), pd.read_csv(out / "C1_frames.csv")
+    t, ref = truth.t.to_numpy(), truth.ias_hz.to_numpy()
+    e = np.trapezoid((np.abs(est.ias_hz.to_numpy()) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
+    meta = json.loads((tmp_path / "C1.json").read_text())
+    assert meta["diagnostics"]["centre_motion_compensated"] is True
+    assert e < SHAKEN_TINY_MAX_E
+    assert meta["f_sh_hz"] == pytest.approx(p.f_sh_hz, rel=1e-3)
