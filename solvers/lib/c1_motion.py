@@ -331,3 +331,186 @@ def white_annulus_inner_px(mean: np.ndarray, cx: float, cy: float, r_disc_px: fl
             break
         inner = float(r)
     return inner + 1.0 if inner else 0.0
+
+
+# ------------------------------------------------------------------------------------------------- the roll
+
+#: Fewest matched vertical edges (above and below the rotor) for the background to reveal the roll.
+MIN_BACKGROUND_EDGES = 4
+#: Least contrast (DN) of a background strip's edges.
+MIN_BACKGROUND_CONTRAST = 30.0
+#: The roll is compensated when its rms over the video exceeds this many times its noise ...
+ROLL_SIGNIFICANT_NOISE = 5.0
+#: ... and this (rad, 0.01 degree).
+ROLL_SIGNIFICANT_FLOOR_RAD = 1.7e-4
+
+
+@dataclasses.dataclass(frozen=True)
+class Strip:
+    """A band of rows of the static background with vertical edges: rows ``y0:y1``, edges' columns and signs."""
+
+    y0: int
+    y1: int
+    edge_x: np.ndarray
+    rising: np.ndarray
+    level: float
+
+    @property
+    def y_mid(self) -> float:
+        return 0.5 * (self.y0 + self.y1 - 1)
+
+
+def profile_crossings(profile: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-pixel columns where a row profile crosses ``level``, and whether it rises there (left to right)."""
+    v = np.asarray(profile, float)
+    above = v > level
+    k = np.flatnonzero(above[1:] != above[:-1])
+    frac = (level - v[k]) / (v[k + 1] - v[k])
+    return k + frac, above[k + 1]
+
+
+def background_strip(mean: np.ndarray, rows: slice) -> Strip | None:
+    """The band of rows within ``rows`` of the still frames with the most vertical edges (None: none clear).
+
+    The rows whose summed horizontal gradient exceeds half the largest one's, the longest run of them,
+    its middle half; its edges are the crossings of its mean profile at the mid level.
+    """
+    block = np.asarray(mean[rows], float)
+    if block.shape[0] < 4:
+        return None
+    edginess = np.abs(np.diff(block, axis=1)).sum(axis=1)
+    strong = edginess > 0.5 * edginess.max()
+    pad = np.concatenate([[False], strong, [False]])
+    starts, ends = np.flatnonzero(np.diff(pad.astype(int)) == 1), np.flatnonzero(np.diff(pad.astype(int)) == -1)
+    if starts.size == 0:
+        return None
+    longest = int(np.argmax(ends - starts))
+    a, b = int(starts[longest]), int(ends[longest])
+    q = (b - a) // 4
+    a, b = a + q, b - q
+    if b - a < 2:
+        return None
+    prof = block[a:b].mean(axis=0)
+    lo, hi = np.percentile(prof, [5, 95])
+    if hi - lo < MIN_BACKGROUND_CONTRAST:
+        return None
+    level = 0.5 * (lo + hi)
+    x, rising = profile_crossings(prof, level)
+    y_start = rows.start or 0
+    return Strip(y_start + a, y_start + b, x, rising, float(level))
+
+
+def matched_strips(mean: np.ndarray, cx: float, cy: float, r_out_px: float) -> tuple[Strip, Strip] | None:
+    """Background strips above and below the rotor whose vertical edges line up (the same columns).
+
+    Only edges found in both, at the same column to 2 px and of the same sign, are kept: each pair is seen
+    at one column's time, so the difference of their shifts is the roll times the strips' distance.
+    """
+    margin = 0.2 * r_out_px
+    top = background_strip(mean, slice(0, max(0, int(cy - r_out_px - margin))))
+    bottom = background_strip(mean, slice(min(mean.shape[0], int(cy + r_out_px + margin)), mean.shape[0]))
+    if top is None or bottom is None:
+        return None
+    d = np.abs(top.edge_x[:, None] - bottom.edge_x[None, :])
+    k = np.argmin(d, axis=1)
+    ok = (d[np.arange(k.size), k] < 2.0) & (top.rising == bottom.rising[k])
+    if ok.sum() < MIN_BACKGROUND_EDGES:
+        return None
+    top = dataclasses.replace(top, edge_x=top.edge_x[ok], rising=top.rising[ok])
+    bottom = dataclasses.replace(bottom, edge_x=bottom.edge_x[k[ok]], rising=bottom.rising[k[ok]])
+    return top, bottom
+
+
+def strip_edges(profile: np.ndarray, strip: Strip, predicted_x: np.ndarray, reach_px: float) -> np.ndarray:
+    """Each of a strip's edges found in one frame's profile: the crossing of its sign nearest its prediction.
+
+    NaN where none lies within ``reach_px``.
+    """
+    x, rising = profile_crossings(profile, strip.level)
+    out = np.full(strip.edge_x.size, np.nan)
+    for k, (xp, up) in enumerate(zip(predicted_x, strip.rising)):
+        cand = x[rising == up]
+        if cand.size:
+            i = int(np.argmin(np.abs(cand - xp)))
+            if abs(cand[i] - xp) < reach_px:
+                out[k] = cand[i]
+    return out
+
+
+def roll_samples(top_x: np.ndarray, bottom_x: np.ndarray, top: Strip, bottom: Strip) -> np.ndarray:
+    """The camera's roll (rad, counter-clockwise as displayed) at each matched edge's column, from one frame.
+
+    A roll ``r`` about any axis moves a static point at row ``y`` by ``-r (y_axis - y)`` columns (small
+    angles), so two points of one column (one time) ``H`` rows apart move apart by ``r H``: the shifts
+    of the bottom strip's edge minus the top's, over the strips' distance. Relative to the still frames
+    (a constant roll there only adds a constant to every angle).
+    """
+    d_top, d_bottom = top_x - top.edge_x, bottom_x - bottom.edge_x
+    return (d_bottom - d_top) / (bottom.y_mid - top.y_mid)
+
+
+def roll_at(frame: np.ndarray, x_px: np.ndarray, roll_frame: np.ndarray, roll_x: np.ndarray,
+            roll_rad: np.ndarray, n_frames: int) -> np.ndarray:
+    """The roll at columns ``x_px`` of frames ``frame``: each frame's samples interpolated along the columns.
+
+    Frames without samples take the nearest frame's mean roll.
+    """
+    out = np.zeros(np.shape(x_px))
+    bounds = np.searchsorted(roll_frame, np.arange(n_frames + 1))
+    means = np.full(n_frames, np.nan)
+    for j in range(n_frames):
+        s = slice(bounds[j], bounds[j + 1])
+        if bounds[j + 1] > bounds[j]:
+            means[j] = roll_rad[s].mean()
+    have = np.flatnonzero(np.isfinite(means))
+    if have.size == 0:
+        return out
+    frame = np.asarray(frame, int)
+    order = np.argsort(frame, kind="stable")
+    fb = np.searchsorted(frame[order], np.arange(n_frames + 1))
+    for j in range(n_frames):
+        sel = order[fb[j]:fb[j + 1]]
+        if sel.size == 0:
+            continue
+        s = slice(bounds[j], bounds[j + 1])
+        if bounds[j + 1] - bounds[j] >= 2:
+            o = np.argsort(roll_x[s])
+            out[sel] = np.interp(np.asarray(x_px)[sel], roll_x[s][o], roll_rad[s][o])
+        else:
+            out[sel] = means[have[np.argmin(np.abs(have - j))]]
+    return out
+
+
+def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool, float, float]:
+    """Whether the measured roll stands out of its noise: (significant, rms over the video, noise).
+
+    The noise is the median spread of one frame's samples about their line along the columns (the
+    roll changes little within a frame at a hand's few hertz); the rms is about the video's mean.
+    """
+    if roll_rad.size < 10:
+        return False, 0.0, np.inf
+    rms = float(np.std(roll_rad))
+    spreads = []
+    for j in np.unique(roll_frame):
+        r = roll_rad[roll_frame == j]
+        if r.size >= 4:
+            spreads.append(np.std(r - np.polyval(np.polyfit(np.arange(r.size), r, 1), np.arange(r.size))))
+    noise = float(np.median(spreads)) if spreads else np.inf
+    return bool(rms > ROLL_SIGNIFICANT_NOISE * noise and rms > ROLL_SIGNIFICANT_FLOOR_RAD), rms, noise
+
+
+def derolled_track(track) -> object:
+    """The track with the camera's roll at each edge's (and the singular feature's) column taken off its angle.
+
+    A roll ``r`` (counter-clockwise as displayed) adds ``r / (2 pi)`` rev to every angle read about the
+    rotor's centre; ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`).
+    The lattice fits are dropped (they must be made again).
+    """
+    n = track.t_s.size
+    args = (track.roll_frame, track.roll_x, track.roll_rad, n)
+    theta = track.edge_theta - roll_at(track.edge_frame, track.edge_x, *args) / TWO_PI
+    mark = track.mark_shift.copy()
+    seen = np.flatnonzero(np.isfinite(mark))
+    moved = mark[seen] - roll_at(seen, track.mark_x[seen], *args) / TWO_PI
+    mark[seen] = moved - np.floor(moved + 0.5)
+    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, fits=None)

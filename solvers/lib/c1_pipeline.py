@@ -77,10 +77,18 @@ def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, di
     info = {"centre_motion_in_frame_rms_px": round(motion.intra_frame_rms_px(), 4),
             "centre_motion_noise_px": round(motion.noise_px(), 4),
             "centre_motion_compensated": motion.significant()}
-    if not motion.significant():
+    moved = track
+    if motion.significant():
+        moved = c1_motion.compensate_track(track, geo, motion,
+                                           lambda th: rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev))
+    if track.roll_frame is not None:  # a static background shows the camera's roll
+        rolls, rms, noise = c1_motion.roll_significant(track.roll_frame, track.roll_rad)
+        info.update({"camera_roll_rms_deg": round(float(np.degrees(rms)), 4),
+                     "camera_roll_noise_deg": round(float(np.degrees(noise)), 5), "camera_roll_compensated": rolls})
+        if rolls:
+            moved = c1_motion.derolled_track(moved)
+    if moved is track:
         return track, info
-    moved = c1_motion.compensate_track(track, geo, motion,
-                                       lambda th: rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev))
     return dataclasses.replace(moved, fits=lattice_fits(moved, geo, quadratic=quadratic)), info
 
 

@@ -98,6 +98,7 @@ class Geometry:
     ellipse_tilt_rev: float = 0.0
     r_tip: float = 0.0
     rim_inner: float = 0.0
+    strips: tuple | None = None  # the static background's strips above and below the rotor (c1_motion.Strip)
 
     def summary(self) -> dict:
         return {"centre_px": [round(self.cx, 3), round(self.cy, 3)], "r_disc_px": round(self.r_disc, 2),
@@ -276,13 +277,14 @@ def _locate_in_region(path: Path, info, mean: np.ndarray, thr: float, guess: tup
                                                                            eps, tilt)
     r_tip = c1_motion.tip_radius(mean, cx, cy, r_out, thr)
     rim_inner = c1_motion.white_annulus_inner_px(mean, cx, cy, r_disc, thr, eps, tilt)
+    strips = c1_motion.matched_strips(mean, cx, cy, r_out)
     # Crop with room for the centre's drift and a hand-held camera's shake.
     half = int(np.ceil(r_out + 4 + 0.15 * r_out))
     x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
     x1, y1 = min(info.width, int(cx) + half + 2), min(info.height, int(cy) + half + 2)
     crop = (x0, y0, x1 - x0, y1 - y0)
     geo = Geometry(info.width, info.height, info.fps_hz, info.n_frames, cx, cy, r_disc, r_out, thr, n_blades,
-                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt, r_tip, rim_inner)
+                   n_holes, rings, mark_radii, mark_n, ref_spec, mark_angle, mark_rho, crop, n_still, eps, tilt, r_tip, rim_inner, strips)
     return geo
 
 
@@ -467,6 +469,9 @@ class Track:
     ray_phi: np.ndarray | None = None     # its angle (rev)
     ray_radius: np.ndarray | None = None  # its outline's radius about the frame's centre, ellipse removed (px)
     ray_kind: np.ndarray | None = None    # c1_motion.RIM or c1_motion.TIP
+    roll_frame: np.ndarray | None = None  # frame of each roll sample from the static background (c1_motion)
+    roll_x: np.ndarray | None = None      # its column
+    roll_rad: np.ndarray | None = None    # the camera's roll there (rad, counter-clockwise as displayed)
 
 
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
@@ -585,10 +590,15 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     e_p, r_f, r_p, r_r, r_k = [], [], [], [], []
     started, mark_until = None, geo.n_frames
     if stream is None:
-        frames = io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop), 16)
+        frames = ((j, t_s, img, None) for j, t_s, img in io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop),
+                                                                        16))
     else:  # full frames: the crop is a view (remap reads through its row stride)
-        frames = ((j, t_s, full[y0:y0 + h, x0:x0 + w]) for j, t_s, full in stream)
-    for j, t_s, img in frames:
+        frames = ((j, t_s, full[y0:y0 + h, x0:x0 + w], full) for j, t_s, full in stream)
+    strips = geo.strips if stream is not None else None  # the background is outside the crop
+    if strips is not None:
+        reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
+    g_f, g_x, g_r = [], [], []
+    for j, t_s, img, full in frames:
         ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
         found = False
         for _ in range(RIM_PASSES):  # again from where a fit put the centre, while that moves it
@@ -631,6 +641,15 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(th.size)
         e_p.append(th)
+        if strips is not None:  # the roll at the background's edges, predicted shifted as the rotor's centre
+            shift = x0 + ccx - geo.cx
+            top, bottom = strips
+            xt = c1_motion.strip_edges(full[top.y0:top.y1].mean(axis=0), top, top.edge_x + shift, reach)
+            xb = c1_motion.strip_edges(full[bottom.y0:bottom.y1].mean(axis=0), bottom, bottom.edge_x + shift, reach)
+            both = np.isfinite(xt) & np.isfinite(xb)
+            g_f.append(np.full(int(both.sum()), j, np.int32))
+            g_x.append(0.5 * (xt[both] + xb[both]))
+            g_r.append(c1_motion.roll_samples(xt, xb, top, bottom)[both])
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
@@ -663,4 +682,5 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
                  np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
-                 np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k))
+                 np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k),
+                 *((np.concatenate(g_f), np.concatenate(g_x), np.concatenate(g_r)) if g_f else (None,) * 3))
