@@ -17,9 +17,10 @@ from solvers import c1_best
 from solvers.lib import c1_motion
 from solvers.lib.c1_track import FrameStream, locate_rotor, track_video
 
-#: E of c1_best on the shaken tiny video (2 px RMS, 2-8 Hz, plain background): 1.2e-6 measured, 0.53 before
-#: the compensation (docs/benchmarks.md).
-SHAKEN_TINY_MAX_E = 2e-5
+#: E of c1_best on the shaken tiny video (2 px RMS, 2-8 Hz, plain background): 4.3e-6 measured; 1.3e-5 with the
+#: centre tracked per frame only (the compensation within frames off), 0.53 with the earlier tracker, which lost
+#: the centre (docs/benchmarks.md).
+SHAKEN_TINY_MAX_E = 7e-6
 
 
 def rays_of(offset, r_rim: float, r_tip: float, n: int = 96):
@@ -116,6 +117,41 @@ def test_c1_best_holds_on_a_shaken_video(shaken_tiny, tmp_path):
     t, ref = truth.t.to_numpy(), truth.ias_hz.to_numpy()
     e = np.trapezoid((np.abs(est.ias_hz.to_numpy()) - ref) ** 2, t) / np.trapezoid(ref ** 2, t)
     meta = json.loads((tmp_path / "C1.json").read_text())
-    assert meta["diagnostics"]["centre_motion_compensated"] is True
     assert e < SHAKEN_TINY_MAX_E
-    assert meta["f_sh_hz"] == pytest.approx(p.f_sh_hz, rel=1e-3)
+    assert meta["diagnostics"]["centre_motion_compensated"] is True
+    assert meta["f_sh_hz"] == pytest.approx(p.f_sh_hz, rel=5e-4)
+
+
+@pytest.fixture(scope="module")
+def rolled_tiny(tmp_path_factory):
+    """2 s of the tiny C1 video, the camera rolled by 1 degree RMS (0.5-5 Hz) before the checker background."""
+    out = tmp_path_factory.mktemp("c1_rolled_tiny")
+    p = dataclasses.replace(c1.params_for("tiny", duration_s=2.0), roll_rms_deg=1.0, background="checker")
+    c1.generate(p, seed=0, video_path=out / "C1.mp4", truth_dir=out)
+    return p, out
+
+
+@pytest.mark.slow
+def test_the_roll_is_read_on_the_static_background_at_each_columns_time(rolled_tiny):
+    """The roll samples of the background's strips follow the camera's truth (up to the still frames' mean)."""
+    p, out = rolled_tiny
+    with FrameStream(out / "C1.mp4") as stream:
+        geo = locate_rotor(out / "C1.mp4", n_rings=1, stream=stream)
+        tr = track_video(out / "C1.mp4", geo, mark_all_frames=False, stream=stream)
+    assert geo.strips is not None and tr.roll_rad.size > 5 * tr.t_s.size
+    t = tr.t_s[tr.roll_frame] + scan_index_of(tr.roll_x, p.width_px, p.scan_direction) / p.f_sh_hz
+    truth = c1.camera_law(p, seed=0).roll_rad(t)
+    # the truth at the frame times, as written
+    camera = pd.read_csv(out / "C1_camera.csv")
+    np.testing.assert_allclose(np.radians(camera.roll_deg), c1.camera_law(p, seed=0).roll_rad(camera.t), atol=1e-8)
+    err = tr.roll_rad - truth
+    err -= err.mean()
+    assert np.std(truth) > np.radians(0.3)
+    assert np.std(err) < 0.12 * np.std(truth)
+    assert c1_motion.roll_significant(tr.roll_frame, tr.roll_rad)[0]
+
+
+def test_a_plain_background_shows_no_strip():
+    mean = np.full((200, 120), 20.0)
+    mean[60:140, 20:100] = 220.0  # a bright rotor, nothing else
+    assert c1_motion.matched_strips(mean, 60.0, 100.0, 40.0) is None
