@@ -7,6 +7,8 @@ One module per concern (``docs/adding-a-solver.md`` lists what a team may import
   single-frame lattice fit (Sec. 3.4), singular-feature tracking (Sec. 3.3.1), smoothing splines;
 - :mod:`solvers.lib.c1_track`: reading a C1 video once: locating and calibrating the rotor on
   the still frames, streaming the per-frame measurements (:class:`~solvers.lib.c1_track.Track`);
+- :mod:`solvers.lib.c1_motion`: a hand-held camera: the rotation centre's offset within each frame
+  (hub rim and blade tips) and the roll from a static background, per column time;
 - :mod:`solvers.lib.c1_speed`: from a track to speeds: scan direction, ``f_sh``, wagon-wheel
   unfolding, IAS per frame (Sec. 3.3-3.4);
 - :mod:`solvers.lib.c1_pipeline`: what the C1 baselines share: :func:`~solvers.lib.c1_pipeline.analyse`

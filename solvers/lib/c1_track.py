@@ -337,21 +337,27 @@ def _singular_feature(mean: np.ndarray, cx: float, cy: float, r_disc: float, n_b
     return mark_radii, mark_n, ref_spec, mark_angle, mark_rho
 
 
-def rim_rays(geo: "Geometry"):
-    """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame."""
-    return ray_offsets(geo.r_disc, rim_half_width_px(geo), min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
+def rim_rays(geo: "Geometry", half_width_px: float | None = None):
+    """Rays across the hub's rim (the inscribed circle), for tracking the centre frame by frame.
+
+    ``half_width_px``: half their length (default 6 % of the hub's radius, at least 3 px: the precise rays).
+    """
+    w = max(3.0, 0.06 * geo.r_disc) if half_width_px is None else half_width_px
+    return ray_offsets(geo.r_disc, w, min(96, n_samples_for(geo.r_disc)), dr=RIM_STEP_PX)
 
 
-def rim_half_width_px(geo: "Geometry") -> float:
-    """Half the length of the rim rays (px): the largest step of the centre from one frame's prediction.
+def rim_reach_px(geo: "Geometry") -> float:
+    """Half the length of the long rim rays (px), which find the rim after a large step of the centre.
 
     The rays start where the hub is white all round (``Geometry.rim_inner``, measured on the still
     frames: inside it lie the holes and the screw), at most a quarter of the hub's radius in, and
-    reach as far out; at least 3 px (6 % of the hub's radius without the measurement).
+    reach as far out; at least the precise rays' (:func:`rim_rays`). Their crossings are less precise
+    (more of them graze a blade's edge), so only the first pass of a frame uses them.
     """
+    short = max(3.0, 0.06 * geo.r_disc)
     if geo.rim_inner <= 0:
-        return max(3.0, 0.06 * geo.r_disc)
-    return max(3.0, min(0.25 * geo.r_disc, geo.r_disc - geo.rim_inner))
+        return short
+    return max(short, min(0.25 * geo.r_disc, geo.r_disc - geo.rim_inner))
 
 
 def rim_centre_shift(profiles: np.ndarray, phi: np.ndarray, r: np.ndarray, thr: float,
@@ -564,11 +570,16 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     all_dx = np.concatenate([o[1] for o in offs]).astype(np.float32)
     all_dy = np.concatenate([o[2] for o in offs]).astype(np.float32)
     map_x, map_y, n_map = _remap_block(all_dx, all_dy)
-    phi_rim, r_rim, rdx, rdy = rim_rays(geo)
-    rim_x, rim_y = rdx.astype(np.float32), rdy.astype(np.float32)
-    rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
-    rim_tracker = RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse)
-    rim_w = rim_half_width_px(geo)
+    # the rim's rays: long ones for a frame's first fit (a shaking camera's step), then the precise ones
+    passes = []
+    for half in (rim_reach_px(geo), None):
+        phi_rim, r_rim, rdx, rdy = rim_rays(geo, half)
+        rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
+        passes.append((RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse), rdx.astype(np.float32),
+                       rdy.astype(np.float32), float(r_rim[-1] - geo.r_disc)))
+    if passes[0][3] <= passes[1][3]:  # no room for longer rays: the precise ones only
+        passes = passes[1:]
+    passes += [passes[-1]] * (RIM_PASSES - len(passes))
     cos_rim, sin_rim = np.cos(TWO_PI * phi_rim), np.sin(TWO_PI * phi_rim)
     if geo.r_tip > 0:  # the blade tips: the centre's motion across the rotor's columns (solvers.lib.c1_motion)
         phi_tip, r_tip, tdx, tdy = c1_motion.tip_rays(geo.r_tip)
@@ -601,7 +612,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     for j, t_s, img, full in frames:
         ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
         found = False
-        for _ in range(RIM_PASSES):  # again from where a fit put the centre, while that moves it
+        for k, (rim_tracker, rim_x, rim_y, rim_w) in enumerate(passes):  # again while a fit moves the centre
             ox, oy = ccx, ccy
             rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
@@ -612,8 +623,8 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
             if not found:
                 break
             ccx, ccy = ox + sx, oy + sy
-            if abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
-                break
+            if rim_tracker is passes[-1][0] and abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
+                break  # the precise rays agree with where the centre is
         found = found and abs(sx) < rim_w and abs(sy) < rim_w
         if not found:  # no rim seen: the last centre, no step
             ccx, ccy = prev_c
