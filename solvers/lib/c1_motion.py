@@ -53,6 +53,8 @@ REJECT_FLOOR_PX = 0.15
 SIGNIFICANT_NOISE = 3.0
 #: ... and this (px): below a tenth of a pixel the compensation changes nothing that matters.
 SIGNIFICANT_FLOOR_PX = 0.1
+#: Frames fitted together by :func:`fit_motions` (memory: their rays' outer products).
+CHUNK_FRAMES = 128
 #: A frame's fit whose standard error exceeds the median one by this factor is not used.
 UNSURE_SIGMAS = 5.0
 #: Ray indices of the outlines: 0 the hub rim (through the gaps), 1 the blade tips (on the blades).
@@ -78,14 +80,6 @@ def tip_radius(mean: np.ndarray, cx: float, cy: float, r_out_px: float, thr: flo
     phi, r, dx, dy = ray_offsets(r_out_px - 2.0, max(4.0, 0.06 * r_out_px), 256, dr=0.5)
     valid, rad = outward_edges(sample_bilinear(mean, cx + dx, cy + dy), r, thr)
     return float(np.median(rad[valid])) if valid.sum() >= 16 else 0.0
-
-
-def _design(phi_rev: np.ndarray, tau: np.ndarray, kind: np.ndarray, degree: int) -> np.ndarray:
-    """Columns: one radius per outline, then ``cos(phi) tau^m`` and ``sin(phi) tau^m`` (m = 0..degree)."""
-    w = TWO_PI * phi_rev
-    powers = tau[:, None] ** np.arange(degree + 1)
-    return np.column_stack([(kind == RIM).astype(float), (kind == TIP).astype(float),
-                            np.cos(w)[:, None] * powers, np.sin(w)[:, None] * powers])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,45 +118,94 @@ def fit_frame_motion(phi_rev: np.ndarray, radius_px: np.ndarray, kind: np.ndarra
     -------
     FrameMotion
         Fitted by least squares on ``radius = R_kind + d(tau) . u(phi) - |d x u|^2 / (2 R)`` (the second-order
-        term from the first fit), ``tau`` the column offset of each ray's crossing; outliers dropped at
-        :data:`REJECT_RMS` rms (at least :data:`REJECT_FLOOR_PX`), twice.
+        term from the previous fit), ``tau`` the column offset of each ray's crossing; outliers dropped at
+        :data:`REJECT_RMS` rms (at least :data:`REJECT_FLOOR_PX`), twice. :func:`fit_motions` for many frames.
     """
-    n_par = 2 * (degree + 1)
-    zero = FrameMotion(np.zeros((2, degree + 1)), np.inf, np.inf, 0)
+    phi = np.asarray(phi_rev, float)
+    coef, sigma, rms, n_rays = fit_motions(np.zeros(phi.size, int), phi, radius_px, kind, 1, r_ref_px, degree)
+    return FrameMotion(coef[0], float(sigma[0]), float(rms[0]), int(n_rays[0]))
+
+
+def fit_motions(ray_frame: np.ndarray, phi_rev: np.ndarray, radius_px: np.ndarray, kind: np.ndarray, n_frames: int,
+                r_ref_px: float, degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`fit_frame_motion` for every frame at once (``ray_frame`` sorted, values in ``0..n_frames-1``).
+
+    Returns
+    -------
+    coef : (n_frames, 2, degree + 1) array
+        The offsets (px, x right, y down), zero where a frame has too few rays or they leave it undetermined.
+    sigma_px : (n_frames,) array
+        The standard error of each offset at ``tau = +-1`` (largest over the axes and ends; inf: no fit).
+    rms_px : (n_frames,) array
+        The kept rays' residual rms (inf: no fit).
+    n_rays : (n_frames,) int array
+        The rays kept (0: no fit).
+    """
+    frame = np.asarray(ray_frame, int)
+    if n_frames > CHUNK_FRAMES:  # in blocks of frames: the rays' outer products stay small
+        parts = []
+        for f0 in range(0, n_frames, CHUNK_FRAMES):
+            f1 = min(n_frames, f0 + CHUNK_FRAMES)
+            r0, r1 = np.searchsorted(frame, [f0, f1])
+            parts.append(fit_motions(frame[r0:r1] - f0, phi_rev[r0:r1], radius_px[r0:r1], kind[r0:r1], f1 - f0,
+                                     r_ref_px, degree))
+        return tuple(np.concatenate(p) for p in zip(*parts))
+    m = degree + 1
+    n_par = 2 + 2 * m
     phi, rad, kind = np.asarray(phi_rev, float), np.asarray(radius_px, float), np.asarray(kind)
-    keep = np.isfinite(rad)
-    if keep.sum() < n_par + 2 + MIN_SPARE_RAYS:
-        return zero
+    coef = np.zeros((n_frames, 2, m))
+    sigma, rms_out, n_out = np.full(n_frames, np.inf), np.full(n_frames, np.inf), np.zeros(n_frames, int)
+    if phi.size == 0:
+        return coef, sigma, rms_out, n_out
     w = TWO_PI * phi
     cos, sin = np.cos(w), np.sin(w)
     tau = rad * cos / r_ref_px
-    a = _design(phi, tau, kind, degree)
-    y = rad.copy()
-    sol = np.zeros(a.shape[1])
+    powers = tau[:, None] ** np.arange(m)
+    a = np.column_stack([(kind == RIM).astype(float), (kind == TIP).astype(float), cos[:, None] * powers,
+                         sin[:, None] * powers])
+    keep = np.isfinite(rad)
+    y = np.where(keep, rad, 0.0)
+    starts = np.searchsorted(frame, np.arange(n_frames))
+    slot = np.arange(frame.size) - starts[frame]  # each ray's place in its frame: frames padded to one size
+    pad = np.zeros((n_frames, int(slot.max()) + 1, n_par))
+    pad[frame, slot] = a
+    sol = np.zeros((n_frames, n_par))
+    ok = np.zeros(n_frames, bool)
     for it in range(3):
-        ak = a[keep]
-        ata = ak.T @ ak
-        try:
-            sol = np.linalg.solve(ata, ak.T @ y[keep])
-        except np.linalg.LinAlgError:  # rays on one side only: the offset is not determined
-            return zero
-        res = y - a @ sol
-        rms = float(np.sqrt(np.mean(res[keep] ** 2)))
+        wk = keep.astype(float)
+        n_k = np.bincount(frame, wk, minlength=n_frames)
+        w_pad = np.zeros(pad.shape[:2])
+        w_pad[frame, slot] = wk
+        y_pad = np.zeros(pad.shape[:2])
+        y_pad[frame, slot] = wk * y
+        pad_t = (pad * w_pad[..., None]).transpose(0, 2, 1)
+        ata = pad_t @ pad
+        atb = (pad.transpose(0, 2, 1) @ y_pad[..., None])[..., 0]
+        ok = n_k >= n_par + 2 + MIN_SPARE_RAYS
+        # an undetermined frame (rays on too few sides) would make the batch singular: its own identity instead
+        det_ok = np.linalg.cond(np.where(ok[:, None, None], ata, np.eye(n_par))) < 1e12
+        ok &= det_ok
+        sol = np.linalg.solve(np.where(ok[:, None, None], ata, np.eye(n_par)), atb[..., None])[..., 0]
+        res = y - np.sum(a * sol[frame], axis=1)
+        ss = np.bincount(frame, np.where(keep, res ** 2, 0.0), minlength=n_frames)
+        rms = np.sqrt(ss / np.maximum(n_k, 1))
         if it < 2:
-            keep &= np.abs(res) < max(REJECT_RMS * rms, REJECT_FLOOR_PX)
-            if keep.sum() < n_par + 2 + MIN_SPARE_RAYS:
-                return zero
+            keep &= np.abs(res) < np.maximum(REJECT_RMS * rms[frame], REJECT_FLOOR_PX)
             # second order: a ray off the moving centre crosses the outline a little short of R + d . u
-            powers = tau[:, None] ** np.arange(degree + 1)
-            dx, dy_up = powers @ sol[2:3 + degree], powers @ sol[3 + degree:]
-            r_kind = np.where(kind == RIM, sol[0], sol[1])
-            y = rad + (dx * sin - dy_up * cos) ** 2 / (2 * np.maximum(r_kind, 1.0))
-    coef = np.vstack([sol[2:3 + degree], -sol[3 + degree:]])  # y up to image rows (y down)
-    cov = np.linalg.inv(ata) * rms ** 2
-    ends = np.array([[1.0] * (degree + 1), (-1.0) ** np.arange(degree + 1)])
-    var_x = np.einsum("ki,ij,kj->k", ends, cov[2:3 + degree, 2:3 + degree], ends)
-    var_y = np.einsum("ki,ij,kj->k", ends, cov[3 + degree:, 3 + degree:], ends)
-    return FrameMotion(coef, float(np.sqrt(max(var_x.max(), var_y.max()))), rms, int(keep.sum()))
+            s = sol[frame]
+            dx, dy_up = np.sum(powers * s[:, 2:2 + m], axis=1), np.sum(powers * s[:, 2 + m:], axis=1)
+            r_kind = np.where(kind == RIM, s[:, 0], s[:, 1])
+            y = np.where(np.isfinite(rad), rad, 0.0) + (dx * sin - dy_up * cos) ** 2 / (2 * np.maximum(r_kind, 1.0))
+    if not ok.any():
+        return coef, sigma, rms_out, n_out
+    coef[ok] = np.stack([sol[ok, 2:2 + m], -sol[ok, 2 + m:]], axis=1)  # y up to image rows (y down)
+    cov = np.linalg.inv(ata[ok]) * (rms[ok] ** 2)[:, None, None]
+    ends = np.array([[1.0] * m, (-1.0) ** np.arange(m)])
+    var = [np.einsum("ki,fij,kj->fk", ends, cov[:, sl, sl], ends) for sl in (slice(2, 2 + m), slice(2 + m, None))]
+    sigma[ok] = np.sqrt(np.maximum(var[0].max(axis=1), var[1].max(axis=1)))
+    rms_out[ok] = rms[ok]
+    n_out[ok] = n_k[ok].astype(int)
+    return coef, sigma, rms_out, n_out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,18 +251,8 @@ class CentreMotion:
 
 def centre_motion(ray_frame: np.ndarray, ray_phi_rev: np.ndarray, ray_radius_px: np.ndarray, ray_kind: np.ndarray,
                   origin: np.ndarray, r_ref_px: float, degree: int = DEGREE) -> CentreMotion:
-    """:func:`fit_frame_motion` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset)."""
-    n = origin.shape[0]
-    coef = np.zeros((n, 2, degree + 1))
-    sigma = np.full(n, np.inf)
-    bounds = np.searchsorted(ray_frame, np.arange(n + 1))
-    for j in range(n):
-        s = slice(bounds[j], bounds[j + 1])
-        if bounds[j + 1] - bounds[j] == 0:
-            continue
-        fm = fit_frame_motion(ray_phi_rev[s], ray_radius_px[s], ray_kind[s], r_ref_px, degree)
-        if fm.n_rays:
-            coef[j], sigma[j] = fm.coef, fm.sigma_px
+    """:func:`fit_motions` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset)."""
+    coef, sigma, _, _ = fit_motions(ray_frame, ray_phi_rev, ray_radius_px, ray_kind, origin.shape[0], r_ref_px, degree)
     # a fit far less sure than the others' (rays on too few sides) is not used: that frame keeps its centre
     fitted = np.isfinite(sigma)
     if fitted.any():
@@ -323,14 +356,13 @@ def white_annulus_inner_px(mean: np.ndarray, cx: float, cy: float, r_disc_px: fl
     still find the rim after a large step of the centre. 0.0 if no ring inside the rim is white.
     """
     radii = np.arange(r_disc_px - 1.0, 0.5 * r_disc_px, -0.5)
-    inner = 0.0
-    for r in radii:
-        th = np.arange(n_samples_for(r)) / n_samples_for(r)
-        dx, dy = plane_offsets(r, th, eps, tilt_rev)
-        if sample_bilinear(mean, cx + dx, cy + dy).min() <= thr:
-            break
-        inner = float(r)
-    return inner + 1.0 if inner else 0.0
+    if radii.size == 0:
+        return 0.0
+    n = n_samples_for(r_disc_px)
+    dx, dy = plane_offsets(radii[:, None], np.arange(n)[None, :] / n, eps, tilt_rev)
+    white = sample_bilinear(mean, cx + dx, cy + dy).min(axis=1) > thr
+    k = int(np.argmin(white)) if not white.all() else radii.size
+    return float(radii[k - 1]) + 1.0 if k > 0 else 0.0
 
 
 # ------------------------------------------------------------------------------------------------- the roll

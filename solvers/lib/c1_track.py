@@ -52,7 +52,7 @@ RIM_STEP_PX = 1.0
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
 #: Most circle fits of the hub rim per frame, each from the centre the previous one found.
-RIM_PASSES = 3
+RIM_PASSES = 4
 #: A rim fit that moves the centre by less than this (px, each axis) ends the passes.
 RIM_SETTLED_PX = 0.25
 #: Frames read to find the still start.
@@ -577,9 +577,9 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         rim_ellipse = ellipse_radius_term(phi_rim, geo.ellipse_eps, geo.ellipse_tilt_rev, geo.r_disc)
         passes.append((RimTracker(phi_rim, r_rim, geo.thr, rim_ellipse), rdx.astype(np.float32),
                        rdy.astype(np.float32), float(r_rim[-1] - geo.r_disc)))
-    if passes[0][3] <= passes[1][3]:  # no room for longer rays: the precise ones only
-        passes = passes[1:]
-    passes += [passes[-1]] * (RIM_PASSES - len(passes))
+    wide, precise = passes
+    if wide[3] <= precise[3]:  # no room for longer rays: the precise ones only
+        wide = None
     cos_rim, sin_rim = np.cos(TWO_PI * phi_rim), np.sin(TWO_PI * phi_rim)
     if geo.r_tip > 0:  # the blade tips: the centre's motion across the rotor's columns (solvers.lib.c1_motion)
         phi_tip, r_tip, tdx, tdy = c1_motion.tip_rays(geo.r_tip)
@@ -611,21 +611,28 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     g_f, g_x, g_r = [], [], []
     for j, t_s, img, full in frames:
         ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
-        found = False
-        for k, (rim_tracker, rim_x, rim_y, rim_w) in enumerate(passes):  # again while a fit moves the centre
+        # the precise rays from the prediction; the wide ones instead when those do not settle it
+        # within half their reach (a large step), then the precise ones again while a fit moves the centre
+        found, k, rays = False, 0, precise
+        while k < RIM_PASSES:
+            rim_tracker, rim_x, rim_y, rim_w = rays
             ox, oy = ccx, ccy
             rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
             rows, rad = rim_tracker.radii(rim)
             sx, sy, n_rim = rim_tracker.fit(rows, rad)
+            k += 1
             # beyond the rays' half length a fit is short of the step, but in its direction: the next pass ends it
             found = bool(n_rim) and abs(sx) < 2 * rim_w and abs(sy) < 2 * rim_w
+            if k == 1 and wide is not None and not (found and abs(sx) < 0.5 * rim_w and abs(sy) < 0.5 * rim_w):
+                rays = wide  # from the prediction again
+                continue
             if not found:
                 break
-            ccx, ccy = ox + sx, oy + sy
-            if rim_tracker is passes[-1][0] and abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
+            ccx, ccy, rays = ox + sx, oy + sy, precise
+            if rim_tracker is precise[0] and abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
                 break  # the precise rays agree with where the centre is
-        found = found and abs(sx) < rim_w and abs(sy) < rim_w
+        found = found and rim_tracker is precise[0] and abs(sx) < rim_w and abs(sy) < rim_w
         if not found:  # no rim seen: the last centre, no step
             ccx, ccy = prev_c
             rows, rad = rows[:0], rad[:0]
