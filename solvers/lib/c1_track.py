@@ -52,7 +52,7 @@ RIM_STEP_PX = 1.0
 #: Most rings used to track the singular feature.
 MAX_MARK_RINGS = 6
 #: Most circle fits of the hub rim per frame, each from the centre the previous one found.
-RIM_PASSES = 4
+RIM_PASSES = 3
 #: A rim fit that moves the centre by less than this (px, each axis) ends the passes.
 RIM_SETTLED_PX = 0.25
 #: Frames read to find the still start.
@@ -611,9 +611,9 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     g_f, g_x, g_r = [], [], []
     for j, t_s, img, full in frames:
         ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
-        # the precise rays from the prediction; the wide ones instead when those do not settle it
-        # within half their reach (a large step), then the precise ones again while a fit moves the centre
-        found, k, rays = False, 0, precise
+        # the wide rays from the prediction (a shaking camera's step), then the precise ones while a fit
+        # moves the centre
+        found, k, rays = False, 0, precise if wide is None else wide
         while k < RIM_PASSES:
             rim_tracker, rim_x, rim_y, rim_w = rays
             ox, oy = ccx, ccy
@@ -624,9 +624,6 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
             k += 1
             # beyond the rays' half length a fit is short of the step, but in its direction: the next pass ends it
             found = bool(n_rim) and abs(sx) < 2 * rim_w and abs(sy) < 2 * rim_w
-            if k == 1 and wide is not None and not (found and abs(sx) < 0.5 * rim_w and abs(sy) < 0.5 * rim_w):
-                rays = wide  # from the prediction again
-                continue
             if not found:
                 break
             ccx, ccy, rays = ox + sx, oy + sy, precise
