@@ -322,8 +322,9 @@ def compensate_track(track, geo, motion: CentreMotion, rectify) -> object:
     -------
     Track
         ``edge_theta`` moved by the angle change of each edge about the moved centre (rectified) and by
-        the blades' sweep times its radius change; ``mark_shift`` by the singular feature's angle
-        change; ``centre`` the centre at its own column's time. The lattice fits (``fits``) are dropped:
+        the blades' sweep times its radius change; ``centre`` the centre at its own column's time. The
+        singular feature is left as measured: it lies a few pixels from the centre, where a fraction of
+        a pixel of the offset's noise would turn it by a good part of a turn. The lattice fits (``fits``) are dropped:
         they must be made again on the moved edges.
     """
     period = 1.0 / geo.n_blades
@@ -334,17 +335,8 @@ def compensate_track(track, geo, motion: CentreMotion, rectify) -> object:
     dx, dy = motion.offset(track.edge_frame, track.edge_x)
     dphi, radius = moved_edges(track.edge_phi, rho, dx, dy)
     theta = track.edge_theta + (rectify(track.edge_phi + dphi) - rectify(track.edge_phi)) - sweep * (radius - rho)
-    mark = track.mark_shift.copy()
-    seen = np.isfinite(mark)
-    if seen.any() and geo.mark_rho > 0:
-        frames = np.flatnonzero(seen)
-        mdx, mdy = motion.offset(frames, track.mark_x[seen])
-        phi_m = geo.mark_angle_rev + mark[seen]
-        dm, _ = moved_edges(phi_m, np.full(frames.size, geo.mark_rho), mdx, mdy)
-        moved = mark[seen] + rectify(phi_m + dm) - rectify(phi_m)
-        mark[seen] = moved - np.floor(moved + 0.5)
     centre = track.centre + motion.coef[:, :, 0]
-    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, centre=centre, fits=None)
+    return dataclasses.replace(track, edge_theta=theta, centre=centre, fits=None)
 
 
 def white_annulus_inner_px(mean: np.ndarray, cx: float, cy: float, r_disc_px: float, thr: float,
@@ -532,7 +524,7 @@ def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool
 
 
 def derolled_track(track) -> object:
-    """The track with the camera's roll at each edge's (and the singular feature's) column taken off its angle.
+    """The track with the camera's roll at each edge's column taken off its angle (the singular feature as measured).
 
     A roll ``r`` (counter-clockwise as displayed) adds ``r / (2 pi)`` rev to every angle read about the
     rotor's centre; ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`).
@@ -541,8 +533,4 @@ def derolled_track(track) -> object:
     n = track.t_s.size
     args = (track.roll_frame, track.roll_x, track.roll_rad, n)
     theta = track.edge_theta - roll_at(track.edge_frame, track.edge_x, *args) / TWO_PI
-    mark = track.mark_shift.copy()
-    seen = np.flatnonzero(np.isfinite(mark))
-    moved = mark[seen] - roll_at(seen, track.mark_x[seen], *args) / TWO_PI
-    mark[seen] = moved - np.floor(moved + 0.5)
-    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, fits=None)
+    return dataclasses.replace(track, edge_theta=theta, fits=None)
