@@ -53,6 +53,8 @@ RIM_STEP_PX = 1.0
 MAX_MARK_RINGS = 6
 #: Most circle fits of the hub rim per frame, each from the centre the previous one found.
 RIM_PASSES = 3
+#: A frame whose rim is found within this (px, each axis) of the last centre is a steady camera's: one fit.
+RIM_STEADY_PX = 1.0
 #: A rim fit that moves the centre by less than this (px, each axis) ends the passes.
 RIM_SETTLED_PX = 0.25
 #: Frames read to find the still start.
@@ -610,10 +612,20 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
     g_f, g_x, g_r = [], [], []
     for j, t_s, img, full in frames:
-        ccx, ccy = prev_c[0] + step[0], prev_c[1] + step[1]  # the last step predicts this one (a shaking camera)
-        # the wide rays from the prediction (a shaking camera's step), then the precise ones while a fit
-        # moves the centre
-        found, k, rays = False, 0, precise if wide is None else wide
+        # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
+        # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
+        # predicts, with the wide rays first, then the precise ones while a fit moves the centre
+        rim_tracker, rim_x, rim_y, rim_w = precise
+        ox, oy = ccx, ccy = prev_c
+        rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        rows, rad = rim_tracker.radii(rim)
+        sx, sy, n_rim = rim_tracker.fit(rows, rad)
+        found = bool(n_rim) and abs(sx) < RIM_STEADY_PX and abs(sy) < RIM_STEADY_PX
+        if found:
+            ccx, ccy = ox + sx, oy + sy
+        k, rays = (RIM_PASSES, precise) if found else (0, precise if wide is None else wide)
+        ccx, ccy = (ccx, ccy) if found else (prev_c[0] + step[0], prev_c[1] + step[1])
         while k < RIM_PASSES:
             rim_tracker, rim_x, rim_y, rim_w = rays
             ox, oy = ccx, ccy
