@@ -427,7 +427,7 @@ def background_strip(mean: np.ndarray, rows: slice) -> Strip | None:
 def matched_strips(mean: np.ndarray, cx: float, cy: float, r_out_px: float) -> tuple[Strip, Strip] | None:
     """Background strips above and below the rotor whose vertical edges line up (the same columns).
 
-    Only edges found in both, at the same column to 2 px and of the same sign, are kept: each pair is seen
+    Only edges found in both, at the same column to a quarter of their spacing and of the same sign, are kept: each pair is seen
     at one column's time, so the difference of their shifts is the roll times the strips' distance.
     """
     margin = 0.2 * r_out_px
@@ -437,7 +437,10 @@ def matched_strips(mean: np.ndarray, cx: float, cy: float, r_out_px: float) -> t
         return None
     d = np.abs(top.edge_x[:, None] - bottom.edge_x[None, :])
     k = np.argmin(d, axis=1)
-    ok = (d[np.arange(k.size), k] < 2.0) & (top.rising == bottom.rising[k])
+    # a roll on the still frames shifts the strips apart by its angle times their distance: a quarter of
+    # the edges' spacing of tolerance
+    tol = 0.25 * float(np.min(np.diff(np.sort(top.edge_x)))) if top.edge_x.size > 1 else 2.0
+    ok = (d[np.arange(k.size), k] < max(2.0, tol)) & (top.rising == bottom.rising[k])
     if ok.sum() < MIN_BACKGROUND_EDGES:
         return None
     top = dataclasses.replace(top, edge_x=top.edge_x[ok], rising=top.rising[ok])
