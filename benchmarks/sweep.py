@@ -6,17 +6,29 @@ Usage::
     python benchmarks/sweep.py                      # a built-in spec: 6 tiny C1 cells, c1_best
     python benchmarks/sweep.py --spec SPEC.toml     # any spec (its cells, cold caches each time)
 
-In one process: the spec's cells run on a ``LocalCluster`` of 1 worker, then of 2 (each with a fresh contest
-cache, so both synthesise every cell), through the engine's own task (:func:`harness.sweep.cells.run_cell`),
-``client.submit`` and ``as_completed``. It prints
+In one process, the spec's cells run three times through the engine's own task
+(:func:`harness.sweep.cells.run_cell`), ``client.submit`` and ``as_completed``, each time on a new
+``LocalCluster`` with a fresh contest cache (every cell synthesised, its references computed, its entrants
+run in the sandbox and scored):
 
-- each run's wall time from the first submission to the last record, and the speed-up (target >= 1.7 on
-  2 cores);
-- Dask's overhead per task: (wall time of the 1-worker run - the sum of the cells' own times) / cells, and
-  the round trip of an empty task (target < 0.3 s);
+1. 1 worker, single-threaded cells (``threads = 1``: encoder, decoders, OpenCV, BLAS, the runs' ``threads``
+   limit; what ``harness sweep`` gives each cell when a node runs several workers);
+2. 2 workers, single-threaded cells: the **speed-up** 1 / 2 is the engine's scaling on the same work
+   (target >= 1.7 on 2 cores);
+3. 1 worker with the cells' own threads (what ``harness sweep -j 1`` does): the speed-up 3 / 2 is what
+   ``-j 2`` gains over ``-j 1`` on this machine.
+
+It prints each run's wall time from the first submission to the last record and the sum of the cells' own
+times (``cell_s``, measured inside the task), and
+
+- Dask's overhead per task, measured on the client's side of the 1-worker run (its cells run one after
+  the other): (wall time - the sum of the cells' own times) / cells, i.e. scheduling, sending the task and
+  its arguments, the worker's bookkeeping and the record's way back; and, for comparison, the round trip
+  of an empty task (target < 0.3 s);
 - each worker's peak resident memory (the sandboxed solvers are separate processes, in their own cgroups:
   their peaks are the rows' ``peak_mem_mb``);
-- the load average, since other jobs on the machine change every figure but the ratio less.
+- the load average at the start and the end of each run (``/proc/loadavg``): other jobs on the machine
+  change every figure, the speed-up most.
 """
 
 from __future__ import annotations
@@ -48,15 +60,21 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def timed_run(spec: specs.Spec, workers: int) -> dict:
-    """The spec's cells on a local cluster of ``workers``: wall time, the cells' own times, worker peaks."""
+def load_average() -> str:
+    return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+
+
+def timed_run(spec: specs.Spec, workers: int, threads: int | None) -> dict:
+    """The spec's cells on a local cluster of ``workers`` with each cell's thread budget ``threads``: wall time,
+    the cells' own times, the empty task's round trip, worker peaks, the load before and after."""
     from distributed import as_completed
 
     todo = cells.cells_of(spec)
     entrants = [cells.entrant_of(e) for e in spec.entrants]
+    load0 = load_average()
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as cache, engine.client_for(workers, None) as client:
         t0 = time.perf_counter()
-        futures = [client.submit(cells.run_cell, c, entrants, cache, pure=False) for c in todo]
+        futures = [client.submit(cells.run_cell, c, entrants, cache, threads=threads, pure=False) for c in todo]
         records = [f.result() for f in as_completed(futures)]
         wall = time.perf_counter() - t0
         t1 = time.perf_counter()
@@ -64,12 +82,15 @@ def timed_run(spec: specs.Spec, workers: int) -> dict:
         empty = (time.perf_counter() - t1) / 100
         peaks = client.run(peak_rss_mb)
     return {"wall_s": wall, "cells_s": sum(r.get("cell_s", 0.0) for r in records), "n": len(records),
-            "failed": sum(r["status"] != "ok" for r in records), "empty_task_s": empty, "peaks_mb": peaks}
+            "failed": sum(r["status"] != "ok" for r in records), "empty_task_s": empty, "peaks_mb": peaks,
+            "load": (load0, load_average())}
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--spec", type=Path, help="a sweep spec (default: the built-in one)")
+    parser.add_argument("--no-default-threads", action="store_true",
+                        help="skip run 3 (1 worker, the cells' own threads)")
     args = parser.parse_args(argv)
     if args.spec:
         spec = specs.load(args.spec)
@@ -78,17 +99,24 @@ def main(argv=None) -> int:
             path = Path(tmp, "scaling.toml")
             path.write_text(SPEC)
             spec = specs.load(path)
-    one, two = timed_run(spec, 1), timed_run(spec, 2)
-    print(f"{one['n']} cells ({spec.name}); failed: {one['failed']} (1 worker), {two['failed']} (2 workers)")
-    print(f"1 worker : {one['wall_s']:7.1f} s (cells' own time {one['cells_s']:.1f} s)")
-    print(f"2 workers: {two['wall_s']:7.1f} s (cells' own time {two['cells_s']:.1f} s)")
-    print(f"speed-up 2 workers / 1: {one['wall_s'] / two['wall_s']:.2f} (target >= 1.7 on 2 cores)")
-    print(f"Dask overhead per task (1 worker: wall - cells' own time, per cell): "
+    runs = {"1 worker,  1 thread/cell ": timed_run(spec, 1, 1), "2 workers, 1 thread/cell ": timed_run(spec, 2, 1)}
+    if not args.no_default_threads:
+        runs["1 worker,  own threads   "] = timed_run(spec, 1, None)
+    (one, two), n = list(runs.values())[:2], len(cells.cells_of(spec))
+    print(f"{n} cells ({spec.name}); failed: " + ", ".join(f"{r['failed']}" for r in runs.values()))
+    for label, run in runs.items():
+        print(f"{label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; load {run['load'][0]} "
+              f"-> {run['load'][1]})")
+    print(f"speed-up 2 workers / 1, single-threaded cells: {one['wall_s'] / two['wall_s']:.2f} "
+          f"(target >= 1.7 on 2 cores)")
+    if len(runs) == 3:
+        print(f"speed-up -j 2 / -j 1 (1 worker with the cells' own threads): "
+              f"{list(runs.values())[2]['wall_s'] / two['wall_s']:.2f}")
+    print(f"Dask overhead per task (client side, 1 worker: (wall - cells' own time) / cells): "
           f"{(one['wall_s'] - one['cells_s']) / one['n']:.3f} s; an empty task's round trip: "
           f"{one['empty_task_s'] * 1e3:.1f} ms (target < 0.3 s)")
-    for label, run in (("1 worker", one), ("2 workers", two)):
-        print(f"worker peak RSS, {label}: " + ", ".join(f"{mb:.0f} MB" for mb in run["peaks_mb"].values()))
-    print(f"load average (1, 5, 15 min): {' '.join(Path('/proc/loadavg').read_text().split()[:3])}")
+    for label, run in runs.items():
+        print(f"worker peak RSS, {label.strip()}: " + ", ".join(f"{mb:.0f} MB" for mb in run["peaks_mb"].values()))
     return 0
 
 

@@ -364,8 +364,8 @@ def build_report(scored: Scored, path: PathLike | None = None, *, title: str | N
 
 def run_sweep(spec: PathLike | None, out_dir: PathLike, *, preset: str | None = None, jobs: int | None = None,
               scheduler: str | None = None, resume: bool = False, cache_dir: PathLike | None = None,
-              no_sandbox: bool = False, allow_weak_limits: bool = False, on_cell: Callable | None = None,
-              on_start: Callable | None = None) -> SweepResult:
+              threads: int | None = None, no_sandbox: bool = False, allow_weak_limits: bool = False,
+              on_cell: Callable | None = None, on_start: Callable | None = None) -> SweepResult:
     """Run every entrant across a grid of synthetic conditions on Dask, and write where each breaks (``docs/sweep.md``).
 
     Parameters
@@ -385,6 +385,9 @@ def run_sweep(spec: PathLike | None, out_dir: PathLike, *, preset: str | None = 
         Complete the sweep of ``out_dir``: its finished cells are not run again.
     cache_dir : path-like, optional
         Where workers keep the contests they synthesise (content-addressed).
+    threads : int, optional
+        Each cell's thread budget (``$HARNESS_THREADS``: encoder, decoders, OpenCV, BLAS, the runs' ``threads``
+        limit); default 1 when a node runs more than one worker, else the contest's.
     no_sandbox, allow_weak_limits : bool
         As :func:`run`'s.
     on_cell : callable, optional
@@ -413,6 +416,8 @@ def run_sweep(spec: PathLike | None, out_dir: PathLike, *, preset: str | None = 
     loaded = _sweep_spec.preset(preset) if preset else _sweep_spec.load(spec)
     if jobs is not None and jobs < 1:
         raise HarnessError(f"-j {jobs}: give at least one worker")
+    if threads is not None and threads < 1:
+        raise HarnessError(f"--threads {threads}: give at least one thread per cell")
     return _sweep_engine.run(loaded, out_dir, jobs=jobs, scheduler=scheduler, resume=resume, cache_dir=cache_dir,
-                             no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits, on_cell=on_cell,
+                             threads=threads, no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits, on_cell=on_cell,
                              on_start=on_start)

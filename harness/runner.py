@@ -356,7 +356,9 @@ def _plan(entry: Entry, challenge: str, video: Path, out: Path, limits: Limits, 
     env = {"PATH": f"{os.path.dirname(exe)}:/usr/local/bin:/usr/bin:/bin", "HOME": "/tmp", "TMPDIR": "/tmp",
            "LANG": "C.UTF-8", "PYTHONPATH": pythonpath, "PYTHONDONTWRITEBYTECODE": "1", "MPLBACKEND": "Agg",
            "MPLCONFIGDIR": "/tmp/matplotlib"}
-    env.update({k: str(limits.threads) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
+    from harness.io.threads import env_for
+
+    env.update(env_for(limits.threads))  # the budget of the codecs', OpenCV's, BLAS' and the solver's thread pools
     if entry.command is not None:
         head = list(entry.command)
     else:

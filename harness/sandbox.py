@@ -115,7 +115,7 @@ LIMIT_KEYS = (
     _limit_key("output_mb", "number", "MiB", "the output folder's total size (and any one file)"),
     _limit_key("log_mb", "number", "MiB", "stdout and stderr, each"),
     _limit_key("tmp_mb", "number", "MiB", "/tmp and /dev/shm, each"),
-    _limit_key("threads", "integer", "", "OMP_NUM_THREADS and friends (a hint, not a limit)"),
+    _limit_key("threads", "integer", "", "HARNESS_THREADS, OMP_NUM_THREADS and friends (a hint, not a limit)"),
 )
 
 

@@ -71,6 +71,7 @@ from scipy.ndimage import uniform_filter1d
 
 from harness import atomic, io
 from harness.errors import HarnessError
+from harness.io.threads import pool_size
 from harness.solver_api import ContestVideos, standalone_main
 from solvers.lib import c2_core as lib
 from solvers.lib.c1_pipeline import Camera, camera as c1_camera
@@ -467,7 +468,7 @@ def analyse(views: list[lib.View], f_fr_hz: float, n_max: int = 4, paper: bool =
                else lib.fit_resonance(env, f, f_fr_hz, f_peak, t_s=v.t_s[1:]))
         return v, S, N, rho, energy, f, env, f_peak, jp, fit
 
-    with ThreadPoolExecutor(len(views)) as pool:
+    with ThreadPoolExecutor(pool_size(len(views))) as pool:
         finals = list(pool.map(final, views))
     for v, S, N, rho, energy, f, env, f_peak, jp, fit in finals:
         # arrays indexed by frame j = 0..J-1 (the unfolded ones start at j = 1)

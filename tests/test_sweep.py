@@ -24,10 +24,12 @@ from harness.synth import contest as synth
 #: Every test sweep: tiny C1 videos of 3 s (a still start and a ramp), so a cell costs a few seconds.
 BASE = 'name = "t"\npreset = "tiny"\nchallenges = ["c1"]\nduration_s = 3.0\n'
 
-CRASHING_TEAM = '''NAME = "crasher"
+CRASHING_TEAM = '''import os
+
+NAME = "crasher"
 
 def solve_c1(video, out_dir):
-    raise RuntimeError("this team always crashes")
+    raise RuntimeError(f"this team always crashes (threads {os.environ.get('HARNESS_THREADS')})")
 '''
 
 
@@ -115,6 +117,28 @@ def test_breaking_point_is_interpolated_in_log_badness():
     assert report.badness({"status": "crashed"}, (("e", 0.02),)) == math.inf
 
 
+def test_a_base_table_sets_knobs_on_every_cell_and_is_checked(tmp_path):
+    s = parsed('entrants = ["c1_best"]\n[base]\n"c1.background" = "checker"\nnoise_std_dn = 3.0\n'
+               '[axes]\nvideo_crf = [18, 30]\n', tmp_path)
+    assert [(c.params["background"], c.params["noise_std_dn"], c.knobs) for c in cells.cells_of(s)] == \
+        [("checker", 3.0, {"video_crf": 18}), ("checker", 3.0, {"video_crf": 30})]
+    plain = parsed('entrants = ["c1_best"]\n[axes]\nvideo_crf = [18, 30]\n', tmp_path)
+    assert {c.cell_id for c in cells.cells_of(plain)}.isdisjoint(c.cell_id for c in cells.cells_of(s))
+    for body, what in (('entrants = ["c1_best"]\n[base]\nno_such_knob = 1\n', "no_such_knob"),
+                       ('entrants = ["c1_best"]\n[base]\nn_blades = 0\n', "n_blades")):
+        with pytest.raises(HarnessError, match=what):
+            parsed(body, tmp_path)
+
+
+def test_cells_are_single_threaded_when_a_node_runs_several_workers():
+    two_local = [{"host": "127.0.0.1", "nthreads": 1}, {"host": "127.0.0.1", "nthreads": 1}]
+    assert engine.cell_threads(two_local) == 1
+    assert engine.cell_threads([{"host": "a", "nthreads": 2}]) == 1
+    assert engine.cell_threads([{"host": "a", "nthreads": 1}, {"host": "b", "nthreads": 1}]) is None
+    assert engine.cell_threads([{"host": "a", "nthreads": 1}]) is None
+    assert engine.cell_threads(two_local, threads=3) == 3
+
+
 def test_a_folder_holding_a_sweep_needs_resume(tmp_path):
     s = parsed('entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2]\n', tmp_path)
     (tmp_path / "out" / "cells").mkdir(parents=True)
@@ -168,10 +192,12 @@ def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing
     assert by[("2", "c1_best")]["status"] == "ok" and float(by[("2", "c1_best")]["e_vs_truth"]) < 0.02
     assert float(by[("2", "c1_best")]["e_vs_reference"]) < 0.05
     assert float(by[("2", "c1_best")]["decode_fps"]) > 0 and float(by[("2", "c1_best")]["fps_ratio"]) > 0
-    assert by[("2", "crasher")]["status"] == "crashed" and "always crashes" in by[("2", "crasher")]["reason"]
+    assert by[("2", "crasher")]["status"] == "crashed"
+    assert "always crashes (threads 1)" in by[("2", "crasher")]["reason"]  # 2 workers on a node: 1 thread a cell
     assert by[("0", "c1_best")]["status"] == "not_run"
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["versions"]["distributed"] and meta["spec"]["entrants"][0] == "c1_best"
+    assert meta["cell_threads"] == 1
     html = (out / "report.html").read_text()
     assert "Breaking points" in html and "data:image/png;base64," in html
     before = cell_files(out)
@@ -257,6 +283,10 @@ def test_ctrl_c_leaves_finished_cells_readable_and_resume_completes_the_rest(tmp
     assert f"4 cells: {4 - len(finished)} run now (0 failed), {len(finished)} already done" in done.stdout
     assert {k: cell_files(out)[k] for k in finished} == finished
     assert len(read_csv(out / "sweep.csv")) == 4
+    complete = cell_files(out)
+    again = run_harness("sweep", path, "--out", out, "--cache", sweep_cache, "--resume", check=True)
+    assert "4 cells: 0 run now (0 failed), 4 already done" in again.stdout  # a complete sweep: no new cell
+    assert cell_files(out) == complete
 
 
 @pytest.mark.slow

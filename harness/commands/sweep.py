@@ -21,6 +21,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--resume", action="store_true", help="complete the sweep in --out: skip its finished cells")
     parser.add_argument("--cache", type=Path, help="where workers keep the contests they make (default: OUT/cache "
                                                    "locally, each worker's temporary folder on a cluster)")
+    parser.add_argument("--threads", type=int, help="each cell's thread budget: encoder, decoders, OpenCV, BLAS "
+                                                    "(default: 1 when a node runs several workers)")
     add_sandbox_arguments(parser)
 
 
@@ -42,7 +44,8 @@ def run(args) -> int:
 
     try:
         result = api.run_sweep(args.spec, args.out, preset=args.preset, jobs=args.jobs, scheduler=args.scheduler,
-                               resume=args.resume, cache_dir=args.cache, no_sandbox=args.no_sandbox,
+                               resume=args.resume, cache_dir=args.cache, threads=args.threads,
+                               no_sandbox=args.no_sandbox,
                                allow_weak_limits=args.allow_weak_limits, on_cell=cell_done, on_start=start)
     finally:
         if bar is not None:

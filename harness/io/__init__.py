@@ -22,7 +22,10 @@ concern; every public name is re-exported here (``from harness.io import X``):
   candidates); :func:`write_video` encodes H.264 or HEVC (+ AAC) videos the way a
   phone records them, for synthetic contests and tests;
 - :mod:`harness.io.prefetch`: :func:`read_ahead` decodes ahead of the
-  caller in a background thread, into a queue bounded in items and bytes.
+  caller in a background thread, into a queue bounded in items and bytes;
+- :mod:`harness.io.threads`: the process' thread budget
+  (``$HARNESS_THREADS``), which sizes the encoder's, the decoder's and the
+  solvers' thread pools.
 
 Media are read and written with PyAV (FFmpeg); WAV and FLAC audio files with
 soundfile. Every user error (missing file, not a video, truncated or corrupt

@@ -9,7 +9,8 @@ Reproducibility
 ---------------
 - x264's frame threads are deterministic, but the bitstream depends on the
   number of threads; :func:`write_video` pins it
-  (:data:`DEFAULT_X264_THREADS`) instead of letting x264 pick one from the
+  (:data:`DEFAULT_X264_THREADS`, or the process' thread budget,
+  :mod:`harness.io.threads`) instead of letting x264 pick one from the
   machine's core count;
 - x264's AVX-512 code is *not* reproducible run to run, even with one
   thread: :func:`write_video` caps x264 at AVX2 on such CPUs;
@@ -42,6 +43,7 @@ from harness.errors import HarnessError
 from harness.io.audio import AAC_RATES_HZ, _audio_planes, _AudioFeed
 from harness.io.frames import _upright
 from harness.io.probing import _check_complete, _open_video, _user_errors
+from harness.io.threads import encoder_threads
 
 #: libx264 threads used by :func:`write_video` when ``threads`` is None. The
 #: bitstream depends on the thread count, so a fixed number makes outputs
@@ -190,7 +192,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     preset : str
         x264 preset (``ultrafast`` ... ``veryslow``).
     threads : int, optional
-        x264 threads; None is :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
+        x264 threads; None is the process' thread budget (``$HARNESS_THREADS``, :mod:`harness.io.threads`),
+        else :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
     times_s : ndarray, optional
         Each frame's timestamp, s (first 0, increasing; multiples of
         1/:data:`VIDEO_TIMESCALE_HZ`, else rounded to them), for a phone's
@@ -258,14 +261,14 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.pix_fmt = "yuv420p"
                 if turns:
                     video.set_display_rotation(rotation_deg)
-                video.codec_context.thread_count = int(threads or DEFAULT_X264_THREADS)
+                video.codec_context.thread_count = encoder_threads(threads, DEFAULT_X264_THREADS)
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 if pts is not None:
                     video.codec_context.time_base = Fraction(1, VIDEO_TIMESCALE_HZ)
                 video.options = {"crf": str(crf), "preset": preset,
                                  **(_x264_determinism_options() if codec == "libx264" else
                                     {"x265-params": f"log-level=error:open-gop=0:frame-threads=1:"
-                                                    f"pools={int(threads or DEFAULT_X264_THREADS)}"})}
+                                                    f"pools={encoder_threads(threads, DEFAULT_X264_THREADS)}"})}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:

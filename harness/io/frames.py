@@ -18,6 +18,7 @@ import numpy as np
 
 from harness.errors import HarnessError
 from harness.io.probing import _open_video, _quarter_turns, _scan, _Scan, frame_times_s
+from harness.io.threads import decoder_threads
 
 #: Pixel formats whose first plane is 8-bit luma: the gray path slices it directly.
 _LUMA_PLANE_FORMATS = frozenset({
@@ -108,7 +109,8 @@ def iter_frames(path: str | os.PathLike, *, gray: bool = False, crop: tuple[int,
 
     The video is streamed: one decoded frame is held at a time (plus the
     decoder's few reference frames), never the whole video. Decoding uses
-    the decoder's frame and slice threads.
+    the decoder's frame and slice threads (as many as the process' thread
+    budget, :func:`harness.io.threads.decoder_threads`).
 
     Parameters
     ----------
@@ -180,7 +182,8 @@ def _frames_from(path, crop, seek_pts: int | None,
     """
     with _open_video(path) as (container, vs):
         coded_w, coded_h = vs.codec_context.width, vs.codec_context.height
-        vs.thread_type = "AUTO"  # frame and slice threads
+        vs.thread_type = "AUTO"  # frame and slice threads, as many as the thread budget allows
+        vs.codec_context.thread_count = decoder_threads()
         turns = box = None
         if seek_pts is not None:
             container.seek(seek_pts, stream=vs, backward=True)

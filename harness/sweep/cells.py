@@ -135,19 +135,21 @@ def cell_params(cell: Cell):
     return synth.with_knobs(synth.params_from_dict(cell.challenge, cell.params), cell.knobs)
 
 
-def contest_key(challenge: str, params, seed: int) -> str:
-    """The content address of a synthesised contest: its parameters, seed and the harness' source."""
+def contest_key(challenge: str, params, seed: int, encoder_threads: int) -> str:
+    """The content address of a synthesised contest: its parameters, seed, the encoder's thread count (the
+    video's bytes depend on it, the truth does not) and the harness' source."""
     from harness import runner
 
     return _digest({"challenge": challenge, "params": dataclasses.asdict(params), "seed": seed,
-                    "harness_source": runner.harness_source_hash()})
+                    "encoder_threads": int(encoder_threads), "harness_source": runner.harness_source_hash()})
 
 
 def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
     """The cell's contest folder, with its references, in ``cache_dir``: made unless already whole there.
 
     The folder is written under a hidden name and renamed into place when whole (:data:`COMPLETE` inside),
-    so a worker killed meanwhile leaves no half contest that another would reuse.
+    so a worker killed meanwhile leaves no half contest that another would reuse. The video is encoded with
+    the thread count of the process' budget (:mod:`harness.io.threads`), which is part of the key.
 
     Returns
     -------
@@ -155,10 +157,13 @@ def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
         The folder, and whether it was made now (False: reused from the cache).
     """
     from harness import api
+    from harness.io import DEFAULT_X264_THREADS
+    from harness.io.threads import encoder_threads
     from harness.synth import contest as synth
 
     params = cell_params(cell)
-    folder = Path(cache_dir) / "contests" / contest_key(cell.challenge, params, cell.seed)
+    key = contest_key(cell.challenge, params, cell.seed, encoder_threads(None, DEFAULT_X264_THREADS))
+    folder = Path(cache_dir) / "contests" / key
     if (folder / COMPLETE).is_file():
         return folder, False
     folder.parent.mkdir(parents=True, exist_ok=True)
@@ -180,14 +185,16 @@ def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def decode_only_fps(video: Path) -> tuple[float, int]:
-    """Frames per second of decoding ``video`` and nothing else (PyAV, codec threads on, as
-    ``benchmarks/decode.py``'s ``pyav decode only``), and its frame count."""
+def decode_only_fps(video: Path, threads: int) -> tuple[float, int]:
+    """Frames per second of decoding ``video`` and nothing else (PyAV with ``threads`` codec threads, as
+    ``benchmarks/decode.py``'s ``pyav decode only``; the runs' decoders get the same number, their
+    ``threads`` limit), and its frame count."""
     import av
 
     with av.open(str(video)) as container:
         stream = container.streams.video[0]
         stream.thread_type = "AUTO"
+        stream.codec_context.thread_count = int(threads)
         t0 = time.perf_counter()
         n = sum(1 for _ in container.decode(stream))
     return n / max(time.perf_counter() - t0, 1e-9), n
@@ -228,8 +235,8 @@ def run_entrant(entry, entrant: Entrant, contest, challenge: str, bases: list, r
     return row
 
 
-def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, *, no_sandbox: bool = False,
-             allow_weak_limits: bool = False) -> dict[str, Any]:
+def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, *, threads: int | None = None,
+             no_sandbox: bool = False, allow_weak_limits: bool = False) -> dict[str, Any]:
     """One cell's record: synthesise (or reuse) its contest, run and score every entrant that solves its challenge.
 
     Never raises for what the cell or an entrant does: a synthesis that raises makes a record with status
@@ -242,25 +249,38 @@ def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, 
     entrants : list of Entrant
     cache_dir : str, optional
         The worker's cache of contests (default :func:`default_cache_dir`).
+    threads : int, optional
+        The cell's thread budget (:func:`harness.io.threads.limited`): the encoder's, OpenCV's and the
+        decoders' threads in the synthesis, and the runs' ``threads`` limit; None: as the process and the
+        contest have them.
     no_sandbox, allow_weak_limits : bool
         As ``harness run``'s.
 
     Returns
     -------
     dict
-        ``cell_id``, ``challenge``, ``point``, ``seed``, ``status``, ``reason``, ``host``, ``pid``, timings,
+        ``cell_id``, ``challenge``, ``point``, ``seed``, ``status``, ``reason``, ``host``, ``pid``, ``threads``,
+        timings (``synth_s``, ``cell_s``; ``worker_cpu_s``: the worker's own CPU time, synthesis and scoring),
         ``n_frames``, ``decode_fps``, the hashes of the truth and of the mute video, and ``rows`` (one per
         entrant: status, reason, metrics per basis, what it submitted, wall and CPU time, fps, peak memory).
     """
+    from harness.io.threads import limited
+
+    with limited(threads):
+        return _run_cell(cell, entrants, cache_dir, threads, no_sandbox, allow_weak_limits)
+
+
+def _run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None, threads: int | None, no_sandbox: bool,
+              allow_weak_limits: bool) -> dict[str, Any]:
     from harness import runner
     from harness.basis import load_references, load_truth
     from harness.contest import load_contest
     from harness.sandbox import Limits
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     record: dict[str, Any] = {"cell_id": cell.cell_id, "challenge": cell.challenge, "point": cell.point,
                               "seed": cell.seed, "status": CELL_OK, "reason": "", "host": socket.gethostname(),
-                              "pid": os.getpid(), "rows": []}
+                              "pid": os.getpid(), "threads": threads, "rows": []}
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     try:
         folder, made = ensure_contest(cell, cache)
@@ -280,9 +300,11 @@ def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, 
         bases.append(load_references(folder / "references", contest))
     else:
         record["reference_error"] = (folder / "references_error.txt").read_text().strip()
-    decode_fps, n_frames = decode_only_fps(mute)
-    record.update(decode_fps=decode_fps, n_frames=n_frames)
     limits = Limits.from_table(contest.limits, folder / "contest.toml")
+    if threads is not None:
+        limits = dataclasses.replace(limits, threads=int(threads))
+    decode_fps, n_frames = decode_only_fps(mute, limits.threads)
+    record.update(decode_fps=decode_fps, n_frames=n_frames)
     with tempfile.TemporaryDirectory(prefix="harness-sweep-teams-") as teams:
         for entrant in entrants:
             try:
@@ -295,5 +317,5 @@ def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, 
             record["rows"].append(run_entrant(entry, entrant, contest, cell.challenge, bases, folder / "runs", limits,
                                               n_frames=n_frames, decode_fps=decode_fps, no_sandbox=no_sandbox,
                                               allow_weak_limits=allow_weak_limits))
-    record["cell_s"] = time.perf_counter() - t0
+    record.update(cell_s=time.perf_counter() - t0, worker_cpu_s=time.process_time() - cpu0)
     return record

@@ -48,6 +48,8 @@ class SweepResult:
     wall_s : float
     workers : list of dict
         The workers the scheduler had (address, host, threads, memory limit).
+    threads : int or None
+        Each cell's thread budget (:func:`cell_threads`); None: the contest's and the libraries' own.
     """
 
     out_dir: Path
@@ -58,6 +60,7 @@ class SweepResult:
     failed: int = 0
     wall_s: float = 0.0
     workers: list[dict[str, Any]] = field(default_factory=list)
+    threads: int | None = None
 
 
 def cell_path(out_dir: Path, cell_id: str) -> Path:
@@ -107,6 +110,18 @@ def client_for(jobs: int | None, scheduler: str | None):
         yield client
 
 
+def cell_threads(workers: list[dict[str, Any]], threads: int | None = None) -> int | None:
+    """Each cell's thread budget: ``threads`` when given; else 1 when some node runs more than one worker
+    thread (so that N workers use N cores, not N times all of them), else None (a lone worker's cell may
+    use every core of its node)."""
+    if threads is not None:
+        return int(threads)
+    per_host: dict[Any, int] = {}
+    for w in workers:
+        per_host[w.get("host")] = per_host.get(w.get("host"), 0) + int(w.get("nthreads") or 1)
+    return 1 if any(n > 1 for n in per_host.values()) else None
+
+
 def _workers(client) -> list[dict[str, Any]]:
     info = client.scheduler_info().get("workers", {})
     return [{"address": a, "host": w.get("host"), "nthreads": w.get("nthreads"), "memory_limit": w.get("memory_limit")}
@@ -136,8 +151,8 @@ def prepare(spec: Spec, out_dir: Path, resume: bool) -> tuple[list[Cell], dict[s
 
 
 def run(spec: Spec, out_dir: str | os.PathLike, *, jobs: int | None = None, scheduler: str | None = None,
-        resume: bool = False, cache_dir: str | os.PathLike | None = None, no_sandbox: bool = False,
-        allow_weak_limits: bool = False, on_cell: Callable[[dict, SweepResult], None] | None = None,
+        resume: bool = False, cache_dir: str | os.PathLike | None = None, threads: int | None = None,
+        no_sandbox: bool = False, allow_weak_limits: bool = False, on_cell: Callable[[dict, SweepResult], None] | None = None,
         on_start: Callable[[int, int], None] | None = None) -> SweepResult:
     """Run a sweep and write its outputs (``sweep.csv``, ``sweep.json``, ``report.html``) into ``out_dir``.
 
@@ -155,6 +170,9 @@ def run(spec: Spec, out_dir: str | os.PathLike, *, jobs: int | None = None, sche
     cache_dir : path-like, optional
         Where workers keep the contests they synthesise (default: ``OUT/cache`` on a local cluster, each
         worker's :func:`harness.sweep.cells.default_cache_dir` on a scheduler's).
+    threads : int, optional
+        Each cell's thread budget (:func:`harness.io.threads.limited`; default :func:`cell_threads`: 1 when
+        a node runs more than one worker).
     no_sandbox, allow_weak_limits : bool
         As ``harness run``'s.
     on_cell : callable, optional
@@ -182,6 +200,7 @@ def run(spec: Spec, out_dir: str | os.PathLike, *, jobs: int | None = None, sche
         if todo:
             with client_for(jobs, scheduler) as client:
                 result.workers = _workers(client)
+                result.threads = cell_threads(result.workers, threads)
                 _gather(client, todo, entrants, cache_dir, records, result, no_sandbox, allow_weak_limits, on_cell)
     finally:
         result.records = [records[c.cell_id] for c in cells if c.cell_id in records]
@@ -200,7 +219,7 @@ def _gather(client, todo, entrants, cache_dir, records, result, no_sandbox, allo
 
     token = uuid.uuid4().hex[:8]
     futures = {client.submit(run_cell, cell, entrants, None if cache_dir is None else str(cache_dir),
-                             no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits, retries=RETRIES,
+                             threads=result.threads, no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits, retries=RETRIES,
                              key=f"harness-cell-{cell.cell_id}-{token}", pure=False): cell for cell in todo}
     try:
         for future in as_completed(futures):

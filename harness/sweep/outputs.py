@@ -124,6 +124,7 @@ def write_meta(out_dir: Path, spec: Spec, result, started: bool = False) -> Path
     doc = {"spec": spec.to_json(), "versions": versions(), "machine": machine(),
            "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
            "state": "running" if started else "finished", "workers": result.workers,
+           "cell_threads": result.threads,
            "cells": {"ran": result.ran, "skipped": result.skipped, "failed": result.failed,
                      "total": len(result.records) if not started else None},
            "wall_s": None if started else result.wall_s}

@@ -10,6 +10,9 @@ A spec is a TOML file (or an embedded preset, :data:`PRESETS`)::
     duration_s = 4.0                # optional: each video's duration; scale likewise
     entrants = ["c1_best", "teams/alice"]   # baselines by name, team folders (relative to the spec)
 
+    [base]                          # optional: knobs set on the base conditions of every cell
+    "c1.background" = "checker"
+
     [axes]
     noise_std_dn = {from = 2, to = 64, steps = 6, log = true}
     "c1.video_crf" = [18, 30, 40]   # CHALLENGE.KNOB: that challenge only
@@ -44,7 +47,8 @@ MAX_STEPS, MAX_CELLS = 200, 20000
 PRESETS: dict[str, str] = {
     "robustness": """\
 # Every baseline across the conditions that break it, one axis at a time, at tiny scale (docs/sweep.md;
-# figures and breaking points in docs/benchmarks.md, "Robustness sweep"). Axes from mild to harsh.
+# figures and breaking points in docs/benchmarks.md, "Robustness sweep"). Axes from mild to harsh. The C1
+# background is a checkerboard (it does not turn: a camera roll is measurable against it).
 name = "robustness"
 preset = "tiny"
 challenges = ["c1", "c2"]
@@ -52,10 +56,18 @@ grid = "each"
 seeds = 1
 entrants = ["c1_best", "c1_single_frame", "c1_frame_to_frame", "c1_recursive", "c2_unfold"]
 
+[base]
+"c1.background" = "checker"
+
 [axes]
-"c1.video_crf" = [18, 26, 34, 42, 46, 51]
-"c1.noise_std_dn" = [8, 32, 64, 96, 128]
-"c2.noise_std_dn" = [2, 6, 12, 24]
+"c1.video_crf" = [26, 34, 42, 51]
+"c1.noise_std_dn" = [32, 64, 96, 128]
+"c1.exposure_s" = [0.01, 0.02, 0.027, 0.033]
+"c1.flicker_depth" = [0.05, 0.1, 0.2, 0.3, 0.4]
+"c1.shake_rms_px" = [0.6, 1.2, 1.8, 2.4]
+"c1.roll_rms_deg" = [1.0, 2.0]
+"c2.noise_std_dn" = [2, 6, 12]
+"c2.video_crf" = [30, 36, 40]
 """,
 }
 
@@ -106,6 +118,11 @@ class Spec:
     contest: str | None = None
     grid: str = "product"
     source: str = ""
+    base: tuple[tuple[str | None, str, Any], ...] = ()
+
+    def base_knobs(self, challenge: str) -> dict[str, Any]:
+        """The knobs the spec's ``[base]`` sets on ``challenge``'s base conditions."""
+        return {knob: v for c, knob, v in self.base if c in (None, challenge) and knob in synth.knob_names(challenge)}
 
     def axes_of(self, challenge: str) -> tuple[Axis, ...]:
         """The axes that apply to ``challenge``."""
@@ -116,6 +133,7 @@ class Spec:
         d = dataclasses.asdict(self)
         d["axes"] = [{"label": a.label, "knob": a.knob, "challenge": a.challenge, "values": list(a.values),
                       "log": a.log} for a in self.axes]
+        d["base"] = {f"{c}.{k}" if c else k: v for c, k, v in self.base}
         return d
 
 
@@ -165,7 +183,8 @@ def _typed(values: tuple, default: Any, label: str, where: str) -> tuple:
 
 def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
     """A :class:`Spec` from a parsed TOML document (``where`` names it in errors, ``base_dir`` anchors folders)."""
-    known = {"name", "preset", "contest", "challenges", "seeds", "scale", "duration_s", "entrants", "axes", "grid"}
+    known = {"name", "preset", "contest", "challenges", "seeds", "scale", "duration_s", "entrants", "axes", "grid",
+             "base"}
     extra = sorted(set(doc) - known)
     if extra:
         raise HarnessError(f"unknown key {', '.join(extra)}", path=where, hint=f"keys: {', '.join(sorted(known))}")
@@ -194,17 +213,13 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
         raise HarnessError("no entrants", path=where, hint='list baselines by name and team folders: '
                                                          'entrants = ["c1_best", "teams/alice"]')
     entrants = tuple(_entrant(e, base_dir, where) for e in entrants)
+    base = []
+    for label, value in (doc.get("base") or {}).items():
+        challenge, knob, _ = _knob(label, challenges, where, "base")
+        base.append((challenge, knob, value))
     axes = []
     for label, raw in (doc.get("axes") or {}).items():
-        head, _, knob = label.rpartition(".")
-        challenge = head or None
-        if challenge is not None and challenge not in challenges:
-            raise HarnessError(f"axis {label}: challenge {challenge!r} is not in challenges", path=where,
-                               hint=f"use one of {', '.join(challenges)}, or no prefix")
-        having = [c for c in challenges if challenge in (None, c) and knob in synth.knob_names(c)]
-        if not having:
-            raise HarnessError(f"axis {label}: no challenge of the spec has a knob {knob!r}", path=where,
-                               hint="name a field of harness/synth/c1.py C1Params or c2.py C2Params")
+        challenge, knob, having = _knob(label, challenges, where, "axis")
         values, log = axis_values(label, raw, where)
         default = getattr(synth.challenge_module(having[0]).params_for("tiny"), knob)
         axes.append(Axis(knob, challenge, _typed(values, default, label, where), log))
@@ -213,11 +228,29 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
         raise HarnessError(f"grid = {grid!r}", path=where, hint=f"choose one of {', '.join(GRIDS)}")
     spec = Spec(name=str(doc.get("name") or Path(where).stem), preset=preset, challenges=challenges,
                 axes=tuple(axes), seeds=seeds, entrants=entrants, scale=scale, duration_s=duration, contest=contest,
-                grid=grid, source=where)
+                grid=grid, source=where, base=tuple(base))
+    for c in challenges:
+        if spec.base_knobs(c):
+            base_params(spec, c)  # a [base] value the synthesis refuses: said now, not in every cell
     n_cells = sum(len(points(spec, c)) for c in challenges) * len(seeds)
     if n_cells > MAX_CELLS:
         raise HarnessError(f"{n_cells} cells is over {MAX_CELLS}", path=where, hint="fewer axes, values or seeds")
     return spec
+
+
+def _knob(label: str, challenges: tuple[str, ...], where: str, what: str) -> tuple[str | None, str, list[str]]:
+    """An axis' or a base entry's ``[CHALLENGE.]KNOB``: the challenge (None: every one having the knob), the
+    knob, and the spec's challenges that have it."""
+    head, _, knob = label.rpartition(".")
+    challenge = head or None
+    if challenge is not None and challenge not in challenges:
+        raise HarnessError(f"{what} {label}: challenge {challenge!r} is not in challenges", path=where,
+                           hint=f"use one of {', '.join(challenges)}, or no prefix")
+    having = [c for c in challenges if challenge in (None, c) and knob in synth.knob_names(c)]
+    if not having:
+        raise HarnessError(f"{what} {label}: no challenge of the spec has a knob {knob!r}", path=where,
+                           hint="name a field of harness/synth/c1.py C1Params or c2.py C2Params")
+    return challenge, knob, having
 
 
 def points(spec: Spec, challenge: str) -> list[dict[Axis, Any]]:
@@ -269,7 +302,23 @@ def preset(name: str) -> Spec:
 
 def base_params(spec: Spec, challenge: str):
     """The base parameters of ``challenge``: its preset's (at the spec's scale and duration), or those of the
-    spec's contest folder (its truth's parameter file)."""
+    spec's contest folder (its truth's parameter file), with the spec's ``[base]`` knobs set.
+
+    Raises
+    ------
+    HarnessError
+        A ``[base]`` value the parameters refuse.
+    """
+    params = _unset_base_params(spec, challenge)
+    knobs = spec.base_knobs(challenge)
+    try:
+        return synth.with_knobs(params, knobs) if knobs else params
+    except (ValueError, TypeError) as exc:
+        raise HarnessError(f"[base] {challenge}: {exc}", path=spec.source,
+                           hint="give values the synthesis accepts (docs/synthetic-c1.md, -c2.md)") from None
+
+
+def _unset_base_params(spec: Spec, challenge: str):
     if spec.contest is None:
         return synth.challenge_module(challenge).params_for(spec.preset, scale=spec.scale, duration_s=spec.duration_s)
     import json

@@ -79,6 +79,7 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import savgol_filter
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
+from harness.io.threads import pool_size
 
 TWO_PI = 2.0 * np.pi
 
@@ -546,7 +547,7 @@ def search(views: list[View], *, n_max: int = 4, readouts: np.ndarray | None = N
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
     # the {S, N} table on every step-th frame that counts: a wrong {S, N} loses by far more than that costs
     step = {v.name: max(1, len(v._frames) // TABLE_FRAMES) for v in views}
-    with ThreadPoolExecutor(len(views)) as pool:  # one view per core (numpy releases the GIL)
+    with ThreadPoolExecutor(pool_size(len(views))) as pool:  # one view per core (numpy releases the GIL)
         table = {}
         for part in pool.map(lambda v: {(v.name, d, S, N): v.score(S, N, d, mid, rows[v.name], rigid, step[v.name])
                                         for d in directions for S, N in sn_list}, views):
@@ -670,7 +671,7 @@ def rival(views: list[View], cand: Candidate, readouts: np.ndarray, *, direction
     rows = {v.name: _strong_rows(v, max_rows) for v in views}
     step = {v.name: max(1, len(v._frames) // RIVAL_FRAMES) for v in views}
     sn_list = [(S, N) for N in range(1, n_max + 1) for S in (-1, 1)]
-    with ThreadPoolExecutor(len(views)) as pool:  # tables[view][direction, {S, N}, readout]
+    with ThreadPoolExecutor(pool_size(len(views))) as pool:  # tables[view][direction, {S, N}, readout]
         tables = list(pool.map(lambda v: np.array([[v.scores(S, N, d, readouts, rows[v.name], rigid, step[v.name])
                                                     for S, N in sn_list] for d in directions]), views))
     best: tuple[float, int, int, tuple[int, ...]] | None = None
