@@ -60,6 +60,11 @@ F_SH_SYSTEMATIC_COLUMNS = 0.25
 #: Relative uncertainty of f_sh when it could not be estimated (``f_fr * N_C`` taken): phones read a
 #: frame out in 60-95 % of its period (``solvers.lib.c1_speed.READOUT_FRACTION_RANGE``).
 F_SH_FALLBACK_REL = 0.2
+#: The lattice fit's median residual, as a fraction of the blade pitch, above which the blade edges are
+#: not where one rolling-shutter lattice puts them, so the unfolding can slip by a blade between frames:
+#: an error no frame's scatter shows (measured on the tiny preset: 0.4-0.5 % on every run that held,
+#: 6.7-11 % on every shaken run whose E exceeded 2 % while its scatter said less; docs/benchmarks.md).
+LATTICE_SLIP_FRACTION = 0.03
 #: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
 SIGMA_FLOOR_HZ = 1e-6
 
@@ -77,7 +82,8 @@ class Confidence:
     expected_e : float
         The E the solver expects against the true IAS: ``sum(sigma^2) / sum(ias^2)`` (a fraction).
     expect_e_above_2pct : bool
-        E is expected above :data:`E_FLAG_LIMIT`: ``expected_e`` is, or f_sh could not be estimated.
+        E is expected above :data:`E_FLAG_LIMIT`: ``expected_e`` is, f_sh could not be estimated, or the
+        blade edges fit their lattice worse than :data:`LATTICE_SLIP_FRACTION` of the blade pitch.
     reasons : tuple of str
         Why the flag is raised (empty when it is not).
     """
@@ -210,6 +216,11 @@ def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f
         reasons.append("f_sh could not be estimated (f_fr * N_C taken)")
     if expected_e > E_FLAG_LIMIT:
         reasons.append(f"the IAS uncertainty gives E ~ {100 * expected_e:.3g} %")
+    fit_rms_rev = a.diagnostics.get("fit_rms_median_rev")
+    misfit = None if fit_rms_rev is None else fit_rms_rev * a.geo.n_blades   # a fraction of the blade pitch
+    if misfit is not None and misfit > LATTICE_SLIP_FRACTION:
+        reasons.append(f"the blade edges fit one rolling-shutter lattice only to {100 * misfit:.2g} % of the blade"
+                       " pitch (median): the unfolding may slip by a blade")
     return Confidence(sigma, f_sh_sigma, min(expected_e, 1e9), bool(reasons), tuple(reasons))
 
 
