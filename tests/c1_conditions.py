@@ -14,10 +14,11 @@ from harness.scoring import e_score, trapezoid_weights
 from harness.synth import c1
 
 
-def baseline_e(solver: str, tmp_path: Path, seed: int = 0, preset: str = "tiny", **knobs) -> float:
+def baseline_e(solver: str, tmp_path: Path, seed: int = 0, preset: str = "tiny", scale: float | None = None,
+               **knobs) -> float:
     """E (a fraction) of baseline ``solver`` on ``preset`` with ``knobs`` set, against the exact truth's IAS
     over the frames both cover."""
-    p = dataclasses.replace(c1.params_for(preset), **knobs)
+    p = dataclasses.replace(c1.params_for(preset, scale=scale), **knobs)
     c1.generate(p, seed=seed, video_path=tmp_path / "C1.mp4", truth_dir=tmp_path)
     importlib.import_module(f"solvers.{solver}").solve_c1(tmp_path / "C1.mp4", tmp_path)
     est, truth = pd.read_csv(tmp_path / "C1.csv"), pd.read_csv(tmp_path / "C1_frames.csv")

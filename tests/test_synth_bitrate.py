@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import av
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 from c1_conditions import baseline_e
 
 from harness import io
+from harness.errors import HarnessError
 from harness.synth import c1, c2
 
 
@@ -87,6 +89,15 @@ def test_the_new_conditions_are_sweep_axes(tmp_path):
 
 @pytest.mark.slow
 def test_a_low_cap_breaks_the_best_baseline(tmp_path):
-    """At 4 Mbit/s (56 kbit/s at 128x228) the blade edges are lost in the blocks: ``c1_best``'s E on the tiny
-    preset is far over 2 % (1.65; 1.2e-6 at 8 Mbit/s, docs/benchmarks.md)."""
-    assert baseline_e("c1_best", tmp_path, video_bitrate_bps=4_000_000) > 0.02
+    """Under a cap that starves the blade edges, ``c1_best`` breaks, erratically: which frames lose the rotor
+    depends on the encoder's every decision (its thread count included), so E lands anywhere between 1e-5 and
+    10. At 0.5 Mbit/s (1080x1920 terms) on a 270x480 frame, measured under 1 and 4 encoder threads, seed 0 or
+    seed 1 (or both) went over 2 %; at 8 Mbit/s the tiny preset holds (docs/benchmarks.md)."""
+    worst = 0.0
+    for seed in (0, 1):
+        try:
+            worst = max(worst, baseline_e("c1_best", tmp_path / str(seed), seed=seed, scale=0.25,
+                                          video_bitrate_bps=500_000))
+        except HarnessError:                      # the rotor never seen moving: the video refused, broken too
+            worst = math.inf
+    assert worst > 0.02
