@@ -38,7 +38,7 @@ from scipy.signal import savgol_coeffs
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
 from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
-from solvers.lib.c1_speed import scan_sign, unwrap_blades
+from solvers.lib.c1_speed import mid_frame_speed_hz, moving_frames, scan_sign, unwrap_blades
 
 #: Frames of the local quadratic whose residual measures a frame-by-frame speed's error.
 SCATTER_WINDOW = 9
@@ -179,12 +179,8 @@ def f_sh_sigma_hz(a) -> float:
     track, geo, fits = a.track, a.geo, a.fits
     u = scan_sign(a.direction) * fits.slope
     ang = unwrap_blades(track, geo, fits, a.direction, f_sh)
-    dt = np.diff(track.t_s)
-    w_f2f = np.diff(ang) / dt
-    w_mid = np.full(ang.size, np.nan)
-    w_mid[1:-1] = (w_f2f[1:] * dt[:-1] + w_f2f[:-1] * dt[1:]) / (dt[1:] + dt[:-1])
-    ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
-    ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
+    w_mid = mid_frame_speed_hz(ang, track.t_s)
+    ok = moving_frames(w_mid, fits.n_used, geo.n_blades)
     res = w_mid - f_sh * u
     for _ in range(3):
         if ok.sum() < 3:

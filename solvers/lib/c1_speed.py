@@ -267,14 +267,8 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
         ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0,
                              track.t_s)
                if it == 0 else unwrap_blades(track, geo, fits, direction, g))
-        dt = np.diff(track.t_s)
-        w_f2f = np.diff(ang) / dt
-        w_mid = np.full(ang.size, np.nan)
-        # the speed at frame j of the parabola through frames j-1, j, j+1 (the mean of the two
-        # frame-to-frame speeds when the frames are evenly spaced)
-        w_mid[1:-1] = (w_f2f[1:] * dt[:-1] + w_f2f[:-1] * dt[1:]) / (dt[1:] + dt[:-1])
-        ok = np.isfinite(w_mid) & (fits.n_used >= geo.n_blades)
-        ok &= np.abs(w_mid) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid, 0)))
+        w_mid = mid_frame_speed_hz(ang, track.t_s)
+        ok = moving_frames(w_mid, fits.n_used, geo.n_blades)
         if ok.sum() < 5:
             return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
         for _ in range(3):
@@ -283,6 +277,26 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
             mad = np.median(np.abs(res[ok])) + 1e-12
             ok = ok & (np.abs(res) < 5 * mad)
     return checked_f_sh(g, f_sh0, int(ok.sum()))
+
+
+def mid_frame_speed_hz(angle_rev: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """The speed at each frame of the parabola through its angle and its two neighbours' (rev/s).
+
+    The mean of the two frame-to-frame speeds when the frames are evenly spaced; NaN at the first and
+    last frames, which have one neighbour.
+    """
+    dt = np.diff(t_s)
+    w_f2f = np.diff(angle_rev) / dt
+    w_mid = np.full(angle_rev.size, np.nan)
+    w_mid[1:-1] = (w_f2f[1:] * dt[:-1] + w_f2f[:-1] * dt[1:]) / (dt[1:] + dt[:-1])
+    return w_mid
+
+
+def moving_frames(w_mid_hz: np.ndarray, n_used: np.ndarray, n_blades: int) -> np.ndarray:
+    """The frames the f_sh regression uses: a finite speed, every blade fitted, and the rotor turning at
+    over a quarter of its top speed (a slow frame's slope is mostly noise)."""
+    ok = np.isfinite(w_mid_hz) & (n_used >= n_blades)
+    return ok & (np.abs(w_mid_hz) > 0.25 * np.nanmax(np.abs(np.where(ok, w_mid_hz, 0))))
 
 
 #: Readout time over frame period that a rolling-shutter camera can have: the readout cannot last
