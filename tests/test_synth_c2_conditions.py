@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from harness import io
 from harness.errors import HarnessError
@@ -156,6 +156,10 @@ def test_the_crossing_is_the_bent_beams_point_in_that_column(angle, d, base, alo
     """tilt.crossing's row and xi are those of the point P(u) = clamp + u e_u + w(u) e_w whose x is the column's."""
     length, xc, yc = 100.0, 160.0, 80.0
     x = xc + sgn * along * length * np.cos(np.deg2rad(angle))
+    # only a column that crosses the bent beam has a crossing: between the clamp's and the bent tip's columns
+    ends = [xc + base * np.sin(np.deg2rad(angle)),
+            xc + sgn * length * np.cos(np.deg2rad(angle)) + (d + base) * np.sin(np.deg2rad(angle))]
+    assume(min(ends) + 0.5 < x < max(ends) - 0.5)
     y, xi, factor = tilt.crossing(np.array(x), np.array(d), np.array(base), clamp_x_px=xc, row_px=yc,
                                   length_px=length, sgn=sgn, angle_deg=angle, shape=beam.mode_shape,
                                   slope=beam.mode_slope)
