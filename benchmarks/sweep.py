@@ -18,6 +18,14 @@ run in the sandbox and scored):
 3. 1 worker with the cells' own threads (what ``harness sweep -j 1`` does): the speed-up 3 / 2 is what
    ``-j 2`` gains over ``-j 1`` on this machine.
 
+And, for the machine's own ceiling, the same cells without Dask: one after the other in one plain process,
+then in two plain processes at once (``concurrent.futures.ProcessPoolExecutor``, a measuring stick only: the
+sweep itself never uses it). Two single-threaded processes on 2 cores are not twice as fast as one when the
+cores share their caches, memory bandwidth or a physical core (virtual CPUs): the ratio of the plain runs is
+the most any engine can reach on this machine, and the engine's **efficiency** is its speed-up over that one.
+A pure-arithmetic probe (an FFT, an OpenCV blur, a Python loop, alone then two copies at once) shows how much
+each kind of work slows when both cores are busy.
+
 It prints each run's wall time from the first submission to the last record and the sum of the cells' own
 times (``cell_s``, measured inside the task), and
 
@@ -34,7 +42,10 @@ times (``cell_s``, measured inside the task), and
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import os
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -86,11 +97,65 @@ def timed_run(spec: specs.Spec, workers: int, threads: int | None) -> dict:
             "load": (load0, load_average())}
 
 
+def plain_run(spec: specs.Spec, processes: int) -> dict:
+    """The spec's cells without Dask, on ``processes`` plain worker processes (fresh contest cache, cells
+    single-threaded): wall time and the cells' own times."""
+    todo = cells.cells_of(spec)
+    entrants = [cells.entrant_of(e) for e in spec.entrants]
+    load0 = load_average()
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as cache, \
+            concurrent.futures.ProcessPoolExecutor(processes) as pool:
+        t0 = time.perf_counter()
+        records = list(pool.map(_cell, todo, [entrants] * len(todo), [cache] * len(todo)))
+        wall = time.perf_counter() - t0
+    return {"wall_s": wall, "cells_s": sum(r.get("cell_s", 0.0) for r in records), "n": len(records),
+            "failed": sum(r["status"] != "ok" for r in records), "load": (load0, load_average())}
+
+
+def _cell(cell, entrants, cache):
+    return cells.run_cell(cell, entrants, cache, threads=1)
+
+
+PROBE = """
+import os, sys, time
+import numpy as np, cv2
+cv2.setNumThreads(1)
+rng = np.random.default_rng(0)
+a, img = rng.random((2000, 2000)), (rng.random((540, 960)) * 255).astype(np.uint8)
+def timed(f):
+    t = time.process_time(); f(); return time.process_time() - t
+def loop():
+    s = 0
+    for i in range(3_000_000):
+        s += i * i
+print(timed(lambda: [np.fft.rfft(a, axis=0) for _ in range(20)]),
+      timed(lambda: [cv2.GaussianBlur(img, (9, 9), 2) for _ in range(800)]), timed(loop))
+"""
+
+
+def contention_probe() -> dict[str, float]:
+    """CPU seconds of an FFT, an OpenCV blur and a Python loop (single-threaded), two copies at once over one
+    copy alone, best of 2: how much each kind of work slows when both cores are busy."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+    def copies(n: int) -> list[float]:
+        procs = [subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE, text=True)
+                 for _ in range(n)]
+        out = [list(map(float, p.communicate()[0].split())) for p in procs]
+        return [max(col) for col in zip(*out)]
+
+    alone = [min(col) for col in zip(copies(1), copies(1))]
+    together = [min(col) for col in zip(copies(2), copies(2))]
+    return {name: t / a for name, a, t in zip(("fft", "opencv blur", "python loop"), alone, together)}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--spec", type=Path, help="a sweep spec (default: the built-in one)")
     parser.add_argument("--no-default-threads", action="store_true",
                         help="skip run 3 (1 worker, the cells' own threads)")
+    parser.add_argument("--no-ceiling", action="store_true",
+                        help="skip the plain-process runs and the contention probe (the machine's ceiling)")
     args = parser.parse_args(argv)
     if args.spec:
         spec = specs.load(args.spec)
@@ -102,13 +167,26 @@ def main(argv=None) -> int:
     runs = {"1 worker,  1 thread/cell ": timed_run(spec, 1, 1), "2 workers, 1 thread/cell ": timed_run(spec, 2, 1)}
     if not args.no_default_threads:
         runs["1 worker,  own threads   "] = timed_run(spec, 1, None)
+    plain = {} if args.no_ceiling else {"1 plain process (no Dask) ": plain_run(spec, 1),
+                                        "2 plain processes at once ": plain_run(spec, 2)}
     (one, two), n = list(runs.values())[:2], len(cells.cells_of(spec))
     print(f"{n} cells ({spec.name}); failed: " + ", ".join(f"{r['failed']}" for r in runs.values()))
     for label, run in runs.items():
         print(f"{label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; load {run['load'][0]} "
               f"-> {run['load'][1]})")
-    print(f"speed-up 2 workers / 1, single-threaded cells: {one['wall_s'] / two['wall_s']:.2f} "
-          f"(target >= 1.7 on 2 cores)")
+    for label, run in plain.items():
+        print(f"{label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; load {run['load'][0]} "
+              f"-> {run['load'][1]})")
+    speed_up = one['wall_s'] / two['wall_s']
+    print(f"speed-up 2 workers / 1, single-threaded cells: {speed_up:.2f} (target >= 1.7 on 2 cores)")
+    if plain:
+        p1, p2 = plain.values()
+        ceiling = p1["wall_s"] / p2["wall_s"]
+        print(f"the machine's ceiling, 2 plain processes / 1 on the same cells: {ceiling:.2f}; "
+              f"the engine's efficiency: {speed_up / ceiling:.2f}")
+        probe = contention_probe()
+        print("CPU time of two copies at once / one alone: "
+              + ", ".join(f"{name} {ratio:.2f}" for name, ratio in probe.items()))
     if len(runs) == 3:
         print(f"speed-up -j 2 / -j 1 (1 worker with the cells' own threads): "
               f"{list(runs.values())[2]['wall_s'] / two['wall_s']:.2f}")

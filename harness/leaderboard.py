@@ -16,7 +16,6 @@ import csv
 import io
 import re
 import textwrap
-from collections.abc import Callable
 
 from tabulate import tabulate
 

@@ -49,17 +49,6 @@ from harness.io.frames import iter_frames
 from harness.io.probing import AudioInfo, VideoInfo, frame_times_s, probe
 from harness.io.prefetch import read_ahead
 
-# The private helpers of the single module harness/io.py was, still reachable as harness.io.NAME.
-from harness.io.audio import (_NO_SOUNDTRACK_HINT, _audio_planes, _AudioFeed, _decode_audio,  # noqa: F401
-                              _decoded_audio, _first_video_time_s, _frame_samples, _read_audio_file)
-from harness.io.encode import (_check_first_frame, _exact_fps, _read_packets, _replacing,  # noqa: F401
-                               _write_errors, _x264_determinism_options)
-from harness.io.frames import (_LUMA_PLANE_FORMATS, _ROTATE, _crop_box, _frames_from, _gray_image,  # noqa: F401
-                               _iter_frames, _rgb_image, _seek_target, _stated_frames, _stored_box, _upright)
-from harness.io.probing import (_audio_infos, _check_complete, _display_rotation_deg, _frame_rate,  # noqa: F401
-                              _open_input, _open_video, _quarter_turns, _scan, _Scan, _times_s, _user_errors,
-                              _video_stream)
-
 __all__ = ["AAC_RATES_HZ", "DEFAULT_X264_THREADS", "SOUNDFILE_SUFFIXES", "VIDEO_CODECS", "VIDEO_TIMESCALE_HZ",
            "X264_PRESETS",
            "AudioInfo", "AudioTrack", "VideoInfo", "frame_times_s", "iter_frames", "probe", "read_audio",
