@@ -204,6 +204,8 @@ def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing
     before = cell_files(out)
     again = run_harness("sweep", path, "--out", out, "-j", "1", "--cache", sweep_cache, "--resume", check=True)
     assert "1 run now (1 failed), 3 already done" in again.stdout  # only the failed cell is tried again
+    # sweep.json says how the cells ran, the resumed ones included: three on 2 workers, the retried one on 1
+    assert json.loads((out / "sweep.json").read_text())["cell_threads"] == [1, None]
     assert {k: v for k, v in cell_files(out).items() if k in before and json.loads(v)["status"] == "ok"} == \
         {k: v for k, v in before.items() if json.loads(v)["status"] == "ok"}
 

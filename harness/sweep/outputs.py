@@ -119,12 +119,22 @@ def machine() -> dict[str, Any]:
             "load_average": load}
 
 
+def cell_threads_of(result) -> Any:
+    """The cells' thread budget as their records say it (one value, or the sorted distinct values when a resumed
+    sweep's cells ran with different ones); before any record, this invocation's budget. A resume that runs no
+    cell starts no worker, so the records are what knows how the cells ran."""
+    seen = {r.get("threads") for r in result.records if "threads" in r}
+    if not seen:
+        return result.threads
+    return seen.pop() if len(seen) == 1 else sorted(seen, key=lambda t: (t is None, t or 0))
+
+
 def write_meta(out_dir: Path, spec: Spec, result, started: bool = False) -> Path:
     """``sweep.json``: the spec, versions, machine, workers and counts (rewritten at the end)."""
     doc = {"spec": spec.to_json(), "versions": versions(), "machine": machine(),
            "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
            "state": "running" if started else "finished", "workers": result.workers,
-           "cell_threads": result.threads,
+           "cell_threads": cell_threads_of(result),
            "cells": {"ran": result.ran, "skipped": result.skipped, "failed": result.failed,
                      "total": len(result.records) if not started else None},
            "wall_s": None if started else result.wall_s}
