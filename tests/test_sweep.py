@@ -17,7 +17,7 @@ import pytest
 from harness_cli import run_harness
 
 from harness.errors import HarnessError
-from harness.sweep import cells, engine, outputs, report, spec
+from harness.sweep import cells, decode_only, engine, outputs, report, spec
 from harness.synth import c1 as synth_c1
 from harness.synth import contest as synth
 
@@ -139,6 +139,31 @@ def test_cells_are_single_threaded_when_a_node_runs_several_workers():
     assert engine.cell_threads(two_local, threads=3) == 3
 
 
+def test_the_decode_only_rate_needs_a_clean_exit_and_every_frame():
+    assert decode_only.rate_of(0, 2.0, 'warming up\n{"frames": 90}\n', 90) == (45.0, "")
+    assert decode_only.rate_of(0, 2.0, '{"frames": 89}\n', 90) == (None, "the decode-only run decoded 89 frames of 90")
+    assert decode_only.rate_of(0, 2.0, "", 90)[0] is None
+    assert decode_only.rate_of(1, 2.0, '{"frames": 90}\n', 90)[1].endswith("(exit code 1)")
+    assert decode_only.rate_of(None, None, "", 90)[0] is None  # the sandbox refused it
+
+
+def test_the_report_lists_slow_runs_by_the_sandboxed_decode_only_ratio(tmp_path):
+    s = parsed('entrants = ["c1_best", "c1_recursive"]\n[axes]\nnoise_std_dn = [2]\n', tmp_path)
+    cell = cells.cells_of(s)[0]
+    speed = {"c1_best": (0.5, 0.05), "c1_recursive": (0.9, 0.09)}  # (fps_ratio, fps_ratio_inproc)
+    records = [{"cell_id": cell.cell_id, "challenge": "c1", "point": cell.point, "seed": 0, "status": "ok",
+                "rows": [{"entrant": name, "status": "ok", "metrics": {"truth": {"e": 1e-5}}, "submitted": {},
+                          "fps": 20.0 * r, "decode_fps": 20.0, "decode_fps_inproc": 200.0, "fps_ratio": r,
+                          "fps_ratio_inproc": r_in} for name, (r, r_in) in speed.items()]}]
+    table = outputs.rows(records)
+    assert [r["entrant"] for r in report.slow_runs(table)] == ["c1_best"]
+    assert len(report.slow_runs(table, "fps_ratio_inproc")) == 2
+    html = report.page(s, records)
+    assert "1 of 2 runs below 0.8" in html and "in-process decode" in html and "2 below" in html
+    assert "<td>0.50</td>" in html and "<td>0.05</td>" in html and "<td>0.90</td>" not in html
+    assert "decode_fps_inproc" in outputs.columns(s) and "fps_ratio_inproc" in outputs.columns(s)
+
+
 def test_a_folder_holding_a_sweep_needs_resume(tmp_path):
     s = parsed('entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2]\n', tmp_path)
     (tmp_path / "out" / "cells").mkdir(parents=True)
@@ -191,7 +216,14 @@ def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing
     by = {(r["noise_std_dn"] or r["c1.n_blades"], r["entrant"]): r for r in rows}
     assert by[("2", "c1_best")]["status"] == "ok" and float(by[("2", "c1_best")]["e_vs_truth"]) < 0.02
     assert float(by[("2", "c1_best")]["e_vs_reference"]) < 0.05
-    assert float(by[("2", "c1_best")]["decode_fps"]) > 0 and float(by[("2", "c1_best")]["fps_ratio"]) > 0
+    best = by[("2", "c1_best")]
+    # Both decode rates: the decode-only entrant's sandboxed run pays the sandbox's and the interpreter's
+    # start as the baseline does, so it is slower than the loop in the worker and of the baseline's order.
+    assert 0 < float(best["decode_fps"]) < float(best["decode_fps_inproc"])
+    assert 0.02 < float(best["fps_ratio"]) < 2 and float(best["fps_ratio"]) > float(best["fps_ratio_inproc"])
+    decode_run = records[2.0]["decode_only"]
+    assert decode_run["reason"] == "" and decode_run["wall_s"] > 0
+    assert float(best["fps"]) == pytest.approx(records[2.0]["n_frames"] / float(best["wall_s"]), rel=1e-4)
     assert by[("2", "crasher")]["status"] == "crashed"
     assert "always crashes (threads 1)" in by[("2", "crasher")]["reason"]  # 2 workers on a node: 1 thread a cell
     assert by[("200", "c1_best")]["status"] == "crashed"  # a baseline failing on a drowned video: a row too

@@ -185,10 +185,10 @@ def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def decode_only_fps(video: Path, threads: int) -> tuple[float, int]:
-    """Frames per second of decoding ``video`` and nothing else (PyAV with ``threads`` codec threads, as
-    ``benchmarks/decode.py``'s ``pyav decode only``; the runs' decoders get the same number, their
-    ``threads`` limit), and its frame count."""
+def inproc_decode_fps(video: Path, threads: int) -> tuple[float, int]:
+    """Frames per second of decoding ``video`` in this process and nothing else (PyAV with ``threads``
+    codec threads, as ``benchmarks/decode.py``'s ``pyav decode only``; the runs' decoders get the same
+    number, their ``threads`` limit), and its frame count. No start-up counts: the loop alone."""
     import av
 
     with av.open(str(video)) as container:
@@ -198,6 +198,35 @@ def decode_only_fps(video: Path, threads: int) -> tuple[float, int]:
         t0 = time.perf_counter()
         n = sum(1 for _ in container.decode(stream))
     return n / max(time.perf_counter() - t0, 1e-9), n
+
+
+def run_decode_only(contest, challenge: str, cache_folder: Path, limits, *, n_frames: int, no_sandbox: bool,
+                    allow_weak_limits: bool) -> dict[str, Any]:
+    """Run the decode-only entrant (:mod:`harness.sweep.decode_only`) on the cell's mute video as every
+    entrant is run (:func:`harness.runner.run_one`: the sandbox, the limits, the threads), cached in
+    ``cache_folder/decode-only/<challenge>`` like the entrants' runs.
+
+    Returns
+    -------
+    dict
+        ``fps`` (``n_frames`` / the run's wall time, or None), ``reason`` (why there is none), ``wall_s``,
+        ``cpu_s``, ``cached_run``.
+    """
+    from harness import runner
+    from harness.sweep import decode_only
+
+    folder = Path(cache_folder) / decode_only.NAME / challenge
+    rec = runner.run_one(decode_only.entry(), challenge, contest.challenge(challenge).mute_video, folder, limits,
+                         no_sandbox=no_sandbox, allow_weak_limits=allow_weak_limits)
+    stdout = (folder / "stdout.log").read_text(errors="replace") if (folder / "stdout.log").is_file() else ""
+    fps, why = decode_only.rate_of(rec.exit_code, rec.wall_s, stdout, n_frames)
+    return {"fps": fps, "reason": why or (rec.reason if fps is None else ""), "wall_s": rec.wall_s,
+            "cpu_s": rec.cpu_s, "cached_run": rec.cached}
+
+
+def ratio(fps: float | None, decode_fps: float | None) -> float | None:
+    """``fps / decode_fps``, None when either is missing."""
+    return None if fps is None or not decode_fps else fps / decode_fps
 
 
 def _sha256_of(paths: list[Path]) -> str:
@@ -212,9 +241,13 @@ def _row(entrant: Entrant, status: str, reason: str = "", **extra) -> dict[str, 
 
 
 def run_entrant(entry, entrant: Entrant, contest, challenge: str, bases: list, runs_dir: Path, limits, *,
-                n_frames: int, decode_fps: float, no_sandbox: bool, allow_weak_limits: bool) -> dict[str, Any]:
+                n_frames: int, decode_fps: float | None, decode_fps_inproc: float, no_sandbox: bool,
+                allow_weak_limits: bool) -> dict[str, Any]:
     """Run one entrant on the cell's mute video (:func:`harness.runner.run_one`: the sandbox, its own cgroup)
-    and score it against every basis: its row of the cell's record."""
+    and score it against every basis: its row of the cell's record.
+
+    ``fps_ratio`` is its frames/s over the decode-only entrant's (``decode_fps``, a sandboxed run too);
+    ``fps_ratio_inproc`` over the in-process decode's (``decode_fps_inproc``, no start-up)."""
     from harness import evaluate, runner
     from harness.submissions import load_team
 
@@ -224,7 +257,8 @@ def run_entrant(entry, entrant: Entrant, contest, challenge: str, bases: list, r
     fps = n_frames / rec.wall_s if rec.wall_s else None
     row = _row(entrant, str(rec.status), rec.reason, wall_s=rec.wall_s, cpu_s=rec.cpu_s,
                peak_mem_bytes=rec.peak_mem_bytes, enforcement=rec.enforcement, cached_run=rec.cached, fps=fps,
-               decode_fps=decode_fps, fps_ratio=None if fps is None else fps / decode_fps)
+               decode_fps=decode_fps, decode_fps_inproc=decode_fps_inproc, fps_ratio=ratio(fps, decode_fps),
+               fps_ratio_inproc=ratio(fps, decode_fps_inproc))
     if rec.status != "ok":
         return row
     scored = [s for s in evaluate.score_entry(load_team(folder.parent), bases) if s.challenge in (challenge, None)]
@@ -261,7 +295,9 @@ def run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None = None, 
     dict
         ``cell_id``, ``challenge``, ``point``, ``seed``, ``status``, ``reason``, ``host``, ``pid``, ``threads``,
         timings (``synth_s``, ``cell_s``; ``worker_cpu_s``: the worker's own CPU time, synthesis and scoring),
-        ``n_frames``, ``decode_fps``, the hashes of the truth and of the mute video, and ``rows`` (one per
+        ``n_frames``, ``decode_fps`` (the decode-only entrant's, None if it failed), ``decode_fps_inproc``,
+        ``decode_only`` (that run's ``reason``, ``wall_s``, ``cpu_s``, ``cached_run``), the hashes of the
+        truth and of the mute video, and ``rows`` (one per
         entrant: status, reason, metrics per basis, what it submitted, wall and CPU time, fps, peak memory).
     """
     from harness.io.threads import limited
@@ -303,8 +339,11 @@ def _run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None, thread
     limits = Limits.from_table(contest.limits, folder / "contest.toml")
     if threads is not None:
         limits = dataclasses.replace(limits, threads=int(threads))
-    decode_fps, n_frames = decode_only_fps(mute, limits.threads)
-    record.update(decode_fps=decode_fps, n_frames=n_frames)
+    decode_fps_inproc, n_frames = inproc_decode_fps(mute, limits.threads)
+    decode = run_decode_only(contest, cell.challenge, folder, limits, n_frames=n_frames, no_sandbox=no_sandbox,
+                             allow_weak_limits=allow_weak_limits)
+    decode_fps = decode.pop("fps")
+    record.update(decode_fps=decode_fps, decode_fps_inproc=decode_fps_inproc, n_frames=n_frames, decode_only=decode)
     with tempfile.TemporaryDirectory(prefix="harness-sweep-teams-") as teams:
         for entrant in entrants:
             try:
@@ -315,7 +354,8 @@ def _run_cell(cell: Cell, entrants: list[Entrant], cache_dir: str | None, thread
             if entry is None or cell.challenge not in entry.challenges:
                 continue
             record["rows"].append(run_entrant(entry, entrant, contest, cell.challenge, bases, folder / "runs", limits,
-                                              n_frames=n_frames, decode_fps=decode_fps, no_sandbox=no_sandbox,
+                                              n_frames=n_frames, decode_fps=decode_fps,
+                                              decode_fps_inproc=decode_fps_inproc, no_sandbox=no_sandbox,
                                               allow_weak_limits=allow_weak_limits))
     record.update(cell_s=time.perf_counter() - t0, worker_cpu_s=time.process_time() - cpu0)
     return record

@@ -3,8 +3,9 @@
 Column names (``docs/sweep.md``): ``cell_id``, ``challenge``, every axis label, ``seed``, ``entrant``,
 ``entrant_kind``, ``status``, ``reason``; each metric of each challenge against each basis, named
 ``<metric>_vs_<basis>`` with a unit suffix kept last (``rms_hz`` against the truth: ``rms_vs_truth_hz``);
-what the solver reported (``submitted_<key>``); ``wall_s``, ``cpu_s``, ``fps``, ``decode_fps``,
-``fps_ratio``, ``peak_mem_mb``, ``cached_run``, ``host``.
+what the solver reported (``submitted_<key>``); ``wall_s``, ``cpu_s``, ``fps``, ``decode_fps`` (the
+decode-only entrant's sandboxed run), ``decode_fps_inproc`` (the worker's in-process decode), ``fps_ratio``
+and ``fps_ratio_inproc`` (``fps`` over each), ``peak_mem_mb``, ``cached_run``, ``host``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,9 @@ from harness.sweep.spec import Spec
 BASES = ("truth", "reference")
 #: Unit suffixes a metric's name ends with, kept after the basis in its column name.
 UNITS = ("_hz", "_s", "_px")
-TIMING_COLUMNS = ("wall_s", "cpu_s", "fps", "decode_fps", "fps_ratio", "peak_mem_mb", "cached_run", "host")
+#: The speed columns a row copies from its run's record, as they are.
+SPEED_COLUMNS = ("wall_s", "cpu_s", "fps", "decode_fps", "decode_fps_inproc", "fps_ratio", "fps_ratio_inproc")
+TIMING_COLUMNS = (*SPEED_COLUMNS, "peak_mem_mb", "cached_run", "host")
 
 
 def metric_column(metric: str, basis: str) -> str:
@@ -73,7 +76,7 @@ def rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             for basis, metrics in r.get("metrics", {}).items():
                 row.update({metric_column(m, basis): v for m, v in metrics.items()})
             row.update({f"submitted_{k}": v for k, v in r.get("submitted", {}).items()})
-            row.update({k: r.get(k) for k in ("wall_s", "cpu_s", "fps", "decode_fps", "fps_ratio", "cached_run")})
+            row.update({k: r.get(k) for k in (*SPEED_COLUMNS, "cached_run")})
             mem = r.get("peak_mem_bytes")
             row["peak_mem_mb"] = None if mem is None else mem / 2**20
             out.append(row)

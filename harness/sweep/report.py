@@ -25,6 +25,8 @@ from harness.sweep.outputs import metric_column, rows
 from harness.sweep.spec import Axis, Spec
 
 HOLDS = "holds over the whole range"
+#: The share of the decode-only frame rate every run should reach (issue 11, item 6).
+SPEED_TARGET = 0.8
 
 
 def badness(row: dict[str, Any], breaking: tuple[tuple[str, float], ...]) -> float:
@@ -255,16 +257,7 @@ def page(spec: Spec, records: list[dict]) -> str:
         pairs = [(a, b) for i, a in enumerate(axes) for b in axes[i + 1:]] if spec.grid == "product" else []
         for a, b in pairs:
             parts.append(_img(heatmap_figure(table, a, b, name), f"{name}: {a.label} x {b.label}"))
-    slow = [r for r in table if r.get("fps_ratio") is not None and r["fps_ratio"] < 0.8]
-    parts.append(f"<h2 id='speed'>Speed</h2><p>{len(slow)} of {len(table)} runs below 0.8 of the decode-only frame "
-                 "rate of their video (the run's frames/s counts the sandbox's start).</p>")
-    if slow:
-        parts.append("<table><tr><th>cell</th><th>entrant</th><th>frames/s</th><th>decode-only frames/s</th>"
-                     "<th>ratio</th></tr>")
-        parts += [f"<tr><td>{html.escape(r['cell_id'])}</td><td class='name'>{html.escape(r['entrant'])}</td>"
-                  f"<td>{r['fps']:.3g}</td><td>{r['decode_fps']:.3g}</td><td>{r['fps_ratio']:.2f}</td></tr>"
-                  for r in sorted(slow, key=lambda r: r["fps_ratio"])]
-        parts.append("</table>")
+    parts += speed_section(table)
     if failed:
         parts.append("<h2 id='failed'>Failed cells</h2><ul class='rejected'>")
         parts += [f"<li>{html.escape(r['cell_id'])} {html.escape(str(r.get('point')))} seed {r['seed']}: "
@@ -272,6 +265,37 @@ def page(spec: Spec, records: list[dict]) -> str:
         parts.append("</ul>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+def slow_runs(table: list[dict], key: str = "fps_ratio", target: float = SPEED_TARGET) -> list[dict]:
+    """The rows of ``sweep.csv`` whose ``key`` ratio is below ``target``, slowest first."""
+    return sorted((r for r in table if r.get(key) is not None and r[key] < target), key=lambda r: r[key])
+
+
+def _g(value, spec: str) -> str:
+    return "" if value is None else format(value, spec)
+
+
+def speed_section(table: list[dict]) -> list[str]:
+    """The report's speed section: the runs below :data:`SPEED_TARGET` of the decode-only entrant's frame
+    rate (``fps_ratio``: both sandboxed runs, start-up included), and how many are below it against the
+    in-process decode (``fps_ratio_inproc``: no start-up on that side)."""
+    slow, slow_inproc = slow_runs(table), slow_runs(table, "fps_ratio_inproc")
+    parts = [f"<h2 id='speed'>Speed</h2><p>{len(slow)} of {len(table)} runs below {SPEED_TARGET:g} of the "
+             "decode-only frame rate of their video (<code>fps_ratio</code>: the decode-only entrant, a sandboxed "
+             "run that decodes every frame and nothing else; both rates count the sandbox's and the interpreter's "
+             f"start). Against the worker's in-process decode (<code>fps_ratio_inproc</code>, no start-up): "
+             f"{len(slow_inproc)} below.</p>"]
+    if slow:
+        parts.append("<table><tr><th>cell</th><th>entrant</th><th>frames/s</th><th>decode-only frames/s</th>"
+                     "<th>ratio</th><th>in-process decode frames/s</th><th>ratio to it</th></tr>")
+        parts += [f"<tr><td>{html.escape(r['cell_id'])}</td><td class='name'>{html.escape(r['entrant'])}</td>"
+                  f"<td>{r['fps']:.3g}</td><td>{r['decode_fps']:.3g}</td><td>{r['fps_ratio']:.2f}</td>"
+                  f"<td>{_g(r.get('decode_fps_inproc'), '.3g')}</td>"
+                  f"<td>{_g(r.get('fps_ratio_inproc'), '.2f')}</td></tr>"
+                  for r in slow]
+        parts.append("</table>")
+    return parts
 
 
 def write(out_dir: Path, spec: Spec, records: list[dict]) -> Path:
