@@ -34,7 +34,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from harness.errors import HarnessError
 from solvers.lib.c1_core import running_nanmedian, smoothing_spline_trace, smoothing_spline_values, wrap_half
@@ -42,6 +41,7 @@ from solvers.lib.c1_speed import scan_index, unwrap_blades
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
 from solvers.lib.c1_sigma import angle_law_sigma_hz, confidence
 from solvers.lib.c1_track import Geometry, Track
+from solvers.lib.interp import natural_cubic_spline
 
 NAME = "c1_frame_to_frame"
 METHOD = ("singular feature (screw mark / stain) tracked in every frame around the per-frame centre, its angle at "
@@ -236,7 +236,7 @@ def angle_law_ias(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_
     """
     half = 0.5 / f_fr_hz
     _, cutoff_hz, fitted = gcv_lambda(t_obs, theta)
-    spline = CubicSpline(t_obs, fitted, bc_type="natural")
+    spline = natural_cubic_spline(t_obs, fitted)
     # beyond the first and last samples (by less than a frame period) the natural spline goes on straight
     ias = (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
     return ias, cutoff_hz
