@@ -57,6 +57,12 @@ RIM_PASSES = 3
 RIM_STEADY_PX = 1.0
 #: A rim fit that moves the centre by less than this (px, each axis) ends the passes.
 RIM_SETTLED_PX = 0.25
+#: A rim fit is accepted only on at least this share of the rays through a gap on the frames found before
+#: (the median of the last :data:`RIM_COUNT_SPAN`): from a wrong centre a few rays still cross an edge
+#: (a hole's, a blade's) and a fit on them would hold the wrong centre frame after frame.
+RIM_LEAST_SHARE = 0.5
+#: Frames whose rays through a gap give the usual count.
+RIM_COUNT_SPAN = 31
 #: Frames read to find the still start.
 STILL_PROBE_S = 0.5
 
@@ -432,6 +438,55 @@ class RimTracker:
         return float(sol[1]), -float(sol[2]), n_ok
 
 
+def rim_least_rays(counts: list[int]) -> int:
+    """Fewest rays through a gap a frame's rim fit must rest on: :data:`RIM_LEAST_SHARE` of the usual count.
+
+    ``counts``: the rays through a gap of each frame found so far (the usual count is the median of the
+    last :data:`RIM_COUNT_SPAN`); 8, a circle fit's own least, before any.
+    """
+    if not counts:
+        return 8
+    return max(8, int(RIM_LEAST_SHARE * float(np.median(counts[-RIM_COUNT_SPAN:]))))
+
+
+def _rim_search(img: np.ndarray, start: tuple[float, float], rays: tuple, least: int, steady: bool = False):
+    """The hub rim's centre in one frame, fitted from ``start`` (crop px): the passes of :func:`_track`.
+
+    ``rays``: ``(tracker, dx, dy, half_length)`` of the first pass's rays, then the precise ones (the
+    last). ``steady``: one fit, found when it stays within :data:`RIM_STEADY_PX` of ``start``; otherwise
+    up to :data:`RIM_PASSES` fits, each from the last one's centre, found when the last is the precise
+    rays' and moves the centre by less than their half length. A fit on fewer than ``least`` rays
+    through a gap finds nothing.
+
+    Returns
+    -------
+    found, cx, cy, ox, oy, rows, rad
+        Whether the rim was found, the centre, the last pass's origin, its rays through a gap and their
+        radii about the origin.
+    """
+    precise = rays[-1]
+    ccx, ccy = start
+    found, k, current = False, 0, rays[0]
+    while k < (1 if steady else RIM_PASSES):
+        tracker, rx, ry, half = current
+        ox, oy = ccx, ccy
+        rim = cv2.remap(img, rx + np.float32(ox), ry + np.float32(oy), interpolation=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        rows, rad = tracker.radii(rim)
+        sx, sy, n_rim = tracker.fit(rows, rad)
+        k += 1
+        reach = RIM_STEADY_PX if steady else 2 * half
+        # beyond the rays' half length a fit is short of the step, but in its direction: the next pass ends it
+        found = n_rim >= least and abs(sx) < reach and abs(sy) < reach
+        if not found:
+            break
+        ccx, ccy, current = ox + sx, oy + sy, precise
+        if tracker is precise[0] and abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
+            break  # the precise rays agree with where the centre is
+    found = found and (steady or (tracker is precise[0] and abs(sx) < half and abs(sy) < half))
+    return found, ccx, ccy, ox, oy, rows, rad
+
+
 class MarkTracker:
     """The singular feature's rotation per frame: :func:`solvers.lib.c1_core.circular_shift` with the filter made once."""
 
@@ -599,6 +654,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     marker = None if geo.mark_ref_spec is None else MarkTracker(geo.mark_ref_spec, geo.mark_n, counts)
     prev_c = (geo.cx - x0, geo.cy - y0)
     step = (0.0, 0.0)
+    rim_counts: list[int] = []  # rays through a gap of each frame whose rim was found
     js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
     e_p, r_f, r_p, r_r, r_k = [], [], [], [], []
     started, mark_until = None, geo.n_frames
@@ -614,36 +670,20 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     for j, t_s, img, full in frames:
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
         # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
-        # predicts, with the wide rays first, then the precise ones while a fit moves the centre
-        rim_tracker, rim_x, rim_y, rim_w = precise
-        ox, oy = ccx, ccy = prev_c
-        rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
-        rows, rad = rim_tracker.radii(rim)
-        sx, sy, n_rim = rim_tracker.fit(rows, rad)
-        found = bool(n_rim) and abs(sx) < RIM_STEADY_PX and abs(sy) < RIM_STEADY_PX
-        if found:
-            ccx, ccy = ox + sx, oy + sy
-        k, rays = (RIM_PASSES, precise) if found else (0, precise if wide is None else wide)
-        ccx, ccy = (ccx, ccy) if found else (prev_c[0] + step[0], prev_c[1] + step[1])
-        while k < RIM_PASSES:
-            rim_tracker, rim_x, rim_y, rim_w = rays
-            ox, oy = ccx, ccy
-            rim = cv2.remap(img, rim_x + np.float32(ox), rim_y + np.float32(oy), interpolation=cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_REPLICATE)
-            rows, rad = rim_tracker.radii(rim)
-            sx, sy, n_rim = rim_tracker.fit(rows, rad)
-            k += 1
-            # beyond the rays' half length a fit is short of the step, but in its direction: the next pass ends it
-            found = bool(n_rim) and abs(sx) < 2 * rim_w and abs(sy) < 2 * rim_w
-            if not found:
+        # predicts, then from the last centre, with the wide rays first, then the precise ones while a fit
+        # moves the centre
+        least = rim_least_rays(rim_counts)
+        found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, prev_c, (precise,), least, steady=True)
+        starts = [(prev_c[0] + step[0], prev_c[1] + step[1])] + ([prev_c] if step != (0.0, 0.0) else [])
+        for start in starts if not found else ():
+            found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, start, (precise if wide is None else wide, precise),
+                                                            least)
+            if found:
                 break
-            ccx, ccy, rays = ox + sx, oy + sy, precise
-            if rim_tracker is precise[0] and abs(sx) < RIM_SETTLED_PX and abs(sy) < RIM_SETTLED_PX:
-                break  # the precise rays agree with where the centre is
-        found = found and rim_tracker is precise[0] and abs(sx) < rim_w and abs(sy) < rim_w
-        if not found:  # no rim seen: the last centre, no step
-            ccx, ccy = prev_c
+        if found:
+            rim_counts.append(rows.size)
+        else:  # no rim seen: the last centre, no step
+            ccx, ccy = ox, oy = prev_c
             rows, rad = rows[:0], rad[:0]
         step = (ccx - prev_c[0], ccy - prev_c[1]) if j and found else (0.0, 0.0)
         prev_c = (ccx, ccy)
