@@ -80,6 +80,22 @@ def conditions(shake: str | None, roll: str | None, plain: bool) -> tuple:
     return tuple(out)
 
 
+def video_dir(params, knobs: dict, preset: str, seed: int, videos: Path) -> Path:
+    """The folder under ``videos`` holding the C1 video (``C1.mp4``) and truth of ``params``, generated if absent.
+
+    Named by the preset, width, duration, seed and the condition's ``knobs``, so that a kept video is
+    reused only for the same parameters.
+    """
+    from harness.synth import c1
+
+    key = "_".join(f"{k}-{v}" for k, v in sorted(knobs.items())) or "still"
+    out = videos / f"{preset}-{params.width_px}-{params.duration_s:g}s-seed{seed}" / key
+    out.mkdir(parents=True, exist_ok=True)
+    if not (out / "C1.mp4").exists():
+        c1.generate(params, seed=seed, video_path=out / "C1.mp4", truth_dir=out)
+    return out
+
+
 def main() -> None:
     from harness.synth import c1
 
@@ -111,12 +127,7 @@ def main() -> None:
             ratio = f"{cpu / still_cpu:.2f}"
         with tempfile.TemporaryDirectory(prefix="camera-bench-") as tmp:
             tmp = Path(tmp)
-            key = "_".join(f"{k}-{v}" for k, v in sorted(knobs.items())) or "still"
-            vid_dir = tmp if args.videos is None else (
-                args.videos / f"{args.preset}-{base.width_px}-{base.duration_s:g}s-seed{args.seed}" / key)
-            vid_dir.mkdir(parents=True, exist_ok=True)
-            if not (vid_dir / "C1.mp4").exists():
-                c1.generate(params, seed=args.seed, video_path=vid_dir / "C1.mp4", truth_dir=vid_dir)
+            vid_dir = video_dir(params, knobs, args.preset, args.seed, args.videos or tmp)
             for sname, solver in solvers.items():
                 out = tmp / f"out-{sname}"
                 out.mkdir()

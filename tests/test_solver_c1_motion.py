@@ -15,6 +15,8 @@ from harness.conventions import scan_index_of
 from harness.synth import c1
 from solvers import c1_best
 from solvers.lib import c1_motion
+from solvers.lib import c1_track
+from solvers.lib.c1_core import TWO_PI, ray_offsets
 from solvers.lib.c1_track import FrameStream, locate_rotor, track_video
 
 #: E of c1_best on the shaken tiny video (2 px RMS, 2-8 Hz, plain background): 4.3e-6 measured; 1.3e-5 with the
@@ -155,3 +157,59 @@ def test_a_plain_background_shows_no_strip():
     mean = np.full((200, 120), 20.0)
     mean[60:140, 20:100] = 220.0  # a bright rotor, nothing else
     assert c1_motion.matched_strips(mean, 60.0, 100.0, 40.0) is None
+
+
+def hub_image(cx: float, cy: float, r_disc: float = 40.0, r_out: float = 80.0, n_blades: int = 10) -> np.ndarray:
+    """A still rotor (uint8, 240x240): a white hub of radius ``r_disc`` with six holes, blades of duty 0.5 out to
+    ``r_out``, on black."""
+    y, x = np.mgrid[0:240, 0:240].astype(float)
+    dx, dy = x - cx, cy - y
+    r, a = np.hypot(dx, dy), np.mod(np.arctan2(dy, dx) / TWO_PI, 1.0)
+    white = (r < r_disc) | ((r < r_out) & (np.mod(a * n_blades, 1.0) < 0.5))
+    for k in range(6):
+        white &= np.hypot(x - cx - 25 * np.cos(TWO_PI * k / 6), y - cy + 25 * np.sin(TWO_PI * k / 6)) > 5
+    return np.where(white, 225, 20).astype(np.uint8)
+
+
+def rim_rays(r_disc: float, half_px: float) -> tuple:
+    phi, r, dx, dy = ray_offsets(r_disc, half_px, 96, dr=1.0)
+    return c1_track.RimTracker(phi, r, 120.0), dx.astype(np.float32), dy.astype(np.float32), float(r[-1] - r_disc)
+
+
+HUB_CENTRE = (120.3, 119.6)
+HUB = hub_image(*HUB_CENTRE)
+PRECISE, WIDE = rim_rays(40.0, 3.0), rim_rays(40.0, 10.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(dx=st.floats(-40, 40), dy=st.floats(-40, 40))
+def test_a_rim_search_from_afar_finds_the_centre_or_nothing(dx, dy):
+    """From a wrong centre a few rim rays still cross an edge (a hole's, a blade's); a fit on so few of the usual
+    count is no rim: the search finds the true centre or says it found nothing (with a circle fit's own least of 8
+    rays, 195 of 300 random starts within 40 px found a wrong centre)."""
+    steady = c1_track._rim_search(HUB, HUB_CENTRE, (PRECISE,), 8, steady=True)
+    assert steady[0] and np.hypot(steady[1] - HUB_CENTRE[0], steady[2] - HUB_CENTRE[1]) < 0.1
+    least = c1_track.rim_least_rays([steady[5].size] * 5)
+    found, cx, cy, *_ = c1_track._rim_search(HUB, (HUB_CENTRE[0] + dx, HUB_CENTRE[1] + dy), (WIDE, PRECISE), least)
+    if found:
+        assert np.hypot(cx - HUB_CENTRE[0], cy - HUB_CENTRE[1]) < 0.2
+    if max(abs(dx), abs(dy)) < 5:  # within the wide rays' reach
+        assert found
+
+
+@settings(max_examples=30, deadline=None)
+@given(slope_rad_per_px=st.floats(-1e-5, 1e-5), seed=st.integers(0, 1000))
+def test_the_still_frames_roll_along_the_columns_is_taken_off_the_roll(slope_rad_per_px, seed):
+    """Samples measured against still frames that rolled during their scan carry one line along the columns in every
+    frame; a roll whose rate averages out over the video keeps its own lines, the common one goes."""
+    rng = np.random.default_rng(seed)
+    n_frames, per = 60, 12
+    frame = np.repeat(np.arange(n_frames), per)
+    x = np.tile(np.linspace(20, 520, per), n_frames)  # the strips' edges, at the same columns in every frame
+    rate = rng.normal(0, 3e-6, n_frames)
+    rate -= rate.mean()  # the roll's own within-frame slopes, averaging out
+    true = rng.normal(0, 0.01, n_frames)[frame] + rate[frame] * (x - 270)
+    measured = true + slope_rad_per_px * (x - 270) + 0.003
+    got = c1_motion.without_reference_roll(frame, x, measured)
+    resid = got - true
+    assert np.std(resid - resid.mean()) < 1e-12

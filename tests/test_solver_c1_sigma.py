@@ -13,6 +13,7 @@ from harness.challenges.c1 import load_c1
 from harness.synth import c1 as synth_c1
 from solvers.lib import c1_sigma
 from solvers.lib.c1_core import smoothing_spline_values
+from solvers.lib.c1_speed import gain_standard_error
 
 SOLVERS = ("c1_best", "c1_recursive", "c1_single_frame", "c1_frame_to_frame")
 
@@ -25,6 +26,24 @@ def test_scatter_gives_the_sigma_of_white_noise_on_a_smooth_speed():
         got = c1_sigma.scatter_sigma_hz(smooth + sigma * rng.standard_normal(t.size))
         assert np.median(got) == pytest.approx(sigma, rel=0.12)
     assert np.all(c1_sigma.scatter_sigma_hz(smooth) < 1e-3)  # a smooth speed alone has (almost) no scatter
+
+
+def test_the_f_sh_gains_standard_error_is_that_of_mid_frame_speeds():
+    """Mid-frame speeds (the mean of two frame-to-frame speeds, of white noise each) regressed on the slopes: the
+    gain's spread over many draws is the standard error the regression reports (neighbours share half their noise,
+    and a smooth speed's slopes are alike from one frame to the next)."""
+    rng = np.random.default_rng(3)
+    u = np.linspace(2e-4, 8e-4, 400)
+    gains, errors = [], []
+    for _ in range(300):
+        w_f2f = rng.normal(0, 0.02, u.size + 1)
+        w_mid = 4000.0 * u + 0.5 * (w_f2f[1:] + w_f2f[:-1])
+        used = np.ones(u.size, bool)
+        g = float(np.sum(w_mid * u) / np.sum(u ** 2))
+        gains.append(g)
+        errors.append(gain_standard_error(w_mid, u, used, g))
+    assert np.median(errors) == pytest.approx(np.std(gains), rel=0.15)
+    assert gain_standard_error(w_mid, u, np.zeros(u.size, bool), 4000.0) == np.inf
 
 
 def test_the_angle_law_operator_is_the_spline_it_stands_for():

@@ -508,6 +508,27 @@ def roll_at(frame: np.ndarray, x_px: np.ndarray, roll_frame: np.ndarray, roll_x:
     return out
 
 
+def without_reference_roll(roll_frame: np.ndarray, roll_x: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
+    """The roll samples with the still frames' own roll along the columns taken off (rad).
+
+    The still frames the strips' edges are measured against were exposed column by column too, so
+    when the camera already rolled there each sample carries their roll at its column: a line along
+    the columns (the roll's rate times the scan), the same in every frame, which would tilt every
+    frame's single-frame slope alike and so bias ``f_sh``. Over a video the roll's rate averages out
+    (a hand returns), so the pooled slope along the columns of the frames' samples about their own
+    means is that line's; it is removed about the samples' mean column.
+    """
+    frame, x, r = np.asarray(roll_frame, int), np.asarray(roll_x, float), np.asarray(roll_rad, float)
+    if r.size < 3:
+        return r.copy()
+    n = np.maximum(np.bincount(frame), 1)
+    xc = x - (np.bincount(frame, x) / n)[frame]
+    rc = r - (np.bincount(frame, r) / n)[frame]
+    sxx = float(np.sum(xc * xc))
+    slope = float(np.sum(xc * rc)) / sxx if sxx > 0 else 0.0
+    return r - slope * (x - x.mean())
+
+
 def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool, float, float]:
     """Whether the measured roll stands out of its noise: (significant, rms over the video, noise).
 
@@ -527,13 +548,15 @@ def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool
 
 
 def derolled_track(track) -> object:
-    """The track with the camera's roll at each edge's column taken off its angle (the singular feature as measured).
+    """The track with the camera's roll at each edge's column, and at the singular feature's, taken off their angles.
 
     A roll ``r`` (counter-clockwise as displayed) adds ``r / (2 pi)`` rev to every angle read about the
-    rotor's centre; ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`).
-    The lattice fits are dropped (they must be made again).
+    rotor's centre, whatever its radius (so the singular feature, near the centre, too);
+    ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`). The lattice
+    fits are dropped (they must be made again).
     """
     n = track.t_s.size
     args = (track.roll_frame, track.roll_x, track.roll_rad, n)
     theta = track.edge_theta - roll_at(track.edge_frame, track.edge_x, *args) / TWO_PI
-    return dataclasses.replace(track, edge_theta=theta, fits=None)
+    mark = track.mark_shift - roll_at(np.arange(n), track.mark_x, *args) / TWO_PI
+    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, fits=None)

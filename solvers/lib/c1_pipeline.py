@@ -59,8 +59,21 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
     diag = {**geo.summary(), **m_info, **d_info, **f_info,
             "fit_rms_median_rev": float(np.median(fits.rms[np.isfinite(fits.rms)])) if np.isfinite(fits.rms).any() else None,
             "frames_without_fit": int(np.sum(fits.n_used == 0)),
+            "centre_lost_share": centre_lost_share(track),
             "mark_found": geo.mark_ref_spec is not None}
     return Analysis(video, geo, track, fits, direction, f_sh, diag)
+
+
+def centre_lost_share(track: Track) -> float | None:
+    """The share of frames whose hub rim was not found (their centre is the last frame's): None if not recorded.
+
+    Such a frame's edges are read about a centre off by the camera's step; on the shaken tiny videos
+    the frames so lost are where E's errors are (``solvers.lib.c1_sigma.CENTRE_LOST_SHARE``).
+    """
+    if track.ray_frame is None or track.t_s.size == 0:
+        return None
+    rim = np.bincount(track.ray_frame[track.ray_kind == c1_motion.RIM], minlength=track.t_s.size)
+    return round(float(np.mean(rim == 0)), 4)
 
 
 def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, dict]:
@@ -82,11 +95,12 @@ def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, di
         moved = c1_motion.compensate_track(track, geo, motion,
                                            lambda th: rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev))
     if track.roll_frame is not None:  # a static background shows the camera's roll
-        rolls, rms, noise = c1_motion.roll_significant(track.roll_frame, track.roll_rad)
+        roll_rad = c1_motion.without_reference_roll(track.roll_frame, track.roll_x, track.roll_rad)
+        rolls, rms, noise = c1_motion.roll_significant(track.roll_frame, roll_rad)
         info.update({"camera_roll_rms_deg": round(float(np.degrees(rms)), 4),
                      "camera_roll_noise_deg": round(float(np.degrees(noise)), 5), "camera_roll_compensated": rolls})
         if rolls:
-            moved = c1_motion.derolled_track(moved)
+            moved = c1_motion.derolled_track(dataclasses.replace(moved, roll_rad=roll_rad))
     if moved is track:
         return track, info
     return dataclasses.replace(moved, fits=lattice_fits(moved, geo, quadratic=quadratic)), info

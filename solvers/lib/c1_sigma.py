@@ -20,7 +20,8 @@ uncertainty. Each estimate rests on what the method measured:
   difference that make the IAS (:func:`propagated_sigma_hz`), and the smoothing's bias
   (:func:`angle_law_sigma_hz`);
 * the **f_sh regression** (:func:`f_sh_sigma_hz`): the standard error of the gain that
-  matches the single-frame slopes to the frame-to-frame speed, plus the estimator's own
+  matches the single-frame slopes to the frame-to-frame speed (found by the regression itself,
+  :func:`solvers.lib.c1_speed.estimate_f_sh`), plus the estimator's own
   systematic error :data:`F_SH_SYSTEMATIC_COLUMNS` (measured, ``docs/benchmarks.md``); a speed
   proportional to ``f_sh`` (the single-frame slope) carries its relative error.
 
@@ -38,7 +39,6 @@ from scipy.signal import savgol_coeffs
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
 from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
-from solvers.lib.c1_speed import mid_frame_speed_hz, moving_frames, scan_sign, unwrap_blades
 
 #: Frames of the local quadratic whose residual measures a frame-by-frame speed's error.
 SCATTER_WINDOW = 9
@@ -65,6 +65,14 @@ F_SH_FALLBACK_REL = 0.2
 #: an error no frame's scatter shows (measured on the tiny preset: 0.4-0.5 % on every run that held,
 #: 6.7-11 % on every shaken run whose E exceeded 2 % while its scatter said less; docs/benchmarks.md).
 LATTICE_SLIP_FRACTION = 0.03
+#: The share of the moving frames whose frame-to-frame and single-frame speeds part by a quarter of a blade
+#: per frame (``solvers.lib.c1_speed.estimate_f_sh``'s ``speeds_apart_share``) above which the unfolding is
+#: taken to slip by a blade between frames (``docs/benchmarks.md``, "Self-reported confidence").
+UNFOLDING_SLIP_SHARE = 0.05
+#: The share of frames whose hub rim was not found (``centre_lost_share`` of the diagnostics) above which the
+#: IAS is not to be trusted: on the shaken tiny videos every frame so lost carried a speed error of about a
+#: blade per frame (``docs/benchmarks.md``, "Self-reported confidence").
+CENTRE_LOST_SHARE = 0.02
 #: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
 SIGMA_FLOOR_HZ = 1e-6
 
@@ -82,8 +90,10 @@ class Confidence:
     expected_e : float
         The E the solver expects against the true IAS: ``sum(sigma^2) / sum(ias^2)`` (a fraction).
     expect_e_above_2pct : bool
-        E is expected above :data:`E_FLAG_LIMIT`: ``expected_e`` is, f_sh could not be estimated, or the
-        blade edges fit their lattice worse than :data:`LATTICE_SLIP_FRACTION` of the blade pitch.
+        E is expected above :data:`E_FLAG_LIMIT`: ``expected_e`` is, f_sh could not be estimated, the
+        blade edges fit their lattice worse than :data:`LATTICE_SLIP_FRACTION` of the blade pitch, the
+        frame-to-frame and single-frame speeds part on more than :data:`UNFOLDING_SLIP_SHARE` of the
+        moving frames, or the centre was lost on more than :data:`CENTRE_LOST_SHARE` of the frames.
     reasons : tuple of str
         Why the flag is raised (empty when it is not).
     """
@@ -164,31 +174,16 @@ def propagated_sigma_hz(operator: np.ndarray, residual: np.ndarray, dof_fraction
 def f_sh_sigma_hz(a) -> float:
     """1-sigma uncertainty of the ``f_sh`` of an :class:`solvers.lib.c1_pipeline.Analysis`, Hz.
 
-    The estimate is the least-squares gain ``g`` of the frame-to-frame speed ``w`` on the
-    single-frame slope ``u`` (:func:`solvers.lib.c1_speed.estimate_f_sh`); with the final
-    unfolding and the moving frames it used (outliers at 5 MAD dropped), its standard
-    error is ``s_res / sqrt(sum u^2)`` times ``sqrt(2)`` (each ``w`` is the mean of two
-    frame-to-frame speeds, so neighbours share half their noise), ``s_res`` the residual's
-    robust scale; :data:`F_SH_SYSTEMATIC_COLUMNS` over the image's width (a relative error) is added in
-    quadrature. When f_sh could not be
-    estimated (``f_fr * N_C`` taken), :data:`F_SH_FALLBACK_REL` of it.
+    The standard error of the regression that estimated it (``f_sh_standard_error_hz`` of the
+    diagnostics: :func:`solvers.lib.c1_speed.gain_standard_error`, over the frames the regression kept),
+    with :data:`F_SH_SYSTEMATIC_COLUMNS` over the image's width (a relative error) in quadrature.
+    When f_sh could not be estimated (``f_fr * N_C`` taken), :data:`F_SH_FALLBACK_REL` of it.
     """
     f_sh = float(a.f_sh_hz)
-    if not a.diagnostics.get("f_sh_estimated", False):
+    stat = a.diagnostics.get("f_sh_standard_error_hz")
+    if not a.diagnostics.get("f_sh_estimated", False) or stat is None or not np.isfinite(stat):
         return F_SH_FALLBACK_REL * f_sh
-    track, geo, fits = a.track, a.geo, a.fits
-    u = scan_sign(a.direction) * fits.slope
-    ang = unwrap_blades(track, geo, fits, a.direction, f_sh)
-    w_mid = mid_frame_speed_hz(ang, track.t_s)
-    ok = moving_frames(w_mid, fits.n_used, geo.n_blades)
-    res = w_mid - f_sh * u
-    for _ in range(3):
-        if ok.sum() < 3:
-            return F_SH_FALLBACK_REL * f_sh
-        ok &= np.abs(res) < 5 * (np.median(np.abs(res[ok])) + 1e-12)
-    s_res = 1.4826 * float(np.median(np.abs(res[ok])))
-    stat = np.sqrt(2.0) * s_res / np.sqrt(float(np.sum(u[ok] ** 2)))
-    return float(np.hypot(stat, F_SH_SYSTEMATIC_COLUMNS / geo.width * f_sh))
+    return float(np.hypot(stat, F_SH_SYSTEMATIC_COLUMNS / a.geo.width * f_sh))
 
 
 def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f_sh: bool = False) -> Confidence:
@@ -217,6 +212,13 @@ def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f
     if misfit is not None and misfit > LATTICE_SLIP_FRACTION:
         reasons.append(f"the blade edges fit one rolling-shutter lattice only to {100 * misfit:.2g} % of the blade"
                        " pitch (median): the unfolding may slip by a blade")
+    lost = a.diagnostics.get("centre_lost_share")
+    if lost is not None and lost > CENTRE_LOST_SHARE:
+        reasons.append(f"the hub rim, and so the centre, was not found on {100 * lost:.2g} % of the frames")
+    apart = a.diagnostics.get("speeds_apart_share")
+    if apart is not None and apart > UNFOLDING_SLIP_SHARE:
+        reasons.append(f"on {100 * apart:.2g} % of the moving frames the frame-to-frame and single-frame speeds"
+                       " differ by over a quarter of a blade per frame: the unfolding may slip by a blade")
     return Confidence(sigma, f_sh_sigma, min(expected_e, 1e9), bool(reasons), tuple(reasons))
 
 

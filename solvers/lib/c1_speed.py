@@ -247,6 +247,11 @@ def unwrap_blades(track: Track, geo: Geometry, fits: LatticeFits, direction: str
     return unwrap_lattice(fits.theta, period, 0.5 * (w[1:] + w[:-1]) * np.diff(t_ref))
 
 
+#: A frame's frame-to-frame and single-frame speeds part by more than this, in blades per frame, where the
+#: unfolding is near slipping (a slip is one blade; on videos that hold they part by a few thousandths).
+SPEEDS_APART_BLADES = 0.25
+
+
 def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str) -> tuple[float, dict]:
     """Column rate by matching the single-frame slopes to the frame-to-frame speed (end of Sec. 3.4).
 
@@ -256,19 +261,24 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
     ``f_sh`` needed; the previous speed times the frame's own time step predicts each step),
     seeded by the singular feature where it is tracked (for a video without a still start), the
     next two use the single-frame speed with the current ``f_sh`` over the real time steps;
-    outlier frames are dropped at 5 MAD. Nothing assumes frames ``1/f_fr`` apart.
+    outlier frames are dropped at 5 MAD. Nothing assumes frames ``1/f_fr`` apart. The info holds,
+    when f_sh is estimated, the gain's standard error (``f_sh_standard_error_hz``,
+    :func:`gain_standard_error`), on which ``solvers.lib.c1_sigma`` builds f_sh's uncertainty, and
+    always the share of the moving frames whose two speeds differ by more than
+    :data:`SPEEDS_APART_BLADES` of a blade per frame (``speeds_apart_share``): none when the blades
+    are unfolded right, many when the unfolding slips (``solvers.lib.c1_sigma.UNFOLDING_SLIP_SHARE``).
     """
     f_sh0 = geo.fps_hz * geo.width
     g = f_sh0
     u = scan_sign(direction) * fits.slope
-    ok = np.zeros(u.size, bool)
+    ok = moving = np.zeros(u.size, bool)
     for it in range(3):
         # First pass: the recursion of Sec. 3.3.1, which needs no f_sh; then the single-frame prior.
         ang = (unwrap_seeded(fits.theta, 1.0 / geo.n_blades, mark_increments(track, geo, direction), fits.n_used > 0,
                              track.t_s)
                if it == 0 else unwrap_blades(track, geo, fits, direction, g))
         w_mid = mid_frame_speed_hz(ang, track.t_s)
-        ok = moving_frames(w_mid, fits.n_used, geo.n_blades)
+        ok = moving = moving_frames(w_mid, fits.n_used, geo.n_blades)
         if ok.sum() < 5:
             return f_sh0, {"f_sh_estimated": False, "f_sh_note": "too few moving frames: f_sh = f_fr * N_C"}
         for _ in range(3):
@@ -276,7 +286,27 @@ def estimate_f_sh(track: Track, geo: Geometry, fits: LatticeFits, direction: str
             res = w_mid - g * u
             mad = np.median(np.abs(res[ok])) + 1e-12
             ok = ok & (np.abs(res) < 5 * mad)
-    return checked_f_sh(g, f_sh0, int(ok.sum()))
+    f_sh, info = checked_f_sh(g, f_sh0, int(ok.sum()))
+    # the moving frames whose two speeds part by a good share of a blade per frame: the unfolding's slips
+    apart = np.abs(w_mid - g * u)[moving] * geo.n_blades / geo.fps_hz > SPEEDS_APART_BLADES
+    info["speeds_apart_share"] = round(float(np.mean(apart)), 4)
+    if info["f_sh_estimated"]:
+        info["f_sh_standard_error_hz"] = round(gain_standard_error(w_mid, u, ok, g), 4)
+    return f_sh, info
+
+
+def gain_standard_error(w_mid_hz: np.ndarray, slope: np.ndarray, used: np.ndarray, gain: float) -> float:
+    """Standard error of the f_sh regression's gain ``w_mid = gain * slope`` over the ``used`` frames (Hz).
+
+    ``s_res / sqrt(sum slope^2)`` times ``sqrt(2)`` (each mid-frame speed is the mean of two frame-to-frame
+    speeds, so neighbours share half their noise), ``s_res`` the residual's robust scale (1.4826 MAD).
+    inf with fewer than 3 frames.
+    """
+    if used.sum() < 3:
+        return float("inf")
+    res = w_mid_hz[used] - gain * slope[used]
+    s_res = 1.4826 * float(np.median(np.abs(res)))
+    return float(np.sqrt(2.0) * s_res / np.sqrt(float(np.sum(slope[used] ** 2))))
 
 
 def mid_frame_speed_hz(angle_rev: np.ndarray, t_s: np.ndarray) -> np.ndarray:
