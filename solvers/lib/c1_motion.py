@@ -365,8 +365,9 @@ MIN_BACKGROUND_EDGES = 4
 MIN_BACKGROUND_CONTRAST = 30.0
 #: The roll is compensated when its rms over the video exceeds this many times its noise ...
 ROLL_SIGNIFICANT_NOISE = 5.0
-#: ... and this (rad, 0.01 degree).
-ROLL_SIGNIFICANT_FLOOR_RAD = 1.7e-4
+#: ... and this (rad, 0.05 degree): an 8 px RMS shake alone reads as 0.024 degree RMS of roll (the strips move
+#: across their rows), 4.9 times its noise; a real roll of 0.05 degree RMS would cost E ~ 1e-7 (0.5 degree: 4e-5).
+ROLL_SIGNIFICANT_FLOOR_RAD = 8.7e-4
 
 
 @dataclasses.dataclass(frozen=True)
