@@ -213,3 +213,23 @@ def test_the_still_frames_roll_along_the_columns_is_taken_off_the_roll(slope_rad
     got = c1_motion.without_reference_roll(frame, x, measured)
     resid = got - true
     assert np.std(resid - resid.mean()) < 1e-12
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), reach=st.floats(1.0, 30.0))
+def test_a_strips_edges_are_the_nearest_crossings_of_their_sign_within_reach(seed, reach):
+    rng = np.random.default_rng(seed)
+    n = 200
+    profile = np.repeat(rng.choice([20.0, 150.0], n // 10), 10) + rng.normal(0, 3, n)
+    edges = np.sort(rng.uniform(0, n - 1, 12))
+    strip = c1_motion.Strip(0, 4, edges, rng.random(12) < 0.5, 85.0)
+    predicted = edges + rng.normal(0, 8, 12)
+    got = c1_motion.strip_edges(profile, strip, predicted, reach)
+    x, rising = c1_motion.profile_crossings(profile, strip.level)
+    for k in range(12):
+        cand = x[rising == strip.rising[k]]
+        d = np.abs(cand - predicted[k]) if cand.size else np.array([np.inf])
+        if d.min() < reach:
+            assert got[k] == cand[int(np.argmin(d))]
+        else:
+            assert np.isnan(got[k])

@@ -455,13 +455,18 @@ def strip_edges(profile: np.ndarray, strip: Strip, predicted_x: np.ndarray, reac
     NaN where none lies within ``reach_px``.
     """
     x, rising = profile_crossings(profile, strip.level)
+    predicted_x = np.asarray(predicted_x, float)
     out = np.full(strip.edge_x.size, np.nan)
-    for k, (xp, up) in enumerate(zip(predicted_x, strip.rising)):
-        cand = x[rising == up]
-        if cand.size:
-            i = int(np.argmin(np.abs(cand - xp)))
-            if abs(cand[i] - xp) < reach_px:
-                out[k] = cand[i]
+    for up in (True, False):
+        cand, sel = x[rising == up], np.flatnonzero(strip.rising == up)  # crossings in column order
+        if cand.size == 0 or sel.size == 0:
+            continue
+        xp = predicted_x[sel]
+        right = np.clip(np.searchsorted(cand, xp), 0, cand.size - 1)
+        left = np.maximum(right - 1, 0)
+        # the nearer of the two neighbours, the left one on a tie (the first of equals)
+        near = np.where(np.abs(cand[left] - xp) <= np.abs(cand[right] - xp), cand[left], cand[right])
+        out[sel] = np.where(np.abs(near - xp) < reach_px, near, np.nan)
     return out
 
 
