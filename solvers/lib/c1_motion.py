@@ -365,8 +365,9 @@ MIN_BACKGROUND_EDGES = 4
 MIN_BACKGROUND_CONTRAST = 30.0
 #: The roll is compensated when its rms over the video exceeds this many times its noise ...
 ROLL_SIGNIFICANT_NOISE = 5.0
-#: ... and this (rad, 0.01 degree).
-ROLL_SIGNIFICANT_FLOOR_RAD = 1.7e-4
+#: ... and this (rad, 0.05 degree): an 8 px RMS shake alone reads as 0.024 degree RMS of roll (the strips move
+#: across their rows), 4.9 times its noise; a real roll of 0.05 degree RMS would cost E ~ 1e-7 (0.5 degree: 4e-5).
+ROLL_SIGNIFICANT_FLOOR_RAD = 8.7e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -454,13 +455,18 @@ def strip_edges(profile: np.ndarray, strip: Strip, predicted_x: np.ndarray, reac
     NaN where none lies within ``reach_px``.
     """
     x, rising = profile_crossings(profile, strip.level)
+    predicted_x = np.asarray(predicted_x, float)
     out = np.full(strip.edge_x.size, np.nan)
-    for k, (xp, up) in enumerate(zip(predicted_x, strip.rising)):
-        cand = x[rising == up]
-        if cand.size:
-            i = int(np.argmin(np.abs(cand - xp)))
-            if abs(cand[i] - xp) < reach_px:
-                out[k] = cand[i]
+    for up in (True, False):
+        cand, sel = x[rising == up], np.flatnonzero(strip.rising == up)  # crossings in column order
+        if cand.size == 0 or sel.size == 0:
+            continue
+        xp = predicted_x[sel]
+        right = np.clip(np.searchsorted(cand, xp), 0, cand.size - 1)
+        left = np.maximum(right - 1, 0)
+        # the nearer of the two neighbours, the left one on a tie (the first of equals)
+        near = np.where(np.abs(cand[left] - xp) <= np.abs(cand[right] - xp), cand[left], cand[right])
+        out[sel] = np.where(np.abs(near - xp) < reach_px, near, np.nan)
     return out
 
 
@@ -508,6 +514,27 @@ def roll_at(frame: np.ndarray, x_px: np.ndarray, roll_frame: np.ndarray, roll_x:
     return out
 
 
+def without_reference_roll(roll_frame: np.ndarray, roll_x: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
+    """The roll samples with the still frames' own roll along the columns taken off (rad).
+
+    The still frames the strips' edges are measured against were exposed column by column too, so
+    when the camera already rolled there each sample carries their roll at its column: a line along
+    the columns (the roll's rate times the scan), the same in every frame, which would tilt every
+    frame's single-frame slope alike and so bias ``f_sh``. Over a video the roll's rate averages out
+    (a hand returns), so the pooled slope along the columns of the frames' samples about their own
+    means is that line's; it is removed about the samples' mean column.
+    """
+    frame, x, r = np.asarray(roll_frame, int), np.asarray(roll_x, float), np.asarray(roll_rad, float)
+    if r.size < 3:
+        return r.copy()
+    n = np.maximum(np.bincount(frame), 1)
+    xc = x - (np.bincount(frame, x) / n)[frame]
+    rc = r - (np.bincount(frame, r) / n)[frame]
+    sxx = float(np.sum(xc * xc))
+    slope = float(np.sum(xc * rc)) / sxx if sxx > 0 else 0.0
+    return r - slope * (x - x.mean())
+
+
 def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool, float, float]:
     """Whether the measured roll stands out of its noise: (significant, rms over the video, noise).
 
@@ -527,13 +554,15 @@ def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool
 
 
 def derolled_track(track) -> object:
-    """The track with the camera's roll at each edge's column taken off its angle (the singular feature as measured).
+    """The track with the camera's roll at each edge's column, and at the singular feature's, taken off their angles.
 
     A roll ``r`` (counter-clockwise as displayed) adds ``r / (2 pi)`` rev to every angle read about the
-    rotor's centre; ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`).
-    The lattice fits are dropped (they must be made again).
+    rotor's centre, whatever its radius (so the singular feature, near the centre, too);
+    ``track.roll_frame``, ``roll_x``, ``roll_rad`` are its samples (:func:`roll_samples`). The lattice
+    fits are dropped (they must be made again).
     """
     n = track.t_s.size
     args = (track.roll_frame, track.roll_x, track.roll_rad, n)
     theta = track.edge_theta - roll_at(track.edge_frame, track.edge_x, *args) / TWO_PI
-    return dataclasses.replace(track, edge_theta=theta, fits=None)
+    mark = track.mark_shift - roll_at(np.arange(n), track.mark_x, *args) / TWO_PI
+    return dataclasses.replace(track, edge_theta=theta, mark_shift=mark, fits=None)
