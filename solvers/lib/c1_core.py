@@ -590,7 +590,7 @@ def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndar
     (:func:`scipy.interpolate.make_smoothing_spline` with ``lam``, without its per-sample
     Python loop): ``gamma = (R + lam Q^T Q)^-1 Q^T y``, ``g = y - lam Q gamma`` (Green and
     Silverman, 1994, Sec. 2.3), ``R`` tridiagonal, ``Q^T Q`` pentadiagonal: one banded solve.
-    ``CubicSpline(t, g, bc_type="natural")`` is then the smoothing spline itself.
+    :func:`solvers.lib.interp.natural_cubic_spline` of ``(t, g)`` is then the smoothing spline itself.
 
     Parameters
     ----------

@@ -33,12 +33,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter, uniform_filter1d
-from scipy.signal import savgol_coeffs
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
 from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
+from solvers.lib.interp import natural_cubic_spline
+from solvers.lib.savgol import savgol_coeffs
 
 #: Frames of the local quadratic whose residual measures a frame-by-frame speed's error.
 SCATTER_WINDOW = 9
@@ -152,7 +152,7 @@ def angle_law_operator(t_obs: np.ndarray, lam: float, t_frames: np.ndarray, f_fr
     """
     n = t_obs.size
     knots = np.column_stack([smoothing_spline_values(t_obs, e, lam) for e in np.eye(n)])
-    spline = CubicSpline(t_obs, knots, bc_type="natural", axis=0)
+    spline = natural_cubic_spline(t_obs, knots)
     half = 0.5 / f_fr_hz
     return (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
 
@@ -241,7 +241,7 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
         return 1.0 / (h * (2 * np.pi * f_c) ** 4)
 
     def ias_of(lam: float) -> np.ndarray:
-        spline = CubicSpline(t_obs, smoothing_spline_values(t_obs, theta, lam), bc_type="natural")
+        spline = natural_cubic_spline(t_obs, smoothing_spline_values(t_obs, theta, lam))
         return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
 
     lam = lam_of(cutoff_hz)

@@ -15,13 +15,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from harness.conventions import scan_index_of
 from harness.errors import HarnessError
 
 from solvers.lib.c1_core import LatticeFits, LatticeTracker, circular_mean, running_nanmedian, unwrap_lattice
 from solvers.lib.c1_track import Geometry, Track
+from solvers.lib.interp import pchip
 
 #: Largest step of the singular feature between frames (rev): half a turn plus the rolling shutter's share.
 MARK_MAX_STEP_REV = 0.6
@@ -396,7 +396,7 @@ def ias_from_angles(m_end: np.ndarray, m_start0: float, f_fr_hz: float,
     t = np.asarray(t_s, dtype=float)
     knots_t = np.concatenate([[t[0] - T / 2], t + T / 2])
     knots_theta = np.concatenate([[m_start0], m_end])
-    theta_start = PchipInterpolator(knots_t, knots_theta, extrapolate=True)(t - T / 2)
+    theta_start = pchip(knots_t, knots_theta)(t - T / 2)
     return (m_end - theta_start) * f_fr_hz
 
 
