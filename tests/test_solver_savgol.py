@@ -38,3 +38,16 @@ def test_savgol_keeps_a_polynomial_of_its_degree_and_differentiates_it():
 def test_savgol_refuses_what_it_cannot_filter(args, match):
     with pytest.raises(ValueError, match=match):
         savgol.savgol_filter(*args)
+
+
+def test_the_baselines_start_without_scipy_signal_interpolate_or_stats():
+    """A sandboxed run is a fresh interpreter: what a baseline imports it pays on every video (about a second of
+    CPU for scipy.signal, which imports scipy.stats, and as much for scipy.interpolate)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, solvers.c1_best, solvers.c1_single_frame, solvers.c1_frame_to_frame, solvers.c1_recursive, "
+            "solvers.c2_unfold; print(sorted(m for m in ('scipy.signal', 'scipy.interpolate', 'scipy.stats') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

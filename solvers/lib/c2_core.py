@@ -76,10 +76,10 @@ import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 from scipy import fft as sp_fft
 from scipy.ndimage import uniform_filter1d
-from scipy.signal import savgol_filter
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 from harness.io.threads import pool_size
+from solvers.lib.savgol import savgol_filter
 
 TWO_PI = 2.0 * np.pi
 
