@@ -249,19 +249,27 @@ def bands_from_images(mn: np.ndarray, mean: np.ndarray, path=None) -> list[Band]
 def column_positions(crop: np.ndarray, band: Band, buf: np.ndarray | None = None) -> np.ndarray:
     """Darkness centroid (row, in the band's crop) of each beam column of one frame; NaN where nothing is dark.
 
-    The weight of a pixel is its darkness beyond ``band.thr`` below the column's background,
-    ``max(0, bg - thr - I)``.
+    The weight of a pixel is its darkness beyond the column's level, ``max(0, L - I)`` with
+    ``L = bg - thr`` rounded to a whole gray level (:func:`darkness_levels`), so that the weights are one
+    saturating 8-bit subtraction.
 
     Parameters
     ----------
     crop : ndarray of uint8, shape (band.y1 - band.y0, band.x1 - band.x0)
         The frame's pixels of the band (gray).
-    buf : ndarray of float32, same shape, optional
-        Work space (saves an allocation per frame).
+    buf : ndarray of uint8, same shape, optional
+        Work space: receives the weights (saves an allocation per frame).
     """
+    level = np.ascontiguousarray(np.broadcast_to(darkness_levels(band), crop.shape))
     with np.errstate(invalid="ignore", divide="ignore"):
-        return _centroids(crop, (band.bg - band.thr)[None, :], _moment_rows(crop.shape[0]),
-                          np.empty(crop.shape, np.float32) if buf is None else buf)
+        return _centroids(crop, level, _moment_rows(crop.shape[0]),
+                          np.empty(crop.shape, np.uint8) if buf is None else buf, np.empty(crop.shape, np.float32))
+
+
+def darkness_levels(band: Band) -> np.ndarray:
+    """The gray level ``bg - thr`` of each beam column below which a pixel counts as dark, rounded to a whole
+    level in 0..255 (uint8): the weights are then exact small integers."""
+    return np.clip(np.rint(band.bg - band.thr), 0, 255).astype(np.uint8)
 
 
 def _moment_rows(n_rows: int) -> np.ndarray:
@@ -269,15 +277,16 @@ def _moment_rows(n_rows: int) -> np.ndarray:
     return np.stack([np.ones(n_rows, np.float32), np.arange(n_rows, dtype=np.float32)])
 
 
-def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, buf: np.ndarray,
+def _centroids(crop: np.ndarray, level: np.ndarray, moments: np.ndarray, weights: np.ndarray, buf: np.ndarray,
                out: np.ndarray | None = None) -> np.ndarray:
-    """:func:`column_positions` with its per-band constants given: ``level = bg - thr`` (1, columns), ``moments``.
+    """:func:`column_positions` with its per-band constants given: ``level`` (uint8, the crop's shape), ``moments``.
 
+    ``weights`` (uint8) receives ``max(0, level - crop)``, ``buf`` (float32) the same as floats for the product.
     A column with no dark pixel has weight and moment 0: 0 / 0 gives its NaN (call under ``np.errstate``
     ignoring invalid values).
     """
-    np.subtract(level, crop, out=buf)
-    cv2.threshold(buf, 0, 0, cv2.THRESH_TOZERO, dst=buf)  # max(buf, 0) in place: OpenCV's loop, ~5x numpy's here
+    cv2.subtract(level, crop, dst=weights)  # saturating: max(0, level - I), one pass over 8-bit pixels
+    np.copyto(buf, weights)
     s0, s1 = moments @ buf  # one pass over the weights (BLAS) instead of a sum and a product
     return np.divide(s1, s0, out=out)
 
@@ -322,12 +331,16 @@ def _measure_all(decoder, info: io.VideoInfo, video: Path, progress, bands: list
     else:
         rows = {b.name: (b.y0, b.y1) for b in bands}
     pos = {b.name: np.full((info.n_frames, b.x1 - b.x0), np.nan, np.float32) for b in bands}
-    work = {b.name: np.empty((rows[b.name][1] - rows[b.name][0], b.x1 - b.x0), np.float32) for b in bands}
-    if position == "centroid":  # the per-band constants computed once
-        consts = {b.name: ((b.bg - b.thr)[None, :].astype(np.float32), _moment_rows(rows[b.name][1] - rows[b.name][0]))
-                  for b in bands}
-        locators = {b.name: (lambda crop, b, w, p, c=consts[b.name]: _centroids(crop, *c, w, p)) for b in bands}
+    shapes = {b.name: (rows[b.name][1] - rows[b.name][0], b.x1 - b.x0) for b in bands}
+    if position == "centroid":  # the per-band constants and the float work space made once
+        work = {b.name: np.empty(shapes[b.name], np.uint8) for b in bands}
+        consts = {b.name: (np.ascontiguousarray(np.broadcast_to(darkness_levels(b), shapes[b.name])),
+                           _moment_rows(shapes[b.name][0])) for b in bands}
+        floats = {b.name: np.empty(shapes[b.name], np.float32) for b in bands}
+        locators = {b.name: (lambda crop, b, w, p, c=consts[b.name], f=floats[b.name]: _centroids(crop, *c, w, f, p))
+                    for b in bands}
     else:
+        work = {b.name: np.empty(shapes[b.name], np.float32) for b in bands}
         locators = {b.name: (lambda crop, b, w, p: np.copyto(p, POSITIONS[position](crop, b, w))) for b in bands}
     jobs = [(b, k, *rows[b.name], pos[b.name], work[b.name], locators[b.name]) for k, b in enumerate(bands)]
     edges = np.zeros(len(bands), np.int64)  # weights > 0 in the crops' first and last rows, per band

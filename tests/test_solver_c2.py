@@ -244,3 +244,27 @@ def test_a_mode_sigma_is_the_track_noise_at_the_peak_and_the_fit_to_peak_distanc
     f = 58.0 + 0.2 * rng.standard_normal(600)
     assert mode_sigma_hz(f, 300, 30.0, 16, 58.0, 58.0) == pytest.approx(0.2 / 4, rel=0.25)
     assert mode_sigma_hz(np.full(600, 58.0), 300, 30.0, 16, 58.0, 58.3) == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("n, window, seed", [(40, 15, 0), (600, 15, 1), (31, 31, 2), (200, 7, 3)])
+def test_savgol_derivatives_match_scipy_and_are_exact_on_a_cubic(n, window, seed):
+    from scipy.signal import savgol_filter
+
+    dt = 1 / 30
+    y = np.cumsum(np.random.default_rng(seed).normal(size=n))
+    for k, d in enumerate(lib.savgol_derivatives(y, window, 3, 3, dt)):
+        ref = savgol_filter(y, window, 3, deriv=k, delta=dt)
+        np.testing.assert_allclose(d, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    t = np.arange(n) * dt  # a cubic is its own fit, ends included: its derivatives exactly
+    cubic = [2 - t + 0.5 * t ** 3, -1 + 1.5 * t ** 2, 3 * t]
+    for d, want in zip(lib.savgol_derivatives(cubic[0], window, 3, 3, dt), cubic):
+        np.testing.assert_allclose(d, want, atol=1e-8 * np.abs(want).max())
+
+
+def test_column_positions_weigh_the_darkness_below_the_rounded_level():
+    # a column of background 200, threshold 9.6: level round(190.4) = 190; pixels 180 and 170 at rows 2 and 5
+    band = c2_unfold.Band("direct", 0, 8, 0, 8, 0, 1, 3.0, 50.0, np.array([200.0], np.float32), 9.6)
+    crop = np.full((8, 1), 195, np.uint8)
+    crop[2], crop[5] = 180, 170  # weights 10 and 20; 195 is brighter than the level: weight 0
+    assert c2_unfold.column_positions(crop, band)[0] == pytest.approx((2 * 10 + 5 * 20) / 30)
+    assert np.isnan(c2_unfold.column_positions(np.full((8, 1), 191, np.uint8), band)[0])  # nothing below 190

@@ -75,8 +75,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 from scipy import fft as sp_fft
-from scipy.ndimage import uniform_filter1d
-from scipy.signal import savgol_filter
+from scipy.ndimage import convolve1d, uniform_filter1d
+from scipy.signal import savgol_coeffs
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 from harness.io.threads import pool_size
@@ -833,8 +833,8 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
             envelope, f_hz = np.interp(grid, t_s, envelope), np.interp(grid, t_s, f_hz)
         else:
             dt = 1.0 / f_fr_hz
-    r, r1, r2 = (savgol_filter(envelope, win, 3, deriv=k, delta=dt) for k in range(3))
-    w, w1 = (TWO_PI * savgol_filter(f_hz, win, 3, deriv=k, delta=dt) for k in range(2))
+    r, r1, r2 = savgol_derivatives(envelope, win, 3, 3, dt)
+    w, w1 = (TWO_PI * d for d in savgol_derivatives(f_hz, win, 3, 2, dt))
     jm = int(np.argmax(r))
     above = r > level * r[jm]
     lo, hi = next((a, b) for a, b in true_runs(above) if a <= jm < b)
@@ -860,6 +860,31 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
     f0, zeta, _ = (float(v) for v in sol.x)
     ok = bool(sol.success and abs(f0 - f_init_hz) < 1.0 and 0 < zeta < 0.1)
     return Resonance(f0 if ok else f_init_hz, zeta, ok, (lo, hi))
+
+
+def savgol_derivatives(y: np.ndarray, window: int, order: int, n_derivs: int, delta: float) -> list[np.ndarray]:
+    """Savitzky-Golay derivatives 0 .. ``n_derivs - 1`` of ``y`` (1-D): ``scipy.signal.savgol_filter`` with
+    ``mode="interp"`` for each, the edge polynomials fitted once for all of them.
+
+    Inside, each is the convolution with :func:`scipy.signal.savgol_coeffs`; within ``window // 2`` of either
+    end, the derivative of the polynomial of degree ``order`` fitted (least squares) to the ``window`` end
+    samples. ``delta`` is the sample spacing.
+    """
+    half = window // 2
+    t = np.arange(window, dtype=float)
+    fit = np.linalg.pinv(np.vander(t, order + 1, increasing=True))  # end samples -> polynomial coefficients
+    coef = fit @ np.stack([y[:window], y[-window:]], axis=1)  # (order + 1, 2): the head's and the tail's
+    powers = np.arange(order + 1)
+    out = []
+    for k in range(n_derivs):
+        d = convolve1d(y, savgol_coeffs(window, order, deriv=k, delta=delta), mode="constant")
+        # d^k/dt^k of sum_p c_p t^p at the ends' sample positions: p! / (p - k)! t^(p - k), p >= k
+        scale = np.array([np.prod(np.arange(p - k + 1, p + 1)) if p >= k else 0.0 for p in powers])
+        ev = scale * t[:, None] ** np.clip(powers - k, 0, None)  # (window, order + 1)
+        d[:half] = ev[:half] @ coef[:, 0] / delta ** k
+        d[len(y) - half:] = ev[window - half:] @ coef[:, 1] / delta ** k
+        out.append(d)
+    return out
 
 
 def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
