@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers.py"), "--preset", "tiny",
-                           "--duration-s", "4", "--work", str(tmp_path)], capture_output=True, text=True,
+                           "--scale", "0.5", "--duration-s", "4", "--work", str(tmp_path)], capture_output=True, text=True,
                           timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
