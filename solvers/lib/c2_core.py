@@ -79,7 +79,7 @@ from scipy.ndimage import uniform_filter1d
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 from harness.io.threads import pool_size
-from solvers.lib.savgol import savgol_filter
+from solvers.lib.savgol import savgol_derivatives
 
 TWO_PI = 2.0 * np.pi
 
@@ -833,8 +833,8 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
             envelope, f_hz = np.interp(grid, t_s, envelope), np.interp(grid, t_s, f_hz)
         else:
             dt = 1.0 / f_fr_hz
-    r, r1, r2 = (savgol_filter(envelope, win, 3, deriv=k, delta=dt) for k in range(3))
-    w, w1 = (TWO_PI * savgol_filter(f_hz, win, 3, deriv=k, delta=dt) for k in range(2))
+    r, r1, r2 = savgol_derivatives(envelope, win, 3, 3, dt)
+    w, w1 = (TWO_PI * d for d in savgol_derivatives(f_hz, win, 3, 2, dt))
     jm = int(np.argmax(r))
     above = r > level * r[jm]
     lo, hi = next((a, b) for a, b in true_runs(above) if a <= jm < b)

@@ -71,6 +71,43 @@ def savgol_coeffs(window: int, polyorder: int, deriv: int = 0, delta: float = 1.
     return weights[::-1]
 
 
+def savgol_derivatives(x: np.ndarray, window: int, polyorder: int, n_derivs: int,
+                       delta: float = 1.0) -> list[np.ndarray]:
+    """Savitzky-Golay derivatives ``0 .. n_derivs - 1`` of a 1-D signal (each as :func:`savgol_filter`), the
+    end polynomials fitted once for all of them.
+
+    Parameters
+    ----------
+    x : (n,) array
+        The signal, ``n >= window``.
+    window, polyorder, delta
+        As :func:`savgol_coeffs`.
+    n_derivs : int
+        How many: the smoothed signal, its first derivative, ...
+
+    Returns
+    -------
+    list of (n,) float arrays
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"savgol_filter takes a 1-D signal, got shape {x.shape}")
+    _check(window, polyorder, x.size)
+    half = window // 2
+    # The polynomials fitted to the first and the last window (coefficients of 1, s, s^2, ... in samples).
+    ends = _fit_operator(np.arange(window, dtype=float), polyorder) @ np.stack([x[:window], x[-window:]], axis=1)
+    at = np.arange(half, dtype=float)
+    out = []
+    for deriv in range(n_derivs):
+        d = np.empty_like(x)
+        d[half:x.size - half] = np.convolve(x, savgol_coeffs(window, polyorder, deriv, delta), mode="valid")
+        if half:
+            d[:half] = _derivative_basis(at, polyorder, deriv) @ ends[:, 0] / delta**deriv
+            d[x.size - half:] = _derivative_basis(at + window - half, polyorder, deriv) @ ends[:, 1] / delta**deriv
+        out.append(d)
+    return out
+
+
 def savgol_filter(x: np.ndarray, window: int, polyorder: int, deriv: int = 0, delta: float = 1.0) -> np.ndarray:
     """Savitzky-Golay filtering of a 1-D signal, ends by polynomial fit (:func:`scipy.signal.savgol_filter`
     with ``mode="interp"``, its default).
@@ -86,17 +123,4 @@ def savgol_filter(x: np.ndarray, window: int, polyorder: int, deriv: int = 0, de
     -------
     (n,) float array
     """
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1:
-        raise ValueError(f"savgol_filter takes a 1-D signal, got shape {x.shape}")
-    _check(window, polyorder, x.size)
-    half = window // 2
-    out = np.empty_like(x)
-    out[half:x.size - half] = np.convolve(x, savgol_coeffs(window, polyorder, deriv, delta), mode="valid")
-    if half:
-        # The polynomial fitted to the first (last) window, its deriv-th derivative at the first (last) half.
-        fit = _fit_operator(np.arange(window, dtype=float), polyorder) / delta**deriv
-        at = np.arange(half, dtype=float)
-        out[:half] = _derivative_basis(at, polyorder, deriv) @ fit @ x[:window]
-        out[x.size - half:] = _derivative_basis(at + window - half, polyorder, deriv) @ fit @ x[x.size - window:]
-    return out
+    return savgol_derivatives(x, window, polyorder, deriv + 1, delta)[deriv]
