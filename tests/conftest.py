@@ -6,10 +6,10 @@ FAILS, with the line that script prints: what is missing and the command that in
 ``HARNESS_SKIP_SANDBOX_TESTS=1`` or ``HARNESS_SKIP_BROWSER_TESTS=1`` skips those tests instead, and the terminal
 summary says how many were skipped and by which variable.
 
-Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in a
-folder of the run's temporary folder that every pytest-xdist worker of the run shares (the first worker to ask
-makes it under a file lock, the others wait and read it); a test must not change one: it copies it first
-(``shutil.copytree``).
+Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) and the tiny demo (``tiny_demo``: what
+``harness demo --preset tiny`` writes and prints) are made once per test run, in a folder of the run's temporary
+folder that every pytest-xdist worker of the run shares (the first worker to ask makes it under a file lock, the
+others wait and read it); a test must not change one: it copies it first (``shutil.copytree``).
 
 Order: the test files run longest first, so that under ``-n 2 --dist loadfile --no-loadscope-reorder`` the last
 files to start are short ones and both workers finish together. A file's length is its duration in the last run
@@ -34,6 +34,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from harness_cli import run_harness
@@ -118,8 +119,8 @@ def _locked(path: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def shared_folder(tmp_path_factory, name: str, make) -> Path:
-    """``<run's temporary folder>/shared/<name>/contest``, made by ``make(folder)`` once per test run.
+def shared_folder(tmp_path_factory, name: str, make, leaf: str = "contest") -> Path:
+    """``<run's temporary folder>/shared/<name>/<leaf>``, made by ``make(folder)`` once per test run.
 
     Under pytest-xdist every worker of a run has its own temporary folder in the run's one
     (``getbasetemp().parent``); the first worker to ask makes the folder while holding a lock, the others wait
@@ -132,9 +133,9 @@ def shared_folder(tmp_path_factory, name: str, make) -> Path:
     with _locked(root / f"{name}.lock"):
         if not complete.is_file():
             shutil.rmtree(folder, ignore_errors=True)
-            make(folder / "contest")
+            make(folder / leaf)
             complete.touch()
-    return folder / "contest"
+    return folder / leaf
 
 
 def _make_tiny(folder: Path) -> None:
@@ -147,6 +148,26 @@ def tiny_contest(tmp_path_factory) -> Path:
     """The tiny synthetic contest (seed 0, both challenges) and its references, made as a user makes them:
     ``harness synth DIR --preset tiny``, then ``harness references DIR`` (into ``DIR/references``)."""
     return shared_folder(tmp_path_factory, "tiny-cli", _make_tiny)
+
+
+def _make_tiny_demo(folder: Path) -> None:
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    done = run_harness("demo", folder, "--preset", "tiny", cwd=folder.parent)
+    for name, text in (("returncode", str(done.returncode)), ("stdout", done.stdout), ("stderr", done.stderr)):
+        (folder.parent / f"demo.{name}").write_text(text, encoding="utf-8")
+
+
+@pytest.fixture(scope="session")
+def tiny_demo(tmp_path_factory) -> SimpleNamespace:
+    """``harness demo DIR --preset tiny`` run once per test run, from another working folder (DIR's parent), as a
+    user runs it: it synthesises the tiny contest, computes its references, runs the baselines and the demo teams in
+    the sandbox, scores them and writes the report. ``dir`` (DIR), ``returncode``, ``stdout`` and ``stderr``; the
+    tests that read it must not change DIR. Needs bubblewrap: for tests marked ``needs_sandbox``."""
+    folder = shared_folder(tmp_path_factory, "tiny-demo", _make_tiny_demo, leaf="d")
+    read = {name: (folder.parent / f"demo.{name}").read_text(encoding="utf-8")
+            for name in ("returncode", "stdout", "stderr")}
+    return SimpleNamespace(dir=folder, cwd=folder.parent, returncode=int(read["returncode"]), stdout=read["stdout"],
+                           stderr=read["stderr"])
 
 
 @pytest.fixture(scope="session")

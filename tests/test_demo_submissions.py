@@ -1,21 +1,19 @@
 """The demo submissions (submissions/demo_*/): real code, run by the real sandbox, failing the way the paper says.
 
-One tiny synthetic contest (seed 0, both challenges) and its references; the
-demo teams go through ``harness score --contest ... --no-baselines`` as a
-subprocess, as the organisers would run them. The bounds come from measuring
-the teams on that contest (docs/demo-submissions.md) with margins, and each
-one would fail if the team's failure mode went away.
+The tiny synthetic contest (seed 0, both challenges) and its references, as ``harness demo --preset tiny`` makes
+them: the demo teams go through its ``harness score`` with the baselines, in the sandbox, as a user sees them (the
+session's ``tiny_demo``, which tests/test_demo_command.py checks as a whole). The bounds come from measuring the teams
+on that contest (docs/demo-submissions.md) with margins, and each one would fail if the team's failure mode went
+away.
 """
 
 import importlib.util
 import json
-import shutil
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from harness_cli import run_harness
 
 from solvers.lib.c1_stain import still_geometry
 
@@ -29,16 +27,12 @@ def contest(tiny_contest):
 
 
 @pytest.fixture(scope="module")
-def scored(contest, tmp_path_factory):
-    """The records of scores.json per (team, challenge), and the printed summary."""
-    work = tmp_path_factory.mktemp("demo_runs")
-    for demo in DEMOS:
-        shutil.copytree(demo, work / "submissions" / demo.name)
-    out = run_harness("score", work / "submissions", "--contest", contest, "--references", contest / "references",
-                      "--no-baselines", "--runs", work / "runs", "--out", work / "results", "--no-report", cwd=work)
-    assert out.returncode == 1, out.stderr       # demo_broken is rejected, on purpose
-    records = json.loads((work / "results" / "scores.json").read_text())["records"]
-    return {(r["team"], r["challenge"]): r for r in records}, out.stdout
+def scored(tiny_demo):
+    """The records of the demo teams in scores.json per (team, challenge), and the printed summary."""
+    assert tiny_demo.returncode == 0, tiny_demo.stderr[-2000:]   # demo_broken's rejection does not count
+    records = json.loads((tiny_demo.dir / "results" / "scores.json").read_text())["records"]
+    teams = {demo.name for demo in DEMOS}
+    return {(r["team"], r["challenge"]): r for r in records if r["team"] in teams}, tiny_demo.stdout
 
 
 def test_every_demo_is_labelled_and_documented():
