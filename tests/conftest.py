@@ -13,8 +13,10 @@ others wait and read it); a test must not change one: it copies it first (``shut
 
 Order: the test files run longest first, so that under ``-n 2 --dist loadfile --no-loadscope-reorder`` the last
 files to start are short ones and both workers finish together. A file's length is its duration in the last run
-that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); never run: 3 s per ``slow`` test and 0.1 s
-per other (the marker's threshold). The order changes no result, only when each file starts.
+that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); else, as in a fresh checkout or on CI, its
+duration in ``tests/durations.json`` (written by ``pytest --update-durations`` from a whole run: ``make test`` and
+``make test-fast`` each write their own ``-m``); a file in neither: 3 s per ``slow`` test and 0.1 s per other (the
+marker's threshold). The order changes no result, only when each file starts.
 
 Golden files (``tests/golden/``, the ``golden`` fixture): ``pytest --update-golden`` rewrites them from what the
 code writes now; without it, a difference fails the test with a diff.
@@ -28,6 +30,7 @@ import difflib
 import fcntl
 import functools
 import hashlib
+import json
 import os
 import re
 import shutil
@@ -39,11 +42,13 @@ from types import SimpleNamespace
 import pytest
 from harness_cli import run_harness
 
-from harness import sandbox
+from harness import atomic, sandbox
 from harness.synth.contest import synthesize
 
 SYSTEM_DEPS = Path(__file__).resolve().parents[1] / "tools" / "system-deps.sh"
 GOLDEN = Path(__file__).resolve().parent / "golden"
+#: Each file's duration (s) per ``-m``, for the order of the files when pytest's cache has none.
+DURATIONS = Path(__file__).resolve().parent / "durations.json"
 
 #: marker -> (what its tests are called in messages, the variable that skips them, the system-deps.sh target)
 NEEDS = {
@@ -194,8 +199,20 @@ def synthetic_contest(tmp_path_factory):
 _ran_s: collections.Counter[str] = collections.Counter()
 
 
+def _markexpr(config) -> str:
+    return config.getoption("markexpr") or "all"
+
+
 def _durations_key(config) -> str:
-    return f"harness/file_duration_s/{config.getoption('markexpr') or 'all'}"
+    return f"harness/file_duration_s/{_markexpr(config)}"
+
+
+def _committed_durations(config) -> dict[str, float]:
+    """The durations of ``tests/durations.json`` for this run's ``-m`` (none: an empty table)."""
+    try:
+        return json.loads(DURATIONS.read_text(encoding="utf-8")).get(_markexpr(config), {})
+    except (OSError, ValueError):
+        return {}
 
 
 def _file_of(nodeid: str) -> str:
@@ -205,7 +222,7 @@ def _file_of(nodeid: str) -> str:
 @pytest.hookimpl(trylast=True)  # after -m and -k have left tests out
 def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
     cache = getattr(config, "cache", None)
-    measured = cache.get(_durations_key(config), {}) if cache is not None else {}
+    measured = {**_committed_durations(config), **(cache.get(_durations_key(config), {}) if cache is not None else {})}
     estimate: collections.Counter[str] = collections.Counter()
     for item in items:
         estimate[_file_of(item.nodeid)] += 3.0 if item.get_closest_marker("slow") else 0.1
@@ -219,11 +236,21 @@ def pytest_runtest_logreport(report) -> None:
 
 
 def pytest_sessionfinish(session) -> None:
-    cache = getattr(session.config, "cache", None)
-    if cache is None or not _ran_s or os.environ.get("PYTEST_XDIST_WORKER"):
+    if not _ran_s or os.environ.get("PYTEST_XDIST_WORKER"):
         return
-    key = _durations_key(session.config)
-    cache.set(key, {**cache.get(key, {}), **{f: round(s, 2) for f, s in _ran_s.items()}})
+    ran = {f: round(s, 1) for f, s in _ran_s.items()}
+    cache = getattr(session.config, "cache", None)
+    if cache is not None:
+        key = _durations_key(session.config)
+        cache.set(key, {**cache.get(key, {}), **ran})
+    if session.config.getoption("--update-durations"):
+        try:
+            tables = json.loads(DURATIONS.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            tables = {}
+        merged = {**tables.get(_markexpr(session.config), {}), **ran}
+        tables[_markexpr(session.config)] = dict(sorted(merged.items(), key=lambda kv: (-kv[1], kv[0])))
+        atomic.write_text(DURATIONS, json.dumps(tables, indent=1) + "\n")
 
 
 # ------------------------------------------------------------------------------------------ golden files
@@ -232,6 +259,8 @@ def pytest_sessionfinish(session) -> None:
 def pytest_addoption(parser) -> None:
     parser.addoption("--update-golden", action="store_true",
                      help="rewrite tests/golden/ from what the code writes now, instead of comparing")
+    parser.addoption("--update-durations", action="store_true",
+                     help="write this run's duration of each test file into tests/durations.json (for its -m)")
 
 
 @pytest.fixture
