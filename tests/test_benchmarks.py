@@ -42,6 +42,7 @@ def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
     assert re.search(r"peak RSS \d+ MB\)\n", out)
 
 
+@pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_sandbox_benchmark_prints_the_overhead_of_each_command():
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "sandbox.py"), "--repeat", "2"],
