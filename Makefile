@@ -16,7 +16,11 @@ DEMO   ?= demo
 # Test processes (pytest-xdist; 0: all in this one): a test file at a time each, so its module fixtures are made once,
 # in the order tests/conftest.py gives (longest first), not xdist's (most tests first), so both finish together.
 PYTEST_JOBS ?= 2
-PYTEST := $(BIN)/python -m pytest -q -n $(PYTEST_JOBS) --dist loadfile --no-loadscope-reorder
+# pytest keeps each test module as rewritten for its assertions in tests/__pycache__ (git ignores it); where
+# PYTHONDONTWRITEBYTECODE is set, as in some containers, it cannot, and each process rewrites every test module at
+# each collection again (about 9 CPU-s a process, each xdist worker collecting). The test targets let it write.
+KEEP_PYC := PYTHONDONTWRITEBYTECODE=
+PYTEST := $(KEEP_PYC) $(BIN)/python -m pytest -q -n $(PYTEST_JOBS) --dist loadfile --no-loadscope-reorder
 
 FLOORS_VENV := .venv-floors
 FLOORS_STAMP := $(FLOORS_VENV)/.installed
@@ -54,7 +58,7 @@ $(FLOORS_STAMP): pyproject.toml tools/floors.py
 	touch $(FLOORS_STAMP)
 
 test-floors: system-test $(FLOORS_STAMP)
-	PYTHONPATH=tools $(FLOORS_VENV)/bin/python -m pytest -q -n 0 -p modules_seen -m "not slow"
+	$(KEEP_PYC) PYTHONPATH=tools $(FLOORS_VENV)/bin/python -m pytest -q -n 0 -p modules_seen -m "not slow"
 
 # bubblewrap (and chromium for the tests) from the system package manager when root or passwordless sudo allows it;
 # else one line saying what to run, and make stops.
