@@ -14,9 +14,9 @@ others wait and read it); a test must not change one: it copies it first (``shut
 Order: the test files run longest first, so that under ``-n 2 --dist loadfile --no-loadscope-reorder`` the last
 files to start are short ones and both workers finish together. A file's length is its duration in the last run
 that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); else, as in a fresh checkout or on CI, its
-duration in ``tests/durations.json`` (written by ``pytest --update-durations`` from a whole run: ``make test`` and
-``make test-fast`` each write their own ``-m``); a file in neither: 3 s per ``slow`` test and 0.1 s per other (the
-marker's threshold). The order changes no result, only when each file starts.
+duration in ``tests/durations.json`` (a table per ``-m``, which a run given ``--update-durations`` writes for its
+own ``-m``); a file in neither: 3 s per ``slow`` test and 0.1 s per other (the marker's threshold). The order
+changes no result, only when each file starts.
 
 Golden files (``tests/golden/``, the ``golden`` fixture): ``pytest --update-golden`` rewrites them from what the
 code writes now; without it, a difference fails the test with a diff.
