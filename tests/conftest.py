@@ -6,15 +6,17 @@ FAILS, with the line that script prints: what is missing and the command that in
 ``HARNESS_SKIP_SANDBOX_TESTS=1`` or ``HARNESS_SKIP_BROWSER_TESTS=1`` skips those tests instead, and the terminal
 summary says how many were skipped and by which variable.
 
-Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) are made once per test run, in a
-folder of the run's temporary folder that every pytest-xdist worker of the run shares (the first worker to ask
-makes it under a file lock, the others wait and read it); a test must not change one: it copies it first
-(``shutil.copytree``).
+Synthetic contests (``tiny_contest``, ``synthetic_contest(preset, ...)``) and the tiny demo (``tiny_demo``: what
+``harness demo --preset tiny`` writes and prints) are made once per test run, in a folder of the run's temporary
+folder that every pytest-xdist worker of the run shares (the first worker to ask makes it under a file lock, the
+others wait and read it); a test must not change one: it copies it first (``shutil.copytree``).
 
 Order: the test files run longest first, so that under ``-n 2 --dist loadfile --no-loadscope-reorder`` the last
 files to start are short ones and both workers finish together. A file's length is its duration in the last run
-that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); never run: 3 s per ``slow`` test and 0.1 s
-per other (the marker's threshold). The order changes no result, only when each file starts.
+that ran it with the same ``-m`` (pytest's cache, ``.pytest_cache``); else, as in a fresh checkout or on CI, its
+duration in ``tests/durations.json`` (a table per ``-m``, which a run given ``--update-durations`` writes for its
+own ``-m``); a file in neither: 3 s per ``slow`` test and 0.1 s per other (the marker's threshold). The order
+changes no result, only when each file starts.
 
 Golden files (``tests/golden/``, the ``golden`` fixture): ``pytest --update-golden`` rewrites them from what the
 code writes now; without it, a difference fails the test with a diff.
@@ -28,21 +30,25 @@ import difflib
 import fcntl
 import functools
 import hashlib
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from harness_cli import run_harness
 
-from harness import sandbox
+from harness import atomic, sandbox
 from harness.synth.contest import synthesize
 
 SYSTEM_DEPS = Path(__file__).resolve().parents[1] / "tools" / "system-deps.sh"
 GOLDEN = Path(__file__).resolve().parent / "golden"
+#: Each file's duration (s) per ``-m``, for the order of the files when pytest's cache has none.
+DURATIONS = Path(__file__).resolve().parent / "durations.json"
 
 #: marker -> (what its tests are called in messages, the variable that skips them, the system-deps.sh target)
 NEEDS = {
@@ -118,8 +124,8 @@ def _locked(path: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def shared_folder(tmp_path_factory, name: str, make) -> Path:
-    """``<run's temporary folder>/shared/<name>/contest``, made by ``make(folder)`` once per test run.
+def shared_folder(tmp_path_factory, name: str, make, leaf: str = "contest") -> Path:
+    """``<run's temporary folder>/shared/<name>/<leaf>``, made by ``make(folder)`` once per test run.
 
     Under pytest-xdist every worker of a run has its own temporary folder in the run's one
     (``getbasetemp().parent``); the first worker to ask makes the folder while holding a lock, the others wait
@@ -132,9 +138,9 @@ def shared_folder(tmp_path_factory, name: str, make) -> Path:
     with _locked(root / f"{name}.lock"):
         if not complete.is_file():
             shutil.rmtree(folder, ignore_errors=True)
-            make(folder / "contest")
+            make(folder / leaf)
             complete.touch()
-    return folder / "contest"
+    return folder / leaf
 
 
 def _make_tiny(folder: Path) -> None:
@@ -147,6 +153,26 @@ def tiny_contest(tmp_path_factory) -> Path:
     """The tiny synthetic contest (seed 0, both challenges) and its references, made as a user makes them:
     ``harness synth DIR --preset tiny``, then ``harness references DIR`` (into ``DIR/references``)."""
     return shared_folder(tmp_path_factory, "tiny-cli", _make_tiny)
+
+
+def _make_tiny_demo(folder: Path) -> None:
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    done = run_harness("demo", folder, "--preset", "tiny", cwd=folder.parent)
+    for name, text in (("returncode", str(done.returncode)), ("stdout", done.stdout), ("stderr", done.stderr)):
+        (folder.parent / f"demo.{name}").write_text(text, encoding="utf-8")
+
+
+@pytest.fixture(scope="session")
+def tiny_demo(tmp_path_factory) -> SimpleNamespace:
+    """``harness demo DIR --preset tiny`` run once per test run, from another working folder (DIR's parent), as a
+    user runs it: it synthesises the tiny contest, computes its references, runs the baselines and the demo teams in
+    the sandbox, scores them and writes the report. ``dir`` (DIR), ``returncode``, ``stdout`` and ``stderr``; the
+    tests that read it must not change DIR. Needs bubblewrap: for tests marked ``needs_sandbox``."""
+    folder = shared_folder(tmp_path_factory, "tiny-demo", _make_tiny_demo, leaf="d")
+    read = {name: (folder.parent / f"demo.{name}").read_text(encoding="utf-8")
+            for name in ("returncode", "stdout", "stderr")}
+    return SimpleNamespace(dir=folder, cwd=folder.parent, returncode=int(read["returncode"]), stdout=read["stdout"],
+                           stderr=read["stderr"])
 
 
 @pytest.fixture(scope="session")
@@ -173,8 +199,20 @@ def synthetic_contest(tmp_path_factory):
 _ran_s: collections.Counter[str] = collections.Counter()
 
 
+def _markexpr(config) -> str:
+    return config.getoption("markexpr") or "all"
+
+
 def _durations_key(config) -> str:
-    return f"harness/file_duration_s/{config.getoption('markexpr') or 'all'}"
+    return f"harness/file_duration_s/{_markexpr(config)}"
+
+
+def _committed_durations(config) -> dict[str, float]:
+    """The durations of ``tests/durations.json`` for this run's ``-m`` (none: an empty table)."""
+    try:
+        return json.loads(DURATIONS.read_text(encoding="utf-8")).get(_markexpr(config), {})
+    except (OSError, ValueError):
+        return {}
 
 
 def _file_of(nodeid: str) -> str:
@@ -184,7 +222,7 @@ def _file_of(nodeid: str) -> str:
 @pytest.hookimpl(trylast=True)  # after -m and -k have left tests out
 def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
     cache = getattr(config, "cache", None)
-    measured = cache.get(_durations_key(config), {}) if cache is not None else {}
+    measured = {**_committed_durations(config), **(cache.get(_durations_key(config), {}) if cache is not None else {})}
     estimate: collections.Counter[str] = collections.Counter()
     for item in items:
         estimate[_file_of(item.nodeid)] += 3.0 if item.get_closest_marker("slow") else 0.1
@@ -198,11 +236,21 @@ def pytest_runtest_logreport(report) -> None:
 
 
 def pytest_sessionfinish(session) -> None:
-    cache = getattr(session.config, "cache", None)
-    if cache is None or not _ran_s or os.environ.get("PYTEST_XDIST_WORKER"):
+    if not _ran_s or os.environ.get("PYTEST_XDIST_WORKER"):
         return
-    key = _durations_key(session.config)
-    cache.set(key, {**cache.get(key, {}), **{f: round(s, 2) for f, s in _ran_s.items()}})
+    ran = {f: round(s, 1) for f, s in _ran_s.items()}
+    cache = getattr(session.config, "cache", None)
+    if cache is not None:
+        key = _durations_key(session.config)
+        cache.set(key, {**cache.get(key, {}), **ran})
+    if session.config.getoption("--update-durations"):
+        try:
+            tables = json.loads(DURATIONS.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            tables = {}
+        merged = {**tables.get(_markexpr(session.config), {}), **ran}
+        tables[_markexpr(session.config)] = dict(sorted(merged.items(), key=lambda kv: (-kv[1], kv[0])))
+        atomic.write_text(DURATIONS, json.dumps(tables, indent=1) + "\n")
 
 
 # ------------------------------------------------------------------------------------------ golden files
@@ -211,6 +259,8 @@ def pytest_sessionfinish(session) -> None:
 def pytest_addoption(parser) -> None:
     parser.addoption("--update-golden", action="store_true",
                      help="rewrite tests/golden/ from what the code writes now, instead of comparing")
+    parser.addoption("--update-durations", action="store_true",
+                     help="write this run's duration of each test file into tests/durations.json (for its -m)")
 
 
 @pytest.fixture
