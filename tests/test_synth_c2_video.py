@@ -123,7 +123,7 @@ def test_both_resonances_are_crossed_in_the_video(tiny):
 
 @pytest.mark.slow
 def test_truth_files(tiny):
-    p, _m, d = tiny["params"], tiny["model"], tiny["dir"]
+    p, d = tiny["params"], tiny["dir"]
     assert tiny["table"] == {"f_fr_hz": 30.0, "audio_lag_s": 0.127, "modes_hz": {"direct": 58.6, "shadow": 55.0}}
     with open(d / "truth" / "C2_frames.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
