@@ -42,6 +42,15 @@ def test_pchip_matches_scipy(data, t0, monotone):
     np.testing.assert_allclose(interp.pchip(t, y)(x), want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))
 
 
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_the_fewest_knots_give_scipys_spline(n):
+    t, y = np.arange(n, dtype=float) ** 1.5, np.array([0.0, 2.0, -1.0, 0.5])[:n]
+    x = np.linspace(-1, n + 1, 30)
+    np.testing.assert_allclose(interp.natural_cubic_spline(t, y)(x),
+                               scipy.interpolate.CubicSpline(t, y, bc_type="natural")(x), atol=1e-12)
+    np.testing.assert_allclose(interp.pchip(t, y)(x), scipy.interpolate.PchipInterpolator(t, y)(x), atol=1e-12)
+
+
 def test_several_curves_on_the_same_knots_are_each_their_own_spline():
     rng = np.random.default_rng(3)
     t = np.sort(rng.uniform(0, 10, 25))

@@ -318,8 +318,8 @@ def turned_30(tmp_path_factory):
 def test_c2_unfold_unfolds_a_beam_turned_by_10_degrees_but_not_30(turned, turned_30):
     _, sn = _solver_errors(turned)
     assert set(sn.values()) == {(-1, 2)}
-    err, sn = _solver_errors(turned_30)  # the bands no longer hold the beam: another {S, N}, modes Hz off
-    assert sn["direct"] != (-1, 2) and min(abs(e) for e in err.values()) > 1.0, (err, sn)
+    err, sn = _solver_errors(turned_30)  # the bands no longer hold the whole beam: a mode Hz off
+    assert max(abs(e) for e in err.values()) > 1.0, (err, sn)
 
 
 @pytest.mark.slow

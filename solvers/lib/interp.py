@@ -75,7 +75,9 @@ def natural_cubic_spline(t, y) -> PiecewiseCubic:
     hh = h.reshape(h.shape + (1,) * (y.ndim - 1))
     m = np.diff(y, axis=0) / hh
     second = np.zeros_like(y)
-    if t.size > 2:
+    if t.size == 3:  # one unknown (LAPACK's tridiagonal solver wants at least two)
+        second[1] = 6 * (m[1] - m[0]) / (2 * (h[0] + h[1]))
+    elif t.size > 3:
         bands = np.zeros((2, t.size - 2))
         bands[1] = 2 * (h[:-1] + h[1:])
         bands[0, 1:] = h[1:-1]
