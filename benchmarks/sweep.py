@@ -6,7 +6,8 @@ Usage::
     python benchmarks/sweep.py                      # a built-in spec: 6 tiny C1 cells, c1_best
     python benchmarks/sweep.py --spec SPEC.toml     # any spec (its cells, cold caches each time)
 
-In one process, the spec's cells run three times through the engine's own task
+In one process, after one cell run untimed (what only a first run pays: the libraries read from disk, the
+first compilations), the spec's cells run three times through the engine's own task
 (:func:`harness.sweep.cells.run_cell`), ``client.submit`` and ``as_completed``, each time on a new
 ``LocalCluster`` with a fresh contest cache (every cell synthesised, its references computed, its entrants
 run in the sandbox and scored):
@@ -43,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import multiprocessing
 import os
 import resource
 import subprocess
@@ -97,14 +99,23 @@ def timed_run(spec: specs.Spec, workers: int, threads: int | None) -> dict:
             "load": (load0, load_average())}
 
 
+def warm_up(spec: specs.Spec) -> None:
+    """One cell, untimed, before the timed runs: the first run would otherwise also pay what any first run
+    pays once (the page cache's reads of the libraries, the solvers' and the harness' first compilation)."""
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as cache:
+        cells.run_cell(cells.cells_of(spec)[0], [cells.entrant_of(e) for e in spec.entrants], cache, threads=1)
+
+
 def plain_run(spec: specs.Spec, processes: int) -> dict:
     """The spec's cells without Dask, on ``processes`` plain worker processes (fresh contest cache, cells
-    single-threaded): wall time and the cells' own times."""
+    single-threaded): wall time and the cells' own times. The processes are spawned, as Dask's workers are,
+    so that each imports the harness itself, as a worker does (forked ones would inherit this process'
+    imports)."""
     todo = cells.cells_of(spec)
     entrants = [cells.entrant_of(e) for e in spec.entrants]
     load0 = load_average()
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as cache, \
-            concurrent.futures.ProcessPoolExecutor(processes) as pool:
+            concurrent.futures.ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
         t0 = time.perf_counter()
         records = list(pool.map(_cell, todo, [entrants] * len(todo), [cache] * len(todo)))
         wall = time.perf_counter() - t0
@@ -164,6 +175,7 @@ def main(argv=None) -> int:
             path = Path(tmp, "scaling.toml")
             path.write_text(SPEC)
             spec = specs.load(path)
+    warm_up(spec)
     runs = {"1 worker,  1 thread/cell ": timed_run(spec, 1, 1), "2 workers, 1 thread/cell ": timed_run(spec, 2, 1)}
     if not args.no_default_threads:
         runs["1 worker,  own threads   "] = timed_run(spec, 1, None)
