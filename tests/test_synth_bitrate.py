@@ -70,6 +70,17 @@ def test_a_cap_compresses_harder_than_crf_and_no_cap_is_crf(tmp_path):
         io.write_video(tmp_path / "bad.mp4", frames, 10.0, bitrate_bps=-1)
 
 
+def test_a_capped_video_is_reproducible(tmp_path):
+    """A capped encode asked for 4 threads is written with one (the VBV plans from frames other threads are
+    still encoding, so with 4 threads four runs gave four bitstreams): the same frames give the same bytes."""
+    p = c1.params_for("tiny", scale=0.25)
+    frames = [c1.renderer(p, 0).frame(j) for j in range(60)]
+    cap = io.bitrate_at_size(500_000, p.width_px, p.height_px)
+    runs = {io.write_video(tmp_path / f"{k}.mp4", frames, 30.0, threads=4, bitrate_bps=cap).read_bytes()
+            for k in range(3)}
+    assert len(runs) == 1
+
+
 def test_the_new_conditions_are_sweep_axes(tmp_path):
     """A sweep spec takes every new knob as an axis (both challenges' bit-rate cap, C1's exposure, drill, lens)."""
     from harness.synth.contest import with_knobs
@@ -90,14 +101,14 @@ def test_the_new_conditions_are_sweep_axes(tmp_path):
 @pytest.mark.slow
 def test_a_low_cap_breaks_the_best_baseline(tmp_path):
     """Under a cap that starves the blade edges, ``c1_best`` breaks, erratically: which frames lose the rotor
-    depends on the encoder's every decision (its thread count included), so E lands anywhere between 1e-5 and
-    10. At 0.5 Mbit/s (1080x1920 terms) on a 270x480 frame, measured under 1 and 4 encoder threads, seed 0 or
-    seed 1 (or both) went over 2 %; at 8 Mbit/s the tiny preset holds (docs/benchmarks.md)."""
+    depends on the encoder's every decision, so E is not monotonic in the cap (seed 0 at 0.35 Mbit/s 0.8 %, at
+    0.5 Mbit/s 68 %; docs/benchmarks.md). At 0.25 Mbit/s (1080x1920 terms) on a 270x480 frame both seeds broke
+    (the rotor never seen moving: the video refused); at 8 Mbit/s the tiny preset holds."""
     worst = 0.0
     for seed in (0, 1):
         try:
             worst = max(worst, baseline_e("c1_best", tmp_path / str(seed), seed=seed, scale=0.25,
-                                          video_bitrate_bps=500_000))
+                                          video_bitrate_bps=250_000))
         except HarnessError:                      # the rotor never seen moving: the video refused, broken too
             worst = math.inf
     assert worst > 0.02

@@ -14,6 +14,11 @@ Reproducibility
   machine's core count;
 - x264's AVX-512 code is *not* reproducible run to run, even with one
   thread: :func:`write_video` caps x264 at AVX2 on such CPUs;
+- a constant bit-rate cap is *not* reproducible with more than one thread
+  (frame or slice threads): the VBV plans each frame's size from the
+  estimated sizes of the frames other threads are still encoding, so the
+  bitstream depends on their timing. :func:`write_video` encodes a capped
+  video with one thread;
 - x264's instruction set levels do not all give the same bitstream, so a
   video is byte-identical across machines only with the same x264 build and
   instruction set level;
@@ -199,7 +204,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
         stream's rate is the cap within a few per cent (less on a video too short for the rate control).
     threads : int, optional
         x264 threads; None is the process' thread budget (``$HARNESS_THREADS``, :mod:`harness.io.threads`),
-        else :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams).
+        else :data:`DEFAULT_X264_THREADS` (fixed, for reproducible bitstreams). Unused under a bit-rate cap,
+        which is encoded with one thread (the only count at which it is reproducible).
     times_s : ndarray, optional
         Each frame's timestamp, s (first 0, increasing; multiples of
         1/:data:`VIDEO_TIMESCALE_HZ`, else rounded to them), for a phone's
@@ -246,6 +252,8 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
     if rotation_deg not in (0, 90, 180, 270):
         raise ValueError(f"rotation_deg must be 0, 90, 180 or 270, not {rotation_deg}")
     turns = rotation_deg // 90
+    # A capped rate is reproducible with one thread only (module notes).
+    n_threads = 1 if bitrate_bps > 0 else encoder_threads(threads, DEFAULT_X264_THREADS)
     pts = None
     if times_s is not None:
         pts = np.rint(np.asarray(times_s, dtype=float) * VIDEO_TIMESCALE_HZ).astype(np.int64)
@@ -269,14 +277,14 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps_hz: f
                 video.pix_fmt = "yuv420p"
                 if turns:
                     video.set_display_rotation(rotation_deg)
-                video.codec_context.thread_count = encoder_threads(threads, DEFAULT_X264_THREADS)
+                video.codec_context.thread_count = n_threads
                 video.codec_context.gop_size = max(1, round(rate))  # a keyframe a second, as phones do
                 if pts is not None:
                     video.codec_context.time_base = Fraction(1, VIDEO_TIMESCALE_HZ)
                 video.options = {**_rate_options(crf, bitrate_bps), "preset": preset,
                                  **(_x264_determinism_options() if codec == "libx264" else
                                     {"x265-params": f"log-level=error:open-gop=0:frame-threads=1:"
-                                                    f"pools={encoder_threads(threads, DEFAULT_X264_THREADS)}"})}
+                                                    f"pools={n_threads}"})}
                 if planes is not None:
                     feed = _AudioFeed(container, planes, int(audio_rate_hz), audio_bitrate)
             elif image.shape != size + (3,) or image.dtype != np.uint8:
