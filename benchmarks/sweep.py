@@ -7,7 +7,7 @@ Usage::
     python benchmarks/sweep.py --spec SPEC.toml     # any spec (its cells, cold caches each time)
 
 In one process, after one cell run untimed (what only a first run pays: the libraries read from disk, the
-first compilations), the spec's cells run three times through the engine's own task
+first compilations), the spec's cells run in rounds (``--rounds``, 3) through the engine's own task
 (:func:`harness.sweep.cells.run_cell`), ``client.submit`` and ``as_completed``, each time on a new
 ``LocalCluster`` with a fresh contest cache (every cell synthesised, its references computed, its entrants
 run in the sandbox and scored):
@@ -27,6 +27,8 @@ the most any engine can reach on this machine, and the engine's **efficiency** i
 A pure-arithmetic probe (an FFT, an OpenCV blur, a Python loop, alone then two copies at once) shows how much
 each kind of work slows when both cores are busy.
 
+Two runs of the same cells on an idle 2-core machine differ by up to 20 % in wall time, so each ratio is taken
+within a round (1 then 2 workers on odd rounds, 2 then 1 on even ones) and the median over the rounds is printed.
 It prints each run's wall time from the first submission to the last record and the sum of the cells' own
 times (``cell_s``, measured inside the task), and
 
@@ -47,6 +49,7 @@ import concurrent.futures
 import multiprocessing
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -61,10 +64,10 @@ SPEC = """\
 name = "scaling"
 preset = "tiny"
 challenges = ["c1"]
-duration_s = 3.0
+duration_s = 8.0
 entrants = ["c1_best"]
 [axes]
-noise_std_dn = [2, 3, 4, 5, 6, 7]
+noise_std_dn = [2, 3, 4, 5, 6, 7, 8, 9]
 """
 
 
@@ -160,11 +163,27 @@ def contention_probe() -> dict[str, float]:
     return {name: t / a for name, a, t in zip(("fft", "opencv blur", "python loop"), alone, together)}
 
 
+ONE, TWO, OWN = "1 worker,  1 thread/cell ", "2 workers, 1 thread/cell ", "1 worker,  own threads   "
+PLAIN1, PLAIN2 = "1 plain process (no Dask) ", "2 plain processes at once "
+
+
+def _round(spec: specs.Spec, k: int, no_ceiling: bool) -> dict[str, dict]:
+    """One round of the timed runs, in the order 1, 2 on even rounds and 2, 1 on odd ones (so that a drift of
+    the machine's speed over the rounds does not favour either), the plain processes likewise."""
+    order = (1, 2) if k % 2 == 0 else (2, 1)
+    runs = {(ONE, TWO)[w - 1]: timed_run(spec, w, 1) for w in order}
+    if not no_ceiling:
+        runs.update({(PLAIN1, PLAIN2)[w - 1]: plain_run(spec, w) for w in order})
+    return runs
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--spec", type=Path, help="a sweep spec (default: the built-in one)")
     parser.add_argument("--no-default-threads", action="store_true",
                         help="skip run 3 (1 worker, the cells' own threads)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="rounds of the 1- and 2-worker runs (and the plain ones); the median ratio is printed")
     parser.add_argument("--no-ceiling", action="store_true",
                         help="skip the plain-process runs and the contention probe (the machine's ceiling)")
     args = parser.parse_args(argv)
@@ -176,34 +195,35 @@ def main(argv=None) -> int:
             path.write_text(SPEC)
             spec = specs.load(path)
     warm_up(spec)
-    runs = {"1 worker,  1 thread/cell ": timed_run(spec, 1, 1), "2 workers, 1 thread/cell ": timed_run(spec, 2, 1)}
-    if not args.no_default_threads:
-        runs["1 worker,  own threads   "] = timed_run(spec, 1, None)
-    plain = {} if args.no_ceiling else {"1 plain process (no Dask) ": plain_run(spec, 1),
-                                        "2 plain processes at once ": plain_run(spec, 2)}
-    (one, two), n = list(runs.values())[:2], len(cells.cells_of(spec))
-    print(f"{n} cells ({spec.name}); failed: " + ", ".join(f"{r['failed']}" for r in runs.values()))
-    for label, run in runs.items():
-        print(f"{label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; load {run['load'][0]} "
-              f"-> {run['load'][1]})")
-    for label, run in plain.items():
-        print(f"{label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; load {run['load'][0]} "
-              f"-> {run['load'][1]})")
-    speed_up = one['wall_s'] / two['wall_s']
-    print(f"speed-up 2 workers / 1, single-threaded cells: {speed_up:.2f} (target >= 1.7 on 2 cores)")
-    if plain:
-        p1, p2 = plain.values()
-        ceiling = p1["wall_s"] / p2["wall_s"]
-        print(f"the machine's ceiling, 2 plain processes / 1 on the same cells: {ceiling:.2f}; "
-              f"the engine's efficiency: {speed_up / ceiling:.2f}")
+    rounds = [_round(spec, k, args.no_ceiling) for k in range(args.rounds)]
+    n = len(cells.cells_of(spec))
+    print(f"{n} cells ({spec.name}); failed: "
+          + ", ".join(f"{run['failed']}" for r in rounds for run in r.values()))
+    for k, r in enumerate(rounds):
+        for label, run in r.items():
+            print(f"round {k + 1}, {label}: {run['wall_s']:7.1f} s (cells' own time {run['cells_s']:6.1f} s; "
+                  f"load {run['load'][0]} -> {run['load'][1]})")
+    speed_ups = [r[ONE]["wall_s"] / r[TWO]["wall_s"] for r in rounds]
+    speed_up = statistics.median(speed_ups)
+    print(f"speed-up 2 workers / 1, single-threaded cells: {speed_up:.2f}, median of "
+          + ", ".join(f"{x:.2f}" for x in speed_ups) + " (target >= 1.7 on 2 cores)")
+    if not args.no_ceiling:
+        ceilings = [r[PLAIN1]["wall_s"] / r[PLAIN2]["wall_s"] for r in rounds]
+        ceiling = statistics.median(ceilings)
+        print(f"the machine's ceiling, 2 plain processes / 1 on the same cells: {ceiling:.2f}, median of "
+              + ", ".join(f"{x:.2f}" for x in ceilings) + f"; the engine's efficiency: {speed_up / ceiling:.2f}")
         probe = contention_probe()
         print("CPU time of two copies at once / one alone: "
               + ", ".join(f"{name} {ratio:.2f}" for name, ratio in probe.items()))
-    if len(runs) == 3:
-        print(f"speed-up -j 2 / -j 1 (1 worker with the cells' own threads): "
-              f"{list(runs.values())[2]['wall_s'] / two['wall_s']:.2f}")
-    print(f"Dask overhead per task (client side, 1 worker: (wall - cells' own time) / cells): "
-          f"{(one['wall_s'] - one['cells_s']) / one['n']:.3f} s; an empty task's round trip: "
+    runs = {label: run for label, run in rounds[0].items() if label in (ONE, TWO)}
+    one = runs[ONE]
+    if not args.no_default_threads:
+        runs[OWN] = timed_run(spec, 1, None)
+        print(f"{OWN}: {runs[OWN]['wall_s']:7.1f} s; speed-up -j 2 / -j 1 (1 worker with the cells' own "
+              f"threads): {runs[OWN]['wall_s'] / statistics.median(r[TWO]['wall_s'] for r in rounds):.2f}")
+    overhead = statistics.median((r[ONE]["wall_s"] - r[ONE]["cells_s"]) / r[ONE]["n"] for r in rounds)
+    print(f"Dask overhead per task (client side, 1 worker: (wall - cells' own time) / cells, median of the rounds): "
+          f"{overhead:.3f} s; an empty task's round trip: "
           f"{one['empty_task_s'] * 1e3:.1f} ms (target < 0.3 s)")
     for label, run in runs.items():
         print(f"worker peak RSS, {label.strip()}: " + ", ".join(f"{mb:.0f} MB" for mb in run["peaks_mb"].values()))

@@ -139,6 +139,24 @@ def test_cells_are_single_threaded_when_a_node_runs_several_workers():
     assert engine.cell_threads(two_local, threads=3) == 3
 
 
+def _worker_config(keys):
+    import dask
+
+    return {k: dask.config.get(k) for k in keys}
+
+
+@pytest.mark.slow
+def test_a_local_clusters_workers_run_without_the_profiler():
+    """The local cluster's workers get :data:`engine.LOCAL_WORKER_CONFIG` (spawned processes: the settings
+    travel to them), and the client's process keeps its own."""
+    import dask
+
+    with engine.client_for(1, None) as client:
+        (got,) = client.run(_worker_config, list(engine.LOCAL_WORKER_CONFIG)).values()
+    assert got == engine.LOCAL_WORKER_CONFIG
+    assert dask.config.get("distributed.worker.profile.enabled") is not False
+
+
 def test_the_decode_only_rate_needs_a_clean_exit_and_every_frame():
     assert decode_only.rate_of(0, 2.0, 'warming up\n{"frames": 90}\n', 90) == (45.0, "")
     assert decode_only.rate_of(0, 2.0, '{"frames": 89}\n', 90) == (None, "the decode-only run decoded 89 frames of 90")

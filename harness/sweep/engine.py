@@ -89,6 +89,16 @@ def failed_record(cell: Cell, entrants, reason: str) -> dict[str, Any]:
                       "metrics": {}, "submitted": {}} for e in entrants]}
 
 
+#: Dask settings of the local cluster's workers. A cell is seconds to minutes of one core's work, and on a
+#: node whose every core runs a cell, whatever a worker does besides (its statistical profiler sampling every
+#: thread's stack each 10 ms, its system monitor every 0.5 s, its memory monitor every 0.1 s) preempts a
+#: cell and takes the GIL from it. None of it serves a sweep (no dashboard is watched; the memory limit stays
+#: checked, each second), so the profiler is off and the monitors poll less often.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.admin.system-monitor.interval": "2s",
+                       "distributed.worker.memory.monitor-interval": "1s"}
+
+
 @contextlib.contextmanager
 def client_for(jobs: int | None, scheduler: str | None):
     """A Dask client: of the cluster at ``scheduler``, or of a new ``LocalCluster`` of ``jobs`` worker
@@ -104,9 +114,12 @@ def client_for(jobs: int | None, scheduler: str | None):
         with client:
             yield client
         return
+    import dask
+
     n = jobs or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(LOCAL_WORKER_CONFIG), LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+            silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 
