@@ -72,9 +72,9 @@ def test_a_cap_compresses_harder_than_crf_and_no_cap_is_crf(tmp_path):
 
 def test_a_capped_video_is_reproducible(tmp_path):
     """A capped encode asked for 4 threads is written with one (the VBV plans from frames other threads are
-    still encoding, so with 4 threads four runs gave four bitstreams): the same frames give the same bytes."""
-    p = c1.params_for("tiny", scale=0.25)
-    frames = [c1.renderer(p, 0).frame(j) for j in range(60)]
+    still encoding, so with 4 threads three runs gave three bitstreams): the same frames give the same bytes."""
+    p = c1.params_for("tiny")
+    frames = [c1.renderer(p, 0).frame(j) for j in range(40)]
     cap = io.bitrate_at_size(500_000, p.width_px, p.height_px)
     runs = {io.write_video(tmp_path / f"{k}.mp4", frames, 30.0, threads=4, bitrate_bps=cap).read_bytes()
             for k in range(3)}
