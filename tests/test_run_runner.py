@@ -186,7 +186,8 @@ def test_cancelled_run_leaves_nothing(tmp_path):
 def test_interrupted_command_leaves_no_half_result(tmp_path, sig):
     # the solver outlives any wait below: it is killed by the signal, never by its own end or the wall limit
     contest = make_contest(tmp_path, limits={"wall_s": 300})
-    token = f"harness-test-interrupt-{sig}"
+    # unique to this run: a solver left over by another run (another checkout's suite) must not pass for ours
+    token = f"harness-test-interrupt-{sig}-{os.getpid()}-{time.monotonic_ns()}"
     make_team(tmp_path, "slow", f"""
         import subprocess, sys, time
         def solve_c1(video, out_dir):
