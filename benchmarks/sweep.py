@@ -187,6 +187,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-ceiling", action="store_true",
                         help="skip the plain-process runs and the contention probe (the machine's ceiling)")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, not {args.rounds}")
     if args.spec:
         spec = specs.load(args.spec)
     else:
@@ -211,7 +213,8 @@ def main(argv=None) -> int:
         ceilings = [r[PLAIN1]["wall_s"] / r[PLAIN2]["wall_s"] for r in rounds]
         ceiling = statistics.median(ceilings)
         print(f"the machine's ceiling, 2 plain processes / 1 on the same cells: {ceiling:.2f}, median of "
-              + ", ".join(f"{x:.2f}" for x in ceilings) + f"; the engine's efficiency: {speed_up / ceiling:.2f}")
+              + ", ".join(f"{x:.2f}" for x in ceilings))
+        print(f"the engine's efficiency (speed-up / ceiling): {speed_up / ceiling:.2f}")
         probe = contention_probe()
         print("CPU time of two copies at once / one alone: "
               + ", ".join(f"{name} {ratio:.2f}" for name, ratio in probe.items()))
@@ -222,9 +225,9 @@ def main(argv=None) -> int:
         print(f"{OWN}: {runs[OWN]['wall_s']:7.1f} s; speed-up -j 2 / -j 1 (1 worker with the cells' own "
               f"threads): {runs[OWN]['wall_s'] / statistics.median(r[TWO]['wall_s'] for r in rounds):.2f}")
     overhead = statistics.median((r[ONE]["wall_s"] - r[ONE]["cells_s"]) / r[ONE]["n"] for r in rounds)
-    print(f"Dask overhead per task (client side, 1 worker: (wall - cells' own time) / cells, median of the rounds): "
-          f"{overhead:.3f} s; an empty task's round trip: "
-          f"{one['empty_task_s'] * 1e3:.1f} ms (target < 0.3 s)")
+    print(f"Dask overhead per task (1 worker, median of the rounds of (wall - cells' own time) / cells): "
+          f"{overhead:.3f} s")
+    print(f"an empty task's round trip: {one['empty_task_s'] * 1e3:.1f} ms (target for the overhead: < 0.3 s)")
     for label, run in runs.items():
         print(f"worker peak RSS, {label.strip()}: " + ", ".join(f"{mb:.0f} MB" for mb in run["peaks_mb"].values()))
     return 0

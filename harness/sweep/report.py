@@ -25,7 +25,7 @@ from harness.sweep.outputs import metric_column, rows
 from harness.sweep.spec import Axis, Spec
 
 HOLDS = "holds over the whole range"
-#: The share of the decode-only frame rate every run should reach (issue 11, item 6).
+#: The share of the decode-only frame rate every run should reach (``docs/sweep.md``, "Speed").
 SPEED_TARGET = 0.8
 
 
