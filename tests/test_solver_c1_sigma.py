@@ -66,6 +66,24 @@ def test_the_angle_law_sigma_grows_with_the_noise_of_the_angles():
     assert 5 < np.median(loud) / np.median(quiet) < 20
 
 
+def test_an_error_locked_to_the_turn_is_found_in_the_residuals_and_white_noise_gives_little():
+    """An angle law of 12 rev/s plus a once-a-turn term ``a sin(2 pi theta)``: fitted on the residuals of the
+    smooth law, its per-frame IAS is the term's own, differenced over the frame period; on white noise of
+    the same size the fitted term is about sqrt(2 / n) of it."""
+    t_obs = np.arange(300) / 30 + 0.004
+    frames = np.arange(300) / 30
+    smooth = 12.0 * t_obs + 0.2 * np.sin(2 * np.pi * 0.3 * t_obs)
+    a = 1e-3
+    locked = c1_sigma.turn_locked_ias_hz(t_obs, smooth, a * np.sin(2 * np.pi * smooth), frames, 30.0)
+    law = CubicSpline(t_obs, smooth)
+    want = a * (np.sin(2 * np.pi * law(frames + 1 / 60)) - np.sin(2 * np.pi * law(frames - 1 / 60))) * 30
+    assert np.sqrt(np.mean(want ** 2)) > 0.03               # 12 rev/s: the term is not smoothed away by a frame
+    np.testing.assert_allclose(locked[1:-1], want[1:-1], atol=2e-3 * np.abs(want).max())
+    noise = np.random.default_rng(3).standard_normal(300) * a / np.sqrt(2)
+    white = c1_sigma.turn_locked_ias_hz(t_obs, smooth, noise, frames, 30.0)
+    assert np.sqrt(np.mean(white ** 2)) < 0.25 * np.sqrt(np.mean(want ** 2))
+
+
 @pytest.fixture(scope="module")
 def shaken_runs(tmp_path_factory, tiny_contest):
     """Each C1 baseline run on the tiny contest's video (still) and on the tiny preset shaken by 1 and 3 px RMS

@@ -17,8 +17,9 @@ uncertainty. Each estimate rests on what the method measured:
   shorter quadratic would follow and so hide;
 * the **angle law** of a smoothed speed (``c1_frame_to_frame``): the residuals of the
   smoothing spline through the feature's angles, propagated through the spline and the
-  difference that make the IAS (:func:`propagated_sigma_hz`), and the smoothing's bias
-  (:func:`angle_law_sigma_hz`);
+  difference that make the IAS (:func:`propagated_sigma_hz`), the smoothing's bias, and what it
+  removes of an error locked to the rotor's angle (:func:`turn_locked_ias_hz`; all three in
+  :func:`angle_law_sigma_hz`);
 * the **f_sh regression** (:func:`f_sh_sigma_hz`): the standard error of the gain that
   matches the single-frame slopes to the frame-to-frame speed (found by the regression itself,
   :func:`solvers.lib.c1_speed.estimate_f_sh`), plus the estimator's own
@@ -52,6 +53,8 @@ SCATTER_SPAN = 15
 SMOOTHING_PROBE = 1.5
 #: Frames over which that difference's RMS is taken.
 SMOOTHING_SPAN = 31
+#: Harmonics of the rotation fitted to the angle law's residuals (:func:`turn_locked_ias_hz`): once a turn.
+TURN_HARMONICS = 1
 #: The f_sh estimator's systematic error, in columns over the frame's scan (a relative error of this over the
 #: image's width), added in quadrature to its standard error: on the synthetic tiny videos (128 columns: still,
 #: shaken by 1 px, rolled) f_sh comes out 0.10-0.17 % high where the regression's own standard error is
@@ -222,17 +225,62 @@ def confidence(a, ias_hz: np.ndarray, sigma_hz: np.ndarray, *, proportional_to_f
     return Confidence(sigma, f_sh_sigma, min(expected_e, 1e9), bool(reasons), tuple(reasons))
 
 
+def turn_locked_ias_hz(t_obs: np.ndarray, smooth: np.ndarray, residual: np.ndarray, t_frames: np.ndarray,
+                       f_fr_hz: float, harmonics: int = TURN_HARMONICS) -> np.ndarray:
+    """Per-frame IAS of the part of an angle law's residuals locked to the rotor's angle, rev/s.
+
+    A fan's speed ripples once a turn (an unbalance, the motor's poles) and a tracked feature's
+    reading errs by its position on the turn (perspective, lighting), both periodic in the angle
+    ``smooth`` itself. At 10-15 rev/s that is above a smoothing spline's cutoff, so the spline
+    removes it and its residuals hold it; being periodic in the angle, not white, it is missed by
+    a white-noise propagation of those residuals. Fitted here by least squares as
+    ``sum_k a_k cos(2 pi k theta) + b_k sin(2 pi k theta)`` (``k = 1 .. harmonics``) and differenced over
+    each frame period as the IAS is. Beyond the paper. On residuals of white noise alone the fit is
+    of order the noise / sqrt(n) and the term small.
+
+    Parameters
+    ----------
+    t_obs : ndarray
+        Observation times, s (increasing).
+    smooth : ndarray
+        The smoothed angle at ``t_obs``, rev.
+    residual : ndarray
+        The angles less ``smooth``, rev.
+    t_frames : ndarray
+        Frame times, s.
+    f_fr_hz : float
+        Frame rate.
+    harmonics : int
+        Harmonics of the rotation fitted.
+
+    Returns
+    -------
+    ndarray
+        The locked part's IAS at each frame, rev/s (signed).
+    """
+    k = np.arange(1, harmonics + 1)
+
+    def basis(theta: np.ndarray) -> np.ndarray:
+        phase = 2 * np.pi * np.multiply.outer(theta, k)
+        return np.concatenate([np.cos(phase), np.sin(phase)], axis=-1)
+
+    coef = np.linalg.lstsq(basis(smooth), residual, rcond=None)[0]
+    angle = natural_cubic_spline(t_obs, smooth)
+    return (basis(angle(t_frames + 0.5 / f_fr_hz)) - basis(angle(t_frames - 0.5 / f_fr_hz))) @ coef * f_fr_hz
+
+
 def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float,
                        cutoff_hz: float) -> np.ndarray:
     """Per-frame sigma of the IAS of a smoothing-spline angle law through ``(t_obs, theta)``, rev/s.
 
-    Two parts, in quadrature. The noise: the spline of half-power frequency ``cutoff_hz``
+    Three parts, in quadrature. The noise: the spline of half-power frequency ``cutoff_hz``
     (``lam = 1 / (h (2 pi f_c)^4)``, ``h`` the mean sample step: the parametrisation of
     :func:`solvers.c1_frame_to_frame.gcv_lambda`) is refitted, its residuals give the samples'
     noise and :func:`propagated_sigma_hz` carries it through :func:`angle_law_operator`. The
     smoothing's bias: what the IAS would change with :data:`SMOOTHING_PROBE` times the cutoff
     (a speed change the smoothing flattens shows there), as its running RMS over
-    :data:`SMOOTHING_SPAN` frames.
+    :data:`SMOOTHING_SPAN` frames. What the smoothing removes of an error locked to the rotor's
+    angle (:func:`turn_locked_ias_hz`), as its running RMS over the same span.
     """
     t_obs, theta = np.asarray(t_obs, dtype=float), np.asarray(theta, dtype=float)
     h = (t_obs[-1] - t_obs[0]) / (t_obs.size - 1)
@@ -244,11 +292,15 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
         spline = natural_cubic_spline(t_obs, smoothing_spline_values(t_obs, theta, lam))
         return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
 
+    def running_rms(x: np.ndarray) -> np.ndarray:
+        return np.sqrt(uniform_filter1d(x ** 2, size=min(SMOOTHING_SPAN, x.size), mode="nearest"))
+
     lam = lam_of(cutoff_hz)
-    residual = theta - smoothing_spline_values(t_obs, theta, lam)
+    smooth = smoothing_spline_values(t_obs, theta, lam)
+    residual = theta - smooth
     trace = float(smoothing_spline_trace(t_obs, [lam])[0])
     noise = propagated_sigma_hz(angle_law_operator(t_obs, lam, t_frames, f_fr_hz), residual,
                                 (t_obs.size - trace) / t_obs.size)
-    change = ias_of(lam) - ias_of(lam_of(SMOOTHING_PROBE * cutoff_hz))
-    bias = np.sqrt(uniform_filter1d(change ** 2, size=min(SMOOTHING_SPAN, change.size), mode="nearest"))
-    return np.maximum(np.hypot(noise, bias), SIGMA_FLOOR_HZ)
+    bias = running_rms(ias_of(lam) - ias_of(lam_of(SMOOTHING_PROBE * cutoff_hz)))
+    locked = running_rms(turn_locked_ias_hz(t_obs, smooth, residual, t_frames, f_fr_hz))
+    return np.maximum(np.sqrt(noise ** 2 + bias ** 2 + locked ** 2), SIGMA_FLOOR_HZ)
