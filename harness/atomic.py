@@ -14,6 +14,8 @@ import json
 import os
 import shutil
 import tempfile
+import threading
+import time
 from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any
@@ -286,3 +288,58 @@ def swap_in(new_dir: str | os.PathLike, final_dir: str | os.PathLike, keep: str 
     except BaseException:
         os.rename(keep, final_dir)
         raise
+
+
+@contextlib.contextmanager
+def exclusive(final_dir: str | os.PathLike, *, cancel: threading.Event | None = None,
+              poll_s: float = 0.05) -> Iterator[Path]:
+    """Hold the lock of ``final_dir``: processes (or threads) that write one folder take turns.
+
+    The lock is ``flock`` on a hidden sibling file, ``.<name>.lock``, which the holder removes when it
+    lets go. A waiter that finds the file it locked removed or replaced meanwhile locks the new one: never two
+    holders at once. A holder that dies lets go with its file descriptors (the kernel's doing), so a killed
+    process never leaves the folder locked, at most an empty lock file that the next holder reuses.
+
+    Parameters
+    ----------
+    final_dir : path-like
+        The folder (it need not exist; its parent is created).
+    cancel : threading.Event, optional
+        Set while waiting: raise KeyboardInterrupt instead of waiting on.
+    poll_s : float
+        How often a waiter tries again, in seconds.
+
+    Yields
+    ------
+    Path
+        The lock file.
+    """
+    import fcntl
+
+    final_dir = Path(final_dir)
+    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    lock = final_dir.parent / f".{final_dir.name}.lock"
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            while True:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:
+                    if cancel is not None and cancel.is_set():
+                        raise KeyboardInterrupt from None
+                    time.sleep(poll_s)
+            try:
+                same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:  # the last holder removed it after we opened it: lock the next one
+                same = False
+            if same:
+                try:
+                    yield lock
+                finally:
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(lock)
+                return
+        finally:
+            os.close(fd)

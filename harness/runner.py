@@ -447,6 +447,17 @@ def _install(stage: Path, final: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def _cached(final_dir: Path, key: str, allow_weak_limits: bool) -> RunRecord | None:
+    """The record in ``final_dir`` if it is of a run with cache key ``key`` that may be reused, else None."""
+    with contextlib.suppress(OSError, ValueError, TypeError):
+        old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
+        weak_refused = old.enforcement == WEAK and not allow_weak_limits
+        if old.cache_key == key and RunStatus(old.status).cached and not weak_refused:
+            old.cached, old.out_dir = True, str(final_dir)
+            return old
+    return None
+
+
 def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: Limits, *, rerun: bool = False,
             no_sandbox: bool = False, cancel: threading.Event | None = None, allow_weak_limits: bool = False,
             cgroups: CgroupHost | None = None, contest: ContestVideos | None = None) -> RunRecord:
@@ -460,8 +471,9 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     only (:data:`harness.cgroups.WEAK`), ``allow_weak_limits``. Without a cgroup
     for the run, it is refused (``sandbox_unavailable``) unless
     ``allow_weak_limits``; ``cgroups`` says where cgroups are made (default: this
-    machine's). Raises KeyboardInterrupt if ``cancel`` is set meanwhile, leaving
-    ``final_dir`` as it was.
+    machine's). Runs into one ``final_dir`` take turns (:func:`harness.atomic.exclusive`),
+    across threads and processes. Raises KeyboardInterrupt if ``cancel`` is set
+    meanwhile (waiting for the turn included), leaving ``final_dir`` as it was.
     """
     isolated = not no_sandbox
     video, final_dir = Path(video).resolve(), Path(final_dir).resolve()
@@ -471,20 +483,27 @@ def run_one(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: 
     base = dict(team=entry.name, kind=entry.kind, challenge=challenge, out_dir=str(final_dir), solver=entry.title,
                 method=entry.method, paper_section=entry.paper_section, limits=limits.as_dict(), cache_key=key,
                 started_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))
-    if not rerun:
-        with contextlib.suppress(OSError, ValueError, TypeError):
-            old = RunRecord.from_dict(json.loads((final_dir / "run.json").read_text()))
-            weak_refused = old.enforcement == WEAK and not allow_weak_limits
-            if old.cache_key == key and RunStatus(old.status).cached and not weak_refused:
-                old.cached, old.out_dir = True, str(final_dir)
-                return old
+    if not rerun and (old := _cached(final_dir, key, allow_weak_limits)) is not None:
+        return old
     if isolated:
         ok, why = sandbox.bwrap_status()
         if not ok:
             return RunRecord(**base, status=RunStatus.SANDBOX_UNAVAILABLE, reason=f"{why}; {sandbox.INSTALL_HINT}",
                              exit_code=None, wall_s=None, cpu_s=None, peak_mem_bytes=None, enforcement="none",
                              isolation="bwrap")
-    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    # Runs into one folder take turns (two sweep cells of one contest, two `harness run` at once): a run
+    # never removes the staging folder of one still going, and the second finds the first's record cached.
+    with atomic.exclusive(final_dir, cancel=cancel):
+        return _run_locked(entry, challenge, video, final_dir, limits, key, base, rerun=rerun, isolated=isolated,
+                           cancel=cancel, allow_weak_limits=allow_weak_limits, cgroups=cgroups, contest=contest)
+
+
+def _run_locked(entry: Entry, challenge: str, video: Path, final_dir: Path, limits: Limits, key: str, base: dict,
+                *, rerun: bool, isolated: bool, cancel: threading.Event | None, allow_weak_limits: bool,
+                cgroups: CgroupHost | None, contest: ContestVideos) -> RunRecord:
+    """:func:`run_one` once it holds the lock of ``final_dir``."""
+    if not rerun and (old := _cached(final_dir, key, allow_weak_limits)) is not None:
+        return old
     for stale in final_dir.parent.glob(f".{final_dir.name}.partial-*"):
         shutil.rmtree(stale, ignore_errors=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))

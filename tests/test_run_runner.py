@@ -168,6 +168,34 @@ def test_parallel_solver_with_multiprocessing_works(tmp_path):
 
 
 @needs_bwrap
+def test_two_runs_into_one_folder_at_once_take_turns(tmp_path):
+    # Two sweep cells of one contest run one entrant into one folder: neither may remove the other's staging
+    # folder while it runs; the second finds the first's record and reuses it.
+    contest = make_contest(tmp_path)
+    team = make_team(tmp_path, "slow", """
+        import time
+        def solve_c1(video, out_dir):
+            time.sleep(1.0)
+            (out_dir / "C1.csv").write_text("t,ias_hz\\n0,1\\n")
+        """)
+    (entry,), _ = runner.resolve_entries([str(team)])
+    final, records = tmp_path / "runs" / "c1", []
+
+    def run():
+        records.append(runner.run_one(entry, "c1", contest / "videos/C1_mute.mp4", final, Limits(wall_s=60)))
+
+    threads = [threading.Thread(target=run) for _ in range(2)]
+    for t in threads:
+        t.start()
+        time.sleep(0.3)  # the second starts while the first's solver sleeps
+    for t in threads:
+        t.join()
+    assert [(r.status, r.reason) for r in records] == [("ok", ""), ("ok", "")]
+    assert sorted(r.cached for r in records) == [False, True]
+    assert sorted(p.name for p in final.parent.iterdir()) == ["c1"]  # no lock, no staging folder left
+
+
+@needs_bwrap
 def test_cancelled_run_leaves_nothing(tmp_path):
     contest = make_contest(tmp_path)
     team = make_team(tmp_path, "slow", "import time\ndef solve_c1(video, out_dir):\n    time.sleep(30)\n")

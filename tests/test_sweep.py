@@ -232,7 +232,8 @@ def test_a_sweep_records_failed_cells_and_crashing_teams_and_resume_runs_nothing
     rows = read_csv(out / "sweep.csv")
     assert len(rows) == 2 * 3 + 2  # the failed cell's entrants are rows too
     by = {(r["noise_std_dn"] or r["c1.n_blades"], r["entrant"]): r for r in rows}
-    assert by[("2", "c1_best")]["status"] == "ok" and float(by[("2", "c1_best")]["e_vs_truth"]) < 0.02
+    assert by[("2", "c1_best")]["status"] == "ok", by[("2", "c1_best")]["reason"]
+    assert float(by[("2", "c1_best")]["e_vs_truth"]) < 0.02
     assert float(by[("2", "c1_best")]["e_vs_reference"]) < 0.05
     best = by[("2", "c1_best")]
     # Both decode rates: the decode-only entrant's sandboxed run pays the sandbox's and the interpreter's

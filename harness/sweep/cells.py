@@ -149,14 +149,15 @@ def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
 
     The folder is written under a hidden name and renamed into place when whole (:data:`COMPLETE` inside),
     so a worker killed meanwhile leaves no half contest that another would reuse. The video is encoded with
-    the thread count of the process' budget (:mod:`harness.io.threads`), which is part of the key.
+    the thread count of the process' budget (:mod:`harness.io.threads`), which is part of the key. Workers
+    that need one contest at once take turns (:func:`harness.atomic.exclusive`): the later ones reuse it.
 
     Returns
     -------
     (Path, bool)
         The folder, and whether it was made now (False: reused from the cache).
     """
-    from harness import api
+    from harness import api, atomic
     from harness.io import DEFAULT_X264_THREADS
     from harness.io.threads import encoder_threads
     from harness.synth import contest as synth
@@ -166,23 +167,25 @@ def ensure_contest(cell: Cell, cache_dir: Path) -> tuple[Path, bool]:
     folder = Path(cache_dir) / "contests" / key
     if (folder / COMPLETE).is_file():
         return folder, False
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.partial-", dir=folder.parent))
-    try:
-        synth.synthesize_params(stage, {cell.challenge: params}, preset=cell.preset, seed=cell.seed)
+    with atomic.exclusive(folder):  # cells of one contest at once on one cache: it is made once
+        if (folder / COMPLETE).is_file():
+            return folder, False
+        stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.partial-", dir=folder.parent))
         try:
-            api.compute_references(stage)
-        except Exception as exc:  # noqa: BLE001 -- the truth is still there to score against
-            (stage / "references_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
-        (stage / COMPLETE).write_text(json.dumps({"cell_id": cell.cell_id, "seed": cell.seed}) + "\n")
-        try:
-            os.rename(stage, folder)
-        except OSError:  # another task made it meanwhile: the same content
-            if not (folder / COMPLETE).is_file():
-                raise
-        return folder, True
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+            synth.synthesize_params(stage, {cell.challenge: params}, preset=cell.preset, seed=cell.seed)
+            try:
+                api.compute_references(stage)
+            except Exception as exc:  # noqa: BLE001 -- the truth is still there to score against
+                (stage / "references_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+            (stage / COMPLETE).write_text(json.dumps({"cell_id": cell.cell_id, "seed": cell.seed}) + "\n")
+            try:
+                os.rename(stage, folder)
+            except OSError:  # another host made it meanwhile (a lock need not reach across hosts): the same
+                if not (folder / COMPLETE).is_file():
+                    raise
+            return folder, True
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
 
 
 def inproc_decode_fps(video: Path, threads: int) -> tuple[float, int]:
