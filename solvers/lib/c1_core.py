@@ -18,7 +18,8 @@ Small pure functions:
 - :func:`unwrap_lattice` - unfolding the wagon wheel of a ``1/K``-periodic angle
   with a rough speed (Sec. 3.3.1);
 - :func:`smoothing_spline_values` - the cubic smoothing spline of an angle law (Reinsch);
-- :func:`running_nanmedian` - a centred running median that ignores NaNs.
+- :func:`running_nanmedian` - a centred running median that ignores NaNs;
+- :func:`running_median`, :func:`running_mean` - running filters with the ends held (SciPy's ``"nearest"``).
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ import math
 
 import cv2
 import numpy as np
-from scipy.linalg import cholesky_banded, solveh_banded
+
+from solvers.lib import banded
 
 TWO_PI = 2.0 * np.pi
 
@@ -554,6 +556,31 @@ def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: fl
     return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))
 
 
+def _nearest_windows(x: np.ndarray, width: int) -> np.ndarray:
+    """The ``(n, width)`` windows of a 1-D ``x``, the ends padded with the end values: window ``i`` starts at
+    ``i - width // 2`` (the layout of :mod:`scipy.ndimage`'s filters with ``mode="nearest"``, any width)."""
+    x = np.asarray(x, float)
+    return np.lib.stride_tricks.sliding_window_view(np.pad(x, (width // 2, width - 1 - width // 2), mode="edge"),
+                                                    width)
+
+
+def running_median(x: np.ndarray, width: int) -> np.ndarray:
+    """Running median of a 1-D ``x`` over ``width`` samples, the ends padded with the end values.
+
+    :func:`scipy.ndimage.median_filter` with ``size=width, mode="nearest"``, to the last bit: for an
+    even ``width`` the upper of the two middle values (rank ``width // 2``), not their mean.
+    """
+    return np.partition(_nearest_windows(x, width), width // 2, axis=1)[:, width // 2]
+
+
+def running_mean(x: np.ndarray, width: int) -> np.ndarray:
+    """Running mean of a 1-D ``x`` over ``width`` samples, the ends padded with the end values.
+
+    :func:`scipy.ndimage.uniform_filter1d` with ``size=width, mode="nearest"`` (to rounding).
+    """
+    return _nearest_windows(x, width).mean(axis=1)
+
+
 def running_nanmedian(x: np.ndarray, width: int, min_count: int = 1) -> np.ndarray:
     """Centred running median over ``width`` samples, NaNs ignored.
 
@@ -595,18 +622,17 @@ def smoothing_spline_values(t: np.ndarray, y: np.ndarray, lam: float) -> np.ndar
     Parameters
     ----------
     t : (n,) array, strictly increasing, n >= 3
-    y : (n,) array
+    y : (n,) or (n, k) array
+        One curve, or ``k`` on the same knots (the spline of each column: one factorisation for all).
     lam : float
         Smoothing (units of ``y^2 / (y/t^2)^2 / t``); 0 interpolates.
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
     a, b, c, (r0, r1), (q0, q1, _) = _reinsch_bands(t)
-    bands = np.zeros((3, t.size - 2))  # upper form: bands[2] the diagonal, bands[1] the first super-diagonal
-    bands[2] = r0 + lam * q0
-    bands[1, 1:] = r1 + lam * q1
-    bands[0, 2:] = lam * c[:-2] * a[2:]  # lam * q2, in the order this function always took
-    gamma = solveh_banded(bands, a * y[:-2] + b * y[1:-1] + c * y[2:])
-    q_gamma = np.zeros(t.size)
+    bands = (r0 + lam * q0, r1 + lam * q1, lam * c[:-2] * a[2:])  # lam * q2, in the order this function always took
+    a, b, c = (v.reshape(v.shape + (1,) * (y.ndim - 1)) for v in (a, b, c))  # y may be (n, k)
+    gamma = banded.solve(a * y[:-2] + b * y[1:-1] + c * y[2:], *bands)
+    q_gamma = np.zeros(y.shape)
     q_gamma[:-2] += a * gamma
     q_gamma[1:-1] += b * gamma
     q_gamma[2:] += c * gamma
@@ -636,19 +662,11 @@ def smoothing_spline_trace(t: np.ndarray, lams) -> np.ndarray:
     _, _, _, (r0, r1), (b0, b1, b2) = _reinsch_bands(t)
     m = t.size - 2
     k = lams.size
-    d = np.empty((m, k))
+    f = banded.ldl(r0[:, None] + lams * b0[:, None], r1[:, None] + lams * b1[:, None], lams * b2[:, None])
+    d = f.d
     l1 = np.zeros((m, k))  # L[j + 1, j]
     l2 = np.zeros((m, k))  # L[j + 2, j]
-    for i, lam in enumerate(lams):
-        bands = np.zeros((3, m))
-        bands[2] = r0 + lam * b0
-        bands[1, 1:] = r1 + lam * b1
-        bands[0, 2:] = lam * b2
-        u = cholesky_banded(bands)  # A = U^T U, U upper: u[2] diagonal, u[1, j + 1] = U[j, j + 1], u[0, j + 2] = U[j, j + 2]
-        diag = u[2]
-        d[:, i] = diag * diag
-        l1[:-1, i] = u[1, 1:] / diag[:-1]
-        l2[:-2, i] = u[0, 2:] / diag[:-2]
+    l1[:-1], l2[:-2] = f.l1, f.l2
     # band of S = A^-1 from the bottom: S = D^-1 L^-1 + (I - L^T) S
     s00 = np.zeros((m + 2, k))  # S[j, j]
     s01 = np.zeros((m + 2, k))  # S[j, j + 1]

@@ -34,10 +34,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.ndimage import median_filter, uniform_filter1d
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
-from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
+from solvers.lib.c1_core import running_mean, running_median, smoothing_spline_trace, smoothing_spline_values
 from solvers.lib.interp import natural_cubic_spline
 from solvers.lib.savgol import savgol_coeffs
 
@@ -142,7 +141,7 @@ def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int
     smooth = np.convolve(padded, c[::-1], mode="valid")
     gain = 1.0 - 2.0 * c[half] + float(np.sum(c * c))
     r = (ias_hz - smooth) / np.sqrt(gain)
-    sigma = 1.4826 * median_filter(np.abs(r), size=min(span, ias_hz.size), mode="nearest")
+    sigma = 1.4826 * running_median(np.abs(r), min(span, ias_hz.size))
     return np.maximum(sigma, SIGMA_FLOOR_HZ)
 
 
@@ -154,7 +153,7 @@ def angle_law_operator(t_obs: np.ndarray, lam: float, t_frames: np.ndarray, f_fr
     ``lam``); both steps are linear in the samples, so the map is the spline of each unit sample.
     """
     n = t_obs.size
-    knots = np.column_stack([smoothing_spline_values(t_obs, e, lam) for e in np.eye(n)])
+    knots = smoothing_spline_values(t_obs, np.eye(n), lam)  # column i: the spline of the unit sample i
     spline = natural_cubic_spline(t_obs, knots)
     half = 0.5 / f_fr_hz
     return (spline(t_frames + half) - spline(t_frames - half)) * f_fr_hz
@@ -169,7 +168,7 @@ def propagated_sigma_hz(operator: np.ndarray, residual: np.ndarray, dof_fraction
     ``1 / sqrt(dof_fraction)`` (``(n - tr H) / n``: a smoother's residual holds that share of
     the noise's variance); then ``sigma_j^2 = sum_k G_jk^2 s_k^2``.
     """
-    s = 1.4826 * median_filter(np.abs(residual), size=min(span, residual.size), mode="nearest")
+    s = 1.4826 * running_median(np.abs(residual), min(span, residual.size))
     s = s / np.sqrt(max(dof_fraction, 1e-3))
     return np.maximum(np.sqrt((operator ** 2) @ (s ** 2)), SIGMA_FLOOR_HZ)
 
@@ -293,7 +292,7 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
         return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
 
     def running_rms(x: np.ndarray) -> np.ndarray:
-        return np.sqrt(uniform_filter1d(x ** 2, size=min(SMOOTHING_SPAN, x.size), mode="nearest"))
+        return np.sqrt(running_mean(x ** 2, min(SMOOTHING_SPAN, x.size)))
 
     lam = lam_of(cutoff_hz)
     smooth = smoothing_spline_values(t_obs, theta, lam)

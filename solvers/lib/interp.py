@@ -1,4 +1,4 @@
-"""Natural cubic splines and PCHIP interpolation in NumPy (and one banded solve).
+"""Natural cubic splines and PCHIP interpolation in NumPy.
 
 The same curves as :class:`scipy.interpolate.CubicSpline` with ``bc_type="natural"`` and
 :class:`scipy.interpolate.PchipInterpolator` (to rounding), extrapolation included: each end
@@ -16,7 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solveh_banded
+
+from solvers.lib import banded
 
 
 @dataclass(frozen=True)
@@ -75,13 +76,8 @@ def natural_cubic_spline(t, y) -> PiecewiseCubic:
     hh = h.reshape(h.shape + (1,) * (y.ndim - 1))
     m = np.diff(y, axis=0) / hh
     second = np.zeros_like(y)
-    if t.size == 3:  # one unknown (LAPACK's tridiagonal solver wants at least two)
-        second[1] = 6 * (m[1] - m[0]) / (2 * (h[0] + h[1]))
-    elif t.size > 3:
-        bands = np.zeros((2, t.size - 2))
-        bands[1] = 2 * (h[:-1] + h[1:])
-        bands[0, 1:] = h[1:-1]
-        second[1:-1] = solveh_banded(bands, 6 * np.diff(m, axis=0))
+    if t.size >= 3:
+        second[1:-1] = banded.solve(6 * np.diff(m, axis=0), 2 * (h[:-1] + h[1:]), h[1:-1])
     slope = np.empty_like(y)
     slope[:-1] = m - hh * (2 * second[:-1] + second[1:]) / 6
     slope[-1] = m[-1] + hh[-1] * (second[-2] + 2 * second[-1]) / 6
