@@ -48,7 +48,6 @@ from harness.progress import silent
 from harness.recorded import NewContest, new_contest
 from harness.references import compute as _compute
 from harness.references.compute import ReferenceOptions, References
-from harness.references.outputs import write_outputs
 from harness.results import report_html
 from harness.runner import RunRecord
 from harness.ranking import Ranked, rank
@@ -157,6 +156,8 @@ def compute_references(contest: PathLike | Contest, *, out_dir: PathLike | None 
     """
     refs = _compute.of_contest(contest, options, audio_lag_ms=audio_lag_ms, fps=fps, candidates=candidates,
                                lag_search_ms=lag_search_ms, only=only, out_dir=out_dir)
+    from harness.references.outputs import write_outputs  # the methods' modules: SciPy's signal processing
+
     write_outputs(refs.out_dir, list(refs.results))
     return refs
 
@@ -197,6 +198,8 @@ def compute_reference(challenge: str, source: PathLike, *, audio_lag_ms: float |
     """
     refs = _compute.of_file(challenge, source, options, audio_lag_ms=audio_lag_ms, fps=fps, candidates=candidates,
                             lag_search_ms=lag_search_ms, out_dir=out_dir)
+    from harness.references.outputs import write_outputs  # the methods' modules: SciPy's signal processing
+
     write_outputs(refs.out_dir, list(refs.results))
     return refs
 

@@ -26,10 +26,12 @@ def test_import_harness_loads_no_numpy_until_an_api_name_is_used():
     code = ("import sys, harness\n"
             f"print(sorted(m for m in {HEAVY!r} if m in sys.modules), 'harness.api' in sys.modules)\n"
             "harness.score\n"
-            "print('harness.api' in sys.modules, 'numpy' in sys.modules)\n")
+            "print('harness.api' in sys.modules, 'numpy' in sys.modules)\n"
+            # the reference methods' SciPy (about a second of CPU) only for a command that computes references
+            "print(sorted(m for m in ('scipy.signal', 'scipy.stats', 'harness.references.outputs') if m in sys.modules))\n")
     p = _python(code)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.splitlines() == ["[] False", "True True"]
+    assert p.stdout.splitlines() == ["[] False", "True True", "[]"]
 
 
 @pytest.mark.parametrize("name", harness.API_FUNCTIONS)
