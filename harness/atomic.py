@@ -298,7 +298,9 @@ def exclusive(final_dir: str | os.PathLike, *, cancel: threading.Event | None = 
     The lock is ``flock`` on a hidden sibling file, ``.<name>.lock``, which the holder removes when it
     lets go. A waiter that finds the file it locked removed or replaced meanwhile locks the new one: never two
     holders at once. A holder that dies lets go with its file descriptors (the kernel's doing), so a killed
-    process never leaves the folder locked, at most an empty lock file that the next holder reuses.
+    process never leaves the folder locked, at most an empty lock file that the next holder reuses. On a file
+    system without ``flock`` the block runs unlocked, as it would without this lock. Not re-entrant: a thread
+    that holds the lock of a folder must not ask for it again.
 
     Parameters
     ----------
@@ -314,13 +316,14 @@ def exclusive(final_dir: str | os.PathLike, *, cancel: threading.Event | None = 
     Path
         The lock file.
     """
+    import errno
     import fcntl
 
     final_dir = Path(final_dir)
     final_dir.parent.mkdir(parents=True, exist_ok=True)
     lock = final_dir.parent / f".{final_dir.name}.lock"
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(lock, os.O_RDONLY | os.O_CREAT, 0o644)  # read-only: another user's lock file opens too
         try:
             while True:
                 try:
@@ -330,6 +333,13 @@ def exclusive(final_dir: str | os.PathLike, *, cancel: threading.Event | None = 
                     if cancel is not None and cancel.is_set():
                         raise KeyboardInterrupt from None
                     time.sleep(poll_s)
+                except OSError as exc:  # a file system without flock (some FUSE, CIFS, Lustre mounts)
+                    if exc.errno not in (errno.ENOLCK, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
+                        raise
+                    with contextlib.suppress(OSError):
+                        os.unlink(lock)
+                    yield lock  # no turns to take there: as without the lock
+                    return
             try:
                 same = os.stat(lock).st_ino == os.fstat(fd).st_ino
             except FileNotFoundError:  # the last holder removed it after we opened it: lock the next one

@@ -97,3 +97,16 @@ def test_exclusive_waits_for_a_holder_in_another_process_and_not_for_a_killed_on
     finally:
         holder.kill()
         holder.wait()
+
+
+def test_exclusive_runs_unlocked_on_a_file_system_without_flock(tmp_path, monkeypatch):
+    import errno
+    import fcntl
+
+    def refuse(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", refuse)
+    with atomic.exclusive(tmp_path / "c1"):
+        (tmp_path / "ran").write_text("yes")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ran"]  # ran, and no lock file left

@@ -91,3 +91,13 @@ def test_the_c1_baselines_start_without_scipy():
         code = f"import sys, solvers.{solver}; print(sorted({{m.split('.')[0] for m in sys.modules}} & {{'scipy'}}))"
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
         assert out.stdout.strip() == "[]", solver
+
+
+def test_a_right_hand_side_of_the_wrong_length_or_not_finite_is_refused():
+    d0, d1 = np.full(3, 4.0), np.ones(2)
+    for b, match in ((np.ones(2), "2 rows for a matrix of 3"), (np.ones(4), "4 rows"),
+                     (np.array([1.0, np.nan, 1.0]), "NaN"), (np.array([1.0, np.inf, 1.0]), "NaN or an infinity")):
+        with pytest.raises(ValueError, match=match):
+            banded.solve(b, d0, d1)
+    with pytest.raises(ValueError, match="not positive definite"):
+        banded.solve(np.ones(3), np.array([4.0, np.nan, 4.0]), d1)

@@ -62,7 +62,8 @@ def ldl(d0, d1, d2=None) -> BandLDL:
     Raises
     ------
     ValueError
-        When a pivot is not positive: the matrix is not positive definite (as ``cholesky_banded``).
+        When a pivot is not positive (the matrix is not positive definite, or holds a NaN), as
+        ``cholesky_banded``.
     """
     d0, d1 = np.asarray(d0, float), np.asarray(d1, float)
     m = d0.shape[0]
@@ -104,10 +105,19 @@ def solve_ldl(f: BandLDL, b) -> np.ndarray:
     f : BandLDL
         From :func:`ldl`.
     b : (m, ...) array
-        Right-hand side(s); its trailing axes broadcast with the factor's.
+        Right-hand side(s), finite; its trailing axes broadcast with the factor's.
+
+    Raises
+    ------
+    ValueError
+        When ``b`` has not ``m`` rows or holds a NaN or an infinity (as ``solveh_banded``).
     """
     b = np.asarray(b, float)
     m = b.shape[0]
+    if m != f.d.shape[0]:
+        raise ValueError(f"a right-hand side of {m} rows for a matrix of {f.d.shape[0]}")
+    if not np.all(np.isfinite(b)):
+        raise ValueError("the right-hand side holds a NaN or an infinity")
     trailing = np.broadcast_shapes(b.shape[1:], f.d.shape[1:])
     d, l1, l2, rhs = _rows(f.d), _rows(f.l1) + [0.0], _rows(f.l2) + [0.0, 0.0], _rows(b)
     z, z_1, z_2 = [], 0.0, 0.0  # z[j - 1], z[j - 2]

@@ -567,8 +567,9 @@ def _nearest_windows(x: np.ndarray, width: int) -> np.ndarray:
 def running_median(x: np.ndarray, width: int) -> np.ndarray:
     """Running median of a 1-D ``x`` over ``width`` samples, the ends padded with the end values.
 
-    :func:`scipy.ndimage.median_filter` with ``size=width, mode="nearest"``, to the last bit: for an
-    even ``width`` the upper of the two middle values (rank ``width // 2``), not their mean.
+    :func:`scipy.ndimage.median_filter` with ``size=width, mode="nearest"``, to the last bit on finite
+    values: for an even ``width`` the upper of the two middle values (rank ``width // 2``), not their mean.
+    A NaN makes each window that holds it NaN (:func:`running_nanmedian` ignores them).
     """
     return np.partition(_nearest_windows(x, width), width // 2, axis=1)[:, width // 2]
 
