@@ -504,6 +504,7 @@ def _run_locked(entry: Entry, challenge: str, video: Path, final_dir: Path, limi
     """:func:`run_one` once it holds the lock of ``final_dir``."""
     if not rerun and (old := _cached(final_dir, key, allow_weak_limits)) is not None:
         return old
+    base = {**base, "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}  # after the wait
     for stale in final_dir.parent.glob(f".{final_dir.name}.partial-*"):
         shutil.rmtree(stale, ignore_errors=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
