@@ -68,7 +68,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 from harness import atomic, io
 from harness.errors import HarnessError
@@ -204,7 +203,7 @@ def bands_from_images(mn: np.ndarray, mean: np.ndarray, path=None) -> list[Band]
     h, w = mn.shape
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
-    dark = uniform_filter1d(dark, 3, axis=0)  # a little vertical smoothing
+    dark = lib.moving_mean(dark, 3, axis=0, mode="reflect")  # a little vertical smoothing
     k = int(w * (1 - MIN_BEAM_FRACTION))
     score = np.partition(dark, k, axis=1)[:, k]  # the darkness a row reaches over a beam's length
     bands = []

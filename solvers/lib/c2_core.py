@@ -60,7 +60,7 @@ Method (paper Sec. 4.2, with what is added here)
        with ``r`` the envelope and ``psi' = 2 pi f_j`` the unfolded
        frequency (derivatives by Savitzky-Golay filters): ``omega0``,
        ``zeta`` and ``F`` are fitted by least squares over the frames around
-       the envelope peak.
+       the envelope peak (Levenberg-Marquardt with the exact Jacobian, :mod:`solvers.lib.optim`).
     9. Irregular frame times (beyond the paper): the interpolation, ``f_j`` and the resonance fit use the
        real ``t_j``, and the analytic signal is corrected for them once ``{S, N}`` is chosen
        (:meth:`View.corrected`).
@@ -73,12 +73,10 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
-from scipy import fft as sp_fft
-from scipy.ndimage import uniform_filter1d
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 from harness.io.threads import pool_size
+from solvers.lib.optim import levenberg_marquardt, minimize_bounded
 from solvers.lib.savgol import savgol_derivatives
 
 TWO_PI = 2.0 * np.pi
@@ -147,20 +145,38 @@ def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.abs(z), np.cumsum(phi, axis=1, out=phi)
 
 
+def moving_mean(y: np.ndarray, width: int, axis: int = -1, mode: str = "constant") -> np.ndarray:
+    """Mean over ``width`` samples along ``axis``, window ``i`` starting ``width // 2`` before ``i``.
+
+    The ends are padded with zeros (``mode="constant"``) or mirrored, the edge sample repeated
+    (``"reflect"``: ``d c b a | a b c d``): :func:`scipy.ndimage.uniform_filter1d` to rounding (sums in
+    float64; the result in ``y``'s floating dtype).
+    """
+    y = np.asarray(y)
+    moved = np.moveaxis(y, axis, -1)
+    padded = np.pad(moved, [(0, 0)] * (moved.ndim - 1) + [(width // 2, width - 1 - width // 2)],
+                    mode={"constant": "constant", "reflect": "symmetric"}[mode])
+    c = np.zeros(padded.shape[:-1] + (padded.shape[-1] + 1,))
+    np.cumsum(padded, axis=-1, dtype=np.float64, out=c[..., 1:])
+    out = (c[..., width:] - c[..., :-width]) / width
+    dtype = y.dtype if np.issubdtype(y.dtype, np.floating) else np.float64
+    return np.moveaxis(out.astype(dtype, copy=False), -1, axis)
+
+
 def _hilbert_rows(x: np.ndarray) -> np.ndarray:
     """``scipy.signal.hilbert(x, axis=1)`` from a real FFT (half the forward transform's work).
 
     Float32 ``x`` gives complex64 (twice as fast), anything else complex128.
     """
     n = x.shape[1]
-    X = sp_fft.rfft(x, axis=1)
+    X = np.fft.rfft(x, axis=1)
     h = np.full(X.shape[1], 2.0, dtype=X.real.dtype)
     h[0] = 1.0
     if n % 2 == 0:
         h[-1] = 1.0
     Z = np.zeros(x.shape, X.dtype)
     np.multiply(X, h, out=Z[:, :X.shape[1]])
-    return sp_fft.ifft(Z, axis=1, overwrite_x=True)
+    return np.fft.ifft(Z, axis=1)
 
 
 def delays_frames(x: np.ndarray, n_columns: int, direction: str, readout: float) -> np.ndarray:
@@ -453,7 +469,7 @@ def _local_phase_fit(w: np.ndarray, step: np.ndarray, beta: np.ndarray, n_win: i
     ct, st = np.cos(psi + beta), np.sin(psi + beta)
 
     def moving(y):
-        return uniform_filter1d(y, n_win, axis=-1, mode="constant")
+        return moving_mean(y, n_win, axis=-1, mode="constant")
 
     scc, sss, scs = moving(ct * ct), moving(st * st), moving(ct * st)
     # w ~ a cos Theta - b sin Theta: the normal equations [[scc, -scs], [-scs, sss]] (a, b) = (swc, -sws)
@@ -619,7 +635,7 @@ def refine_readout(views: list[View], direction: str, SN: dict[str, tuple[int, i
         return -sum(v.score(*SN[v.name], direction, c, rows[v.name], rigid) for v in views)
 
     lo, hi = max(bounds[0], c0 - step), min(bounds[1], c0 + step)
-    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 2e-5})
+    res = minimize_bounded(cost, lo, hi, xatol=2e-5)
     c, val = (float(res.x), -float(res.fun))
     base = -cost(c0)
     return (c, val) if val >= base else (c0, base)
@@ -844,17 +860,22 @@ def fit_resonance(envelope: np.ndarray, f_hz: np.ndarray, f_fr_hz: float, f_init
     m0 = r2[lo:hi] - r * w * w + 1j * (2 * r1 * w + r * w1[lo:hi])
     m1 = r1 + 1j * r * w
 
-    def residuals(p):
+    def residuals_and_jacobian(p):
         f0, zeta, F = p
         w0 = TWO_PI * f0
-        return np.abs(w0 * w0 * r + 2 * zeta * w0 * m1 + m0) / F - 1.0
+        z = w0 * w0 * r + 2 * zeta * w0 * m1 + m0
+        mag = np.abs(z)
+        unit = np.conj(z) / np.maximum(mag, 1e-300)  # d|z| = Re(conj(z) dz) / |z|
+        d_f0 = (unit * (TWO_PI * (2 * w0 * r + 2 * zeta * m1))).real / F
+        d_zeta = (unit * (2 * w0 * m1)).real / F
+        return mag / F - 1.0, np.column_stack([d_f0, d_zeta, -mag / (F * F)])
 
     w0 = TWO_PI * f_init_hz
     F0 = float(np.median(np.abs(w0 * w0 * r + 0.01 * w0 * m1 + m0)))
     if not F0 > 0:
         return Resonance(f_init_hz, float("nan"), False, (lo, hi))
     try:
-        sol = least_squares(residuals, [f_init_hz, 0.005, F0], x_scale=[0.1, 0.001, F0])
+        sol = levenberg_marquardt(residuals_and_jacobian, [f_init_hz, 0.005, F0], [0.1, 0.001, F0])
     except (ValueError, np.linalg.LinAlgError):
         return Resonance(f_init_hz, float("nan"), False, (lo, hi))
     f0, zeta, _ = (float(v) for v in sol.x)
