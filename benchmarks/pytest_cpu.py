@@ -1,7 +1,11 @@
 """CPU seconds of each test (a pytest plugin): the figure of the test suite's cost that a loaded machine changes least.
 
-    PYTHONPATH=benchmarks .venv/bin/python -m pytest -q -n 0 -p pytest_cpu [tests...]
+    .venv/bin/python benchmarks/pytest_cpu.py run [pytest options and tests...]   # pytest -q -n 0, this plugin
     python benchmarks/pytest_cpu.py [.pytest_cache/cpu_s.txt]      # per file, then the total
+
+``run`` hands this module to :func:`pytest.main` as a plugin object. Loading it with ``-p pytest_cpu`` would
+need ``PYTHONPATH=benchmarks``, which every subprocess inherits and where ``benchmarks/solvers.py`` hides
+the ``solvers`` package (a Dask worker of the sweep tests then cannot synthesise).
 
 Each test's CPU time (user + system of this process, its threads and the subprocesses it waited for: the
 harness commands, the sandboxed solvers), its fixtures included, and its wall time, are appended to
@@ -54,6 +58,10 @@ def per_file(lines: list[str]) -> collections.Counter[str]:
 
 
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["run"]:
+        here = Path(__file__).resolve().parent
+        sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != here]  # benchmarks/solvers.py: not `solvers`
+        return int(pytest.main(["-q", "-n", "0", *argv[1:]], plugins=[sys.modules[__name__]]))
     files = per_file(Path(argv[0] if argv else DEFAULT_OUT).read_text(encoding="utf-8").splitlines())
     for name, cpu in files.most_common():
         print(f"{cpu:8.1f}  {name}")

@@ -365,7 +365,7 @@ def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache)
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
-    assert "1 cells: 1 run now (0 failed)" in done.stdout
+    assert "1 cells: 1 run now (0 failed)" in done.stdout, [json.loads(v)["reason"] for v in cell_files(out).values()]
     meta = json.loads((out / "sweep.json").read_text())
     assert [w["host"] for w in meta["workers"]] == ["127.0.0.1"]
     rows = read_csv(out / "sweep.csv")
