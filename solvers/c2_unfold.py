@@ -76,6 +76,7 @@ from harness.solver_api import ContestVideos, standalone_main
 from solvers.lib import c2_core as lib
 from solvers.lib.c1_pipeline import Camera, camera as c1_camera
 from solvers.lib.c2_sigma import mode_sigma_hz
+from solvers.lib.filters import moving_mean
 
 NAME = "c2_unfold"
 METHOD = ("beam and shadow positions per column, Hilbert phase unfolded by the rolling shutter: {S, N}, "
@@ -203,7 +204,7 @@ def bands_from_images(mn: np.ndarray, mean: np.ndarray, path=None) -> list[Band]
     h, w = mn.shape
     bg_col = np.percentile(mean, 70, axis=0)  # background per column: the image is mostly bright background
     dark = np.clip(bg_col[None, :] - mn, 0, None)
-    dark = lib.moving_mean(dark, 3, axis=0, mode="reflect")  # a little vertical smoothing
+    dark = moving_mean(dark, 3, axis=0, mode="reflect")  # a little vertical smoothing
     k = int(w * (1 - MIN_BEAM_FRACTION))
     score = np.partition(dark, k, axis=1)[:, k]  # the darkness a row reaches over a beam's length
     bands = []

@@ -1,4 +1,4 @@
-"""solvers.lib.banded and the running filters of solvers.lib.c1_core against the SciPy calls they stand in for."""
+"""solvers.lib.banded and solvers.lib.filters against the SciPy calls they stand in for in the C1 baselines."""
 
 import subprocess
 import sys
@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from solvers.lib import banded
-from solvers.lib.c1_core import running_mean, running_median
+from solvers.lib.filters import moving_mean, running_median
 
 
 def _spd_bands(rng: np.random.Generator, m: int, penta: bool, k: int | None = None):
@@ -80,7 +80,7 @@ def test_running_filters_match_scipy_ndimage_nearest(values, width):
     width = min(width, x.size)
     np.testing.assert_array_equal(running_median(x, width), scipy.ndimage.median_filter(x, size=width,
                                                                                         mode="nearest"))
-    np.testing.assert_allclose(running_mean(x, width), scipy.ndimage.uniform_filter1d(x, width, mode="nearest"),
+    np.testing.assert_allclose(moving_mean(x, width, mode="nearest"), scipy.ndimage.uniform_filter1d(x, width, mode="nearest"),
                                rtol=1e-12, atol=1e-9)
 
 

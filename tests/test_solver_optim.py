@@ -1,4 +1,4 @@
-"""solvers.lib.optim and c2_core.moving_mean against the SciPy calls they stand in for in the C2 baseline."""
+"""solvers.lib.optim and solvers.lib.filters.moving_mean against the SciPy calls they stand in for in the C2 baseline."""
 
 import math
 import subprocess
@@ -11,7 +11,7 @@ import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solvers.lib.c2_core import moving_mean
+from solvers.lib.filters import moving_mean
 from solvers.lib.optim import levenberg_marquardt, minimize_bounded
 
 

@@ -18,8 +18,7 @@ Small pure functions:
 - :func:`unwrap_lattice` - unfolding the wagon wheel of a ``1/K``-periodic angle
   with a rough speed (Sec. 3.3.1);
 - :func:`smoothing_spline_values` - the cubic smoothing spline of an angle law (Reinsch);
-- :func:`running_nanmedian` - a centred running median that ignores NaNs;
-- :func:`running_median`, :func:`running_mean` - running filters with the ends held (SciPy's ``"nearest"``).
+- :func:`running_nanmedian` - a centred running median that ignores NaNs.
 """
 
 from __future__ import annotations
@@ -554,32 +553,6 @@ def rectify_angles(theta_rev: np.ndarray, eps: float, tilt_rev: float) -> np.nda
 def ellipse_radius_term(phi: np.ndarray, eps: float, tilt_rev: float, radius: float) -> np.ndarray:
     """Second-harmonic radius term ``eps R / 2 cos(2 (phi - tilt))`` of the ellipse."""
     return 0.5 * eps * radius * np.cos(2 * TWO_PI * (np.asarray(phi) - tilt_rev))
-
-
-def _nearest_windows(x: np.ndarray, width: int) -> np.ndarray:
-    """The ``(n, width)`` windows of a 1-D ``x``, the ends padded with the end values: window ``i`` starts at
-    ``i - width // 2`` (the layout of :mod:`scipy.ndimage`'s filters with ``mode="nearest"``, any width)."""
-    x = np.asarray(x, float)
-    return np.lib.stride_tricks.sliding_window_view(np.pad(x, (width // 2, width - 1 - width // 2), mode="edge"),
-                                                    width)
-
-
-def running_median(x: np.ndarray, width: int) -> np.ndarray:
-    """Running median of a 1-D ``x`` over ``width`` samples, the ends padded with the end values.
-
-    :func:`scipy.ndimage.median_filter` with ``size=width, mode="nearest"``, to the last bit on finite
-    values: for an even ``width`` the upper of the two middle values (rank ``width // 2``), not their mean.
-    A NaN makes each window that holds it NaN (:func:`running_nanmedian` ignores them).
-    """
-    return np.partition(_nearest_windows(x, width), width // 2, axis=1)[:, width // 2]
-
-
-def running_mean(x: np.ndarray, width: int) -> np.ndarray:
-    """Running mean of a 1-D ``x`` over ``width`` samples, the ends padded with the end values.
-
-    :func:`scipy.ndimage.uniform_filter1d` with ``size=width, mode="nearest"`` (to rounding).
-    """
-    return _nearest_windows(x, width).mean(axis=1)
 
 
 def running_nanmedian(x: np.ndarray, width: int, min_count: int = 1) -> np.ndarray:

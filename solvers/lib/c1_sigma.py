@@ -36,7 +36,8 @@ import dataclasses
 import numpy as np
 
 from harness.challenges.c1 import E_FLAG_LIMIT  # Table 2's first band: the IAS not to be trusted
-from solvers.lib.c1_core import running_mean, running_median, smoothing_spline_trace, smoothing_spline_values
+from solvers.lib.c1_core import smoothing_spline_trace, smoothing_spline_values
+from solvers.lib.filters import moving_mean, running_median
 from solvers.lib.interp import natural_cubic_spline
 from solvers.lib.savgol import savgol_coeffs
 
@@ -292,7 +293,7 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
         return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
 
     def running_rms(x: np.ndarray) -> np.ndarray:
-        return np.sqrt(running_mean(x ** 2, min(SMOOTHING_SPAN, x.size)))
+        return np.sqrt(moving_mean(x ** 2, min(SMOOTHING_SPAN, x.size), mode="nearest"))
 
     lam = lam_of(cutoff_hz)
     smooth = smoothing_spline_values(t_obs, theta, lam)

@@ -76,6 +76,7 @@ import numpy as np
 
 from harness.conventions import SCAN_DIRECTIONS, scan_index_of
 from harness.io.threads import pool_size
+from solvers.lib.filters import moving_mean
 from solvers.lib.optim import levenberg_marquardt, minimize_bounded
 from solvers.lib.savgol import savgol_derivatives
 
@@ -143,24 +144,6 @@ def analytic(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     phi[:, 0] = np.angle(z[:, 0])
     phi[:, 1:] = np.angle(z[:, 1:] * np.conj(z[:, :-1]))
     return np.abs(z), np.cumsum(phi, axis=1, out=phi)
-
-
-def moving_mean(y: np.ndarray, width: int, axis: int = -1, mode: str = "constant") -> np.ndarray:
-    """Mean over ``width`` samples along ``axis``, window ``i`` starting ``width // 2`` before ``i``.
-
-    The ends are padded with zeros (``mode="constant"``) or mirrored, the edge sample repeated
-    (``"reflect"``: ``d c b a | a b c d``): :func:`scipy.ndimage.uniform_filter1d` to rounding (sums in
-    float64; the result in ``y``'s floating dtype).
-    """
-    y = np.asarray(y)
-    moved = np.moveaxis(y, axis, -1)
-    padded = np.pad(moved, [(0, 0)] * (moved.ndim - 1) + [(width // 2, width - 1 - width // 2)],
-                    mode={"constant": "constant", "reflect": "symmetric"}[mode])
-    c = np.zeros(padded.shape[:-1] + (padded.shape[-1] + 1,))
-    np.cumsum(padded, axis=-1, dtype=np.float64, out=c[..., 1:])
-    out = (c[..., width:] - c[..., :-width]) / width
-    dtype = y.dtype if np.issubdtype(y.dtype, np.floating) else np.float64
-    return np.moveaxis(out.astype(dtype, copy=False), -1, axis)
 
 
 def _hilbert_rows(x: np.ndarray) -> np.ndarray:
