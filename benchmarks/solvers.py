@@ -6,6 +6,7 @@ Usage::
     python benchmarks/solvers.py --scale 0.5 --scale 1    # both scales the solver issue asks for
     python benchmarks/solvers.py --challenge c2 --scale 1 --duration-s 20 --repeat 3
     python benchmarks/solvers.py --preset all --duration-s 10   # every synthetic preset, each at its own scale
+    python benchmarks/solvers.py --contest DIR            # the videos of a contest folder (E if it has a truth)
 
 The single entry point of the solver benchmarks: for each scale it runs
 ``benchmarks/solvers_c1.py`` (``c1_frame_to_frame``, ``c1_recursive``, ``c1_single_frame``,
@@ -19,7 +20,9 @@ fresh child process, and prints both frame rates, their ratio (solver /
 decode, target >= 0.70), the CPU ratio, the peak RSS and the errors against
 the truth. The synthetic videos are generated once per scale into
 ``--work`` and reused. To benchmark a given video, call the per-challenge
-scripts with ``--video`` (and ``--truth-dir``).
+scripts with ``--video`` (and ``--truth-dir``), or name a contest folder with
+``--contest``: its mute videos (``contest.toml``'s ``mute_video``) and, when it
+has one, its truth folder, instead of the synthetic videos.
 """
 
 from __future__ import annotations
@@ -46,7 +49,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs of each process (the best wall time counts)")
     ap.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "harness-bench-solvers",
                     help="folder of the synthetic videos (kept and reused)")
+    ap.add_argument("--contest", type=Path, help="benchmark the videos of this contest folder instead")
     args = ap.parse_args(argv)
+    if args.contest is not None:
+        if args.preset or args.scale or args.duration_s is not None:
+            ap.error("--contest takes its videos as they are: no --preset, --scale or --duration-s with it")
+        run_contest(args)
+        return 0
     presets = args.preset or ["survishno2019"]
     if "all" in presets:
         sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -73,6 +82,22 @@ def run(args: argparse.Namespace, preset: str, scale: float | None) -> None:
     if args.challenge in ("c2", "both"):
         print(f"== C2, {preset}, {shown}", flush=True)
         solvers_c2.main(common + ["--work", str(args.work / "c2")])
+
+
+def run_contest(args: argparse.Namespace) -> None:
+    """Both tables (or one, ``--challenge``) on the mute videos of the contest folder ``args.contest``."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from harness.contest import load_contest
+
+    contest = load_contest(args.contest)
+    for name, script in (("c1", solvers_c1), ("c2", solvers_c2)):
+        if args.challenge not in (name, "both"):
+            continue
+        argv = ["--video", str(contest.challenge(name).mute_video), "--repeat", str(args.repeat)]
+        if contest.truth_dir is not None:
+            argv += ["--truth-dir", str(contest.truth_dir)]
+        print(f"== {name.upper()}, contest {args.contest}", flush=True)
+        script.main(argv)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """The benchmarks run end to end and print what their issues ask for.
 
 Figures themselves are measured on an idle machine and kept in docs/benchmarks.md (no test asserts a time:
-it would depend on the machine's load); this only guards the scripts against rot. The solver benchmark, on a
-small synthetic contest: both rates, their ratio and the peak memory for every baseline solver, and errors
+it would depend on the machine's load); this only guards the scripts against rot. The solver benchmark, on the
+tiny contest's folder (``--contest``): both rates, their ratio and the peak memory for every baseline solver, and errors
 against the truth. The sandbox benchmark: the overhead of each of its commands.
 """
 
@@ -19,10 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.slow
-def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers.py"), "--preset", "tiny",
-                           "--scale", "0.5", "--duration-s", "4", "--work", str(tmp_path)], capture_output=True, text=True,
-                          timeout=300, cwd=ROOT)
+def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tiny_contest):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers.py"), "--contest", str(tiny_contest)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     number = r"\d+\.\d+"
@@ -40,6 +39,18 @@ def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tmp_path):
         assert err and abs(float(err[1])) < 0.2, out
     assert re.search(rf"^f_sh\s+{number} Hz \(true {number}\), error [+-]{number} %", out, re.M)
     assert re.search(r"peak RSS \d+ MB\)\n", out)
+
+
+@pytest.mark.slow
+def test_solver_benchmark_synthesises_its_video_when_given_no_contest(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers_c1.py"), "--preset", "tiny",
+                           "--duration-s", "2", "--solver", "c1_best", "--work", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert list(tmp_path.rglob("*.mp4")), sorted(tmp_path.rglob("*"))  # the video it made, kept in --work
+    number = r"\d+\.\d+"
+    row = re.search(rf"^c1_best(\s+{number}){{7}}\s+(\S+)\s+f_sh=", proc.stdout, re.M)
+    assert row and float(row[2]) < 2.0, proc.stdout                 # E in %, against the synthesised truth
 
 
 @pytest.mark.slow
