@@ -35,6 +35,7 @@ Rows grow downward: a positive deflection moves the beam down the image.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -495,13 +496,18 @@ class C2Model:
 
     def tip_deflection_px(self, view: str, t_s) -> tuple[np.ndarray, np.ndarray]:
         """Modal deflection of a view at the tip, ``(d, d')`` in px and px/s (no base motion)."""
+        responses = {mode: self.modes[mode](t_s) for mode in self._mix[view][1]}
+        return (self.mix_px(view, {m: r[0] for m, r in responses.items()}),
+                self.mix_px(view, {m: r[1] for m, r in responses.items()}))
+
+    def mix_px(self, view: str, responses: dict[str, np.ndarray]) -> np.ndarray:
+        """A view's tip deflection from the modes' normalised responses ``{mode: q_hat}`` (arrays of one shape;
+        ``q_hat'`` gives the deflection's rate): the amplifier's gain times each mode's share in the view."""
         gain, shares = self._mix[view]
-        d = dd = 0.0
+        d = 0.0
         for mode, share in shares.items():
-            q, dq = self.modes[mode](t_s)
-            d = d + gain * share * q
-            dd = dd + gain * share * dq
-        return d, dd
+            d = d + gain * share * responses[mode]
+        return d
 
     def base_px(self, t_s) -> np.ndarray:
         """Rigid displacement of the shaker's table (px, rows): opposite to its acceleration, in phase with the force."""
@@ -675,13 +681,21 @@ class _Renderer:
         cur = canvas[rows[ok], cc[ok]]
         canvas[rows[ok], cc[ok]] = 1.0 - (1.0 - cur) * (1.0 - cov[ok])
 
-    def _beam_cover(self, canvas: np.ndarray, view: str, t_cols: np.ndarray) -> None:
+    def _motion(self, t_cols: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+        """The scene's motion in a frame, at every column at once (each view and block takes its columns):
+        each mode's ``q_hat`` at the exposure's subsample times ``(k, width)``, the table's displacement
+        there, and at the columns' own times ``(width,)``."""
+        t = t_cols[None, :] + self.sub_s[:, None]
+        return ({mode: self.model.modes[mode](t)[0] for mode in VIEWS}, self.model.base_px(t),
+                self.model.base_px(t_cols))
+
+    def _beam_cover(self, canvas: np.ndarray, view: str, motion) -> None:
         v = self.views[view]
         g = v["geom"]
         cols = v["cols"]
-        t = t_cols[cols][None, :] + self.sub_s[:, None]  # (k, n)
-        d, _ = self.model.tip_deflection_px(view, t)
-        base = self.model.base_px(t)
+        q, base_sub, _ = motion
+        d = self.model.mix_px(view, {mode: r[:, cols] for mode, r in q.items()})  # (k, n)
+        base = base_sub[:, cols]
         if g["angle_deg"] != 0:
             self._turned_beam_cover(canvas, view, d, base)
             return
@@ -713,13 +727,13 @@ class _Renderer:
         cov = (v["edge"].bar(rows[None, :, :], top[:, None, :], bottom[:, None, :]) * cov_x[:, None, :]).mean(axis=0)
         self._add_window(canvas, cols, r0, cov)
 
-    def _block_cover(self, canvas: np.ndarray, view: str, t_cols: np.ndarray) -> None:
+    def _block_cover(self, canvas: np.ndarray, view: str, motion) -> None:
         b = self.blocks[view]
         g = b["geom"]
         cols = b["cols"]
         if len(cols) == 0:
             return
-        centre = g["row_px"] + self.model.base_px(t_cols[cols])
+        centre = g["row_px"] + motion[2][cols]
         half = 0.5 * self.p.shaker_height_px
         r0 = np.floor(centre - half - 4 * g["blur_px"]).astype(np.int64) - 1
         rows = (r0[None, :] + np.arange(b["n_win"])[:, None]).astype(float)
@@ -731,29 +745,46 @@ class _Renderer:
         p = self.p
         b0, b1 = self.band
         t_cols = self.model.column_times_s(j)
+        motion = self._motion(t_cols)
         shadow = np.zeros((b1 - b0, p.width_px), dtype=np.float32)
-        self._beam_cover(shadow, "shadow", t_cols)
-        self._block_cover(shadow, "shadow", t_cols)
+        self._beam_cover(shadow, "shadow", motion)
+        self._block_cover(shadow, "shadow", motion)
         block = np.zeros_like(shadow)
-        self._block_cover(block, "direct", t_cols)
+        self._block_cover(block, "direct", motion)
         rod = np.zeros_like(shadow)
-        self._beam_cover(rod, "direct", t_cols)
-        lin = self.bg_lin[b0:b1] * (1.0 - p.shadow_contrast * shadow)[..., None]
-        lin = lin * (1.0 - block)[..., None] + block[..., None] * np.asarray(p.shaker_rgb, dtype=np.float32)
-        lin = lin * (1.0 - rod)[..., None] + rod[..., None] * np.asarray(p.beam_rgb, dtype=np.float32)
+        self._beam_cover(rod, "direct", motion)
+        noise = sensor_noise(rng, (p.height_px, p.width_px), p.noise_std_dn) if p.noise_std_dn > 0 else None
         if p.flicker_depth > 0 and p.flicker_hz > 0:  # each column lit as the lamp is at its exposure
             gain = flicker_gain(t_cols, p.flicker_hz, p.flicker_depth, p.flicker_phase_rev, p.exposure_s)
             gain = gain.astype(np.float32)[None, :, None]
-            lin = lin * gain
             out = np.minimum(self.bg_dn * np.power(gain, np.float32(1.0 / p.gamma)), np.float32(255.0))
+            out[b0:b1] = self._encode(self._composite(self.bg_lin[b0:b1], shadow, block, rod) * gain)
+            if noise is not None:
+                out += noise[..., None]
         else:
-            out = self.bg_dn.copy()
-        out[b0:b1] = self._encode(lin)
-        if p.noise_std_dn > 0:
-            out += sensor_noise(rng, out.shape[:2], p.noise_std_dn)[..., None]
+            # Where nothing covers the background its display value is bg_dn itself (each factor is exactly 1
+            # and each added term exactly 0), so only the covered pixels are composited and encoded, and the
+            # noise is added to the background in the same pass that copies it.
+            touched = np.flatnonzero((shadow != 0) | (block != 0) | (rod != 0))
+            values = self._encode(self._composite(self.bg_lin[b0:b1].reshape(-1, 3)[touched], shadow.ravel()[touched],
+                                                  block.ravel()[touched], rod.ravel()[touched]))
+            if noise is None:
+                out = self.bg_dn.copy()
+            else:
+                out = self.bg_dn + noise[..., None]
+                values += noise[b0:b1].reshape(-1)[touched][:, None]
+            out[b0:b1].reshape(-1, 3)[touched] = values
         np.clip(out, 0.0, 255.0, out=out)
         out += 0.5
         return out.astype(np.uint8)
+
+    def _composite(self, bg_lin: np.ndarray, shadow: np.ndarray, block: np.ndarray, rod: np.ndarray) -> np.ndarray:
+        """Linear light of pixels: the background ``bg_lin`` (..., 3) darkened by the shadow, then the shaker block
+        and the rod laid over it by their coverages (each of the pixels' shape ``bg_lin.shape[:-1]``)."""
+        p = self.p
+        lin = bg_lin * (1.0 - p.shadow_contrast * shadow)[..., None]
+        lin = lin * (1.0 - block)[..., None] + block[..., None] * np.asarray(p.shaker_rgb, dtype=np.float32)
+        return lin * (1.0 - rod)[..., None] + rod[..., None] * np.asarray(p.beam_rgb, dtype=np.float32)
 
 
 def sensor_noise(rng: np.random.Generator, shape: tuple[int, int], std_dn: float) -> np.ndarray:
@@ -768,8 +799,15 @@ def sensor_noise(rng: np.random.Generator, shape: tuple[int, int], std_dn: float
     acc = b[0].astype(np.int16)
     for k in range(1, 4):
         acc += b[k]
+    return _irwin_hall_values(float(std_dn))[acc].reshape(shape)
+
+
+@functools.lru_cache(maxsize=8)
+def _irwin_hall_values(std_dn: float) -> np.ndarray:
+    """The noise value of each sum of four bytes (0..1020) for :func:`sensor_noise`, float32: one look-up a
+    pixel instead of a conversion, a subtraction and a product over the whole frame."""
     scale = std_dn / math.sqrt(4 * (256.0**2 - 1) / 12.0)
-    return ((acc.astype(np.float32) - 4 * 127.5) * np.float32(scale)).reshape(shape)
+    return (np.arange(4 * 255 + 1, dtype=np.int16).astype(np.float32) - 4 * 127.5) * np.float32(scale)
 
 
 def frame_rng(seed: int, j: int) -> np.random.Generator:
