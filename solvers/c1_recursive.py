@@ -33,17 +33,11 @@ from solvers.lib.c1_speed import (circ_mean_per_frame, frame_groups, ias_from_an
                               start_up_seeds)
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
 from solvers.lib.c1_sigma import confidence, scatter_sigma_hz
+from solvers.lib.filters import median_few
 
 NAME = "c1_recursive"
 METHOD = "blade edges on one circle moved to mid-frame by eq. 1, wagon wheel unfolded by recursion from the still start"
 PAPER_SECTION = "3.3.1 (recursion) + 3.3.2"
-
-
-def _median_few(values: list[float]) -> float:
-    """``np.median`` of a few Python floats (same value, without numpy's per-call cost)."""
-    v = sorted(values)
-    n = len(v)
-    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def recursive_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
@@ -72,7 +66,7 @@ def recursive_ias(a: Analysis, *, unfold: bool = True) -> np.ndarray:
     seed = start_up_seeds(mark_increments(tr, geo, a.direction)) if unfold else np.full(n - 1, np.nan)
     for j, g in enumerate(groups):
         step = steps[j - 1] if j else T
-        speed = _median_few(speeds[-3:]) if (speeds and unfold) else 0.0
+        speed = median_few(speeds[-3:]) if (speeds and unfold) else 0.0
         if j and np.isfinite(seed[j - 1]):
             speed = float(seed[j - 1]) / step  # the singular mark, where tracked, seeds the recursion
         moved = tr.edge_theta[g] - speed * dt_e[g]  # eq. 1 with the predicted speed

@@ -32,6 +32,7 @@ from harness import io
 from harness.errors import HarnessError
 
 from solvers.lib import c1_motion
+from solvers.lib.filters import median_few
 from solvers.lib.c1_core import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
                              otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
@@ -446,7 +447,7 @@ def rim_least_rays(counts: list[int]) -> int:
     """
     if not counts:
         return 8
-    return max(8, int(RIM_LEAST_SHARE * float(np.median(counts[-RIM_COUNT_SPAN:]))))
+    return max(8, int(RIM_LEAST_SHARE * median_few(counts[-RIM_COUNT_SPAN:])))
 
 
 def _rim_search(img: np.ndarray, start: tuple[float, float], rays: tuple, least: int, steady: bool = False):

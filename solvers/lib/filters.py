@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["moving_mean", "running_median"]
+__all__ = ["median_few", "moving_mean", "running_median"]
 
 #: SciPy's boundary modes as :func:`numpy.pad`'s: ``nearest`` holds the end value (``a a | a b c``),
 #: ``reflect`` mirrors the edge sample in (``b a | a b c``), ``constant`` pads with zeros.
@@ -49,3 +49,18 @@ def running_median(x: np.ndarray, width: int, mode: str = "nearest") -> np.ndarr
     """
     windows = np.lib.stride_tricks.sliding_window_view(_padded(np.asarray(x, float), width, mode), width)
     return np.partition(windows, width // 2, axis=1)[:, width // 2]
+
+
+def median_few(values) -> float:
+    """The median of a few Python numbers: :func:`numpy.median`'s value, without its per-call cost.
+
+    For the per-frame loops (a handful to a few dozen values): ``np.median`` converts the list and
+    partitions it, which costs tens of microseconds and releases the GIL, so that under a decoding
+    thread each call may wait for it; a sort of a short list costs a microsecond. For an even count
+    the mean of the two middle values, as ``np.median``.
+    """
+    v = sorted(values)
+    n = len(v)
+    if n == 0:
+        raise ValueError("median of no values")
+    return float(v[n // 2]) if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
