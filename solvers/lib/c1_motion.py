@@ -387,11 +387,23 @@ class Strip:
 
 def profile_crossings(profile: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
     """Sub-pixel columns where a row profile crosses ``level``, and whether it rises there (left to right)."""
-    v = np.asarray(profile, float)
+    _, x, rising = frames_crossings(np.asarray(profile, float)[None], level)
+    return x, rising
+
+
+def frames_crossings(profiles: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`profile_crossings` of every row of ``profiles`` (n_frames, width) at once.
+
+    Returns
+    -------
+    frame, x, rising : ndarray
+        Row of each crossing, its sub-pixel column and its sign, by row then column.
+    """
+    v = np.asarray(profiles, float)
     above = v > level
-    k = np.flatnonzero(above[1:] != above[:-1])
-    frac = (level - v[k]) / (v[k + 1] - v[k])
-    return k + frac, above[k + 1]
+    f, k = np.nonzero(above[:, 1:] != above[:, :-1])
+    p0, p1 = v[f, k], v[f, k + 1]
+    return f, k + (level - p0) / (p1 - p0), above[f, k + 1]
 
 
 def background_strip(mean: np.ndarray, rows: slice) -> Strip | None:
@@ -454,20 +466,60 @@ def strip_edges(profile: np.ndarray, strip: Strip, predicted_x: np.ndarray, reac
 
     NaN where none lies within ``reach_px``.
     """
-    x, rising = profile_crossings(profile, strip.level)
+    return frames_strip_edges(np.asarray(profile, float)[None], strip, np.asarray(predicted_x, float)[None],
+                              reach_px)[0]
+
+
+def frames_strip_edges(profiles: np.ndarray, strip: Strip, predicted_x: np.ndarray, reach_px: float) -> np.ndarray:
+    """:func:`strip_edges` of every frame at once: ``profiles`` (n_frames, width), ``predicted_x`` (n_frames, n_edges).
+
+    One pass over all the frames' crossings instead of a dozen small array operations per frame
+    (which would sit on the per-frame path); each edge takes the crossing of its sign, in its own
+    frame, nearest its prediction (the left one on a tie), NaN beyond ``reach_px`` or where its frame
+    has no crossing of that sign.
+    """
     predicted_x = np.asarray(predicted_x, float)
-    out = np.full(strip.edge_x.size, np.nan)
+    n_frames = predicted_x.shape[0]
+    frame, x, rising = frames_crossings(profiles, strip.level)
+    out = np.full(predicted_x.shape, np.nan)
     for up in (True, False):
-        cand, sel = x[rising == up], np.flatnonzero(strip.rising == up)  # crossings in column order
-        if cand.size == 0 or sel.size == 0:
+        sel = np.flatnonzero(strip.rising == up)
+        cand = rising == up
+        if sel.size == 0 or not cand.any():
             continue
-        xp = predicted_x[sel]
-        right = np.clip(np.searchsorted(cand, xp), 0, cand.size - 1)
-        left = np.maximum(right - 1, 0)
-        # the nearer of the two neighbours, the left one on a tie (the first of equals)
-        near = np.where(np.abs(cand[left] - xp) <= np.abs(cand[right] - xp), cand[left], cand[right])
-        out[sel] = np.where(np.abs(near - xp) < reach_px, near, np.nan)
+        c_f, c_x = frame[cand], x[cand]  # by frame, then column
+        q_f = np.repeat(np.arange(n_frames), sel.size)
+        xp = predicted_x[:, sel].ravel()
+        right, first, has = _frame_neighbours(c_f, c_x, q_f, xp, n_frames)
+        left = np.maximum(right - 1, first)
+        near = np.where(np.abs(c_x[left] - xp) <= np.abs(c_x[right] - xp), c_x[left], c_x[right])
+        got = np.where(has & (np.abs(near - xp) < reach_px), near, np.nan)
+        out[:, sel] = got.reshape(n_frames, sel.size)
     return out
+
+
+def _frame_neighbours(c_f: np.ndarray, c_x: np.ndarray, q_f: np.ndarray, q_x: np.ndarray,
+                      n_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each query, the first candidate of its frame at or right of it (the frame's last if none), its
+    frame's first candidate, and whether its frame has any: ``np.searchsorted(cand, x)`` within each
+    frame, clipped as in one frame (indices kept valid where a frame has none).
+
+    ``c_f``, ``c_x``: the candidates' frames and columns, sorted by frame then column. The queries are
+    sorted among the candidates by (frame, column), each before the candidates equal to it (the
+    ``side="left"`` of ``np.searchsorted``); the candidates before a query are its index.
+    """
+    n_c = c_x.size
+    kind = np.concatenate([np.ones(n_c, np.int8), np.zeros(q_x.size, np.int8)])
+    order = np.lexsort((kind, np.concatenate([c_x, q_x]), np.concatenate([c_f, q_f])))
+    before = np.cumsum(order < n_c)
+    at = np.empty(q_x.size, np.intp)
+    is_q = order >= n_c
+    at[order[is_q] - n_c] = before[is_q]
+    start = np.searchsorted(c_f, np.arange(n_frames))
+    end = np.searchsorted(c_f, np.arange(n_frames), side="right")
+    lo, hi = np.minimum(start[q_f], n_c - 1), end[q_f]
+    has = hi > start[q_f]
+    return np.clip(at, lo, np.maximum(hi - 1, lo)), lo, has
 
 
 def roll_samples(top_x: np.ndarray, bottom_x: np.ndarray, top: Strip, bottom: Strip) -> np.ndarray:

@@ -667,7 +667,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     strips = geo.strips if stream is not None else None  # the background is outside the crop
     if strips is not None:
         reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
-    g_f, g_x, g_r = [], [], []
+    g_top, g_bottom = [], []
     for j, t_s, img, full in frames:
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
         # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
@@ -709,15 +709,10 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(th.size)
         e_p.append(th)
-        if strips is not None:  # the roll at the background's edges, predicted shifted as the rotor's centre
-            shift = x0 + ccx - geo.cx
+        if strips is not None:  # the background's profiles: their edges are found once all frames are read
             top, bottom = strips
-            xt = c1_motion.strip_edges(full[top.y0:top.y1].mean(axis=0), top, top.edge_x + shift, reach)
-            xb = c1_motion.strip_edges(full[bottom.y0:bottom.y1].mean(axis=0), bottom, bottom.edge_x + shift, reach)
-            both = np.isfinite(xt) & np.isfinite(xb)
-            g_f.append(np.full(int(both.sum()), j, np.int32))
-            g_x.append(0.5 * (xt[both] + xb[both]))
-            g_r.append(c1_motion.roll_samples(xt, xb, top, bottom)[both])
+            g_top.append(full[top.y0:top.y1].mean(axis=0))
+            g_bottom.append(full[bottom.y0:bottom.y1].mean(axis=0))
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
@@ -747,8 +742,35 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
                                      geo.ellipse_tilt_rev)[0]
     edge_frame = np.repeat(np.array(js, np.int32), np.array(e_f, int))
     ray_frame = np.repeat(np.array(js, np.int32), np.array(r_f, int))
+    roll = (None,) * 3
+    if g_top:
+        roll = background_roll(np.array(g_top), np.array(g_bottom), strips, centre[:, 0] - geo.cx,
+                               np.array(js, np.int32), reach)
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
                  np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
                  np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k),
-                 *((np.concatenate(g_f), np.concatenate(g_x), np.concatenate(g_r)) if g_f else (None,) * 3))
+                 *roll)
+
+
+def background_roll(top: np.ndarray, bottom: np.ndarray, strips: tuple, shift_px: np.ndarray, frames: np.ndarray,
+                    reach_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The camera's roll samples of every frame from the static background's strips (:mod:`solvers.lib.c1_motion`).
+
+    ``top``, ``bottom``: each frame's mean profile of the strips above and below the rotor (n_frames,
+    width); each strip's edges are looked for where the still frames had them, shifted as the rotor's
+    centre (``shift_px``, columns, per frame), and only the edges found in both strips count.
+
+    Returns
+    -------
+    roll_frame, roll_x, roll_rad : ndarray
+        The frame of each sample, its column (the mean of the two edges') and the roll there (rad), by
+        frame then edge.
+    """
+    s_top, s_bottom = strips
+    shift = np.asarray(shift_px, float)[:, None]
+    xt = c1_motion.frames_strip_edges(top, s_top, s_top.edge_x[None, :] + shift, reach_px)
+    xb = c1_motion.frames_strip_edges(bottom, s_bottom, s_bottom.edge_x[None, :] + shift, reach_px)
+    both = np.isfinite(xt) & np.isfinite(xb)
+    rows = np.broadcast_to(np.asarray(frames, np.int32)[:, None], both.shape)
+    return rows[both], 0.5 * (xt[both] + xb[both]), c1_motion.roll_samples(xt, xb, s_top, s_bottom)[both]
