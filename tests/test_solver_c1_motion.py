@@ -233,3 +233,18 @@ def test_a_strips_edges_are_the_nearest_crossings_of_their_sign_within_reach(see
             assert got[k] == cand[int(np.argmin(d))]
         else:
             assert np.isnan(got[k])
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_line_spreads_are_each_groups_rms_about_its_polyfit_line(seed):
+    rng = np.random.default_rng(seed)
+    group = np.sort(rng.integers(0, 30, 300))
+    y = rng.normal(0, 1e-3, group.size) + 1e-4 * group
+    want = []
+    for j in np.unique(group):
+        v = y[group == j]
+        if v.size >= 4:
+            k = np.arange(v.size)
+            want.append(np.std(v - np.polyval(np.polyfit(k, v, 1), k)))
+    np.testing.assert_allclose(c1_motion.line_spreads(group, y), want, rtol=1e-12, atol=1e-18)

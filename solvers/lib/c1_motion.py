@@ -596,13 +596,38 @@ def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool
     if roll_rad.size < 10:
         return False, 0.0, np.inf
     rms = float(np.std(roll_rad))
-    spreads = []
-    for j in np.unique(roll_frame):
-        r = roll_rad[roll_frame == j]
-        if r.size >= 4:
-            spreads.append(np.std(r - np.polyval(np.polyfit(np.arange(r.size), r, 1), np.arange(r.size))))
-    noise = float(np.median(spreads)) if spreads else np.inf
+    spreads = line_spreads(roll_frame, roll_rad)
+    noise = float(np.median(spreads)) if spreads.size else np.inf
     return bool(rms > ROLL_SIGNIFICANT_NOISE * noise and rms > ROLL_SIGNIFICANT_FLOOR_RAD), rms, noise
+
+
+def line_spreads(group: np.ndarray, y: np.ndarray, least: int = 4) -> np.ndarray:
+    """The rms about its least-squares line of each group's values against their order in it.
+
+    ``group`` (n,) sorted (a frame's samples together, in their order); groups of fewer than ``least``
+    values are left out. The line of each group in closed form (its values' place ``k = 0, 1, ...``
+    as abscissa), all groups at once, instead of a ``polyfit`` per group.
+
+    Returns
+    -------
+    ndarray
+        One spread per group kept, in the groups' order.
+    """
+    g = np.asarray(group)
+    y = np.asarray(y, float)
+    if y.size == 0:
+        return np.empty(0)
+    _, g = np.unique(g, return_inverse=True)
+    n = np.bincount(g).astype(float)
+    k = np.arange(g.size) - np.concatenate([[0], np.cumsum(n[:-1])]).astype(int)[g]
+    kc = k - ((n - 1) / 2)[g]
+    yc = y - (np.bincount(g, y) / n)[g]
+    sxx = np.bincount(g, kc * kc)
+    slope = np.bincount(g, kc * yc) / np.where(sxx > 0, sxx, 1.0)
+    res = yc - slope[g] * kc
+    res -= (np.bincount(g, res) / n)[g]
+    spread = np.sqrt(np.bincount(g, res * res) / n)
+    return spread[n >= least]
 
 
 def derolled_track(track) -> object:
