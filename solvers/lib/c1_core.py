@@ -120,11 +120,17 @@ def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *,
     n = n_samples_for(r_max, 128)
     th = np.arange(n) / n
     cos, sin = np.cos(TWO_PI * th), np.sin(TWO_PI * th)
+    # from the largest radius down, each vectorised over centres x angles: a centre's radius is the first
+    # all-bright circle met; below the best radius less a grid step no centre can join the best ones
     best = np.zeros(gx.size)
-    for r in radii:  # few radii, each vectorised over centres x angles
+    found = np.zeros(gx.size, bool)
+    for r in radii[::-1]:
+        if found.any() and r < best.max() - step_px:
+            break
         v = sample_bilinear(img, gx[:, None] + r * cos, gy[:, None] - r * sin)
-        ok = v.min(axis=1) > thr
-        best = np.where(ok, r, best)
+        new = (v.min(axis=1) > thr) & ~found
+        best[new] = r
+        found |= new
     top = best >= best.max() - step_px
     if best.max() <= r_min:
         return float(guess[0]), float(guess[1]), 0.0
