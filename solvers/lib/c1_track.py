@@ -412,8 +412,9 @@ class RimTracker:
         k = np.argmax(below[rows], axis=1)
         p1 = profiles[rows, k].astype(float)
         p0 = profiles[rows, k - 1].astype(float)  # k >= 1: the inner end is bright
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.clip((p0 - thr) / (p0 - p1), 0, 1)
+        # p0 >= thr > p1 (the first dark sample and the bright one before it): frac lies in [0, 1) and
+        # the division is by a positive number, without a clip or an error state to set
+        frac = (p0 - thr) / (p0 - p1)
         rad = self.r0 + (k - 1 + frac) * self.dr - self.ell[rows]
         fin = np.isfinite(rad)
         if not fin.all():
