@@ -21,7 +21,7 @@ from harness import atomic, io
 from harness.errors import HarnessError
 from harness.solver_api import standalone_main
 from solvers.lib import c1_motion
-from solvers.lib.c1_core import LatticeFits, LatticeTracker, rectify_angles
+from solvers.lib.c1_core import LatticeFits, rectify_angles
 from solvers.lib.c1_speed import estimate_direction, estimate_f_sh, lattice_fits
 from solvers.lib.c1_track import FrameStream, Geometry, Track, locate_rotor, track_video
 
@@ -49,9 +49,10 @@ def analyse(video: str | Path, *, n_rings: int, mark_all_frames: bool = True, qu
     video = Path(video)
     with FrameStream(video, stop=stop) as stream:  # one decoding for both passes, running on while the rotor is located
         geo = locate_rotor(video, n_rings=n_rings, stream=stream)
-        track = track_video(video, geo, mark_all_frames=mark_all_frames,
-                            fitter=LatticeTracker(geo.n_blades, geo.cx, quadratic), stream=stream)
+        track = track_video(video, geo, mark_all_frames=mark_all_frames, stream=stream)
     track, m_info = compensated(track, geo, quadratic)
+    if track.fits is None:  # the lattice fitted once, on the edges as the camera's motion leaves them
+        track = dataclasses.replace(track, fits=lattice_fits(track, geo, quadratic=quadratic))
     fits = track.fits
     with np.errstate(all="ignore"):
         direction, d_info = estimate_direction(track, fits)
@@ -81,7 +82,9 @@ def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, di
 
     The centre's offset is fitted per frame from the hub rim and the blade tips; when it stands out
     of its noise, every edge and the singular feature are taken about the centre at their own
-    column's time and each frame's lattice is fitted again. Otherwise the track is returned as it is.
+    column's time and each frame's lattice is fitted on the moved edges. Otherwise the track is returned
+    as it is (:func:`analyse` then fits it: its fits are made once, after this, since the shaken and
+    rolled videos' edges move here).
     """
     if track.ray_frame is None or geo.r_tip <= 0:
         return track, {"camera_motion": "not measured"}
