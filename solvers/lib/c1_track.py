@@ -21,6 +21,7 @@ decoder runs on (up to :data:`READ_AHEAD_BYTES` ahead) while pass 1 works.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from pathlib import Path
@@ -199,7 +200,12 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     HarnessError
         Too short, or no rotor (no contrast, no white disc, no periodic blades).
     """
-    path = Path(path)
+    with opencv_single_thread():
+        return _locate_rotor(Path(path), n_rings, ring_span, stream)
+
+
+def _locate_rotor(path: Path, n_rings: int, ring_span: tuple[float, float], stream: FrameStream | None) -> Geometry:
+    """The body of :func:`locate_rotor`."""
     info = io.probe(path)
     if info.n_frames < MIN_FRAMES:
         raise HarnessError(f"too short for C1: {info.n_frames} frames, at least {MIN_FRAMES} needed", path=path,
@@ -606,10 +612,22 @@ def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True
     ``stream`` (the :class:`FrameStream` given to :func:`locate_rotor`) supplies the full frames,
     which are measured on their crop without copying; without it the crop is decoded anew.
     """
-    cv_threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
-    try:
+    with opencv_single_thread():
         return _track(path, geo, mark_all_frames, fitter, stream)
+
+
+@contextlib.contextmanager
+def opencv_single_thread():
+    """Run the block with OpenCV's thread pool off (one thread), restored after.
+
+    The remaps and resizes of a C1 video's analysis are small: OpenCV's pool costs more than it gives,
+    and while a :class:`FrameStream` decodes, the decoder's threads have the other cores (a pool's
+    workers would only take CPU from them, about a quarter of :func:`locate_rotor`'s).
+    """
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
     finally:
         cv2.setNumThreads(cv_threads)
 
