@@ -508,17 +508,32 @@ class MarkTracker:
 
     def shift(self, patch: np.ndarray) -> tuple[float, float]:
         """Rotation (rev, in [-0.5, 0.5)) and quality of the rings ``patch`` (n_rings, n) against the reference."""
+        s, q = self.shifts(patch[None])
+        return float(s[0]), float(q[0])
+
+    def shifts(self, patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`shift` of many frames' rings ``patches`` (n_frames, n_rings, n) at once: rotations and qualities.
+
+        The transforms of all frames in one call each (the same values as frame by frame), the peak's
+        parabola vectorised over the frames.
+        """
         n = self.n
-        spec = np.fft.rfft(patch, axis=1)
+        spec = np.fft.rfft(patches, axis=2)
         spec *= self.keep
-        cross = np.fft.irfft((self.conj_ref * spec).sum(axis=0), n)
-        k = int(np.argmax(cross))
-        c0, cm, cp = float(cross[k]), float(cross[k - 1]), float(cross[(k + 1) % n])
+        cross = np.fft.irfft((self.conj_ref * spec).sum(axis=1), n)
+        f = np.arange(cross.shape[0])
+        k = np.argmax(cross, axis=1)
+        c0, cm, cp = (cross[f, i].astype(float) for i in (k, k - 1, (k + 1) % n))
         den = cm - 2 * c0 + cp
-        frac = 0.5 * (cm - cp) / den if den < 0 else 0.0
-        e1 = np.sqrt(self.e_ref * float(np.vdot(spec, spec).real)) * 2 / n
+        frac = np.zeros(f.size)
+        peak = den < 0
+        frac[peak] = 0.5 * (cm[peak] - cp[peak]) / den[peak]
+        power = np.array([float(np.vdot(sp, sp).real) for sp in spec])
+        e1 = np.sqrt(self.e_ref * power) * 2 / n
         sh = (k + frac) / n
-        return sh - np.floor(sh + 0.5), (c0 / e1) if e1 > 0 else 0.0
+        quality = np.zeros(f.size)
+        np.divide(c0, e1, out=quality, where=e1 > 0)
+        return sh - np.floor(sh + 0.5), quality
 
 
 @dataclasses.dataclass
@@ -687,6 +702,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     if strips is not None:
         reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
     g_top, g_bottom = [], []
+    pending: list[tuple[int, np.ndarray]] = []  # (frame's place, singular feature's rings) measured after the loop
     for j, t_s, img, full in frames:
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
         # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
@@ -740,10 +756,14 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         e_r.append(ring)
         if with_mark:
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
-            s, q = marker.shift(patch)
-            if started is None and abs(s) > 0.02 and q > 0.5:
-                started = j
-                mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
+            if mark_all_frames or started is not None:  # nothing waits on it: measured with the others at the end
+                pending.append((len(m_s), patch))
+                s, q = np.nan, 0.0
+            else:  # until the feature first moves, each frame's shift says whether it has
+                s, q = marker.shift(patch)
+                if abs(s) > 0.02 and q > 0.5:
+                    started = j
+                    mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
             m_s.append(s)
             m_q.append(q)
         else:
@@ -754,6 +774,10 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         centres.append((x0 + ccx, y0 + ccy))
     centre = np.array(centres, float).reshape(-1, 2)
     mark_shift = np.array(m_s, float)
+    mark_quality = np.array(m_q, float)
+    if pending:
+        at = np.array([i for i, _ in pending])
+        mark_shift[at], mark_quality[at] = marker.shifts(np.stack([p for _, p in pending]))
     # the column where the singular feature was seen (the rotation centre's where it was not tracked)
     tracked = np.isfinite(mark_shift)
     mark_x = centre[:, 0].copy()
@@ -766,7 +790,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         roll = background_roll(np.array(g_top), np.array(g_bottom), strips, centre[:, 0] - geo.cx,
                                np.array(js, np.int32), reach)
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
-                 np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
+                 np.concatenate(e_r).astype(np.int16), mark_shift, mark_quality, mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
                  np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k),
                  *roll)
