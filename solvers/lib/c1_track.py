@@ -691,7 +691,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     step = (0.0, 0.0)
     rim_counts: list[int] = []  # rays through a gap of each frame whose rim was found
     js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
-    e_p, r_f, r_p, r_r, r_k = [], [], [], [], []
+    e_p, r_p, r_r, r_k = [], [], [], []  # r_k: each frame's count of rays of each kind
     started, mark_until = None, geo.n_frames
     if stream is None:
         frames = ((j, t_s, img, None) for j, t_s, img in io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop),
@@ -726,17 +726,14 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         # the rim's radii about the frame's centre, and the tips'
         r_p.append(phi_rim[rows])
         r_r.append(rad - (ccx - ox) * cos_rim[rows] + (ccy - oy) * sin_rim[rows])
-        r_k.append(np.full(rows.size, c1_motion.RIM, np.int8))
+        r_k.append(rows.size)
         if geo.r_tip > 0:
             tip = cv2.remap(img, tip_x + np.float32(ccx), tip_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
             t_rows, t_rad = tip_tracker.radii(tip)
             r_p.append(phi_tip[t_rows])
             r_r.append(t_rad)
-            r_k.append(np.full(t_rows.size, c1_motion.TIP, np.int8))
-            r_f.append(rows.size + t_rows.size)
-        else:
-            r_f.append(rows.size)
+            r_k.append(t_rows.size)
         with_mark = geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until)
         mx, my, nm = (map_x, map_y, n_map) if with_mark else (ring_x, ring_y, n_ring_samples)
         vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
@@ -784,7 +781,11 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     mark_x[tracked] += plane_offsets(geo.mark_rho, geo.mark_angle_rev + mark_shift[tracked], geo.ellipse_eps,
                                      geo.ellipse_tilt_rev)[0]
     edge_frame = np.repeat(np.array(js, np.int32), np.array(e_f, int))
-    ray_frame = np.repeat(np.array(js, np.int32), np.array(r_f, int))
+    # each frame's rim rays, then its tip rays
+    kinds = np.array([c1_motion.RIM, c1_motion.TIP] if geo.r_tip > 0 else [c1_motion.RIM], np.int8)
+    per_kind = np.array(r_k, int).reshape(-1, kinds.size)
+    ray_frame = np.repeat(np.array(js, np.int32), per_kind.sum(axis=1))
+    ray_kind = np.repeat(np.tile(kinds, per_kind.shape[0]), per_kind.ravel())
     roll = (None,) * 3
     if g_top:
         roll = background_roll(np.array(g_top), np.array(g_bottom), strips, centre[:, 0] - geo.cx,
@@ -792,7 +793,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
                  np.concatenate(e_r).astype(np.int16), mark_shift, mark_quality, mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
-                 np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k),
+                 np.concatenate(r_p), np.concatenate(r_r), ray_kind,
                  *roll)
 
 
