@@ -151,9 +151,12 @@ def _rings_profiles(img, cx, cy, radii, n=None, eps: float = 0.0, tilt_rev: floa
 
     ``eps``, ``tilt_rev``: rings that are circles on the rotor's plane (the view's ellipse).
     """
-    sizes = [n or n_samples_for(r) for r in radii]
-    offs = [circle_offsets(r, m, eps, tilt_rev) for r, m in zip(radii, sizes)]
-    vals = sample_bilinear(img, cx + np.concatenate([o[1] for o in offs]), cy + np.concatenate([o[2] for o in offs]))
+    sizes = np.array([n or n_samples_for(r) for r in radii], int)
+    ring = np.repeat(np.arange(sizes.size), sizes)
+    # each ring's angles k / n (rev), as circle_offsets makes them, for all rings at once
+    th = (np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes)) / sizes[ring]
+    dx, dy = plane_offsets(np.asarray(radii, float)[ring], th, eps, tilt_rev)
+    vals = sample_bilinear(img, cx + dx, cy + dy)
     return np.split(vals, np.cumsum(sizes)[:-1])
 
 
