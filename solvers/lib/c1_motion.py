@@ -208,6 +208,52 @@ def fit_motions(ray_frame: np.ndarray, phi_rev: np.ndarray, radius_px: np.ndarra
     return coef, sigma, rms_out, n_out
 
 
+class MotionStream:
+    """:func:`fit_motions` of a video's rays made block by block while its frames stream in.
+
+    The blocks are :func:`fit_motions`'s own (:data:`CHUNK_FRAMES` frames), each fitted once its
+    frames are in, so the fits overlap the decoding instead of waiting for the whole video;
+    :meth:`result` gives what :func:`fit_motions` gives on all the rays at once, to the last bit.
+    """
+
+    def __init__(self, r_ref_px: float, degree: int = DEGREE):
+        self.r_ref_px, self.degree = float(r_ref_px), degree
+        self._phi: list[np.ndarray] = []
+        self._radius: list[np.ndarray] = []
+        self._kinds: list[tuple[int, int]] = []  # (kind, rays) of each outline added
+        self._counts: list[int] = []  # rays of each frame of the block
+        self._blocks: list[tuple] = []
+
+    def add(self, *outlines: tuple[np.ndarray, np.ndarray, int]) -> None:
+        """One frame's rays: for each outline, its rays' angles (rev), radii (px) and kind (:data:`RIM`, :data:`TIP`)."""
+        n = 0
+        for phi, radius, kind in outlines:
+            self._phi.append(phi)
+            self._radius.append(radius)
+            self._kinds.append((kind, phi.size))
+            n += phi.size
+        self._counts.append(n)
+        if len(self._counts) == CHUNK_FRAMES:
+            self._fit_block()
+
+    def _fit_block(self) -> None:
+        counts = np.array(self._counts, int)
+        kind = np.repeat(np.array([k for k, _ in self._kinds], np.int8), [m for _, m in self._kinds])
+        self._blocks.append(fit_motions(np.repeat(np.arange(counts.size), counts), np.concatenate(self._phi),
+                                        np.concatenate(self._radius), kind, counts.size, self.r_ref_px,
+                                        self.degree))
+        self._phi, self._radius, self._kinds, self._counts = [], [], [], []
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`fit_motions`'s ``coef, sigma_px, rms_px, n_rays`` for every frame added."""
+        if self._counts:
+            self._fit_block()
+        if not self._blocks:
+            return fit_motions(np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros(0, np.int8), 0, self.r_ref_px,
+                               self.degree)
+        return tuple(np.concatenate(p) for p in zip(*self._blocks))
+
+
 @dataclasses.dataclass(frozen=True)
 class CentreMotion:
     """The rotation centre's offset within every frame: ``coef`` (n_frames, 2, degree + 1), about ``origin``.
@@ -250,9 +296,14 @@ class CentreMotion:
 
 
 def centre_motion(ray_frame: np.ndarray, ray_phi_rev: np.ndarray, ray_radius_px: np.ndarray, ray_kind: np.ndarray,
-                  origin: np.ndarray, r_ref_px: float, degree: int = DEGREE) -> CentreMotion:
-    """:func:`fit_motions` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset)."""
-    coef, sigma, _, _ = fit_motions(ray_frame, ray_phi_rev, ray_radius_px, ray_kind, origin.shape[0], r_ref_px, degree)
+                  origin: np.ndarray, r_ref_px: float, degree: int = DEGREE, fits: tuple | None = None) -> CentreMotion:
+    """:func:`fit_motions` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset).
+
+    ``fits``: :func:`fit_motions`'s result on these rays when already made (:class:`MotionStream`).
+    """
+    if fits is None:
+        fits = fit_motions(ray_frame, ray_phi_rev, ray_radius_px, ray_kind, origin.shape[0], r_ref_px, degree)
+    coef, sigma = fits[0].copy(), fits[1].copy()
     # a fit far less sure than the others' (rays on too few sides) is not used: that frame keeps its centre
     fitted = np.isfinite(sigma)
     if fitted.any():

@@ -89,7 +89,7 @@ def compensated(track: Track, geo: Geometry, quadratic: bool) -> tuple[Track, di
     if track.ray_frame is None or geo.r_tip <= 0:
         return track, {"camera_motion": "not measured"}
     motion = c1_motion.centre_motion(track.ray_frame, track.ray_phi, track.ray_radius, track.ray_kind,
-                                     track.centre, geo.r_tip)
+                                     track.centre, geo.r_tip, fits=track.motion_fits)
     info = {"centre_motion_in_frame_rms_px": round(motion.intra_frame_rms_px(), 4),
             "centre_motion_noise_px": round(motion.noise_px(), 4),
             "centre_motion_compensated": motion.significant()}

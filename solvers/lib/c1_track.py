@@ -561,6 +561,7 @@ class Track:
     roll_frame: np.ndarray | None = None  # frame of each roll sample from the static background (c1_motion)
     roll_x: np.ndarray | None = None      # its column
     roll_rad: np.ndarray | None = None    # the camera's roll there (rad, counter-clockwise as displayed)
+    motion_fits: tuple | None = None      # c1_motion.fit_motions of the outline rays, made while streaming
 
 
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
@@ -705,6 +706,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     if strips is not None:
         reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
     g_top, g_bottom = [], []
+    motion = c1_motion.MotionStream(geo.r_tip) if geo.r_tip > 0 else None  # the centre's offsets within frames
     pending: list[tuple[int, np.ndarray]] = []  # (frame's place, singular feature's rings) measured after the loop
     for j, t_s, img, full in frames:
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
@@ -740,6 +742,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
             r_p.append(phi_tip[t_rows])
             r_r.append(t_rad)
             r_k.append(t_rows.size)
+            motion.add((r_p[-2], r_r[-2], c1_motion.RIM), (r_p[-1], r_r[-1], c1_motion.TIP))
         with_mark = geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until)
         mx, my, nm = (map_x, map_y, n_map) if with_mark else (ring_x, ring_y, n_ring_samples)
         vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
@@ -800,7 +803,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
                  np.concatenate(e_r).astype(np.int16), mark_shift, mark_quality, mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
                  np.concatenate(r_p), np.concatenate(r_r), ray_kind,
-                 *roll)
+                 *roll, None if motion is None else motion.result())
 
 
 def background_roll(top: np.ndarray, bottom: np.ndarray, strips: tuple, shift_px: np.ndarray, frames: np.ndarray,
