@@ -248,3 +248,26 @@ def test_line_spreads_are_each_groups_rms_about_its_polyfit_line(seed):
             k = np.arange(v.size)
             want.append(np.std(v - np.polyval(np.polyfit(k, v, 1), k)))
     np.testing.assert_allclose(c1_motion.line_spreads(group, y), want, rtol=1e-12, atol=1e-18)
+
+
+def test_the_streamed_motion_fits_are_fit_motions_on_all_the_rays():
+    rng = np.random.default_rng(3)
+    n_frames, r_tip = 300, 40.0
+    stream = c1_motion.MotionStream(r_tip)
+    frame, phi, radius, kind = [], [], [], []
+    for j in range(n_frames):
+        parts = []
+        for k, r0, n in ((c1_motion.RIM, 20.0, rng.integers(0, 40)), (c1_motion.TIP, r_tip, rng.integers(0, 60))):
+            p = np.sort(rng.random(n))
+            d = rng.normal(0, 0.3, 2)
+            rad = r0 + d[0] * np.cos(TWO_PI * p) + d[1] * np.sin(TWO_PI * p) + rng.normal(0, 0.05, n)
+            parts.append((p, rad, k))
+            frame.append(np.full(n, j))
+            phi.append(p)
+            radius.append(rad)
+            kind.append(np.full(n, k, np.int8))
+        stream.add(*parts)
+    want = c1_motion.fit_motions(np.concatenate(frame), np.concatenate(phi), np.concatenate(radius),
+                                 np.concatenate(kind), n_frames, r_tip)
+    for got, w in zip(stream.result(), want):
+        np.testing.assert_array_equal(got, w)
