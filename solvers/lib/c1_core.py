@@ -461,6 +461,9 @@ def solve_normal(ata: np.ndarray, atb: np.ndarray) -> np.ndarray:
     m = ata.tolist()
     b = atb.tolist()
     n = len(b)
+    if n == 3:
+        x = _solve3(m, b)
+        return np.linalg.solve(ata, atb) if x is None else np.array(x)
     for i in range(n):
         piv = m[i][i]
         if piv == 0.0:
@@ -479,6 +482,41 @@ def solve_normal(ata: np.ndarray, atb: np.ndarray) -> np.ndarray:
             acc -= m[i][c] * x[c]
         x[i] = acc / m[i][i]
     return np.array(x)
+
+
+def _solve3(m: list, b: list) -> list | None:
+    """:func:`solve_normal`'s elimination written out for 3 unknowns (None on a zero pivot).
+
+    The same operations in the same order as the general loop (the per-frame fits are 3x3: the
+    loop's bookkeeping cost more than its arithmetic), less the updates of the eliminated column,
+    which nothing reads after.
+    """
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = m
+    b0, b1, b2 = b
+    if a00 == 0.0:
+        return None
+    f = a10 / a00
+    if f:
+        a11 -= f * a01
+        a12 -= f * a02
+        b1 -= f * b0
+    f = a20 / a00
+    if f:
+        a21 -= f * a01
+        a22 -= f * a02
+        b2 -= f * b0
+    if a11 == 0.0:
+        return None
+    f = a21 / a11
+    if f:
+        a22 -= f * a12
+        b2 -= f * b1
+    if a22 == 0.0:
+        return None
+    x2 = b2 / a22
+    x1 = (b1 - a12 * x2) / a11
+    x0 = (b0 - a01 * x1 - a02 * x2) / a00
+    return [x0, x1, x2]
 
 
 _RIM_DESIGN: dict = {}
