@@ -121,16 +121,25 @@ def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *,
     th = np.arange(n) / n
     cos, sin = np.cos(TWO_PI * th), np.sin(TWO_PI * th)
     # from the largest radius down, each vectorised over centres x angles: a centre's radius is the first
-    # all-bright circle met; below the best radius less a grid step no centre can join the best ones
+    # all-bright circle met; below the best radius less a grid step no centre can join the best ones.
+    # A circle is first read at every 8th angle: one dark sample there rules it out (most circles
+    # cross a gap), and only the others are read whole.
     best = np.zeros(gx.size)
     found = np.zeros(gx.size, bool)
+    few = slice(None, None, 8)
     for r in radii[::-1]:
         if found.any() and r < best.max() - step_px:
             break
-        v = sample_bilinear(img, gx[:, None] + r * cos, gy[:, None] - r * sin)
-        new = (v.min(axis=1) > thr) & ~found
-        best[new] = r
-        found |= new
+        todo = np.flatnonzero(~found)
+        if todo.size == 0:
+            break
+        bright = sample_bilinear(img, gx[todo, None] + r * cos[few], gy[todo, None] - r * sin[few]).min(axis=1) > thr
+        todo = todo[bright]
+        if todo.size:
+            v = sample_bilinear(img, gx[todo, None] + r * cos, gy[todo, None] - r * sin)
+            new = todo[v.min(axis=1) > thr]
+            best[new] = r
+            found[new] = True
     top = best >= best.max() - step_px
     if best.max() <= r_min:
         return float(guess[0]), float(guess[1]), 0.0
