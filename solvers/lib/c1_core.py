@@ -120,11 +120,26 @@ def inscribed_circle(img: np.ndarray, guess: tuple[float, float], thr: float, *,
     n = n_samples_for(r_max, 128)
     th = np.arange(n) / n
     cos, sin = np.cos(TWO_PI * th), np.sin(TWO_PI * th)
+    # from the largest radius down, each vectorised over centres x angles: a centre's radius is the first
+    # all-bright circle met; below the best radius less a grid step no centre can join the best ones.
+    # A circle is first read at every 8th angle: one dark sample there rules it out (most circles
+    # cross a gap), and only the others are read whole.
     best = np.zeros(gx.size)
-    for r in radii:  # few radii, each vectorised over centres x angles
-        v = sample_bilinear(img, gx[:, None] + r * cos, gy[:, None] - r * sin)
-        ok = v.min(axis=1) > thr
-        best = np.where(ok, r, best)
+    found = np.zeros(gx.size, bool)
+    few = slice(None, None, 8)
+    for r in radii[::-1]:
+        if found.any() and r < best.max() - step_px:
+            break
+        todo = np.flatnonzero(~found)
+        if todo.size == 0:
+            break
+        bright = sample_bilinear(img, gx[todo, None] + r * cos[few], gy[todo, None] - r * sin[few]).min(axis=1) > thr
+        todo = todo[bright]
+        if todo.size:
+            v = sample_bilinear(img, gx[todo, None] + r * cos, gy[todo, None] - r * sin)
+            new = todo[v.min(axis=1) > thr]
+            best[new] = r
+            found[new] = True
     top = best >= best.max() - step_px
     if best.max() <= r_min:
         return float(guess[0]), float(guess[1]), 0.0
@@ -455,6 +470,9 @@ def solve_normal(ata: np.ndarray, atb: np.ndarray) -> np.ndarray:
     m = ata.tolist()
     b = atb.tolist()
     n = len(b)
+    if n == 3:
+        x = _solve3(m, b)
+        return np.linalg.solve(ata, atb) if x is None else np.array(x)
     for i in range(n):
         piv = m[i][i]
         if piv == 0.0:
@@ -473,6 +491,41 @@ def solve_normal(ata: np.ndarray, atb: np.ndarray) -> np.ndarray:
             acc -= m[i][c] * x[c]
         x[i] = acc / m[i][i]
     return np.array(x)
+
+
+def _solve3(m: list, b: list) -> list | None:
+    """:func:`solve_normal`'s elimination written out for 3 unknowns (None on a zero pivot).
+
+    The same operations in the same order as the general loop (the per-frame fits are 3x3: the
+    loop's bookkeeping cost more than its arithmetic), less the updates of the eliminated column,
+    which nothing reads after.
+    """
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = m
+    b0, b1, b2 = b
+    if a00 == 0.0:
+        return None
+    f = a10 / a00
+    if f:
+        a11 -= f * a01
+        a12 -= f * a02
+        b1 -= f * b0
+    f = a20 / a00
+    if f:
+        a21 -= f * a01
+        a22 -= f * a02
+        b2 -= f * b0
+    if a11 == 0.0:
+        return None
+    f = a21 / a11
+    if f:
+        a22 -= f * a12
+        b2 -= f * b1
+    if a22 == 0.0:
+        return None
+    x2 = b2 / a22
+    x1 = (b1 - a12 * x2) / a11
+    x0 = (b0 - a01 * x1 - a02 * x2) / a00
+    return [x0, x1, x2]
 
 
 _RIM_DESIGN: dict = {}

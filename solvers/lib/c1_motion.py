@@ -208,6 +208,52 @@ def fit_motions(ray_frame: np.ndarray, phi_rev: np.ndarray, radius_px: np.ndarra
     return coef, sigma, rms_out, n_out
 
 
+class MotionStream:
+    """:func:`fit_motions` of a video's rays made block by block while its frames stream in.
+
+    The blocks are :func:`fit_motions`'s own (:data:`CHUNK_FRAMES` frames), each fitted once its
+    frames are in, so the fits overlap the decoding instead of waiting for the whole video;
+    :meth:`result` gives what :func:`fit_motions` gives on all the rays at once, to the last bit.
+    """
+
+    def __init__(self, r_ref_px: float, degree: int = DEGREE):
+        self.r_ref_px, self.degree = float(r_ref_px), degree
+        self._phi: list[np.ndarray] = []
+        self._radius: list[np.ndarray] = []
+        self._kinds: list[tuple[int, int]] = []  # (kind, rays) of each outline added
+        self._counts: list[int] = []  # rays of each frame of the block
+        self._blocks: list[tuple] = []
+
+    def add(self, *outlines: tuple[np.ndarray, np.ndarray, int]) -> None:
+        """One frame's rays: for each outline, its rays' angles (rev), radii (px) and kind (:data:`RIM`, :data:`TIP`)."""
+        n = 0
+        for phi, radius, kind in outlines:
+            self._phi.append(phi)
+            self._radius.append(radius)
+            self._kinds.append((kind, phi.size))
+            n += phi.size
+        self._counts.append(n)
+        if len(self._counts) == CHUNK_FRAMES:
+            self._fit_block()
+
+    def _fit_block(self) -> None:
+        counts = np.array(self._counts, int)
+        kind = np.repeat(np.array([k for k, _ in self._kinds], np.int8), [m for _, m in self._kinds])
+        self._blocks.append(fit_motions(np.repeat(np.arange(counts.size), counts), np.concatenate(self._phi),
+                                        np.concatenate(self._radius), kind, counts.size, self.r_ref_px,
+                                        self.degree))
+        self._phi, self._radius, self._kinds, self._counts = [], [], [], []
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`fit_motions`'s ``coef, sigma_px, rms_px, n_rays`` for every frame added."""
+        if self._counts:
+            self._fit_block()
+        if not self._blocks:
+            return fit_motions(np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros(0, np.int8), 0, self.r_ref_px,
+                               self.degree)
+        return tuple(np.concatenate(p) for p in zip(*self._blocks))
+
+
 @dataclasses.dataclass(frozen=True)
 class CentreMotion:
     """The rotation centre's offset within every frame: ``coef`` (n_frames, 2, degree + 1), about ``origin``.
@@ -250,9 +296,14 @@ class CentreMotion:
 
 
 def centre_motion(ray_frame: np.ndarray, ray_phi_rev: np.ndarray, ray_radius_px: np.ndarray, ray_kind: np.ndarray,
-                  origin: np.ndarray, r_ref_px: float, degree: int = DEGREE) -> CentreMotion:
-    """:func:`fit_motions` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset)."""
-    coef, sigma, _, _ = fit_motions(ray_frame, ray_phi_rev, ray_radius_px, ray_kind, origin.shape[0], r_ref_px, degree)
+                  origin: np.ndarray, r_ref_px: float, degree: int = DEGREE, fits: tuple | None = None) -> CentreMotion:
+    """:func:`fit_motions` on every frame's rays (``ray_frame`` sorted; frames without rays get no offset).
+
+    ``fits``: :func:`fit_motions`'s result on these rays when already made (:class:`MotionStream`).
+    """
+    if fits is None:
+        fits = fit_motions(ray_frame, ray_phi_rev, ray_radius_px, ray_kind, origin.shape[0], r_ref_px, degree)
+    coef, sigma = fits[0].copy(), fits[1].copy()
     # a fit far less sure than the others' (rays on too few sides) is not used: that frame keeps its centre
     fitted = np.isfinite(sigma)
     if fitted.any():
@@ -387,11 +438,23 @@ class Strip:
 
 def profile_crossings(profile: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
     """Sub-pixel columns where a row profile crosses ``level``, and whether it rises there (left to right)."""
-    v = np.asarray(profile, float)
+    _, x, rising = frames_crossings(np.asarray(profile, float)[None], level)
+    return x, rising
+
+
+def frames_crossings(profiles: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`profile_crossings` of every row of ``profiles`` (n_frames, width) at once.
+
+    Returns
+    -------
+    frame, x, rising : ndarray
+        Row of each crossing, its sub-pixel column and its sign, by row then column.
+    """
+    v = np.asarray(profiles, float)
     above = v > level
-    k = np.flatnonzero(above[1:] != above[:-1])
-    frac = (level - v[k]) / (v[k + 1] - v[k])
-    return k + frac, above[k + 1]
+    f, k = np.nonzero(above[:, 1:] != above[:, :-1])
+    p0, p1 = v[f, k], v[f, k + 1]
+    return f, k + (level - p0) / (p1 - p0), above[f, k + 1]
 
 
 def background_strip(mean: np.ndarray, rows: slice) -> Strip | None:
@@ -454,20 +517,60 @@ def strip_edges(profile: np.ndarray, strip: Strip, predicted_x: np.ndarray, reac
 
     NaN where none lies within ``reach_px``.
     """
-    x, rising = profile_crossings(profile, strip.level)
+    return frames_strip_edges(np.asarray(profile, float)[None], strip, np.asarray(predicted_x, float)[None],
+                              reach_px)[0]
+
+
+def frames_strip_edges(profiles: np.ndarray, strip: Strip, predicted_x: np.ndarray, reach_px: float) -> np.ndarray:
+    """:func:`strip_edges` of every frame at once: ``profiles`` (n_frames, width), ``predicted_x`` (n_frames, n_edges).
+
+    One pass over all the frames' crossings instead of a dozen small array operations per frame
+    (which would sit on the per-frame path); each edge takes the crossing of its sign, in its own
+    frame, nearest its prediction (the left one on a tie), NaN beyond ``reach_px`` or where its frame
+    has no crossing of that sign.
+    """
     predicted_x = np.asarray(predicted_x, float)
-    out = np.full(strip.edge_x.size, np.nan)
+    n_frames = predicted_x.shape[0]
+    frame, x, rising = frames_crossings(profiles, strip.level)
+    out = np.full(predicted_x.shape, np.nan)
     for up in (True, False):
-        cand, sel = x[rising == up], np.flatnonzero(strip.rising == up)  # crossings in column order
-        if cand.size == 0 or sel.size == 0:
+        sel = np.flatnonzero(strip.rising == up)
+        cand = rising == up
+        if sel.size == 0 or not cand.any():
             continue
-        xp = predicted_x[sel]
-        right = np.clip(np.searchsorted(cand, xp), 0, cand.size - 1)
-        left = np.maximum(right - 1, 0)
-        # the nearer of the two neighbours, the left one on a tie (the first of equals)
-        near = np.where(np.abs(cand[left] - xp) <= np.abs(cand[right] - xp), cand[left], cand[right])
-        out[sel] = np.where(np.abs(near - xp) < reach_px, near, np.nan)
+        c_f, c_x = frame[cand], x[cand]  # by frame, then column
+        q_f = np.repeat(np.arange(n_frames), sel.size)
+        xp = predicted_x[:, sel].ravel()
+        right, first, has = _frame_neighbours(c_f, c_x, q_f, xp, n_frames)
+        left = np.maximum(right - 1, first)
+        near = np.where(np.abs(c_x[left] - xp) <= np.abs(c_x[right] - xp), c_x[left], c_x[right])
+        got = np.where(has & (np.abs(near - xp) < reach_px), near, np.nan)
+        out[:, sel] = got.reshape(n_frames, sel.size)
     return out
+
+
+def _frame_neighbours(c_f: np.ndarray, c_x: np.ndarray, q_f: np.ndarray, q_x: np.ndarray,
+                      n_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each query, the first candidate of its frame at or right of it (the frame's last if none), its
+    frame's first candidate, and whether its frame has any: ``np.searchsorted(cand, x)`` within each
+    frame, clipped as in one frame (indices kept valid where a frame has none).
+
+    ``c_f``, ``c_x``: the candidates' frames and columns, sorted by frame then column. The queries are
+    sorted among the candidates by (frame, column), each before the candidates equal to it (the
+    ``side="left"`` of ``np.searchsorted``); the candidates before a query are its index.
+    """
+    n_c = c_x.size
+    kind = np.concatenate([np.ones(n_c, np.int8), np.zeros(q_x.size, np.int8)])
+    order = np.lexsort((kind, np.concatenate([c_x, q_x]), np.concatenate([c_f, q_f])))
+    before = np.cumsum(order < n_c)
+    at = np.empty(q_x.size, np.intp)
+    is_q = order >= n_c
+    at[order[is_q] - n_c] = before[is_q]
+    start = np.searchsorted(c_f, np.arange(n_frames))
+    end = np.searchsorted(c_f, np.arange(n_frames), side="right")
+    lo, hi = np.minimum(start[q_f], n_c - 1), end[q_f]
+    has = hi > start[q_f]
+    return np.clip(at, lo, np.maximum(hi - 1, lo)), lo, has
 
 
 def roll_samples(top_x: np.ndarray, bottom_x: np.ndarray, top: Strip, bottom: Strip) -> np.ndarray:
@@ -544,13 +647,38 @@ def roll_significant(roll_frame: np.ndarray, roll_rad: np.ndarray) -> tuple[bool
     if roll_rad.size < 10:
         return False, 0.0, np.inf
     rms = float(np.std(roll_rad))
-    spreads = []
-    for j in np.unique(roll_frame):
-        r = roll_rad[roll_frame == j]
-        if r.size >= 4:
-            spreads.append(np.std(r - np.polyval(np.polyfit(np.arange(r.size), r, 1), np.arange(r.size))))
-    noise = float(np.median(spreads)) if spreads else np.inf
+    spreads = line_spreads(roll_frame, roll_rad)
+    noise = float(np.median(spreads)) if spreads.size else np.inf
     return bool(rms > ROLL_SIGNIFICANT_NOISE * noise and rms > ROLL_SIGNIFICANT_FLOOR_RAD), rms, noise
+
+
+def line_spreads(group: np.ndarray, y: np.ndarray, least: int = 4) -> np.ndarray:
+    """The rms about its least-squares line of each group's values against their order in it.
+
+    ``group`` (n,) sorted (a frame's samples together, in their order); groups of fewer than ``least``
+    values are left out. The line of each group in closed form (its values' place ``k = 0, 1, ...``
+    as abscissa), all groups at once, instead of a ``polyfit`` per group.
+
+    Returns
+    -------
+    ndarray
+        One spread per group kept, in the groups' order.
+    """
+    g = np.asarray(group)
+    y = np.asarray(y, float)
+    if y.size == 0:
+        return np.empty(0)
+    _, g = np.unique(g, return_inverse=True)
+    n = np.bincount(g).astype(float)
+    k = np.arange(g.size) - np.concatenate([[0], np.cumsum(n[:-1])]).astype(int)[g]
+    kc = k - ((n - 1) / 2)[g]
+    yc = y - (np.bincount(g, y) / n)[g]
+    sxx = np.bincount(g, kc * kc)
+    slope = np.bincount(g, kc * yc) / np.where(sxx > 0, sxx, 1.0)
+    res = yc - slope[g] * kc
+    res -= (np.bincount(g, res) / n)[g]
+    spread = np.sqrt(np.bincount(g, res * res) / n)
+    return spread[n >= least]
 
 
 def derolled_track(track) -> object:

@@ -21,6 +21,7 @@ decoder runs on (up to :data:`READ_AHEAD_BYTES` ahead) while pass 1 works.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from pathlib import Path
@@ -32,6 +33,7 @@ from harness import io
 from harness.errors import HarnessError
 
 from solvers.lib import c1_motion
+from solvers.lib.filters import median_few
 from solvers.lib.c1_core import (TWO_PI, circle_offsets, circular_mean, dominant_count, fit_circle_shift,
                              ellipse_radius_term, fit_rim_ellipse, inscribed_circle, layout_edges, n_samples_for,
                              otsu_threshold, outward_edges, plane_offsets, ray_offsets, rectify_angles, ring_edges,
@@ -149,9 +151,12 @@ def _rings_profiles(img, cx, cy, radii, n=None, eps: float = 0.0, tilt_rev: floa
 
     ``eps``, ``tilt_rev``: rings that are circles on the rotor's plane (the view's ellipse).
     """
-    sizes = [n or n_samples_for(r) for r in radii]
-    offs = [circle_offsets(r, m, eps, tilt_rev) for r, m in zip(radii, sizes)]
-    vals = sample_bilinear(img, cx + np.concatenate([o[1] for o in offs]), cy + np.concatenate([o[2] for o in offs]))
+    sizes = np.array([n or n_samples_for(r) for r in radii], int)
+    ring = np.repeat(np.arange(sizes.size), sizes)
+    # each ring's angles k / n (rev), as circle_offsets makes them, for all rings at once
+    th = (np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes)) / sizes[ring]
+    dx, dy = plane_offsets(np.asarray(radii, float)[ring], th, eps, tilt_rev)
+    vals = sample_bilinear(img, cx + dx, cy + dy)
     return np.split(vals, np.cumsum(sizes)[:-1])
 
 
@@ -198,7 +203,12 @@ def locate_rotor(path: str | Path, *, n_rings: int = 4, ring_span: tuple[float, 
     HarnessError
         Too short, or no rotor (no contrast, no white disc, no periodic blades).
     """
-    path = Path(path)
+    with opencv_single_thread():
+        return _locate_rotor(Path(path), n_rings, ring_span, stream)
+
+
+def _locate_rotor(path: Path, n_rings: int, ring_span: tuple[float, float], stream: FrameStream | None) -> Geometry:
+    """The body of :func:`locate_rotor`."""
     info = io.probe(path)
     if info.n_frames < MIN_FRAMES:
         raise HarnessError(f"too short for C1: {info.n_frames} frames, at least {MIN_FRAMES} needed", path=path,
@@ -411,8 +421,9 @@ class RimTracker:
         k = np.argmax(below[rows], axis=1)
         p1 = profiles[rows, k].astype(float)
         p0 = profiles[rows, k - 1].astype(float)  # k >= 1: the inner end is bright
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.clip((p0 - thr) / (p0 - p1), 0, 1)
+        # p0 >= thr > p1 (the first dark sample and the bright one before it): frac lies in [0, 1) and
+        # the division is by a positive number, without a clip or an error state to set
+        frac = (p0 - thr) / (p0 - p1)
         rad = self.r0 + (k - 1 + frac) * self.dr - self.ell[rows]
         fin = np.isfinite(rad)
         if not fin.all():
@@ -446,7 +457,7 @@ def rim_least_rays(counts: list[int]) -> int:
     """
     if not counts:
         return 8
-    return max(8, int(RIM_LEAST_SHARE * float(np.median(counts[-RIM_COUNT_SPAN:]))))
+    return max(8, int(RIM_LEAST_SHARE * median_few(counts[-RIM_COUNT_SPAN:])))
 
 
 def _rim_search(img: np.ndarray, start: tuple[float, float], rays: tuple, least: int, steady: bool = False):
@@ -500,17 +511,32 @@ class MarkTracker:
 
     def shift(self, patch: np.ndarray) -> tuple[float, float]:
         """Rotation (rev, in [-0.5, 0.5)) and quality of the rings ``patch`` (n_rings, n) against the reference."""
+        s, q = self.shifts(patch[None])
+        return float(s[0]), float(q[0])
+
+    def shifts(self, patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`shift` of many frames' rings ``patches`` (n_frames, n_rings, n) at once: rotations and qualities.
+
+        The transforms of all frames in one call each (the same values as frame by frame), the peak's
+        parabola vectorised over the frames.
+        """
         n = self.n
-        spec = np.fft.rfft(patch, axis=1)
+        spec = np.fft.rfft(patches, axis=2)
         spec *= self.keep
-        cross = np.fft.irfft((self.conj_ref * spec).sum(axis=0), n)
-        k = int(np.argmax(cross))
-        c0, cm, cp = float(cross[k]), float(cross[k - 1]), float(cross[(k + 1) % n])
+        cross = np.fft.irfft((self.conj_ref * spec).sum(axis=1), n)
+        f = np.arange(cross.shape[0])
+        k = np.argmax(cross, axis=1)
+        c0, cm, cp = (cross[f, i].astype(float) for i in (k, k - 1, (k + 1) % n))
         den = cm - 2 * c0 + cp
-        frac = 0.5 * (cm - cp) / den if den < 0 else 0.0
-        e1 = np.sqrt(self.e_ref * float(np.vdot(spec, spec).real)) * 2 / n
+        frac = np.zeros(f.size)
+        peak = den < 0
+        frac[peak] = 0.5 * (cm[peak] - cp[peak]) / den[peak]
+        power = np.array([float(np.vdot(sp, sp).real) for sp in spec])
+        e1 = np.sqrt(self.e_ref * power) * 2 / n
         sh = (k + frac) / n
-        return sh - np.floor(sh + 0.5), (c0 / e1) if e1 > 0 else 0.0
+        quality = np.zeros(f.size)
+        np.divide(c0, e1, out=quality, where=e1 > 0)
+        return sh - np.floor(sh + 0.5), quality
 
 
 @dataclasses.dataclass
@@ -535,6 +561,7 @@ class Track:
     roll_frame: np.ndarray | None = None  # frame of each roll sample from the static background (c1_motion)
     roll_x: np.ndarray | None = None      # its column
     roll_rad: np.ndarray | None = None    # the camera's roll there (rad, counter-clockwise as displayed)
+    motion_fits: tuple | None = None      # c1_motion.fit_motions of the outline rays, made while streaming
 
 
 #: Bytes of decoded frames the background decoder may hold ahead: it decodes on while the
@@ -604,10 +631,22 @@ def track_video(path: str | Path, geo: Geometry, *, mark_all_frames: bool = True
     ``stream`` (the :class:`FrameStream` given to :func:`locate_rotor`) supplies the full frames,
     which are measured on their crop without copying; without it the crop is decoded anew.
     """
-    cv_threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)  # small remaps: OpenCV's thread pool costs more than it gives
-    try:
+    with opencv_single_thread():
         return _track(path, geo, mark_all_frames, fitter, stream)
+
+
+@contextlib.contextmanager
+def opencv_single_thread():
+    """Run the block with OpenCV's thread pool off (one thread), restored after.
+
+    The remaps and resizes of a C1 video's analysis are small: OpenCV's pool costs more than it gives,
+    and while a :class:`FrameStream` decodes, the decoder's threads have the other cores (a pool's
+    workers would only take CPU from them, about a quarter of :func:`locate_rotor`'s).
+    """
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
     finally:
         cv2.setNumThreads(cv_threads)
 
@@ -656,7 +695,7 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     step = (0.0, 0.0)
     rim_counts: list[int] = []  # rays through a gap of each frame whose rim was found
     js, ts, centres, e_f, e_t, e_x, e_r, m_s, m_q = [], [], [], [], [], [], [], [], []
-    e_p, r_f, r_p, r_r, r_k = [], [], [], [], []
+    e_p, r_p, r_r, r_k = [], [], [], []  # r_k: each frame's count of rays of each kind
     started, mark_until = None, geo.n_frames
     if stream is None:
         frames = ((j, t_s, img, None) for j, t_s, img in io.read_ahead(io.iter_frames(path, gray=True, crop=geo.crop),
@@ -666,14 +705,19 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
     strips = geo.strips if stream is not None else None  # the background is outside the crop
     if strips is not None:
         reach = 0.3 * float(np.min(np.diff(np.sort(strips[0].edge_x))))
-    g_f, g_x, g_r = [], [], []
+    g_top, g_bottom = [], []
+    motion = c1_motion.MotionStream(geo.r_tip) if geo.r_tip > 0 else None  # the centre's offsets within frames
+    pending: list[tuple[int, np.ndarray]] = []  # (frame's place, singular feature's rings) measured after the loop
     for j, t_s, img, full in frames:
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
         # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
         # predicts, then from the last centre, with the wide rays first, then the precise ones while a fit
-        # moves the centre
+        # moves the centre. After a step of RIM_STEADY_PX or more the steady fit is not tried: a shaking
+        # camera's next frame is rarely within it of the last centre (5 frames of 300 at 8 px RMS)
         least = rim_least_rays(rim_counts)
-        found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, prev_c, (precise,), least, steady=True)
+        found = False
+        if max(abs(step[0]), abs(step[1])) < RIM_STEADY_PX:
+            found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, prev_c, (precise,), least, steady=True)
         starts = [(prev_c[0] + step[0], prev_c[1] + step[1])] + ([prev_c] if step != (0.0, 0.0) else [])
         for start in starts if not found else ():
             found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, start, (precise if wide is None else wide, precise),
@@ -690,17 +734,15 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         # the rim's radii about the frame's centre, and the tips'
         r_p.append(phi_rim[rows])
         r_r.append(rad - (ccx - ox) * cos_rim[rows] + (ccy - oy) * sin_rim[rows])
-        r_k.append(np.full(rows.size, c1_motion.RIM, np.int8))
+        r_k.append(rows.size)
         if geo.r_tip > 0:
             tip = cv2.remap(img, tip_x + np.float32(ccx), tip_y + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
             t_rows, t_rad = tip_tracker.radii(tip)
             r_p.append(phi_tip[t_rows])
             r_r.append(t_rad)
-            r_k.append(np.full(t_rows.size, c1_motion.TIP, np.int8))
-            r_f.append(rows.size + t_rows.size)
-        else:
-            r_f.append(rows.size)
+            r_k.append(t_rows.size)
+            motion.add((r_p[-2], r_r[-2], c1_motion.RIM), (r_p[-1], r_r[-1], c1_motion.TIP))
         with_mark = geo.mark_ref_spec is not None and (mark_all_frames or j < mark_until)
         mx, my, nm = (map_x, map_y, n_map) if with_mark else (ring_x, ring_y, n_ring_samples)
         vals = cv2.remap(img, mx + np.float32(ccx), my + np.float32(ccy), interpolation=cv2.INTER_LINEAR,
@@ -708,15 +750,10 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         ring, th, rising = layout_edges(vals[:n_ring_samples], lay)
         e_f.append(th.size)
         e_p.append(th)
-        if strips is not None:  # the roll at the background's edges, predicted shifted as the rotor's centre
-            shift = x0 + ccx - geo.cx
+        if strips is not None:  # the background's profiles: their edges are found once all frames are read
             top, bottom = strips
-            xt = c1_motion.strip_edges(full[top.y0:top.y1].mean(axis=0), top, top.edge_x + shift, reach)
-            xb = c1_motion.strip_edges(full[bottom.y0:bottom.y1].mean(axis=0), bottom, bottom.edge_x + shift, reach)
-            both = np.isfinite(xt) & np.isfinite(xb)
-            g_f.append(np.full(int(both.sum()), j, np.int32))
-            g_x.append(0.5 * (xt[both] + xb[both]))
-            g_r.append(c1_motion.roll_samples(xt, xb, top, bottom)[both])
+            g_top.append(full[top.y0:top.y1].mean(axis=0))
+            g_bottom.append(full[bottom.y0:bottom.y1].mean(axis=0))
         e_t.append(rectify_angles(th, geo.ellipse_eps, geo.ellipse_tilt_rev)
                    - np.where(rising, off_rise[ring], off_fall[ring]))
         e_x.append(x0 + ccx + rho[ring] * np.cos(TWO_PI * th))
@@ -725,10 +762,14 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         e_r.append(ring)
         if with_mark:
             patch = vals[n_ring_samples:].reshape(len(geo.mark_radii), geo.mark_n)
-            s, q = marker.shift(patch)
-            if started is None and abs(s) > 0.02 and q > 0.5:
-                started = j
-                mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
+            if mark_all_frames or started is not None:  # nothing waits on it: measured with the others at the end
+                pending.append((len(m_s), patch))
+                s, q = np.nan, 0.0
+            else:  # until the feature first moves, each frame's shift says whether it has
+                s, q = marker.shift(patch)
+                if abs(s) > 0.02 and q > 0.5:
+                    started = j
+                    mark_until = j + int(MARK_AFTER_START_S * geo.fps_hz)
             m_s.append(s)
             m_q.append(q)
         else:
@@ -739,15 +780,50 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         centres.append((x0 + ccx, y0 + ccy))
     centre = np.array(centres, float).reshape(-1, 2)
     mark_shift = np.array(m_s, float)
+    mark_quality = np.array(m_q, float)
+    if pending:
+        at = np.array([i for i, _ in pending])
+        mark_shift[at], mark_quality[at] = marker.shifts(np.stack([p for _, p in pending]))
     # the column where the singular feature was seen (the rotation centre's where it was not tracked)
     tracked = np.isfinite(mark_shift)
     mark_x = centre[:, 0].copy()
     mark_x[tracked] += plane_offsets(geo.mark_rho, geo.mark_angle_rev + mark_shift[tracked], geo.ellipse_eps,
                                      geo.ellipse_tilt_rev)[0]
     edge_frame = np.repeat(np.array(js, np.int32), np.array(e_f, int))
-    ray_frame = np.repeat(np.array(js, np.int32), np.array(r_f, int))
+    # each frame's rim rays, then its tip rays
+    kinds = np.array([c1_motion.RIM, c1_motion.TIP] if geo.r_tip > 0 else [c1_motion.RIM], np.int8)
+    per_kind = np.array(r_k, int).reshape(-1, kinds.size)
+    ray_frame = np.repeat(np.array(js, np.int32), per_kind.sum(axis=1))
+    ray_kind = np.repeat(np.tile(kinds, per_kind.shape[0]), per_kind.ravel())
+    roll = (None,) * 3
+    if g_top:
+        roll = background_roll(np.array(g_top), np.array(g_bottom), strips, centre[:, 0] - geo.cx,
+                               np.array(js, np.int32), reach)
     return Track(np.array(ts), centre, edge_frame, np.concatenate(e_t), np.concatenate(e_x),
-                 np.concatenate(e_r).astype(np.int16), mark_shift, np.array(m_q), mark_x,
+                 np.concatenate(e_r).astype(np.int16), mark_shift, mark_quality, mark_x,
                  None if fitter is None else fitter.result(), np.concatenate(e_p), ray_frame,
-                 np.concatenate(r_p), np.concatenate(r_r), np.concatenate(r_k),
-                 *((np.concatenate(g_f), np.concatenate(g_x), np.concatenate(g_r)) if g_f else (None,) * 3))
+                 np.concatenate(r_p), np.concatenate(r_r), ray_kind,
+                 *roll, None if motion is None else motion.result())
+
+
+def background_roll(top: np.ndarray, bottom: np.ndarray, strips: tuple, shift_px: np.ndarray, frames: np.ndarray,
+                    reach_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The camera's roll samples of every frame from the static background's strips (:mod:`solvers.lib.c1_motion`).
+
+    ``top``, ``bottom``: each frame's mean profile of the strips above and below the rotor (n_frames,
+    width); each strip's edges are looked for where the still frames had them, shifted as the rotor's
+    centre (``shift_px``, columns, per frame), and only the edges found in both strips count.
+
+    Returns
+    -------
+    roll_frame, roll_x, roll_rad : ndarray
+        The frame of each sample, its column (the mean of the two edges') and the roll there (rad), by
+        frame then edge.
+    """
+    s_top, s_bottom = strips
+    shift = np.asarray(shift_px, float)[:, None]
+    xt = c1_motion.frames_strip_edges(top, s_top, s_top.edge_x[None, :] + shift, reach_px)
+    xb = c1_motion.frames_strip_edges(bottom, s_bottom, s_bottom.edge_x[None, :] + shift, reach_px)
+    both = np.isfinite(xt) & np.isfinite(xb)
+    rows = np.broadcast_to(np.asarray(frames, np.int32)[:, None], both.shape)
+    return rows[both], 0.5 * (xt[both] + xb[both]), c1_motion.roll_samples(xt, xb, s_top, s_bottom)[both]
