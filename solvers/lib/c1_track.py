@@ -712,12 +712,9 @@ def _track(path: Path, geo: Geometry, mark_all_frames: bool, fitter: LatticeTrac
         # the precise rays from the last centre: a steady camera's frame ends there (as one centre per
         # frame always did); a larger step (a shaking camera) is looked for from the centre the last step
         # predicts, then from the last centre, with the wide rays first, then the precise ones while a fit
-        # moves the centre. After a step of RIM_STEADY_PX or more the steady fit is not tried: a shaking
-        # camera's next frame is rarely within it of the last centre (5 frames of 300 at 8 px RMS)
+        # moves the centre
         least = rim_least_rays(rim_counts)
-        found = False
-        if max(abs(step[0]), abs(step[1])) < RIM_STEADY_PX:
-            found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, prev_c, (precise,), least, steady=True)
+        found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, prev_c, (precise,), least, steady=True)
         starts = [(prev_c[0] + step[0], prev_c[1] + step[1])] + ([prev_c] if step != (0.0, 0.0) else [])
         for start in starts if not found else ():
             found, ccx, ccy, ox, oy, rows, rad = _rim_search(img, start, (precise if wide is None else wide, precise),
