@@ -48,7 +48,7 @@ import numpy as np
 
 from solvers.lib.c1_speed import column_of_index, ias_from_angles, smooth_zero_phase, unwrap_blades
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
-from solvers.lib.c1_sigma import confidence, scatter_sigma_hz
+from solvers.lib.c1_sigma import confidence, frame_speed_sigma_hz
 
 NAME = "c1_best"
 METHOD = ("singular-spot rough speed, then a joint rolling-shutter fit (with curvature) of all blade edges on 4 radii "
@@ -86,7 +86,7 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     a = analyse(video, n_rings=N_RINGS, quadratic=True)
     ias, info = best_ias(a)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION, extra=info,
-                  confidence=confidence(a, ias, scatter_sigma_hz(ias)))
+                  confidence=confidence(a, ias, frame_speed_sigma_hz(ias, a.geo.fps_hz)))
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from solvers.lib.c1_core import circular_mean, unwrap_lattice
 from solvers.lib.c1_speed import (circ_mean_per_frame, frame_groups, ias_from_angles, mark_increments, scan_index,
                               start_up_seeds)
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
-from solvers.lib.c1_sigma import confidence, scatter_sigma_hz
+from solvers.lib.c1_sigma import confidence, frame_speed_sigma_hz
 from solvers.lib.filters import median_few
 
 NAME = "c1_recursive"
@@ -91,7 +91,7 @@ def solve_c1(video: Path, out_dir: Path) -> None:
     a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     ias = recursive_ias(a)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION,
-                  confidence=confidence(a, ias, scatter_sigma_hz(ias)))
+                  confidence=confidence(a, ias, frame_speed_sigma_hz(ias, a.geo.fps_hz)))
 
 
 if __name__ == "__main__":

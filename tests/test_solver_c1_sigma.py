@@ -28,6 +28,23 @@ def test_scatter_gives_the_sigma_of_white_noise_on_a_smooth_speed():
     assert np.all(c1_sigma.scatter_sigma_hz(smooth) < 1e-3)  # a smooth speed alone has (almost) no scatter
 
 
+def test_the_fans_once_a_turn_ripple_is_not_counted_as_the_speeds_error():
+    """A speed ramping 2 -> 14 rev/s with a 0.7 % once-a-turn ripple (in angle, as the synthetic fan's) and white
+    noise of 0.002 rev/s: the scatter alone reads the ripple (several times the noise), the scatter without its
+    turn-locked part gives the noise."""
+    f_fr, n = 30.0, 1200
+    t = np.arange(n + 1) / f_fr                      # the frames' bounds
+    base = 2.0 + 12.0 * t / t[-1]
+    turns = np.cumsum(np.concatenate(([0.0], base[:-1] / f_fr)))
+    angle = turns + 0.007 / (2 * np.pi) * np.sin(2 * np.pi * (turns + 0.15))
+    ias = np.diff(angle) * f_fr + np.random.default_rng(1).normal(0, 0.002, n)
+    plain = np.median(c1_sigma.scatter_sigma_hz(ias)[n // 2:])
+    locked = np.median(c1_sigma.scatter_sigma_hz(ias, f_fr_hz=f_fr)[n // 2:])
+    assert plain > 5 * 0.002 and locked == pytest.approx(0.002, rel=0.25)
+    both = c1_sigma.frame_speed_sigma_hz(ias, f_fr)
+    assert np.all(both >= c1_sigma.scatter_sigma_hz(ias, f_fr_hz=f_fr)) and np.median(both[n // 2:]) < 2 * 0.002
+
+
 def test_the_f_sh_gains_standard_error_is_that_of_mid_frame_speeds():
     """Mid-frame speeds (the mean of two frame-to-frame speeds, of white noise each) regressed on the slopes: the
     gain's spread over many draws is the standard error the regression reports (neighbours share half their noise,

@@ -116,7 +116,8 @@ class Confidence:
         return out
 
 
-def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int = SCATTER_SPAN) -> np.ndarray:
+def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int = SCATTER_SPAN, *,
+                     f_fr_hz: float | None = None, harmonics: int = TURN_HARMONICS) -> np.ndarray:
     """Per-frame noise of a frame-by-frame speed, from its residual to a local quadratic, rev/s.
 
     The residual ``r = ias - SG(ias)`` of a Savitzky-Golay quadratic over ``window`` frames
@@ -125,12 +126,25 @@ def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int
     over ``span`` frames, times 1.4826 (a Gaussian's MAD), is the sigma. The ends are padded by
     odd reflection (a quadratic continues).
 
+    With ``f_fr_hz``, the speed's part locked to the rotor's angle is taken out of ``r`` first: a fan's
+    speed ripples once a turn (an unbalance, the motor's poles), at 10-15 rev/s faster than a
+    9-frame quadratic follows, and a baseline whose speed follows it would otherwise count the
+    fan's own ripple as its error (on the whole survishno2019 video, 9 to 40 times that error).
+    The ripple is an angle ``sum_k a_k cos(2 pi k theta) + b_k sin(2 pi k theta)``, ``theta`` the
+    turns the speed itself has made; its speed over each frame is that angle's difference over the
+    frame period, and its coefficients are fitted by least squares to ``r`` through the same
+    residual operator (:func:`turn_locked_ias_hz` does the same for an angle law). Beyond the paper.
+
     Parameters
     ----------
     ias_hz : (n,) array
         Speed per frame (signed or not), n >= 3.
     window, span : int
         Odd numbers of frames.
+    f_fr_hz : float, optional
+        Frame rate: given, the turn-locked part is removed.
+    harmonics : int
+        Harmonics of the rotation fitted then.
     """
     ias_hz = np.asarray(ias_hz, dtype=float)
     window = min(window, ias_hz.size - (1 - ias_hz.size % 2))
@@ -138,12 +152,35 @@ def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int
         return np.full(ias_hz.shape, SIGMA_FLOOR_HZ)
     c = savgol_coeffs(window, 2)
     half = window // 2
-    padded = np.pad(ias_hz, half, mode="reflect", reflect_type="odd")
-    smooth = np.convolve(padded, c[::-1], mode="valid")
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        padded = np.pad(x, [(half, half)] + [(0, 0)] * (x.ndim - 1), mode="reflect", reflect_type="odd")
+        smooth = np.apply_along_axis(lambda col: np.convolve(col, c[::-1], mode="valid"), 0, padded)
+        return x - smooth
+
     gain = 1.0 - 2.0 * c[half] + float(np.sum(c * c))
-    r = (ias_hz - smooth) / np.sqrt(gain)
-    sigma = 1.4826 * running_median(np.abs(r), min(span, ias_hz.size))
+    r = residual(ias_hz)
+    if f_fr_hz is not None and ias_hz.size > 4 * harmonics + window:
+        turns = np.concatenate(([0.0], np.cumsum(np.abs(ias_hz)) / f_fr_hz))  # at the frames' bounds
+        phase = 2 * np.pi * np.multiply.outer(turns, np.arange(1, harmonics + 1))
+        basis = np.concatenate([np.cos(phase), np.sin(phase)], axis=1)
+        locked = residual(np.diff(basis, axis=0) * f_fr_hz)
+        r = r - locked @ np.linalg.lstsq(locked, r, rcond=None)[0]
+    sigma = 1.4826 * running_median(np.abs(r / np.sqrt(gain)), min(span, ias_hz.size))
     return np.maximum(sigma, SIGMA_FLOOR_HZ)
+
+
+def frame_speed_sigma_hz(ias_hz: np.ndarray, f_fr_hz: float) -> np.ndarray:
+    """The uncertainty of a speed measured frame by frame (``c1_best``, ``c1_recursive``), rev/s: the larger of
+    its scatter about a quadratic over :data:`SCATTER_WINDOW` frames and over :data:`SLOW_SCATTER_WINDOW`,
+    both without the fan's turn-locked ripple (:func:`scatter_sigma_hz`).
+
+    The short quadratic sees an error that changes from frame to frame; one that persists over several
+    frames (a speed predicted from the last frame's, an unfolding held for a few frames) it follows, and
+    only the long one shows. Beyond the paper.
+    """
+    return np.maximum(scatter_sigma_hz(ias_hz, f_fr_hz=f_fr_hz),
+                      scatter_sigma_hz(ias_hz, window=SLOW_SCATTER_WINDOW, f_fr_hz=f_fr_hz))
 
 
 def angle_law_operator(t_obs: np.ndarray, lam: float, t_frames: np.ndarray, f_fr_hz: float) -> np.ndarray:
