@@ -10,7 +10,10 @@ uncertainty. Each estimate rests on what the method measured:
   frame; the residual of a local quadratic (Savitzky-Golay) fit of the IAS over
   :data:`SCATTER_WINDOW` frames, normalised to the noise it would hold, gives it, taken
   robustly over :data:`SCATTER_SPAN` frames (:func:`scatter_sigma_hz`). The fan's speed
-  is smooth over a few frames, so what the quadratic leaves is the method's error;
+  is smooth over a few frames but for its once-a-turn ripple, which these baselines follow:
+  the part of the residual locked to the rotor's angle is taken out first. The larger of
+  that scatter and the one over :data:`SLOW_SCATTER_WINDOW` frames is the sigma, for an
+  error that persists over several frames (:func:`frame_speed_sigma_hz`);
 * for the **single-frame slope** (``c1_single_frame``) the same scatter over
   :data:`SLOW_SCATTER_WINDOW` frames: its error is correlated over several frames (each
   frame's slope is interpolated from the rotor's centre column to the frame times), which a
