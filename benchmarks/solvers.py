@@ -54,7 +54,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.contest is not None:
         if args.preset or args.scale or args.duration_s is not None:
             ap.error("--contest takes its videos as they are: no --preset, --scale or --duration-s with it")
-        run_contest(args)
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+        from harness.errors import HarnessError
+
+        try:
+            run_contest(args)
+        except HarnessError as err:  # no contest there, or not the challenge asked for: one line, exit 2
+            print(f"{ap.prog}: error: {err.one_line()}", file=sys.stderr)
+            return 2
         return 0
     presets = args.preset or ["survishno2019"]
     if "all" in presets:
@@ -86,13 +93,12 @@ def run(args: argparse.Namespace, preset: str, scale: float | None) -> None:
 
 def run_contest(args: argparse.Namespace) -> None:
     """Both tables (or one, ``--challenge``) on the mute videos of the contest folder ``args.contest``."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from harness.contest import load_contest
 
     contest = load_contest(args.contest)
     for name, script in (("c1", solvers_c1), ("c2", solvers_c2)):
-        if args.challenge not in (name, "both"):
-            continue
+        if args.challenge not in (name, "both") or (args.challenge == "both" and name not in contest.challenges):
+            continue  # "both" takes the challenges the contest has; one asked for by name must be there
         argv = ["--video", str(contest.challenge(name).mute_video), "--repeat", str(args.repeat)]
         if contest.truth_dir is not None:
             argv += ["--truth-dir", str(contest.truth_dir)]

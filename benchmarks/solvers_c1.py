@@ -127,6 +127,9 @@ def main(argv=None) -> int:
     dec = run_child("decode", video, args.repeat)
     dec_fps = dec["frames"] / dec["time_s"]
     print(f"video {video} ({dec['frames']} frames)")
+    if truth:  # once, so that each solver's row fits 120 columns
+        print(f"truth: f_sh={truth['f_sh_hz']:.0f} {truth['scan_direction']} B={truth['n_blades']} "
+              f"holes={truth['n_holes']}")
     print(f"{'task':18s} {'time s':>7s} {'fps':>7s} {'ratio':>6s} {'cpu s':>6s} {'cpu ratio':>9s} {'peak MB':>8s} "
           f"{'load':>5s} {'E %':>9s}  estimates")
     print(f"{'decode (gray)':18s} {dec['time_s']:7.2f} {dec_fps:7.1f} {1:6.2f} {dec['cpu_s']:6.2f} {1:9.2f} "
@@ -141,9 +144,6 @@ def main(argv=None) -> int:
             ias = np.abs(np.asarray(r["ias"]))
             e = f"{np.sum((ias - ref) ** 2) / np.sum(ref ** 2) * 100:9.2e}"
         est = f"f_sh={r['f_sh_hz']:.0f} {r['scan_direction']} B={r['n_blades']} holes={r['n_holes']}"
-        if truth:
-            est += (f"  (truth f_sh={truth['f_sh_hz']:.0f} {truth['scan_direction']} B={truth['n_blades']} "
-                    f"holes={truth['n_holes']})")
         print(f"{name:18s} {r['time_s']:7.2f} {fps:7.1f} {fps / dec_fps:6.2f} {r['cpu_s']:6.2f} "
               f"{dec['cpu_s'] / r['cpu_s']:9.2f} {r['peak_rss_mb']:8.1f} {r['load_1min']:5.1f} {e:>9s}  {est}")
     return 0

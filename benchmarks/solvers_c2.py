@@ -159,11 +159,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"S={vd['S']} N={vd['N']} rho={vd['rho']:.4f}")
         err = doc["shutter_hz"] / tr["f_sh_hz"] - 1
         print(f"f_sh             {doc['shutter_hz']:.1f} Hz (true {tr['f_sh_hz']:.1f}), error {100 * err:+.2f} %")
-        print(f"scan direction   {doc['scan_direction']} (true {tr['scan_direction']}); per direction: "
-              + "; ".join(f"{d} (readout {per['readout_fraction']:.3f}): "
-                          + ", ".join(f"{v} S={per[v]['S']} N={per[v]['N']} rho={per[v]['rho']:.4f}"
-                                      for v in ("direct", "shadow"))
-                          for d, per in doc["direction_scores"].items()))
+        print(f"scan direction   {doc['scan_direction']} (true {tr['scan_direction']}); per direction:")
+        for d, per in doc["direction_scores"].items():  # a line each, within 120 columns
+            print(f"  {d} (readout {per['readout_fraction']:.3f}): "
+                  + ", ".join(f"{v} S={per[v]['S']} N={per[v]['N']} rho={per[v]['rho']:.4f}"
+                              for v in ("direct", "shadow")))
         if args.paper:
             _paper_comparison(video, tr)
     return 0

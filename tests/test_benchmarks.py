@@ -41,6 +41,13 @@ def test_solver_benchmark_prints_rates_ratios_memory_and_errors(tiny_contest):
     assert re.search(r"peak RSS \d+ MB\)\n", out)
 
 
+def test_solver_benchmark_on_a_folder_without_a_contest_is_one_line_and_exit_2(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers.py"), "--contest", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1 and f"{tmp_path}: no contest.toml here" in proc.stderr, proc.stderr
+
+
 @pytest.mark.slow
 def test_solver_benchmark_synthesises_its_video_when_given_no_contest(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "solvers_c1.py"), "--preset", "tiny",
