@@ -134,6 +134,19 @@ class ModalResponse:
 
     def __call__(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(q_hat(t), q_hat'(t))`` at times ``t_s`` (any shape), ``q_hat'`` in 1/s."""
+        cells = self._cells(t_s)
+        s, s2, s3, q0, d0, q1, d1, h = cells
+        q = _hermite_value(*cells[:7])
+        dq = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * d1) / h
+        return q, dq
+
+    def displacement(self, t_s: np.ndarray) -> np.ndarray:
+        """``q_hat(t)`` alone (the first of :meth:`__call__`'s pair, the same values), for the renderer."""
+        return _hermite_value(*self._cells(t_s)[:7])
+
+    def _cells(self, t_s: np.ndarray) -> tuple:
+        """The Hermite cell of each time: its fraction ``s`` (and ``s^2``, ``s^3``), the end values and scaled
+        slopes ``q0, d0, q1, d1``, and the grid step ``h``."""
         t_s = np.asarray(t_s, dtype=float)
         pos = (t_s - self.t_start_s) * self.rate_hz
         k = np.floor(pos).astype(np.int64)
@@ -143,7 +156,10 @@ class ModalResponse:
         h = 1.0 / self.rate_hz
         q0, q1 = self._q[k], self._q[k + 1]
         d0, d1 = self._dq[k] * h, self._dq[k + 1] * h
-        s2, s3 = s * s, s * s * s
-        q = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * d1
-        dq = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * d1) / h
-        return q, dq
+        return s, s * s, s * s * s, q0, d0, q1, d1, h
+
+
+def _hermite_value(s, s2, s3, q0, d0, q1, d1):
+    """The cubic Hermite interpolant at fraction ``s`` of a cell (``s2``, ``s3`` its powers) with end values
+    ``q0, q1`` and slopes times the step ``d0, d1``."""
+    return (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * d1

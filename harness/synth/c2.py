@@ -686,7 +686,7 @@ class _Renderer:
         each mode's ``q_hat`` at the exposure's subsample times ``(k, width)``, the table's displacement
         there, and at the columns' own times ``(width,)``."""
         t = t_cols[None, :] + self.sub_s[:, None]
-        return ({mode: self.model.modes[mode](t)[0] for mode in VIEWS}, self.model.base_px(t),
+        return ({mode: self.model.modes[mode].displacement(t) for mode in VIEWS}, self.model.base_px(t),
                 self.model.base_px(t_cols))
 
     def _beam_cover(self, canvas: np.ndarray, view: str, motion) -> None:
