@@ -235,6 +235,23 @@ def test_a_strips_edges_are_the_nearest_crossings_of_their_sign_within_reach(see
             assert np.isnan(got[k])
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n_frames=st.integers(2, 6))
+def test_the_strips_edges_of_many_frames_at_once_are_each_frames_own(seed, n_frames):
+    """The one pass over every frame's crossings keeps each frame's edges to its own crossings: a frame
+    without a crossing of some sign, or with crossings only far away, changes no other frame."""
+    rng = np.random.default_rng(seed)
+    n = 120
+    profiles = np.repeat(rng.choice([20.0, 150.0], (n_frames, n // 10)), 10, axis=1) + rng.normal(0, 3, (n_frames, n))
+    profiles[rng.integers(n_frames)] = 20.0 + rng.normal(0, 1, n)  # a frame with no crossing at all
+    edges = np.sort(rng.uniform(0, n - 1, 8))
+    strip = c1_motion.Strip(0, 4, edges, rng.random(8) < 0.5, 85.0)
+    predicted = edges[None, :] + rng.normal(0, 8, (n_frames, 8))
+    got = c1_motion.frames_strip_edges(profiles, strip, predicted, 12.0)
+    each = np.array([c1_motion.strip_edges(profiles[j], strip, predicted[j], 12.0) for j in range(n_frames)])
+    np.testing.assert_array_equal(got, each)
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 10_000))
 def test_line_spreads_are_each_groups_rms_about_its_polyfit_line(seed):
