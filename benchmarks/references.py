@@ -137,7 +137,7 @@ def _cell(r) -> str:
 
 #: The 60-mark tape's profile: the SURVISHNO-like one scaled to 25 rev/s.
 FAST_KNOTS = tuple((t, w * 25.0 / 14.0) for t, w in scenarios.SURVISHNO_LIKE_KNOTS)
-NOISE_SNRS_DB = (40.0, 20.0, 10.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0, -1.0)
+NOISE_SNRS_DB = (40.0, 20.0, 10.0, 8.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0, -1.0)
 
 
 def previous_gate(x, rate_hz):

@@ -50,14 +50,15 @@ MAX_HALF_PERIOD_JUMP = 2.0
 
 #: Frame-frequency noise (Hz RMS) of the phase spline per ``sigma / A * sqrt(2 / rate) * knot_s^-1.5``, with
 #: ``sigma`` the white noise, ``A`` the sine's amplitude, ``knot_s`` the knot spacing (s): measured on
-#: synthetic tracks from 40 to 0 dB (docs/references.md).
-NOISE_PER_KNOT = 0.225
+#: synthetic sweeps from 40 to 5 dB, knots every 3 to 7.4 frames (docs/benchmarks.md, "Noisy soundtracks").
+NOISE_PER_KNOT = 0.29
 #: Knot spacing (frame periods) of a clean track, and the widest: wider knots smooth the corners of a sweep
 #: (measured bias 0.008 Hz RMS at 6 frames on a 2.4 Hz/s sweep, under 0.005 Hz on sweeps under 1.2 Hz/s).
 MIN_KNOT_FRAMES = 1.5
 MAX_KNOT_FRAMES = 8.0
 #: The frame-frequency noise the knot spacing aims at, and the most a reference may carry at the widest
-#: spacing (its floor: with the bias of a sweep under 1.2 Hz/s, the RMS error stays under 0.01 Hz).
+#: spacing (its floor: with the bias of a sweep under 1.2 Hz/s, up to 0.0066 Hz at 8 frames, the RMS error
+#: stays under 0.01 Hz).
 TARGET_NOISE_HZ = 0.005
 MAX_NOISE_HZ = 0.0045
 
