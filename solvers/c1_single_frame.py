@@ -19,9 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers.lib.c1_speed import column_time_s, scan_sign
+from solvers.lib.c1_speed import column_time_s, scan_sign, unwrap_blades
 from solvers.lib.c1_pipeline import Analysis, analyse, main, write_outputs
-from solvers.lib.c1_sigma import SLOW_SCATTER_WINDOW, confidence, scatter_sigma_hz
+from solvers.lib.c1_sigma import SLOW_SCATTER_WINDOW, confidence, interpolated_ripple_hz, running_rms, \
+    scatter_sigma_hz
 
 NAME = "c1_single_frame"
 METHOD = "least-squares blade-edge angle vs rolling-shutter time within each frame, on one circle"
@@ -37,13 +38,24 @@ def single_frame_ias(a: Analysis, *, f_sh_hz: float | None = None, direction: st
     return np.interp(a.track.t_s, t_obs, omega)
 
 
+def single_frame_sigma_hz(a: Analysis, ias_hz: np.ndarray) -> np.ndarray:
+    """1-sigma uncertainty of :func:`single_frame_ias` (rev/s), f_sh's part aside: its scatter about a quadratic
+    over :data:`SLOW_SCATTER_WINDOW` frames and, in quadrature, the running RMS of what the interpolation to
+    the frame times loses of the fan's once-a-turn ripple (:func:`solvers.lib.c1_sigma.interpolated_ripple_hz`,
+    on the measurement circle's radius and the unfolded lattice's angle). Beyond the paper."""
+    omega = scan_sign(a.direction) * a.fits.slope * a.f_sh_hz
+    t_obs = column_time_s(a.track, a.geo, a.geo.cx, a.f_sh_hz, a.direction)
+    angle = unwrap_blades(a.track, a.geo, a.fits, a.direction, a.f_sh_hz)
+    ripple = interpolated_ripple_hz(t_obs, angle, omega, a.track.t_s, a.geo.rings[0].rho / a.f_sh_hz, a.geo.fps_hz)
+    return np.hypot(scatter_sigma_hz(ias_hz, window=SLOW_SCATTER_WINDOW), running_rms(ripple))
+
+
 def solve_c1(video: Path, out_dir: Path) -> None:
     """Write ``out_dir/C1.csv`` and ``C1.json`` for the C1 video ``video``."""
     a = analyse(video, n_rings=1, mark_all_frames=False)  # the mark only votes for the scan direction
     ias = single_frame_ias(a)
-    sigma = scatter_sigma_hz(ias, window=SLOW_SCATTER_WINDOW)
     write_outputs(out_dir, a, ias, name=NAME, method=METHOD, paper_section=PAPER_SECTION,
-                  confidence=confidence(a, ias, sigma, proportional_to_f_sh=True))
+                  confidence=confidence(a, ias, single_frame_sigma_hz(a, ias), proportional_to_f_sh=True))
 
 
 if __name__ == "__main__":

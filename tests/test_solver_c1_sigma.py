@@ -45,6 +45,37 @@ def test_the_fans_once_a_turn_ripple_is_not_counted_as_the_speeds_error():
     assert np.all(both >= c1_sigma.scatter_sigma_hz(ias, f_fr_hz=f_fr)) and np.median(both[n // 2:]) < 2 * 0.002
 
 
+def test_what_the_single_frame_interpolation_loses_of_the_ripple_is_found_from_the_slopes():
+    """A fan at 8 -> 14 rev/s with a 0.7 % once-a-turn ripple (in angle), seen as the single-frame baseline sees
+    it: least-squares slopes of the angle over a circle's column times (radius 0.4 frame) about the centre
+    column's time (0.46 frame after the frame's). Interpolated to the frame times, those slopes miss most
+    of the ripple; the model's loss is the true one to a few per cent, and nothing without a ripple."""
+    f_fr, n, radius_s = 30.0, 900, 0.4 / 30.0
+    t_fr = np.arange(n) / f_fr
+    t_obs = t_fr + 0.46 / f_fr
+
+    def turns(t):
+        return 8.0 * t + 3.0 * t ** 2 / t_fr[-1]
+
+    for ripple in (0.007, 0.0):
+        def angle(t):
+            return turns(t) + ripple / (2 * np.pi) * np.sin(2 * np.pi * (turns(t) + 0.15))
+
+        phi = (np.arange(64) + 0.5) * np.pi / 64
+        dt = radius_s * np.cos(phi)
+        samples = np.stack([angle(t_obs + d) for d in dt])
+        slopes = dt @ (samples - samples.mean(0)) / np.sum(dt ** 2)
+        truth = (angle(t_fr + 0.5 / f_fr) - angle(t_fr - 0.5 / f_fr)) * f_fr
+        lost = truth - np.interp(t_fr, t_obs, slopes)
+        got = c1_sigma.interpolated_ripple_hz(t_obs, angle(t_obs), slopes, t_fr, radius_s, f_fr)
+        inner = slice(15, -15)
+        if ripple:
+            assert np.sqrt(np.mean(lost[inner] ** 2)) > 0.2 * ripple * 11  # most of the ripple's speed is lost
+            assert np.sqrt(np.mean((got - lost)[inner] ** 2)) < 0.05 * np.sqrt(np.mean(lost[inner] ** 2))
+        else:
+            assert np.sqrt(np.mean(got[inner] ** 2)) < 1e-5 * np.sqrt(np.mean(truth ** 2))
+
+
 def test_the_f_sh_gains_standard_error_is_that_of_mid_frame_speeds():
     """Mid-frame speeds (the mean of two frame-to-frame speeds, of white noise each) regressed on the slopes: the
     gain's spread over many draws is the standard error the regression reports (neighbours share half their noise,

@@ -17,7 +17,8 @@ uncertainty. Each estimate rests on what the method measured:
 * for the **single-frame slope** (``c1_single_frame``) the same scatter over
   :data:`SLOW_SCATTER_WINDOW` frames: its error is correlated over several frames (each
   frame's slope is interpolated from the rotor's centre column to the frame times), which a
-  shorter quadratic would follow and so hide;
+  shorter quadratic would follow and so hide; with it, in quadrature, what that interpolation
+  loses of the fan's once-a-turn ripple (:func:`interpolated_ripple_hz`);
 * the **angle law** of a smoothed speed (``c1_frame_to_frame``): the residuals of the
   smoothing spline through the feature's angles, propagated through the spline and the
   difference that make the IAS (:func:`propagated_sigma_hz`), the smoothing's bias, and what it
@@ -79,6 +80,8 @@ UNFOLDING_SLIP_SHARE = 0.05
 #: IAS is not to be trusted: on the shaken tiny videos every frame so lost carried a speed error of about a
 #: blade per frame (``docs/benchmarks.md``, "Self-reported confidence").
 CENTRE_LOST_SHARE = 0.02
+#: Nodes round the measurement circle at which :func:`interpolated_ripple_hz` takes its model's single-frame slope.
+RIPPLE_NODES = 32
 #: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
 SIGMA_FLOOR_HZ = 1e-6
 
@@ -150,27 +153,88 @@ def scatter_sigma_hz(ias_hz: np.ndarray, window: int = SCATTER_WINDOW, span: int
         Harmonics of the rotation fitted then.
     """
     ias_hz = np.asarray(ias_hz, dtype=float)
-    window = min(window, ias_hz.size - (1 - ias_hz.size % 2))
+    window = _fitting_window(window, ias_hz.size)
     if window < 3:
         return np.full(ias_hz.shape, SIGMA_FLOOR_HZ)
     c = savgol_coeffs(window, 2)
-    half = window // 2
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        padded = np.pad(x, [(half, half)] + [(0, 0)] * (x.ndim - 1), mode="reflect", reflect_type="odd")
-        smooth = np.apply_along_axis(lambda col: np.convolve(col, c[::-1], mode="valid"), 0, padded)
-        return x - smooth
-
-    gain = 1.0 - 2.0 * c[half] + float(np.sum(c * c))
-    r = residual(ias_hz)
+    gain = 1.0 - 2.0 * c[window // 2] + float(np.sum(c * c))
+    r = quadratic_residual(ias_hz, window)
     if f_fr_hz is not None and ias_hz.size > 4 * harmonics + window:
         turns = np.concatenate(([0.0], np.cumsum(np.abs(ias_hz)) / f_fr_hz))  # at the frames' bounds
-        phase = 2 * np.pi * np.multiply.outer(turns, np.arange(1, harmonics + 1))
-        basis = np.concatenate([np.cos(phase), np.sin(phase)], axis=1)
-        locked = residual(np.diff(basis, axis=0) * f_fr_hz)
+        locked = quadratic_residual(np.diff(turn_basis(turns, harmonics), axis=0) * f_fr_hz, window)
         r = r - locked @ np.linalg.lstsq(locked, r, rcond=None)[0]
     sigma = 1.4826 * running_median(np.abs(r / np.sqrt(gain)), min(span, ias_hz.size))
     return np.maximum(sigma, SIGMA_FLOOR_HZ)
+
+
+def _fitting_window(window: int, n: int) -> int:
+    """``window``, or the longest odd number of frames ``n`` frames hold."""
+    return min(window, n - (1 - n % 2))
+
+
+def quadratic_residual(x: np.ndarray, window: int) -> np.ndarray:
+    """``x`` less its Savitzky-Golay quadratic over ``window`` (odd) frames, along the first axis; the ends
+    padded by odd reflection (a quadratic continues)."""
+    c = savgol_coeffs(window, 2)
+    half = window // 2
+    padded = np.pad(x, [(half, half)] + [(0, 0)] * (x.ndim - 1), mode="reflect", reflect_type="odd")
+    return x - np.apply_along_axis(lambda col: np.convolve(col, c[::-1], mode="valid"), 0, padded)
+
+
+def turn_basis(theta_rev: np.ndarray, harmonics: int = TURN_HARMONICS) -> np.ndarray:
+    """``cos(2 pi k theta)`` then ``sin(2 pi k theta)``, ``k = 1 .. harmonics``, along a new last axis: an
+    error or a ripple locked to the rotor's angle ``theta_rev`` (turns)."""
+    phase = 2 * np.pi * np.multiply.outer(theta_rev, np.arange(1, harmonics + 1))
+    return np.concatenate([np.cos(phase), np.sin(phase)], axis=-1)
+
+
+def running_rms(x: np.ndarray, span: int = SMOOTHING_SPAN) -> np.ndarray:
+    """RMS of ``x`` over ``span`` frames about each (the ends held)."""
+    return np.sqrt(moving_mean(x ** 2, min(span, x.size), mode="nearest"))
+
+
+def interpolated_ripple_hz(t_obs_s: np.ndarray, angle_rev: np.ndarray, omega_obs_hz: np.ndarray,
+                           t_frames_s: np.ndarray, radius_s: float, f_fr_hz: float, *,
+                           harmonics: int = TURN_HARMONICS) -> np.ndarray:
+    """What a single-frame speed, interpolated linearly to the frame times, loses of the fan's turn-locked
+    ripple, per frame, rev/s (signed: the frame's true mean speed less the interpolated one).
+
+    The single-frame slope is a least-squares line through blade edges on a circle, whose columns, so
+    times, lie about the centre column's ``t_obs_s`` as ``radius_s cos(phi)`` (``radius_s``: the scan
+    time across the circle's radius; ``phi`` uniform: edges evenly spread round it). Moved to the frame
+    times by linear interpolation between frames, it keeps a slow speed change whole but not a ripple
+    once a turn: at 10-15 rev/s that ripple is at 10-15 Hz, near the frames' Nyquist rate, and the
+    interpolation between samples half a frame away averages most of it away. The estimate is then
+    wrong by the ripple itself, an error that changes smoothly from frame to frame (the ripple
+    aliased), which the scatter about a quadratic does not see.
+
+    The ripple is modelled as an angle ``sum_k a_k cos(2 pi k theta) + b_k sin(2 pi k theta)``,
+    ``theta`` the rotor's angle (``angle_rev`` at ``t_obs_s``, the unfolded lattice). The model's
+    single-frame slope is its least-squares slope over the circle's times (32 nodes); its coefficients
+    are fitted to the measured speeds through the residual about a quadratic over
+    :data:`SLOW_SCATTER_WINDOW` frames (as :func:`scatter_sigma_hz` does). Returned: the model's mean
+    speed over each frame period about each frame time, less its single-frame slopes interpolated as
+    the speed was. Beyond the paper.
+    """
+    t_obs_s, omega = np.asarray(t_obs_s, dtype=float), np.asarray(omega_obs_hz, dtype=float)
+    angle = np.asarray(angle_rev, dtype=float)
+    ok = np.isfinite(omega) & np.isfinite(angle)
+    window = _fitting_window(SLOW_SCATTER_WINDOW, int(ok.sum()))
+    if window < 3 or ok.sum() <= 4 * harmonics + window:
+        return np.zeros(np.shape(t_frames_s))
+    t_ok, angle_ok = t_obs_s[ok], angle[ok]
+
+    def model(t: np.ndarray) -> np.ndarray:
+        return turn_basis(np.interp(t, t_ok, angle_ok), harmonics)
+
+    offsets = radius_s * np.cos((np.arange(RIPPLE_NODES) + 0.5) * np.pi / RIPPLE_NODES)  # mean zero
+    nodes = np.stack([model(t_ok + dt) for dt in offsets])
+    slopes = np.einsum("m,mnk->nk", offsets, nodes) / float(np.sum(offsets ** 2))
+    coef = np.linalg.lstsq(quadratic_residual(slopes, window), quadratic_residual(omega[ok], window),
+                           rcond=None)[0]
+    t_frames_s = np.asarray(t_frames_s, dtype=float)
+    frame_mean = (model(t_frames_s + 0.5 / f_fr_hz) - model(t_frames_s - 0.5 / f_fr_hz)) * f_fr_hz
+    return frame_mean @ coef - np.interp(t_frames_s, t_ok, slopes @ coef)
 
 
 def frame_speed_sigma_hz(ias_hz: np.ndarray, f_fr_hz: float) -> np.ndarray:
@@ -298,15 +362,10 @@ def turn_locked_ias_hz(t_obs: np.ndarray, smooth: np.ndarray, residual: np.ndarr
     ndarray
         The locked part's IAS at each frame, rev/s (signed).
     """
-    k = np.arange(1, harmonics + 1)
-
-    def basis(theta: np.ndarray) -> np.ndarray:
-        phase = 2 * np.pi * np.multiply.outer(theta, k)
-        return np.concatenate([np.cos(phase), np.sin(phase)], axis=-1)
-
-    coef = np.linalg.lstsq(basis(smooth), residual, rcond=None)[0]
+    coef = np.linalg.lstsq(turn_basis(smooth, harmonics), residual, rcond=None)[0]
     angle = natural_cubic_spline(t_obs, smooth)
-    return (basis(angle(t_frames + 0.5 / f_fr_hz)) - basis(angle(t_frames - 0.5 / f_fr_hz))) @ coef * f_fr_hz
+    ends = [turn_basis(angle(t_frames + h / f_fr_hz), harmonics) for h in (-0.5, 0.5)]
+    return (ends[1] - ends[0]) @ coef * f_fr_hz
 
 
 def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarray, f_fr_hz: float,
@@ -331,9 +390,6 @@ def angle_law_sigma_hz(t_obs: np.ndarray, theta: np.ndarray, t_frames: np.ndarra
     def ias_of(lam: float) -> np.ndarray:
         spline = natural_cubic_spline(t_obs, smoothing_spline_values(t_obs, theta, lam))
         return (spline(t_frames + 0.5 / f_fr_hz) - spline(t_frames - 0.5 / f_fr_hz)) * f_fr_hz
-
-    def running_rms(x: np.ndarray) -> np.ndarray:
-        return np.sqrt(moving_mean(x ** 2, min(SMOOTHING_SPAN, x.size), mode="nearest"))
 
     lam = lam_of(cutoff_hz)
     smooth = smoothing_spline_values(t_obs, theta, lam)
