@@ -196,10 +196,33 @@ def ranks(samples: np.ndarray) -> np.ndarray:
 
     A NaN score ranks last.
     """
-    from scipy.stats import rankdata
-
     values = np.where(np.isnan(samples), np.inf, samples)
-    return rankdata(values, method="average", axis=1)
+    return average_ranks(values, axis=1)
+
+
+def average_ranks(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Ranks along ``axis``, 1 the smallest, ties sharing their mean rank (``scipy.stats.rankdata``'s
+    ``"average"``); a slice holding a NaN is all NaN.
+
+    In numpy: importing ``scipy.stats`` costs about 0.8 s, which every ``harness score`` would pay.
+    """
+    x = np.moveaxis(np.asarray(values, dtype=float), axis, -1)
+    n = x.shape[-1]
+    if n == 0:
+        return np.moveaxis(x.copy(), -1, axis)
+    order = np.argsort(x, axis=-1, kind="stable")
+    ordered = np.take_along_axis(x, order, axis=-1)
+    index = np.broadcast_to(np.arange(n), x.shape)
+    starts = np.ones(x.shape, bool)
+    starts[..., 1:] = ordered[..., 1:] != ordered[..., :-1]      # each run of equal values begins here
+    ends = np.ones(x.shape, bool)
+    ends[..., :-1] = starts[..., 1:]
+    first = np.maximum.accumulate(np.where(starts, index, 0), axis=-1)
+    last = np.flip(np.minimum.accumulate(np.flip(np.where(ends, index, n - 1), axis=-1), axis=-1), axis=-1)
+    rank = np.empty(x.shape)
+    np.put_along_axis(rank, order, 0.5 * (first + last) + 1.0, axis=-1)
+    rank[np.isnan(x).any(axis=-1)] = np.nan
+    return np.moveaxis(rank, -1, axis)
 
 
 def rank_summary(rank_samples: np.ndarray, level: float = LEVEL) -> dict[str, np.ndarray]:

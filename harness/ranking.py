@@ -91,9 +91,7 @@ def case_matrix(rows: list[dict], metric: str) -> tuple[list[str], list[str], np
 
 def rank_of(score: np.ndarray) -> np.ndarray:
     """Ranks of scores (1 the smallest, ties sharing their mean rank), along the last axis."""
-    from scipy.stats import rankdata
-
-    return rankdata(score, method="average", axis=-1)
+    return bs.average_ranks(score, axis=-1)
 
 
 def _finite(values: np.ndarray) -> np.ndarray:

@@ -119,3 +119,15 @@ def test_band_counts_spread():
     out = bs.band_counts(samples, np.array([0.02, 0.1, 0.5]))
     assert list(out["median"]) == [1, 1, 1, 0]
     assert list(out["interval"][0]) == [0, 0, 0, 0] and list(out["interval"][1]) == [2, 2, 1, 1]
+
+
+@settings(max_examples=60, deadline=None)
+@given(values=st.lists(st.lists(st.sampled_from([0.0, 1.0, 2.5, -1.0, np.inf, -np.inf, np.nan]), min_size=1,
+                                max_size=7), min_size=1, max_size=5).filter(lambda v: len({len(r) for r in v}) == 1),
+       axis=st.sampled_from([0, 1, -1]))
+def test_average_ranks_are_scipys_rankdata(values, axis):
+    """Ties (and infinities) share their mean rank; a slice with a NaN is NaN, as ``scipy.stats.rankdata`` has it."""
+    from scipy.stats import rankdata
+
+    x = np.array(values)
+    np.testing.assert_array_equal(bs.average_ranks(x, axis=axis), rankdata(x, axis=axis))
