@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import signal
 
 #: beta L of the cantilever's second bending mode (root of 1 + cos(bL) cosh(bL) = 0).
 BETA_L_MODE2 = 4.694091132974175
@@ -122,6 +121,8 @@ class ModalResponse:
         b = np.array([i1 / h, i0 - i1 / h])
         z0 = steady_state(f_hz, zeta, forcing_hz_at_start, float(phase_cycles(np.array(t_start_s))))
         zi = np.array([z0 - b[0] * u[0]])  # filter state such that z[0] = z0
+        from scipy import signal  # here: importing the synthesis (its presets, a sweep's knobs) need not pay for scipy
+
         z, _ = signal.lfilter(b, np.array([1.0, -e]), u.astype(complex), zi=zi)
         omega_d = lam.imag
         norm = 2.0 * zeta * (2.0 * np.pi * f_hz) ** 2  # 1 / steady resonant amplitude

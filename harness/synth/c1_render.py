@@ -36,7 +36,6 @@ from collections import OrderedDict
 
 import cv2
 import numpy as np
-from scipy.stats import norm
 
 from harness.conventions import scan_index
 from harness.synth.lighting import flicker_gain
@@ -240,7 +239,9 @@ class FanRenderer:
         gy = (self.ys - cy0) / p.rotor_radius_px
         self.light = (1.0 + p.light_gradient_rel[0] * gx + p.light_gradient_rel[1] * gy).astype(np.float32)
         # sensor noise: Gaussian quantiles of 256 equiprobable levels, indexed by random bytes
-        self._noise_lut = (p.noise_std_dn * norm.ppf((np.arange(256) + 0.5) / 256)).astype(np.float32)
+        from scipy.special import ndtri  # the standard normal's quantile; here: importing the synthesis (its presets, a sweep's knobs) need not pay for scipy
+
+        self._noise_lut = (p.noise_std_dn * ndtri((np.arange(256) + 0.5) / 256)).astype(np.float32)
         bg = np.asarray(p.black_rgb, dtype=np.float32)[None, :] + self._noise_lut[:, None]
         self._background_lut = np.clip(np.rint(bg), 0, 255).astype(np.uint8).reshape(256, 1, 3)
         #: the static scene behind the rotor (float32 RGB, frame-sized), None for plain black

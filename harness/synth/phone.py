@@ -12,7 +12,6 @@ input clips softly), adds noise, and is then AAC-encoded (done by
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 from harness import conventions
 
@@ -36,6 +35,8 @@ def ac_couple(x: np.ndarray, rate_hz: float, highpass_hz: float) -> np.ndarray:
     """
     if highpass_hz <= 0:
         return np.asarray(x, dtype=float).copy()
+    from scipy import signal  # here: importing the synthesis (its presets, a sweep's knobs) need not pay for scipy
+
     b, a = signal.butter(1, highpass_hz, btype="highpass", fs=rate_hz)
     zi = signal.lfilter_zi(b, a) * 0.0
     y, _ = signal.lfilter(b, a, np.asarray(x, dtype=float) - x[0], zi=zi)
