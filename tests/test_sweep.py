@@ -335,6 +335,20 @@ def test_ctrl_c_then_a_worker_killed_mid_resume_lose_no_finished_cell_and_the_sw
     assert cell_files(out) == complete
 
 
+def test_a_scheduler_without_workers_is_one_error_naming_it(monkeypatch):
+    """The sweep waits for a first worker (its cells' thread budget is set from the workers there), and
+    not for ever: no worker in time is a HarnessError naming the scheduler and how to start one."""
+    from distributed import LocalCluster
+
+    monkeypatch.setattr(engine, "WORKER_WAIT_S", 0.5)
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        with pytest.raises(HarnessError, match=f"no worker joined the Dask scheduler at {address} in 0.5 s") as err:
+            with engine.client_for(None, address):
+                pass
+    assert err.value.hint == f"start one: dask worker {address}"
+
+
 @pytest.mark.slow
 @pytest.mark.needs_sandbox
 def test_a_sweep_runs_on_a_real_dask_scheduler_and_worker(tmp_path, sweep_cache):

@@ -31,6 +31,9 @@ from harness.sweep.spec import Spec
 #: this is for the machinery: a worker's disk full, a killed sandbox...); a lost worker's tasks are
 #: rescheduled by the scheduler itself (``distributed.scheduler.allowed-failures``).
 RETRIES = 2
+#: How long a sweep on a scheduler waits for its first worker (the cells' thread budget is set from the
+#: workers there, and a worker started with the scheduler registers a second or so after it).
+WORKER_WAIT_S = 60.0
 
 
 @dataclass
@@ -101,8 +104,8 @@ LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
 
 @contextlib.contextmanager
 def client_for(jobs: int | None, scheduler: str | None):
-    """A Dask client: of the cluster at ``scheduler``, or of a new ``LocalCluster`` of ``jobs`` worker
-    processes (one thread each: a cell's runs use the cores themselves)."""
+    """A Dask client: of the cluster at ``scheduler`` once a worker has joined it (:data:`WORKER_WAIT_S`), or of a
+    new ``LocalCluster`` of ``jobs`` worker processes (one thread each: a cell's runs use the cores themselves)."""
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -112,6 +115,11 @@ def client_for(jobs: int | None, scheduler: str | None):
             raise HarnessError(f"cannot reach the Dask scheduler at {scheduler} ({exc})",
                                hint="start one (dask scheduler; dask worker ADDRESS) or leave --scheduler out")
         with client:
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                raise HarnessError(f"no worker joined the Dask scheduler at {scheduler} in {WORKER_WAIT_S:g} s",
+                                   hint=f"start one: dask worker {scheduler}") from None
             yield client
         return
     import dask
