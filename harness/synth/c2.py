@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import special  # with the module: ndtr is called in the renderer's inner loop
 
 from harness import atomic
 from harness.conventions import SURVISHNO_AUDIO_LAG_S, SURVISHNO_READOUT_FRACTION, check_stored_rotation, column_times_s
@@ -562,8 +563,6 @@ def _smooth_ramp(u: np.ndarray, sigma: float) -> np.ndarray:
     """Antiderivative of the Gaussian CDF: ``F(u) = u Phi(u / s) + s phi(u / s)`` (``max(u, 0)`` for ``s = 0``)."""
     if sigma <= 0:
         return np.maximum(u, 0.0)
-    from scipy import special  # here: importing the synthesis (its presets, a sweep's knobs) need not pay for scipy
-
     v = u / sigma
     return u * special.ndtr(v) + sigma * np.exp(-0.5 * v * v) * (1.0 / math.sqrt(2.0 * math.pi))
 
