@@ -62,7 +62,7 @@ def test_c1_holds_its_target_or_refuses_under_the_floor(n_marks, top, snr_db, si
         assert "\n" not in msg and "measured SNR" in msg and "floor" in msg
         measured = float(msg.split("measured SNR ")[1].split(" dB")[0])
         floor = float(msg.split("floor of ")[1].split(" dB")[0])
-        assert measured == pytest.approx(snr_db, abs=0.5) and measured < floor
+        assert measured == pytest.approx(snr_db, abs=0.5) and measured <= floor  # both to 0.1 dB
         assert snr_db < 6.0  # at 6 dB and above, every tape and speed here is taken
         return
     assert e <= 1e-5
@@ -112,9 +112,16 @@ def test_c2_at_8_db_within_a_hundredth_of_a_hertz():
     assert fixed > 3 * rms
 
 
-def test_c2_floor_is_where_the_widest_knots_noise_reaches_its_limit():
-    """The frame frequencies' noise predicted at the floor is the limit the floor is set at, and the noise model
-    holds: the noise measured at the widest spacing (the error less the noiseless track's) is within 15 % of it."""
+def _c2_floor_db(rate_hz: float, f_fr_hz: float = 30.0) -> float:
+    """The SNR under which a C2 track is refused: where the widest knots' predicted noise reaches the limit."""
+    noise_at_0_db = shaker.frequency_noise_hz(0.0, rate_hz, shaker.MAX_KNOT_FRAMES / f_fr_hz)
+    return 20.0 * np.log10(noise_at_0_db / shaker.MAX_NOISE_HZ)
+
+
+def test_c2_noise_model_holds_and_the_floor_refuses_under_it():
+    """The noise model the knots and the floor rest on: the noise measured at the widest spacing (the error less the
+    noiseless track's, frame by frame) is within 15 % of its prediction (the constant it replaced was 1.3 times too
+    low); a track 0.3 dB above the floor is taken, 0.3 dB under it refused."""
     clean_sc = scenarios.c2_scenario(knots=SWEEP, snr_db=200.0, seed=0)
     clean = shaker.find_tone(clean_sc.samples, clean_sc.rate_hz, clean_sc.f_fr_hz,
                              phase_knot_frames=shaker.MAX_KNOT_FRAMES).reference(clean_sc.t_frames_s,
@@ -124,12 +131,15 @@ def test_c2_floor_is_where_the_widest_knots_noise_reaches_its_limit():
         sc = scenarios.c2_scenario(knots=SWEEP, snr_db=10.0, seed=seed)
         r = shaker.find_tone(sc.samples, sc.rate_hz, sc.f_fr_hz, phase_knot_frames=shaker.MAX_KNOT_FRAMES).reference(
             sc.t_frames_s, sc.audio_lag_s)
+        np.testing.assert_array_equal(r.t_s, clean.t_s)
         noise.append(np.mean((r.f_hz - clean.f_hz) ** 2))
     predicted = shaker.frequency_noise_hz(10.0, sc.rate_hz, shaker.MAX_KNOT_FRAMES / sc.f_fr_hz)
     assert np.sqrt(np.mean(noise)) == pytest.approx(predicted, rel=0.15)
-    floor_db = shaker.find_tone(sc.samples, sc.rate_hz, sc.f_fr_hz).floor_snr_db
-    assert shaker.frequency_noise_hz(floor_db, sc.rate_hz, shaker.MAX_KNOT_FRAMES / sc.f_fr_hz) == pytest.approx(
-        shaker.MAX_NOISE_HZ)
+    floor_db = _c2_floor_db(sc.rate_hz, sc.f_fr_hz)
+    assert 6.0 < floor_db < 7.0
+    assert _c2_rms(floor_db + 0.3)[1] <= 0.01
+    with pytest.raises(shaker.NoTone, match="under the floor"):
+        _c2_rms(floor_db - 0.3)
 
 
 @pytest.mark.slow
@@ -143,9 +153,9 @@ def test_c2_holds_its_target_or_refuses_under_the_floor(snr_db, rate, polarity, 
         msg = str(exc)
         assert "\n" not in msg and "measured SNR" in msg and "floor" in msg
         measured = float(msg.split("measured SNR ")[1].split(" dB")[0])
-        floor = float(msg.split("floor of ")[1].split(" dB")[0])
-        assert measured == pytest.approx(snr_db, abs=0.5) and measured < floor
-        assert snr_db < 7.5  # the floor: 6.6 dB at 48 kHz, 7.0 at 44.1 kHz (30 fps)
+        floor = float(msg.split("floor of ")[1].split(" dB")[0])  # both to 0.1 dB
+        assert measured == pytest.approx(snr_db, abs=0.5) and measured <= floor
+        assert snr_db < _c2_floor_db(rate) + 0.2  # the measured SNR is the true one within 0.1 dB
         return
     assert rms <= 0.01
     assert tone.snr_db >= tone.floor_snr_db

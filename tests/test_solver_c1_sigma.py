@@ -48,8 +48,8 @@ def test_the_fans_once_a_turn_ripple_is_not_counted_as_the_speeds_error():
 def test_what_the_single_frame_interpolation_loses_of_the_ripple_is_found_from_the_slopes():
     """A fan at 8 -> 14 rev/s with a 0.7 % once-a-turn ripple (in angle), seen as the single-frame baseline sees
     it: least-squares slopes of the angle over a circle's column times (radius 0.4 frame) about the centre
-    column's time (0.46 frame after the frame's). Interpolated to the frame times, those slopes miss most
-    of the ripple; the model's loss is the true one to a few per cent, and nothing without a ripple."""
+    column's time (0.46 frame after the frame's). Interpolated to the frame times, those slopes miss half
+    the ripple; the model's loss is the true one to a few per cent, and nothing without a ripple or a turn."""
     f_fr, n, radius_s = 30.0, 900, 0.4 / 30.0
     t_fr = np.arange(n) / f_fr
     t_obs = t_fr + 0.46 / f_fr
@@ -74,6 +74,9 @@ def test_what_the_single_frame_interpolation_loses_of_the_ripple_is_found_from_t
             assert np.sqrt(np.mean((got - lost)[inner] ** 2)) < 0.05 * np.sqrt(np.mean(lost[inner] ** 2))
         else:
             assert np.sqrt(np.mean(got[inner] ** 2)) < 1e-5 * np.sqrt(np.mean(truth ** 2))
+    # a still rotor (its angle constant) and noisy slopes: no turn to fit a ripple on, no loss
+    noisy = np.random.default_rng(0).normal(0.0, 1e-3, n)
+    assert not np.any(c1_sigma.interpolated_ripple_hz(t_obs, np.full(n, 0.3), noisy, t_fr, radius_s, f_fr))
 
 
 def test_the_f_sh_gains_standard_error_is_that_of_mid_frame_speeds():

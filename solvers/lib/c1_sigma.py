@@ -82,6 +82,9 @@ UNFOLDING_SLIP_SHARE = 0.05
 CENTRE_LOST_SHARE = 0.02
 #: Nodes round the measurement circle at which :func:`interpolated_ripple_hz` takes its model's single-frame slope.
 RIPPLE_NODES = 32
+#: Turns the rotor must make for :func:`interpolated_ripple_hz` to fit a once-a-turn ripple: fewer, and the
+#: ripple's terms are not told from a constant (a still video's fit would be all rounding noise).
+RIPPLE_MIN_TURNS = 2.0
 #: A floor on any frame's sigma, rev/s: a speed written to 6 decimals is not known better.
 SIGMA_FLOOR_HZ = 1e-6
 
@@ -190,6 +193,8 @@ def turn_basis(theta_rev: np.ndarray, harmonics: int = TURN_HARMONICS) -> np.nda
 
 def running_rms(x: np.ndarray, span: int = SMOOTHING_SPAN) -> np.ndarray:
     """RMS of ``x`` over ``span`` frames about each (the ends held)."""
+    if x.size == 0:
+        return np.zeros(0)
     return np.sqrt(moving_mean(x ** 2, min(span, x.size), mode="nearest"))
 
 
@@ -220,7 +225,7 @@ def interpolated_ripple_hz(t_obs_s: np.ndarray, angle_rev: np.ndarray, omega_obs
     angle = np.asarray(angle_rev, dtype=float)
     ok = np.isfinite(omega) & np.isfinite(angle)
     window = _fitting_window(SLOW_SCATTER_WINDOW, int(ok.sum()))
-    if window < 3 or ok.sum() <= 4 * harmonics + window:
+    if window < 3 or ok.sum() <= 4 * harmonics + window or np.ptp(angle[ok]) < RIPPLE_MIN_TURNS:
         return np.zeros(np.shape(t_frames_s))
     t_ok, angle_ok = t_obs_s[ok], angle[ok]
 
