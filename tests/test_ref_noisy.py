@@ -1,8 +1,9 @@
 """References on noisy soundtracks: the measured SNR, the targets down to the floor, the refusal under it.
 
 SNR as :func:`harness.synth.phone.add_noise` makes it (docs/references.md): the clean track's power over the
-variance of white noise over the whole band. Targets against the exact truth: C1 E <= 1e-5 down to 6 dB, C2 RMS <= 0.01 Hz
-down to its floor (6.6 dB at 48 kHz and 30 fps); under the floor, one line with the measured SNR and the floor.
+variance of white noise over the whole band. Targets against the exact truth: C1 E <= 1e-5 down to 6 dB,
+C2 RMS <= 0.01 Hz down to its floor (6.6 dB at 48 kHz and 30 fps); under the floor, one line with the measured
+SNR and the floor.
 """
 
 import json

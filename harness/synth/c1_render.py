@@ -239,7 +239,7 @@ class FanRenderer:
         gy = (self.ys - cy0) / p.rotor_radius_px
         self.light = (1.0 + p.light_gradient_rel[0] * gx + p.light_gradient_rel[1] * gy).astype(np.float32)
         # sensor noise: Gaussian quantiles of 256 equiprobable levels, indexed by random bytes
-        from scipy.special import ndtri  # the standard normal's quantile; here: importing the synthesis (its presets, a sweep's knobs) need not pay for scipy
+        from scipy.special import ndtri  # the normal quantile; here: importing the synthesis need not pay for scipy
 
         self._noise_lut = (p.noise_std_dn * ndtri((np.arange(256) + 0.5) / 256)).astype(np.float32)
         bg = np.asarray(p.black_rgb, dtype=np.float32)[None, :] + self._noise_lut[:, None]
