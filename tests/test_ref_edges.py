@@ -55,3 +55,22 @@ def test_silent_and_noise_only_tracks_have_no_edges():
         detect_edges(np.zeros(48000), 48000.0)
     with pytest.raises(NoEdges):
         detect_edges(0.1 * np.random.default_rng(0).standard_normal(48000), 48000.0)
+
+
+def test_a_noisy_sample_at_the_tracks_end_is_no_edge():
+    """Within a few samples of a track's end the step detector's boxes shrink to what is there, so a lone
+    sample over half a step off its neighbours (3 times the noise here) makes a peak there: a stopped rotor
+    then seemed to move on to the end. The edges are the TTL's, whatever that sample; a real edge 20 samples
+    before the end is kept."""
+    ttl, te = _ttl()
+    x = np.concatenate([ttl, np.full(9600, ttl[-1])])      # the rotor stands still for the last 0.2 s
+    x = x + np.random.default_rng(4).normal(0.0, 0.2, x.size)
+    step, toward = np.ptp(ttl), np.sign(0.5 - ttl[-1])      # toward the other level: what an edge would be
+    y = x.copy()
+    y[-1] = ttl[-1] + toward * 0.6 * step
+    e = detect_edges(y, 48000.0)
+    assert e.t_s.size == te.size and abs(e.t_s[-1] - te[-1]) * 48000 < 5.0  # samples; 8 dB of noise
+    y = x.copy()
+    y[-20:] += toward * step                                # an edge, 20 samples before the end
+    e = detect_edges(y, 48000.0)
+    assert e.t_s.size == te.size + 1 and abs(e.t_s[-1] - (x.size - 20.5) / 48000.0) * 48000 < 5.0

@@ -67,6 +67,12 @@ MAX_E = 1e-5
 MIN_FLOOR_DB = 2.0
 #: Samples either side of an edge left out of the noise measurement (the step and the codec's ringing).
 NOISE_GUARD_SAMPLES = 4
+#: A step is confirmed only where its level change stands this many of its own noise's standard deviations
+#: clear (``sigma sqrt(1 / before + 1 / after)`` over the boxes measured): inside the track, where the boxes
+#: hold at least ``L`` samples, any step the track's floor lets through does; within a few samples of its ends,
+#: where a box shrinks to what is there, a lone noisy sample does not (at 6 dB one sample in 40 stands half a
+#: step off toward the other level; at a track's last sample one was taken for an edge after the rotor stopped).
+CONFIRM_Z = 4.0
 
 
 @dataclass(frozen=True)
@@ -195,14 +201,16 @@ def _near(peaks: np.ndarray, n: int, guard: int) -> np.ndarray:
     return np.cumsum(mark)[:n] > 0
 
 
-def confirm_steps(x: np.ndarray, cs: np.ndarray, peak: np.ndarray, step: float, L: int, longest: int
-                  ) -> np.ndarray:
+def confirm_steps(x: np.ndarray, cs: np.ndarray, peak: np.ndarray, step: float, L: int, longest: int,
+                  noise_std: float = 0.0) -> np.ndarray:
     """The peaks that are steps between two levels, not a noise excursion of the detector.
 
     The level on either side is measured over the longest box the neighbouring peaks allow (up to ``longest``
-    samples, at least ``L``): on a still rotor's track, where the hysteresis alone lets the odd noise
-    excursion through, that box is long and its noise small, and a step must show half the typical height
-    there too. Of consecutive peaks left with one sign (a TTL's edges alternate) the strongest is kept.
+    samples, at least ``L``, fewer only where the track ends): on a still rotor's track, where the hysteresis
+    alone lets the odd noise excursion through, that box is long and its noise small, and a step must show
+    half the typical height there too, and :data:`CONFIRM_Z` times the noise of the two boxes' means
+    (``noise_std``, the track's white noise). Of consecutive peaks left with one sign (a TTL's edges
+    alternate) the strongest is kept.
     """
     n = len(x)
     gap_prev = np.diff(np.concatenate(([peak[0]], peak)))
@@ -210,7 +218,10 @@ def confirm_steps(x: np.ndarray, cs: np.ndarray, peak: np.ndarray, step: float, 
     gap_prev[0] = peak[0]
     W = np.clip(np.minimum(gap_prev, gap_next) - NOISE_GUARD_SAMPLES, L, longest)
     level = _box_mean(x, cs, peak + 1, peak + 1 + W) - _box_mean(x, cs, peak - W, peak)
-    keep = np.flatnonzero(np.abs(level) >= 0.5 * step)
+    after = np.clip(np.minimum(peak + 1 + W, n) - np.minimum(peak + 1, n - 1), 1, None)
+    before = np.clip(peak - np.maximum(peak - W, 0), 1, None)
+    level_noise = noise_std * np.sqrt(1.0 / after + 1.0 / before)
+    keep = np.flatnonzero((np.abs(level) >= 0.5 * step) & (np.abs(level) >= CONFIRM_Z * level_noise))
     if keep.size == 0:
         return keep
     sign = level[keep] > 0
@@ -302,7 +313,7 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     noise = sigma * np.sqrt(2.0 / L) + 1e-12
     snr_db = _snr.snr_db(x, sigma)
     step = float(np.median(np.abs(d[peak])))
-    peak = confirm_steps(x, cs, peak, step, L, largest)
+    peak = confirm_steps(x, cs, peak, step, L, largest, sigma)
     # fewer than one edge a second expected lost at the top speed (a rare lost edge is a dropout the tape's
     # pattern bridges)
     k, k_min = step / noise, (min_step_to_noise(2.0 * f_mark_hz) if min_snr is None else float(min_snr))
