@@ -31,11 +31,15 @@ PAPER_SECTION = "3.4"
 
 def single_frame_ias(a: Analysis, *, f_sh_hz: float | None = None, direction: str | None = None) -> np.ndarray:
     """Signed single-frame speed at the frame times (rev/s); ``f_sh_hz``/``direction`` override the estimates."""
-    f_sh = a.f_sh_hz if f_sh_hz is None else f_sh_hz
-    d = a.direction if direction is None else direction
-    omega = scan_sign(d) * a.fits.slope * f_sh
-    t_obs = column_time_s(a.track, a.geo, a.geo.cx, f_sh, d)
+    t_obs, omega = centre_column_speed(a, a.f_sh_hz if f_sh_hz is None else f_sh_hz,
+                                       a.direction if direction is None else direction)
     return np.interp(a.track.t_s, t_obs, omega)
+
+
+def centre_column_speed(a: Analysis, f_sh_hz: float, direction: str) -> tuple[np.ndarray, np.ndarray]:
+    """Each frame's single-frame speed (rev/s, signed) and its time, the rotor's centre column's (s)."""
+    return (column_time_s(a.track, a.geo, a.geo.cx, f_sh_hz, direction),
+            scan_sign(direction) * a.fits.slope * f_sh_hz)
 
 
 def single_frame_sigma_hz(a: Analysis, ias_hz: np.ndarray) -> np.ndarray:
@@ -43,8 +47,7 @@ def single_frame_sigma_hz(a: Analysis, ias_hz: np.ndarray) -> np.ndarray:
     over :data:`SLOW_SCATTER_WINDOW` frames and, in quadrature, the running RMS of what the interpolation to
     the frame times loses of the fan's once-a-turn ripple (:func:`solvers.lib.c1_sigma.interpolated_ripple_hz`,
     on the measurement circle's radius and the unfolded lattice's angle). Beyond the paper."""
-    omega = scan_sign(a.direction) * a.fits.slope * a.f_sh_hz
-    t_obs = column_time_s(a.track, a.geo, a.geo.cx, a.f_sh_hz, a.direction)
+    t_obs, omega = centre_column_speed(a, a.f_sh_hz, a.direction)
     angle = unwrap_blades(a.track, a.geo, a.fits, a.direction, a.f_sh_hz)
     ripple = interpolated_ripple_hz(t_obs, angle, omega, a.track.t_s, a.geo.rings[0].rho / a.f_sh_hz, a.geo.fps_hz)
     return np.hypot(scatter_sigma_hz(ias_hz, window=SLOW_SCATTER_WINDOW), running_rms(ripple))
