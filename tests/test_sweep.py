@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import psutil
@@ -76,6 +77,25 @@ def test_a_spec_names_knobs_challenges_and_entrants(tmp_path):
                        ('entrants = ["c1_best"]\n[axes]\n"c2.noise_std_dn" = [1]\n', "c2")):
         with pytest.raises(HarnessError, match=what):
             parsed(body, tmp_path)
+
+
+def test_the_challenges_default_to_those_an_entrant_solves_and_one_nobody_solves_is_refused(tmp_path):
+    """A challenge no entrant solves would be cells synthesised and timed for no row."""
+    team = tmp_path / "crasher"
+    team.mkdir()
+    (team / "solver.py").write_text(CRASHING_TEAM)  # solve_c1 only
+
+    def parse(body):
+        return spec.parse(tomllib.loads(body), "s.toml", tmp_path)
+
+    assert parse('entrants = ["c2_unfold"]\n').challenges == ("c2",)
+    assert parse('entrants = ["crasher"]\n').challenges == ("c1",)
+    both = parse('entrants = ["crasher", "c2_unfold", "c1_best"]\n')
+    assert both.challenges == ("c1", "c2") and both.entrants == (str(team), "c2_unfold", "c1_best")
+    assert len(cells.cells_of(parse('entrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 8]\n'))) == 2
+    with pytest.raises(HarnessError, match="no entrant solves challenge 'c2'") as err:
+        parse('challenges = ["c1", "c2"]\nentrants = ["crasher", "c1_best"]\n')
+    assert "\n" not in err.value.one_line() and "s.toml" in err.value.one_line()
 
 
 def test_the_robustness_preset_parses_and_every_baseline_is_an_entrant():

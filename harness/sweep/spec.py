@@ -5,7 +5,7 @@ A spec is a TOML file (or an embedded preset, :data:`PRESETS`)::
     name = "noise"
     preset = "tiny"                 # the base: a synthesis preset...
     # contest = "contest/"          # ...or a contest folder's synthesis parameters (its truth)
-    challenges = ["c1"]
+    challenges = ["c1"]             # optional: every challenge an entrant solves
     seeds = 2                       # seeds 0 and 1 (or a list: [3, 7])
     duration_s = 4.0                # optional: each video's duration; scale likewise
     entrants = ["c1_best", "teams/alice"]   # baselines by name, team folders (relative to the spec)
@@ -188,11 +188,14 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
     extra = sorted(set(doc) - known)
     if extra:
         raise HarnessError(f"unknown key {', '.join(extra)}", path=where, hint=f"keys: {', '.join(sorted(known))}")
-    challenges = tuple(doc.get("challenges") or synth.synthesizable())
-    for c in challenges:
-        if c not in synth.synthesizable():
-            raise HarnessError(f"challenge {c!r} cannot be synthesised", path=where,
-                               hint=f"choose among {', '.join(synth.synthesizable())}")
+    entrants = tuple(doc.get("entrants") or ())
+    if not entrants:
+        raise HarnessError("no entrants", path=where, hint='list baselines by name and team folders: '
+                                                         'entrants = ["c1_best", "teams/alice"]')
+    resolved = [_entrant(e, base_dir, where) for e in entrants]
+    entrants = tuple(name for name, _ in resolved)
+    solved = dict(resolved)  # each entrant (a baseline's name, a team folder's path): the challenges it solves
+    challenges = _challenges(doc.get("challenges"), solved, where)
     preset = doc.get("preset", "tiny")
     if preset not in synth.PRESETS:
         raise HarnessError(f"unknown preset {preset!r}", path=where, hint=f"choose one of {', '.join(synth.PRESETS)}")
@@ -208,11 +211,6 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
         raise HarnessError(f"seeds = {doc.get('seeds')!r}: give a count >= 1 or a list of seeds >= 0", path=where)
     scale, duration = doc.get("scale"), doc.get("duration_s")
     synth.check_options(scale=scale, duration_s=duration)
-    entrants = tuple(doc.get("entrants") or ())
-    if not entrants:
-        raise HarnessError("no entrants", path=where, hint='list baselines by name and team folders: '
-                                                         'entrants = ["c1_best", "teams/alice"]')
-    entrants = tuple(_entrant(e, base_dir, where) for e in entrants)
     base = []
     for label, value in (doc.get("base") or {}).items():
         challenge, knob, _ = _knob(label, challenges, where, "base")
@@ -236,6 +234,25 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
     if n_cells > MAX_CELLS:
         raise HarnessError(f"{n_cells} cells is over {MAX_CELLS}", path=where, hint="fewer axes, values or seeds")
     return spec
+
+
+def _challenges(given, solved: dict[str, tuple[str, ...]], where: str) -> tuple[str, ...]:
+    """The spec's challenges: those ``given``, else every challenge that can be synthesised and that an entrant
+    solves (``solved``: each entrant's challenges). A challenge no entrant solves would be cells synthesised and
+    timed for no row: refused when named, left out when not."""
+    known = synth.synthesizable()
+    wanted = tuple(given) if given else tuple(c for c in known if any(c in cs for cs in solved.values()))
+    for c in wanted:
+        if c not in known:
+            raise HarnessError(f"challenge {c!r} cannot be synthesised", path=where,
+                               hint=f"choose among {', '.join(known)}")
+        if not any(c in cs for cs in solved.values()):
+            raise HarnessError(f"no entrant solves challenge {c!r}", path=where,
+                               hint=f"add an entrant that solves it, or leave {c!r} out of challenges")
+    if not wanted:
+        raise HarnessError(f"no entrant solves a challenge that can be synthesised ({', '.join(known)})",
+                           path=where, hint="list entrants that solve one, e.g. c1_best")
+    return wanted
 
 
 def _knob(label: str, challenges: tuple[str, ...], where: str, what: str) -> tuple[str | None, str, list[str]]:
@@ -262,15 +279,16 @@ def points(spec: Spec, challenge: str) -> list[dict[Axis, Any]]:
     return [dict(zip(axes, combo)) for combo in itertools.product(*(a.values for a in axes))]
 
 
-def _entrant(name: str, base_dir: Path, where: str) -> str:
-    """A baseline's name as it is, a team folder as an absolute path."""
+def _entrant(name: str, base_dir: Path, where: str) -> tuple[str, tuple[str, ...]]:
+    """A baseline's name as it is, a team folder as an absolute path; and the challenges it solves."""
     from harness import runner
 
     if name in runner.baseline_names():
-        return name
+        return name, runner.baseline_entry(name).challenges
     folder = (base_dir / name).resolve()
-    if folder.is_dir() and runner.submission_entry(folder) is not None:
-        return str(folder)
+    entry = runner.submission_entry(folder) if folder.is_dir() else None
+    if entry is not None:
+        return str(folder), entry.challenges
     raise HarnessError(f"entrant {name!r} is neither a baseline nor a team folder with code", path=where,
                        hint=f"baselines: {', '.join(runner.baseline_names())}")
 
