@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from harness.references import c1, scenarios
+from harness.references import c1, scenarios, tape
 from harness.references.tape import TapeMismatch
+from harness.synth import zebra
 
 # still, ramp up (negative speed) to 14 rev/s, hold, stop: 15 s, light enough for the test suite
 KNOTS = ((0.0, 0.0), (1.0, 0.0), (4.0, -6.0), (6.0, -6.0), (9.0, -14.0), (12.0, -14.0), (14.0, 0.0), (15.0, 0.0))
@@ -65,6 +66,40 @@ def test_random_mark_errors_with_ripple(four):
     assert r.geometry.extra["model_used"] == "hybrid"  # the ripple stands out of the marks' errors: kept
     # measured 3.0e-6 (the tape's own first harmonic is kept as speed with the ripple), 2.9e-5, 4.9e-6
     assert e < 1e-5 and e < e_full and e < e_none
+
+
+def _null_tape_statistics(n_marks: int, n_tapes: int, seed: int) -> np.ndarray:
+    """The ripple test's statistic on tapes with 0.5 % width errors and an odd mark, no ripple, positions exact."""
+    rng = np.random.default_rng(seed)
+    qs = np.empty(n_tapes)
+    for k in range(n_tapes):
+        widths = zebra.mark_widths_rev(n_marks, odd_mark=k % n_marks, odd_ratio=(0.6, 1.4)[k % 2], jitter_std=0.005,
+                                       rng=rng)
+        psi, _ = zebra.edge_angles_rev(widths)
+        qs[k] = tape.decompose(psi - psi[0], n_marks, "auto").extra["ripple_chi2"]
+    return qs
+
+
+@pytest.mark.parametrize("n_marks, n_tapes", [(24, 2500), (60, 1500)])
+def test_the_ripple_test_mistakes_a_tape_for_ripple_at_its_stated_rate(n_marks, n_tapes):
+    """The marks' error size is a MAD of n_marks widths, not known: the chi-square's 13.8 (p = 0.001 for a known
+    size) took 1.7 % of 24-mark tapes for rippled ones and 0.4 % of 60-mark ones; the threshold at RIPPLE_P
+    from the statistic's own law (2 F(2, 0.37 n_marks)) takes that share at every count."""
+    qs = _null_tape_statistics(n_marks, n_tapes, seed=n_marks)
+    rate = np.mean(qs > tape.ripple_threshold(n_marks))
+    assert 0.5 * tape.RIPPLE_P < rate < 1.5 * tape.RIPPLE_P, rate
+    assert not 0.5 * tape.RIPPLE_P < np.mean(qs > 13.8) < 1.5 * tape.RIPPLE_P  # the chi-square's threshold
+
+
+def test_a_24_mark_tapes_own_first_harmonic_is_no_ripple_at_6_db():
+    """A track the ripple test at 13.8 took for a rippled one at 5.97 dB (its statistic 13.85; 9.4 at 40 dB): the
+    tape's own first harmonic, removed from the widths as speed, gave E 1.04e-5 over the bound."""
+    sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.3, 17.0), (2.6, 17.0), (3.0, 0.0), (3.3, 0.0)),
+                               n_marks=24, odd_ratio=0.6, odd_mark=0, jitter_std=0.005, f_fr_hz=60.0, snr_db=5.97,
+                               seed=0)
+    r, e = _run(sc)
+    assert r.geometry.extra["ripple_chi2"] == pytest.approx(13.85, abs=0.1)
+    assert r.geometry.extra["model_used"] == "full" and e <= 1e-5  # measured 2.4e-6
 
 
 def test_still_spans_are_zero_not_nan(four):

@@ -29,7 +29,7 @@ What the data cannot tell
                once-per-revolution ripple is kept);
     ``auto``   (the default) ``full`` when the first harmonic is no larger than
                random mark errors of the size seen in the other harmonics would
-               make it (chi-square test, p = 0.001), else ``hybrid``.
+               make it (a test at p = 0.01, :func:`ripple_threshold`), else ``hybrid``.
 """
 
 from __future__ import annotations
@@ -42,9 +42,11 @@ from scipy.sparse import linalg as sparse_linalg
 
 from harness.references import MARKS_MODELS
 
-#: The first harmonic is taken as speed ripple when its chi-square (2 dof) against random mark errors exceeds
-#: this (p = 0.001).
-RIPPLE_CHI2 = 13.8
+#: False-alarm rate of the ripple test: the share of tapes without ripple whose own first harmonic is taken as one.
+RIPPLE_P = 0.01
+#: Asymptotic efficiency of the median absolute deviation against the standard deviation (normal data): a
+#: scatter taken as the MAD of ``n`` values weighs like a variance of about ``0.37 n`` degrees of freedom.
+MAD_EFFICIENCY = 0.3675
 
 #: Edge intervals under / over these multiples of the local mean are glitches (extra edges) / dropouts.
 GLITCH_SHORT = 0.25
@@ -283,7 +285,8 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     ratio = 1.0 + beta[4]
     harmonic = X[:, 2:4] @ beta[2:4]
     q = _harmonic_significance(e - X @ beta, X[:, use], beta[2:4], n_marks, j if odd else 0)
-    ripple_found = bool(q > RIPPLE_CHI2)
+    threshold = ripple_threshold(n_marks)
+    ripple_found = bool(q > threshold)
     if model == "auto":
         model_used = "hybrid" if ripple_found else "full"
     else:
@@ -300,7 +303,21 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
                     odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
                     residual_rev=0.0, mark_start=j % 2 if odd else 0,
-                    extra={"model_used": model_used, "ripple_chi2": float(q), "ripple_found": ripple_found})
+                    extra={"model_used": model_used, "ripple_chi2": float(q), "ripple_threshold": threshold,
+                           "ripple_found": ripple_found})
+
+
+def ripple_threshold(n_marks: int, p: float = RIPPLE_P) -> float:
+    """The value of :func:`_harmonic_significance`'s statistic over which the first harmonic is speed ripple.
+
+    The statistic is the first harmonic's chi-square (2 dof) with the marks' error size known; here that size
+    is the MAD of ``n_marks`` widths, a variance of about ``nu = MAD_EFFICIENCY n_marks`` degrees of freedom,
+    so the statistic is ``2 F(2, nu)`` and ``P(F > x) = (1 + 2 x / nu)^(-nu / 2)`` gives the threshold at
+    ``p``: ``nu (p^(-2 / nu) - 1)``. The chi-square's own threshold, right for a size known exactly, would take
+    more tapes without ripple for rippled ones the fewer their marks (``docs/references.md``).
+    """
+    nu = MAD_EFFICIENCY * n_marks
+    return float(nu * (p ** (-2.0 / nu) - 1.0))
 
 
 def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int, first: int) -> float:
