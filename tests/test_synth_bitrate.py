@@ -86,7 +86,7 @@ def test_the_new_conditions_are_sweep_axes(tmp_path):
     from harness.synth.contest import with_knobs
     from harness.sweep import spec
 
-    doc = {"preset": "tiny", "challenges": ["c1", "c2"], "entrants": ["c1_best"],
+    doc = {"preset": "tiny", "challenges": ["c1", "c2"], "entrants": ["c1_best", "c2_unfold"],
            "axes": {"video_bitrate_bps": [2e6, 8e6], "c1.exposure_s": [0.004, 1 / 30],
                     "c1.trigger_accel_hz_per_s": [0, 50], "c1.motor_ripple_rel": [0.1], "c1.lens_k1": [-0.1, 0.1]},
            "grid": "each"}
