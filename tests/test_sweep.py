@@ -294,8 +294,11 @@ def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float 
         time.sleep(0.2)
 
 
-#: Two noise levels by two seeds, c1_best: four cells, enough to interrupt a sweep between them.
-FOUR_CELLS = 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n'
+#: Four cells, enough to interrupt a sweep between them, on the two contests the first sweep test made (the
+#: base, and 200 DN of noise; two knobs set to their base values are cells of their own with the base's
+#: contest), with an entrant that test did not run: the contests are reused, the sandboxed runs are new.
+FOUR_CELLS = 'grid = "each"\nentrants = ["c1_single_frame"]\n[axes]\nnoise_std_dn = [2, 200]\n' \
+             '"c1.n_blades" = [10]\n"c1.video_crf" = [18]\n'
 
 
 def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:
