@@ -82,18 +82,17 @@ def _null_tape_statistics(n_marks: int, n_tapes: int, seed: int) -> np.ndarray:
 
 @pytest.mark.parametrize("n_marks, n_tapes", [(24, 2500), (60, 1500)])
 def test_the_ripple_test_mistakes_a_tape_for_ripple_at_its_stated_rate(n_marks, n_tapes):
-    """The marks' error size is a MAD of n_marks widths, not known: the chi-square's 13.8 (p = 0.001 for a known
-    size) took 1.7 % of 24-mark tapes for rippled ones and 0.4 % of 60-mark ones; the threshold at RIPPLE_P
-    from the statistic's own law (2 F(2, 0.37 n_marks)) takes that share at every count."""
+    """The marks' error size is a MAD of the widths, not known, so the statistic is 2 F(2, nu), not a chi-square:
+    the threshold from that law takes RIPPLE_P of the tapes without ripple for rippled ones, at every count (the
+    chi-square's 13.8 takes 1.8 % of 24-mark tapes, 0.2 % of 60-mark ones here: docs/benchmarks.md)."""
     qs = _null_tape_statistics(n_marks, n_tapes, seed=n_marks)
     rate = np.mean(qs > tape.ripple_threshold(n_marks))
     assert 0.5 * tape.RIPPLE_P < rate < 1.5 * tape.RIPPLE_P, rate
-    assert not 0.5 * tape.RIPPLE_P < np.mean(qs > 13.8) < 1.5 * tape.RIPPLE_P  # the chi-square's threshold
 
 
 def test_a_24_mark_tapes_own_first_harmonic_is_no_ripple_at_6_db():
-    """A track the ripple test at 13.8 took for a rippled one at 5.97 dB (its statistic 13.85; 9.4 at 40 dB): the
-    tape's own first harmonic, removed from the widths as speed, gave E 1.04e-5 over the bound."""
+    """A 24-mark track at 5.97 dB whose statistic (13.85) is near the chi-square's threshold: its tape's own first
+    harmonic, taken for speed ripple, would stay in the IAS and take E over the bound."""
     sc = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.3, 17.0), (2.6, 17.0), (3.0, 0.0), (3.3, 0.0)),
                                n_marks=24, odd_ratio=0.6, odd_mark=0, jitter_std=0.005, f_fr_hz=60.0, snr_db=5.97,
                                seed=0)

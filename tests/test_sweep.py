@@ -80,7 +80,8 @@ def test_a_spec_names_knobs_challenges_and_entrants(tmp_path):
 
 
 def test_the_challenges_default_to_those_an_entrant_solves_and_one_nobody_solves_is_refused(tmp_path):
-    """A challenge no entrant solves would be cells synthesised and timed for no row."""
+    """A challenge no entrant solves would be cells synthesised and timed for no row; an entrant that solves none
+    of the spec's challenges, an entrant with no row."""
     team = tmp_path / "crasher"
     team.mkdir()
     (team / "solver.py").write_text(CRASHING_TEAM)  # solve_c1 only
@@ -96,6 +97,8 @@ def test_the_challenges_default_to_those_an_entrant_solves_and_one_nobody_solves
     with pytest.raises(HarnessError, match="no entrant solves challenge 'c2'") as err:
         parse('challenges = ["c1", "c2"]\nentrants = ["crasher", "c1_best"]\n')
     assert "\n" not in err.value.one_line() and "s.toml" in err.value.one_line()
+    with pytest.raises(HarnessError, match="entrant 'c2_unfold' solves none of the spec's challenges"):
+        parse('challenges = ["c1"]\nentrants = ["c1_best", "c2_unfold"]\n')
 
 
 def test_the_robustness_preset_parses_and_every_baseline_is_an_entrant():
@@ -294,11 +297,9 @@ def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float 
         time.sleep(0.2)
 
 
-#: Four cells, enough to interrupt a sweep between them, on the two contests the first sweep test made (the
-#: base, and 200 DN of noise; two knobs set to their base values are cells of their own with the base's
-#: contest), with an entrant that test did not run: the contests are reused, the sandboxed runs are new.
-FOUR_CELLS = 'grid = "each"\nentrants = ["c1_single_frame"]\n[axes]\nnoise_std_dn = [2, 200]\n' \
-             '"c1.n_blades" = [10]\n"c1.video_crf" = [18]\n'
+#: Two noise levels by two seeds, c1_best: four cells, enough to interrupt a sweep between them (each makes its
+#: own contest: a cell on a contest and entrant already run reuses that run, and would start no sandbox to kill).
+FOUR_CELLS = 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n'
 
 
 def _busy_worker(proc: subprocess.Popen) -> psutil.Process | None:

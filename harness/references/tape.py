@@ -45,7 +45,8 @@ from harness.references import MARKS_MODELS
 #: False-alarm rate of the ripple test: the share of tapes without ripple whose own first harmonic is taken as one.
 RIPPLE_P = 0.01
 #: Asymptotic efficiency of the median absolute deviation against the standard deviation (normal data): a
-#: scatter taken as the MAD of ``n`` values weighs like a variance of about ``0.37 n`` degrees of freedom.
+#: scatter taken as the MAD of ``n`` values about their median weighs like a variance of about ``0.37 (n - 1)``
+#: degrees of freedom.
 MAD_EFFICIENCY = 0.3675
 
 #: Edge intervals under / over these multiples of the local mean are glitches (extra edges) / dropouts.
@@ -311,12 +312,12 @@ def ripple_threshold(n_marks: int, p: float = RIPPLE_P) -> float:
     """The value of :func:`_harmonic_significance`'s statistic over which the first harmonic is speed ripple.
 
     The statistic is the first harmonic's chi-square (2 dof) with the marks' error size known; here that size
-    is the MAD of ``n_marks`` widths, a variance of about ``nu = MAD_EFFICIENCY n_marks`` degrees of freedom,
+    is the MAD of ``n_marks`` widths, a variance of about ``nu = MAD_EFFICIENCY (n_marks - 1)`` degrees of freedom,
     so the statistic is ``2 F(2, nu)`` and ``P(F > x) = (1 + 2 x / nu)^(-nu / 2)`` gives the threshold at
     ``p``: ``nu (p^(-2 / nu) - 1)``. The chi-square's own threshold, right for a size known exactly, would take
     more tapes without ripple for rippled ones the fewer their marks (``docs/references.md``).
     """
-    nu = MAD_EFFICIENCY * n_marks
+    nu = MAD_EFFICIENCY * max(n_marks - 1, 1)
     return float(nu * (p ** (-2.0 / nu) - 1.0))
 
 

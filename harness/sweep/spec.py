@@ -239,7 +239,7 @@ def parse(doc: dict[str, Any], where: str, base_dir: Path) -> Spec:
 def _challenges(given, solved: dict[str, tuple[str, ...]], where: str) -> tuple[str, ...]:
     """The spec's challenges: those ``given``, else every challenge that can be synthesised and that an entrant
     solves (``solved``: each entrant's challenges). A challenge no entrant solves would be cells synthesised and
-    timed for no row: refused when named, left out when not."""
+    timed for no row: refused when named, left out when not; an entrant that solves none of them, refused."""
     known = synth.synthesizable()
     wanted = tuple(given) if given else tuple(c for c in known if any(c in cs for cs in solved.values()))
     for c in wanted:
@@ -252,6 +252,11 @@ def _challenges(given, solved: dict[str, tuple[str, ...]], where: str) -> tuple[
     if not wanted:
         raise HarnessError(f"no entrant solves a challenge that can be synthesised ({', '.join(known)})",
                            path=where, hint="list entrants that solve one, e.g. c1_best")
+    for name, cs in solved.items():
+        if not set(cs) & set(wanted):
+            raise HarnessError(f"entrant {Path(name).name!r} solves none of the spec's challenges "
+                               f"({', '.join(wanted)}): it would have no row", path=where,
+                               hint=f"add {' or '.join(repr(c) for c in cs)} to challenges, or drop the entrant")
     return wanted
 
 
