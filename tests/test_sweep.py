@@ -297,8 +297,8 @@ def _wait_for_cells(out: Path, n: int, proc: subprocess.Popen, timeout_s: float 
         time.sleep(0.2)
 
 
-#: Two noise levels by two seeds, c1_best: four cells, enough to interrupt a sweep between them (each makes its
-#: own contest: a cell on a contest and entrant already run reuses that run, and would start no sandbox to kill).
+#: Two noise levels by two seeds, c1_best: four cells, enough to interrupt a sweep between them, on contests of
+#: their own (a cell on a contest and entrant already run reuses that run, and would start no sandbox to kill).
 FOUR_CELLS = 'seeds = 2\nentrants = ["c1_best"]\n[axes]\nnoise_std_dn = [2, 3]\n'
 
 
