@@ -101,6 +101,17 @@ def test_a_24_mark_tapes_own_first_harmonic_is_no_ripple_at_6_db():
     assert r.geometry.extra["model_used"] == "full" and e <= 1e-5  # measured 2.4e-6
 
 
+@pytest.mark.parametrize("n_marks, odd_ratio", [(2, 0.6), (3, 1.0)])
+def test_a_tape_of_too_few_marks_for_the_ripple_test_is_corrected_whole(n_marks, odd_ratio):
+    """2 or 3 marks leave the edge positions too few degrees of freedom to measure the marks' random errors:
+    the first harmonic is not tested (no statistic; one from a zero scatter would be huge, or singular on a
+    regular tape) and auto corrects every position."""
+    sc = scenarios.c1_scenario(n_marks=n_marks, odd_ratio=odd_ratio, snr_db=30, seed=1)
+    r, e = _run(sc)
+    assert r.geometry.extra["ripple_chi2"] is None and r.geometry.extra["model_used"] == "full"
+    assert e < 5e-5  # measured 3.1e-5 and 1.3e-6
+
+
 def test_still_spans_are_zero_not_nan(four):
     sc = four["odd"]
     r, _ = _run(sc)

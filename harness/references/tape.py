@@ -49,6 +49,11 @@ RIPPLE_P = 0.01
 #: degrees of freedom.
 MAD_EFFICIENCY = 0.3675
 
+#: Fewest degrees of freedom the edge positions must keep beyond the columns fitted (constant, duty, first
+#: harmonic, odd mark) for the ripple test: with fewer (tapes of 2 or 3 marks) the marks' random errors cannot be
+#: measured, so the first harmonic is not tested (``auto`` is then ``full``).
+RIPPLE_TEST_MIN_DOF = 3
+
 #: Edge intervals under / over these multiples of the local mean are glitches (extra edges) / dropouts.
 GLITCH_SHORT = 0.25
 GLITCH_LONG = 2.5
@@ -285,9 +290,11 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     duty = 0.5 + beta[1] * n_marks
     ratio = 1.0 + beta[4]
     harmonic = X[:, 2:4] @ beta[2:4]
-    q = _harmonic_significance(e - X @ beta, X[:, use], beta[2:4], n_marks, j if odd else 0)
+    q = None
+    if m2 - len(use) >= RIPPLE_TEST_MIN_DOF:
+        q = _harmonic_significance(e - X @ beta, X[:, use], beta[2:4], n_marks, j if odd else 0)
     threshold = ripple_threshold(n_marks)
-    ripple_found = bool(q > threshold)
+    ripple_found = q is not None and q > threshold
     if model == "auto":
         model_used = "hybrid" if ripple_found else "full"
     else:
@@ -304,7 +311,7 @@ def decompose(psi_full: np.ndarray, n_marks: int, model: str) -> Geometry:
     return Geometry(n_marks=n_marks, psi_full=psi_full, psi=psi, model=model, odd_stripe=j if odd else -1,
                     odd_ratio=float(ratio), duty=float(duty), ripple_rev=float(np.hypot(beta[2], beta[3])),
                     residual_rev=0.0, mark_start=j % 2 if odd else 0,
-                    extra={"model_used": model_used, "ripple_chi2": float(q), "ripple_threshold": threshold,
+                    extra={"model_used": model_used, "ripple_chi2": q, "ripple_threshold": threshold,
                            "ripple_found": ripple_found})
 
 
@@ -321,8 +328,10 @@ def ripple_threshold(n_marks: int, p: float = RIPPLE_P) -> float:
     return float(nu * (p ** (-2.0 / nu) - 1.0))
 
 
-def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int, first: int) -> float:
-    """Chi-square (2 dof) of the first harmonic ``h`` against what random mark-width errors would give.
+def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_marks: int,
+                           first: int) -> float | None:
+    """Chi-square (2 dof) of the first harmonic ``h`` against what random mark-width errors would give (None
+    where such errors would not move the harmonic, as on a regular tape of too few marks to tell them).
 
     The marks' width errors are estimated from the residual positions (robust scatter of the mark widths);
     iid width errors of that size, integrated into positions and projected like the data, give the
@@ -340,7 +349,10 @@ def _harmonic_significance(resid: np.ndarray, X: np.ndarray, h: np.ndarray, n_ma
     P = np.roll(P, first % 2, axis=0)
     G = (np.linalg.pinv(X) @ P)[2:4]
     cov = sigma ** 2 * (G @ G.T)
-    return float(h @ np.linalg.solve(cov + 1e-30 * np.eye(2), h))
+    try:
+        return float(h @ np.linalg.solve(cov + 1e-30 * np.eye(2), h))
+    except np.linalg.LinAlgError:
+        return None
 
 
 def estimate_geometry(run: Run, n_marks: int, model: str = "auto", *, knot_revs: float = 1.0,
