@@ -278,6 +278,20 @@ def test_aac_click_is_read_back_at_its_time(media, name, rate, at):
         assert abs(t - k / rate) * rate <= 2
 
 
+def test_a_matroska_soundtrack_is_read_whole_at_its_times(media, tmp_path):
+    """Matroska stamps audio frames in whole milliseconds (this copy truncates 42.67 ms to 42: 32 samples early at
+    48 kHz): a timestamp places a frame to within a tick, so such rounding is neither a gap to fill nor an
+    overlap to drop. (The packet copy keeps the AAC priming frame as sound, 1024 samples first.)"""
+    mkv = remux(media["mono"], tmp_path / "mono.mkv")
+    with av.open(str(mkv)) as c:
+        assert c.streams.audio[0].time_base == Fraction(1, 1000)
+    track, mp4 = io.read_audio(mkv), io.read_audio(media["mono"])
+    n, prime = len(mp4.samples), 1024
+    assert track.t0_s == pytest.approx(-prime / 48000, abs=1e-3)  # the first frame's time, to a tick
+    assert n <= len(track.samples) - prime <= n + 1024  # the last frame's padding at most
+    assert np.array_equal(track.samples[prime:prime + n], mp4.samples)  # nothing inserted or dropped
+
+
 def test_audio_round_trip_keeps_length_and_level(media):
     track = io.read_audio(media["stereo"])
     assert track.samples.shape == (66150, 2)

@@ -9,6 +9,8 @@ writes.
 
 from __future__ import annotations
 
+import math
+
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -109,10 +111,14 @@ def _decode_audio(container, stream, path) -> tuple[np.ndarray, float | None]:
             if t_first is None:
                 t_first = t
             k = round((t - t_first) * rate)
-            if k > next_k + 1:  # a gap in the recording: keep later samples at their time
+            # a timestamp is a whole number of its time base's ticks, rounded or truncated by the muxer: it says
+            # where a frame starts to within a tick (48 samples at 48 kHz in Matroska's milliseconds), and no
+            # closer gap or overlap is one
+            tol = max(1, math.ceil(rate * float(frame.time_base)))
+            if k > next_k + tol:  # a gap in the recording: keep later samples at their time
                 chunks.append(np.zeros((k - next_k, samples.shape[1]), np.float32))
                 next_k = k
-            elif k < next_k - 1:  # overlap: drop what was already placed
+            elif k < next_k - tol:  # overlap: drop what was already placed
                 samples = samples[next_k - k:]
         chunks.append(samples)
         next_k += len(samples)
