@@ -168,6 +168,9 @@ def _bad_inputs(tmp_path):
     sf.write(tmp_path / "short.wav", short.samples, rate)
     ok = scenarios.c1_scenario(knots=((0.0, 0.0), (0.3, 0.0), (1.0, -8.0), (2.5, -8.0), (3.0, 0.0)))
     sf.write(tmp_path / "ok.wav", ok.samples, rate)
+    broken = ok.samples.astype(np.float32)
+    broken[1000] = np.inf
+    sf.write(tmp_path / "inf.wav", broken, rate, subtype="FLOAT")
 
 
 @pytest.mark.parametrize("args, words", [
@@ -182,6 +185,14 @@ def _bad_inputs(tmp_path):
     (["c2", "noise.wav", "--audio-lag-ms", "127", "--fps", "30"], "no function-generator sine"),
     (["c2", "ok.wav", "--audio-lag-ms", "127", "--fps", "30"], "a TTL or square wave, not a sine"),  # a C1 track
     (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "auto", "--fps", "30"], "--candidates"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "nan"], "--fps must be a frame rate"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "1e9"], "--fps must be a frame rate"),
+    (["c1", "ok.wav", "--marks", "0", "--audio-lag-ms", "127", "--fps", "30"], "--marks must be a count of 2"),
+    (["c1", "ok.wav", "--marks", "99999999999999999999", "--audio-lag-ms", "127", "--fps", "30"], "--marks must"),
+    (["c1", "ok.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30", "--still-gap-s", "inf"],
+     "--still-gap-s must be a positive"),
+    (["c1", "inf.wav", "--marks", "36", "--audio-lag-ms", "127", "--fps", "30"], "1 non-finite samples"),
+    (["c2", "inf.wav", "--audio-lag-ms", "127", "--fps", "30"], "1 non-finite samples"),  # no warnings first
 ])
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, monkeypatch, args, words):
     _bad_inputs(tmp_path)

@@ -396,7 +396,12 @@ class C1(Challenge):
     def compute_reference(self, source, options, *, lag_ms, fps, spec=None, contest_toml=None, **common):
         from harness.references import outputs
 
-        marks = options.marks or (spec.zebra_marks if spec is not None else None)
+        if options.marks is not None:
+            key = next(k for k in self.config_keys if k.name == "zebra_marks")
+            if not key.lo <= options.marks <= key.hi:
+                raise HarnessError(f"--marks must be a count of {key.lo:g} to {key.hi:g} marks, not {options.marks}",
+                                   path=source, hint="give the marks on the zebra tape, e.g. --marks 36")
+        marks = options.marks if options.marks is not None else (spec.zebra_marks if spec is not None else None)
         if marks is None:
             if spec is None:
                 raise HarnessError("no marks count given", path=source, hint="give --marks 36")

@@ -9,6 +9,7 @@ video or audio file). Both return :class:`References`, which
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -86,6 +87,27 @@ def lag_search_s(lag_search_ms: float) -> float:
     return lag_search_ms / 1e3
 
 
+def check_options(options: ReferenceOptions, fps: float | None, where: str | os.PathLike | None) -> None:
+    """Refuse options no soundtrack can be read with, in the ranges ``contest.toml`` allows (one line each, naming
+    ``where``: the source or the contest they were given for).
+
+    Raises
+    ------
+    HarnessError
+        ``fps`` not a frame rate (``f_fr_hz``'s range), or ``still_gap_s`` not a positive number of seconds (a
+        marks count is the C1 challenge's to check, against its ``zebra_marks``).
+    """
+    from harness.contest import CHALLENGE_KEYS
+
+    f_fr = next(k for k in CHALLENGE_KEYS if k.name == "f_fr_hz")
+    if fps is not None and not (math.isfinite(fps) and f_fr.lo < fps <= f_fr.hi):
+        raise HarnessError(f"--fps must be a frame rate over {f_fr.lo:g} and up to {f_fr.hi:g} Hz, not {fps:g}",
+                           path=where, hint="give the video's frame rate, e.g. --fps 30")
+    if not (math.isfinite(options.still_gap_s) and options.still_gap_s > 0):
+        raise HarnessError(f"--still-gap-s must be a positive number of seconds, not {options.still_gap_s:g}",
+                           path=where, hint="give the edge gap that means a still rotor, e.g. --still-gap-s 0.25")
+
+
 def of_file(challenge: str, source: str | os.PathLike | None, options: ReferenceOptions = ReferenceOptions(), *,
             audio_lag_ms: float | str | None = None, fps: float | None = None, candidates: Sequence = (),
             lag_search_ms: float = 500.0, out_dir: str | os.PathLike | None = None) -> References:
@@ -120,6 +142,7 @@ def of_file(challenge: str, source: str | os.PathLike | None, options: Reference
         No source or no lag given, an unreadable soundtrack, an unusable automatic lag...
     """
     search_s = lag_search_s(lag_search_ms)
+    check_options(options, fps, source)
     if not source:
         raise HarnessError(f"'references {challenge}' needs a video or audio file", hint="e.g. "
                            f"harness references {challenge} videos/{challenge.upper()}.mp4 --audio-lag-ms 127")
@@ -169,6 +192,7 @@ def of_contest(contest: str | os.PathLike | Contest, options: ReferenceOptions =
     search_s = lag_search_s(lag_search_ms)
     if not isinstance(contest, Contest):
         contest = load_contest(contest)
+    check_options(options, fps, contest.root)
     if audio_lag_ms == "auto" and not candidates:
         raise HarnessError("--audio-lag-ms auto needs solver outputs", path=contest.root,
                            hint="add --candidates SOLVER_OUTPUT.csv (t,ias_hz for C1, t,f_hz for C2)")

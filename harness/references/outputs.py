@@ -60,6 +60,11 @@ def _load_audio(path: str | os.PathLike) -> Audio:
     if samples.size == 0:
         raise HarnessError("no soundtrack in this file", path=path,
                            hint="use the organisers' video with its soundtrack (not the mute one)")
+    bad = np.flatnonzero(~np.isfinite(samples.reshape(len(samples), -1)).all(axis=1))
+    if bad.size:  # a decoder gives finite samples: this is a float WAV/FLAC written with NaN or infinity
+        raise HarnessError(f"the soundtrack holds {bad.size} non-finite samples (NaN or infinity; the first at "
+                           f"{bad[0] / track.rate_hz:.6f} s)", path=path,
+                           hint="write the recording again, or replace those samples")
     return Audio(samples.reshape(len(samples), -1), int(track.rate_hz), float(track.t0_s), str(path))
 
 
