@@ -39,9 +39,17 @@ def _command_modules() -> dict[str, object]:
     return found
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, like every other error of the harness (argparse's own
+    print the usage first); its subcommands' parsers are of this class too."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every verb, built from :mod:`harness.commands`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="harness",
         description="Run and score smartphone-video measurement contests (SURVISHNO 2019 and synthetic twins).",
     )

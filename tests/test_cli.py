@@ -25,10 +25,19 @@ def test_version_runs_as_a_real_subprocess_and_imports_nothing_heavy():
     assert sorted(imported & set(HEAVY)) == []
 
 
-def test_unknown_command_is_a_usage_error(capsys):
+@pytest.mark.parametrize("argv, words", [
+    (["no-such-command"], "invalid choice: 'no-such-command'"),
+    ([], "required: COMMAND"),
+    (["references", "c1", "x.wav", "--marks", "36.5"], "argument --marks: invalid int value: '36.5'"),
+    (["references", "c1", "x.wav", "--audio-lag-ms", "abc"], "not 'abc'"),
+])
+def test_a_usage_error_is_one_line_exit_2(capsys, argv, words):
+    """argparse prints the usage before its error; the harness' errors are one line, pointing to --help."""
     with pytest.raises(SystemExit) as exc:
-        main(["no-such-command"])
+        main(argv)
     assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "--help)" in err and "usage:" not in err
 
 
 def test_harness_error_is_one_line():
