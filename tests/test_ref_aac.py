@@ -50,3 +50,36 @@ def test_video_with_soundtrack_through_harness_io(tmp_path):
     hio.write_video(mute, frames, 30.0)
     p = run_harness("references", "c1", mute, "--marks", "36", "--audio-lag-ms", "127", "-o", tmp_path / "o2")
     assert p.returncode == 2 and "C1_mute.mp4" in p.stderr and p.stderr.count("\n") == 1
+
+
+def _video_then_audio(path, audio: np.ndarray, rate: int = 48000, fps: int = 30, seconds: float = 5.0):
+    """An mp4 written with PyAV's defaults, all the video then all the audio (not as harness.io interleaves them,
+    whose AAC renders a constant otherwise)."""
+    import av
+
+    with av.open(str(path), "w") as c:
+        vs = c.add_stream("libx264", rate=fps)
+        vs.width = vs.height = 64
+        vs.pix_fmt = "yuv420p"
+        a = c.add_stream("aac", rate=rate)
+        a.layout = "mono"
+        for i in range(int(seconds * fps)):
+            c.mux(vs.encode(av.VideoFrame.from_ndarray(np.full((64, 64, 3), i % 255, np.uint8), format="rgb24")))
+        c.mux(vs.encode())
+        for k in range(0, audio.size, 1024):
+            frame = av.AudioFrame.from_ndarray(audio[None, k:k + 1024].astype(np.float32), format="fltp", layout="mono")
+            frame.sample_rate, frame.pts = rate, k
+            c.mux(a.encode(frame))
+        c.mux(a.encode())
+    return path
+
+
+def test_a_constant_level_through_aac_is_no_ttl(tmp_path):
+    """AAC renders a constant level (a probe stuck on one stripe, a DC offset) as slow waves a tenth of it high,
+    whose wiggles the step detector finds in hundreds: steps that small a share of the track's swing are no TTL
+    (a TTL's span most of it: 0.54 and more on the noisy tracks down to their floor)."""
+    video = _video_then_audio(tmp_path / "C1.mp4", np.full(48000 * 5, 0.3))
+    out = tmp_path / "refs"
+    p = run_harness("references", "c1", video, "--marks", "36", "--audio-lag-ms", "0", "-o", out)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "no TTL in the track" in p.stderr, p.stderr
+    assert not out.exists()

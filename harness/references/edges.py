@@ -73,6 +73,10 @@ NOISE_GUARD_SAMPLES = 4
 #: where a box shrinks to what is there, a lone noisy sample does not (at 6 dB one sample in 40 stands half a
 #: step off toward the other level; at a track's last sample one was taken for an edge after the rotor stopped).
 CONFIRM_Z = 4.0
+#: A TTL's steps span most of its swing (its 1st to 99th percentile: a few times a step at most, with the AC
+#: coupling's droop and the noise down to the floor); steps this small a share of the swing are the wiggles of
+#: another signal (AAC's rendering of a constant level wanders by a tenth of it in slow waves).
+MIN_STEP_OF_SWING = 0.25
 
 
 @dataclass(frozen=True)
@@ -326,6 +330,10 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
         raise NoEdges(f"no clear steps in the track: measured SNR {snr_db:.1f} dB (white noise over the full band), "
                       f"under the floor of {floor_db:.1f} dB for its edge rate{' and frame rate' if frame_period_s else ''} "
                       f"(steps {k:.1f} times the detector's noise, {k_min:.1f} needed)")
+    lo, hi = np.percentile(x, [1.0, 99.0])
+    if step < MIN_STEP_OF_SWING * (hi - lo):
+        raise NoEdges(f"no TTL in the track: its steps ({step:.3g} of full scale) are {step / (hi - lo):.2f} of its "
+                      f"swing ({hi - lo:.3g}), where a TTL's span most of it")
     # the timing windows stay short whatever L (within them the droop must be a straight line); the peak of a
     # long detector is flat and may lie a few samples off the edge: the window is centred again on the estimate
     short = min(L, max(2, int(round(FIRST_WINDOW_S * rate_hz))))
