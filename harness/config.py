@@ -95,6 +95,12 @@ class Key:
         """Whether the key must be given."""
         return self.default is REQUIRED
 
+    def holds(self, value: float) -> bool:
+        """Whether a number is finite and within the key's range (:meth:`range_text`)."""
+        below = self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
+        finite = isinstance(value, int) or math.isfinite(value)  # an int of any size, without a float of it
+        return finite and not below and not (self.hi is not None and value > self.hi)
+
     def range_text(self) -> str:
         """The range: ``"x > 0"``, ``"2 <= x <= 10000"``, ``"c1, c2"``, or ``""``."""
         if self.choices:
@@ -181,10 +187,14 @@ def _check_value(key: Key, value: Any, where: str, path: str | None, hint: str |
     if isinstance(value, bool) or not isinstance(value, int if key.kind == "integer" else (int, float)) or \
             (isinstance(value, int) and not -2**63 <= value < 2**63):  # TOML's integers are 64-bit
         raise wrong()
-    below = key.lo is not None and (value <= key.lo if key.lo_open else value < key.lo)
-    if (isinstance(value, float) and not math.isfinite(value)) or below or (key.hi is not None and value > key.hi):
+    if not key.holds(value):
         raise wrong()
     return float(value) if key.kind == "number" else value
+
+
+def key_named(keys: tuple[Key, ...], name: str) -> Key:
+    """The key called ``name`` among ``keys`` (a schema's, e.g. :data:`harness.contest.CHALLENGE_KEYS`)."""
+    return next(k for k in keys if k.name == name)
 
 
 def _unknown(name: str, value: Any, keys: tuple[Key, ...], parts: tuple[str, ...], path: str | None,

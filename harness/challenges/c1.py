@@ -25,7 +25,7 @@ import numpy as np
 
 from harness import scoring
 from harness.challenges._base import Challenge, Column, Figure, ms, num, pct, right, signed_pct
-from harness.config import Key
+from harness.config import Key, key_named
 from harness.conventions import SCAN_DIRECTIONS
 from harness.errors import HarnessError
 from harness.submissions import MAX_CSV_BYTES, Rejected, check_times, parse_csv, read_json_object, read_text
@@ -397,8 +397,8 @@ class C1(Challenge):
         from harness.references import outputs
 
         if options.marks is not None:
-            key = next(k for k in self.config_keys if k.name == "zebra_marks")
-            if not key.lo <= options.marks <= key.hi:
+            key = key_named(self.config_keys, "zebra_marks")
+            if not key.holds(options.marks):
                 raise HarnessError(f"--marks must be a count of {key.lo:g} to {key.hi:g} marks, not {options.marks}",
                                    path=source, hint="give the marks on the zebra tape, e.g. --marks 36")
         marks = options.marks if options.marks is not None else (spec.zebra_marks if spec is not None else None)

@@ -97,10 +97,11 @@ def check_options(options: ReferenceOptions, fps: float | None, where: str | os.
         ``fps`` not a frame rate (``f_fr_hz``'s range), or ``still_gap_s`` not a positive number of seconds (a
         marks count is the C1 challenge's to check, against its ``zebra_marks``).
     """
+    from harness.config import key_named
     from harness.contest import CHALLENGE_KEYS
 
-    f_fr = next(k for k in CHALLENGE_KEYS if k.name == "f_fr_hz")
-    if fps is not None and not (math.isfinite(fps) and f_fr.lo < fps <= f_fr.hi):
+    f_fr = key_named(CHALLENGE_KEYS, "f_fr_hz")
+    if fps is not None and not f_fr.holds(fps):
         raise HarnessError(f"--fps must be a frame rate over {f_fr.lo:g} and up to {f_fr.hi:g} Hz, not {fps:g}",
                            path=where, hint="give the video's frame rate, e.g. --fps 30")
     if not (math.isfinite(options.still_gap_s) and options.still_gap_s > 0):
