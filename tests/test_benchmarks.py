@@ -99,3 +99,11 @@ def test_score_benchmark_times_the_bootstrap_alone_with_its_ratio(capsys):
     out = capsys.readouterr().out
     assert re.search(r"^bootstrap alone: 5 teams x 50 resamples x 300 frames \(block 30 frames", out, re.M), out
     assert re.search(r"ratio \d+\.\d+x", out) and re.search(r"target < 5 s\): (OK|TOO SLOW)", out)
+
+
+def test_ripple_test_benchmark_prints_both_rates_by_mark_count():
+    p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "ripple_test.py"), "--tapes", "100", "--marks", "24"],
+                       capture_output=True, text=True, check=True)
+    assert re.search(r"^ripple test at p = 0\.01: 100 tapes a count without ripple, 20 with a 1 % ripple$", p.stdout,
+                     re.M), p.stdout
+    assert re.search(r"^ +24 +16\.68 +\d+\.\d\d% +\d+\.\d\d% +\d+\.\d\d% +\d+\.\d\d%$", p.stdout, re.M), p.stdout
