@@ -302,7 +302,9 @@ def detect_edges(samples: np.ndarray, rate_hz: float, *, t0_s: float = 0.0, step
     """
     x, channel = pick_channel(samples)
     n = len(x)
-    if n < 16 or not np.isfinite(x).all() or np.ptp(x) < 1e-5:
+    if not np.isfinite(x).all():
+        raise NoEdges("the track holds NaN or infinite samples")
+    if n < 16 or np.ptp(x) < 1e-5:
         raise NoEdges("the track is silent")
     cs = np.concatenate(([0.0], np.cumsum(x)))
     largest = max(2, min(int(round(MAX_WINDOW_S * rate_hz)), (n - 1) // 4))
