@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from c1_conditions import baseline_e
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_synth_c1 import blade_edge_residuals_rev, decoded_frame
 from test_synth_c1_camera import checker_edge_rows
@@ -22,7 +22,14 @@ from harness.synth.lens import Lens, frame_lens
 @given(k1=st.floats(-0.12, 0.3), k2=st.floats(-0.02, 0.05), x=st.floats(0, 128), y=st.floats(0, 228),
        cx=st.floats(0.4, 0.6), cy=st.floats(0.4, 0.6))
 def test_undistort_inverts_distort(k1, k2, x, y, cx, cy):
+    """On every lens the renderer takes (one-to-one over the frame: a barrel lens whose distorted radius peaks
+    inside the frame's farthest corner has no point that lands there, and is refused, as tested below)."""
     lens = frame_lens(k1, k2, (cx, cy), 128, 228)
+    corner = max(np.hypot(px - lens.centre_px[0], py - lens.centre_px[1]) for px in (0, 128) for py in (0, 228))
+    try:
+        lens.check_monotonic(corner)
+    except ValueError:
+        assume(False)
     xu, yu = lens.undistort(x, y)
     xd, yd = lens.distort(xu, yu)
     assert (float(xd), float(yd)) == (pytest.approx(x, abs=1e-7), pytest.approx(y, abs=1e-7))
